@@ -1,0 +1,32 @@
+# The README's two commands. Both create .venv when it is missing.
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: demo test lint venv clean
+
+$(BIN)/python:
+	$(PY) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+
+$(STAMP): $(BIN)/python pyproject.toml
+	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	touch $(STAMP)
+
+venv: $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/python -m mmpc.demo
+
+lint: $(STAMP)
+	$(BIN)/ruff check mmpc tests bench
+	$(BIN)/ruff format --check mmpc tests bench
+
+test: $(STAMP)
+	$(BIN)/ruff check mmpc tests bench
+	$(BIN)/ruff format --check mmpc tests bench
+	$(BIN)/python -m pytest -q
+
+clean:
+	rm -rf $(VENV) out .pytest_cache .ruff_cache

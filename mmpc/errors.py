@@ -1,0 +1,47 @@
+"""Typed errors of mmpc, all rooted at :class:`MmpcError`.
+
+Every message is one line that names the offending file, key or value and the cause, so the CLI can print
+it as is (exit code 2) and API users can catch one base class.
+"""
+
+from __future__ import annotations
+
+
+class MmpcError(Exception):
+    """Base class of every error mmpc raises on purpose."""
+
+
+class RobotLoadError(MmpcError):
+    """A robot description could not be loaded (bad URDF, missing mesh, unknown model name)."""
+
+
+class SpecError(MmpcError):
+    """An experiment spec (TOML) or a ``--set`` override is invalid."""
+
+
+class ParameterError(MmpcError, ValueError):
+    """A numeric parameter is outside its domain (h <= 0, rho < 0, unattainable (omega0, zeta), ...)."""
+
+
+class PlanningError(MmpcError):
+    """A task cannot be planned (target out of reach, standoff point on the start, infeasible limits)."""
+
+
+class SingularityError(MmpcError):
+    """A matrix the control law must invert is singular (e.g. the decoupling matrix of the base)."""
+
+
+class SimulationError(MmpcError):
+    """A closed-loop run failed; ``recording`` keeps the samples simulated up to the failure."""
+
+    def __init__(self, message: str, recording: object | None = None) -> None:
+        super().__init__(message)
+        self.recording = recording
+
+
+class DivergenceError(SimulationError):
+    """The state became NaN/inf or left the allowed bound during a run."""
+
+
+class RecordingError(MmpcError):
+    """A recording file is truncated, corrupt, or does not belong to the robot it is used with."""

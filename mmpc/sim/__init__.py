@@ -1,0 +1,1 @@
+"""Closed-loop simulation: integrators, plants, the closed loop, recordings."""

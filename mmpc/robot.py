@@ -208,6 +208,30 @@ class Robot:
         """3 x nv Jacobian of the end-effector position in the world frame."""
         return self.frame_jacobian(q)[:3]
 
+    def with_payload(self, mass: float, frame: str | None = None) -> Robot:
+        """A copy carrying a point mass ``mass`` [kg] at ``frame`` (default: the end effector)."""
+        if not (np.isfinite(mass) and mass >= 0):
+            raise RobotLoadError(f"payload mass {mass!r} must be a finite number >= 0")
+        out = self.copy()
+        f = out.model.frames[out.frame_id(frame)]
+        point = pin.Inertia(float(mass), f.placement.translation.copy(), np.zeros((3, 3)))
+        out.model.inertias[f.parentJoint] = out.model.inertias[f.parentJoint] + point
+        out.data = out.model.createData()
+        return out
+
+    def with_scaled_inertias(self, scale: float | np.ndarray) -> Robot:
+        """A copy whose body masses and rotational inertias are multiplied by ``scale`` (one per joint body,
+        or one for all): the link mass/inertia errors of a robustness study."""
+        scales = np.broadcast_to(np.asarray(scale, dtype=float), (self.model.njoints - 1,))
+        if not np.all(np.isfinite(scales)) or np.any(scales < 0):
+            raise RobotLoadError(f"inertia scale {scale!r} must be finite and >= 0")
+        out = self.copy()
+        for j, k in enumerate(scales, start=1):
+            body = out.model.inertias[j]
+            out.model.inertias[j] = pin.Inertia(body.mass * k, body.lever.copy(), body.inertia * k)
+        out.data = out.model.createData()
+        return out
+
     def copy(self) -> Robot:
         """An independent Robot (own model and data), for mismatch studies or threads."""
         vis = None if self.visual_model is None else self.visual_model.copy()

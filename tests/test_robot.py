@@ -302,3 +302,21 @@ def test_unknown_root_joint():
 
 def test_errors_share_one_base_class():
     assert issubclass(RobotLoadError, MmpcError)
+
+
+def test_payload_adds_a_point_mass_at_the_end_effector():
+    r = load_robot(URDF / "planar_2dof.urdf", load_visuals=False)
+    heavy = r.with_payload(0.5)
+    q = np.array([0.3, -0.4])
+    M, _, G = thesis_2dof(q, np.zeros(2), M2=1.5, g=float(np.linalg.norm(r.model.gravity.linear)))
+    np.testing.assert_allclose(heavy.mass_matrix(q), M, atol=1e-12)
+    np.testing.assert_allclose(heavy.gravity(q), G, atol=1e-12)
+    np.testing.assert_allclose(r.mass_matrix(q), thesis_2dof(q, np.zeros(2))[0], atol=1e-12)  # original intact
+
+
+def test_scaled_inertias_scale_mass_matrix_and_gravity():
+    r = load_robot(URDF / "arm_6dof.urdf", load_visuals=False)
+    s = r.with_scaled_inertias(1.2)
+    q = np.random.default_rng(3).uniform(-1, 1, 6)
+    np.testing.assert_allclose(s.mass_matrix(q), 1.2 * r.mass_matrix(q), atol=1e-12)
+    np.testing.assert_allclose(s.gravity(q), 1.2 * r.gravity(q), atol=1e-12)

@@ -1,1 +1,7 @@
 """Closed-loop simulation: integrators, plants, the closed loop, recordings."""
+
+from mmpc.sim.closed_loop import SimSettings, simulate
+from mmpc.sim.plant import ArmPlant, Plant
+from mmpc.sim.recording import Recording, load
+
+__all__ = ["ArmPlant", "Plant", "Recording", "SimSettings", "load", "simulate"]

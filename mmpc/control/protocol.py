@@ -1,0 +1,51 @@
+"""The controller and reference protocols every control law and simulator speaks.
+
+A controller is "state in, torque out": ``tau = controller(t, q, w)``, where ``q`` is the configuration
+(size nq) and ``w`` the plant's velocity-like state (the joint velocities v of an arm, the wheel rates
+eta of a nonholonomic base, thesis eq. 3.21). Controllers that work on controlled outputs (joint angles,
+the base point C) also keep, after each call, the arrays ``y`` (outputs), ``y_ref``, ``v_ref`` (reference
+and its rate) and ``a_cmd`` (the synthetic control, thesis eq. 2.28 / 3.38); the simulator records them when
+present. Any object with this shape runs in :func:`mmpc.sim.simulate`, including a researcher's own.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple, Protocol, runtime_checkable
+
+import numpy as np
+
+
+class ReferenceSample(NamedTuple):
+    """A reference at one time: position, velocity, acceleration (same units as the output)."""
+
+    pos: np.ndarray
+    vel: np.ndarray
+    acc: np.ndarray
+
+
+@runtime_checkable
+class Reference(Protocol):
+    """A reference trajectory y_ref(t) with its first two derivatives, defined for every t >= 0."""
+
+    def sample(self, t: float) -> ReferenceSample: ...
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """State in, torque out. ``reset`` is called once before a run with the initial state."""
+
+    def reset(self, t0: float, q: np.ndarray, w: np.ndarray) -> None: ...
+
+    def __call__(self, t: float, q: np.ndarray, w: np.ndarray) -> np.ndarray: ...
+
+
+class Setpoint:
+    """A constant reference (a step): velocity and acceleration are zero."""
+
+    def __init__(self, pos: np.ndarray) -> None:
+        pos = np.array(pos, dtype=float)
+        zero = np.zeros_like(pos)
+        self._sample = ReferenceSample(pos, zero, zero.copy())
+
+    def sample(self, t: float) -> ReferenceSample:
+        return self._sample

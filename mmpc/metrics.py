@@ -1,0 +1,122 @@
+"""Performance metrics of a recorded run: pure functions of arrays.
+
+Definitions (the thesis uses these names without defining all of them; docs/reproduction.md compares):
+
+* settling time: the first time after which |y − y_goal| stays within the band for the rest of the run.
+  ``band_mode="relative"``: band × |y_goal − y(0)| (the ±5 % of Tables 2.2/2.3 is band = 0.05);
+  ``"absolute"``: band in the output's unit (rad or m). ``None`` when it never settles.
+* overshoot: the largest excursion beyond y_goal in the direction of the step, in % of the step
+  (relative) and in the output's unit (absolute). 0 when the response never crosses the goal.
+* torque extrema per actuator, max |τ|, energy ∫ τᵀτ dt [N² m² s], final error, tracking RMS.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+
+from mmpc.errors import ParameterError
+
+BandMode = Literal["relative", "absolute"]
+
+
+def _trapz(y: np.ndarray, t: np.ndarray) -> float:
+    return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(t))) if len(t) > 1 else 0.0
+
+
+def settling_time(
+    t: np.ndarray,
+    y: np.ndarray,
+    y_goal: np.ndarray,
+    band: float = 0.05,
+    band_mode: BandMode = "relative",
+) -> list[float | None]:
+    """Settling time [s] of each column of ``y`` (N, n) towards ``y_goal`` (n,), measured from t[0]."""
+    if not band > 0:
+        raise ParameterError(f"metrics.band = {band} must be > 0")
+    if band_mode not in ("relative", "absolute"):
+        raise ParameterError(f"metrics.band_mode = {band_mode!r} is not 'relative' or 'absolute'")
+    y = np.atleast_2d(np.asarray(y, float).T).T
+    goal = np.broadcast_to(np.asarray(y_goal, float), (y.shape[1],))
+    err = np.abs(y - goal)
+    tol = band * np.abs(goal - y[0]) if band_mode == "relative" else np.full(y.shape[1], band)
+    out: list[float | None] = []
+    for j in range(y.shape[1]):
+        outside = np.flatnonzero(err[:, j] > tol[j])
+        if outside.size == 0:
+            out.append(0.0)
+        elif outside[-1] == len(t) - 1:
+            out.append(None)
+        else:
+            out.append(float(t[outside[-1] + 1] - t[0]))
+    return out
+
+
+def overshoot(y: np.ndarray, y_goal: np.ndarray) -> tuple[list[float], list[float]]:
+    """(relative [%], absolute) overshoot of each column of ``y`` beyond ``y_goal``."""
+    y = np.atleast_2d(np.asarray(y, float).T).T
+    goal = np.broadcast_to(np.asarray(y_goal, float), (y.shape[1],))
+    step = goal - y[0]
+    direction = np.sign(step)
+    beyond = np.max((y - goal) * direction, axis=0)
+    absolute = np.maximum(beyond, 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        relative = np.where(np.abs(step) > 0, 100.0 * absolute / np.abs(step), 0.0)
+    return relative.tolist(), absolute.tolist()
+
+
+def torque_extrema(tau: np.ndarray) -> tuple[list[float], list[float], float]:
+    """(τ_min per actuator, τ_max per actuator, max |τ|) [N m]."""
+    tau = np.asarray(tau, float)
+    return tau.min(axis=0).tolist(), tau.max(axis=0).tolist(), float(np.abs(tau).max())
+
+
+def energy(t: np.ndarray, tau: np.ndarray) -> float:
+    """∫ τᵀτ dt [N² m² s], the effort measure of the thesis's comparison (section 2.4.2)."""
+    return _trapz(np.sum(np.asarray(tau, float) ** 2, axis=1), np.asarray(t, float))
+
+
+def tracking_rms(y: np.ndarray, y_ref: np.ndarray) -> list[float]:
+    """RMS of y − y_ref per output (same unit as the output)."""
+    d = np.asarray(y, float) - np.asarray(y_ref, float)
+    return np.sqrt(np.mean(d**2, axis=0)).tolist()
+
+
+def final_error(y: np.ndarray, y_goal: np.ndarray) -> list[float]:
+    """y_goal − y at the last sample, per output."""
+    return (np.asarray(y_goal, float) - np.asarray(y, float)[-1]).tolist()
+
+
+def step_metrics(
+    t: np.ndarray,
+    y: np.ndarray,
+    y_goal: np.ndarray,
+    tau: np.ndarray,
+    band: float = 0.05,
+    band_mode: BandMode = "relative",
+    y_ref: np.ndarray | None = None,
+) -> dict[str, object]:
+    """The metrics of a run as a JSON-ready dict (keys are public: ``mmpc run --json`` prints them)."""
+    rel, absolute = overshoot(y, y_goal)
+    tmin, tmax, tabs = torque_extrema(tau)
+    out: dict[str, object] = {
+        "settling_time": settling_time(t, y, y_goal, band, band_mode),
+        "overshoot": rel,
+        "overshoot_abs": absolute,
+        "tau_min": tmin,
+        "tau_max": tmax,
+        "max_abs_tau": tabs,
+        "energy": energy(t, tau),
+        "final_error": final_error(y, y_goal),
+        "band": band,
+        "band_mode": band_mode,
+    }
+    if y_ref is not None:
+        out["tracking_rms"] = tracking_rms(y, y_ref)
+    return out
+
+
+def ee_path(robot: object, q: np.ndarray) -> np.ndarray:
+    """End-effector positions (N, 3) [m] along the configurations ``q`` (N, nq)."""
+    return np.array([robot.ee_position(qi) for qi in q])

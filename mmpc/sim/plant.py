@@ -1,0 +1,49 @@
+"""Plants: what the simulator integrates. A plant maps (q, w, tau) to the rates (dq, dw).
+
+:class:`ArmPlant` is a fixed-base (or holonomic) robot, w = v, dw = ABA(q, v, tau) (eq. 2.12). The
+nonholonomic base and the coupled mobile manipulator provide the same three methods (see
+:mod:`mmpc.base`).
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+import pinocchio as pin
+
+from mmpc.robot import Robot
+
+
+class Plant(Protocol):
+    """The interface :func:`mmpc.sim.simulate` needs from a plant."""
+
+    robot: Robot
+    nw: int  # size of the velocity-like state w
+    nu: int  # size of the actuation tau
+
+    def rates(self, q: np.ndarray, w: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
+
+    def tangent(self, q: np.ndarray, w: np.ndarray) -> np.ndarray: ...
+
+    def joint_velocity(self, q: np.ndarray, w: np.ndarray) -> np.ndarray: ...
+
+
+class ArmPlant:
+    """Forward dynamics of a fully actuated robot: q̈ = ABA(q, v, tau), thesis eq. 2.12."""
+
+    def __init__(self, robot: Robot) -> None:
+        self.robot = robot
+        self.nw = robot.nv
+        self.nu = robot.nv
+        self._model = robot.model
+        self._data = robot.model.createData()  # the plant's own data: the controller may share the model
+
+    def rates(self, q: np.ndarray, w: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return w, pin.aba(self._model, self._data, q, w, tau)
+
+    def tangent(self, q: np.ndarray, w: np.ndarray) -> np.ndarray:
+        return w
+
+    def joint_velocity(self, q: np.ndarray, w: np.ndarray) -> np.ndarray:
+        return w

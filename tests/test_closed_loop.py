@@ -1,0 +1,256 @@
+"""Closed loop: computed torque + outer laws on the real (URDF) dynamics, against analytic oracles."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from mmpc import load_robot
+from mmpc.control.computed_torque import ComputedTorque
+from mmpc.control.laws import PDLaw
+from mmpc.control.lq import lq_law
+from mmpc.control.pid import PID
+from mmpc.control.predictive import predictive_law
+from mmpc.control.protocol import ReferenceSample, Setpoint
+from mmpc.errors import DivergenceError, ParameterError, RecordingError
+from mmpc.sim import ArmPlant, SimSettings, load, simulate
+
+URDF = Path(__file__).resolve().parents[1] / "urdf"
+Q0 = np.array([np.pi / 2, -np.pi / 2])
+QG = np.array([-np.pi / 2, np.pi / 2])
+
+
+@pytest.fixture(scope="module")
+def arm2():
+    return load_robot(URDF / "planar_2dof.urdf", load_visuals=False)
+
+
+def continuous_step(omega0, zeta, t):
+    """Unit step response of ω0²/(s² + 2ζω0 s + ω0²), 0 < ζ < 1."""
+    wd = omega0 * np.sqrt(1 - zeta**2)
+    return 1 - np.exp(-zeta * omega0 * t) * (np.cos(wd * t) + zeta / np.sqrt(1 - zeta**2) * np.sin(wd * t))
+
+
+@pytest.mark.parametrize("integrator", ["rk4", "semi_implicit_euler"])
+def test_perfect_model_converges_to_the_analytic_response_at_first_order(arm2, integrator):
+    """FL on a perfect model is exact at each control instant; with the torque held over a step the
+    nonlinear plant drifts by O(dt). So the error to the continuous second-order response halves with dt."""
+    law = PDLaw.create([16.0, 9.0], [4.8, 4.2], 2)  # ω0 = 4, 3; ζ = 0.6, 0.7
+    errors = []
+    for dt in (1e-3, 5e-4, 2.5e-4):
+        ctrl = ComputedTorque(arm2, law, Setpoint(QG))
+        settings = SimSettings(dt=dt, duration=2.0, integrator=integrator)
+        rec = simulate(ArmPlant(arm2), ctrl, Q0, np.zeros(2), settings)
+        err = 0.0
+        for j, (w0, z) in enumerate([(4.0, 0.6), (3.0, 0.7)]):
+            exact = Q0[j] + (QG[j] - Q0[j]) * continuous_step(w0, z, rec.t)
+            err = max(err, np.abs(rec.q[:, j] - exact).max())
+        errors.append(err)
+    assert errors[-1] < 5e-3
+    for coarse, fine in zip(errors, errors[1:], strict=False):
+        assert 1.7 < coarse / fine < 2.3
+
+
+def test_predictive_law_converges_to_the_analytic_second_order_response(arm2):
+    """ω0 = 4, ζ = 0.6 (cost "velocity" needs ζ ≥ 1/√2; use "effort" with ζ < 1/√2): continuous oracle."""
+    from mmpc.control.gains import horizon_from_natural
+
+    hz = horizon_from_natural(4.0, 0.6, "effort")
+    law = predictive_law(hz.h, hz.rho, "effort", 2)
+    np.testing.assert_allclose(law.kp, 16.0)
+    np.testing.assert_allclose(law.kd, 2 * 0.6 * 4.0)
+    ctrl = ComputedTorque(arm2, law, Setpoint(QG))
+    rec = simulate(ArmPlant(arm2), ctrl, Q0, np.zeros(2), SimSettings(dt=1e-4, duration=3.0))
+    s = continuous_step(4.0, 0.6, rec.t)
+    for j in range(2):
+        np.testing.assert_allclose(rec.q[:, j], Q0[j] + (QG[j] - Q0[j]) * s, atol=2e-3)
+
+
+class Sine:
+    """q_ref = a sin(ω t) + c, with exact derivatives."""
+
+    def __init__(self, amp, omega, offset):
+        self.amp, self.omega, self.offset = np.asarray(amp), omega, np.asarray(offset)
+
+    def sample(self, t):
+        s, c = np.sin(self.omega * t), np.cos(self.omega * t)
+        return ReferenceSample(self.offset + self.amp * s, self.amp * self.omega * c, -self.amp * self.omega**2 * s)
+
+
+@pytest.mark.parametrize("cost", ["velocity", "effort"])
+def test_predictive_law_tracks_a_time_varying_reference(arm2, cost):
+    """The thesis claims its law works "for any desired angle": with the reference's derivatives fed
+    forward, the tracking error of a sinusoid decays to the integration error."""
+    if cost == "velocity":
+        law = predictive_law(0.3, 0.01, cost, 2)
+    else:
+        law = predictive_law(0.3, 1e-4, cost, 2)
+    ref = Sine([0.8, 0.5], 2.0, [0.3, -0.2])
+    ctrl = ComputedTorque(arm2, law, ref)
+    rec = simulate(ArmPlant(arm2), ctrl, np.array([1.0, 0.5]), np.zeros(2), SimSettings(dt=1e-3, duration=8.0))
+    err = np.abs(rec.y_ref - rec.q)
+    assert err[: len(rec) // 10].max() > 0.1  # it started far away
+    assert err[-1000:].max() < 1e-3
+
+
+def test_absolute_effort_cost_lags_a_ramp(arm2):
+    """The literal thesis cost (∫ a_cmd²) feeds only ff = h³/(h³+4ρ) of ÿ_ref forward: a parabola lags by
+    (1 − ff) ÿ_ref / kp more than with the tracking form (the sampling artefacts are common to both)."""
+
+    class Parabola:
+        def sample(self, t):
+            return ReferenceSample(np.array([0.1 * t**2, 0.0]), np.array([0.2 * t, 0.0]), np.array([0.2, 0.0]))
+
+    lags = {}
+    for effort_on in ("absolute", "tracking"):
+        law = predictive_law(0.3, 0.01, "effort", 2, effort_on=effort_on)
+        ctrl = ComputedTorque(arm2, law, Parabola())
+        rec = simulate(ArmPlant(arm2), ctrl, np.zeros(2), np.zeros(2), SimSettings(dt=1e-3, duration=8.0))
+        lags[effort_on] = rec.y_ref[-1, 0] - rec.q[-1, 0]
+    law = predictive_law(0.3, 0.01, "effort", 2, effort_on="absolute")
+    assert law.ff[0] < 1.0
+    expected = 0.2 * (1 - law.ff[0]) / law.kp[0]
+    assert lags["absolute"] - lags["tracking"] == pytest.approx(expected, rel=1e-2)
+    assert abs(lags["tracking"]) < 0.1 * expected
+
+
+def test_lq_law_matches_closed_form(arm2):
+    law = lq_law(1.0, 0.0, 1 / 150, 2)
+    np.testing.assert_allclose(law.kp, np.sqrt(150.0), rtol=1e-9)
+    np.testing.assert_allclose(law.kd, np.sqrt(2 * np.sqrt(150.0)), rtol=1e-9)
+
+
+def test_torque_saturation_is_respected(arm2):
+    law = predictive_law(0.1961, 0.0312, "velocity", 2)
+    ctrl = ComputedTorque(arm2, law, Setpoint(QG))
+    rec = simulate(ArmPlant(arm2), ctrl, Q0, np.zeros(2), SimSettings(dt=1e-3, duration=3.0, tau_limit=40.0))
+    assert np.abs(rec.tau).max() <= 40.0 + 1e-12
+    assert np.isclose(np.abs(rec.tau).max(), 40.0)
+
+
+def test_control_period_holds_the_torque(arm2):
+    law = PDLaw.create(16.0, 8.0, 2)
+    ctrl = ComputedTorque(arm2, law, Setpoint(QG))
+    rec = simulate(ArmPlant(arm2), ctrl, Q0, np.zeros(2), SimSettings(dt=1e-3, duration=0.1, control_period=5e-3))
+    tau = rec.tau[:-1]
+    for k in range(0, len(tau) - 5, 5):
+        assert np.all(tau[k : k + 5] == tau[k])
+    assert not np.all(tau[0] == tau[5])
+
+
+def test_one_step_delay_shifts_the_torque(arm2):
+    law = PDLaw.create(16.0, 8.0, 2)
+    s = SimSettings(dt=1e-3, duration=0.05)
+    r0 = simulate(ArmPlant(arm2), ComputedTorque(arm2, law, Setpoint(QG)), Q0, np.zeros(2), s)
+    s1 = SimSettings(dt=1e-3, duration=0.05, delay_steps=1)
+    r1 = simulate(ArmPlant(arm2), ComputedTorque(arm2, law, Setpoint(QG)), Q0, np.zeros(2), s1)
+    np.testing.assert_array_equal(r1.tau[0], 0.0)
+    np.testing.assert_allclose(r1.tau[1], r0.tau[0])
+
+
+def test_noise_is_seeded_and_replayable(arm2):
+    law = PDLaw.create(16.0, 8.0, 2)
+    s = SimSettings(dt=1e-3, duration=0.2, noise_std=1e-3, noise_seed=7)
+    a = simulate(ArmPlant(arm2), ComputedTorque(arm2, law, Setpoint(QG)), Q0, np.zeros(2), s)
+    b = simulate(ArmPlant(arm2), ComputedTorque(arm2, law, Setpoint(QG)), Q0, np.zeros(2), s)
+    c = simulate(ArmPlant(arm2), ComputedTorque(arm2, law, Setpoint(QG)), Q0, np.zeros(2), SimSettings(0.001, 0.2))
+    np.testing.assert_array_equal(a.tau, b.tau)
+    assert not np.array_equal(a.tau, c.tau)
+
+
+def test_model_mismatch_runs_and_leaves_an_error(arm2):
+    """The plant carries a 0.5 kg payload the controller does not know about: a steady-state error remains."""
+    plant_robot = arm2.with_payload(0.5)
+    law = PDLaw.create(16.0, 8.0, 2)
+    ctrl = ComputedTorque(arm2, law, Setpoint(QG))
+    rec = simulate(ArmPlant(plant_robot), ctrl, Q0, np.zeros(2), SimSettings(dt=1e-3, duration=5.0))
+    assert 1e-4 < np.abs(QG - rec.q[-1]).max() < 0.2
+
+
+def test_pid_without_compensation_settles_near_the_goal(arm2):
+    ctrl = PID([400.0, 200.0], [200.0, 100.0], [80.0, 40.0], Setpoint(QG), 2)
+    rec = simulate(ArmPlant(arm2), ctrl, Q0, np.zeros(2), SimSettings(dt=1e-3, duration=15.0))
+    assert np.abs(QG - rec.q[-1]).max() < 1e-2
+
+
+def test_divergence_stops_with_the_recording_so_far(arm2):
+    class Runaway:
+        def reset(self, t0, q, w):
+            pass
+
+        def __call__(self, t, q, v):
+            return np.array([1e6, -1e6])
+
+    with pytest.raises(DivergenceError) as info:
+        simulate(ArmPlant(arm2), Runaway(), Q0, np.zeros(2), SimSettings(dt=1e-3, duration=5.0, max_speed=1e3))
+    rec = info.value.recording
+    assert 0 < len(rec) < 5000
+    assert np.all(np.isfinite(rec.q))
+
+
+def test_custom_controller_protocol(arm2):
+    """Any object with reset() and __call__(t, q, w) -> tau runs."""
+
+    class GravityHold:
+        def __init__(self, robot):
+            self.robot = robot
+
+        def reset(self, t0, q, w):
+            pass
+
+        def __call__(self, t, q, v):
+            return self.robot.gravity(q) - 5.0 * v
+
+    rec = simulate(ArmPlant(arm2), GravityHold(arm2), Q0, np.zeros(2), SimSettings(dt=1e-3, duration=1.0))
+    np.testing.assert_allclose(rec.q[-1], Q0, atol=1e-9)
+
+
+def test_recording_round_trip(arm2, tmp_path):
+    law = PDLaw.create(16.0, 8.0, 2)
+    rec = simulate(ArmPlant(arm2), ComputedTorque(arm2, law, Setpoint(QG)), Q0, np.zeros(2), SimSettings(1e-3, 0.3))
+    path = rec.save(tmp_path / "run.npz")
+    back = load(path)
+    for name in ("t", "q", "w", "a", "tau", "y", "y_ref", "v_ref", "a_cmd", "phase"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(rec, name))
+    assert back.metadata == rec.metadata
+    assert back.phase_names == rec.phase_names
+
+
+def test_truncated_recording_is_a_typed_error(arm2, tmp_path):
+    law = PDLaw.create(16.0, 8.0, 2)
+    rec = simulate(ArmPlant(arm2), ComputedTorque(arm2, law, Setpoint(QG)), Q0, np.zeros(2), SimSettings(1e-3, 0.3))
+    path = rec.save(tmp_path / "run.npz")
+    data = path.read_bytes()
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(data[: len(data) // 2])
+    with pytest.raises(RecordingError, match="truncated or corrupt"):
+        load(bad)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"dt": 0.0}, "sim.dt"),
+        ({"dt": -1e-3}, "sim.dt"),
+        ({"duration": 0.0}, "sim.duration"),
+        ({"control_period": 0.0}, "sim.control_period"),
+        ({"control_period": 1.5e-3}, "not a multiple"),
+        ({"integrator": "euler"}, "sim.integrator"),
+        ({"tau_limit": 0.0}, "sim.tau_limit"),
+        ({"tau_limit": (10.0, -1.0)}, "sim.tau_limit"),
+    ],
+)
+def test_bad_settings(kwargs, message):
+    with pytest.raises(ParameterError, match=message):
+        SimSettings(**kwargs)
+
+
+def test_nan_initial_state_is_rejected(arm2):
+    law = PDLaw.create(16.0, 8.0, 2)
+    with pytest.raises(ParameterError, match="NaN"):
+        simulate(
+            ArmPlant(arm2), ComputedTorque(arm2, law, Setpoint(QG)), np.array([np.nan, 0]), np.zeros(2), SimSettings()
+        )

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.linalg import expm
 
 from mmpc import load_robot
 from mmpc.control.computed_torque import ComputedTorque
@@ -14,7 +14,7 @@ from mmpc.control.laws import PDLaw
 from mmpc.control.lq import lq_law
 from mmpc.control.pid import PID
 from mmpc.control.predictive import predictive_law
-from mmpc.control.protocol import ReferenceSample, Setpoint
+from mmpc.control.protocol import JointSetpoint, Sample
 from mmpc.errors import DivergenceError, ParameterError, RecordingError
 from mmpc.sim import ArmPlant, SimSettings, load, simulate
 
@@ -41,7 +41,7 @@ def test_perfect_model_converges_to_the_analytic_response_at_first_order(arm2, i
     law = PDLaw.create([16.0, 9.0], [4.8, 4.2], 2)  # ω0 = 4, 3; ζ = 0.6, 0.7
     errors = []
     for dt in (1e-3, 5e-4, 2.5e-4):
-        ctrl = ComputedTorque(arm2, law, Setpoint(QG))
+        ctrl = ComputedTorque(arm2, law, JointSetpoint(QG))
         settings = SimSettings(dt=dt, duration=2.0, integrator=integrator)
         rec = simulate(ArmPlant(arm2), ctrl, Q0, np.zeros(2), settings)
         err = 0.0
@@ -50,7 +50,7 @@ def test_perfect_model_converges_to_the_analytic_response_at_first_order(arm2, i
             err = max(err, np.abs(rec.q[:, j] - exact).max())
         errors.append(err)
     assert errors[-1] < 5e-3
-    for coarse, fine in zip(errors, errors[1:], strict=False):
+    for coarse, fine in itertools.pairwise(errors):
         assert 1.7 < coarse / fine < 2.3
 
 
@@ -62,7 +62,7 @@ def test_predictive_law_converges_to_the_analytic_second_order_response(arm2):
     law = predictive_law(hz.h, hz.rho, "effort", 2)
     np.testing.assert_allclose(law.kp, 16.0)
     np.testing.assert_allclose(law.kd, 2 * 0.6 * 4.0)
-    ctrl = ComputedTorque(arm2, law, Setpoint(QG))
+    ctrl = ComputedTorque(arm2, law, JointSetpoint(QG))
     rec = simulate(ArmPlant(arm2), ctrl, Q0, np.zeros(2), SimSettings(dt=1e-4, duration=3.0))
     s = continuous_step(4.0, 0.6, rec.t)
     for j in range(2):
@@ -77,7 +77,7 @@ class Sine:
 
     def sample(self, t):
         s, c = np.sin(self.omega * t), np.cos(self.omega * t)
-        return ReferenceSample(self.offset + self.amp * s, self.amp * self.omega * c, -self.amp * self.omega**2 * s)
+        return Sample(self.offset + self.amp * s, self.amp * self.omega * c, -self.amp * self.omega**2 * s)
 
 
 @pytest.mark.parametrize("cost", ["velocity", "effort"])
@@ -102,7 +102,7 @@ def test_absolute_effort_cost_lags_a_ramp(arm2):
 
     class Parabola:
         def sample(self, t):
-            return ReferenceSample(np.array([0.1 * t**2, 0.0]), np.array([0.2 * t, 0.0]), np.array([0.2, 0.0]))
+            return Sample(np.array([0.1 * t**2, 0.0]), np.array([0.2 * t, 0.0]), np.array([0.2, 0.0]))
 
     lags = {}
     for effort_on in ("absolute", "tracking"):
@@ -125,7 +125,7 @@ def test_lq_law_matches_closed_form(arm2):
 
 def test_torque_saturation_is_respected(arm2):
     law = predictive_law(0.1961, 0.0312, "velocity", 2)
-    ctrl = ComputedTorque(arm2, law, Setpoint(QG))
+    ctrl = ComputedTorque(arm2, law, JointSetpoint(QG))
     rec = simulate(ArmPlant(arm2), ctrl, Q0, np.zeros(2), SimSettings(dt=1e-3, duration=3.0, tau_limit=40.0))
     assert np.abs(rec.tau).max() <= 40.0 + 1e-12
     assert np.isclose(np.abs(rec.tau).max(), 40.0)
@@ -133,7 +133,7 @@ def test_torque_saturation_is_respected(arm2):
 
 def test_control_period_holds_the_torque(arm2):
     law = PDLaw.create(16.0, 8.0, 2)
-    ctrl = ComputedTorque(arm2, law, Setpoint(QG))
+    ctrl = ComputedTorque(arm2, law, JointSetpoint(QG))
     rec = simulate(ArmPlant(arm2), ctrl, Q0, np.zeros(2), SimSettings(dt=1e-3, duration=0.1, control_period=5e-3))
     tau = rec.tau[:-1]
     for k in range(0, len(tau) - 5, 5):
@@ -144,9 +144,9 @@ def test_control_period_holds_the_torque(arm2):
 def test_one_step_delay_shifts_the_torque(arm2):
     law = PDLaw.create(16.0, 8.0, 2)
     s = SimSettings(dt=1e-3, duration=0.05)
-    r0 = simulate(ArmPlant(arm2), ComputedTorque(arm2, law, Setpoint(QG)), Q0, np.zeros(2), s)
+    r0 = simulate(ArmPlant(arm2), ComputedTorque(arm2, law, JointSetpoint(QG)), Q0, np.zeros(2), s)
     s1 = SimSettings(dt=1e-3, duration=0.05, delay_steps=1)
-    r1 = simulate(ArmPlant(arm2), ComputedTorque(arm2, law, Setpoint(QG)), Q0, np.zeros(2), s1)
+    r1 = simulate(ArmPlant(arm2), ComputedTorque(arm2, law, JointSetpoint(QG)), Q0, np.zeros(2), s1)
     np.testing.assert_array_equal(r1.tau[0], 0.0)
     np.testing.assert_allclose(r1.tau[1], r0.tau[0])
 
@@ -154,9 +154,9 @@ def test_one_step_delay_shifts_the_torque(arm2):
 def test_noise_is_seeded_and_replayable(arm2):
     law = PDLaw.create(16.0, 8.0, 2)
     s = SimSettings(dt=1e-3, duration=0.2, noise_std=1e-3, noise_seed=7)
-    a = simulate(ArmPlant(arm2), ComputedTorque(arm2, law, Setpoint(QG)), Q0, np.zeros(2), s)
-    b = simulate(ArmPlant(arm2), ComputedTorque(arm2, law, Setpoint(QG)), Q0, np.zeros(2), s)
-    c = simulate(ArmPlant(arm2), ComputedTorque(arm2, law, Setpoint(QG)), Q0, np.zeros(2), SimSettings(0.001, 0.2))
+    a = simulate(ArmPlant(arm2), ComputedTorque(arm2, law, JointSetpoint(QG)), Q0, np.zeros(2), s)
+    b = simulate(ArmPlant(arm2), ComputedTorque(arm2, law, JointSetpoint(QG)), Q0, np.zeros(2), s)
+    c = simulate(ArmPlant(arm2), ComputedTorque(arm2, law, JointSetpoint(QG)), Q0, np.zeros(2), SimSettings(0.001, 0.2))
     np.testing.assert_array_equal(a.tau, b.tau)
     assert not np.array_equal(a.tau, c.tau)
 
@@ -165,13 +165,13 @@ def test_model_mismatch_runs_and_leaves_an_error(arm2):
     """The plant carries a 0.5 kg payload the controller does not know about: a steady-state error remains."""
     plant_robot = arm2.with_payload(0.5)
     law = PDLaw.create(16.0, 8.0, 2)
-    ctrl = ComputedTorque(arm2, law, Setpoint(QG))
+    ctrl = ComputedTorque(arm2, law, JointSetpoint(QG))
     rec = simulate(ArmPlant(plant_robot), ctrl, Q0, np.zeros(2), SimSettings(dt=1e-3, duration=5.0))
     assert 1e-4 < np.abs(QG - rec.q[-1]).max() < 0.2
 
 
 def test_pid_without_compensation_settles_near_the_goal(arm2):
-    ctrl = PID([400.0, 200.0], [200.0, 100.0], [80.0, 40.0], Setpoint(QG), 2)
+    ctrl = PID([400.0, 200.0], [200.0, 100.0], [80.0, 40.0], JointSetpoint(QG), 2)
     rec = simulate(ArmPlant(arm2), ctrl, Q0, np.zeros(2), SimSettings(dt=1e-3, duration=15.0))
     assert np.abs(QG - rec.q[-1]).max() < 1e-2
 
@@ -210,7 +210,9 @@ def test_custom_controller_protocol(arm2):
 
 def test_recording_round_trip(arm2, tmp_path):
     law = PDLaw.create(16.0, 8.0, 2)
-    rec = simulate(ArmPlant(arm2), ComputedTorque(arm2, law, Setpoint(QG)), Q0, np.zeros(2), SimSettings(1e-3, 0.3))
+    rec = simulate(
+        ArmPlant(arm2), ComputedTorque(arm2, law, JointSetpoint(QG)), Q0, np.zeros(2), SimSettings(1e-3, 0.3)
+    )
     path = rec.save(tmp_path / "run.npz")
     back = load(path)
     for name in ("t", "q", "w", "a", "tau", "y", "y_ref", "v_ref", "a_cmd", "phase"):
@@ -221,7 +223,9 @@ def test_recording_round_trip(arm2, tmp_path):
 
 def test_truncated_recording_is_a_typed_error(arm2, tmp_path):
     law = PDLaw.create(16.0, 8.0, 2)
-    rec = simulate(ArmPlant(arm2), ComputedTorque(arm2, law, Setpoint(QG)), Q0, np.zeros(2), SimSettings(1e-3, 0.3))
+    rec = simulate(
+        ArmPlant(arm2), ComputedTorque(arm2, law, JointSetpoint(QG)), Q0, np.zeros(2), SimSettings(1e-3, 0.3)
+    )
     path = rec.save(tmp_path / "run.npz")
     data = path.read_bytes()
     bad = tmp_path / "bad.npz"
@@ -252,5 +256,9 @@ def test_nan_initial_state_is_rejected(arm2):
     law = PDLaw.create(16.0, 8.0, 2)
     with pytest.raises(ParameterError, match="NaN"):
         simulate(
-            ArmPlant(arm2), ComputedTorque(arm2, law, Setpoint(QG)), np.array([np.nan, 0]), np.zeros(2), SimSettings()
+            ArmPlant(arm2),
+            ComputedTorque(arm2, law, JointSetpoint(QG)),
+            np.array([np.nan, 0]),
+            np.zeros(2),
+            SimSettings(),
         )

@@ -13,7 +13,8 @@
   The thesis never gives the wheel radius R, the half-track L, nor the offset d from the axle midpoint A to
   C. Chosen here (a small indoor base): R = 0.15 m, L = 0.3 m, d = 0.1 m.
   The base frame "base_link" is at A on the ground, x forward. Load it with root_joint="planar": then
-  q = [x_a, y_a, theta, phi_R, phi_L] (eq. 3.9). The right wheel is at y = -L, so that its rim speed is
+  q = [x_a, y_a, theta, q1..q6, cos/sin phi_L, cos/sin phi_R]  (Pinocchio orders sibling joints by name).
+  The right wheel is at y = -L, so that its rim speed is
   v + L thetadot (eq. 3.6); both wheels turn about +y, so a positive wheel angle rolls forward.
   The passive caster is drawn but has no mass (the thesis ignores it); the planar root carries the weight.
 

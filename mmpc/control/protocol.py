@@ -10,24 +10,13 @@ present. Any object with this shape runs in :func:`mmpc.sim.simulate`, including
 
 from __future__ import annotations
 
-from typing import NamedTuple, Protocol, runtime_checkable
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from mmpc.plan.trajectory import JointSetpoint, Reference, Sample
 
-class ReferenceSample(NamedTuple):
-    """A reference at one time: position, velocity, acceleration (same units as the output)."""
-
-    pos: np.ndarray
-    vel: np.ndarray
-    acc: np.ndarray
-
-
-@runtime_checkable
-class Reference(Protocol):
-    """A reference trajectory y_ref(t) with its first two derivatives, defined for every t >= 0."""
-
-    def sample(self, t: float) -> ReferenceSample: ...
+__all__ = ["Controller", "JointSetpoint", "Reference", "Sample"]
 
 
 @runtime_checkable
@@ -37,15 +26,3 @@ class Controller(Protocol):
     def reset(self, t0: float, q: np.ndarray, w: np.ndarray) -> None: ...
 
     def __call__(self, t: float, q: np.ndarray, w: np.ndarray) -> np.ndarray: ...
-
-
-class Setpoint:
-    """A constant reference (a step): velocity and acceleration are zero."""
-
-    def __init__(self, pos: np.ndarray) -> None:
-        pos = np.array(pos, dtype=float)
-        zero = np.zeros_like(pos)
-        self._sample = ReferenceSample(pos, zero, zero.copy())
-
-    def sample(self, t: float) -> ReferenceSample:
-        return self._sample

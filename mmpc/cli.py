@@ -1,0 +1,200 @@
+"""The ``mmpc`` command line: ``run``, ``reproduce``, ``render``, ``tune``, ``robustness``.
+
+Every error is one line on stderr and exit code 2, with no traceback; outputs are written atomically.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+from mmpc.errors import MmpcError
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit 2 (argparse prints the usage too)
+        sys.stderr.write(f"mmpc: error: {message}\n")
+        raise SystemExit(2)
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: _jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_jsonable(v) for v in x]
+    if hasattr(x, "tolist"):
+        return _jsonable(x.tolist())
+    return x
+
+
+def dumps(obj: Any) -> str:
+    return json.dumps(_jsonable(obj), allow_nan=False)
+
+
+def _fmt(values: Any, digits: int = 4) -> str:
+    if values is None:
+        return "-"
+    if isinstance(values, list):
+        return "[" + ", ".join(_fmt(v, digits) for v in values) + "]"
+    if isinstance(values, float):
+        return f"{values:.{digits}g}"
+    return str(values)
+
+
+def print_summary(summary: dict[str, Any]) -> None:
+    c, m = summary["controller"], summary["metrics"]
+    print(f"robot       {summary['robot']['name']} (nq={summary['robot']['nq']}, nv={summary['robot']['nv']})")
+    print(f"controller  {c['kind']}  kp={_fmt(c['kp'])}  kd={_fmt(c['kd'])}  h={_fmt(c['h'])}  rho={_fmt(c['rho'])}")
+    for phase in summary.get("plan", {}).get("phases", []):
+        print(f"phase       {phase['name']}: {phase['t_start']:.3f} s → {phase['t_end']:.3f} s")
+    if "standoff" in summary.get("plan", {}):
+        print(f"standoff    M = {_fmt(summary['plan']['standoff'])} m")
+    for key in (
+        "settling_time",
+        "overshoot",
+        "final_error",
+        "tracking_rms",
+        "ee_final_error",
+        "tau_min",
+        "tau_max",
+        "max_abs_tau",
+        "energy",
+    ):
+        if key in m:
+            print(f"{key:<12}{_fmt(m[key])}")
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from mmpc.experiment import run_spec
+    from mmpc.spec import load_spec
+
+    spec = load_spec(args.spec, args.set)
+    result = run_spec(spec, progress=args.progress)
+    written = []
+    if args.record:
+        written.append(result.recording.save(args.record))
+    if args.plots:
+        from mmpc.viz.figures import write_figures
+
+        written.extend(write_figures(result, Path(args.plots)))
+    if args.html:
+        from mmpc.viz.render import render_result
+
+        export = render_result(result, Path(args.html), fps=args.fps)
+        written.append(export.path)
+        if not args.json:
+            print(f"html        {export.path} ({export.size_bytes / 1e6:.2f} MB, {export.n_frames} frames)")
+    if args.json:
+        print(dumps(result.summary))
+    else:
+        print_summary(result.summary)
+        for path in written:
+            print(f"wrote       {path}")
+    return 0
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    from mmpc.viz.render import render_recording
+
+    export = render_recording(Path(args.recording), Path(args.html), fps=args.fps)
+    print(f"wrote {export.path} ({export.size_bytes / 1e6:.2f} MB, {export.n_frames} frames)")
+    return 0
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from mmpc.reproduce import reproduce
+
+    print(reproduce(args.chapter, json_output=args.json))
+    return 0
+
+
+def cmd_tune(args: argparse.Namespace) -> int:
+    from mmpc.tune.cli import run_tune
+
+    return run_tune(args)
+
+
+def cmd_robustness(args: argparse.Namespace) -> int:
+    from mmpc.robustness import run_robustness
+
+    return run_robustness(args)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="mmpc", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    run = sub.add_parser("run", help="simulate a spec and report its metrics")
+    run.add_argument("spec", help="experiment spec (TOML)")
+    run.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="SECTION.KEY=VALUE",
+        help="override a spec key with a TOML literal (repeatable)",
+    )
+    run.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    run.add_argument("--record", metavar="FILE.npz", help="save the recording")
+    run.add_argument("--plots", metavar="DIR", help="write the thesis figures of this experiment (PNG and SVG)")
+    run.add_argument("--html", metavar="OUT.html", help="write a self-contained animation")
+    run.add_argument("--fps", type=float, default=30.0, help="animation frame rate (default 30)")
+    run.add_argument("--progress", action="store_true", help="show a progress bar")
+    run.set_defaults(func=cmd_run)
+
+    render = sub.add_parser("render", help="render a recording as a self-contained HTML animation")
+    render.add_argument("recording", help="recording (.npz) from mmpc run --record")
+    render.add_argument("--html", required=True, metavar="OUT.html")
+    render.add_argument("--fps", type=float, default=30.0)
+    render.set_defaults(func=cmd_render)
+
+    rep = sub.add_parser("reproduce", help="print a thesis chapter's tables next to mmpc's numbers")
+    rep.add_argument("chapter", choices=["chapter2", "chapter3", "chapter4"])
+    rep.add_argument("--json", action="store_true")
+    rep.set_defaults(func=cmd_reproduce)
+
+    tune = sub.add_parser("tune", help="tune gains: omega0 sweep or constrained PSO")
+    tune.add_argument("spec")
+    tune.add_argument("--method", choices=["sweep", "pso"], required=True)
+    tune.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE")
+    tune.add_argument("--omega0", default="1:10:0.05", metavar="START:STOP:STEP")
+    tune.add_argument("--tau-max", type=float, default=None, help="torque constraint |tau| <= TAU_MAX [N m]")
+    tune.add_argument("--settling-max", type=float, default=None, help="settling-time constraint [s]")
+    tune.add_argument("--seed", type=int, default=0)
+    tune.add_argument("--particles", type=int, default=100)
+    tune.add_argument("--iterations", type=int, default=50)
+    tune.add_argument("--jobs", type=int, default=-1, help="joblib workers (default: all cores)")
+    tune.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT", help="a Dask cluster")
+    tune.add_argument("--plots", metavar="DIR")
+    tune.add_argument("--json", action="store_true")
+    tune.set_defaults(func=cmd_tune)
+
+    rob = sub.add_parser("robustness", help="Monte-Carlo robustness study of a spec")
+    rob.add_argument("spec")
+    rob.add_argument("--samples", type=int, default=50)
+    rob.add_argument("--seed", type=int, default=0)
+    rob.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE")
+    rob.add_argument("--json", action="store_true")
+    rob.set_defaults(func=cmd_robustness)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except MmpcError as exc:
+        sys.stderr.write(f"mmpc: error: {exc}\n")
+        return 2
+    except KeyboardInterrupt:
+        sys.stderr.write("mmpc: interrupted\n")
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

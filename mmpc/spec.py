@@ -1,0 +1,320 @@
+"""Experiment specs: TOML → validated, typed sections.
+
+A spec has the sections ``[robot]``, ``[task]``, ``[controller]``, ``[sim]``, and optionally ``[metrics]``,
+``[plant]`` (model mismatch) and ``[base_controller]`` (the base's law in a mobile-manipulator task). The key
+names are public interface (docs/specs.md is generated from :data:`SCHEMA`). Every problem is reported as
+one :class:`~mmpc.errors.SpecError` line naming the file, the key and the cause. ``--set`` overrides are
+TOML literals applied before validation, so an unknown key given with ``--set`` fails like one in the file.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from mmpc.errors import SpecError
+
+Check = Callable[[Any], str | None]  # returns the cause when the value is bad
+
+
+@dataclass(frozen=True)
+class Field:
+    """One key of a section: accepted types, whether it is required, what it means."""
+
+    types: tuple[type, ...]
+    doc: str
+    required: bool = False
+    check: Check | None = None
+    length_of: str | None = None  # for vectors: "nv", "nq", "n_arm", or None
+
+
+def _positive(v: Any) -> str | None:
+    values = v if isinstance(v, list) else [v]
+    for x in values:
+        if not math.isfinite(x) or x <= 0:
+            return f"must be > 0 (got {x})"
+    return None
+
+
+def _nonneg(v: Any) -> str | None:
+    values = v if isinstance(v, list) else [v]
+    for x in values:
+        if not math.isfinite(x) or x < 0:
+            return f"must be >= 0 (got {x})"
+    return None
+
+
+def _finite_vector(v: Any) -> str | None:
+    for x in v:
+        if not math.isfinite(x):
+            return f"contains {x}: NaN and inf are not allowed"
+    return None
+
+
+def _one_of(*options: str) -> Check:
+    def check(v: Any) -> str | None:
+        return None if v in options else f"must be one of {', '.join(map(repr, options))} (got {v!r})"
+
+    return check
+
+
+NUM = (int, float)
+VEC = (list,)
+NUM_OR_VEC = (int, float, list)
+
+SCHEMA: dict[str, dict[str, Field]] = {
+    "robot": {
+        "urdf": Field((str,), "URDF path, relative to the spec file (or `name`)"),
+        "name": Field((str,), "example-robot-data name: `ur5`, `panda`, `tiago_no_hand`, ... (or `urdf`)"),
+        "root_joint": Field((str,), "`planar` for a mobile base (x, y, yaw), `planar_se2`, `freeflyer`"),
+        "ee_frame": Field((str,), "end-effector frame (default: `ee` or the robot's tool frame)"),
+    },
+    "task": {
+        "kind": Field(
+            (str,),
+            "`joint` (default), `base` or `mobile_manipulator`",
+            check=_one_of("joint", "base", "mobile_manipulator"),
+        ),
+        "duration": Field(NUM, "simulated time [s]", required=True, check=_positive),
+        "q0": Field(VEC, "joint task: initial configuration (nq values) [rad]", check=_finite_vector),
+        "v0": Field(VEC, "joint task: initial velocity (nv values) [rad/s]", check=_finite_vector),
+        "q_goal": Field(VEC, "joint task: goal configuration (nq values) [rad]", check=_finite_vector),
+        "reference": Field(
+            (str,),
+            "`step` (default), `ruckig` (jerk-limited, time-optimal) or `line`",
+            check=_one_of("step", "ruckig", "line"),
+        ),
+        "v_max": Field(NUM_OR_VEC, "ruckig reference: velocity limit [rad/s or m/s]", check=_positive),
+        "a_max": Field(NUM_OR_VEC, "ruckig reference: acceleration limit", check=_positive),
+        "j_max": Field(NUM_OR_VEC, "ruckig reference: jerk limit", check=_positive),
+        "p_start": Field(VEC, "base task: start of the point C path [x, y] [m]", check=_finite_vector),
+        "p_goal": Field(VEC, "base task: end of the point C path [x, y] [m]", check=_finite_vector),
+        "travel_time": Field(NUM, "base task: time to travel the line [s]", check=_positive),
+        "theta0": Field(NUM, "base task: initial heading [rad] (default: along the path)"),
+        "base_start": Field(VEC, "mobile manipulator: base start A [x, y] [m]", check=_finite_vector),
+        "target": Field(VEC, "mobile manipulator: end-effector target N [x, y, z] [m]", check=_finite_vector),
+        "q0_arm": Field(VEC, "mobile manipulator: arm initial posture [rad]", check=_finite_vector),
+        "q_wrist": Field(VEC, "mobile manipulator: wrist set-points [rad] (thesis section 4.6)", check=_finite_vector),
+        "elbow": Field((str,), "mobile manipulator: IK branch `up` or `down`", check=_one_of("up", "down")),
+        "mode": Field(
+            (str,), "mobile manipulator: `two_phase` (thesis) or `whole_body`", check=_one_of("two_phase", "whole_body")
+        ),
+        "ik": Field(
+            (str,),
+            "mobile manipulator: `analytic` (thesis arm) or `dls` (any URDF arm)",
+            check=_one_of("analytic", "dls"),
+        ),
+        "arm_joints": Field(VEC, "mobile manipulator: names of the arm joints to control (default: all)"),
+        "position_tolerance": Field(NUM, "switch: base position tolerance [m]", check=_positive),
+        "speed_tolerance": Field(NUM, "switch: base speed tolerance [m/s]", check=_positive),
+    },
+    "controller": {
+        "kind": Field(
+            (str,), "`fl-mpc`, `fl-lq`, `fl-pd`, `pid`, `fl-cmpc`, or `package.module:ClassName`", required=True
+        ),
+        "cost": Field(
+            (str,), "predictive cost: `velocity` (eq. 2.34) or `effort` (eq. 2.81)", check=_one_of("velocity", "effort")
+        ),
+        "effort_on": Field(
+            (str,),
+            "effort cost penalises `tracking` (a_cmd − ÿ_ref, default) or `absolute` a_cmd",
+            check=_one_of("tracking", "absolute"),
+        ),
+        "omega0": Field(NUM_OR_VEC, "natural frequency [rad/s] (with `zeta`)", check=_positive),
+        "zeta": Field(NUM_OR_VEC, "damping ratio (with `omega0`)", check=_positive),
+        "h": Field(NUM_OR_VEC, "prediction horizon [s] (with `rho`)"),
+        "rho": Field(NUM_OR_VEC, "weight factor (with `h`)"),
+        "kp": Field(NUM_OR_VEC, "proportional gain(s) [1/s²] (PID: N m/rad)"),
+        "kd": Field(NUM_OR_VEC, "derivative gain(s) [1/s] (PID: N m s/rad)"),
+        "ki": Field(NUM_OR_VEC, "PID integral gain(s) [N m/(rad s)]", check=_nonneg),
+        "r": Field(NUM_OR_VEC, "LQ input weight R (eq. 2.49)", check=_positive),
+        "q_pos": Field(NUM_OR_VEC, "LQ state weight on the error (default 1)", check=_positive),
+        "q_vel": Field(
+            NUM_OR_VEC, "LQ state weight on the error rate (default 0, as the thesis's gains)", check=_nonneg
+        ),
+        "offset": Field(VEC, "base: point C offset [x_c^a, y_c^a] in the base frame [m]", check=_finite_vector),
+        "horizon_steps": Field((int,), "fl-cmpc: number of prediction steps", check=_positive),
+        "params": Field((dict,), "custom controller: keyword arguments of its constructor"),
+    },
+    "sim": {
+        "dt": Field(NUM, "integration step [s]", check=_positive),
+        "integrator": Field((str,), "`rk4` or `semi_implicit_euler`", check=_one_of("rk4", "semi_implicit_euler")),
+        "control_period": Field(NUM, "controller period [s], a multiple of dt", check=_positive),
+        "tau_limit": Field(NUM_OR_VEC, "torque saturation [N m] (scalar or per actuator)", check=_positive),
+        "delay_steps": Field((int,), "actuation delay in control periods", check=_nonneg),
+        "noise_std": Field(NUM, "encoder noise standard deviation [rad]", check=_nonneg),
+        "noise_seed": Field((int,), "seed of the encoder noise"),
+        "record_every": Field((int,), "keep one sample every N steps", check=_positive),
+    },
+    "metrics": {
+        "band": Field(NUM, "settling band (fraction of the step, or rad/m when absolute)", check=_positive),
+        "band_mode": Field((str,), "`relative` or `absolute`", check=_one_of("relative", "absolute")),
+    },
+    "plant": {
+        "payload": Field(NUM, "unknown payload at the end effector [kg] (controller/plant mismatch)", check=_nonneg),
+        "inertia_scale": Field(NUM_OR_VEC, "plant mass/inertia scale per body (mismatch)", check=_nonneg),
+    },
+}
+REQUIRED_SECTIONS = ("robot", "task", "controller")
+# the base controller of a mobile-manipulator task takes the same keys as [controller]
+SCHEMA["base_controller"] = SCHEMA["controller"]
+
+
+@dataclass(frozen=True)
+class Spec:
+    """A validated spec: one plain dict per section, and where it came from."""
+
+    path: Path
+    sections: dict[str, dict[str, Any]]
+
+    def section(self, name: str) -> dict[str, Any]:
+        return self.sections.get(name, {})
+
+    def where(self, section: str, key: str | None = None) -> str:
+        return f"{self.path}: [{section}]" + (f" {key}" if key else "")
+
+    def error(self, section: str, key: str | None, cause: str) -> SpecError:
+        return SpecError(f"{self.where(section, key)}: {cause}")
+
+    def resolve(self, relative: str) -> Path:
+        """A path in the spec, relative to the spec file's folder."""
+        p = Path(relative)
+        return p if p.is_absolute() else (self.path.parent / p)
+
+
+def _type_name(types: tuple[type, ...]) -> str:
+    names = {int: "integer", float: "number", str: "string", list: "array", dict: "table", bool: "boolean"}
+    return " or ".join(dict.fromkeys(names[t] for t in types))
+
+
+def parse_override(text: str) -> tuple[str, str, Any]:
+    """``section.key=value`` (value a TOML literal) → (section, key, value)."""
+    if "=" not in text:
+        raise SpecError(f"--set {text!r}: expected section.key=value")
+    dotted, literal = text.split("=", 1)
+    parts = dotted.strip().split(".")
+    if len(parts) != 2 or not all(parts):
+        raise SpecError(f"--set {text!r}: the key must be section.key (e.g. controller.omega0)")
+    try:
+        value = tomllib.loads(f"v = {literal.strip()}")["v"]
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(f'--set {text!r}: the value is not a TOML literal ({exc}); quote strings: "rk4"') from None
+    return parts[0], parts[1], value
+
+
+def _check_value(path: Path, section: str, key: str, field: Field, value: Any) -> Any:
+    where = f"{path}: [{section}] {key}"
+    if isinstance(value, bool) or not isinstance(value, field.types):
+        raise SpecError(f"{where}: expected {_type_name(field.types)}, got {type(value).__name__} {value!r}")
+    if isinstance(value, int) and float in field.types and int in field.types:
+        value = float(value)
+    if isinstance(value, list):
+        if key == "arm_joints":
+            if not all(isinstance(x, str) for x in value):
+                raise SpecError(f"{where}: expected an array of joint names, got {value!r}")
+        elif all(isinstance(x, int | float) and not isinstance(x, bool) for x in value):
+            value = [float(x) for x in value]
+        else:
+            raise SpecError(f"{where}: expected an array of numbers, got {value!r}")
+    if field.check is not None:
+        cause = field.check(value)
+        if cause:
+            raise SpecError(f"{where}: {cause}")
+    return value
+
+
+def validate(path: Path, data: dict[str, Any]) -> Spec:
+    """Check sections, keys, types and domains; return the :class:`Spec`."""
+    for section in data:
+        if section not in SCHEMA:
+            raise SpecError(f"{path}: unknown section [{section}] (known: {', '.join(SCHEMA)})")
+    for section in REQUIRED_SECTIONS:
+        if section not in data:
+            raise SpecError(f"{path}: missing section [{section}]")
+    sections: dict[str, dict[str, Any]] = {}
+    for section, table in data.items():
+        if not isinstance(table, dict):
+            raise SpecError(f"{path}: [{section}] must be a table, got {type(table).__name__}")
+        fields = SCHEMA[section]
+        out: dict[str, Any] = {}
+        for key, value in table.items():
+            if key not in fields:
+                raise SpecError(f"{path}: [{section}] unknown key '{key}' (known: {', '.join(fields)})")
+            out[key] = _check_value(path, section, key, fields[key], value)
+        for key, field in fields.items():
+            if field.required and key not in out:
+                raise SpecError(f"{path}: [{section}] missing key '{key}' ({field.doc})")
+        sections[section] = out
+    robot = sections["robot"]
+    if ("urdf" in robot) == ("name" in robot):
+        raise SpecError(f"{path}: [robot] needs exactly one of 'urdf' or 'name'")
+    for name in ("controller", "base_controller"):
+        if name in sections:
+            _check_gain_choice(path, name, sections[name])
+    return Spec(path=path, sections=sections)
+
+
+def _check_gain_choice(path: Path, section: str, ctrl: dict[str, Any]) -> None:
+    kind = ctrl["kind"]
+    if kind not in ("fl-mpc", "fl-cmpc"):
+        return
+    pairs = [("omega0", "zeta"), ("h", "rho"), ("kp", "kd")]
+    given = [p for p in pairs if p[0] in ctrl or p[1] in ctrl]
+    if len(given) != 1:
+        raise SpecError(f"{path}: [{section}] give exactly one of omega0+zeta, h+rho, kp+kd (got {given or 'none'})")
+    a, b = given[0]
+    if a not in ctrl or b not in ctrl:
+        raise SpecError(f"{path}: [{section}] '{a}' and '{b}' go together")
+
+
+def load_spec(path: str | Path, overrides: list[str] | None = None) -> Spec:
+    """Read and validate a spec file, with ``--set`` overrides applied first."""
+    path = Path(path)
+    if not path.is_file():
+        raise SpecError(f"{path}: no such spec file")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(f"{path}: not valid TOML ({exc})") from None
+    except UnicodeDecodeError:
+        raise SpecError(f"{path}: not a text file") from None
+    for text in overrides or []:
+        section, key, value = parse_override(text)
+        if section not in SCHEMA:
+            raise SpecError(f"--set {text!r}: unknown section [{section}] (known: {', '.join(SCHEMA)})")
+        if key not in SCHEMA[section]:
+            raise SpecError(f"--set {text!r}: [{section}] unknown key '{key}' (known: {', '.join(SCHEMA[section])})")
+        data.setdefault(section, {})[key] = value
+    return validate(path, data)
+
+
+def vector(spec: Spec, section: str, key: str, n: int, value: Any | None = None) -> list[float]:
+    """A scalar-or-array key as a list of ``n`` floats; a wrong length is a SpecError naming the key."""
+    v = spec.section(section).get(key) if value is None else value
+    if isinstance(v, list):
+        if len(v) != n:
+            raise spec.error(section, key, f"has {len(v)} values, expected {n}")
+        return list(v)
+    return [float(v)] * n
+
+
+def schema_markdown() -> str:
+    """The key reference of docs/specs.md, generated from :data:`SCHEMA`."""
+    lines = []
+    for section, fields in SCHEMA.items():
+        if section == "base_controller":
+            lines.append(
+                "### [base_controller]\n\nSame keys as `[controller]`: the base's law in a mobile-manipulator task.\n"
+            )
+            continue
+        lines.append(f"### [{section}]\n")
+        lines.append("| key | type | required | meaning |")
+        lines.append("|---|---|---|---|")
+        for key, f in fields.items():
+            lines.append(f"| `{key}` | {_type_name(f.types)} | {'yes' if f.required else ''} | {f.doc} |")
+        lines.append("")
+    return "\n".join(lines)

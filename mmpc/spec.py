@@ -318,3 +318,27 @@ def schema_markdown() -> str:
             lines.append(f"| `{key}` | {_type_name(f.types)} | {'yes' if f.required else ''} | {f.doc} |")
         lines.append("")
     return "\n".join(lines)
+
+
+SPECS_DOC_HEADER = """# Experiment specs
+
+An experiment is one TOML file in `controllers/`: `[robot]`, `[task]`, `[controller]`, `[sim]`, optionally
+`[metrics]`, `[plant]` (controller/plant mismatch) and `[base_controller]`. The key names below are public
+interface: scripts depend on them; names may be added, never changed. Any key can be overridden from the
+command line with a TOML literal: `mmpc run SPEC --set controller.omega0=4 --set sim.integrator="rk4"`.
+Paths are relative to the spec file. A bad key, type, length or value is one line naming the file and the
+key, exit code 2.
+
+Gains of `fl-mpc` come from exactly one of `omega0`+`zeta` (eq. 2.41–2.44 / 2.90–2.91), `h`+`rho`
+(eq. 2.38 / 2.85), or `kp`+`kd` (identified back to (h, rho) by eq. 4.11). A scalar gain applies to every
+controlled output; an array gives one per output.
+
+This reference is generated from `mmpc.spec.SCHEMA` (`python -m mmpc.spec` rewrites it; a test checks it).
+
+"""
+
+
+if __name__ == "__main__":
+    out = Path(__file__).resolve().parents[1] / "docs" / "specs.md"
+    out.write_text(SPECS_DOC_HEADER + schema_markdown())
+    print(f"wrote {out}")

@@ -1,0 +1,531 @@
+"""Differential-drive base: nonholonomic constraints, selection matrix S(q), reduced dynamics M̄, V̄.
+
+Thesis sections 3.2-3.3 (eq. 3.1-3.25) and 3.4.1 (input-output linearization, eq. 3.26-3.37), written for
+any robot loaded with ``load_robot(..., root_joint="planar")`` whose two driving wheels are continuous
+joints of the base body: the thesis base ``urdf/ddmr.urdf``, the mobile manipulator ``urdf/mmr_6dof.urdf``
+and TIAGo (``tiago_no_hand``).
+
+Coordinates. The planar root gives q = [x, y, theta, ...] and v = [xdot, ydot, thetadot, ...] with (x, y)
+the world position of the base frame origin O and thetadot the yaw rate (eq. 3.1, 3.9). The thesis puts O at
+the axle midpoint A; here A may sit anywhere on the base frame's y-parallel axle line (it does sit at O in
+the three robots above).
+
+Ordering of eta versus v. Pinocchio orders the joints depth-first with siblings sorted by name, so for
+``ddmr.urdf`` v = [xdot, ydot, thetadot, phiL_dot, phiR_dot] (left wheel first) and for ``mmr_6dof.urdf``
+v = [xdot, ydot, thetadot, q1_dot..q6_dot, phiL_dot, phiR_dot]. The reduced velocity follows the thesis
+(eq. 3.23): eta = [phiR_dot, phiL_dot, w_1, ..., w_k], right wheel first, then every other non-root joint
+velocity w in Pinocchio's v order (arm, torso, head: unconstrained, passed through with identity). The
+wheels are found by joint NAME, never by position; ``DiffDriveModel.wheel_v_index`` gives their v indices
+and ``eta_from_velocity`` / ``velocity`` map between the two vectors.
+
+The constrained motion v = S(q) eta (eq. 3.21) spans the null space of Λ(q) (eq. 3.7-3.8, Λ S = 0), and
+the reduced dynamics (eq. 3.24-3.25, corrected in docs/errata.md) are::
+
+    M̄(q) etadot + V̄(q, eta) = tau,   M̄ = Sᵀ M S,   V̄ = Sᵀ (M Ṡ eta + C(q, S eta) S eta + g(q))
+
+with M and the bias from Pinocchio (CRBA and RNEA), never hand-coded, and tau = [tau_R, tau_L, tau_w...]
+ordered like eta (B̄ = Sᵀ B = I, eq. 3.25).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+from scipy.linalg import lapack
+
+from mmpc.errors import ParameterError, RobotLoadError, SingularityError
+from mmpc.robot import Robot
+
+__all__ = [
+    "BaseRates",
+    "DiffDriveGeometry",
+    "DiffDriveModel",
+    "IOLinearization",
+    "ReducedDynamics",
+    "RollingResiduals",
+    "UnicycleVelocity",
+]
+
+#: Joint types of the planar root (``load_robot(..., root_joint="planar")``): x, y, yaw.
+_PLANAR_ROOT = ("JointModelPX", "JointModelPY", "JointModelRZ")
+#: |cos| of the angle between a wheel axis and the base y axis below which the axis is rejected.
+_AXIS_TOL = 1.0e-6
+#: The wheel centres must share the same x in the base frame (axle perpendicular to the heading) [m].
+_AXLE_TOL = 1.0e-9
+#: |x_c^a| / L below which Γ is treated as singular (its condition number exceeds ~1/this).
+_SINGULAR_REL = 1.0e-9
+
+
+class ReducedDynamics(NamedTuple):
+    """Reduced dynamics M̄ etadot + V̄ = tau (eq. 3.24-3.25), ordered like eta."""
+
+    M_bar: np.ndarray  # (n_eta, n_eta) [kg m²]: Sᵀ M S, symmetric positive definite
+    V_bar: np.ndarray  # (n_eta,) [N m]: Sᵀ (M Ṡ eta + C(q, S eta) S eta + g(q))
+
+
+class BaseRates(NamedTuple):
+    """State derivative for :func:`mmpc.sim.integrators.rk4_step` (eq. 3.27)."""
+
+    dq: np.ndarray  # (nv,) configuration rate in the tangent space, v = S(q) eta
+    deta: np.ndarray  # (n_eta,) etadot = M̄⁻¹ (tau - V̄) [rad/s²]
+
+
+class RollingResiduals(NamedTuple):
+    """Pure-rolling residuals (rows 2-3 of Λ v, eq. 3.6): wheel-centre forward speed minus rim speed [m/s]."""
+
+    right: float
+    left: float
+
+
+class UnicycleVelocity(NamedTuple):
+    """Forward speed of the axle midpoint A and yaw rate (eq. 3.10-3.11)."""
+
+    forward: float  # [m/s]
+    yaw_rate: float  # [rad/s]
+
+
+@dataclass(frozen=True)
+class DiffDriveGeometry:
+    """Geometric constants of a differential-drive base, read from the model.
+
+    Attributes:
+        wheel_radius: R [m].
+        half_track: L [m], half the distance between the wheel centres (eq. 3.5).
+        axle_midpoint: (x, y) of A in the base frame [m] (the thesis's origin, so (0, 0) there).
+        wheel_signs: (right, left): +1 when a positive wheel angle rolls forward (axis along +y), -1 if
+            the URDF axis is along -y.
+        wheel_v_index: (right, left) indices of the wheel rates in v.
+        other_v_index: indices in v of the other non-root joints, in v order (eta[2:]).
+        yaw_q_index: index of theta in q (and in v: 2).
+    """
+
+    wheel_radius: float
+    half_track: float
+    axle_midpoint: tuple[float, float]
+    wheel_signs: tuple[float, float]
+    wheel_v_index: tuple[int, int]
+    other_v_index: tuple[int, ...]
+    yaw_q_index: int
+
+
+def _check(ok: bool, error: type[Exception], message: str) -> None:
+    """The one validation helper of this module: raise ``error(message)`` unless ``ok``."""
+    if not ok:
+        raise error(message)
+
+
+def _wheel_joint(model: pin.Model, name: str, yaw_id: int, source: str) -> int:
+    _check(model.existJointName(name), RobotLoadError, f"{source}: no wheel joint '{name}'")
+    jid = model.getJointId(name)
+    _check(
+        model.joints[jid].nv == 1 and model.parents[jid] == yaw_id,
+        RobotLoadError,
+        f"{source}: wheel joint '{name}' must be a 1-DOF joint of the base body (child of the planar root)",
+    )
+    return jid
+
+
+def _visual_wheel_radius(robot: Robot, jid: int, axis_local: np.ndarray) -> float | None:
+    """Radius of the cylinder visual of joint ``jid`` whose axis is the wheel axis, if there is exactly one."""
+    if robot.visual_model is None:
+        return None
+    radii = []
+    for geom in robot.visual_model.geometryObjects:
+        if geom.parentJoint != jid or type(geom.geometry).__name__ != "Cylinder":
+            continue
+        cyl_axis = geom.placement.rotation[:, 2]  # a cylinder's axis is its local z
+        if abs(abs(float(cyl_axis @ axis_local)) - 1.0) < _AXIS_TOL:
+            radii.append(float(geom.geometry.radius))
+    return radii[0] if len(radii) == 1 else None
+
+
+class DiffDriveModel:
+    """Constrained kinematics and reduced dynamics of a differential-drive base (with any arm on top).
+
+    It is also a plant for the simulator (``mmpc.sim.plant.Plant``: ``nw``, ``nu``, ``rates``, ``tangent``,
+    ``joint_velocity``) with w = eta.
+
+    Args:
+        robot: a robot loaded with ``root_joint="planar"``; its model is used, its data is not (this object
+            keeps its own ``pin.Data``, so it never clobbers the robot's).
+        wheel_radius: R [m]. Default: the radius of the wheels' cylinder visual (it is not in the kinematic
+            tree); required when the robot has no such visual (TIAGo's wheels are meshes: R = 0.0985 m).
+        right_wheel: name of the right driving-wheel joint.
+        left_wheel: name of the left driving-wheel joint.
+
+    Raises:
+        RobotLoadError: no planar root, a wheel joint is missing or not a 1-DOF joint of the base body, the
+            wheel axes are not along the base y axis, or the wheel centres are not on one axle line.
+        ParameterError: R is not a positive finite number, or it cannot be read from the visuals.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        wheel_radius: float | None = None,
+        right_wheel: str = "wheel_right_joint",
+        left_wheel: str = "wheel_left_joint",
+    ) -> None:
+        model = robot.model
+        src = robot.source.source
+        _check(
+            model.njoints > 3 and tuple(model.joints[i].shortname() for i in (1, 2, 3)) == _PLANAR_ROOT,
+            RobotLoadError,
+            f"{src}: DiffDriveModel needs the root x, y, yaw of load_robot(..., root_joint='planar')",
+        )
+        yaw_id = 3
+        jr = _wheel_joint(model, right_wheel, yaw_id, src)
+        jl = _wheel_joint(model, left_wheel, yaw_id, src)
+
+        # Wheel centres and axes in the base frame: world quantities at q = neutral (x = y = theta = 0).
+        data = model.createData()
+        q0 = pin.neutral(model)
+        pin.computeJointJacobians(model, data, q0)
+        centres, signs, axes_local = [], [], []
+        for name, jid in ((right_wheel, jr), (left_wheel, jl)):
+            col = pin.getJointJacobian(model, data, jid, pin.LOCAL_WORLD_ALIGNED)[:, model.idx_vs[jid]]
+            axis = col[3:]
+            _check(
+                np.linalg.norm(col[:3]) < _AXIS_TOL and abs(abs(axis[1]) - 1.0) < _AXIS_TOL,
+                RobotLoadError,
+                f"{src}: wheel joint '{name}' is not a revolute joint about the base y axis (axis {axis.round(6)})",
+            )
+            centres.append(data.oMi[jid].translation.copy())
+            signs.append(math.copysign(1.0, axis[1]))
+            axes_local.append(data.oMi[jid].rotation.T @ axis)
+        (xr, yr, _), (xl, yl, _) = centres
+        _check(
+            abs(xr - xl) < _AXLE_TOL and yl > yr,
+            RobotLoadError,
+            f"{src}: wheel centres {centres[0].round(4)} (right), {centres[1].round(4)} (left) are not on one "
+            "axle line along the base y axis with the left wheel at larger y",
+        )
+        if wheel_radius is None:
+            radii = {_visual_wheel_radius(robot, jid, ax) for jid, ax in zip((jr, jl), axes_local, strict=True)}
+            _check(
+                len(radii) == 1 and None not in radii,
+                ParameterError,
+                f"{src}: wheel radius not found (no single cylinder visual along each wheel axis): pass wheel_radius",
+            )
+            wheel_radius = radii.pop()
+        _check(
+            math.isfinite(wheel_radius) and wheel_radius > 0.0,
+            ParameterError,
+            f"{src}: wheel_radius = {wheel_radius} must be a positive finite length [m]",
+        )
+
+        iv_r, iv_l = model.idx_vs[jr], model.idx_vs[jl]
+        others = tuple(i for i in range(3, model.nv) if i not in (iv_r, iv_l))
+        self.robot = robot
+        self.model = model
+        self.data = model.createData()
+        self.geometry = DiffDriveGeometry(
+            wheel_radius=float(wheel_radius),
+            half_track=0.5 * float(yl - yr),
+            axle_midpoint=(float(xr), 0.5 * float(yl + yr)),
+            wheel_signs=(signs[0], signs[1]),
+            wheel_v_index=(iv_r, iv_l),
+            other_v_index=others,
+            yaw_q_index=model.idx_qs[yaw_id],
+        )
+        self.nv = model.nv
+        self.n_eta = 2 + len(others)
+        self.nw = self.n_eta  # mmpc.sim.plant.Plant: size of the velocity-like state w = eta
+        self.nu = self.n_eta  # ... and of tau (B̄ = I)
+        self._eta_to_v = np.array([iv_r, iv_l, *others])
+
+        R, L = self.geometry.wheel_radius, self.geometry.half_track
+        xa, ya = self.geometry.axle_midpoint
+        sr, sl = signs
+        a, b = 0.5 * R, 0.5 * R / L
+        # Body-frame velocity of O and yaw rate per unit wheel rate (eq. 3.11, moved from A to O):
+        # u_O = (v + thetadot y_A, -thetadot x_A), v = a (sr phiR_dot + sl phiL_dot), thetadot = b (...).
+        self._u = ((sr * (a + b * ya), -sr * b * xa), (sl * (a - b * ya), sl * b * xa))
+        self._w = (sr * b, -sl * b)  # thetadot per unit wheel rate
+        self._v_of = (sr * a, sl * a)  # forward speed of A per unit wheel rate
+        self._yaw_q = self.geometry.yaw_q_index
+
+        # Constant parts of S (wheels and other joints pass through) and of Λ (wheel columns).
+        self._S = np.zeros((self.nv, self.n_eta))
+        self._S[self._eta_to_v, np.arange(self.n_eta)] = 1.0
+        self._S[2, 0], self._S[2, 1] = self._w
+        self._lambda_rows = ((xa,), (-yr, iv_r, -sr * R), (-yl, iv_l, -sl * R))
+        self._a = np.zeros(self.nv)  # Ṡ eta, only its x, y entries are ever non-zero
+
+        # Recent Pinocchio fills the whole of data.M in crba, older ones only its upper triangle: check once.
+        M = pin.crba(model, data, pin.integrate(model, q0, np.full(model.nv, 0.3)))
+        self._crba_full = bool(np.allclose(M, M.T))
+
+    # --- kinematics -------------------------------------------------------------------------------
+    @property
+    def wheel_v_index(self) -> tuple[int, int]:
+        """(right, left) indices of the wheel rates in v."""
+        return self.geometry.wheel_v_index
+
+    def heading(self, q: np.ndarray) -> float:
+        """Yaw theta of the base [rad] (eq. 3.1)."""
+        return float(q[self._yaw_q])
+
+    def axle_midpoint(self, q: np.ndarray) -> np.ndarray:
+        """World position of the axle midpoint A, (x_a, y_a) [m] (eq. 3.1)."""
+        th = float(q[self._yaw_q])
+        c, s = math.cos(th), math.sin(th)
+        xa, ya = self.geometry.axle_midpoint
+        return np.array([q[0] + c * xa - s * ya, q[1] + s * xa + c * ya])
+
+    def unicycle_velocity(self, eta: np.ndarray) -> UnicycleVelocity:
+        """Forward speed of A [m/s] and yaw rate [rad/s] from the wheel rates (eq. 3.10-3.11)."""
+        er, el = float(eta[0]), float(eta[1])
+        return UnicycleVelocity(self._v_of[0] * er + self._v_of[1] * el, self._w[0] * er + self._w[1] * el)
+
+    def wheel_rates(self, forward: float, yaw_rate: float) -> np.ndarray:
+        """[phiR_dot, phiL_dot] [rad/s] giving A the forward speed [m/s] and the yaw rate [rad/s] (eq. 3.11)."""
+        g = self.geometry
+        R, L = g.wheel_radius, g.half_track
+        sr, sl = g.wheel_signs
+        return np.array([sr * (forward + L * yaw_rate) / R, sl * (forward - L * yaw_rate) / R])
+
+    def _fill_S(self, q: np.ndarray) -> np.ndarray:
+        """The internal S buffer updated at q (only its 2 x 2 block of x, y rows depends on q)."""
+        th = float(q[self._yaw_q])
+        c, s = math.cos(th), math.sin(th)
+        S = self._S
+        (ux0, uy0), (ux1, uy1) = self._u
+        S[0, 0], S[1, 0] = c * ux0 - s * uy0, s * ux0 + c * uy0
+        S[0, 1], S[1, 1] = c * ux1 - s * uy1, s * ux1 + c * uy1
+        return S
+
+    def selection_matrix(self, q: np.ndarray) -> np.ndarray:
+        """S(q), nv x n_eta, such that v = S(q) eta (eq. 3.21, 3.23 extended to the other joints).
+
+        Columns: eta = [phiR_dot, phiL_dot, other joints...]; the x, y rows are eq. 3.12 (A at O) rotated
+        into the world frame, the wheel and other-joint rows are the identity. Units: [m/rad] in the x, y
+        rows, [rad/rad] in the others.
+        """
+        return self._fill_S(q).copy()
+
+    def S_dot(self, q: np.ndarray, eta: np.ndarray) -> np.ndarray:
+        """Ṡ(q, eta) = dS/dt along v = S eta [m/(rad s)]: only the x, y rows move, dS_xy/dt = thetadot J S_xy."""
+        S = self._fill_S(q)
+        thd = self._w[0] * float(eta[0]) + self._w[1] * float(eta[1])
+        Sd = np.zeros_like(S)
+        Sd[0, :2] = -thd * S[1, :2]
+        Sd[1, :2] = thd * S[0, :2]
+        return Sd
+
+    def velocity(self, q: np.ndarray, eta: np.ndarray) -> np.ndarray:
+        """v = S(q) eta [m/s, rad/s] (eq. 3.21), in Pinocchio's v order."""
+        return self._fill_S(q) @ eta
+
+    def tangent(self, q: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """Configuration rate for ``integrate`` = v = S(q) w (``mmpc.sim.plant.Plant`` protocol)."""
+        return self._fill_S(q) @ w
+
+    def joint_velocity(self, q: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """Pinocchio's v = S(q) w (``mmpc.sim.plant.Plant`` protocol)."""
+        return self._fill_S(q) @ w
+
+    def eta_from_velocity(self, v: np.ndarray) -> np.ndarray:
+        """eta = [phiR_dot, phiL_dot, other joints...] read from a v (the inverse of ``velocity`` on Λ v = 0)."""
+        return v[self._eta_to_v].copy()
+
+    def constraint_matrix(self, q: np.ndarray) -> np.ndarray:
+        """Λ(q), 3 x nv, with Λ(q) v = 0 for every admissible v (eq. 3.7-3.8).
+
+        Rows: no lateral slip of A (eq. 3.3, [m/s] per unit v), pure rolling of the right then the left
+        wheel (eq. 3.6). The other joints' columns are zero (they are unconstrained).
+        """
+        th = float(q[self._yaw_q])
+        c, s = math.cos(th), math.sin(th)
+        (xa,), (yr_n, ir, kr), (yl_n, il, kl) = self._lambda_rows
+        lam = np.zeros((3, self.nv))
+        lam[0, :3] = -s, c, xa
+        lam[1, :3] = c, s, yr_n
+        lam[2, :3] = c, s, yl_n
+        lam[1, ir] = kr
+        lam[2, il] = kl
+        return lam
+
+    def lateral_slip_velocity(self, q: np.ndarray, v: np.ndarray) -> float:
+        """Lateral velocity of A in the base frame [m/s] (row 1 of Λ v, eq. 3.3): zero without slip."""
+        th = float(q[self._yaw_q])
+        return float(-math.sin(th) * v[0] + math.cos(th) * v[1] + self._lambda_rows[0][0] * v[2])
+
+    def rolling_residuals(self, q: np.ndarray, v: np.ndarray) -> RollingResiduals:
+        """Wheel-centre forward speed minus R phi_dot for each wheel [m/s] (rows 2-3 of Λ v, eq. 3.6)."""
+        lam = self.constraint_matrix(q)
+        r = lam[1:] @ v
+        return RollingResiduals(float(r[0]), float(r[1]))
+
+    # --- dynamics ---------------------------------------------------------------------------------
+    def _terms(self, q: np.ndarray, eta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """S (internal buffer), v = S eta, M̄, V̄: one CRBA and one RNEA call."""
+        S = self._fill_S(q)
+        v = S @ eta
+        thd = float(v[2])
+        a = self._a
+        a[0], a[1] = -thd * v[1], thd * v[0]  # Ṡ eta
+        M = pin.crba(self.model, self.data, q)
+        if not self._crba_full:
+            M = np.triu(M) + np.triu(M, 1).T
+        M_bar = S.T @ (M @ S)
+        # RNEA(q, v, Ṡ eta) = M Ṡ eta + C(q, v) v + g(q): the whole bracket of V̄ in one call.
+        V_bar = S.T @ pin.rnea(self.model, self.data, q, v, a)
+        return S, v, M_bar, V_bar
+
+    def reduced_dynamics(self, q: np.ndarray, eta: np.ndarray) -> ReducedDynamics:
+        """M̄ = Sᵀ M S [kg m²] and V̄ = Sᵀ (M Ṡ eta + C(q, S eta) S eta + g(q)) [N m] (eq. 3.24-3.25)."""
+        _, _, M_bar, V_bar = self._terms(q, eta)
+        return ReducedDynamics(M_bar, V_bar)
+
+    def rates(self, q: np.ndarray, eta: np.ndarray, tau: np.ndarray) -> BaseRates:
+        """(v, etadot) = (S eta, M̄⁻¹ (tau - V̄)) (eq. 3.27), the ``f(q, w)`` of ``rk4_step`` with w = eta.
+
+        Args:
+            q: configuration (nq,).
+            eta: reduced velocity (n_eta,) [rad/s].
+            tau: wheel torques [tau_R, tau_L] then the other joints' torques (n_eta,) [N m].
+
+        Raises:
+            SingularityError: M̄ is not positive definite (a massless chain, for instance).
+        """
+        _, v, M_bar, V_bar = self._terms(q, eta)
+        _, deta, info = lapack.dposv(M_bar, tau - V_bar)
+        if info != 0:
+            src = self.robot.source.source
+            raise SingularityError(f"{src}: reduced inertia M̄ is not positive definite (LAPACK dposv info {info})")
+        return BaseRates(v, deta)
+
+    def kinetic_energy(self, q: np.ndarray, eta: np.ndarray) -> float:
+        """½ ηᵀ M̄ η = ½ vᵀ M v [J]."""
+        return float(pin.computeKineticEnergy(self.model, self.data, q, self.velocity(q, eta)))
+
+
+class IOLinearization:
+    """Input-output linearization of the base about an output point C (eq. 3.30-3.37).
+
+    The output is y = (x_c, y_c), the world position of the point with coordinates (x_c^a, y_c^a) in the
+    base frame measured from the axle midpoint A (eq. 3.30). With v = (forward speed of A, thetadot)::
+
+        ydot = Γ(q) eta,   Γ = Rot(theta) [[1, -y_c^a], [0, x_c^a]] [[R/2, R/2], [R/2L, -R/2L]]
+
+    (wheel signs aside), so det Γ = -R² x_c^a / (2L): Γ is singular exactly when C is on the wheel axis
+    (x_c^a = 0), whatever y_c^a and theta. The wheel torques of eq. 3.36-3.37 make ÿ = a_cmd exactly.
+
+    Args:
+        base: the base model.
+        x_ca: x_c^a [m], forward offset of C from A (non-zero).
+        y_ca: y_c^a [m], leftward offset of C from A.
+
+    Raises:
+        SingularityError: |x_c^a| <= 1e-9 L (C on the wheel axis: Γ cannot be inverted).
+        ParameterError: an offset is not finite.
+    """
+
+    def __init__(self, base: DiffDriveModel, x_ca: float, y_ca: float = 0.0) -> None:
+        _check(
+            math.isfinite(x_ca) and math.isfinite(y_ca),
+            ParameterError,
+            f"IOLinearization: offset (x_c^a, y_c^a) = ({x_ca}, {y_ca}) m must be finite",
+        )
+        g = base.geometry
+        _check(
+            abs(x_ca) > _SINGULAR_REL * g.half_track,
+            SingularityError,
+            f"IOLinearization: offset (x_c^a, y_c^a) = ({x_ca:g}, {y_ca:g}) m puts C on the wheel axis, so the "
+            f"decoupling matrix Γ (eq. 3.33) is singular (det Γ = -R² x_c^a / (2L) = 0): choose x_c^a != 0",
+        )
+        self.base = base
+        self.x_ca = float(x_ca)
+        self.y_ca = float(y_ca)
+        self._p = (g.axle_midpoint[0] + self.x_ca, g.axle_midpoint[1] + self.y_ca)  # C from O, base frame
+        self._yaw_q = g.yaw_q_index
+
+    def output(self, q: np.ndarray) -> np.ndarray:
+        """y = (x_c, y_c) [m], world position of C (eq. 3.30 corrected)."""
+        th = float(q[self._yaw_q])
+        c, s = math.cos(th), math.sin(th)
+        px, py = self._p
+        return np.array([q[0] + c * px - s * py, q[1] + s * px + c * py])
+
+    def _body(self, eta: np.ndarray) -> tuple[float, float, float]:
+        """Body-frame velocity of C and thetadot."""
+        fwd, thd = self.base.unicycle_velocity(eta)
+        return fwd - thd * self.y_ca, thd * self.x_ca, thd
+
+    def decoupling_matrix(self, q: np.ndarray) -> np.ndarray:
+        """Γ(q) = ∂y/∂q S(q) restricted to the wheel columns, 2 x 2 [m/rad] (eq. 3.31-3.33 corrected).
+
+        The other joints do not move C, so their columns of ∂y/∂q S are zero.
+        """
+        th = float(q[self._yaw_q])
+        c, s = math.cos(th), math.sin(th)
+        gamma = np.empty((2, 2))
+        for j, e in enumerate(((1.0, 0.0), (0.0, 1.0))):
+            bx, by, _ = self._body(e)
+            gamma[0, j], gamma[1, j] = c * bx - s * by, s * bx + c * by
+        return gamma
+
+    def output_velocity(self, q: np.ndarray, eta: np.ndarray) -> np.ndarray:
+        """ydot = Γ eta [m/s] (eq. 3.31)."""
+        th = float(q[self._yaw_q])
+        c, s = math.cos(th), math.sin(th)
+        bx, by, _ = self._body(eta)
+        return np.array([c * bx - s * by, s * bx + c * by])
+
+    def decoupling_drift(self, q: np.ndarray, eta: np.ndarray) -> np.ndarray:
+        """Γ̇ eta [m/s²] (eq. 3.34): only Rot(theta) varies, so Γ̇ eta = thetadot J ydot."""
+        th = float(q[self._yaw_q])
+        c, s = math.cos(th), math.sin(th)
+        bx, by, thd = self._body(eta)
+        return thd * np.array([-(s * bx + c * by), c * bx - s * by])
+
+    def wheel_inputs(self, q: np.ndarray, eta: np.ndarray, a_cmd: np.ndarray) -> np.ndarray:
+        """u = Γ⁻¹ (a_cmd - Γ̇ eta) [rad/s²], the wheel accelerations giving ÿ = a_cmd (eq. 3.36)."""
+        th = float(q[self._yaw_q])
+        c, s = math.cos(th), math.sin(th)
+        bx, by, thd = self._body(eta)
+        # a_cmd - Γ̇ eta in the base frame, then invert [[1, -y], [0, x]] and eq. 3.11 in closed form.
+        wx = float(a_cmd[0]) + thd * (s * bx + c * by)
+        wy = float(a_cmd[1]) - thd * (c * bx - s * by)
+        rx, ry = c * wx + s * wy, -s * wx + c * wy
+        thdd = ry / self.x_ca
+        fwd = rx + self.y_ca * thdd
+        return self.base.wheel_rates(fwd, thdd)
+
+    def wheel_torques(
+        self,
+        q: np.ndarray,
+        eta: np.ndarray,
+        a_cmd: np.ndarray,
+        joint_acc: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """tau = M̄ u + V̄ (eq. 3.37) with u = [Γ⁻¹ (a_cmd - Γ̇ eta), joint_acc] [N m], ordered like eta.
+
+        Computed as Sᵀ RNEA(q, S eta, Ṡ eta + S u), which equals M̄ u + V̄ without forming M.
+
+        Args:
+            q: configuration (nq,).
+            eta: reduced velocity (n_eta,) [rad/s].
+            a_cmd: commanded output acceleration ÿ = (ẍ_c, ÿ_c) [m/s²] (the thesis's synthetic control v,
+                eq. 3.35-3.38).
+            joint_acc: commanded accelerations of the other joints (n_eta - 2,) [rad/s²]; default zero.
+
+        Returns:
+            [tau_R, tau_L, other joint torques...] (n_eta,) [N m].
+        """
+        base = self.base
+        u = np.zeros(base.n_eta)
+        u[:2] = self.wheel_inputs(q, eta, a_cmd)
+        if joint_acc is not None:
+            u[2:] = joint_acc
+        S = base._fill_S(q)
+        v = S @ eta
+        acc = S @ u
+        acc[0] -= v[2] * v[1]
+        acc[1] += v[2] * v[0]
+        return S.T @ pin.rnea(base.model, base.data, q, v, acc)

@@ -26,6 +26,7 @@ lint: $(STAMP)
 test: $(STAMP)
 	$(BIN)/ruff check mmpc tests bench
 	$(BIN)/ruff format --check mmpc tests bench
+	@bash tools/ensure_chromium.sh || echo "make test: chromium unavailable, the browser test will be skipped"
 	$(BIN)/python -m pytest -q
 
 clean:

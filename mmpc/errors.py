@@ -45,3 +45,7 @@ class DivergenceError(SimulationError):
 
 class RecordingError(MmpcError):
     """A recording file is truncated, corrupt, or does not belong to the robot it is used with."""
+
+
+class RenderError(MmpcError):
+    """An offline rendering (HTML export) failed: the meshcat server, or the recording/robot pair."""

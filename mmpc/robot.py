@@ -232,6 +232,21 @@ class Robot:
         out.data = out.model.createData()
         return out
 
+    def locked(self, joints: list[str], q_ref: np.ndarray) -> Robot:
+        """A copy with ``joints`` locked at their value in ``q_ref`` (Pinocchio's reduced model).
+
+        Used for the decoupled models of a mobile manipulator (thesis chapter 4): the arm on a locked base,
+        or the base carrying a frozen arm.
+        """
+        ids = []
+        for name in joints:
+            if not self.model.existJointName(name):
+                raise RobotLoadError(f"{self.source.source}: joint '{name}' does not exist")
+            ids.append(self.model.getJointId(name))
+        reduced = pin.buildReducedModel(self.model, ids, np.asarray(q_ref, dtype=float))
+        reduced.name = self.model.name
+        return Robot(reduced, None, self.source)
+
     def copy(self) -> Robot:
         """An independent Robot (own model and data), for mismatch studies or threads."""
         vis = None if self.visual_model is None else self.visual_model.copy()
@@ -247,7 +262,7 @@ def _erd_urdf(name: str) -> tuple[Path, list[Path]]:
         raise RobotLoadError(f"unknown robot '{name}': not a URDF path nor an example-robot-data name ({known})")
     model_path = Path(robots_loader.getModelPath(loader.path))
     urdf = model_path / loader.path / loader.urdf_subpath / loader.urdf_filename
-    return urdf, [model_path, model_path.parent]
+    return urdf, [model_path, model_path.parent, model_path.parent.parent]
 
 
 def _default_ee_frame(model: pin.Model, name: str) -> str:

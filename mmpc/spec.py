@@ -72,6 +72,9 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "name": Field((str,), "example-robot-data name: `ur5`, `panda`, `tiago_no_hand`, ... (or `urdf`)"),
         "root_joint": Field((str,), "`planar` for a mobile base (x, y, yaw), `planar_se2`, `freeflyer`"),
         "ee_frame": Field((str,), "end-effector frame (default: `ee` or the robot's tool frame)"),
+        "wheel_radius": Field(
+            NUM, "driving-wheel radius [m] when the URDF has no cylinder wheel visual (TIAGo)", check=_positive
+        ),
     },
     "task": {
         "kind": Field(
@@ -93,7 +96,7 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "j_max": Field(NUM_OR_VEC, "ruckig reference: jerk limit", check=_positive),
         "p_start": Field(VEC, "base task: start of the point C path [x, y] [m]", check=_finite_vector),
         "p_goal": Field(VEC, "base task: end of the point C path [x, y] [m]", check=_finite_vector),
-        "travel_time": Field(NUM, "base task: time to travel the line [s]", check=_positive),
+        "travel_time": Field(NUM, "base and mobile-manipulator tasks: time to travel the line [s]", check=_positive),
         "theta0": Field(NUM, "base task: initial heading [rad] (default: along the path)"),
         "base_start": Field(VEC, "mobile manipulator: base start A [x, y] [m]", check=_finite_vector),
         "target": Field(VEC, "mobile manipulator: end-effector target N [x, y, z] [m]", check=_finite_vector),
@@ -109,8 +112,14 @@ SCHEMA: dict[str, dict[str, Field]] = {
             check=_one_of("analytic", "dls"),
         ),
         "arm_joints": Field(VEC, "mobile manipulator: names of the arm joints to control (default: all)"),
+        "standoff_radius": Field(
+            NUM,
+            "mobile manipulator: distance R of M from N's ground point [m] (default (L2 + L3)/2, eq. 4.13)",
+            check=_positive,
+        ),
         "position_tolerance": Field(NUM, "switch: base position tolerance [m]", check=_positive),
         "speed_tolerance": Field(NUM, "switch: base speed tolerance [m/s]", check=_positive),
+        "dwell": Field(NUM, "switch: time the base must stay within tolerance [s]", check=_nonneg),
     },
     "controller": {
         "kind": Field(
@@ -139,6 +148,16 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "offset": Field(VEC, "base: point C offset [x_c^a, y_c^a] in the base frame [m]", check=_finite_vector),
         "horizon_steps": Field((int,), "fl-cmpc: number of prediction steps", check=_positive),
         "params": Field((dict,), "custom controller: keyword arguments of its constructor"),
+        "model": Field(
+            (str,),
+            "mobile manipulator: the controllers' model, `decoupled` (thesis) or `coupled`",
+            check=_one_of("decoupled", "coupled"),
+        ),
+        "model_urdf": Field(
+            (str,),
+            "mobile manipulator, [base_controller]: URDF of the bare base the decoupled "
+            "base controller uses (default: the robot with its arm locked)",
+        ),
     },
     "sim": {
         "dt": Field(NUM, "integration step [s]", check=_positive),

@@ -1,0 +1,165 @@
+r"""The mobile manipulator's controller: base phase, then arm phase (thesis section 4.6), or whole-body.
+
+The plant is one coupled Pinocchio model (:class:`~mmpc.base.DiffDriveModel` of the whole robot, state
+(q, eta) with eta = [φ̇_R, φ̇_L, q̇_arm...]). The controllers may use models of their own:
+
+* ``model="decoupled"`` (the thesis): the base's I/O linearization (eq. 3.30–3.37) uses a base model without
+  the arm's motion (a URDF of the bare base, or the robot with the arm locked), and the arm's computed torque
+  (eq. 2.76) uses the arm on a locked base. Each ignores the other's reaction forces.
+* ``model="coupled"`` (beyond the thesis): one computed torque of the whole robot: the wheel torques that give
+  C the commanded acceleration *and* the arm torques that give the arm its commanded accelerations, from the
+  coupled reduced dynamics M̄ [Γ⁻¹(a_cmd − Γ̇η); a_arm] + V̄ (one RNEA).
+
+Phases: ``"base"`` tracks the plan's reference of C while the arm holds its initial posture; the switch
+happens once the reference has ended and C is within the plan's position and speed tolerances (for the
+dwell); the arm's goal is then solved by inverse kinematics from the base's *actual* pose, and phase
+``"arm"`` drives the arm there while the base holds C. In ``"whole_body"`` mode the arm already heads for
+the goal solved at the planned pose while the base drives, and is corrected from the actual pose when the
+base settles.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from mmpc.base import DiffDriveModel
+from mmpc.control.base_tracking import IOTracking
+from mmpc.control.laws import PDLaw
+from mmpc.errors import ParameterError
+from mmpc.plan.two_phase import Plan
+from mmpc.robot import Robot
+
+MODES = ("two_phase", "whole_body")
+MODELS = ("decoupled", "coupled")
+
+
+def _q_map(src: pin.Model, dst: pin.Model) -> tuple[np.ndarray, np.ndarray]:
+    """Index arrays copying each joint's configuration of ``src`` into the same-named joint of ``dst``."""
+    s, d = [], []
+    for j in range(1, dst.njoints):
+        name = dst.names[j]
+        if not src.existJointName(name):
+            raise ParameterError(f"the controller model has joint '{name}', the robot does not")
+        js = src.joints[src.getJointId(name)]
+        jd = dst.joints[j]
+        s.extend(range(js.idx_q, js.idx_q + js.nq))
+        d.extend(range(jd.idx_q, jd.idx_q + jd.nq))
+    return np.array(s, dtype=int), np.array(d, dtype=int)
+
+
+class MobileManipulatorController:
+    """Base-then-arm (or whole-body) control of a mobile manipulator; a Controller for its DiffDriveModel.
+
+    Args:
+        plant: the coupled model of the robot (used for indices only: which q/eta entries are the arm's).
+        base: the base tracker on C (its ``io.base`` is the controller's base model: the robot's own model
+            when ``arm_robot`` is None (coupled), a bare base otherwise (decoupled)).
+        arm_law: the outer law of the arm joints (the "other" joints of ``plant``, in v order).
+        plan: the two-phase plan (base reference, switch conditions, IK from the actual pose).
+        q0: the robot's initial configuration (the arm holds it during the base phase).
+        arm_robot: the arm on a locked base (decoupled); ``None`` for the coupled computed torque.
+        mode: ``"two_phase"`` or ``"whole_body"``.
+        dt_hint: controller period [s], used to accumulate the switch dwell.
+    """
+
+    def __init__(
+        self,
+        plant: DiffDriveModel,
+        base: IOTracking,
+        arm_law: PDLaw,
+        plan: Plan,
+        q0: np.ndarray,
+        arm_robot: Robot | None = None,
+        mode: str = "two_phase",
+    ) -> None:
+        if mode not in MODES:
+            raise ParameterError(f"mode = {mode!r} is not one of {', '.join(MODES)}")
+        model = plant.model
+        others = plant.geometry.other_v_index
+        joint_ids = [j for j in range(4, model.njoints) if model.idx_vs[j] in others]
+        if any(model.joints[j].nq != 1 for j in joint_ids):
+            raise ParameterError("the arm joints of a mobile manipulator must be scalar (nq = 1) joints")
+        self.arm_q = np.array([model.idx_qs[j] for j in joint_ids], dtype=int)
+        self.n_arm = self.arm_q.size
+        if arm_law.n != self.n_arm:
+            raise ParameterError(f"the arm law has {arm_law.n} outputs, the robot has {self.n_arm} arm joints")
+        self.arm_names = [model.names[j] for j in joint_ids]
+        self.plant, self.base, self.arm_law, self.plan, self.mode = plant, base, arm_law, plan, mode
+        self.q0 = np.array(q0, dtype=float)
+        self.arm_robot = arm_robot
+        self.coupled = arm_robot is None
+        if not self.coupled:
+            if arm_robot.nv != self.n_arm or arm_robot.joint_names != self.arm_names:
+                raise ParameterError(f"the arm model's joints {arm_robot.joint_names} are not {self.arm_names}")
+            self._arm_data = arm_robot.model.createData()
+            base_model = base.io.base.model
+            self._base_src, self._base_dst = _q_map(model, base_model)
+            self._q_base = pin.neutral(base_model)
+            if base.io.base.n_eta != 2:
+                raise ParameterError("a decoupled base model must have the two wheels only (lock its arm)")
+        self.phase_names = ("base", "arm") if mode == "two_phase" else ("whole_body", "arm")
+        self.phase = 0
+        self.switch_time: float | None = None
+        self.switch_pose: np.ndarray | None = None
+        self.arm_goal = self.q0[self.arm_q].copy() if mode == "two_phase" else plan.q_arm_goal.copy()
+        self._within_since: float | None = None
+        n = 2 + self.n_arm
+        self.y, self.y_ref, self.v_ref, self.a_cmd = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
+        self._zero_arm = np.zeros(self.n_arm)
+        switch = plan.phases[0].switch
+        self._pos_tol, self._speed_tol, self._dwell = switch.position_tol, switch.speed_tol, switch.dwell
+        self._ref_end = plan.phases[0].reference.duration
+        self._c_goal = plan.phases[0].reference.sample(self._ref_end + 1.0).pos
+
+    def reset(self, t0: float, q: np.ndarray, w: np.ndarray) -> None:
+        self.phase = 0
+        self.switch_time = None
+        self._within_since = None
+        self.arm_goal = self.q0[self.arm_q].copy() if self.mode == "two_phase" else self.plan.q_arm_goal.copy()
+        self.base.reset(t0, self._base_q(q), self._base_eta(w))
+        self(t0, q, w)
+
+    def _base_q(self, q: np.ndarray) -> np.ndarray:
+        if self.coupled:
+            return q
+        self._q_base[self._base_dst] = q[self._base_src]
+        return self._q_base
+
+    def _base_eta(self, eta: np.ndarray) -> np.ndarray:
+        return eta if self.coupled else eta[:2]
+
+    def _maybe_switch(self, t: float, q: np.ndarray, eta: np.ndarray) -> None:
+        if self.phase != 0 or t < self._ref_end:
+            return
+        io = self.base.io
+        qb, eb = self._base_q(q), self._base_eta(eta)
+        err = float(np.linalg.norm(io.output(qb) - self._c_goal))
+        speed = float(np.linalg.norm(io.output_velocity(qb, eb)))
+        if err <= self._pos_tol and speed <= self._speed_tol:
+            if self._within_since is None:
+                self._within_since = t
+            if t - self._within_since >= self._dwell:
+                self.phase = 1
+                self.switch_time = t
+                self.switch_pose = np.array(q[:3], dtype=float)
+                self.arm_goal = np.asarray(self.plan.arm_goal_at(self.switch_pose), dtype=float)
+        else:
+            self._within_since = None
+
+    def __call__(self, t: float, q: np.ndarray, eta: np.ndarray) -> np.ndarray:
+        self._maybe_switch(t, q, eta)
+        q_arm = q[self.arm_q]
+        v_arm = eta[2:]
+        a_arm = self.arm_law(self.arm_goal - q_arm, -v_arm, self._zero_arm)
+        qb, eb = self._base_q(q), self._base_eta(eta)
+        if self.coupled:
+            tau = self.base.wheel_torques(t, qb, eb, a_arm)
+        else:
+            tau = np.empty(2 + self.n_arm)
+            tau[:2] = self.base.wheel_torques(t, qb, eb)
+            tau[2:] = pin.rnea(self.arm_robot.model, self._arm_data, q_arm, v_arm, a_arm)
+        b = self.base
+        self.y[:2], self.y_ref[:2], self.v_ref[:2], self.a_cmd[:2] = b.y, b.y_ref, b.v_ref, b.a_cmd
+        self.y[2:], self.y_ref[2:], self.v_ref[2:], self.a_cmd[2:] = q_arm, self.arm_goal, 0.0, a_arm
+        return tau

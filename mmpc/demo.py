@@ -1,26 +1,53 @@
-"""`make demo`: the best end-to-end job that exists (see README)."""
+"""`make demo`: the thesis's mobile-manipulator task (chapter 4) end to end.
+
+Runs controllers/thesis_mmr_6dof.toml (base A → M, then the arm to N, on the coupled plant), writes the
+animation out/thesis_mmr_6dof.html and the figures out/figures/*.png, and prints a short summary.
+"""
 
 from __future__ import annotations
 
+import sys
+import time
 from pathlib import Path
 
-import numpy as np
-
-from mmpc import load_robot
+from mmpc.errors import MmpcError
 
 ROOT = Path(__file__).resolve().parents[1]
+SPEC = ROOT / "controllers" / "thesis_mmr_6dof.toml"
 
 
-def main() -> None:
-    robot = load_robot(ROOT / "urdf" / "planar_2dof.urdf")
-    q = np.array([np.pi / 2, -np.pi / 2])
-    v = np.array([0.5, -0.2])
-    np.set_printoptions(precision=4, suppress=True)
-    print(f"{robot.name}: nq={robot.nq} nv={robot.nv}")
-    print("M(q) =\n", robot.mass_matrix(q))
-    print("C(q, v) =\n", robot.coriolis_matrix(q, v))
-    print("G(q) =", robot.gravity(q))
+def main(out: Path = ROOT / "out") -> int:
+    from mmpc.experiment import run_spec
+    from mmpc.spec import load_spec
+    from mmpc.viz.figures import write_figures
+    from mmpc.viz.render import render_result
+
+    t0 = time.perf_counter()
+    print(f"mmpc demo: {SPEC.relative_to(ROOT)}")
+    result = run_spec(load_spec(SPEC), progress=True)
+    t_sim = time.perf_counter() - t0
+    s = result.summary
+    m, plan = s["metrics"], s["plan"]
+    print(f"  simulated {result.recording.duration:.1f} s of the coupled robot in {t_sim:.1f} s")
+    print(
+        f"  standoff point M = ({plan['standoff'][0]:.4f}, {plan['standoff'][1]:.4f}) m, "
+        f"alpha = {plan['alpha'] * 180 / 3.141592653589793:.2f} deg"
+    )
+    for p in plan["phases"]:
+        print(f"  phase {p['name']:<5} {p['t_start']:7.3f} s -> {p['t_end']:7.3f} s")
+    print(f"  end effector to N at the end: {m['ee_final_error'] * 1000:.2f} mm; task done at {m['task_time']} s")
+    print(f"  max |tau|: wheels {m['wheel_max_abs_tau']:.2f} N m, arm {m['arm_max_abs_tau']:.2f} N m")
+    html = render_result(result, out / "thesis_mmr_6dof.html")
+    print(f"  wrote {html.path} ({html.size_bytes / 1e6:.2f} MB, {html.n_frames} frames)")
+    figures = write_figures(result, out / "figures", formats=("png",))
+    print(f"  wrote {len(figures)} figures in {out / 'figures'}")
+    print(f"done in {time.perf_counter() - t0:.1f} s")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        raise SystemExit(main())
+    except MmpcError as exc:
+        sys.stderr.write(f"mmpc demo: error: {exc}\n")
+        raise SystemExit(2) from None

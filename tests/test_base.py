@@ -13,7 +13,8 @@ import pinocchio as pin
 import pytest
 
 from mmpc import Robot, load_robot
-from mmpc.base import DiffDriveModel, IOLinearization
+from mmpc.base import DiffDriveModel
+from mmpc.control.io_linearization import IOLinearization
 from mmpc.errors import ParameterError, RobotLoadError, SingularityError
 from mmpc.sim.integrators import rk4_step
 

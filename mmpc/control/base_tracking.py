@@ -1,0 +1,138 @@
+r"""Trajectory tracking of a differential-drive base: I/O linearization + an outer law on C (thesis sect. 3.4).
+
+The input-output linearization (:class:`~mmpc.control.io_linearization.IOLinearization`, eq. 3.30-3.37) turns
+the base into two decoupled double integrators ẍ_c = a_x, ÿ_c = a_y (eq. 3.38-3.39). On each, the outer law of
+:mod:`mmpc.control.laws` closes the loop with the reference of C fed forward:
+
+    a_cmd = ff · ÿ_ref + kp (y_ref − y) + kd (ẏ_ref − ẏ),   tau = M̄ Γ⁻¹ (a_cmd − Γ̇ eta) + V̄   (eq. 3.36-3.37)
+
+* the thesis's predictive law with the "effort" cost (eq. 3.41-3.46): kp = 2h/(h³ + 4ρ), kd = h kp
+  (:func:`mmpc.control.predictive.predictive_law`);
+* the literature baseline of Yamamoto & Yun (thesis ref. [1], Fig. 3.16), a PD on the linearized outputs with
+  kp = 2, kd = 5: the same structure with given gains (``kind = "fl-pd"``).
+
+The thesis's eq. 3.43 is the set-point form v1 = k1 (x_cd − x_c) − k2 ẋ_c: with a moving reference and no
+feed-forward it lags by kd/kp · |ẏ_ref| = h |ẏ_ref| in steady state. ``feedforward=False`` is that literal law
+(for the reproduction report); the default feeds the reference's velocity and acceleration forward, so the
+error obeys ë + kd ė + kp e = 0 exactly on a perfect model.
+
+The class is small so that a mobile-manipulator controller can compose it: :meth:`IOTracking.command` gives
+the base's a_cmd alone, and :meth:`IOTracking.wheel_torques` takes the arm's joint accelerations (default: hold
+the posture seen at :meth:`reset` with a PD) and returns the torques of the whole coupled system in one RNEA.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from mmpc.control.gains import Gains
+from mmpc.control.io_linearization import IOLinearization
+from mmpc.control.laws import PDLaw
+from mmpc.control.protocol import Reference
+from mmpc.errors import ParameterError
+
+__all__ = ["IOTracking"]
+
+
+class IOTracking:
+    """The base controller: tau = I/O linearization of C + an outer double-integrator law (eq. 3.36-3.43).
+
+    A :class:`~mmpc.control.protocol.Controller` for the plant :class:`~mmpc.base.DiffDriveModel` (w = eta).
+    After each call it keeps ``y`` = (x_c, y_c) [m], ``y_ref`` [m], ``v_ref`` [m/s] and ``a_cmd`` [m/s²], which
+    the simulator records.
+
+    Args:
+        io: the linearization about C (its ``base`` is the controller's model of the robot).
+        law: outer law with two outputs (x_c, y_c).
+        reference: C's reference, ``sample(t) -> (pos, vel, acc)`` of dimension 2 [m, m/s, m/s²].
+        feedforward: feed ẏ_ref and ÿ_ref forward (default). ``False`` is the thesis's literal eq. 3.43,
+            a_cmd = kp (y_ref − y) − kd ẏ.
+        hold_gains: PD gains (kp [1/s²], kd [1/s]) of the default "hold" acceleration of the other joints
+            (an arm on the base); default: the law's gains of x_c.
+
+    Raises:
+        ParameterError: the law or the reference is not two-dimensional.
+    """
+
+    def __init__(
+        self,
+        io: IOLinearization,
+        law: PDLaw,
+        reference: Reference,
+        *,
+        feedforward: bool = True,
+        hold_gains: Gains | None = None,
+    ) -> None:
+        if law.n != 2:
+            raise ParameterError(f"IOTracking: the outer law has {law.n} outputs, expected 2 (x_c, y_c)")
+        if reference.dim != 2:
+            raise ParameterError(f"IOTracking: the reference of C has dimension {reference.dim}, expected 2")
+        self.io = io
+        self.law = law
+        self.reference = reference
+        self.feedforward = bool(feedforward)
+        base = io.base
+        self.n_other = base.n_eta - 2
+        self.hold_gains = hold_gains or Gains(float(law.kp[0]), float(law.kd[0]))
+        self._other_v = np.asarray(base.geometry.other_v_index, dtype=int)
+        self._q_hold: np.ndarray | None = None
+        self.y = np.zeros(2)
+        self.y_ref = np.zeros(2)
+        self.v_ref = np.zeros(2)
+        self.a_cmd = np.zeros(2)
+        self._zero = np.zeros(2)
+
+    def reset(self, t0: float, q: np.ndarray, w: np.ndarray) -> None:
+        """Remember the posture of the other joints to hold, and fill ``y``, ``y_ref``, ... at t0."""
+        self._q_hold = np.array(q, dtype=float)
+        self.command(t0, q, w)
+
+    def command(self, t: float, q: np.ndarray, eta: np.ndarray) -> np.ndarray:
+        """The synthetic control a_cmd = (ẍ_c, ÿ_c) [m/s²] at time t [s] (eq. 3.38, 3.43 with feed-forward)."""
+        ref = self.reference.sample(t)
+        io = self.io
+        self.y[:] = io.output(q)
+        self.y_ref[:] = ref.pos
+        self.v_ref[:] = ref.vel
+        y_dot = io.output_velocity(q, eta)
+        if self.feedforward:
+            self.law(ref.pos - self.y, ref.vel - y_dot, ref.acc, out=self.a_cmd)
+        else:
+            self.law(ref.pos - self.y, -y_dot, self._zero, out=self.a_cmd)
+        return self.a_cmd
+
+    def hold_acceleration(self, q: np.ndarray, eta: np.ndarray) -> np.ndarray:
+        """PD acceleration [rad/s²] holding the other joints at their posture of :meth:`reset` (n_eta − 2,)."""
+        if self.n_other == 0:
+            return np.zeros(0)
+        if self._q_hold is None:
+            self._q_hold = np.array(q, dtype=float)
+        base = self.io.base
+        dq = pin.difference(base.model, q, self._q_hold)[self._other_v]
+        kp, kd = self.hold_gains
+        return kp * dq - kd * np.asarray(eta[2:], dtype=float)
+
+    def wheel_torques(
+        self, t: float, q: np.ndarray, eta: np.ndarray, joint_acc: np.ndarray | None = None
+    ) -> np.ndarray:
+        """tau = M̄ [Γ⁻¹ (a_cmd − Γ̇ eta); joint_acc] + V̄ [N m] (eq. 3.36-3.37), ordered like eta.
+
+        Args:
+            t: time [s].
+            q: configuration (nq,).
+            eta: reduced velocity [phiR_dot, phiL_dot, other joints...] (n_eta,) [rad/s].
+            joint_acc: accelerations of the other joints (n_eta − 2,) [rad/s²], e.g. from an arm controller;
+                default: :meth:`hold_acceleration`.
+
+        Returns:
+            [tau_R, tau_L, other joint torques...] (n_eta,) [N m]: the wheel torques that make ÿ = a_cmd, and
+            the torques that give the other joints ``joint_acc``, for the coupled dynamics.
+        """
+        a_cmd = self.command(t, q, eta)
+        if joint_acc is None and self.n_other:
+            joint_acc = self.hold_acceleration(q, eta)
+        return self.io.wheel_torques(q, eta, a_cmd, joint_acc)
+
+    def __call__(self, t: float, q: np.ndarray, w: np.ndarray) -> np.ndarray:
+        return self.wheel_torques(t, q, w)

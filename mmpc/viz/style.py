@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import os
 import tempfile
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -38,6 +38,8 @@ SERIES = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#F0
 DESIRED = {"linestyle": "--", "linewidth": 1.2, "alpha": 0.9}
 #: Phase shading, cycled.
 PHASE_COLOURS = ("#9ecae1", "#fdd0a2", "#c7e9c0", "#dadaeb")
+#: Marker shapes of named points, cycled.
+MARKERS = ("*", "X", "P", "D")
 
 
 class LineStyle(NamedTuple):
@@ -95,7 +97,7 @@ def controller_style(i: int) -> dict[str, Any]:
 
 def new_figure(nrows: int = 1, ncols: int = 1, title: str | None = None, height: float | None = None) -> Figure:
     """A figure with ``nrows`` x ``ncols`` axes, not registered with pyplot (garbage-collected, never leaked)."""
-    fig = Figure(figsize=(7.0, height or max(3.2, 2.3 * nrows + 0.6)), layout="constrained")
+    fig = Figure(figsize=(7.0, height or max(3.2, 2.3 * nrows + 0.6)), dpi=DPI, layout="constrained")
     FigureCanvasAgg(fig)
     fig.subplots(nrows, ncols, squeeze=False)
     if title:
@@ -163,27 +165,134 @@ def shade_phases(axes: Sequence[Axes], intervals: Sequence[dict[str, Any]], name
             if names and k == 0:
                 ax.text(
                     0.5 * (t0 + t1),
-                    1.0,
+                    0.97,
                     str(ph["name"]),
                     transform=ax.get_xaxis_transform(),
                     ha="center",
-                    va="bottom",
+                    va="top",
                     fontsize=7.5,
-                    color="0.25",
+                    color="0.3",
+                    clip_on=True,
                 )
 
 
-def zoom_window(t: np.ndarray, err: np.ndarray, fraction: float = 0.02) -> tuple[float, float]:
-    """The initial transient: from t[0] until |err| stays below ``fraction`` of its peak (plus a margin)."""
+def zoom_window(t: np.ndarray, err: np.ndarray) -> tuple[float, float]:
+    """The initial transient: from t[0] until the first burst of |err| (above 10 % of its peak) has decayed
+    below 5 % of the peak, with a margin (later bursts, e.g. when the reference stops, are left out)."""
     e = np.abs(np.atleast_2d(np.asarray(err).T).T).max(axis=1)
-    peak = float(e.max()) if e.size else 0.0
     span = float(t[-1] - t[0]) if len(t) else 0.0
+    peak = float(e.max()) if e.size else 0.0
     if peak <= 0.0 or span <= 0.0:
-        return float(t[0]), float(t[-1])
-    above = np.flatnonzero(e > fraction * peak)
-    end = float(t[above[-1]]) if above.size else float(t[0])
-    width = min(span, max(0.05 * span, 1.3 * (end - float(t[0]))))
+        return (float(t[0]), float(t[-1])) if len(t) else (0.0, 1.0)
+    first = int(np.flatnonzero(e > 0.1 * peak)[0])
+    below = np.flatnonzero(e[first:] < 0.05 * peak)
+    end = float(t[first + below[0]]) if below.size else float(t[-1])
+    width = min(span, max(0.02 * span, 1.5 * (end - float(t[0]))))
     return float(t[0]), float(t[0]) + width
+
+
+def zoom_time(ax: Axes, t: np.ndarray, y: np.ndarray, t0: float, t1: float) -> None:
+    """Zoom ``ax`` on t0 <= t <= t1, its y limits fitted to the samples of ``y`` (N, k) in that window."""
+    ax.set_xlim(t0, t1)
+    sel = (t >= t0) & (t <= t1)
+    if sel.any():
+        lo, hi = float(np.min(y[sel])), float(np.max(y[sel]))
+        pad = 0.05 * max(hi - lo, 1e-9)
+        ax.set_ylim(lo - pad, hi + pad)
+
+
+def zoom_on_goal(ax: Axes, paths: Sequence[np.ndarray], goal: np.ndarray, extent: float) -> None:
+    """Square limits about ``goal`` that hold each 2-D path from where it first comes near the goal."""
+    w = 0.0
+    for path in paths:
+        d = np.linalg.norm(path - goal, axis=1)
+        near = np.flatnonzero(d < 0.05 * extent)
+        w = max(w, float(d[near[0] :].max()) if near.size else 0.0)
+    w = float(np.clip(1.3 * w, 0.005 * extent, 0.25 * extent))
+    ax.set_xlim(goal[0] - w, goal[0] + w)
+    ax.set_ylim(goal[1] - w, goal[1] + w)
+
+
+def limit_lines(fig: Figure, limit: Any) -> None:
+    """The actuation limit ±τ_max [N m] on every axes of ``fig`` (when ``limit`` is one finite number)."""
+    lim = np.asarray(limit if limit is not None else np.nan, dtype=float).reshape(-1)
+    if lim.size != 1 or not np.isfinite(lim[0]):
+        return
+    for ax in fig.axes:
+        for sign in (1.0, -1.0):
+            ax.axhline(sign * lim[0], color="0.4", ls=":", lw=1.0, label="± τ_max" if sign > 0 else None)
+        ax.legend(loc="best")
+
+
+def pad3(p: np.ndarray) -> np.ndarray:
+    """A 2-D or 3-D point as 3-D (z = 0)."""
+    p = np.asarray(p, dtype=float).reshape(-1)
+    return np.concatenate([p, np.zeros(3 - p.size)]) if p.size < 3 else p[:3]
+
+
+def plot_markers(ax: Axes, markers: Mapping[str, np.ndarray] | None, axes_idx: Sequence[int]) -> None:
+    """Named points (target N, standoff M, goal), one marker shape and colour each."""
+    for i, (name, p) in enumerate((markers or {}).items()):
+        xyz = pad3(p)[list(axes_idx)]
+        ax.plot(*xyz, MARKERS[i % len(MARKERS)], color=SERIES[(i + 1) % len(SERIES)], ms=11, mec="k", ls="", label=name)
+
+
+def headings(ax: Axes, pose: np.ndarray, count: int = 12) -> None:
+    """The base drawn as a heading arrow at ``count`` instants of ``pose`` (N, 3) = (x, y, θ)."""
+    idx = np.linspace(0, len(pose) - 1, count).round().astype(int)
+    ax.quiver(
+        pose[idx, 0],
+        pose[idx, 1],
+        np.cos(pose[idx, 2]),
+        np.sin(pose[idx, 2]),
+        color="0.35",
+        scale=35.0,
+        scale_units="width",
+        width=0.003,
+        alpha=0.8,
+        zorder=3,
+    )
+    ax.plot([], [], color="0.35", label="heading")
+
+
+def path_figure(
+    t: np.ndarray,
+    y: np.ndarray,
+    y_ref: np.ndarray | None,
+    titles: tuple[str, str | None],
+    markers: Mapping[str, np.ndarray] | None = None,
+    pose: np.ndarray | None = None,
+) -> Figure:
+    """Planar path y (N, 2) [m] and its reference; a zoom on the initial transient when ``titles[1]`` is set."""
+    fig = new_figure(1, 2 if titles[1] else 1, None, height=4.2)
+    idx = stride(len(t))
+    for k, ax in enumerate(fig.axes):
+        if y_ref is not None:
+            ax.plot(y_ref[idx, 0], y_ref[idx, 1], color="k", label="desired", **DESIRED)
+        ax.plot(y[idx, 0], y[idx, 1], color=SERIES[0], label="real")
+        ax.plot(y[0, 0], y[0, 1], "o", color="k", ms=6, label="start")
+        plot_markers(ax, markers, (0, 1))
+        if pose is not None and k == 0:
+            headings(ax, pose)
+        if k == 1 and y_ref is not None:
+            t0, t1 = zoom_window(t, y_ref - y)
+            sel = (t >= t0) & (t <= t1)
+            box = np.vstack([y[sel], y_ref[sel]])
+            lo, hi = box.min(axis=0), box.max(axis=0)
+            pad = 0.1 * max(float((hi - lo).max()), 1e-6)
+            ax.set_xlim(lo[0] - pad, hi[0] + pad)
+            ax.set_ylim(lo[1] - pad, hi[1] + pad)
+        else:
+            ax.set_aspect("equal", adjustable="datalim")
+        label(ax, titles[k], "x", M, "y", M, legend=k == 0)
+    return fig
+
+
+def freeze_layout(fig: Figure) -> None:
+    """Run the constrained layout once and keep it (else every save runs it again, in an extra draw)."""
+    if fig.get_layout_engine() is not None:
+        fig.draw_without_rendering()
+        fig.set_layout_engine("none")
 
 
 def save(fig: Figure, path: Path) -> Path:

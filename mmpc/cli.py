@@ -168,6 +168,8 @@ def build_parser() -> argparse.ArgumentParser:
     tune.add_argument("--seed", type=int, default=0)
     tune.add_argument("--particles", type=int, default=100)
     tune.add_argument("--iterations", type=int, default=50)
+    tune.add_argument("--kp-bounds", default=None, metavar="LO:HI", help="COPSO kp box [1/s²] (default 1:100)")
+    tune.add_argument("--kd-bounds", default=None, metavar="LO:HI", help="COPSO kd box [1/s] (default 1:30)")
     tune.add_argument("--jobs", type=int, default=-1, help="joblib workers (default: all cores)")
     tune.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT", help="a Dask cluster")
     tune.add_argument("--plots", metavar="DIR")

@@ -1,0 +1,259 @@
+"""``mmpc tune SPEC --method sweep|pso``: graphical ω0 tuning or COPSO on a spec's arm task.
+
+The spec gives the robot, the move (``[task]`` q0 → q_goal, or a ruckig reference), the simulation
+(``[sim]``: dt, duration, integrator, control period, saturation), the settling band (``[metrics]``), the
+plant mismatch (``[plant]``) and the law: ``[controller]`` ``cost`` and ``zeta`` (the sweep's damping; with
+``kp``/``kd`` or ``h``/``rho`` instead, ζ of the first joint's gains). Constraints come from ``--tau-max`` and
+``--settling-max``; the COPSO search box from ``--kp-bounds LO:HI`` / ``--kd-bounds LO:HI`` when the CLI
+offers them, else :class:`mmpc.tune.pso.GainBounds`. Only ``[task] kind = "joint"`` (an arm) is supported:
+the base's batched loop (eq. 4.10) does not exist yet.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mmpc.build import build_law, build_robot, build_settings
+from mmpc.control.gains import horizon_from_natural, natural_from_gains
+from mmpc.errors import ParameterError
+from mmpc.spec import Spec, load_spec, vector
+from mmpc.tune.parallel import Evaluator, PlantChange, TuningProblem, make_evaluator
+from mmpc.tune.pso import ArmConstraints, GainBounds, PSOSettings, plot_convergence, tune_gains
+from mmpc.tune.sweep import omega0_grid, plot_sweep, sweep_omega0
+
+__all__ = ["law_zeta", "problem_from_spec", "run_tune"]
+
+_PD_KINDS = ("fl-mpc", "fl-lq", "fl-pd")
+
+
+def problem_from_spec(spec: Spec) -> TuningProblem:
+    """The tuning problem of a joint-task spec (robot, move, settings, band, cost, plant mismatch)."""
+    from mmpc.experiment import joint_reference
+
+    kind = spec.section("task").get("kind", "joint")
+    if kind != "joint":
+        raise spec.error(
+            "task", "kind", f"'{kind}': mmpc tune supports arm (joint) tasks only; the base's batched loop is missing"
+        )
+    ctrl = spec.section("controller")
+    if ctrl["kind"] not in _PD_KINDS:
+        raise spec.error("controller", "kind", f"'{ctrl['kind']}': tuning needs a computed-torque PD law {_PD_KINDS}")
+    robot = build_robot(spec)
+    n = robot.nv
+    if robot.nq != n:
+        raise spec.error("robot", None, f"tuning needs nq == nv (this robot has nq={robot.nq}, nv={n})")
+    task = spec.section("task")
+    for key in ("q0", "q_goal"):
+        if key not in task:
+            raise spec.error("task", key, "missing (a joint task needs q0 and q_goal)")
+    q0 = np.asarray(vector(spec, "task", "q0", n))
+    q_goal = np.asarray(vector(spec, "task", "q_goal", n))
+    v0 = np.asarray(vector(spec, "task", "v0", n)) if "v0" in task else None
+    reference = joint_reference(spec, q0, q_goal)
+    target = q_goal if task.get("reference", "step") == "step" else reference
+    settings = build_settings(spec)
+    p = spec.section("plant")
+    scale = p.get("inertia_scale")
+    plant = PlantChange(float(p.get("payload", 0.0)), tuple(scale) if isinstance(scale, list) else scale)
+    m = spec.section("metrics")
+    return TuningProblem(
+        source=robot.source,
+        q0=q0,
+        target=target,
+        settings=settings,
+        v0=v0,
+        plant=plant,
+        band=float(m.get("band", 0.05)),
+        band_mode=m.get("band_mode", "relative"),
+        cost=ctrl.get("cost", "velocity"),
+        label=spec.path.stem,
+    )
+
+
+def law_zeta(spec: Spec, n: int) -> float:
+    """The sweep's damping: ``[controller] zeta`` (one value), else ζ of the first output's gains."""
+    c = spec.section("controller")
+    if "zeta" in c:
+        z = vector(spec, "controller", "zeta", n)
+        if len(set(z)) != 1:
+            raise spec.error("controller", "zeta", "the sweep needs one damping for all joints")
+        return float(z[0])
+    law, _ = build_law(spec, "controller", n)
+    return natural_from_gains(float(law.kp[0]), float(law.kd[0])).zeta
+
+
+def _bounds(args: argparse.Namespace) -> GainBounds:
+    def pair(name: str, default: tuple[float, float]) -> tuple[float, float]:
+        text = getattr(args, name, None)
+        if text is None:
+            return default
+        try:
+            lo, hi = (float(x) for x in str(text).split(":"))
+        except ValueError:
+            raise ParameterError(f"--{name.replace('_', '-')} {text!r}: expected LO:HI") from None
+        return lo, hi
+
+    d = GainBounds()
+    kp = pair("kp_bounds", (d.kp_min, d.kp_max))
+    kd = pair("kd_bounds", (d.kd_min, d.kd_max))
+    return GainBounds(kp[0], kp[1], kd[0], kd[1])
+
+
+def _fmt(values: Any, digits: int = 4) -> str:
+    if values is None:
+        return "-"
+    if isinstance(values, list | tuple | np.ndarray):
+        return "[" + ", ".join(_fmt(v, digits) for v in values) + "]"
+    if isinstance(values, float | np.floating):
+        return f"{float(values):.{digits}g}"
+    return str(values)
+
+
+def _intervals(items: list[tuple[float, float]]) -> str:
+    return ", ".join(f"[{a:.4g}, {b:.4g}]" for a, b in items) or "none"
+
+
+def _constraints_text(tau_max: float | None, settling_max: float | None) -> str:
+    parts = []
+    if tau_max is not None:
+        parts.append(f"|tau| <= {tau_max:g} N m")
+    if settling_max is not None:
+        parts.append(f"T <= {settling_max:g} s")
+    return ", ".join(parts) or "none"
+
+
+def _sweep(args: argparse.Namespace, spec: Spec, problem: TuningProblem, evaluator: Evaluator) -> dict[str, Any]:
+    grid = omega0_grid(args.omega0)
+    zeta = law_zeta(spec, problem.n)
+    res = sweep_omega0(problem, evaluator, grid, zeta, tau_limit=args.tau_max, settling_limit=args.settling_max)
+    out: dict[str, Any] = {
+        "method": "sweep",
+        "omega0": res.omega0.tolist(),
+        "zeta": res.zeta,
+        "cost": res.cost,
+        "constraints": {"tau_max": args.tau_max, "settling_max": args.settling_max},
+        "intervals": [list(x) for x in res.intervals],
+        "thesis_intervals": [list(x) for x in res.thesis_intervals],
+        "choice": res.choice,
+        "tau_max": res.tau_max.tolist(),
+        "tau_min": res.tau_min.tolist(),
+        "settling_time": res.settling_time.tolist(),
+        "settling_estimate": res.settling_estimate.tolist(),
+        "diverged": res.diverged.tolist(),
+    }
+    if res.choice is not None:
+        i = res.index(res.choice)
+        hz = horizon_from_natural(res.choice, zeta, res.cost)
+        peak = np.maximum(np.abs(res.tau_min[i]), np.abs(res.tau_max[i]))
+        out["at_choice"] = {
+            "kp": res.kp[i].tolist(),
+            "kd": res.kd[i].tolist(),
+            "h": hz.h,
+            "rho": hz.rho,
+            "tau_max": res.tau_max[i].tolist(),
+            "tau_min": res.tau_min[i].tolist(),
+            "settling_time": res.settling_time[i].tolist(),
+            "margins": {
+                "tau": None if args.tau_max is None else (args.tau_max - peak).tolist(),
+                "settling": None if args.settling_max is None else (args.settling_max - res.settling_time[i]).tolist(),
+            },
+        }
+    if args.plots:
+        out["written"] = [str(p) for p in plot_sweep(res, Path(args.plots), problem.label)]
+    return out
+
+
+def _pso(args: argparse.Namespace, problem: TuningProblem, evaluator: Evaluator, progress: bool) -> dict[str, Any]:
+    settings = PSOSettings(particles=args.particles, iterations=args.iterations)
+    constraints = ArmConstraints(args.tau_max, args.settling_max)
+    res = tune_gains(problem, evaluator, _bounds(args), constraints, settings, args.seed, progress=progress)
+    m = res.metrics
+    out: dict[str, Any] = {
+        "method": "pso",
+        "cost": res.cost,
+        "seed": args.seed,
+        "particles": settings.particles,
+        "iterations": settings.iterations,
+        "constraints": {"tau_max": args.tau_max, "settling_max": args.settling_max, "identifiable": True},
+        "kp": res.kp.tolist(),
+        "kd": res.kd.tolist(),
+        "h": [None if x is None else x.h for x in res.horizons],
+        "rho": [None if x is None else x.rho for x in res.horizons],
+        "fitness": res.pso.fitness,
+        "violation": res.pso.violation,
+        "feasible": res.pso.feasible,
+        "margins": res.margins(),
+        "tau_max": m.tau_max[0].tolist(),
+        "tau_min": m.tau_min[0].tolist(),
+        "settling_time": m.settling_time[0].tolist(),
+        "history": {"best_fitness": res.pso.best_fitness.tolist(), "best_violation": res.pso.best_violation.tolist()},
+    }
+    if args.plots:
+        path = Path(args.plots) / f"{problem.label + '_' if problem.label else ''}copso_convergence.png"
+        out["written"] = [str(plot_convergence(res.pso, path, f"COPSO fitness convergence ({problem.label})"))]
+    return out
+
+
+def _print(out: dict[str, Any], problem: TuningProblem, workers: int, wall: float) -> None:
+    c = out["constraints"]
+    print(f"tune        {out['method']}  {problem.label}  cost {out['cost']}  ({workers} worker(s), {wall:.2f} s)")
+    print(f"constraints {_constraints_text(c['tau_max'], c['settling_max'])}")
+    if out["method"] == "sweep":
+        grid = out["omega0"]
+        print(f"grid        omega0 {grid[0]:.4g} .. {grid[-1]:.4g} rad/s ({len(grid)} points), zeta {out['zeta']:.4g}")
+        print(f"feasible    {_intervals(out['intervals'])} rad/s (measured settling)")
+        print(f"eq. 2.93    {_intervals(out['thesis_intervals'])} rad/s (thesis's settling estimate)")
+        if out["choice"] is None:
+            print("choice      none: no omega0 of the grid satisfies the constraints")
+            return
+        a = out["at_choice"]
+        print(f"choice      omega0 = {out['choice']:.4g} rad/s (largest feasible)")
+        print(f"gains       kp={_fmt(a['kp'])}  kd={_fmt(a['kd'])}  h={a['h']:.4g} s  rho={a['rho']:.4g}")
+        print(f"tau_max     {_fmt(a['tau_max'])} N m")
+        print(f"tau_min     {_fmt(a['tau_min'])} N m")
+        print(f"settling    {_fmt(a['settling_time'])} s")
+        print(f"margins     tau {_fmt(a['margins']['tau'])} N m, settling {_fmt(a['margins']['settling'])} s")
+    else:
+        print(f"swarm       {out['particles']} particles x {out['iterations']} iterations, seed {out['seed']}")
+        print(f"kp          {_fmt(out['kp'])}")
+        print(f"kd          {_fmt(out['kd'])}")
+        print(f"h           {_fmt(out['h'])} s")
+        print(f"rho         {_fmt(out['rho'])}")
+        feasible = "feasible" if out["feasible"] else f"INFEASIBLE (violation {out['violation']:.4g})"
+        print(f"fitness     {out['fitness']:.6g} (eq. 4.9, sum e^2 + sum edot^2), {feasible}")
+        print(f"margins     tau {_fmt(out['margins']['tau'])} N m, settling {_fmt(out['margins']['settling'])} s")
+    for path in out.get("written", []):
+        print(f"wrote       {path}")
+
+
+def run_tune(args: argparse.Namespace) -> int:
+    """The ``mmpc tune`` command (``args`` from :func:`mmpc.cli.build_parser`). Returns the exit code."""
+    from mmpc.cli import dumps
+
+    spec = load_spec(args.spec, args.set)
+    problem = problem_from_spec(spec)
+    progress = not args.json and sys.stderr.isatty()
+    start = time.perf_counter()
+    evaluator = make_evaluator(problem, args.jobs, args.scheduler)
+    try:
+        if args.method == "sweep":
+            out = _sweep(args, spec, problem, evaluator)
+        else:
+            out = _pso(args, problem, evaluator, progress)
+    finally:
+        evaluator.close()
+    wall = time.perf_counter() - start
+    out["wall_time"] = wall
+    out["workers"] = evaluator.workers
+    out["spec"] = str(spec.path)
+    if args.json:
+        print(dumps(out))
+    else:
+        _print(out, problem, evaluator.workers, wall)
+    return 0

@@ -20,6 +20,7 @@ import mmpc.viz.html as html_mod
 from mmpc.errors import ParameterError, RecordingError, RobotLoadError
 from mmpc.robot import load_robot
 from mmpc.viz import export_html
+from mmpc.viz.camera import RobotExtent, resolve_camera
 from mmpc.viz.meshcat_scene import dae_textures
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -32,6 +33,48 @@ def arm_motion(duration: float = PERIOD, rate: float = 100.0) -> tuple[np.ndarra
     t = np.arange(0.0, duration + 1e-9, 1.0 / rate)
     q = np.stack([1.2 * np.sin(2 * np.pi * t / PERIOD), 0.8 * np.sin(4 * np.pi * t / PERIOD)], axis=1)
     return t, q
+
+
+DRIVE = np.array([18.0, 24.0])  # [m] the mobile manipulator's base travel: 30 m in DRIVE_TIME
+DRIVE_TIME, MMR_DURATION = 8.0, 12.0  # [s]
+
+
+def mmr_motion(rate: float = 50.0) -> tuple[np.ndarray, np.ndarray]:
+    """urdf/mmr_6dof.urdf on a planar root: the base drives 30 m (smoothstep, wheels rolling) with the arm
+    raised, then stops and the arm swings (q1 0 -> 1.5 rad) and reaches out from t = 8 s to 12 s."""
+    t = np.arange(0.0, MMR_DURATION + 1e-9, 1.0 / rate)
+    s = np.clip(t / DRIVE_TIME, 0.0, 1.0)
+    s = s * s * (3.0 - 2.0 * s)
+    q = np.zeros((len(t), 13))  # x, y, yaw, q1..q6, cos/sin of the left and right wheels
+    q[:, 0], q[:, 1], q[:, 2] = DRIVE[0] * s, DRIVE[1] * s, np.arctan2(DRIVE[1], DRIVE[0])
+    a = np.clip((t - DRIVE_TIME) / (MMR_DURATION - DRIVE_TIME), 0.0, 1.0)
+    q[:, 3], q[:, 4], q[:, 5] = 1.5 * a, 0.5 - 0.3 * a, 0.9 - 0.6 * a
+    phi = np.linalg.norm(DRIVE) * s / 0.15  # wheel radius 0.15 m
+    q[:, 9], q[:, 10], q[:, 11], q[:, 12] = np.cos(phi), np.sin(phi), np.cos(phi), np.sin(phi)
+    return t, q
+
+
+def mmr_overlays(q: np.ndarray) -> dict:
+    base = np.column_stack([q[:, :2], np.full(len(q), 0.01)])
+    return {"markers": {"N": [DRIVE[0] + 1.0, DRIVE[1] + 1.0, 1.5]}, "paths": {"actual base path": base}}
+
+
+@pytest.fixture(scope="module")
+def mmr():
+    return load_robot(URDF / "mmr_6dof.urdf", root_joint="planar")
+
+
+@pytest.fixture(scope="module")
+def mmr_html(mmr, tmp_path_factory):
+    t, q = mmr_motion()
+    return export_html(mmr, t, q, tmp_path_factory.mktemp("mmr") / "mmr.html", **mmr_overlays(q))
+
+
+@pytest.fixture(scope="module")
+def mmr_fixed_html(mmr, tmp_path_factory):
+    t, q = mmr_motion()
+    out = tmp_path_factory.mktemp("mmr") / "mmr_fixed.html"
+    return export_html(mmr, t, q, out, camera="fixed", **mmr_overlays(q))
 
 
 @pytest.fixture(scope="module")
@@ -102,6 +145,7 @@ def test_export_writes_one_self_contained_page(arm_html):
     assert not re.search(r"""\b(src|href)\s*=\s*["']?\s*(https?:)?//""", page, re.I)
     assert not re.search(r"""url\(\s*["']?(https?:)?//""", page, re.I)
     assert "new MeshCat.Viewer" in page  # the viewer is inlined, not fetched
+    assert arm_html.camera == "fixed" and "mmpc follow camera" not in page  # a small motion: one fixed view
     assert re.findall(r'fetch\("([a-z]+):', page) and set(re.findall(r'fetch\("([a-z]+):', page)) == {"data"}
 
 
@@ -167,6 +211,50 @@ def test_stl_meshes_are_embedded_with_scale_and_colour(meshbot):
     np.testing.assert_allclose(np.array(base["object"]["matrix"]).reshape(4, 4), np.diag([2.0, 2, 2, 1]))
 
 
+def test_auto_camera_follows_a_mobile_root_or_a_large_motion():
+    assert resolve_camera("auto", True, RobotExtent(size=2.0, motion=2.0)) == "follow"  # planar root
+    assert resolve_camera("auto", False, RobotExtent(size=1.0, motion=3.5)) == "follow"  # > 3 x its size
+    assert resolve_camera("auto", False, RobotExtent(size=1.0, motion=2.5)) == "fixed"
+    assert resolve_camera("fixed", True, RobotExtent(size=1.0, motion=50.0)) == "fixed"
+    assert resolve_camera("follow", False, RobotExtent(size=1.0, motion=1.0)) == "follow"
+
+
+def test_follow_camera_tracks_the_robot_smoothly(mmr_html):
+    page = mmr_html.path.read_text(encoding="utf-8")
+    assert mmr_html.camera == "follow" and mmr_html.n_frames == 361
+    assert mmr_html.size_bytes < 2_000_000  # 12 s; the 70 s thesis run is about 2 MB
+    cmds = commands(page)
+    (anim,) = [c for c in cmds if c["type"] == "set_animation"]
+    clips = {a["path"]: a["clip"] for a in anim["animations"]}
+    (track,) = clips["/meshcat/camera_target"]["tracks"]
+    assert track["name"] == ".position" and np.array_equal(f32(track["times"]), np.arange(361))
+    target = f32(track["values"]).reshape(-1, 3).astype(float)
+    t, q = mmr_motion()
+    base = np.array([np.interp(np.arange(361) / 30.0, t, q[:, i]) for i in range(2)]).T
+    assert np.linalg.norm(target[:, :2] - base, axis=1).max() < 1.5  # on the robot (2.5 m tall, 0.7 m long)
+    assert 0.3 < target[:, 2].min() and target[:, 2].max() < 1.5  # about the middle of its height
+    steps = np.linalg.norm(np.diff(target, axis=0), axis=1)
+    assert steps.max() < 1.1 * 1.5 * 30.0 / DRIVE_TIME / 30.0  # no faster than the base (smoothstep peak)
+    assert np.abs(np.diff(steps)).max() < 0.01  # smooth: no jumps when the arm starts swinging
+    # The page's script places the camera (no fixed camera position) and moves a grid around the target.
+    assert "mmpc follow camera" in page and "#t=<seconds>" in page
+    assert not [c for c in cmds if c["type"] == "set_property" and c["path"].startswith("/Cameras")]
+    objects = [c for c in cmds if c["type"] == "set_object"]
+    grids = {c["path"]: c["object"]["object"]["type"] for c in objects if c["path"].startswith("/Grid")}
+    assert grids == {"/Grid": "LineSegments", "/Grid/major": "LineSegments"}
+
+
+def test_fixed_camera_of_a_long_motion_gets_a_grid_under_all_of_it(mmr_fixed_html):
+    page = mmr_fixed_html.path.read_text(encoding="utf-8")
+    assert mmr_fixed_html.camera == "fixed" and "mmpc follow camera" not in page
+    cmds = commands(page)
+    (anim,) = [c for c in cmds if c["type"] == "set_animation"]
+    assert "/meshcat/camera_target" not in {a["path"] for a in anim["animations"]}
+    (grid,) = [c for c in cmds if c["type"] == "set_object" and c["path"] == "/Grid"]
+    xyz = np.frombuffer(grid["object"]["geometries"][0]["data"]["attributes"]["position"]["array"].data, "<f4")
+    assert np.ptp(xyz.reshape(-1, 3), axis=0)[:2].min() >= np.abs(DRIVE).max()  # covers the 18 x 24 m path
+
+
 # --- errors ----------------------------------------------------------------------------------------
 def test_missing_mesh_raises_and_leaves_no_file(meshbot):
     robot, t, q, tmp = meshbot
@@ -209,6 +297,8 @@ def test_invalid_inputs(arm, tmp_path):
         export_html(arm, t, q, out, markers={"N": [1.0, 2.0]})
     with pytest.raises(ParameterError, match="path 'p'"):
         export_html(arm, t, q, out, paths={"p": [[0.0, 0.0, 0.0]]})
+    with pytest.raises(ParameterError, match="camera must be one of auto, follow, fixed"):
+        export_html(arm, t, q, out, camera="chase")
     assert list(tmp_path.iterdir()) == []
 
 
@@ -332,3 +422,76 @@ def test_browser_draws_the_arm_and_it_moves(arm_html, chromium, tmp_path):
     # At t = 1 s the arm leans to +x (right in this view), at t = 3 s to -x.
     xs = {t: np.nonzero(orange_mask(img))[1].mean() for t, img in images.items()}
     assert xs["1.0"] - xs["3.0"] > 50
+
+
+FOLLOW_PROBE = """<script>
+setTimeout(function () {
+  var V = MeshCat.THREE.Vector3, robot = viewer.scene_tree.children["meshcat"].children["robot"];
+  var node = viewer.scene_tree.children["meshcat"].children["camera_target"].object;
+  var p = document.createElement("pre"); p.id = "mmpc-probe";
+  p.textContent = JSON.stringify({target: viewer.controls.target.toArray(), camera: viewer.camera.position.toArray(),
+    followed: node.getWorldPosition(new V()).toArray(),
+    base: robot.children["root_yaw"].object.getWorldPosition(new V()).toArray(),
+    time: viewer.animator.actions[0].time});
+  document.body.appendChild(p);
+}, 4000);
+</script></body>"""
+
+
+def robot_masks(rgb: np.ndarray) -> dict[str, np.ndarray]:
+    """Pixels of the mobile manipulator's parts; the sky, the grid and the (red) path match none of them."""
+    r, g, b = (rgb[..., i].astype(int) for i in range(3))
+    return {
+        "orange": (r > 140) & (g > 0.35 * r) & (g < 0.8 * r) & (b < 0.35 * r),  # link 3
+        "body": (r > 150) & (g > 150) & (b < r - 4) & (np.abs(r - g) < 30),  # the chassis' off-white
+        "dark": np.maximum(np.maximum(r, g), b) < 50,  # wheels, joints (the sky's darkest blue is b = 112)
+    }
+
+
+@pytest.mark.browser
+def test_browser_follow_camera_keeps_the_driving_robot_in_view(mmr_html, mmr_fixed_html, chromium, tmp_path):
+    from PIL import Image
+
+    probe_page = tmp_path / "probe.html"
+    probe_page.write_text(mmr_html.path.read_text(encoding="utf-8").replace("</body>", FOLLOW_PROBE, 1))
+    shots = {  # (page, time): screenshot; the base is at 2.3 m from the start at t = 3 s, at 30 m from t = 8 s
+        ("follow", "3.0"): (mmr_html.path, tmp_path / "follow3.png"),
+        ("follow", "11.0"): (mmr_html.path, tmp_path / "follow11.png"),
+        ("fixed", "3.0"): (mmr_fixed_html.path, tmp_path / "fixed3.png"),
+    }
+    with tempfile.TemporaryDirectory() as profiles:
+        procs = [
+            run_chromium(chromium, f"{page.as_uri()}#t={t}", Path(profiles) / f"{mode}{t}", [f"--screenshot={png}"])
+            for (mode, t), (page, png) in shots.items()
+        ]
+        procs.append(run_chromium(chromium, f"{probe_page.as_uri()}#t=11.0", Path(profiles) / "probe", ["--dump-dom"]))
+        outputs = [p.communicate(timeout=120)[0] for p in procs]
+    assert all(p.returncode == 0 for p in procs)
+
+    probe = re.search(r'<pre id="mmpc-probe">(.*?)</pre>', outputs[-1].decode("utf-8", "replace"))
+    assert probe, "the page's scripts did not run"
+    info = {k: np.asarray(v) for k, v in json.loads(probe.group(1).replace("&quot;", '"')).items()}
+    assert info["time"] == pytest.approx(11.0)
+    np.testing.assert_allclose(info["target"], info["followed"], atol=1e-6)  # the orbit target is on the robot
+    assert np.linalg.norm(info["target"] - info["base"]) < 1.5
+    assert 1.5 < np.linalg.norm(info["camera"] - info["target"]) < 8.0  # a few metres from it
+
+    images = {key: np.asarray(Image.open(png).convert("RGB"))[30:] for key, (_, png) in shots.items()}  # no GUI bar
+    for key, img in images.items():
+        masks = robot_masks(img)
+        robot = masks["orange"] | masks["body"] | masks["dark"]
+        if key[0] == "fixed":  # the whole 30 m path in view: the robot is a speck
+            assert robot.mean() < 0.002
+            continue
+        h, w = robot.shape
+        assert masks["orange"].sum() > 400 and masks["body"].sum() > 2000 and masks["dark"].sum() > 800, key
+        assert robot.mean() > 0.01, key  # the robot covers more than 1 % of the view (the fixed view: < 0.2 %)
+        ys, xs = np.nonzero(masks["orange"] | masks["body"])
+        assert np.ptp(ys) > 0.3 * h, key  # the arm and the base span a third of the view's height ...
+        assert 0.2 * w < xs.mean() < 0.8 * w and 0.2 * h < ys.mean() < 0.9 * h, key  # ... about its centre
+        by, bx = np.nonzero(masks["body"])
+        dy, dx = np.nonzero(masks["dark"])
+        near = (np.abs(dy - by.mean()) < 0.15 * h) & (np.abs(dx - bx.mean()) < 0.15 * w)
+        assert near.sum() > 300, key  # the wheels are next to the chassis
+    a, b = (images[("follow", t)].astype(int) for t in ("3.0", "11.0"))
+    assert (np.abs(a - b).max(axis=2) > 40).mean() > 0.05  # the arm moved, and so did the ground under it

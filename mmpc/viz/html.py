@@ -14,10 +14,14 @@ time (exact on the configuration manifold: planar roots, continuous joints), the
 call per frame. Animation tracks are flat Float32Arrays (times in frames, positions, xyzw quaternions),
 about 36 bytes per frame and moving joint, instead of meshcat's one float64 key dict per frame.
 
-meshcat's orbit camera always looks at the origin, so the scene (robot, overlays, axes, grid) is shifted by
-minus the centre of the motion's bounding box and the camera backed off to see all of it.
+The scene (robot, overlays, axes, grid) is shifted by minus the centre of the motion's bounding box, where
+meshcat's orbit camera looks at first. With ``camera="fixed"`` the camera backs off to see all of the motion
+(and a motion larger than meshcat's 20 m grid gets a grid that covers it); with ``camera="follow"`` (the
+default for a mobile root, see :mod:`mmpc.viz.camera`) it follows the robot at a distance set by the robot's
+size, and the ground grid and lights go with it.
 
-The exported page also understands ``page.html#t=2.5``: it pauses the animation at 2.5 s (for stills).
+The exported page also understands ``page.html#t=2.5``: it pauses the animation at 2.5 s (for stills); the
+follow camera is then on the robot as it is at 2.5 s.
 """
 
 from __future__ import annotations
@@ -42,6 +46,22 @@ from scipy.spatial.transform import Rotation
 
 from mmpc.errors import ParameterError, RecordingError, RenderError
 from mmpc.robot import Robot
+from mmpc.viz.camera import (
+    GRID_CELL,
+    GRID_HALF,
+    GRID_MAJOR,
+    GRID_PIECE,
+    CameraMode,
+    FollowView,
+    GridSpec,
+    check_camera,
+    fixed_grid,
+    follow_script,
+    follow_view,
+    ground_grid,
+    resolve_camera,
+    robot_extent,
+)
 from mmpc.viz.meshcat_scene import (
     SceneGeometry,
     SetAnimationData,
@@ -87,6 +107,7 @@ class HtmlExport:
     size_bytes: int
     n_frames: int
     seconds: float  # duration of the exported animation [s]
+    camera: str = "fixed"  # the page's camera: "fixed" or "follow" (what "auto" resolved to)
 
 
 @dataclass(frozen=True)
@@ -156,6 +177,25 @@ def _joint_motions(robot: Robot, frames: Frames, joints: list[int]) -> tuple[dic
             quat[1:] *= np.where(np.cumsum(flips) % 2 == 1, -1.0, 1.0)[:, None]
         motions[j] = _JointMotion(pos[j], quat)
     return motions, ee
+
+
+def _visual_points(geometries: list[SceneGeometry], motions: dict[int, _JointMotion]) -> np.ndarray:
+    """(n, G, 3) world positions of the centres of the robot's visuals at every frame [m]."""
+    cols = []
+    for g in geometries:
+        m = motions[g.parent_joint]
+        cols.append(m.position + Rotation.from_quat(m.quaternion).apply(g.placement[:3, 3]))
+    return np.stack(cols, axis=1)
+
+
+@dataclass(frozen=True)
+class SceneView:
+    """Where the scene is shifted to, and how it is looked at."""
+
+    center: np.ndarray  # (3,) [m] world point put at meshcat's origin
+    radius: float  # [m] of the whole motion (fixed camera distance)
+    follow: FollowView | None  # the follow camera, or None for a fixed view
+    grid: GridSpec | None  # a larger static grid for a fixed view, or None for meshcat's own
 
 
 def _validate(
@@ -247,8 +287,7 @@ def _build_scene(
     motions: dict[int, _JointMotion],
     frames: Frames,
     overlays: list[tuple[str, dict, np.ndarray]],
-    center: np.ndarray,
-    radius: float,
+    view: SceneView,
 ) -> None:
     window = vis.window
     robot_root = vis["robot"]
@@ -283,17 +322,49 @@ def _build_scene(
     for path, object_data, placement in overlays:
         window.send(SetObjectData(object_data, vis[path].path))
         vis[path].set_transform(placement)
-    # meshcat's orbit camera always looks at the world origin: move the scene so that its centre is there.
-    vis.set_transform(_translation(-center))
-    vis["/Axes"].set_transform(_translation(-center))
-    # The 20 m grid follows the scene centre in steps of its 0.5 m cells, so its lines stay on world multiples.
-    grid = _translation(np.round(center * 2.0) / 2.0 - center)
-    grid[2, 3] = -center[2]
-    vis["/Grid"].set_transform(grid)  # the grid's own quarter turn is on its <object> child
-    d = max(1.5, 1.25 * radius) * CAMERA_DIRECTION / np.linalg.norm(CAMERA_DIRECTION)
-    vis["/Cameras/default/rotated/<object>"].set_property("position", [float(d[0]), float(d[2]), float(-d[1])])
+    clips.extend(_set_view(vis, view, frames))
     if clips:
         window.send(SetAnimationData(clips))
+
+
+def _set_view(vis: meshcat.Visualizer, view: SceneView, frames: Frames) -> list[dict]:
+    """Shift the scene, lay the ground grid and place the camera (or the follow camera's target node, whose
+    animation clip is returned)."""
+    center, window, n = view.center, vis.window, len(frames.times)
+    # meshcat's orbit camera looks at the world origin at first: move the scene so that its centre is there.
+    vis.set_transform(_translation(-center))
+    vis["/Axes"].set_transform(_translation(-center))
+    # The grid is placed in steps of its cells around a point, so that its lines stay on world multiples.
+    around, step = center, 0.5  # meshcat's 20 m grid has 0.5 m cells; its quarter turn is on its <object>
+    grids = None
+    if view.follow is not None:
+        around, step = view.follow.target[0], GRID_MAJOR
+        grids = ground_grid(GRID_HALF, GRID_CELL, GRID_MAJOR, GRID_PIECE)
+    elif view.grid is not None:  # seen from afar: long pieces (few vertices)
+        step = view.grid.major
+        grids = ground_grid(view.grid.half, view.grid.cell, view.grid.major, view.grid.major)
+    if grids is not None:
+        window.send(SetObjectData(grids[0], vis["/Grid"].path))
+        window.send(SetObjectData(grids[1], vis["/Grid/major"].path))
+    grid = _translation(np.round(around / step) * step - center)
+    grid[2, 3] = -center[2]
+    vis["/Grid"].set_transform(grid)
+    if view.follow is None:
+        d = max(1.5, 1.25 * view.radius) * CAMERA_DIRECTION / np.linalg.norm(CAMERA_DIRECTION)
+        vis["/Cameras/default/rotated/<object>"].set_property("position", [float(d[0]), float(d[2]), float(-d[1])])
+        return []
+    # The page's script puts the camera at its offset from this node and keeps it there.
+    target = vis["camera_target"]
+    if n == 1:  # (a set_transform of an animated node could land after a #t= seek and undo it)
+        target.set_transform(_translation(view.follow.target[0]))
+        return []
+    track = {
+        "name": ".position",
+        "type": "vector3",
+        "times": float32_array(np.arange(n)),
+        "values": float32_array(view.follow.target),
+    }
+    return [{"path": target.path.lower(), "clip": {"fps": frames.fps, "name": "default", "tracks": [track]}}]
 
 
 def _write_atomically(path: Path, text: str) -> int:
@@ -326,6 +397,7 @@ def export_html(
     paths: Mapping[str, np.ndarray] | None = None,
     ee_trail: bool = True,
     title: str | None = None,
+    camera: CameraMode = "auto",
 ) -> HtmlExport:
     """Write one self-contained HTML file that plays the recorded motion of the whole robot in a loop.
 
@@ -339,18 +411,23 @@ def export_html(
         paths: name -> (K, 3) polyline [m], drawn as lines (e.g. planned and actual base paths).
         ee_trail: also draw the end-effector path.
         title: the page title (default: the robot's name).
+        camera: ``"fixed"``: one view of the whole motion; ``"follow"``: the camera follows the robot's
+            (smoothed) bounding-box centre, keeping the user's orbit/zoom/pan as an offset, with the ground
+            grid and the lights around it (:mod:`mmpc.viz.camera`); ``"auto"``: follow when the robot has
+            a mobile root or its motion is more than 3 times its size, else fixed.
 
     Returns:
-        The file written, its size, the number of frames and the animation's duration.
+        The file written, its size, the number of frames, the animation's duration and the camera used.
 
     Raises:
         RobotLoadError: a visual of the URDF is missing from the visual model, or a mesh or texture file is
             missing.
         RecordingError: ``t`` or ``q`` has the wrong shape for the robot, is not finite, or goes backwards.
-        ParameterError: ``fps``, a marker or a path is invalid.
+        ParameterError: ``fps``, a marker, a path or ``camera`` is invalid.
         RenderError: the meshcat server failed.
     """
     t, q, marks, lines = _validate(robot, t, q, fps, markers, paths)
+    check_camera(camera)
     geometries = scene_geometries(robot.model, robot.visual_model, robot.source.urdf_path)
     frames = resample(robot.model, t, q, fps)
     joints = sorted({g.parent_joint for g in geometries})
@@ -360,9 +437,17 @@ def export_html(
     points = np.vstack([ee, *(m.position for m in motions.values()), *marks.values(), *lines.values()])
     lo, hi = points.min(axis=0), points.max(axis=0)
     center, radius = (lo + hi) / 2.0, float(np.linalg.norm(hi - lo)) / 2.0 + 0.3
+    visuals = _visual_points(geometries, motions)
+    extent = robot_extent(visuals)
+    mode = resolve_camera(camera, robot.source.root_joint is not None, extent)
+    if mode == "follow":
+        view = SceneView(center, radius, follow_view(visuals, fps), None)
+        marker_radius = max(MARKER_RADIUS, 0.05 * extent.radius)  # seen from near the robot
+    else:
+        view = SceneView(center, radius, None, fixed_grid(lo, hi))
+        marker_radius = max(MARKER_RADIUS, 0.01 * radius)  # still visible when the base travels far
 
     overlays = []
-    marker_radius = max(MARKER_RADIUS, 0.01 * radius)  # still visible when the base travels far
     for i, (name, p) in enumerate(marks.items()):
         sphere = lowered_object(mg.Sphere(marker_radius), phong_material(_rgba(PALETTE[i % 7])), np.eye(4))
         overlays.append((f"markers/{node_name(name)}", sphere, _translation(p)))
@@ -372,13 +457,16 @@ def export_html(
         overlays.append(("ee_trail", _line(ee, EE_TRAIL_COLOR), np.eye(4)))
 
     with _meshcat_visualizer() as vis:
-        _build_scene(vis, geometries, joint_names, motions, frames, overlays, center, radius)
+        _build_scene(vis, geometries, joint_names, motions, frames, overlays, view)
         page = vis.static_html()
     page = page.replace("<title>MeshCat</title>", f"<title>{html.escape(title or robot.name)}</title>", 1)
-    page = page.replace("</body>", _SEEK_SCRIPT + "</body>", 1)
+    scripts = _SEEK_SCRIPT
+    if view.follow is not None:
+        scripts += follow_script(center, view.follow.offset, GRID_MAJOR)
+    page = page.replace("</body>", scripts + "</body>", 1)
     out = Path(path)
     size = _write_atomically(out, page)
-    return HtmlExport(out, size, len(frames.times), float(frames.times[-1]))
+    return HtmlExport(out, size, len(frames.times), float(frames.times[-1]), mode)
 
 
 def _rgba(color: int) -> np.ndarray:

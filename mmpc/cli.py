@@ -86,7 +86,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.html:
         from mmpc.viz.render import render_result
 
-        export = render_result(result, Path(args.html), fps=args.fps)
+        export = render_result(result, Path(args.html), fps=args.fps, camera=args.camera)
         written.append(export.path)
         if not args.json:
             print(f"html        {export.path} ({export.size_bytes / 1e6:.2f} MB, {export.n_frames} frames)")
@@ -102,7 +102,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 def cmd_render(args: argparse.Namespace) -> int:
     from mmpc.viz.render import render_recording
 
-    export = render_recording(Path(args.recording), Path(args.html), fps=args.fps)
+    export = render_recording(Path(args.recording), Path(args.html), fps=args.fps, camera=args.camera)
     print(f"wrote {export.path} ({export.size_bytes / 1e6:.2f} MB, {export.n_frames} frames)")
     return 0
 
@@ -144,6 +144,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--plots", metavar="DIR", help="write the thesis figures of this experiment (PNG and SVG)")
     run.add_argument("--html", metavar="OUT.html", help="write a self-contained animation")
     run.add_argument("--fps", type=float, default=30.0, help="animation frame rate (default 30)")
+    run.add_argument(
+        "--camera",
+        choices=["auto", "follow", "fixed"],
+        default="auto",
+        help="animation camera: follow the robot, fixed, or auto (follow mobile robots)",
+    )
     run.add_argument("--progress", action="store_true", help="show a progress bar")
     run.set_defaults(func=cmd_run)
 
@@ -151,6 +157,7 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("recording", help="recording (.npz) from mmpc run --record")
     render.add_argument("--html", required=True, metavar="OUT.html")
     render.add_argument("--fps", type=float, default=30.0)
+    render.add_argument("--camera", choices=["auto", "follow", "fixed"], default="auto")
     render.set_defaults(func=cmd_render)
 
     rep = sub.add_parser("reproduce", help="print a thesis chapter's tables next to mmpc's numbers")

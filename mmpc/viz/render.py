@@ -55,19 +55,23 @@ def check_matches(rec: Recording, robot: Robot, where: str) -> None:
         raise RecordingError(f"{where}: recorded with robot '{name}', not '{robot.name}'")
 
 
-def render_recording(path: Path, html: Path, fps: float = 30.0) -> HtmlExport:
+def render_recording(path: Path, html: Path, fps: float = 30.0, camera: str = "auto") -> HtmlExport:
     """``mmpc render RECORDING.npz --html OUT.html``."""
     rec = load(path)
     robot = robot_of(rec, str(path))
     markers, paths = scene_overlays(rec, robot)
-    return export_html(robot, rec.t, rec.q, html, fps=fps, markers=markers, paths=paths, title=robot.name)
+    return export_html(
+        robot, rec.t, rec.q, html, fps=fps, markers=markers, paths=paths, title=robot.name, camera=camera
+    )
 
 
-def render_result(result: Any, html: Path, fps: float = 30.0) -> HtmlExport:
+def render_result(result: Any, html: Path, fps: float = 30.0, camera: str = "auto") -> HtmlExport:
     """``mmpc run SPEC --html OUT.html``: the run's robot reloaded with its visuals."""
     rec = result.recording
     src = result.robot.source
     robot = load_robot(src.source, src.root_joint, src.ee_frame)
     check_matches(rec, robot, "run")
     markers, paths = scene_overlays(rec, robot)
-    return export_html(robot, rec.t, rec.q, html, fps=fps, markers=markers, paths=paths, title=robot.name)
+    return export_html(
+        robot, rec.t, rec.q, html, fps=fps, markers=markers, paths=paths, title=robot.name, camera=camera
+    )

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from mmpc.control.gains import Horizon, horizon_from_gains
 from mmpc.control.laws import PDLaw
@@ -46,7 +47,10 @@ def build_robot(spec: Spec, *, load_visuals: bool = False) -> Robot:
     """The robot of ``[robot]`` (a URDF path is relative to the spec file)."""
     r = spec.section("robot")
     source = str(spec.resolve(r["urdf"])) if "urdf" in r else r["name"]
-    return load_robot(source, r.get("root_joint"), r.get("ee_frame"), load_visuals=load_visuals)
+    robot = load_robot(source, r.get("root_joint"), r.get("ee_frame"), load_visuals=load_visuals)
+    if "gravity" in r:
+        robot.model.gravity = pin.Motion(np.array([0.0, 0.0, -r["gravity"], 0.0, 0.0, 0.0]))
+    return robot
 
 
 def build_plant_robot(spec: Spec, robot: Robot) -> Robot:

@@ -72,6 +72,9 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "name": Field((str,), "example-robot-data name: `ur5`, `panda`, `tiago_no_hand`, ... (or `urdf`)"),
         "root_joint": Field((str,), "`planar` for a mobile base (x, y, yaw), `planar_se2`, `freeflyer`"),
         "ee_frame": Field((str,), "end-effector frame (default: `ee` or the robot's tool frame)"),
+        "gravity": Field(
+            NUM, "gravity magnitude [m/s²] along −z (default 9.81; the thesis's tables used 10)", check=_nonneg
+        ),
         "wheel_radius": Field(
             NUM, "driving-wheel radius [m] when the URDF has no cylinder wheel visual (TIAGo)", check=_positive
         ),

@@ -225,3 +225,16 @@ def test_docs_specs_is_generated_from_the_schema():
 def test_load_spec_missing_file():
     with pytest.raises(SpecError, match="no such spec file"):
         load_spec("/nonexistent.toml")
+
+
+def test_gravity_key_sets_the_model_gravity(capsys):
+    """τ1(0) = −(2 kp π + 2 g) on the thesis move (θ1 + θ2 = 0 at t = 0): g = 10 as in the thesis's tables."""
+    data = run_json(
+        capsys,
+        str(ROOT / "controllers/thesis_2dof_mpc.toml"),
+        "--set",
+        "task.duration=0.2",
+        "--set",
+        "robot.gravity=10",
+    )
+    assert data["metrics"]["tau_min"][0] == pytest.approx(-(2 * 16.0 * np.pi + 20.0), abs=1e-9)

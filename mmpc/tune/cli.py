@@ -5,8 +5,9 @@ The spec gives the robot, the move (``[task]`` q0 → q_goal, or a ruckig refere
 plant mismatch (``[plant]``) and the law: ``[controller]`` ``cost`` and ``zeta`` (the sweep's damping; with
 ``kp``/``kd`` or ``h``/``rho`` instead, ζ of the first joint's gains). Constraints come from ``--tau-max`` and
 ``--settling-max``; the COPSO search box from ``--kp-bounds LO:HI`` / ``--kd-bounds LO:HI`` when the CLI
-offers them, else :class:`mmpc.tune.pso.GainBounds`. Only ``[task] kind = "joint"`` (an arm) is supported:
-the base's batched loop (eq. 4.10) does not exist yet.
+offers them, else :class:`mmpc.tune.pso.GainBounds`. Arm (``kind = "joint"``) tasks run batched; a base task
+(``kind = "base"``) supports the ω0 sweep by serial runs (:mod:`mmpc.tune.base_sweep`); COPSO of the base
+(eq. 4.10) needs a batched base loop, which does not exist yet.
 """
 
 from __future__ import annotations
@@ -132,6 +133,11 @@ def _sweep(args: argparse.Namespace, spec: Spec, problem: TuningProblem, evaluat
     grid = omega0_grid(args.omega0)
     zeta = law_zeta(spec, problem.n)
     res = sweep_omega0(problem, evaluator, grid, zeta, tau_limit=args.tau_max, settling_limit=args.settling_max)
+    return _sweep_output(args, res, problem.label)
+
+
+def _sweep_output(args: argparse.Namespace, res: Any, label: str) -> dict[str, Any]:
+    zeta = res.zeta
     out: dict[str, Any] = {
         "method": "sweep",
         "omega0": res.omega0.tolist(),
@@ -165,7 +171,7 @@ def _sweep(args: argparse.Namespace, spec: Spec, problem: TuningProblem, evaluat
             },
         }
     if args.plots:
-        out["written"] = [str(p) for p in plot_sweep(res, Path(args.plots), problem.label)]
+        out["written"] = [str(p) for p in plot_sweep(res, Path(args.plots), label)]
     return out
 
 
@@ -200,9 +206,9 @@ def _pso(args: argparse.Namespace, problem: TuningProblem, evaluator: Evaluator,
     return out
 
 
-def _print(out: dict[str, Any], problem: TuningProblem, workers: int, wall: float) -> None:
+def _print(out: dict[str, Any], label: str, workers: int, wall: float) -> None:
     c = out["constraints"]
-    print(f"tune        {out['method']}  {problem.label}  cost {out['cost']}  ({workers} worker(s), {wall:.2f} s)")
+    print(f"tune        {out['method']}  {label}  cost {out['cost']}  ({workers} worker(s), {wall:.2f} s)")
     print(f"constraints {_constraints_text(c['tau_max'], c['settling_max'])}")
     if out["method"] == "sweep":
         grid = out["omega0"]
@@ -237,6 +243,8 @@ def run_tune(args: argparse.Namespace) -> int:
     from mmpc.cli import dumps
 
     spec = load_spec(args.spec, args.set)
+    if spec.section("task").get("kind") == "base":
+        return _run_base_sweep(args, spec)
     problem = problem_from_spec(spec)
     progress = not args.json and sys.stderr.isatty()
     start = time.perf_counter()
@@ -255,5 +263,34 @@ def run_tune(args: argparse.Namespace) -> int:
     if args.json:
         print(dumps(out))
     else:
-        _print(out, problem, evaluator.workers, wall)
+        _print(out, problem.label, evaluator.workers, wall)
+    return 0
+
+
+def _run_base_sweep(args: argparse.Namespace, spec: Spec) -> int:
+    """``mmpc tune BASE_SPEC --method sweep``: the base's Figs. 3.7–3.9 (serial runs, see base_sweep)."""
+    from mmpc.cli import dumps
+    from mmpc.tune.base_sweep import sweep_base
+
+    if args.method != "sweep":
+        raise spec.error("task", "kind", "'base': only --method sweep is available for the base")
+    start = time.perf_counter()
+    zeta = law_zeta(spec, 2)
+    res = sweep_base(
+        spec,
+        omega0_grid(args.omega0),
+        zeta,
+        tau_limit=args.tau_max,
+        settling_limit=args.settling_max,
+        overrides=args.set,
+    )
+    label = spec.path.stem
+    out = _sweep_output(args, res, label)
+    out["wall_time"] = time.perf_counter() - start
+    out["workers"] = 1
+    out["spec"] = str(spec.path)
+    if args.json:
+        print(dumps(out))
+    else:
+        _print(out, label, 1, out["wall_time"])
     return 0

@@ -68,9 +68,12 @@ def build_plant_robot(spec: Spec, robot: Robot) -> Robot:
     return out
 
 
-def build_settings(spec: Spec) -> SimSettings:
+def build_settings(spec: Spec, nu: int | None = None) -> SimSettings:
+    """``[sim]`` as :class:`SimSettings`; with ``nu`` (number of actuators) a tau_limit vector is length-checked."""
     s = dict(spec.section("sim"))
     if isinstance(s.get("tau_limit"), list):
+        if nu is not None:
+            vector(spec, "sim", "tau_limit", nu)
         s["tau_limit"] = tuple(s["tau_limit"])
     try:
         return SimSettings(duration=spec.section("task")["duration"], **s)

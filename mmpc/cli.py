@@ -188,6 +188,8 @@ def build_parser() -> argparse.ArgumentParser:
     rob.add_argument("--samples", type=int, default=50)
     rob.add_argument("--seed", type=int, default=0)
     rob.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE")
+    rob.add_argument("--sample", type=int, default=None, metavar="I", help="replay sample I alone")
+    rob.add_argument("--jobs", type=int, default=-1, help="joblib workers (default: all cores)")
     rob.add_argument("--json", action="store_true")
     rob.set_defaults(func=cmd_robustness)
     return p

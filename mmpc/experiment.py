@@ -64,7 +64,7 @@ def metadata(spec: Spec, robot: Robot) -> dict[str, Any]:
     }
 
 
-def _joint_vector(spec: Spec, key: str, n: int, robot: Robot) -> np.ndarray:
+def joint_vector(spec: Spec, key: str, n: int, robot: Robot) -> np.ndarray:
     task = spec.section("task")
     if key not in task:
         raise spec.error("task", key, "missing (a joint task needs q0 and q_goal)")
@@ -87,18 +87,12 @@ def joint_reference(spec: Spec, q0: np.ndarray, q_goal: np.ndarray):
         return JointSetpoint(q_goal)
     if kind == "ruckig":
         n = q0.size
+        for key in ("v_max", "a_max", "j_max"):
+            if key not in task:
+                raise spec.error("task", key, "missing (a ruckig reference needs v_max, a_max, j_max)")
+        limits = [vector(spec, "task", key, n) for key in ("v_max", "a_max", "j_max")]
         try:
-            return RuckigProfile(
-                q0,
-                q_goal,
-                vector(spec, "task", "v_max", n),
-                vector(spec, "task", "a_max", n),
-                vector(spec, "task", "j_max", n),
-            )
-        except KeyError as exc:
-            raise spec.error(
-                "task", str(exc).strip("'"), "missing (a ruckig reference needs v_max, a_max, j_max)"
-            ) from None
+            return RuckigProfile(q0, q_goal, *limits)
         except MmpcError as exc:
             raise SpecError(f"{spec.where('task')}: {exc}") from None
     raise spec.error("task", "reference", f"'{kind}' is not available for a joint task (use step or ruckig)")
@@ -139,12 +133,12 @@ def run_joint(spec: Spec, progress: bool = False) -> Result:
     n = robot.nv
     if robot.nq != robot.nv:
         raise spec.error("robot", None, f"a joint task needs nq == nv (this robot has nq={robot.nq}, nv={n})")
-    q0 = _joint_vector(spec, "q0", n, robot)
-    q_goal = _joint_vector(spec, "q_goal", n, robot)
+    q0 = joint_vector(spec, "q0", n, robot)
+    q_goal = joint_vector(spec, "q_goal", n, robot)
     v0 = np.asarray(vector(spec, "task", "v0", n)) if "v0" in spec.section("task") else np.zeros(n)
     reference = joint_reference(spec, q0, q_goal)
     controller, report = build_joint_controller(spec, robot, reference)
-    settings = build_settings(spec)
+    settings = build_settings(spec, n)
     plant_robot = build_plant_robot(spec, robot)
     rec = simulate(
         ArmPlant(plant_robot), controller, q0, v0, settings, metadata=metadata(spec, robot), progress=progress

@@ -169,7 +169,7 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "tau_limit": Field(NUM_OR_VEC, "torque saturation [N m] (scalar or per actuator)", check=_positive),
         "delay_steps": Field((int,), "actuation delay in control periods", check=_nonneg),
         "noise_std": Field(NUM, "encoder noise standard deviation [rad]", check=_nonneg),
-        "noise_seed": Field((int,), "seed of the encoder noise"),
+        "noise_seed": Field((int,), "seed of the encoder noise", check=_nonneg),
         "record_every": Field((int,), "keep one sample every N steps", check=_positive),
     },
     "metrics": {
@@ -178,7 +178,7 @@ SCHEMA: dict[str, dict[str, Field]] = {
     },
     "plant": {
         "payload": Field(NUM, "unknown payload at the end effector [kg] (controller/plant mismatch)", check=_nonneg),
-        "inertia_scale": Field(NUM_OR_VEC, "plant mass/inertia scale per body (mismatch)", check=_nonneg),
+        "inertia_scale": Field(NUM_OR_VEC, "plant mass/inertia scale per body (mismatch)", check=_positive),
     },
 }
 REQUIRED_SECTIONS = ("robot", "task", "controller")
@@ -232,6 +232,8 @@ def _check_value(path: Path, section: str, key: str, field: Field, value: Any) -
     where = f"{path}: [{section}] {key}"
     if isinstance(value, bool) or not isinstance(value, field.types):
         raise SpecError(f"{where}: expected {_type_name(field.types)}, got {type(value).__name__} {value!r}")
+    if isinstance(value, int) and not -(2**63) <= value < 2**63:
+        raise SpecError(f"{where}: integer {value} is out of range")
     if isinstance(value, int) and float in field.types and int in field.types:
         value = float(value)
     if isinstance(value, list):
@@ -239,6 +241,8 @@ def _check_value(path: Path, section: str, key: str, field: Field, value: Any) -
             if not all(isinstance(x, str) for x in value):
                 raise SpecError(f"{where}: expected an array of joint names, got {value!r}")
         elif all(isinstance(x, int | float) and not isinstance(x, bool) for x in value):
+            if any(isinstance(x, int) and not -(2**63) <= x < 2**63 for x in value):
+                raise SpecError(f"{where}: an integer of {value!r} is out of range")
             value = [float(x) for x in value]
         else:
             raise SpecError(f"{where}: expected an array of numbers, got {value!r}")

@@ -106,6 +106,8 @@ def load(path: str | os.PathLike[str]) -> Recording:
     path = Path(path)
     if not path.is_file():
         raise RecordingError(f"{path}: no such recording file")
+    if not zipfile.is_zipfile(path):
+        raise RecordingError(f"{path}: truncated or corrupt recording (not an .npz archive)")
     try:
         with np.load(path, allow_pickle=False) as npz:
             missing = [name for name in (*ARRAYS, "header") if name not in npz.files]

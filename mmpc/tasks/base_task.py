@@ -194,7 +194,7 @@ def run_base(spec: Spec, progress: bool = False) -> Result:
     reference = base_reference(spec, p_start, p_goal)
     controller, report = build_base_controller(spec, base, reference)
     q0, eta0 = initial_state(controller.io, p_start, theta0)
-    settings = build_settings(spec)
+    settings = build_settings(spec, plant.nu)
     rec = simulate(plant, controller, q0, eta0, settings, metadata=metadata(spec, robot), progress=progress)
     m = spec.section("metrics")
     limit = _wheel_limit(settings)

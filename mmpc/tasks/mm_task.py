@@ -23,7 +23,7 @@ from mmpc.build import LawReport, build_law, build_robot, build_settings
 from mmpc.control.base_tracking import IOTracking
 from mmpc.control.io_linearization import IOLinearization
 from mmpc.control.mobile_manipulator import MobileManipulatorController
-from mmpc.errors import MmpcError, SpecError
+from mmpc.errors import MmpcError, ParameterError, PlanningError, SpecError
 from mmpc.experiment import RUNNERS, Result, metadata
 from mmpc.plan.two_phase import THESIS_WRIST_GOAL, DlsArmIK, PathLimits, Plan, SwitchCondition, plan_two_phase
 from mmpc.robot import Robot, load_robot
@@ -133,7 +133,10 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> Result:
     model = robot.model
     others = plant.geometry.other_v_index
     arm_names = [model.names[j] for j in range(4, model.njoints) if model.idx_vs[j] in others]
-    plan, q0 = build_plan(spec, robot, plant, arm_names)
+    try:
+        plan, q0 = build_plan(spec, robot, plant, arm_names)
+    except (PlanningError, ParameterError) as exc:
+        raise type(exc)(f"{spec.where('task')}: {exc}") from None
     if "base_controller" not in spec.sections:
         raise SpecError(f"{spec.path}: missing section [base_controller] (the base's law of a mobile manipulator)")
     coupled = spec.section("controller").get("model", "decoupled") == "coupled"
@@ -143,7 +146,7 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> Result:
     try:
         io = IOLinearization(_base_controller_model(spec, robot, q0, arm_names, coupled, wheel_radius), *offset)
     except MmpcError as exc:
-        raise SpecError(f"{spec.where('base_controller', 'offset')}: {exc}") from None
+        raise type(exc)(f"{spec.where('base_controller', 'offset')}: {exc}") from None
     base = IOTracking(io, base_law, plan.phases[0].reference)
     arm_robot = None
     if not coupled:
@@ -151,7 +154,7 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> Result:
     ctrl = MobileManipulatorController(
         plant, base, arm_law, plan, q0, arm_robot, spec.section("task").get("mode", "two_phase")
     )
-    settings = build_settings(spec)
+    settings = build_settings(spec, plant.nu)
     meta = metadata(spec, robot)
     meta["scene"] = _scene(plan)
     rec = simulate(plant, ctrl, q0, np.zeros(plant.n_eta), settings, metadata=meta, progress=progress)

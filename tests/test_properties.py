@@ -244,9 +244,6 @@ def test_spec_parsing_of_random_bytes_raises_only_mmpc_errors(blob):
             pass
 
 
-@pytest.mark.xfail(
-    strict=True, reason="spec._check_value: float() of an integer beyond 1e308 raises OverflowError, not SpecError"
-)
 def test_spec_parsing_of_a_huge_integer_raises_a_spec_error(tmp_path):
     path = tmp_path / "huge.toml"
     path.write_text("[robot]\nurdf = 'x.urdf'\n[task]\nduration = 1" + "0" * 400 + "\n[controller]\nkind = 'pid'\n")

@@ -1,0 +1,496 @@
+r"""Constrained predictive control: an N-step discrete-time MPC on the feedback-linearized arm, one QP per step.
+
+The thesis's future work (conclusion): "a predictive control approach in a discrete domain". After computed
+torque every joint is a double integrator :math:`\ddot q_j = a_j` (eq. 2.28–2.29). Over N steps of length Δ,
+with :math:`a` held on each step (exact zero-order-hold discretisation of the double integrator),
+
+.. math::
+
+    q_k = q_0 + kΔ\,\dot q_0 + Δ^2 \sum_{i<k} (k - i - \tfrac12)\, a_i, \qquad
+    \dot q_k = \dot q_0 + Δ \sum_{i<k} a_i .
+
+**Cost** per joint, on the tracking errors :math:`e_k = q_{ref}(t + kΔ) - q_k`, :math:`\dot e_k`, and on
+:math:`a_k - \ddot q_{ref}(t + kΔ)` (so a reference acceleration is fed forward exactly):
+
+.. math::
+
+    J = \sum_{k=1}^{N-1} \big(w_e e_k^2 + w_v \dot e_k^2\big) Δ + [e_N, \dot e_N]\, P\, [e_N, \dot e_N]^T
+        + \sum_{k=0}^{N-1} \big(a_k - \ddot q_{ref,k}\big)^2 Δ .
+
+The weights are the thesis's gains made optimal: (kp, kd) of eq. 2.38 (from h, ρ; or ω0, ζ by eq. 2.41–2.44)
+are the LQ gains of :math:`w_e = k_p^2`, :math:`w_v = k_d^2 - 2k_p` with input weight 1 (eq. 2.53 inverted:
+:func:`mmpc.control.gains.lq_gains`), and P solves the discrete Riccati equation of those weights. When no
+constraint binds, the MPC is therefore the infinite-horizon discrete LQ law, i.e. the thesis's law up to
+O(Δ), for any N. ``kd² ≥ 2 kp`` (ζ ≥ 1/√2, the velocity cost's domain) is Kalman's condition for a PD law to
+be LQ-optimal; lower damping (effort-cost gains) keeps ω0 with :math:`w_v = 0`, i.e. ζ = 1/√2.
+
+**Constraints**, with M = M(q) and n = C(q, q̇) q̇ + g(q) evaluated at the current state and held over the
+horizon (exact at k = 0, a linearisation beyond):
+
+.. math::
+
+    τ_{min} \le M a_k + n \le τ_{max}, \qquad |\dot q_k| \le v_{max}, \qquad q_{min} \le q_k \le q_{max}.
+
+**Condensed QP** (:mod:`mmpc.control.qp`): the decision variables are the inputs only, with move blocking
+(Cagienard et al. 2007): a is constant on blocks of 1, 1, 2, 4, 8, … steps, so the 6-DOF, N = 20 QP has 36
+variables instead of 120. The held torque M a + n is constant on a block, so one torque row per block is exact;
+speed (monotone on a block) and position are checked at the block ends. The Hessian is constant; only the
+torque rows change (M). Each step takes the first of: the unconstrained minimiser, if it meets every row; the
+torque-only QP, if its solution meets the state rows; the full QP (all exact). Solvers are warm-started with
+the previous plan shifted by one step. An infeasible full QP (a speed already beyond its limit, a joint limit
+no longer avoidable) falls back to the torque-only solution, always feasible as M is invertible.
+
+Only a₀* is applied: τ = rnea(q, q̇, a₀*) = M a₀* + n, within the limits up to the solver's tolerance, which a
+1e-4 N m back-off of the bounds absorbs. The clip that follows is a safety net only
+(:attr:`ConstrainedMPC.tau_unclipped`, ``stats.tau_excess``: the value before it).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import numpy as np
+import pinocchio as pin
+import scipy.linalg
+
+from mmpc.build import LawReport, build_law, build_settings
+from mmpc.control.gains import Horizon, horizon_from_gains
+from mmpc.control.protocol import Reference
+from mmpc.control.qp import SOLVERS, QPSolution, make_solver
+from mmpc.errors import MmpcError, ParameterError, PlanningError, SpecError
+from mmpc.plan.time_optimal import time_optimal_path
+from mmpc.plan.trajectory import JointSetpoint, Sample
+from mmpc.robot import Robot
+from mmpc.spec import Spec, vector
+
+__all__ = ["ConstrainedMPC", "MpcWeights", "Stats", "build_constrained", "default_blocks", "mpc_weights"]
+
+DEFAULT_HORIZON_STEPS = 20
+DEFAULT_TORQUE_MARGIN = 0.95  # share of the torque limits the time-optimal reference may use [-]
+#: ``[controller.params]`` of fl-cmpc and their TOML types (docs/beyond.md)
+PARAMS = dict(step_period=(int, float), blocks=(list,), torque_margin=(int, float), reference=(str,), solver=(str,))
+_BACKOFF = 1e-4  # [N m] off the torque bounds: absorbs the solver's primal tolerance
+_EPS_ABS = 1e-6  # solver tolerance (torque rows in N m, state rows normalised)
+
+
+class MpcWeights(NamedTuple):
+    """Per-joint weights of the MPC cost (input weight 1) and the discrete LQ law they give.
+
+    Attributes:
+        w_e, w_v: (n,) position- and velocity-error weights [1/s⁴, 1/s²].
+        P: (n, 2, 2) terminal weight: the discrete Riccati solution of (w_e Δ, w_v Δ, Δ), divided by Δ.
+        kp, kd: (n,) gains of the discrete LQ law a = a_ref + kp e + kd ė [1/s², 1/s].
+    """
+
+    w_e: np.ndarray
+    w_v: np.ndarray
+    P: np.ndarray
+    kp: np.ndarray
+    kd: np.ndarray
+
+
+def mpc_weights(kp: np.ndarray, kd: np.ndarray, dt: float) -> MpcWeights:
+    """Weights whose unconstrained MPC is the LQ law of gains (kp, kd) (eq. 2.53 inverted), sampled at ``dt``.
+
+    Args:
+        kp: (n,) position gains [1/s²], > 0 (e.g. eq. 2.38 of the thesis's (h, ρ)).
+        kd: (n,) velocity gains [1/s], > 0.
+        dt: prediction step Δ [s], > 0.
+
+    Returns:
+        :class:`MpcWeights`; its ``kp``, ``kd`` (discrete LQ) are the arguments up to O(Δ) if kd² ≥ 2 kp.
+
+    Raises:
+        ParameterError: a gain <= 0 or not finite, dt <= 0.
+    """
+    kp, kd = np.atleast_1d(np.asarray(kp, float)), np.atleast_1d(np.asarray(kd, float))
+    if kp.shape != kd.shape or not (np.all(np.isfinite(kp)) and np.all(np.isfinite(kd))):
+        raise ParameterError(f"kp = {kp.tolist()}, kd = {kd.tolist()} must be finite vectors of one size")
+    if np.any(kp <= 0) or np.any(kd <= 0):
+        raise ParameterError(f"kp = {kp.tolist()}, kd = {kd.tolist()} must be > 0")
+    if not (math.isfinite(dt) and dt > 0):
+        raise ParameterError(f"step_period = {dt!r} must be a finite number > 0 [s]")
+    w_e, w_v = kp**2, np.maximum(kd**2 - 2.0 * kp, 0.0)
+    A = np.array([[1.0, dt], [0.0, 1.0]])
+    B = np.array([[0.5 * dt * dt], [dt]])
+    P, K = np.empty((kp.size, 2, 2)), np.empty((kp.size, 2))
+    for j in range(kp.size):
+        Pj = scipy.linalg.solve_discrete_are(A, B, np.diag([w_e[j], w_v[j]]) * dt, np.array([[dt]]))
+        K[j] = np.linalg.solve(dt + B.T @ Pj @ B, B.T @ Pj @ A).ravel()
+        P[j] = Pj / dt
+    return MpcWeights(w_e, w_v, P, K[:, 0].copy(), K[:, 1].copy())
+
+
+def default_blocks(N: int) -> tuple[int, ...]:
+    """Move blocking of an N-step horizon: sizes 1, 1, 2, 4, 8, …, the last one what is left (N = 20: 6 blocks)."""
+    sizes, nxt = [1], 1
+    while sum(sizes) < N:
+        sizes.append(min(nxt, N - sum(sizes)))
+        nxt *= 2
+    return tuple(sizes[:N])
+
+
+def _as_vector(name: str, value: Any, n: int) -> np.ndarray:
+    arr = np.full(n, float(value)) if np.ndim(value) == 0 else np.asarray(value, dtype=float).reshape(-1)
+    if arr.size != n:
+        raise ParameterError(f"{name} has {arr.size} values, expected {n} (one per joint)")
+    if np.any(np.isnan(arr)):
+        raise ParameterError(f"{name} = {arr.tolist()} contains NaN")
+    return arr
+
+
+@dataclass
+class Stats:
+    """Counters of a run (cleared by ``reset``): ``tau_excess`` is the largest excess of the unclipped torque
+    over its limits [N m] (<= 0: always within); steps settled by each stage of ``_solve``; infeasible full QPs
+    (``fallbacks``); with ``record_times``, per step: solve wall and CPU time, call wall time [s], QP or not."""
+
+    steps: int = 0
+    tau_excess: float = -math.inf
+    unconstrained: int = 0
+    torque_qp: int = 0
+    full_qp: int = 0
+    fallbacks: int = 0
+    iterations: int = 0
+    solve_times: list[float] = field(default_factory=list)
+    solve_cpu: list[float] = field(default_factory=list)
+    step_times: list[float] = field(default_factory=list)
+    active: list[bool] = field(default_factory=list)
+
+
+class ConstrainedMPC:
+    """Computed torque with a torque-, speed- and position-constrained N-step MPC on every joint.
+
+    Args:
+        robot: the controller's model of the arm (nq == nv).
+        reference: joint reference, sampled at t + kΔ (k = 0..N) every step.
+        kp, kd: gains (scalar or (n,)) the unconstrained law reproduces [1/s², 1/s] (:func:`mpc_weights`).
+        horizon_steps: N, > 0.
+        step_period: Δ [s], > 0: the control period (or a multiple of it).
+        tau_max: upper torque limits [N m] (scalar or (n,)); ``tau_min`` defaults to ``-tau_max``.
+        v_max: joint speed limits [rad/s] (default: the model's where finite and > 0).
+        q_min, q_max: joint position limits [rad] (default: the model's finite ones).
+        blocks: input block sizes summing to N (default :func:`default_blocks`; ``(1,) * N``: all steps free).
+        solver: ``"proxsuite"`` or ``"osqp"``.
+        warm_start: start the solvers from the previous plan shifted by one step.
+        record_times: fill ``stats.solve_times``, ``stats.step_times``, ``stats.active`` (benchmarks).
+
+    Raises:
+        ParameterError: N <= 0, Δ <= 0, gains <= 0, τ_min >= τ_max, NaN limits, bad blocks, an unknown solver.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        reference: Reference,
+        kp: float | np.ndarray,
+        kd: float | np.ndarray,
+        horizon_steps: int,
+        step_period: float,
+        tau_max: float | np.ndarray,
+        tau_min: float | np.ndarray | None = None,
+        v_max: float | np.ndarray | None = None,
+        q_min: float | np.ndarray | None = None,
+        q_max: float | np.ndarray | None = None,
+        blocks: tuple[int, ...] | list[int] | None = None,
+        solver: str = "proxsuite",
+        warm_start: bool = True,
+        record_times: bool = False,
+    ) -> None:
+        n = robot.nv
+        if robot.nq != n:
+            raise ParameterError(f"fl-cmpc needs nq == nv (this robot has nq={robot.nq}, nv={n})")
+        if isinstance(horizon_steps, bool) or not isinstance(horizon_steps, int | np.integer) or horizon_steps <= 0:
+            raise ParameterError(f"horizon_steps = {horizon_steps!r} must be an integer > 0")
+        N = int(horizon_steps)
+        if reference.dim != n:
+            raise ParameterError(f"the reference has dimension {reference.dim}, the robot nv = {n}")
+        sizes = default_blocks(N) if blocks is None else tuple(blocks)
+        if any(isinstance(b, bool) or not isinstance(b, int | np.integer) or b < 1 for b in sizes) or sum(sizes) != N:
+            raise ParameterError(f"blocks = {list(sizes)} must be integers > 0 summing to horizon_steps = {N}")
+        self.weights = mpc_weights(_as_vector("kp", kp, n), _as_vector("kd", kd, n), float(step_period))
+        hi = _as_vector("tau_max", tau_max, n)
+        lo = -hi if tau_min is None else _as_vector("tau_min", tau_min, n)
+        if not (np.all(lo < hi) and np.all(np.isfinite(hi)) and np.all(np.isfinite(lo))):
+            raise ParameterError(f"torque limits [{lo.tolist()}, {hi.tolist()}] N m must be finite with min < max")
+        model = robot.model  # speed and position limits: the model's unless given
+        vm = model.velocityLimit.copy() if v_max is None else _as_vector("v_max", v_max, n)
+        if v_max is not None and np.any(vm <= 0):
+            raise ParameterError(f"v_max = {vm.tolist()} [rad/s] must be > 0")
+        ql = model.lowerPositionLimit.copy() if q_min is None else _as_vector("q_min", q_min, n)
+        qu = model.upperPositionLimit.copy() if q_max is None else _as_vector("q_max", q_max, n)
+        if np.any(ql >= qu):
+            raise ParameterError(f"position limits [{ql.tolist()}, {qu.tolist()}] need min < max")
+        if solver not in SOLVERS:
+            raise ParameterError(f"solver = {solver!r} is not one of {', '.join(SOLVERS)}")
+        self.robot, self.reference = robot, reference
+        self.n, self.N, self.dt, self.blocks = n, N, float(step_period), sizes
+        self.tau_min, self.tau_max = lo, hi
+        self.v_max = np.where(np.isfinite(vm) & (vm > 0), vm, np.inf)
+        self.q_min = np.where(np.isfinite(ql) & (ql > -1e10), ql, -np.inf)
+        self.q_max = np.where(np.isfinite(qu) & (qu < 1e10), qu, np.inf)
+        self.warm_start, self.record_times = bool(warm_start), bool(record_times)
+        self._model, self._data = model, model.createData()
+        self._build(solver)
+        self.a_cmd, self.y, self.y_ref, self.v_ref, self.tau_unclipped = (np.zeros(n) for _ in range(5))
+        self.last: QPSolution | None = None
+        self.stats = Stats()
+
+    @property
+    def gains(self) -> tuple[np.ndarray, np.ndarray]:
+        """(kp, kd) [1/s², 1/s] of the unconstrained law a₀ = a_ref + kp e + kd ė (this N, Δ and blocking)."""
+        return self.kp.copy(), self.kd.copy()
+
+    # --- the condensed QP ------------------------------------------------------------------------
+    def _build(self, solver: str) -> None:
+        n, N, dt, w = self.n, self.N, self.dt, self.weights
+        nb = len(self.blocks)
+        ends = np.cumsum(self.blocks)  # step (1..N) of the state after each block
+        starts = ends - np.asarray(self.blocks)
+        T = np.zeros((N, nb))  # a_k = c_b for the steps k of block b
+        for b, (s0, s1) in enumerate(zip(starts, ends, strict=True)):
+            T[s0:s1, b] = 1.0
+        k, i = np.arange(1, N + 1)[:, None], np.arange(N)[None, :]
+        Pq = np.where(i < k, dt * dt * (k - i - 0.5), 0.0) @ T  # (N, nb): q_k - q_0 - kΔ v_0
+        Pv = np.where(i < k, dt, 0.0) @ T  # (N, nb): v_k - v_0
+        Gam = np.vstack([Pq, Pv])
+        W = np.zeros((n, 2 * N, 2 * N))  # per joint: stages 1..N-1, terminal P on (q_N, v_N); cost / Δ
+        d = np.arange(N - 1)
+        W[:, d, d], W[:, N + d, N + d] = w.w_e[:, None], w.w_v[:, None]
+        W[:, N - 1, N - 1], W[:, 2 * N - 1, 2 * N - 1] = w.P[:, 0, 0], w.P[:, 1, 1]
+        W[:, N - 1, 2 * N - 1] = W[:, 2 * N - 1, N - 1] = w.P[:, 0, 1]
+        self._G = np.einsum("lb,jlm->jbm", Gam, W)  # (n, nb, 2N): Γᵀ W_j
+        Hj = np.einsum("jbm,mc->jbc", self._G, Gam) + (T.T @ T)[None]
+        H, jj = np.zeros((nb, n, nb, n)), np.arange(n)
+        H[:, jj, :, jj] = Hj  # block-major ordering: H[(b, j), (c, j)] = Hj[j, b, c]
+        nz = n * nb
+        # the unconstrained law: a_0 = -(Hj⁻¹ Γᵀ W_j E)_0 with E = (q_0 + kΔ v_0, v_0) when regulating to 0
+        dE = np.zeros((2 * N, 2))
+        dE[:N, 0], dE[:N, 1], dE[N:, 1] = 1.0, dt * k[:, 0], 1.0
+        K = np.linalg.solve(Hj, self._G)[:, 0, :] @ dE
+        self.kp, self.kd = K[:, 0].copy(), K[:, 1].copy()
+        # rows: torque per block (block-diagonal M), then speed and position at the block ends, unit row norm
+        state = []
+        if np.any(np.isfinite(self.v_max)):
+            state.append(("v", Pv[ends - 1]))
+        if np.any(np.isfinite(self.q_min) | np.isfinite(self.q_max)):
+            state.append(("q", Pq[ends - 1]))
+        self._kinds = [s for s, _ in state]
+        S = np.vstack([np.kron(m, np.eye(n)) for _, m in state]) if state else np.zeros((0, nz))
+        self._S_scale = 1.0 / np.linalg.norm(S, axis=1) if state else np.zeros(0)
+        m = nz + S.shape[0]
+        self._C = np.zeros((m, nz))
+        self._C[nz:] = S * self._S_scale[:, None]
+        self._S = self._C[nz:]
+        self._C_tau = self._C[:nz]  # views: the torque rows are written in place each step
+        self._C_tau4 = self._C_tau.reshape(nb, n, nb, n)
+        self._lo, self._hi = np.zeros(m), np.zeros(m)
+        self._lo_tau, self._hi_tau = self._lo[:nz], self._hi[:nz]
+        self._lo_tau2, self._hi_tau2 = self._lo_tau.reshape(nb, n), self._hi_tau.reshape(nb, n)
+        self._H, self._T, self._nb, self._nz = H.reshape(nz, nz), T, nb, nz
+        self._bb, self._il = np.arange(nb), np.tril_indices(n, -1)
+        self._t_end = (dt * ends)[:, None]  # (nb, 1) [s]
+        self._kdt = dt * k  # (N, 1) [s]
+        self._times = dt * np.arange(N + 1)  # reference sample offsets [s]
+        self._E = np.empty((2 * N, n))
+        self._block_of = np.searchsorted(ends, np.arange(N), side="right")  # block of each step
+        self._shift = np.minimum(starts + 1, N - 1)  # step of the previous plan each block starts at, one on
+        self._rest = None  # reference samples once the reference rests at its goal
+        pattern = np.vstack([np.kron(np.eye(nb), np.ones((n, n))), np.abs(S)]) > 0
+        self._qp_tau = make_solver(solver, self._H, pattern[:nz], eps_abs=_EPS_ABS, shortcut=False)
+        self._qp_full = make_solver(solver, self._H, pattern, eps_abs=_EPS_ABS, shortcut=False) if state else None
+        self._prev: dict[str, np.ndarray | None] = {"x": None, "z_tau": None, "z_full": None}
+
+    def _samples(self, t: float) -> Sample:
+        if self._rest is None or t <= self.reference.duration:
+            ref = self.reference.sample_many(t + self._times)
+            self._rest = ref if t > self.reference.duration else None  # at rest from now on: keep it
+            return ref
+        return self._rest
+
+    def _bounds(self, q: np.ndarray, v: np.ndarray, nle: np.ndarray) -> None:
+        self._lo_tau2[:] = self.tau_min - nle + _BACKOFF  # the same bound on every block
+        self._hi_tau2[:] = self.tau_max - nle - _BACKOFF
+        nz = self._nz
+        for b, kind in enumerate(self._kinds):
+            sl = slice(nz * (b + 1), nz * (b + 2))
+            s = self._S_scale[nz * b : nz * (b + 1)].reshape(self._nb, self.n)
+            if kind == "v":
+                lo, hi = -self.v_max - v, self.v_max - v
+            else:
+                free = q[None, :] + self._t_end * v[None, :]  # (nb, n): q at the block ends without input
+                lo, hi = self.q_min - free, self.q_max - free
+            self._lo[sl].reshape(self._nb, self.n)[:] = lo * s
+            self._hi[sl].reshape(self._nb, self.n)[:] = hi * s
+
+    def _warm(self, key: str) -> tuple[np.ndarray | None, np.ndarray | None]:
+        x, z = self._prev["x"], self._prev[key]
+        if not self.warm_start or x is None:
+            return None, None
+        nb, n, nz = self._nb, self.n, self._nz
+        x0 = x.reshape(nb, n)[self._block_of][self._shift].ravel()  # the previous plan, one step on
+        if z is None:
+            return x0, None
+        zt = z[:nz].reshape(nb, n)[self._block_of][self._shift].ravel()
+        return x0, np.concatenate([zt, z[nz:]])
+
+    def _within(self, x: np.ndarray, rows: slice) -> bool:
+        cx = self._C[rows] @ x
+        return bool(np.all(cx >= self._lo[rows] - _EPS_ABS) and np.all(cx <= self._hi[rows] + _EPS_ABS))
+
+    def _solve(self, g: np.ndarray) -> QPSolution:
+        """Unconstrained, then torque-only, then full QP: the first whose solution meets every row."""
+        st, nz = self.stats, self._nz
+        x = self._qp_tau.unconstrained(g)
+        cx = self._C_tau @ x
+        if np.all(cx >= self._lo_tau) and np.all(cx <= self._hi_tau) and self._within(x, slice(nz, None)):
+            st.unconstrained += 1
+            return QPSolution(x, np.zeros(0), 0, "unconstrained", 0.0)
+        x0, z0 = self._warm("z_tau")
+        sol = self._qp_tau.solve(g, self._C_tau, self._lo_tau, self._hi_tau, x0, z0)
+        self._prev["z_tau"] = sol.z
+        st.iterations += sol.iterations
+        if self._qp_full is None or self._within(sol.x, slice(nz, None)):
+            st.torque_qp += 1
+            return sol
+        x0, z0 = self._warm("z_full")
+        full = self._qp_full.solve(g, self._C, self._lo, self._hi, x0, z0)
+        st.iterations += full.iterations
+        st.full_qp += 1
+        if not full.ok:
+            st.fallbacks += 1
+            return sol
+        self._prev["z_full"] = full.z
+        return full
+
+    # --- Controller protocol ---------------------------------------------------------------------
+    def reset(self, t0: float, q: np.ndarray, w: np.ndarray) -> None:
+        self._prev = {"x": None, "z_tau": None, "z_full": None}
+        self.stats = Stats()
+        self(t0, q, w)
+
+    def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        t_start = time.perf_counter()
+        N = self.N
+        ref = self._samples(t)
+        model, data = self._model, self._data
+        M = pin.crba(model, data, q)
+        M[self._il] = M.T[self._il]  # CRBA fills the upper triangle
+        nle = pin.nonLinearEffects(model, data, q, v)
+        E = self._E
+        E[:N] = q[None, :] + self._kdt * v[None, :] - ref.pos[1:]
+        E[N:] = v[None, :] - ref.vel[1:]
+        g = (np.einsum("jbm,mj->bj", self._G, E) - self._T.T @ ref.acc[:N]).ravel()
+        self._C_tau4[self._bb, :, self._bb, :] = M
+        self._bounds(q, v, nle)
+        rec = self.record_times
+        t_solve, c_solve = (time.perf_counter(), time.thread_time()) if rec else (0.0, 0.0)
+        sol = self._solve(g)
+        if rec:
+            self.stats.solve_times.append(time.perf_counter() - t_solve)
+            self.stats.solve_cpu.append(time.thread_time() - c_solve)
+        self.stats.steps += 1
+        self.last, self._prev["x"] = sol, sol.x
+        self.a_cmd[:] = sol.x[: self.n]
+        tau = pin.rnea(model, data, q, v, self.a_cmd)
+        self.tau_unclipped[:] = tau
+        excess = max(float(np.max(tau - self.tau_max)), float(np.max(self.tau_min - tau)))
+        self.stats.tau_excess = max(self.stats.tau_excess, excess)
+        self.y[:], self.y_ref[:], self.v_ref[:] = q, ref.pos[0], ref.vel[0]
+        if rec:
+            self.stats.step_times.append(time.perf_counter() - t_start)
+            self.stats.active.append(sol.status != "unconstrained")
+        return np.minimum(np.maximum(tau, self.tau_min), self.tau_max)
+
+
+# --- spec → controller ---------------------------------------------------------------------------
+def _params(spec: Spec) -> dict[str, Any]:
+    params = dict(spec.section("controller").get("params", {}))
+    unknown = sorted(set(params) - set(PARAMS))
+    if unknown:
+        raise spec.error("controller", "params", f"unknown fl-cmpc parameter(s) {unknown} (known: {list(PARAMS)})")
+    for key, value in params.items():
+        if isinstance(value, bool) or not isinstance(value, PARAMS[key]):
+            raise spec.error("controller", f"params.{key}", f"has the wrong type: {type(value).__name__} {value!r}")
+    return params
+
+
+def _torque_limits(spec: Spec, robot: Robot) -> np.ndarray:
+    if "tau_limit" in spec.section("sim"):
+        return np.asarray(vector(spec, "sim", "tau_limit", robot.nv), float)
+    effort = robot.model.effortLimit.copy()
+    if effort.size != robot.nv or not np.all(np.isfinite(effort) & (effort > 0)):
+        raise spec.error("sim", "tau_limit", "missing: fl-cmpc needs torque limits (the URDF has none)")
+    return effort
+
+
+def build_constrained(spec: Spec, robot: Robot, reference: Reference) -> tuple[ConstrainedMPC, LawReport]:
+    """``kind = "fl-cmpc"``: the constrained MPC of a spec, and the report of its unconstrained gains.
+
+    Gains: the keys of ``fl-mpc`` (omega0+zeta, h+rho or kp+kd). ``horizon_steps``: N (default 20). Torque
+    limits: ``[sim] tau_limit``, else the URDF's; speed and position limits: the URDF's. A step reference is
+    replaced by the time-optimal one to the same goal along the straight joint path
+    (:func:`mmpc.plan.time_optimal.time_optimal_path` at ``torque_margin`` of the limits) unless
+    ``[controller.params] reference = "given"``. ``[controller.params]`` also takes ``step_period`` [s]
+    (default: the control period), ``blocks`` and ``solver`` (docs/beyond.md).
+
+    Raises:
+        SpecError: a bad key or parameter, no torque limits, or limits under which the arm cannot hold its goal.
+    """
+    c = spec.section("controller")
+    n = robot.nv
+    params = _params(spec)
+    try:
+        law, _ = build_law(spec, "controller", n)
+        settings = build_settings(spec)
+        tau_max = _torque_limits(spec, robot)
+        goal = reference.sample(reference.duration + 1.0).pos
+        hold = np.abs(robot.gravity(goal))
+        if np.any(hold > tau_max):
+            j = int(np.argmax(hold - tau_max))
+            raise PlanningError(
+                f"infeasible limits: holding the goal needs |tau[{j}]| = {hold[j]:.4g} N m > tau_limit "
+                f"{tau_max[j]:.4g} N m"
+            )
+        mode = params.get("reference", "time_optimal")
+        if mode not in ("time_optimal", "given"):
+            raise ParameterError(f"params.reference = {mode!r} must be 'time_optimal' or 'given'")
+        if mode == "time_optimal" and isinstance(reference, JointSetpoint):
+            v_lim = robot.model.velocityLimit
+            reference = time_optimal_path(
+                robot,
+                np.asarray(vector(spec, "task", "q0", n), float),
+                goal,
+                tau_max,
+                v_max=v_lim if np.all(np.isfinite(v_lim) & (v_lim > 0)) else None,
+                margin=float(params.get("torque_margin", DEFAULT_TORQUE_MARGIN)),
+            )
+        ctrl = ConstrainedMPC(
+            robot,
+            reference,
+            law.kp,
+            law.kd,
+            c.get("horizon_steps", DEFAULT_HORIZON_STEPS),
+            float(params.get("step_period", settings.control_period or settings.dt)),
+            tau_max,
+            blocks=params.get("blocks"),
+            solver=str(params.get("solver", "proxsuite")),
+        )
+    except SpecError:
+        raise
+    except MmpcError as exc:
+        raise SpecError(f"{spec.where('controller')}: {exc}") from None
+    kp, kd = ctrl.gains
+    hz = [_horizon(a, b) for a, b in zip(kp, kd, strict=True)]
+    return ctrl, LawReport("fl-cmpc", kp.tolist(), kd.tolist(), [x and x.h for x in hz], [x and x.rho for x in hz])
+
+
+def _horizon(kp: float, kd: float) -> Horizon | None:
+    """The (h, ρ) of eq. 4.11 reproducing the unconstrained gains, or None (ζ < 1/√2)."""
+    try:
+        return horizon_from_gains(float(kp), float(kd), "velocity")
+    except MmpcError:
+        return None

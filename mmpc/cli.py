@@ -6,35 +6,18 @@ Every error is one line on stderr and exit code 2, with no traceback; outputs ar
 from __future__ import annotations
 
 import argparse
-import json
-import math
 import sys
 from pathlib import Path
 from typing import Any
 
 from mmpc.errors import MmpcError
+from mmpc.jsonio import dumps
 
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # one line, exit 2 (argparse prints the usage too)
         sys.stderr.write(f"mmpc: error: {message}\n")
         raise SystemExit(2)
-
-
-def _jsonable(x: Any) -> Any:
-    if isinstance(x, float):
-        return x if math.isfinite(x) else None
-    if isinstance(x, dict):
-        return {k: _jsonable(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_jsonable(v) for v in x]
-    if hasattr(x, "tolist"):
-        return _jsonable(x.tolist())
-    return x
-
-
-def dumps(obj: Any) -> str:
-    return json.dumps(_jsonable(obj), allow_nan=False)
 
 
 def _fmt(values: Any, digits: int = 4) -> str:

@@ -35,6 +35,7 @@ from mmpc import metrics
 from mmpc.build import build_law, build_robot, build_settings
 from mmpc.errors import DivergenceError, ParameterError
 from mmpc.experiment import build_joint_controller, joint_reference, joint_vector, run_spec
+from mmpc.jsonio import jsonable
 from mmpc.robot import Robot
 from mmpc.sim import ArmPlant, SimSettings, simulate
 from mmpc.spec import Spec, load_spec, validate, vector
@@ -447,19 +448,9 @@ def format_table(study: Study) -> str:
     return "\n".join(lines)
 
 
-def _finite(x: Any) -> Any:
-    if isinstance(x, float):
-        return x if math.isfinite(x) else None
-    if isinstance(x, dict):
-        return {k: _finite(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_finite(v) for v in x]
-    return x
-
-
 def sample_json(r: SampleResult) -> dict[str, Any]:
     """One sample as JSON (``mmpc robustness --sample I --json``)."""
-    return _finite(dataclasses.asdict(r))
+    return jsonable(dataclasses.asdict(r))
 
 
 def study_json(study: Study) -> dict[str, Any]:
@@ -469,7 +460,7 @@ def study_json(study: Study) -> dict[str, Any]:
         out[key] = dataclasses.asdict(out[key])
     out["controllers"] = [dataclasses.asdict(r) for r in study.controllers]
     out["results"] = [dataclasses.asdict(r) for r in study.results]
-    return _finite(out)
+    return jsonable(out)
 
 
 def run_robustness(args: argparse.Namespace) -> int:

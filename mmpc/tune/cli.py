@@ -240,7 +240,7 @@ def _print(out: dict[str, Any], label: str, workers: int, wall: float) -> None:
 
 def run_tune(args: argparse.Namespace) -> int:
     """The ``mmpc tune`` command (``args`` from :func:`mmpc.cli.build_parser`). Returns the exit code."""
-    from mmpc.cli import dumps
+    from mmpc.jsonio import dumps
 
     spec = load_spec(args.spec, args.set)
     if spec.section("task").get("kind") == "base":
@@ -269,7 +269,7 @@ def run_tune(args: argparse.Namespace) -> int:
 
 def _run_base_sweep(args: argparse.Namespace, spec: Spec) -> int:
     """``mmpc tune BASE_SPEC --method sweep``: the base's Figs. 3.7–3.9 (serial runs, see base_sweep)."""
-    from mmpc.cli import dumps
+    from mmpc.jsonio import dumps
     from mmpc.tune.base_sweep import sweep_base
 
     if args.method != "sweep":

@@ -150,8 +150,11 @@ SCHEMA: dict[str, dict[str, Field]] = {
         ),
         "offset": Field(VEC, "base: point C offset [x_c^a, y_c^a] in the base frame [m]", check=_finite_vector),
         "horizon_steps": Field((int,), "fl-cmpc: number of prediction steps (default 20)", check=_positive),
-        "params": Field((dict,), "custom controller: keyword arguments of its constructor; fl-cmpc: reference, "
-                        "torque_margin, step_period, blocks, solver (docs/beyond.md)"),
+        "params": Field(
+            (dict,),
+            "custom controller: keyword arguments of its constructor; fl-cmpc: reference, "
+            "torque_margin, step_period, blocks, solver (docs/beyond.md)",
+        ),
         "model": Field(
             (str,),
             "mobile manipulator: the controllers' model, `decoupled` (thesis) or `coupled`",

@@ -262,3 +262,28 @@ def test_nan_initial_state_is_rejected(arm2):
             np.zeros(2),
             SimSettings(),
         )
+
+
+@pytest.mark.parametrize("integrator", ["rk4", "semi_implicit_euler"])
+def test_fused_loop_matches_the_general_loop(arm2, integrator):
+    """The fast path (ArmPlant + ComputedTorque + PDLaw + set point) equals the general loop to round-off."""
+
+    class General(ComputedTorque):  # a subclass: simulate takes the general loop
+        pass
+
+    law = PDLaw.create(16.0, 8.0, 2)
+    s = SimSettings(dt=1e-3, duration=1.0, integrator=integrator, tau_limit=30.0, control_period=2e-3, record_every=3)
+    fast = simulate(ArmPlant(arm2), ComputedTorque(arm2, law, JointSetpoint(QG)), Q0, np.zeros(2), s)
+    slow = simulate(ArmPlant(arm2), General(arm2, law, JointSetpoint(QG)), Q0, np.zeros(2), s)
+    for name in ("t", "q", "w", "a", "tau", "y", "y_ref", "v_ref", "a_cmd", "phase"):
+        np.testing.assert_allclose(getattr(fast, name), getattr(slow, name), atol=1e-9, err_msg=name)
+
+
+def test_computed_torque_on_a_robot_with_nq_greater_than_nv():
+    """TIAGo with its continuous wheels (nq = nv + 2): a set point needs velocities of size nv."""
+    robot = load_robot("tiago_no_hand", load_visuals=False)
+    q0 = robot.neutral()
+    goal = robot.integrate(q0, np.full(robot.nv, 0.05))
+    ctrl = ComputedTorque(robot, PDLaw.create(25.0, 10.0, robot.nv), JointSetpoint(goal, nv=robot.nv))
+    rec = simulate(ArmPlant(robot), ctrl, q0, np.zeros(robot.nv), SimSettings(dt=1e-3, duration=2.0))
+    np.testing.assert_allclose(robot.difference(rec.q[-1], goal), 0.0, atol=1e-4)  # ω0 = 5, ζ = 1: e^(-10) · 11

@@ -67,6 +67,7 @@ class _Reference:
         self._start = start
         self._goal = goal
         self._duration = float(duration)
+        self._vdim = int(start.size)  # size of vel/acc: nv, which differs from nq on some joint spaces
 
     @property
     def dim(self) -> int:
@@ -97,14 +98,14 @@ class _Reference:
         if not np.isfinite(t):
             raise ParameterError(f"sample time t = {t} must be finite")
         if t < 0.0 or t > self._duration:
-            return Sample((self._start if t < 0.0 else self._goal).copy(), np.zeros(self.dim), np.zeros(self.dim))
+            return Sample((self._start if t < 0.0 else self._goal).copy(), np.zeros(self._vdim), np.zeros(self._vdim))
         return self._at(t)
 
     def sample_many(self, ts: npt.ArrayLike) -> Sample:
         ts = _times(ts)
         pos = np.empty((ts.size, self.dim))
-        vel = np.zeros((ts.size, self.dim))
-        acc = np.zeros((ts.size, self.dim))
+        vel = np.zeros((ts.size, self._vdim))
+        acc = np.zeros((ts.size, self._vdim))
         before, after = ts < 0.0, ts > self._duration
         inside = ~(before | after)
         pos[before] = self._start
@@ -170,17 +171,26 @@ class StraightLine(_Reference):
 
 
 class JointSetpoint(_Reference):
-    """A constant set point ``q_goal`` (zero velocity and acceleration; duration 0)."""
+    """A constant set point ``q_goal`` (zero velocity and acceleration; duration 0).
 
-    def __init__(self, q_goal: npt.ArrayLike) -> None:
+    ``nv`` is the size of the velocity and acceleration when it differs from that of ``q_goal`` (a robot with
+    continuous joints or a free-flyer base has nq > nv); default: ``q_goal.size``.
+    """
+
+    def __init__(self, q_goal: npt.ArrayLike, nv: int | None = None) -> None:
         q = finite_vector("q_goal", q_goal)
         super().__init__(q, q, 0.0)
+        if nv is not None:
+            if int(nv) < 1:
+                raise ParameterError(f"nv = {nv} must be >= 1")
+            self._vdim = int(nv)
 
     def _at(self, t: float) -> Sample:
-        return Sample(self._goal.copy(), np.zeros(self.dim), np.zeros(self.dim))
+        return Sample(self._goal.copy(), np.zeros(self._vdim), np.zeros(self._vdim))
 
     def _inside(self, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return np.tile(self._goal, (ts.size, 1)), np.zeros((ts.size, self.dim)), np.zeros((ts.size, self.dim))
+        zeros = np.zeros((ts.size, self._vdim))
+        return np.tile(self._goal, (ts.size, 1)), zeros, zeros.copy()
 
 
 def _solve_ruckig(

@@ -39,6 +39,15 @@ class ArmPlant:
         self._model = robot.model
         self._data = robot.model.createData()  # the plant's own data: the controller may share the model
 
+    @property
+    def model(self) -> pin.Model:
+        return self._model
+
+    @property
+    def data(self) -> pin.Data:
+        """The plant's own Pinocchio data, where ABA works."""
+        return self._data
+
     def rates(self, q: np.ndarray, w: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return w, pin.aba(self._model, self._data, q, w, tau)
 

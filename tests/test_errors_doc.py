@@ -113,7 +113,7 @@ def c(id: str, title: str, argv: str, error: type[MmpcError], expect: str, xfail
 XFAIL_RUCKIG = None  # fixed
 XFAIL_HUGE_INT = None  # fixed
 XFAIL_SEED = None  # fixed
-XFAIL_STEPS = "sim.closed_loop: nothing bounds duration/dt; _Buffers' np.empty raises MemoryError in simulate()"
+XFAIL_STEPS = None  # fixed
 XFAIL_TAU_LEN = None  # fixed
 
 CASES = [

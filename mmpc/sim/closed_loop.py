@@ -35,6 +35,10 @@ def _positive(name: str, value: float) -> None:
         raise ParameterError(f"sim.{name} = {value!r} must be a finite number > 0")
 
 
+#: Most integration steps one run may take (the recording is preallocated).
+MAX_STEPS = 1e9
+
+
 @dataclass(frozen=True)
 class SimSettings:
     """Simulation settings.
@@ -85,6 +89,12 @@ class SimSettings:
         if not (math.isfinite(self.noise_std) and self.noise_std >= 0):
             raise ParameterError(f"sim.noise_std = {self.noise_std!r} must be >= 0")
         _positive("max_speed", self.max_speed)
+        if not isinstance(self.noise_seed, int) or self.noise_seed < 0:
+            raise ParameterError(f"sim.noise_seed = {self.noise_seed!r} must be an integer >= 0")
+        if self.duration / self.dt > MAX_STEPS:
+            raise ParameterError(
+                f"sim.duration / sim.dt = {self.duration / self.dt:.3g} steps exceeds {MAX_STEPS:.0e} steps"
+            )
         if not isinstance(self.record_every, int) or self.record_every < 1:
             raise ParameterError(f"sim.record_every = {self.record_every!r} must be an integer >= 1")
 

@@ -91,9 +91,13 @@ def cmd_render(args: argparse.Namespace) -> int:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from mmpc.reproduce import reproduce
+    from mmpc.reproduce import reproduce, write_overlays
 
     print(reproduce(args.chapter, json_output=args.json))
+    if args.plots:
+        for path in write_overlays(args.chapter, Path(args.plots)):
+            if not args.json:
+                print(f"wrote       {path}")
     return 0
 
 
@@ -146,6 +150,7 @@ def build_parser() -> argparse.ArgumentParser:
     rep = sub.add_parser("reproduce", help="print a thesis chapter's tables next to mmpc's numbers")
     rep.add_argument("chapter", choices=["chapter2", "chapter3", "chapter4"])
     rep.add_argument("--json", action="store_true")
+    rep.add_argument("--plots", metavar="DIR", help="write the chapter's comparison overlays (PNG and SVG)")
     rep.set_defaults(func=cmd_reproduce)
 
     tune = sub.add_parser("tune", help="tune gains: omega0 sweep or constrained PSO")

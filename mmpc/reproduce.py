@@ -7,6 +7,7 @@ Chapter 2 lives in :mod:`mmpc.reproduce_ch2`; chapters 3 and 4 in ``mmpc.tasks.c
 from __future__ import annotations
 
 import importlib
+from pathlib import Path
 
 from mmpc.errors import MmpcError
 
@@ -36,3 +37,28 @@ def reproduce(chapter: str, json_output: bool = False) -> str:
     if report is None:
         raise MmpcError(f"{chapter} report is not available yet")
     return report(json_output)
+
+
+#: The comparisons each chapter overlays: label -> spec (Figs. 2.14-2.18: MPC vs LQ of sect. 2.4.2; the base's
+#: predictive law vs the PD of Yamamoto and Yun, Figs. 3.10-3.16; chapter 4's decoupled vs coupled controllers).
+OVERLAYS = {
+    "chapter2": {"MPC": "thesis_2dof_mpc_97nm.toml", "LQ": "thesis_2dof_lq.toml"},
+    "chapter3": {"MPC": "thesis_ddmr_mpc.toml", "PD": "thesis_ddmr_pd.toml"},
+    "chapter4": {"decoupled": "thesis_mmr_6dof.toml", "coupled": "thesis_mmr_6dof.toml"},
+}
+
+
+def write_overlays(chapter: str, out_dir: Path, formats: tuple[str, ...] = ("png", "svg")) -> list[Path]:
+    """Run the chapter's compared controllers on the same task and write the overlay figures."""
+    from mmpc.experiment import run_spec
+    from mmpc.spec import load_spec
+    from mmpc.viz.figures import write_comparison
+
+    if chapter not in OVERLAYS:
+        raise MmpcError(f"unknown chapter {chapter!r} (one of {', '.join(OVERLAYS)})")
+    root = Path(__file__).resolve().parents[1] / "controllers"
+    results = {}
+    for label, name in OVERLAYS[chapter].items():
+        sets = ['controller.model="coupled"'] if label == "coupled" else []
+        results[label] = run_spec(load_spec(root / name, sets))
+    return write_comparison(results, out_dir, formats)

@@ -195,7 +195,8 @@ def run_base(spec: Spec, progress: bool = False) -> Result:
     controller, report = build_base_controller(spec, base, reference)
     q0, eta0 = initial_state(controller.io, p_start, theta0)
     settings = build_settings(spec, plant.nu)
-    rec = simulate(plant, controller, q0, eta0, settings, metadata=metadata(spec, robot), progress=progress)
+    meta = {**metadata(spec, robot), "outputs": ["x_c", "y_c"], "output_units": ["m", "m"]}
+    rec = simulate(plant, controller, q0, eta0, settings, metadata=meta, progress=progress)
     m = spec.section("metrics")
     limit = _wheel_limit(settings)
     summary_metrics = base_metrics(

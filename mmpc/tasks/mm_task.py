@@ -157,6 +157,8 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> Result:
     settings = build_settings(spec, plant.nu)
     meta = metadata(spec, robot)
     meta["scene"] = _scene(plan)
+    meta["outputs"] = ["x_c", "y_c", *arm_names]
+    meta["output_units"] = ["m", "m"] + ["rad"] * len(arm_names)
     rec = simulate(plant, ctrl, q0, np.zeros(plant.n_eta), settings, metadata=meta, progress=progress)
     summary = _summary(spec, robot, plan, ctrl, rec, base_report, arm_report)
     return Result(rec, summary, robot, {"plan": plan, "target": plan.target, "standoff": plan.standoff.point})

@@ -17,7 +17,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
 from mmpc.control.gains import Horizon, horizon_from_gains
 from mmpc.control.laws import PDLaw
@@ -46,11 +45,11 @@ class LawReport:
 def build_robot(spec: Spec, *, load_visuals: bool = False) -> Robot:
     """The robot of ``[robot]`` (a URDF path is relative to the spec file)."""
     r = spec.section("robot")
-    source = str(spec.resolve(r["urdf"])) if "urdf" in r else r["name"]
-    robot = load_robot(source, r.get("root_joint"), r.get("ee_frame"), load_visuals=load_visuals)
-    if "gravity" in r:
-        robot.model.gravity = pin.Motion(np.array([0.0, 0.0, -r["gravity"], 0.0, 0.0, 0.0]))
-    return robot
+    # an absolute path: recordings name the robot they were made with, to be rendered from anywhere
+    source = str(spec.resolve(r["urdf"]).resolve()) if "urdf" in r else r["name"]
+    return load_robot(
+        source, r.get("root_joint"), r.get("ee_frame"), load_visuals=load_visuals, gravity=r.get("gravity")
+    )
 
 
 def build_plant_robot(spec: Spec, robot: Robot) -> Robot:

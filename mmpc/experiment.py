@@ -117,6 +117,8 @@ def build_joint_controller(spec: Spec, robot: Robot, reference) -> tuple[Any, La
                 reference,
                 n,
             )
+        except SpecError:
+            raise
         except MmpcError as exc:
             raise SpecError(f"{spec.where('controller')}: {exc}") from None
         return ctrl, LawReport(kind, ctrl.kp.tolist(), ctrl.kd.tolist(), None, None)

@@ -25,6 +25,15 @@ def _trapz(y: np.ndarray, t: np.ndarray) -> float:
     return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(t))) if len(t) > 1 else 0.0
 
 
+def relative_tolerance(step: np.ndarray, band: float) -> np.ndarray:
+    """band × |step| per output; an output that does not move (step 0) gets band × the largest step of the
+    run (or ``band`` itself when nothing moves), so that holding still counts as settled."""
+    mag = np.abs(np.asarray(step, dtype=float))
+    floor = band * (mag.max(axis=-1, keepdims=True) if mag.size else 1.0)
+    floor = np.where(floor > 0, floor, band)
+    return np.where(mag > 0, band * mag, floor)
+
+
 def settling_time(
     t: np.ndarray,
     y: np.ndarray,
@@ -40,7 +49,7 @@ def settling_time(
     y = np.atleast_2d(np.asarray(y, float).T).T
     goal = np.broadcast_to(np.asarray(y_goal, float), (y.shape[1],))
     err = np.abs(y - goal)
-    tol = band * np.abs(goal - y[0]) if band_mode == "relative" else np.full(y.shape[1], band)
+    tol = relative_tolerance(goal - y[0], band) if band_mode == "relative" else np.full(y.shape[1], band)
     out: list[float | None] = []
     for j in range(y.shape[1]):
         outside = np.flatnonzero(err[:, j] > tol[j])

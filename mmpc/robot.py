@@ -75,6 +75,7 @@ class RobotSource:
     urdf_path: str
     package_dirs: tuple[str, ...]
     ee_frame: str
+    gravity: float | None = None  # [m/s²] along −z; None: Pinocchio's default (9.81)
 
 
 class Robot:
@@ -280,6 +281,7 @@ def load_robot(
     ee_frame: str | None = None,
     *,
     load_visuals: bool = True,
+    gravity: float | None = None,
 ) -> Robot:
     """Load a robot from a URDF path or an example-robot-data name.
 
@@ -290,6 +292,7 @@ def load_robot(
         ee_frame: the end-effector frame; default ``ee`` for the thesis robots and the tool frame of the
             known example-robot-data models.
         load_visuals: also build the visual geometry (needed for rendering).
+        gravity: gravity magnitude [m/s²] along −z (default: Pinocchio's 9.81).
 
     Raises:
         RobotLoadError: the file is not a valid URDF (with the reason), a mesh is missing, or the name is
@@ -334,12 +337,17 @@ def load_robot(
         model.name = Path(urdf).stem
     elif root_joint == "planar_se2":
         _bound_planar_root(model)
+    if gravity is not None:
+        if not (np.isfinite(gravity) and gravity >= 0):
+            raise RobotLoadError(f"gravity = {gravity!r} must be a finite number >= 0 [m/s²]")
+        model.gravity = pin.Motion(np.array([0.0, 0.0, -float(gravity), 0.0, 0.0, 0.0]))
     src = RobotSource(
         source=text,
         root_joint=root_joint,
         urdf_path=str(urdf),
         package_dirs=tuple(str(d) for d in package_dirs),
         ee_frame=ee_frame or _default_ee_frame(model, name),
+        gravity=None if gravity is None else float(gravity),
     )
     return Robot(model, visual_model, src)
 
@@ -355,4 +363,6 @@ def _bound_planar_root(model: pin.Model) -> None:
 
 def reload_robot(source: RobotSource, *, load_visuals: bool = False) -> Robot:
     """Rebuild a robot from its :class:`RobotSource` (e.g. in a worker process)."""
-    return load_robot(source.source, source.root_joint, source.ee_frame, load_visuals=load_visuals)
+    return load_robot(
+        source.source, source.root_joint, source.ee_frame, load_visuals=load_visuals, gravity=source.gravity
+    )

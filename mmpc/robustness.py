@@ -39,6 +39,7 @@ from mmpc.jsonio import jsonable
 from mmpc.robot import Robot
 from mmpc.sim import ArmPlant, SimSettings, simulate
 from mmpc.spec import Spec, load_spec, validate, vector
+from mmpc.tune.parallel import check_jobs
 
 __all__ = [
     "Candidate",
@@ -393,7 +394,7 @@ def run_study(
     config = config or StudyConfig()
     t = _task(spec, config)
     nominal = [_nominal(c.spec, t) for c in t.candidates]  # also validates every comparable's spec
-    jobs = (-1 if samples >= 4 else 1) if jobs is None else jobs
+    jobs = (-1 if samples >= 4 else 1) if jobs is None else check_jobs(jobs)
     if jobs == 1:
         results = [robustness_sample(spec, seed, i, config) for i in range(samples)]
     else:

@@ -44,6 +44,12 @@ class ComputedTorque:
     def __init__(self, robot: Robot, law: PDLaw, reference: Reference) -> None:
         if law.n != robot.nv:
             raise ParameterError(f"the outer law has {law.n} outputs, the robot has nv = {robot.nv} joints")
+        ref0 = reference.sample(0.0)
+        if np.size(ref0.pos) != robot.nq or np.size(ref0.vel) != robot.nv or np.size(ref0.acc) != robot.nv:
+            raise ParameterError(
+                f"the reference gives positions of size {np.size(ref0.pos)} and velocities of size "
+                f"{np.size(ref0.vel)}; the robot has nq = {robot.nq}, nv = {robot.nv} (JointSetpoint(q, nv=...))"
+            )
         self.robot = robot
         self.law = law
         self.reference = reference

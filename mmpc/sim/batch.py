@@ -40,7 +40,7 @@ import pinocchio as pin
 
 from mmpc.control.protocol import Reference
 from mmpc.errors import ParameterError
-from mmpc.metrics import BandMode
+from mmpc.metrics import BandMode, relative_tolerance
 from mmpc.robot import Robot
 from mmpc.sim.closed_loop import SimSettings
 
@@ -289,7 +289,7 @@ class _Loop:
         self.goal, self.ref, self.acc = goal, ref, None
         self.lim, self.neg_lim = lim, None if lim is None else -lim
         step = goal - q
-        self.tol = band * np.abs(step) if band_mode == "relative" else np.full((batch, n), float(band))
+        self.tol = relative_tolerance(step, band) if band_mode == "relative" else np.full((batch, n), float(band))
         self.ndir = -np.sign(step)  # (q − goal)·sign(step) = e·ndir
         # accumulators
         self.sum_e2 = np.zeros((batch, n))

@@ -45,7 +45,8 @@ class SimSettings:
 
     Attributes:
         dt: integration step [s].
-        duration: simulated time [s].
+        duration: simulated time [s]; the run takes round(duration / dt) steps, so it ends within dt/2 of it
+            (the recording's last time says where).
         integrator: ``"rk4"`` or ``"semi_implicit_euler"``.
         control_period: controller period [s], a multiple of ``dt`` (default: ``dt``).
         tau_limit: symmetric actuation limit [N m], scalar or per actuator; ``None``: no saturation.
@@ -223,7 +224,8 @@ def simulate(
         bar = tqdm(total=n_steps, unit="step", unit_scale=True, desc="simulate", leave=False)
 
     def measure(q_: np.ndarray) -> np.ndarray:
-        return q_ if rng is None else q_ + rng.normal(0.0, settings.noise_std, q_.shape)
+        # noise in the tangent space, so that unit-complex angles (continuous joints) stay normalised
+        return q_ if rng is None else integrate(q_, rng.normal(0.0, settings.noise_std, robot.nv))
 
     def command(t_: float, q_: np.ndarray, w_: np.ndarray) -> np.ndarray:
         cmd = np.asarray(controller(t_, measure(q_), w_), dtype=float)

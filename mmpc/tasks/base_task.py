@@ -185,8 +185,9 @@ def run_base(spec: Spec, progress: bool = False) -> Result:
     [tau_R, tau_L]; ``a_cmd`` (N, 2) [m/s²]; ``tau_limit`` [N m]; ``offset`` (2,) [m].
     """
     robot = build_robot(spec, load_visuals=True)  # R is the radius of the wheels' cylinder visuals
-    base = DiffDriveModel(robot)
-    plant = DiffDriveModel(build_plant_robot(spec, robot))
+    radius = spec.section("robot").get("wheel_radius")
+    base = DiffDriveModel(robot, radius)
+    plant = DiffDriveModel(build_plant_robot(spec, robot), radius)
     task = spec.section("task")
     p_start, p_goal = _point(spec, "p_start"), _point(spec, "p_goal")
     delta = p_goal - p_start

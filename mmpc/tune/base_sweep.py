@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from mmpc.control.gains import settling_time_estimate
-from mmpc.errors import MmpcError
+from mmpc.errors import DivergenceError, MmpcError
 from mmpc.spec import Spec, load_spec
 from mmpc.tune.sweep import SweepResult, _feasible
 
@@ -54,7 +54,7 @@ def sweep_base(
         ]
         try:
             res = run_spec(load_spec(spec.path, sets))
-        except MmpcError:
+        except DivergenceError:
             diverged[i] = True
             kp[i] = kd[i] = tmax[i] = tmin[i] = settle[i] = np.nan
             continue

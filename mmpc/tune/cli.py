@@ -243,6 +243,7 @@ def run_tune(args: argparse.Namespace) -> int:
     from mmpc.jsonio import dumps
 
     spec = load_spec(args.spec, args.set)
+    ArmConstraints(args.tau_max, args.settling_max)  # the same checks for the sweep as for COPSO
     if spec.section("task").get("kind") == "base":
         return _run_base_sweep(args, spec)
     problem = problem_from_spec(spec)

@@ -177,6 +177,13 @@ class SerialEvaluator:
         pass
 
 
+def check_jobs(jobs: object) -> int:
+    """joblib's worker count: a non-zero integer (-1 all cores, -2 all but one, ...)."""
+    if not isinstance(jobs, int) or isinstance(jobs, bool) or jobs == 0:
+        raise ParameterError(f"--jobs = {jobs!r} must be a non-zero integer (-1: all cores)")
+    return jobs
+
+
 class JoblibEvaluator:
     """Chunks of candidates over joblib's loky processes (workers kept between calls).
 
@@ -189,8 +196,7 @@ class JoblibEvaluator:
     def __init__(self, problem: TuningProblem, jobs: int = -1, chunks: int | None = None) -> None:
         import joblib
 
-        if not isinstance(jobs, int) or jobs == 0:
-            raise ParameterError(f"jobs = {jobs!r} must be a non-zero integer (-1: all cores)")
+        check_jobs(jobs)
         cores = joblib.cpu_count()
         self.workers = jobs if jobs > 0 else max(1, cores + 1 + jobs)
         self.chunks = self.workers if chunks is None else int(chunks)

@@ -60,7 +60,6 @@ class MobileManipulatorController:
         q0: the robot's initial configuration (the arm holds it during the base phase).
         arm_robot: the arm on a locked base (decoupled); ``None`` for the coupled computed torque.
         mode: ``"two_phase"`` or ``"whole_body"``.
-        dt_hint: controller period [s], used to accumulate the switch dwell.
     """
 
     def __init__(
@@ -107,8 +106,7 @@ class MobileManipulatorController:
         n = 2 + self.n_arm
         self.y, self.y_ref, self.v_ref, self.a_cmd = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
         self._zero_arm = np.zeros(self.n_arm)
-        switch = plan.phases[0].switch
-        self._pos_tol, self._speed_tol, self._dwell = switch.position_tol, switch.speed_tol, switch.dwell
+        self._switch = plan.phases[0].switch
         self._ref_end = plan.phases[0].reference.duration
         self._c_goal = plan.phases[0].reference.sample(self._ref_end + 1.0).pos
 
@@ -136,14 +134,17 @@ class MobileManipulatorController:
         qb, eb = self._base_q(q), self._base_eta(eta)
         err = float(np.linalg.norm(io.output(qb) - self._c_goal))
         speed = float(np.linalg.norm(io.output_velocity(qb, eb)))
-        if err <= self._pos_tol and speed <= self._speed_tol:
+        if self._switch.is_met(err, speed):
             if self._within_since is None:
                 self._within_since = t
-            if t - self._within_since >= self._dwell:
+            if t - self._within_since >= self._switch.dwell:
                 self.phase = 1
                 self.switch_time = t
                 self.switch_pose = np.array(q[:3], dtype=float)
-                self.arm_goal = np.asarray(self.plan.arm_goal_at(self.switch_pose), dtype=float)
+                # the arm phase's reference, re-planned from the base's actual pose (eq. 4.19-4.20)
+                arm = self.plan.phases[1]
+                ref = arm.replan(self.switch_pose) if arm.replan is not None else arm.reference
+                self.arm_goal = np.asarray(ref.sample(0.0).pos, dtype=float)
         else:
             self._within_since = None
 

@@ -4,7 +4,8 @@ A :class:`Plan` is pure data: its phases, each with the reference it hands a con
 that ends it. The arm's goal depends on where the base actually stopped, so the arm phase carries a
 ``replan`` callable that rebuilds its reference from the actual base pose at the switch (the thesis
 "updates the FGM and IGM with the latest coordinates of the base", eq. 4.19-4.20). Running the phases
-(switch detection, dwell, controllers) is the simulator's job (mmpc.sim), not this module's.
+(switch detection, dwell, controllers) is the controller's job
+(:class:`mmpc.control.mobile_manipulator.MobileManipulatorController`), not this module's.
 
 The inverse geometry is a strategy, :data:`ArmIK`: :class:`ThesisArmIK` (closed form, eq. 4.21-4.24) for
 the thesis arm, :class:`DlsArmIK` (damped least squares on Pinocchio) for any URDF arm on a planar root.

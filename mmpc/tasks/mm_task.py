@@ -34,6 +34,9 @@ __all__ = ["EE_TOLERANCE", "build_plan", "run_mobile_manipulator"]
 
 #: The task is done when the end effector stays this close to N [m] (``metrics.task_time``).
 EE_TOLERANCE = 0.01
+#: Default offset of the tracked point C from the axle midpoint A, in the base frame [m] (eq. 3.30): C must
+#: be off the wheel axis for the decoupling matrix to be invertible.
+DEFAULT_OFFSET = (0.3, 0.0)
 
 
 def _require(spec: Spec, key: str, n: int) -> np.ndarray:
@@ -61,7 +64,7 @@ def build_plan(spec: Spec, robot: Robot, plant: DiffDriveModel, arm_names: list[
     n = _require(spec, "target", 3)
     kind = task.get("ik", "analytic")
     n_arm = len(arm_names)
-    offset = spec.section("base_controller").get("offset", [0.3, 0.0])
+    offset = spec.section("base_controller").get("offset", list(DEFAULT_OFFSET))
     base_ref = task.get("reference", "line")
     limits = None
     if base_ref == "ruckig":
@@ -142,7 +145,7 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> Result:
     coupled = spec.section("controller").get("model", "decoupled") == "coupled"
     base_law, base_report = build_law(spec, "base_controller", 2)
     arm_law, arm_report = build_law(spec, "controller", len(arm_names))
-    offset = spec.section("base_controller").get("offset", [0.3, 0.0])
+    offset = spec.section("base_controller").get("offset", list(DEFAULT_OFFSET))
     try:
         io = IOLinearization(_base_controller_model(spec, robot, q0, arm_names, coupled, wheel_radius), *offset)
     except MmpcError as exc:

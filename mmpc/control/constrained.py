@@ -353,6 +353,8 @@ class ConstrainedMPC:
         sol = self._qp_tau.solve(g, self._C_tau, self._lo_tau, self._hi_tau, x0, z0)
         self._prev["z_tau"] = sol.z
         st.iterations += sol.iterations
+        if not sol.ok:  # not converged: the limits hold only through the safety clip; counted, not hidden
+            st.fallbacks += 1
         if self._qp_full is None or self._within(sol.x, slice(nz, None)):
             st.torque_qp += 1
             return sol

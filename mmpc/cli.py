@@ -53,26 +53,53 @@ def print_summary(summary: dict[str, Any]) -> None:
             print(f"{key:<12}{_fmt(m[key])}")
 
 
+#: What each output is, in the one-line error of an unwritable path.
+RECORDING, PLOTS, HTML = "the recording", "the plots", "the HTML animation"
+
+
+def _check_outputs(args: argparse.Namespace) -> None:
+    """Refuse an unwritable or doubly used output path before any simulation (nothing is created)."""
+    from mmpc.atomic import check_writable
+
+    seen: dict[Path, str] = {}
+    for option, kind, what in (("record", "file", RECORDING), ("plots", "dir", PLOTS), ("html", "file", HTML)):
+        value = getattr(args, option, None)
+        if not value:
+            continue
+        path = check_writable(value, kind, what)
+        key = path.resolve()
+        if key in seen:
+            raise MmpcError(f"{value}: given to both --{seen[key]} and --{option}")
+        seen[key] = option
+
+
 def cmd_run(args: argparse.Namespace) -> int:
+    from mmpc.atomic import Outputs
     from mmpc.experiment import run_spec
     from mmpc.spec import load_spec
 
     spec = load_spec(args.spec, args.set)
+    _check_outputs(args)
     result = run_spec(spec, progress=args.progress)
-    written = []
-    if args.record:
-        written.append(result.recording.save(args.record))
-    if args.plots:
-        from mmpc.viz.figures import write_figures
+    staged: list[Path] = []
+    export = None
+    with Outputs() as out:  # every output staged, renamed into place only when all were written
+        if args.record:
+            staged.append(result.recording.save(out.file(args.record, RECORDING)))
+        if args.plots:
+            from mmpc.viz.figures import write_figures
 
-        written.extend(write_figures(result, Path(args.plots)))
-    if args.html:
-        from mmpc.viz.render import render_result
+            staged.extend(write_figures(result, out.directory(args.plots, PLOTS)))
+        if args.html:
+            from mmpc.viz.render import render_result
 
-        export = render_result(result, Path(args.html), fps=args.fps, camera=args.camera)
-        written.append(export.path)
-        if not args.json:
-            print(f"html        {export.path} ({export.size_bytes / 1e6:.2f} MB, {export.n_frames} frames)")
+            export = render_result(result, out.file(args.html, HTML), fps=args.fps, camera=args.camera)
+            staged.append(export.path)
+        written = [out.final(p) for p in staged]
+        out.commit()
+    if export is not None and not args.json:
+        path = Path(args.html)
+        print(f"html        {path} ({export.size_bytes / 1e6:.2f} MB, {export.n_frames} frames)")
     if args.json:
         print(dumps(result.summary))
     else:
@@ -83,26 +110,41 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_render(args: argparse.Namespace) -> int:
+    from mmpc.atomic import Outputs
     from mmpc.viz.render import render_recording
 
-    export = render_recording(Path(args.recording), Path(args.html), fps=args.fps, camera=args.camera)
-    print(f"wrote {export.path} ({export.size_bytes / 1e6:.2f} MB, {export.n_frames} frames)")
+    html = Path(args.html)
+    with Outputs() as out:
+        export = render_recording(Path(args.recording), out.file(html, HTML), fps=args.fps, camera=args.camera)
+        out.commit()
+    print(f"wrote {html} ({export.size_bytes / 1e6:.2f} MB, {export.n_frames} frames)")
     return 0
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
+    from mmpc.atomic import Outputs, check_writable
     from mmpc.reproduce import reproduce, write_overlays
 
+    if args.plots:
+        check_writable(args.plots, "dir", PLOTS)
     print(reproduce(args.chapter, json_output=args.json))
     if args.plots:
-        for path in write_overlays(args.chapter, Path(args.plots)):
-            if not args.json:
+        with Outputs() as out:
+            staged = write_overlays(args.chapter, out.directory(args.plots, PLOTS))
+            written = [out.final(p) for p in staged]
+            out.commit()
+        if not args.json:
+            for path in written:
                 print(f"wrote       {path}")
     return 0
 
 
 def cmd_tune(args: argparse.Namespace) -> int:
+    from mmpc.atomic import check_writable
     from mmpc.tune.cli import run_tune
+
+    if args.plots:
+        check_writable(args.plots, "dir", PLOTS)
 
     return run_tune(args)
 

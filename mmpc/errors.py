@@ -49,3 +49,7 @@ class RecordingError(MmpcError):
 
 class RenderError(MmpcError):
     """An offline rendering (HTML export) failed: the meshcat server, or the recording/robot pair."""
+
+
+class OutputError(MmpcError, OSError):
+    """An output file or folder cannot be written (a directory in the way, no permission, disk full, ...)."""

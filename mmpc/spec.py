@@ -153,7 +153,8 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "params": Field(
             (dict,),
             "custom controller: keyword arguments of its constructor; fl-cmpc: reference, "
-            "torque_margin, step_period, blocks, solver (docs/beyond.md)",
+            "torque_margin, step_period, blocks, solver; base fl-cmpc: step_period, blocks, solver, wheel_speed_max "
+            "(docs/beyond.md)",
         ),
         "model": Field(
             (str,),

@@ -614,6 +614,47 @@ API_CASES = [
         errors.RecordingError,
         "truncated or corrupt",
     ),
+    # output paths (the same through the CLI, before any simulation: tests/test_outputs.py)
+    ApiCase(
+        "api-save-directory",
+        "a recording path that is a directory",
+        "mmpc.sim.load('<tmp>/run.npz').save('<tmp>')",
+        lambda ws: _lazy("mmpc.sim", "load")(ws / "run.npz").save(ws),
+        errors.OutputError,
+        "cannot write the recording: is a directory",
+    ),
+    ApiCase(
+        "api-save-proc",
+        "a recording path in a directory that refuses new files",
+        "mmpc.sim.load('<tmp>/run.npz').save('/proc/x.npz')",
+        lambda ws: _lazy("mmpc.sim", "load")(ws / "run.npz").save("/proc/x.npz"),
+        errors.OutputError,
+        "/proc refuses new files",
+    ),
+    ApiCase(
+        "api-save-under-file",
+        "a recording path under a file",
+        "mmpc.sim.load('<tmp>/run.npz').save('<tmp>/notes.npz/run.npz')",
+        lambda ws: _lazy("mmpc.sim", "load")(ws / "run.npz").save(ws / "notes.npz" / "run.npz"),
+        errors.OutputError,
+        "notes.npz is not a directory",
+    ),
+    ApiCase(
+        "api-plots-file",
+        "a plots directory that is a file",
+        "check_writable('<tmp>/notes.npz', kind='dir', what='the plots')",
+        lambda ws: _lazy("mmpc.atomic", "check_writable")(ws / "notes.npz", "dir", "the plots"),
+        errors.OutputError,
+        "cannot write the plots: not a directory",
+    ),
+    ApiCase(
+        "api-html-directory",
+        "an HTML path that is a directory",
+        "render_recording('<tmp>/run.npz', '<tmp>')",
+        lambda ws: _lazy("mmpc.viz.render", "render_recording")(ws / "run.npz", ws),
+        errors.OutputError,
+        "cannot write the HTML animation: is a directory",
+    ),
 ]
 
 

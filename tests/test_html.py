@@ -17,7 +17,8 @@ import pytest
 import umsgpack
 
 import mmpc.viz.html as html_mod
-from mmpc.errors import ParameterError, RecordingError, RobotLoadError
+from mmpc import atomic
+from mmpc.errors import OutputError, ParameterError, RecordingError, RobotLoadError
 from mmpc.robot import load_robot
 from mmpc.viz import export_html
 from mmpc.viz.camera import RobotExtent, resolve_camera
@@ -315,11 +316,13 @@ def test_write_is_atomic_and_the_server_is_always_stopped(arm, tmp_path, monkeyp
 
     monkeypatch.setattr(html_mod.subprocess, "Popen", recording_popen)
 
-    def failing_fsync(fd):
-        raise OSError("disk full")
+    def full_disk(fh):
+        raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(html_mod.os, "fsync", failing_fsync)
-    with pytest.raises(OSError, match="disk full"):
+    monkeypatch.setattr(
+        html_mod, "write_atomically", lambda path, write, what: atomic.write_atomically(path, full_disk, what)
+    )
+    with pytest.raises(OutputError, match=r"run\.html: cannot write the HTML animation: no space left on device"):
         export_html(arm, t, q, out)
     assert out.read_text() == "previous export"  # the old file is untouched ...
     assert [p.name for p in tmp_path.iterdir()] == ["run.html"]  # ... and no temporary file is left

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from mmpc.atomic import write_atomically
 from mmpc.errors import RecordingError
 
 ARRAYS = ("t", "q", "w", "a", "tau", "y", "y_ref", "v_ref", "a_cmd", "phase")
@@ -80,20 +80,16 @@ class Recording:
         return out
 
     def save(self, path: str | os.PathLike[str]) -> Path:
-        """Write the recording to ``path`` (``.npz``) atomically: temp file, then rename."""
+        """Write the recording to ``path`` (``.npz``) atomically (:func:`mmpc.atomic.write_atomically`).
+
+        Raises:
+            MmpcError: ``path`` cannot be written (a directory, permission denied, ...); nothing is left behind.
+        """
         path = Path(path)
         arrays = {name: getattr(self, name) for name in ARRAYS}
         header = {"format": FORMAT_VERSION, "phase_names": list(self.phase_names), "metadata": self.metadata}
         arrays["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                np.savez_compressed(fh, **arrays)
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        write_atomically(path, lambda fh: np.savez_compressed(fh, **arrays), "the recording")
         return path
 
 

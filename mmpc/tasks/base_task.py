@@ -36,6 +36,7 @@ import pinocchio as pin
 from mmpc import metrics
 from mmpc.base import DiffDriveModel
 from mmpc.build import LawReport, build_law, build_plant_robot, build_robot, build_settings
+from mmpc.control.base_constrained import build_base_constrained
 from mmpc.control.base_tracking import IOTracking
 from mmpc.control.io_linearization import IOLinearization
 from mmpc.errors import MmpcError, SingularityError, SpecError
@@ -161,6 +162,8 @@ def _wheel_limit(settings: SimSettings) -> float:
 def build_base_controller(spec: Spec, base: DiffDriveModel, reference: Reference) -> tuple[IOTracking, LawReport]:
     """``[controller]``: the outer law (``fl-mpc``, ``fl-lq``, ``fl-pd``) on C at ``offset`` = [x_c^a, y_c^a]."""
     c = spec.section("controller")
+    if c["kind"] == "fl-cmpc":
+        return build_base_constrained(spec, base, reference)
     if c["kind"] not in _KINDS:
         raise spec.error(
             "controller", "kind", f"'{c['kind']}' is not available for a base task (use {', '.join(_KINDS)})"

@@ -19,14 +19,13 @@ settling time are reported as ``thesis_intervals``.
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from mmpc.atomic import write_atomically
 from mmpc.control.gains import gains_from_horizon, horizon_from_natural, settling_time_estimate
 from mmpc.errors import MmpcError, ParameterError
 from mmpc.tune.parallel import Evaluator, TuningProblem
@@ -205,18 +204,11 @@ def new_figure(width: float = 7.0, height: float = 4.2) -> Figure:
 
 
 def write_figure(fig: Figure, path: Path) -> Path:
-    """Save ``fig`` to ``path`` (format from the suffix) atomically: temporary file, then rename."""
+    """Save ``fig`` to ``path`` (format from the suffix) atomically (:func:`mmpc.atomic.write_atomically`)."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fmt = path.suffix.lstrip(".").lower() or "png"
-            fig.savefig(fh, format=fmt, dpi=110, metadata={"Date": None} if fmt in ("svg", "pdf") else None)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    fmt = path.suffix.lstrip(".").lower() or "png"
+    metadata = {"Date": None} if fmt in ("svg", "pdf") else None
+    write_atomically(path, lambda fh: fig.savefig(fh, format=fmt, dpi=110, metadata=metadata), "the figure")
     return path
 
 

@@ -30,6 +30,7 @@ import pinocchio as pin
 from matplotlib.figure import Figure
 
 from mmpc import metrics
+from mmpc.atomic import check_writable
 from mmpc.errors import ParameterError
 from mmpc.experiment import Result
 from mmpc.sim.recording import Recording
@@ -469,6 +470,7 @@ def _write(figs: Mapping[str, Figure], out_dir: Path, formats: Sequence[str]) ->
     if bad or not formats:
         raise ParameterError(f"figure formats {list(formats)}: choose among {', '.join(st.FORMATS)}")
     out_dir = Path(out_dir)
+    check_writable(out_dir, "dir", "the figures")
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
     with st.style():

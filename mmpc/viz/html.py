@@ -32,7 +32,6 @@ import io
 import os
 import subprocess
 import sys
-import tempfile
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -44,6 +43,7 @@ import pinocchio as pin
 import zmq
 from scipy.spatial.transform import Rotation
 
+from mmpc.atomic import write_atomically
 from mmpc.errors import ParameterError, RecordingError, RenderError
 from mmpc.robot import Robot
 from mmpc.viz.camera import (
@@ -368,22 +368,9 @@ def _set_view(vis: meshcat.Visualizer, view: SceneView, frames: Frames) -> list[
 
 
 def _write_atomically(path: Path, text: str) -> int:
-    """Write ``text`` to ``path`` through a temporary file in the same directory and ``os.replace``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
+    """Write ``text`` (UTF-8) to ``path`` atomically (:func:`mmpc.atomic.write_atomically`); its size [bytes]."""
     data = text.encode("utf-8")
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-    return len(data)
+    return write_atomically(path, lambda f: f.write(data), "the HTML animation")
 
 
 def export_html(

@@ -7,8 +7,6 @@ min/max decimation of long time series, shaded phases, labels with units, and an
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
@@ -20,6 +18,7 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from mmpc.atomic import write_atomically
 from mmpc.errors import ParameterError
 
 #: Units of the axis labels.
@@ -296,19 +295,11 @@ def freeze_layout(fig: Figure) -> None:
 
 
 def save(fig: Figure, path: Path) -> Path:
-    """Write ``fig`` to ``path`` atomically (temporary file in the same directory, then rename)."""
+    """Write ``fig`` to ``path`` atomically (:func:`mmpc.atomic.write_atomically`); the format is the suffix."""
     fmt = path.suffix.lstrip(".").lower()
     if fmt not in FORMATS:
         raise ParameterError(f"figure format '{fmt}' is not one of {', '.join(FORMATS)}")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fig.savefig(fh, format=fmt, dpi=DPI, metadata=_metadata(fmt))
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_atomically(path, lambda fh: fig.savefig(fh, format=fmt, dpi=DPI, metadata=_metadata(fmt)), "the figure")
     return path
 
 

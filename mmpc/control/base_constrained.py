@@ -1,0 +1,443 @@
+r"""Constrained predictive control of the differential-drive base: an N-step MPC on the I/O-linearized point C.
+
+The input-output linearization about C (thesis eq. 3.30–3.37, :mod:`mmpc.control.io_linearization`) makes
+the outputs y = (x_c, y_c) two decoupled double integrators ÿ = a_cmd (eq. 3.38–3.39), the same model as a
+computed-torque joint. This module runs on them the condensed, move-blocked MPC of
+:mod:`mmpc.control.constrained` (same prediction, same cost, same weights from the thesis's gains), with the
+wheel torques as the constraints. The wheel torques are affine in the commanded output acceleration:
+
+.. math::
+
+    τ = \bar M \begin{bmatrix} Γ^{-1}(a_{cmd} - \dot Γ η) \\ \ddot q_{other} \end{bmatrix} + \bar V
+      = A(q)\, a_{cmd} + b(q, η), \qquad A = \bar M_{:,w} Γ^{-1}, \quad b = τ(a_{cmd} = 0)
+
+(eq. 3.36–3.37; ``w`` the wheel columns; the other joints of a base with an arm are held by the PD of
+:class:`~mmpc.control.base_tracking.IOTracking`, their acceleration fixed in the map). :func:`wheel_torque_map`
+computes (A, b) from three calls of :meth:`IOLinearization.wheel_torques` (three RNEA): b = τ(0) and the
+columns A e_i = τ(e_i) − b. Evaluated at the current state and held over the horizon, exactly as the arm's
+M and n (exact at k = 0, a linearisation beyond), they give per block b of the horizon
+
+.. math::
+
+    -τ_{max} \le A\, a_b + b \le τ_{max}, \qquad |Γ^{-1} \dot y_k| \le \dot φ_{max}
+
+(wheel torques, thesis eq. 3.47 with ``[sim] tau_limit``; optional wheel-speed limits at the block ends with
+Γ held, η_wheels = Γ⁻¹ ẏ by eq. 3.31). A is invertible (M̄ > 0, x_c^a ≠ 0), so a_cmd = −A⁻¹ b (τ = 0) is
+always feasible: the torque-only QP never fails; an infeasible speed row falls back to it.
+
+Why this and not the thesis's law with saturation: clipping each wheel torque on its own changes the ratio of
+the two, so the commanded ÿ is no longer a_cmd in magnitude *or direction* — the linearization is broken and
+the heading (the internal dynamics) is disturbed. The QP instead chooses, inside the torque polytope, the
+a_cmd that is best for the tracking cost, and the linearization stays exact.
+
+Prediction step: Δ = 20 ms by default (N Δ = 0.4 s), not the arm's 1 ms. A lateral motion of C is a yaw of
+the base (C is x_c^a ahead of the axle), and a yaw rate built up at the torque limit takes a few tenths of a
+second to brake: a 20 ms horizon cannot see that, and C leaves the path (docs/beyond.md, ablation). Holding
+A and b is mild here: A depends on the heading only, b on η. Without a binding limit the law is the discrete
+LQ law of the thesis's gains at Δ (kp = 72.4, kd = 12.2 for the thesis's 81, 12.7 at Δ = 20 ms).
+
+Only a₀* is applied: τ = A a₀* + b, which is IOLinearization.wheel_torques(q, η, a₀*) (the map is exact),
+within ±τ_max up to the solver's tolerance, which a 1e-4 N m back-off absorbs; the clip after it is a safety net
+(``tau_unclipped``, ``stats.tau_excess``). The heading is outside the prediction, as in the thesis.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from mmpc.base import DiffDriveModel
+from mmpc.build import LawReport, build_law
+from mmpc.control.base_tracking import IOTracking
+from mmpc.control.constrained import DEFAULT_HORIZON_STEPS, MpcWeights, Stats, default_blocks, mpc_weights
+from mmpc.control.gains import Gains, Horizon, horizon_from_gains
+from mmpc.control.io_linearization import IOLinearization
+from mmpc.control.laws import PDLaw
+from mmpc.control.protocol import Reference
+from mmpc.control.qp import SOLVERS, QPSolution, make_solver
+from mmpc.errors import MmpcError, ParameterError, SingularityError, SpecError
+from mmpc.plan.trajectory import Sample
+from mmpc.spec import Spec, vector
+
+__all__ = [
+    "DEFAULT_STEP_PERIOD",
+    "THESIS_TAU_LIMIT",
+    "BaseConstrainedMPC",
+    "Condensed",
+    "WheelTorqueMap",
+    "build_base_constrained",
+    "condense",
+    "wheel_torque_map",
+]
+
+#: Wheel torque limit of the thesis's tuning, |τ_i| <= 150 N m (eq. 3.47): the default without [sim] tau_limit.
+THESIS_TAU_LIMIT = 150.0
+#: ``[controller.params]`` of fl-cmpc on the base and their TOML types (docs/beyond.md)
+PARAMS = dict(step_period=(int, float), blocks=(list,), solver=(str,), wheel_speed_max=(int, float))
+#: Default prediction step Δ [s]: with N = 20 a horizon of 0.4 s, about the time the base needs to brake its
+#: yaw at a few N m (module docstring; docs/beyond.md, ablation).
+DEFAULT_STEP_PERIOD = 0.02
+_BACKOFF = 1e-4  # [N m] off the torque bounds: absorbs the solver's primal tolerance
+_EPS_ABS = 1e-6  # solver tolerance (torque rows in N m, speed rows normalised)
+
+
+class WheelTorqueMap(NamedTuple):
+    """τ = A a_cmd + b (eq. 3.36–3.37), ordered like η: wheels [τ_R, τ_L] first, then the other joints.
+
+    Attributes:
+        A: (n_eta, 2) [N m s²/m] = M̄[:, wheels] Γ⁻¹(q): depends on q only.
+        b: (n_eta,) [N m], the torques at a_cmd = 0 (drift −Γ̇η, V̄ and the other joints' held acceleration).
+    """
+
+    A: np.ndarray
+    b: np.ndarray
+
+
+def wheel_torque_map(
+    io: IOLinearization, q: np.ndarray, eta: np.ndarray, joint_acc: np.ndarray | None = None
+) -> WheelTorqueMap:
+    """The affine map a_cmd [m/s²] → τ [N m] of the I/O linearization at (q, η), from three RNEA calls.
+
+    Args:
+        io: the linearization about C.
+        q: configuration (nq,).
+        eta: reduced velocity (n_eta,) [rad/s].
+        joint_acc: accelerations of the other joints (n_eta − 2,) [rad/s²], fixed in the map; default zero.
+    """
+    b = io.wheel_torques(q, eta, np.zeros(2), joint_acc)
+    A = np.empty((b.size, 2))
+    for i, e in enumerate(np.eye(2)):
+        A[:, i] = io.wheel_torques(q, eta, e, joint_acc) - b
+    return WheelTorqueMap(A, b)
+
+
+class Condensed(NamedTuple):
+    """The condensed prediction and cost of n double integrators over N steps, inputs held on blocks.
+
+    The same algebra as :class:`mmpc.control.constrained.ConstrainedMPC` (its module docstring): decision
+    x = [c_0, …, c_{nb−1}] block-major ((b, j) at b n + j), y_k = y_0 + kΔ ẏ_0 + Pq c, ẏ_k = ẏ_0 + Pv c.
+
+    Attributes:
+        T: (N, nb) step k uses block b where T[k, b] = 1.
+        Pq: (N, nb) [s²] position of steps 1..N per unit block input.
+        Pv: (N, nb) [s] velocity of steps 1..N per unit block input.
+        G: (n, nb, 2N) Φᵀ W_j per output (Φ = [Pq; Pv], W_j the stage and terminal weights / Δ), so the
+            gradient is g = G E − Tᵀ a_ref with E = (y_0 + kΔ ẏ_0 − y_ref,k ; ẏ_0 − ẏ_ref,k).
+        H: (n nb, n nb) constant Hessian (cost / Δ).
+        kp, kd: (n,) gains of the unconstrained law a₀ = a_ref + kp e + kd ė [1/s², 1/s].
+        ends: (nb,) step (1..N) at the end of each block.
+    """
+
+    T: np.ndarray
+    Pq: np.ndarray
+    Pv: np.ndarray
+    G: np.ndarray
+    H: np.ndarray
+    kp: np.ndarray
+    kd: np.ndarray
+    ends: np.ndarray
+
+
+def condense(weights: MpcWeights, horizon_steps: int, step_period: float, blocks: tuple[int, ...]) -> Condensed:
+    """Prediction matrices, Hessian and unconstrained gains of the blocked MPC (stage weights w_e, w_v, input 1,
+    terminal P: :func:`mmpc.control.constrained.mpc_weights`), zero-order hold of Δ = ``step_period`` [s]."""
+    n, N, dt = weights.w_e.size, int(horizon_steps), float(step_period)
+    nb = len(blocks)
+    ends = np.cumsum(blocks)
+    starts = ends - np.asarray(blocks)
+    T = np.zeros((N, nb))
+    for b, (s0, s1) in enumerate(zip(starts, ends, strict=True)):
+        T[s0:s1, b] = 1.0
+    k, i = np.arange(1, N + 1)[:, None], np.arange(N)[None, :]
+    Pq = np.where(i < k, dt * dt * (k - i - 0.5), 0.0) @ T
+    Pv = np.where(i < k, dt, 0.0) @ T
+    Phi = np.vstack([Pq, Pv])
+    W = np.zeros((n, 2 * N, 2 * N))
+    d = np.arange(N - 1)
+    W[:, d, d], W[:, N + d, N + d] = weights.w_e[:, None], weights.w_v[:, None]
+    W[:, N - 1, N - 1], W[:, 2 * N - 1, 2 * N - 1] = weights.P[:, 0, 0], weights.P[:, 1, 1]
+    W[:, N - 1, 2 * N - 1] = W[:, 2 * N - 1, N - 1] = weights.P[:, 0, 1]
+    G = np.einsum("lb,jlm->jbm", Phi, W)
+    Hj = np.einsum("jbm,mc->jbc", G, Phi) + (T.T @ T)[None]
+    H, jj = np.zeros((nb, n, nb, n)), np.arange(n)
+    H[:, jj, :, jj] = Hj
+    dE = np.zeros((2 * N, 2))  # E per unit (y_0 − y_ref, ẏ_0 − ẏ_ref) of a constant reference
+    dE[:N, 0], dE[:N, 1], dE[N:, 1] = 1.0, dt * k[:, 0], 1.0
+    K = np.linalg.solve(Hj, G)[:, 0, :] @ dE
+    return Condensed(T, Pq, Pv, G, H.reshape(n * nb, n * nb), K[:, 0].copy(), K[:, 1].copy(), ends)
+
+
+def _pair(name: str, value: float | np.ndarray, unit: str) -> np.ndarray:
+    """The one validation helper: a positive finite scalar or pair (right, left)."""
+    arr = np.full(2, float(value)) if np.ndim(value) == 0 else np.asarray(value, dtype=float).reshape(-1)
+    if arr.size != 2 or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+        raise ParameterError(f"{name} = {arr.tolist()} must be one or two (right, left) finite values > 0 [{unit}]")
+    return arr
+
+
+class BaseConstrainedMPC:
+    """I/O linearization of C + a wheel-torque-constrained N-step MPC on (x_c, y_c) (module docstring).
+
+    A :class:`~mmpc.control.protocol.Controller` for the plant :class:`~mmpc.base.DiffDriveModel` (w = η);
+    after each call it keeps ``y``, ``y_ref`` [m], ``v_ref`` [m/s], ``a_cmd`` [m/s²] (like IOTracking) and
+    ``tau_unclipped`` [N m] (all n_eta torques before the safety clip of the wheels).
+
+    Args:
+        io: the linearization about C (its base is the controller's model).
+        reference: C's reference, sampled at t + kΔ (k = 0..N) every step [m, m/s, m/s²].
+        kp, kd: gains (scalar or (2,)) the unconstrained law reproduces [1/s², 1/s].
+        horizon_steps: N, > 0.
+        step_period: Δ [s], > 0 (the spec's default :data:`DEFAULT_STEP_PERIOD`; it need not be the control
+            period: only a₀ is applied, at every control step).
+        tau_max: wheel torque limits |τ_R|, |τ_L| <= tau_max [N m], scalar or (2,).
+        wheel_speed_max: wheel-speed limits [rad/s], scalar or (2,); None: not constrained.
+        blocks: input block sizes summing to N (default :func:`~mmpc.control.constrained.default_blocks`).
+        solver: ``"proxsuite"`` or ``"osqp"`` (:mod:`mmpc.control.qp`).
+        warm_start: start the solvers from the previous plan shifted by one step.
+        hold_gains: PD gains holding the other joints (an arm on the base), as IOTracking's.
+
+    Raises:
+        ParameterError: N <= 0, Δ <= 0, gains <= 0, limits <= 0 or not finite, bad blocks, an unknown solver,
+            a reference that is not 2-D.
+    """
+
+    def __init__(
+        self,
+        io: IOLinearization,
+        reference: Reference,
+        kp: float | np.ndarray,
+        kd: float | np.ndarray,
+        horizon_steps: int,
+        step_period: float,
+        tau_max: float | np.ndarray,
+        wheel_speed_max: float | np.ndarray | None = None,
+        blocks: tuple[int, ...] | list[int] | None = None,
+        solver: str = "proxsuite",
+        warm_start: bool = True,
+        hold_gains: Gains | None = None,
+    ) -> None:
+        if isinstance(horizon_steps, bool) or not isinstance(horizon_steps, int | np.integer) or horizon_steps <= 0:
+            raise ParameterError(f"horizon_steps = {horizon_steps!r} must be an integer > 0")
+        N = int(horizon_steps)
+        if not (isinstance(step_period, int | float) and math.isfinite(step_period) and step_period > 0):
+            raise ParameterError(f"step_period = {step_period!r} must be a finite number > 0 [s]")
+        sizes = default_blocks(N) if blocks is None else tuple(blocks)
+        if any(isinstance(b, bool) or not isinstance(b, int | np.integer) or b < 1 for b in sizes) or sum(sizes) != N:
+            raise ParameterError(f"blocks = {list(sizes)} must be integers > 0 summing to horizon_steps = {N}")
+        if solver not in SOLVERS:
+            raise ParameterError(f"solver = {solver!r} is not one of {', '.join(SOLVERS)}")
+        if reference.dim != 2:
+            raise ParameterError(f"the reference of C has dimension {reference.dim}, expected 2 (x_c, y_c)")
+        self.tau_max = _pair("tau_max", tau_max, "N m")
+        self.wheel_speed_max = None if wheel_speed_max is None else _pair("wheel_speed_max", wheel_speed_max, "rad/s")
+        law = PDLaw.create(kp, kd, 2)  # validates the gains; IOTracking below only holds the other joints
+        self._hold = IOTracking(io, law, reference, hold_gains=hold_gains)
+        self.weights = mpc_weights(law.kp, law.kd, float(step_period))
+        self.io, self.reference = io, reference
+        self.N, self.dt, self.blocks = N, float(step_period), sizes
+        self.warm_start = bool(warm_start)
+        self._build(solver)
+        self.y, self.y_ref, self.v_ref, self.a_cmd = (np.zeros(2) for _ in range(4))
+        self.tau_unclipped = np.zeros(io.base.n_eta)
+        self.last: QPSolution | None = None
+        self.stats = Stats()
+
+    @property
+    def gains(self) -> tuple[np.ndarray, np.ndarray]:
+        """(kp, kd) [1/s², 1/s] of the unconstrained law a₀ = a_ref + kp e + kd ė (this N, Δ and blocking)."""
+        return self._c.kp.copy(), self._c.kd.copy()
+
+    def _build(self, solver: str) -> None:
+        self._c = c = condense(self.weights, self.N, self.dt, self.blocks)
+        N, nb = self.N, len(self.blocks)
+        nz = 2 * nb
+        speed = self.wheel_speed_max is not None
+        self._Pv_end = c.Pv[c.ends - 1]  # (nb, nb) ẏ at block ends per unit block input [s]
+        m = nz + (nz if speed else 0)
+        self._C = np.zeros((m, nz))
+        self._C_tau4 = self._C[:nz].reshape(nb, 2, nb, 2)  # view: torque rows, block-diagonal A
+        self._C_v4 = self._C[nz:].reshape(nb, 2, nb, 2) if speed else None  # view: Pv_end ⊗ Γ⁻¹, normalised
+        self._lo, self._hi = np.zeros(m), np.zeros(m)
+        self._nb, self._nz, self._bb = nb, nz, np.arange(nb)
+        self._times = self.dt * np.arange(N + 1)
+        self._kdt = self.dt * np.arange(1, N + 1)[:, None]
+        self._E = np.empty((2 * N, 2))
+        self._block_of = np.searchsorted(c.ends, np.arange(N), side="right")
+        self._shift = np.minimum(c.ends - np.asarray(self.blocks) + 1, N - 1)
+        self._rest: Sample | None = None
+        pattern_tau = np.kron(np.eye(nb), np.ones((2, 2))) > 0
+        self._qp_tau = make_solver(solver, c.H, pattern_tau, eps_abs=_EPS_ABS, shortcut=False)
+        self._qp_full = None
+        if speed:
+            pattern = np.vstack([pattern_tau, np.kron(self._Pv_end != 0, np.ones((2, 2))) > 0])
+            self._qp_full = make_solver(solver, c.H, pattern, eps_abs=_EPS_ABS, shortcut=False)
+        self._prev: dict[str, np.ndarray | None] = {"x": None, "z_tau": None, "z_full": None}
+
+    def _samples(self, t: float) -> Sample:
+        if self._rest is None or t <= self.reference.duration:
+            ref = self.reference.sample_many(t + self._times)
+            self._rest = ref if t > self.reference.duration else None  # at rest from now on: keep it
+            return ref
+        return self._rest
+
+    def _rows(self, A: np.ndarray, b: np.ndarray, q: np.ndarray, eta: np.ndarray) -> None:
+        """Torque rows and bounds (A, b held), then the wheel-speed rows (Γ held) at the block ends."""
+        nz, bb = self._nz, self._bb
+        self._C_tau4[bb, :, bb, :] = A
+        self._lo[:nz].reshape(self._nb, 2)[:] = -self.tau_max - b + _BACKOFF
+        self._hi[:nz].reshape(self._nb, 2)[:] = self.tau_max - b - _BACKOFF
+        if self._C_v4 is None or self.wheel_speed_max is None:
+            return
+        g_inv = np.linalg.inv(self.io.decoupling_matrix(q))  # wheel rates per m/s of C (eq. 3.31)
+        rows = np.einsum("bc,wj->bwcj", self._Pv_end, g_inv)
+        scale = 1.0 / np.linalg.norm(rows.reshape(nz, nz), axis=1).reshape(self._nb, 2)
+        self._C_v4[:] = rows * scale[:, :, None, None]
+        w_max, w0 = self.wheel_speed_max, np.asarray(eta[:2], dtype=float)
+        self._lo[nz:].reshape(self._nb, 2)[:] = (-w_max - w0) * scale
+        self._hi[nz:].reshape(self._nb, 2)[:] = (w_max - w0) * scale
+
+    def _warm(self, key: str) -> tuple[np.ndarray | None, np.ndarray | None]:
+        x, z = self._prev["x"], self._prev[key]
+        if not self.warm_start or x is None:
+            return None, None
+        nb, nz = self._nb, self._nz
+        x0 = x.reshape(nb, 2)[self._block_of][self._shift].ravel()  # the previous plan, one step on
+        if z is None:
+            return x0, None
+        zt = z[:nz].reshape(nb, 2)[self._block_of][self._shift].ravel()
+        return x0, np.concatenate([zt, z[nz:]])
+
+    def _within(self, x: np.ndarray, rows: slice) -> bool:
+        cx = self._C[rows] @ x
+        return bool(np.all(cx >= self._lo[rows] - _EPS_ABS) and np.all(cx <= self._hi[rows] + _EPS_ABS))
+
+    def _solve(self, g: np.ndarray) -> QPSolution:
+        """Unconstrained, then torque-only, then full QP: the first whose solution meets every row."""
+        st, nz = self.stats, self._nz
+        x = self._qp_tau.unconstrained(g)
+        if self._within(x, slice(None)):
+            st.unconstrained += 1
+            return QPSolution(x, np.zeros(0), 0, "unconstrained", 0.0)
+        x0, z0 = self._warm("z_tau")
+        sol = self._qp_tau.solve(g, self._C[:nz], self._lo[:nz], self._hi[:nz], x0, z0)
+        self._prev["z_tau"] = sol.z
+        st.iterations += sol.iterations
+        if self._qp_full is None or self._within(sol.x, slice(nz, None)):
+            st.torque_qp += 1
+            return sol
+        x0, z0 = self._warm("z_full")
+        full = self._qp_full.solve(g, self._C, self._lo, self._hi, x0, z0)
+        st.iterations += full.iterations
+        st.full_qp += 1
+        if not full.ok:
+            st.fallbacks += 1
+            return sol
+        self._prev["z_full"] = full.z
+        return full
+
+    # --- Controller protocol ---------------------------------------------------------------------
+    def reset(self, t0: float, q: np.ndarray, w: np.ndarray) -> None:
+        """Forget the previous plan and the statistics, remember the posture of the other joints, fill y, …"""
+        self._prev = {"x": None, "z_tau": None, "z_full": None}
+        self.stats = Stats()
+        self._hold.reset(t0, q, w)
+        self(t0, q, w)
+
+    def __call__(self, t: float, q: np.ndarray, eta: np.ndarray) -> np.ndarray:
+        """τ = [τ_R, τ_L, other joints] [N m] at time t [s] for the state (q, η)."""
+        N, io = self.N, self.io
+        ref = self._samples(t)
+        y, yd = io.output(q), io.output_velocity(q, eta)
+        E = self._E
+        E[:N] = y[None, :] + self._kdt * yd[None, :] - ref.pos[1:]
+        E[N:] = yd[None, :] - ref.vel[1:]
+        g = (np.einsum("jbm,mj->bj", self._c.G, E) - self._c.T.T @ ref.acc[:N]).ravel()
+        joint_acc = self._hold.hold_acceleration(q, eta) if self._hold.n_other else None
+        A, b = wheel_torque_map(io, q, eta, joint_acc)
+        self._rows(A[:2], b[:2], q, eta)
+        sol = self._solve(g)
+        self.stats.steps += 1
+        self.last, self._prev["x"] = sol, sol.x
+        self.a_cmd[:] = sol.x[:2]
+        tau = A @ self.a_cmd + b  # = io.wheel_torques(q, eta, a_cmd, joint_acc): the map is exact (affine)
+        self.tau_unclipped[:] = tau
+        self.stats.tau_excess = max(self.stats.tau_excess, float(np.max(np.abs(tau[:2]) - self.tau_max)))
+        self.y[:], self.y_ref[:], self.v_ref[:] = y, ref.pos[0], ref.vel[0]
+        tau[:2] = np.clip(tau[:2], -self.tau_max, self.tau_max)  # safety net only
+        return tau
+
+
+# --- spec → controller ---------------------------------------------------------------------------
+def _params(spec: Spec) -> dict[str, Any]:
+    params = dict(spec.section("controller").get("params", {}))
+    unknown = sorted(set(params) - set(PARAMS))
+    if unknown:
+        raise spec.error("controller", "params", f"unknown fl-cmpc base parameter(s) {unknown} (known: {list(PARAMS)})")
+    for key, value in params.items():
+        if isinstance(value, bool) or not isinstance(value, PARAMS[key]):
+            raise spec.error("controller", f"params.{key}", f"has the wrong type: {type(value).__name__} {value!r}")
+    return params
+
+
+def _wheel_torque_limit(spec: Spec, base: DiffDriveModel) -> np.ndarray:
+    """``[sim] tau_limit`` (its wheel entries), else the URDF's wheel efforts, else the thesis's 150 N m."""
+    if "tau_limit" in spec.section("sim"):
+        return np.asarray(vector(spec, "sim", "tau_limit", base.nu), float)[:2]
+    effort = base.model.effortLimit[list(base.wheel_v_index)]
+    return effort.copy() if np.all(np.isfinite(effort) & (effort > 0)) else np.full(2, THESIS_TAU_LIMIT)
+
+
+def build_base_constrained(
+    spec: Spec, base: DiffDriveModel, reference: Reference
+) -> tuple[BaseConstrainedMPC, LawReport]:
+    """``kind = "fl-cmpc"`` of a ``[task] kind = "base"`` spec: the constrained MPC on C, and its gains' report.
+
+    Keys: ``offset`` (C, eq. 3.30) and the gains of ``fl-mpc`` (omega0+zeta, h+rho or kp+kd) as for the base's
+    fl-mpc; ``horizon_steps`` (default 20). Wheel torque limits: ``[sim] tau_limit``, else the URDF's, else
+    150 N m (eq. 3.47). ``[controller.params]``: ``step_period`` [s] (default 0.02),
+    ``blocks``, ``solver``, ``wheel_speed_max`` [rad/s] (default: none).
+
+    Raises:
+        SpecError: a missing offset, a bad key or parameter (one line naming it).
+        SingularityError: C on the wheel axis (x_c^a = 0).
+    """
+    c = spec.section("controller")
+    if "offset" not in c:
+        raise spec.error("controller", "offset", "missing (point C [x_c^a, y_c^a] in the base frame, m; eq. 3.30)")
+    x_ca, y_ca = vector(spec, "controller", "offset", 2)
+    try:
+        io = IOLinearization(base, x_ca, y_ca)
+    except SingularityError as exc:
+        raise SingularityError(f"{spec.where('controller', 'offset')}: {exc}") from None
+    params = _params(spec)
+    law, _ = build_law(spec, "controller", 2)
+    try:
+        ctrl = BaseConstrainedMPC(
+            io,
+            reference,
+            law.kp,
+            law.kd,
+            c.get("horizon_steps", DEFAULT_HORIZON_STEPS),
+            float(params.get("step_period", DEFAULT_STEP_PERIOD)),
+            _wheel_torque_limit(spec, base),
+            wheel_speed_max=params.get("wheel_speed_max"),
+            blocks=params.get("blocks"),
+            solver=str(params.get("solver", "proxsuite")),
+        )
+    except SpecError:
+        raise
+    except MmpcError as exc:
+        raise SpecError(f"{spec.where('controller')}: {exc}") from None
+    kp, kd = ctrl.gains
+    hz = [_horizon(a, b) for a, b in zip(kp, kd, strict=True)]
+    return ctrl, LawReport("fl-cmpc", kp.tolist(), kd.tolist(), [x and x.h for x in hz], [x and x.rho for x in hz])
+
+
+def _horizon(kp: float, kd: float) -> Horizon | None:
+    """The (h, ρ) of eq. 4.11 reproducing the unconstrained gains, or None (ζ < 1/√2)."""
+    try:
+        return horizon_from_gains(float(kp), float(kd), "velocity")
+    except MmpcError:
+        return None

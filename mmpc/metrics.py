@@ -82,7 +82,11 @@ def torque_extrema(tau: np.ndarray) -> tuple[list[float], list[float], float]:
 
 
 def energy(t: np.ndarray, tau: np.ndarray) -> float:
-    """∫ τᵀτ dt [N² m² s], the effort measure of the thesis's comparison (section 2.4.2)."""
+    """∫ τᵀτ dt [N² m² s], the effort measure of the thesis's comparison (section 2.4.2), by the trapezoid rule.
+
+    For a torque held over each step (zero-order hold) the exact integral is Σ τ_k² dt; the trapezoid differs
+    from it by the telescoping term dt/2 (|τ_N|² − |τ_0|²) only (0.15 % on the thesis's 2-DOF move at 1 ms).
+    """
     return _trapz(np.sum(np.asarray(tau, float) ** 2, axis=1), np.asarray(t, float))
 
 

@@ -166,8 +166,12 @@ def test_model_mismatch_runs_and_leaves_an_error(arm2):
     plant_robot = arm2.with_payload(0.5)
     law = PDLaw.create(16.0, 8.0, 2)
     ctrl = ComputedTorque(arm2, law, JointSetpoint(QG))
-    rec = simulate(ArmPlant(plant_robot), ctrl, Q0, np.zeros(2), SimSettings(dt=1e-3, duration=5.0))
-    assert 1e-4 < np.abs(QG - rec.q[-1]).max() < 0.2
+    rec = simulate(ArmPlant(plant_robot), ctrl, Q0, np.zeros(2), SimSettings(dt=1e-3, duration=8.0))
+    q_end = rec.q[-1]
+    # at rest: g(q) = M̂(q) kp e + ĝ(q)  =>  e = M̂⁻¹ (g − ĝ) / kp, with the plant's g and the controller's M̂, ĝ
+    expected = np.linalg.solve(arm2.mass_matrix(q_end), plant_robot.gravity(q_end) - arm2.gravity(q_end)) / 16.0
+    assert np.abs(expected).max() > 1e-2  # a real error, not round-off
+    np.testing.assert_allclose(QG - q_end, expected, rtol=1e-3, atol=1e-6)
 
 
 def test_pid_without_compensation_settles_near_the_goal(arm2):

@@ -165,6 +165,10 @@ def import_controller(spec: Spec, section: str, **kwargs: Any) -> Any:
         ctrl = cls(**kwargs, **params)
     except TypeError as exc:
         raise spec.error(section, "params", f"{class_name}(...) rejected the parameters: {exc}") from None
+    except MmpcError:
+        raise
+    except Exception as exc:  # a researcher's constructor may raise anything: one line, naming the class
+        raise spec.error(section, "kind", f"{class_name}(...) failed: {type(exc).__name__}: {exc}") from None
     for method in ("reset", "__call__"):
         if not callable(getattr(ctrl, method, None)):
             raise spec.error(section, "kind", f"{target} has no {method}() (see mmpc.control.protocol.Controller)")

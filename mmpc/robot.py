@@ -131,7 +131,8 @@ class Robot:
         """A random configuration within the (bounded) joint limits, drawn from ``rng``.
 
         Pinocchio's own ``randomConfiguration`` uses a global generator (not reproducible from a seed) and
-        returns inf on unbounded joints, so the sampling is done here, in the tangent space at neutral.
+        returns inf on unbounded joints, so the sampling is done here: q uniform within the limits (±π where a
+        limit is infinite), then normalised (unit-complex angles of continuous joints).
         """
         lo = self.model.lowerPositionLimit
         hi = self.model.upperPositionLimit

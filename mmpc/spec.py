@@ -55,6 +55,10 @@ def _finite_vector(v: Any) -> str | None:
     return None
 
 
+def _finite_vector_or_number(v: Any) -> str | None:
+    return _finite_vector(v if isinstance(v, list) else [v])
+
+
 def _one_of(*options: str) -> Check:
     def check(v: Any) -> str | None:
         return None if v in options else f"must be one of {', '.join(map(repr, options))} (got {v!r})"
@@ -100,7 +104,9 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "p_start": Field(VEC, "base task: start of the point C path [x, y] [m]", check=_finite_vector),
         "p_goal": Field(VEC, "base task: end of the point C path [x, y] [m]", check=_finite_vector),
         "travel_time": Field(NUM, "base and mobile-manipulator tasks: time to travel the line [s]", check=_positive),
-        "theta0": Field(NUM, "base task: initial heading [rad] (default: along the path)"),
+        "theta0": Field(
+            NUM, "base task: initial heading [rad] (default: along the path)", check=_finite_vector_or_number
+        ),
         "base_start": Field(VEC, "mobile manipulator: base start A [x, y] [m]", check=_finite_vector),
         "target": Field(VEC, "mobile manipulator: end-effector target N [x, y, z] [m]", check=_finite_vector),
         "q0_arm": Field(VEC, "mobile manipulator: arm initial posture [rad]", check=_finite_vector),

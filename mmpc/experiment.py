@@ -123,7 +123,7 @@ def build_joint_controller(spec: Spec, robot: Robot, reference) -> tuple[Any, La
             raise SpecError(f"{spec.where('controller')}: {exc}") from None
         return ctrl, LawReport(kind, ctrl.kp.tolist(), ctrl.kd.tolist(), None, None)
     if kind == "fl-cmpc":
-        from mmpc.control.constrained import build_constrained
+        from mmpc.cmpc_build import build_constrained
 
         return build_constrained(spec, robot, reference)
     ctrl = import_controller(spec, "controller", robot=robot, reference=reference)

@@ -15,7 +15,8 @@ import pytest
 import mmpc.tasks.base_task as base_task
 from mmpc import load_robot
 from mmpc.base import DiffDriveModel
-from mmpc.control.base_constrained import BaseConstrainedMPC, build_base_constrained, wheel_torque_map
+from mmpc.cmpc_build import build_base_constrained
+from mmpc.control.base_constrained import BaseConstrainedMPC, wheel_torque_map
 from mmpc.control.io_linearization import IOLinearization
 from mmpc.errors import ParameterError, SingularityError, SpecError
 from mmpc.experiment import run_spec

@@ -3,7 +3,7 @@ r"""Constrained predictive control of the differential-drive base: an N-step MPC
 The input-output linearization about C (thesis eq. 3.30–3.37, :mod:`mmpc.control.io_linearization`) makes
 the outputs y = (x_c, y_c) two decoupled double integrators ÿ = a_cmd (eq. 3.38–3.39), the same model as a
 computed-torque joint. This module runs on them the condensed, move-blocked MPC of
-:mod:`mmpc.control.constrained` (same prediction, same cost, same weights from the thesis's gains), with the
+:mod:`mmpc.control.constrained` (the same prediction, cost and weights: :mod:`mmpc.control.condensing`), with the
 wheel torques as the constraints. The wheel torques are affine in the commanded output acceleration:
 
 .. math::
@@ -44,38 +44,31 @@ within ±τ_max up to the solver's tolerance, which a 1e-4 N m back-off absorbs;
 from __future__ import annotations
 
 import math
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 
-from mmpc.base import DiffDriveModel
-from mmpc.build import LawReport, build_law
 from mmpc.control.base_tracking import IOTracking
-from mmpc.control.constrained import DEFAULT_HORIZON_STEPS, MpcWeights, Stats, default_blocks, mpc_weights
-from mmpc.control.gains import Gains, Horizon, horizon_from_gains
+from mmpc.control.condensing import condense, default_blocks, gradient, mpc_weights
+from mmpc.control.constrained import Stats
+from mmpc.control.gains import Gains
 from mmpc.control.io_linearization import IOLinearization
 from mmpc.control.laws import PDLaw
 from mmpc.control.protocol import Reference
 from mmpc.control.qp import SOLVERS, QPSolution, make_solver
-from mmpc.errors import MmpcError, ParameterError, SingularityError, SpecError
+from mmpc.errors import ParameterError
 from mmpc.plan.trajectory import Sample
-from mmpc.spec import Spec, vector
 
 __all__ = [
     "DEFAULT_STEP_PERIOD",
     "THESIS_TAU_LIMIT",
     "BaseConstrainedMPC",
-    "Condensed",
     "WheelTorqueMap",
-    "build_base_constrained",
-    "condense",
     "wheel_torque_map",
 ]
 
 #: Wheel torque limit of the thesis's tuning, |τ_i| <= 150 N m (eq. 3.47): the default without [sim] tau_limit.
 THESIS_TAU_LIMIT = 150.0
-#: ``[controller.params]`` of fl-cmpc on the base and their TOML types (docs/beyond.md)
-PARAMS = dict(step_period=(int, float), blocks=(list,), solver=(str,), wheel_speed_max=(int, float))
 #: Default prediction step Δ [s]: with N = 20 a horizon of 0.4 s, about the time the base needs to brake its
 #: yaw at a few N m (module docstring; docs/beyond.md, ablation).
 DEFAULT_STEP_PERIOD = 0.02
@@ -113,62 +106,6 @@ def wheel_torque_map(
     return WheelTorqueMap(A, b)
 
 
-class Condensed(NamedTuple):
-    """The condensed prediction and cost of n double integrators over N steps, inputs held on blocks.
-
-    The same algebra as :class:`mmpc.control.constrained.ConstrainedMPC` (its module docstring): decision
-    x = [c_0, …, c_{nb−1}] block-major ((b, j) at b n + j), y_k = y_0 + kΔ ẏ_0 + Pq c, ẏ_k = ẏ_0 + Pv c.
-
-    Attributes:
-        T: (N, nb) step k uses block b where T[k, b] = 1.
-        Pq: (N, nb) [s²] position of steps 1..N per unit block input.
-        Pv: (N, nb) [s] velocity of steps 1..N per unit block input.
-        G: (n, nb, 2N) Φᵀ W_j per output (Φ = [Pq; Pv], W_j the stage and terminal weights / Δ), so the
-            gradient is g = G E − Tᵀ a_ref with E = (y_0 + kΔ ẏ_0 − y_ref,k ; ẏ_0 − ẏ_ref,k).
-        H: (n nb, n nb) constant Hessian (cost / Δ).
-        kp, kd: (n,) gains of the unconstrained law a₀ = a_ref + kp e + kd ė [1/s², 1/s].
-        ends: (nb,) step (1..N) at the end of each block.
-    """
-
-    T: np.ndarray
-    Pq: np.ndarray
-    Pv: np.ndarray
-    G: np.ndarray
-    H: np.ndarray
-    kp: np.ndarray
-    kd: np.ndarray
-    ends: np.ndarray
-
-
-def condense(weights: MpcWeights, horizon_steps: int, step_period: float, blocks: tuple[int, ...]) -> Condensed:
-    """Prediction matrices, Hessian and unconstrained gains of the blocked MPC (stage weights w_e, w_v, input 1,
-    terminal P: :func:`mmpc.control.constrained.mpc_weights`), zero-order hold of Δ = ``step_period`` [s]."""
-    n, N, dt = weights.w_e.size, int(horizon_steps), float(step_period)
-    nb = len(blocks)
-    ends = np.cumsum(blocks)
-    starts = ends - np.asarray(blocks)
-    T = np.zeros((N, nb))
-    for b, (s0, s1) in enumerate(zip(starts, ends, strict=True)):
-        T[s0:s1, b] = 1.0
-    k, i = np.arange(1, N + 1)[:, None], np.arange(N)[None, :]
-    Pq = np.where(i < k, dt * dt * (k - i - 0.5), 0.0) @ T
-    Pv = np.where(i < k, dt, 0.0) @ T
-    Phi = np.vstack([Pq, Pv])
-    W = np.zeros((n, 2 * N, 2 * N))
-    d = np.arange(N - 1)
-    W[:, d, d], W[:, N + d, N + d] = weights.w_e[:, None], weights.w_v[:, None]
-    W[:, N - 1, N - 1], W[:, 2 * N - 1, 2 * N - 1] = weights.P[:, 0, 0], weights.P[:, 1, 1]
-    W[:, N - 1, 2 * N - 1] = W[:, 2 * N - 1, N - 1] = weights.P[:, 0, 1]
-    G = np.einsum("lb,jlm->jbm", Phi, W)
-    Hj = np.einsum("jbm,mc->jbc", G, Phi) + (T.T @ T)[None]
-    H, jj = np.zeros((nb, n, nb, n)), np.arange(n)
-    H[:, jj, :, jj] = Hj
-    dE = np.zeros((2 * N, 2))  # E per unit (y_0 − y_ref, ẏ_0 − ẏ_ref) of a constant reference
-    dE[:N, 0], dE[:N, 1], dE[N:, 1] = 1.0, dt * k[:, 0], 1.0
-    K = np.linalg.solve(Hj, G)[:, 0, :] @ dE
-    return Condensed(T, Pq, Pv, G, H.reshape(n * nb, n * nb), K[:, 0].copy(), K[:, 1].copy(), ends)
-
-
 def _pair(name: str, value: float | np.ndarray, unit: str) -> np.ndarray:
     """The one validation helper: a positive finite scalar or pair (right, left)."""
     arr = np.full(2, float(value)) if np.ndim(value) == 0 else np.asarray(value, dtype=float).reshape(-1)
@@ -193,7 +130,7 @@ class BaseConstrainedMPC:
             period: only a₀ is applied, at every control step).
         tau_max: wheel torque limits |τ_R|, |τ_L| <= tau_max [N m], scalar or (2,).
         wheel_speed_max: wheel-speed limits [rad/s], scalar or (2,); None: not constrained.
-        blocks: input block sizes summing to N (default :func:`~mmpc.control.constrained.default_blocks`).
+        blocks: input block sizes summing to N (default :func:`~mmpc.control.condensing.default_blocks`).
         solver: ``"proxsuite"`` or ``"osqp"`` (:mod:`mmpc.control.qp`).
         warm_start: start the solvers from the previous plan shifted by one step.
         hold_gains: PD gains holding the other joints (an arm on the base), as IOTracking's.
@@ -262,7 +199,6 @@ class BaseConstrainedMPC:
         self._lo, self._hi = np.zeros(m), np.zeros(m)
         self._nb, self._nz, self._bb = nb, nz, np.arange(nb)
         self._times = self.dt * np.arange(N + 1)
-        self._kdt = self.dt * np.arange(1, N + 1)[:, None]
         self._E = np.empty((2 * N, 2))
         self._block_of = np.searchsorted(c.ends, np.arange(N), side="right")
         self._shift = np.minimum(c.ends - np.asarray(self.blocks) + 1, N - 1)
@@ -347,13 +283,10 @@ class BaseConstrainedMPC:
 
     def __call__(self, t: float, q: np.ndarray, eta: np.ndarray) -> np.ndarray:
         """τ = [τ_R, τ_L, other joints] [N m] at time t [s] for the state (q, η)."""
-        N, io = self.N, self.io
+        io = self.io
         ref = self._samples(t)
         y, yd = io.output(q), io.output_velocity(q, eta)
-        E = self._E
-        E[:N] = y[None, :] + self._kdt * yd[None, :] - ref.pos[1:]
-        E[N:] = yd[None, :] - ref.vel[1:]
-        g = (np.einsum("jbm,mj->bj", self._c.G, E) - self._c.T.T @ ref.acc[:N]).ravel()
+        g = gradient(self._c, y, yd, ref, self._E)
         joint_acc = self._hold.hold_acceleration(q, eta) if self._hold.n_other else None
         A, b = wheel_torque_map(io, q, eta, joint_acc)
         self._rows(A[:2], b[:2], q, eta)
@@ -367,77 +300,3 @@ class BaseConstrainedMPC:
         self.y[:], self.y_ref[:], self.v_ref[:] = y, ref.pos[0], ref.vel[0]
         tau[:2] = np.clip(tau[:2], -self.tau_max, self.tau_max)  # safety net only
         return tau
-
-
-# --- spec → controller ---------------------------------------------------------------------------
-def _params(spec: Spec) -> dict[str, Any]:
-    params = dict(spec.section("controller").get("params", {}))
-    unknown = sorted(set(params) - set(PARAMS))
-    if unknown:
-        raise spec.error("controller", "params", f"unknown fl-cmpc base parameter(s) {unknown} (known: {list(PARAMS)})")
-    for key, value in params.items():
-        if isinstance(value, bool) or not isinstance(value, PARAMS[key]):
-            raise spec.error("controller", f"params.{key}", f"has the wrong type: {type(value).__name__} {value!r}")
-    return params
-
-
-def _wheel_torque_limit(spec: Spec, base: DiffDriveModel) -> np.ndarray:
-    """``[sim] tau_limit`` (its wheel entries), else the URDF's wheel efforts, else the thesis's 150 N m."""
-    if "tau_limit" in spec.section("sim"):
-        return np.asarray(vector(spec, "sim", "tau_limit", base.nu), float)[:2]
-    effort = base.model.effortLimit[list(base.wheel_v_index)]
-    return effort.copy() if np.all(np.isfinite(effort) & (effort > 0)) else np.full(2, THESIS_TAU_LIMIT)
-
-
-def build_base_constrained(
-    spec: Spec, base: DiffDriveModel, reference: Reference
-) -> tuple[BaseConstrainedMPC, LawReport]:
-    """``kind = "fl-cmpc"`` of a ``[task] kind = "base"`` spec: the constrained MPC on C, and its gains' report.
-
-    Keys: ``offset`` (C, eq. 3.30) and the gains of ``fl-mpc`` (omega0+zeta, h+rho or kp+kd) as for the base's
-    fl-mpc; ``horizon_steps`` (default 20). Wheel torque limits: ``[sim] tau_limit``, else the URDF's, else
-    150 N m (eq. 3.47). ``[controller.params]``: ``step_period`` [s] (default 0.02),
-    ``blocks``, ``solver``, ``wheel_speed_max`` [rad/s] (default: none).
-
-    Raises:
-        SpecError: a missing offset, a bad key or parameter (one line naming it).
-        SingularityError: C on the wheel axis (x_c^a = 0).
-    """
-    c = spec.section("controller")
-    if "offset" not in c:
-        raise spec.error("controller", "offset", "missing (point C [x_c^a, y_c^a] in the base frame, m; eq. 3.30)")
-    x_ca, y_ca = vector(spec, "controller", "offset", 2)
-    try:
-        io = IOLinearization(base, x_ca, y_ca)
-    except SingularityError as exc:
-        raise SingularityError(f"{spec.where('controller', 'offset')}: {exc}") from None
-    params = _params(spec)
-    law, _ = build_law(spec, "controller", 2)
-    try:
-        ctrl = BaseConstrainedMPC(
-            io,
-            reference,
-            law.kp,
-            law.kd,
-            c.get("horizon_steps", DEFAULT_HORIZON_STEPS),
-            float(params.get("step_period", DEFAULT_STEP_PERIOD)),
-            _wheel_torque_limit(spec, base),
-            wheel_speed_max=params.get("wheel_speed_max"),
-            blocks=params.get("blocks"),
-            solver=str(params.get("solver", "proxsuite")),
-        )
-    except SpecError:
-        raise
-    except MmpcError as exc:
-        raise SpecError(f"{spec.where('controller')}: {exc}") from None
-    kp, kd = ctrl.gains
-    hz = [_horizon(a, b) for a, b in zip(kp, kd, strict=True)]
-    return ctrl, LawReport("fl-cmpc", kp.tolist(), kd.tolist(), [x and x.h for x in hz], [x and x.rho for x in hz])
-
-
-def _horizon(kp: float, kd: float) -> Horizon | None:
-    """The (h, ρ) of eq. 4.11 reproducing the unconstrained gains, or None (ζ < 1/√2)."""
-    try:
-        return horizon_from_gains(float(kp), float(kd), "velocity")
-    except MmpcError:
-        return None

@@ -50,87 +50,23 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
-import scipy.linalg
 
-from mmpc.build import LawReport, build_law, build_settings
-from mmpc.control.gains import Horizon, horizon_from_gains
+from mmpc.control.condensing import MpcWeights, condense, default_blocks, gradient, mpc_weights
 from mmpc.control.protocol import Reference
 from mmpc.control.qp import SOLVERS, QPSolution, make_solver
-from mmpc.errors import MmpcError, ParameterError, PlanningError, SpecError
-from mmpc.plan.time_optimal import time_optimal_path
-from mmpc.plan.trajectory import JointSetpoint, Sample
+from mmpc.errors import ParameterError
+from mmpc.plan.trajectory import Sample
 from mmpc.robot import Robot
-from mmpc.spec import Spec, vector
 
-__all__ = ["ConstrainedMPC", "MpcWeights", "Stats", "build_constrained", "default_blocks", "mpc_weights"]
+__all__ = ["DEFAULT_HORIZON_STEPS", "ConstrainedMPC", "MpcWeights", "Stats", "default_blocks", "mpc_weights"]
 
 DEFAULT_HORIZON_STEPS = 20
-DEFAULT_TORQUE_MARGIN = 0.95  # share of the torque limits the time-optimal reference may use [-]
-#: ``[controller.params]`` of fl-cmpc and their TOML types (docs/beyond.md)
-PARAMS = dict(step_period=(int, float), blocks=(list,), torque_margin=(int, float), reference=(str,), solver=(str,))
 _BACKOFF = 1e-4  # [N m] off the torque bounds: absorbs the solver's primal tolerance
 _EPS_ABS = 1e-6  # solver tolerance (torque rows in N m, state rows normalised)
-
-
-class MpcWeights(NamedTuple):
-    """Per-joint weights of the MPC cost (input weight 1) and the discrete LQ law they give.
-
-    Attributes:
-        w_e, w_v: (n,) position- and velocity-error weights [1/s⁴, 1/s²].
-        P: (n, 2, 2) terminal weight: the discrete Riccati solution of (w_e Δ, w_v Δ, Δ), divided by Δ.
-        kp, kd: (n,) gains of the discrete LQ law a = a_ref + kp e + kd ė [1/s², 1/s].
-    """
-
-    w_e: np.ndarray
-    w_v: np.ndarray
-    P: np.ndarray
-    kp: np.ndarray
-    kd: np.ndarray
-
-
-def mpc_weights(kp: np.ndarray, kd: np.ndarray, dt: float) -> MpcWeights:
-    """Weights whose unconstrained MPC is the LQ law of gains (kp, kd) (eq. 2.53 inverted), sampled at ``dt``.
-
-    Args:
-        kp: (n,) position gains [1/s²], > 0 (e.g. eq. 2.38 of the thesis's (h, ρ)).
-        kd: (n,) velocity gains [1/s], > 0.
-        dt: prediction step Δ [s], > 0.
-
-    Returns:
-        :class:`MpcWeights`; its ``kp``, ``kd`` (discrete LQ) are the arguments up to O(Δ) if kd² ≥ 2 kp.
-
-    Raises:
-        ParameterError: a gain <= 0 or not finite, dt <= 0.
-    """
-    kp, kd = np.atleast_1d(np.asarray(kp, float)), np.atleast_1d(np.asarray(kd, float))
-    if kp.shape != kd.shape or not (np.all(np.isfinite(kp)) and np.all(np.isfinite(kd))):
-        raise ParameterError(f"kp = {kp.tolist()}, kd = {kd.tolist()} must be finite vectors of one size")
-    if np.any(kp <= 0) or np.any(kd <= 0):
-        raise ParameterError(f"kp = {kp.tolist()}, kd = {kd.tolist()} must be > 0")
-    if not (math.isfinite(dt) and dt > 0):
-        raise ParameterError(f"step_period = {dt!r} must be a finite number > 0 [s]")
-    w_e, w_v = kp**2, np.maximum(kd**2 - 2.0 * kp, 0.0)
-    A = np.array([[1.0, dt], [0.0, 1.0]])
-    B = np.array([[0.5 * dt * dt], [dt]])
-    P, K = np.empty((kp.size, 2, 2)), np.empty((kp.size, 2))
-    for j in range(kp.size):
-        Pj = scipy.linalg.solve_discrete_are(A, B, np.diag([w_e[j], w_v[j]]) * dt, np.array([[dt]]))
-        K[j] = np.linalg.solve(dt + B.T @ Pj @ B, B.T @ Pj @ A).ravel()
-        P[j] = Pj / dt
-    return MpcWeights(w_e, w_v, P, K[:, 0].copy(), K[:, 1].copy())
-
-
-def default_blocks(N: int) -> tuple[int, ...]:
-    """Move blocking of an N-step horizon: sizes 1, 1, 2, 4, 8, …, the last one what is left (N = 20: 6 blocks)."""
-    sizes, nxt = [1], 1
-    while sum(sizes) < N:
-        sizes.append(min(nxt, N - sum(sizes)))
-        nxt *= 2
-    return tuple(sizes[:N])
 
 
 def _as_vector(name: str, value: Any, n: int) -> np.ndarray:
@@ -246,32 +182,13 @@ class ConstrainedMPC:
 
     # --- the condensed QP ------------------------------------------------------------------------
     def _build(self, solver: str) -> None:
-        n, N, dt, w = self.n, self.N, self.dt, self.weights
-        nb = len(self.blocks)
-        ends = np.cumsum(self.blocks)  # step (1..N) of the state after each block
+        n, N = self.n, self.N
+        self._c = c = condense(self.weights, N, self.dt, self.blocks)
+        Pq, Pv, ends = c.Pq, c.Pv, c.ends
         starts = ends - np.asarray(self.blocks)
-        T = np.zeros((N, nb))  # a_k = c_b for the steps k of block b
-        for b, (s0, s1) in enumerate(zip(starts, ends, strict=True)):
-            T[s0:s1, b] = 1.0
-        k, i = np.arange(1, N + 1)[:, None], np.arange(N)[None, :]
-        Pq = np.where(i < k, dt * dt * (k - i - 0.5), 0.0) @ T  # (N, nb): q_k - q_0 - kΔ v_0
-        Pv = np.where(i < k, dt, 0.0) @ T  # (N, nb): v_k - v_0
-        Gam = np.vstack([Pq, Pv])
-        W = np.zeros((n, 2 * N, 2 * N))  # per joint: stages 1..N-1, terminal P on (q_N, v_N); cost / Δ
-        d = np.arange(N - 1)
-        W[:, d, d], W[:, N + d, N + d] = w.w_e[:, None], w.w_v[:, None]
-        W[:, N - 1, N - 1], W[:, 2 * N - 1, 2 * N - 1] = w.P[:, 0, 0], w.P[:, 1, 1]
-        W[:, N - 1, 2 * N - 1] = W[:, 2 * N - 1, N - 1] = w.P[:, 0, 1]
-        self._G = np.einsum("lb,jlm->jbm", Gam, W)  # (n, nb, 2N): Γᵀ W_j
-        Hj = np.einsum("jbm,mc->jbc", self._G, Gam) + (T.T @ T)[None]
-        H, jj = np.zeros((nb, n, nb, n)), np.arange(n)
-        H[:, jj, :, jj] = Hj  # block-major ordering: H[(b, j), (c, j)] = Hj[j, b, c]
+        nb = len(self.blocks)
         nz = n * nb
-        # the unconstrained law: a_0 = -(Hj⁻¹ Γᵀ W_j E)_0 with E = (q_0 + kΔ v_0, v_0) when regulating to 0
-        dE = np.zeros((2 * N, 2))
-        dE[:N, 0], dE[:N, 1], dE[N:, 1] = 1.0, dt * k[:, 0], 1.0
-        K = np.linalg.solve(Hj, self._G)[:, 0, :] @ dE
-        self.kp, self.kd = K[:, 0].copy(), K[:, 1].copy()
+        self.kp, self.kd = c.kp, c.kd
         # rows: torque per block (block-diagonal M), then speed and position at the block ends, unit row norm
         state = []
         if np.any(np.isfinite(self.v_max)):
@@ -290,11 +207,10 @@ class ConstrainedMPC:
         self._lo, self._hi = np.zeros(m), np.zeros(m)
         self._lo_tau, self._hi_tau = self._lo[:nz], self._hi[:nz]
         self._lo_tau2, self._hi_tau2 = self._lo_tau.reshape(nb, n), self._hi_tau.reshape(nb, n)
-        self._H, self._T, self._nb, self._nz = H.reshape(nz, nz), T, nb, nz
+        self._H, self._nb, self._nz = c.H, nb, nz
         self._bb, self._il = np.arange(nb), np.tril_indices(n, -1)
-        self._t_end = (dt * ends)[:, None]  # (nb, 1) [s]
-        self._kdt = dt * k  # (N, 1) [s]
-        self._times = dt * np.arange(N + 1)  # reference sample offsets [s]
+        self._t_end = (self.dt * ends)[:, None]  # (nb, 1) [s]
+        self._times = self.dt * np.arange(N + 1)  # reference sample offsets [s]
         self._E = np.empty((2 * N, n))
         self._block_of = np.searchsorted(ends, np.arange(N), side="right")  # block of each step
         self._shift = np.minimum(starts + 1, N - 1)  # step of the previous plan each block starts at, one on
@@ -376,16 +292,12 @@ class ConstrainedMPC:
 
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         t_start = time.perf_counter()
-        N = self.N
         ref = self._samples(t)
         model, data = self._model, self._data
         M = pin.crba(model, data, q)
         M[self._il] = M.T[self._il]  # CRBA fills the upper triangle
         nle = pin.nonLinearEffects(model, data, q, v)
-        E = self._E
-        E[:N] = q[None, :] + self._kdt * v[None, :] - ref.pos[1:]
-        E[N:] = v[None, :] - ref.vel[1:]
-        g = (np.einsum("jbm,mj->bj", self._G, E) - self._T.T @ ref.acc[:N]).ravel()
+        g = gradient(self._c, q, v, ref, self._E)
         self._C_tau4[self._bb, :, self._bb, :] = M
         self._bounds(q, v, nle)
         rec = self.record_times
@@ -406,93 +318,3 @@ class ConstrainedMPC:
             self.stats.step_times.append(time.perf_counter() - t_start)
             self.stats.active.append(sol.status != "unconstrained")
         return np.minimum(np.maximum(tau, self.tau_min), self.tau_max)
-
-
-# --- spec → controller ---------------------------------------------------------------------------
-def _params(spec: Spec) -> dict[str, Any]:
-    params = dict(spec.section("controller").get("params", {}))
-    unknown = sorted(set(params) - set(PARAMS))
-    if unknown:
-        raise spec.error("controller", "params", f"unknown fl-cmpc parameter(s) {unknown} (known: {list(PARAMS)})")
-    for key, value in params.items():
-        if isinstance(value, bool) or not isinstance(value, PARAMS[key]):
-            raise spec.error("controller", f"params.{key}", f"has the wrong type: {type(value).__name__} {value!r}")
-    return params
-
-
-def _torque_limits(spec: Spec, robot: Robot) -> np.ndarray:
-    if "tau_limit" in spec.section("sim"):
-        return np.asarray(vector(spec, "sim", "tau_limit", robot.nv), float)
-    effort = robot.model.effortLimit.copy()
-    if effort.size != robot.nv or not np.all(np.isfinite(effort) & (effort > 0)):
-        raise spec.error("sim", "tau_limit", "missing: fl-cmpc needs torque limits (the URDF has none)")
-    return effort
-
-
-def build_constrained(spec: Spec, robot: Robot, reference: Reference) -> tuple[ConstrainedMPC, LawReport]:
-    """``kind = "fl-cmpc"``: the constrained MPC of a spec, and the report of its unconstrained gains.
-
-    Gains: the keys of ``fl-mpc`` (omega0+zeta, h+rho or kp+kd). ``horizon_steps``: N (default 20). Torque
-    limits: ``[sim] tau_limit``, else the URDF's; speed and position limits: the URDF's. A step reference is
-    replaced by the time-optimal one to the same goal along the straight joint path
-    (:func:`mmpc.plan.time_optimal.time_optimal_path` at ``torque_margin`` of the limits) unless
-    ``[controller.params] reference = "given"``. ``[controller.params]`` also takes ``step_period`` [s]
-    (default: the control period), ``blocks`` and ``solver`` (docs/beyond.md).
-
-    Raises:
-        SpecError: a bad key or parameter, no torque limits, or limits under which the arm cannot hold its goal.
-    """
-    c = spec.section("controller")
-    n = robot.nv
-    params = _params(spec)
-    try:
-        law, _ = build_law(spec, "controller", n)
-        settings = build_settings(spec)
-        tau_max = _torque_limits(spec, robot)
-        goal = reference.sample(reference.duration + 1.0).pos
-        hold = np.abs(robot.gravity(goal))
-        if np.any(hold > tau_max):
-            j = int(np.argmax(hold - tau_max))
-            raise PlanningError(
-                f"infeasible limits: holding the goal needs |tau[{j}]| = {hold[j]:.4g} N m > tau_limit "
-                f"{tau_max[j]:.4g} N m"
-            )
-        mode = params.get("reference", "time_optimal")
-        if mode not in ("time_optimal", "given"):
-            raise ParameterError(f"params.reference = {mode!r} must be 'time_optimal' or 'given'")
-        if mode == "time_optimal" and isinstance(reference, JointSetpoint):
-            v_lim = robot.model.velocityLimit
-            reference = time_optimal_path(
-                robot,
-                np.asarray(vector(spec, "task", "q0", n), float),
-                goal,
-                tau_max,
-                v_max=v_lim if np.all(np.isfinite(v_lim) & (v_lim > 0)) else None,
-                margin=float(params.get("torque_margin", DEFAULT_TORQUE_MARGIN)),
-            )
-        ctrl = ConstrainedMPC(
-            robot,
-            reference,
-            law.kp,
-            law.kd,
-            c.get("horizon_steps", DEFAULT_HORIZON_STEPS),
-            float(params.get("step_period", settings.control_period or settings.dt)),
-            tau_max,
-            blocks=params.get("blocks"),
-            solver=str(params.get("solver", "proxsuite")),
-        )
-    except SpecError:
-        raise
-    except MmpcError as exc:
-        raise SpecError(f"{spec.where('controller')}: {exc}") from None
-    kp, kd = ctrl.gains
-    hz = [_horizon(a, b) for a, b in zip(kp, kd, strict=True)]
-    return ctrl, LawReport("fl-cmpc", kp.tolist(), kd.tolist(), [x and x.h for x in hz], [x and x.rho for x in hz])
-
-
-def _horizon(kp: float, kd: float) -> Horizon | None:
-    """The (h, ρ) of eq. 4.11 reproducing the unconstrained gains, or None (ζ < 1/√2)."""
-    try:
-        return horizon_from_gains(float(kp), float(kd), "velocity")
-    except MmpcError:
-        return None

@@ -36,7 +36,7 @@ import pinocchio as pin
 from mmpc import metrics
 from mmpc.base import DiffDriveModel
 from mmpc.build import LawReport, build_law, build_plant_robot, build_robot, build_settings
-from mmpc.control.base_constrained import build_base_constrained
+from mmpc.cmpc_build import build_base_constrained
 from mmpc.control.base_tracking import IOTracking
 from mmpc.control.io_linearization import IOLinearization
 from mmpc.errors import MmpcError, SingularityError, SpecError

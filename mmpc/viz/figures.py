@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -32,12 +32,14 @@ from matplotlib.figure import Figure
 from mmpc import metrics
 from mmpc.atomic import check_writable
 from mmpc.errors import ParameterError
-from mmpc.experiment import Result
 from mmpc.sim.recording import Recording
 from mmpc.viz import style as st
 from mmpc.viz.style import M_S2, NM, RAD, RAD_S, RAD_S2, M, S
 
-FigureSet = Callable[[Result], dict[str, Figure]]
+if TYPE_CHECKING:  # the runners' Result; viz itself needs only its fields (recording, robot, summary, extras)
+    from mmpc.experiment import Result
+
+FigureSet = Callable[["Result"], dict[str, Figure]]
 #: Figure set of each task kind.
 FIGURE_SETS: dict[str, FigureSet] = {}
 Values = Callable[[Recording], np.ndarray]

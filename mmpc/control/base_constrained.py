@@ -260,6 +260,8 @@ class BaseConstrainedMPC:
         sol = self._qp_tau.solve(g, self._C[:nz], self._lo[:nz], self._hi[:nz], x0, z0)
         self._prev["z_tau"] = sol.z
         st.iterations += sol.iterations
+        if not sol.ok:  # not converged: the limits hold only through the safety clip; counted, not hidden
+            st.fallbacks += 1
         if self._qp_full is None or self._within(sol.x, slice(nz, None)):
             st.torque_qp += 1
             return sol

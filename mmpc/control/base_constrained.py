@@ -56,6 +56,7 @@ from mmpc.control.io_linearization import IOLinearization
 from mmpc.control.laws import PDLaw
 from mmpc.control.protocol import Reference
 from mmpc.control.qp import SOLVERS, QPSolution, make_solver
+from mmpc.control.staged_qp import EPS_ABS, StagedSolve
 from mmpc.errors import ParameterError
 from mmpc.plan.trajectory import Sample
 
@@ -73,7 +74,6 @@ THESIS_TAU_LIMIT = 150.0
 #: yaw at a few N m (module docstring; docs/beyond.md, ablation).
 DEFAULT_STEP_PERIOD = 0.02
 _BACKOFF = 1e-4  # [N m] off the torque bounds: absorbs the solver's primal tolerance
-_EPS_ABS = 1e-6  # solver tolerance (torque rows in N m, speed rows normalised)
 
 
 class WheelTorqueMap(NamedTuple):
@@ -114,7 +114,7 @@ def _pair(name: str, value: float | np.ndarray, unit: str) -> np.ndarray:
     return arr
 
 
-class BaseConstrainedMPC:
+class BaseConstrainedMPC(StagedSolve):
     """I/O linearization of C + a wheel-torque-constrained N-step MPC on (x_c, y_c) (module docstring).
 
     A :class:`~mmpc.control.protocol.Controller` for the plant :class:`~mmpc.base.DiffDriveModel` (w = η);
@@ -204,11 +204,11 @@ class BaseConstrainedMPC:
         self._shift = np.minimum(c.ends - np.asarray(self.blocks) + 1, N - 1)
         self._rest: Sample | None = None
         pattern_tau = np.kron(np.eye(nb), np.ones((2, 2))) > 0
-        self._qp_tau = make_solver(solver, c.H, pattern_tau, eps_abs=_EPS_ABS, shortcut=False)
+        self._qp_tau = make_solver(solver, c.H, pattern_tau, eps_abs=EPS_ABS, shortcut=False)
         self._qp_full = None
         if speed:
             pattern = np.vstack([pattern_tau, np.kron(self._Pv_end != 0, np.ones((2, 2))) > 0])
-            self._qp_full = make_solver(solver, c.H, pattern, eps_abs=_EPS_ABS, shortcut=False)
+            self._qp_full = make_solver(solver, c.H, pattern, eps_abs=EPS_ABS, shortcut=False)
         self._prev: dict[str, np.ndarray | None] = {"x": None, "z_tau": None, "z_full": None}
 
     def _samples(self, t: float) -> Sample:
@@ -234,46 +234,11 @@ class BaseConstrainedMPC:
         self._lo[nz:].reshape(self._nb, 2)[:] = (-w_max - w0) * scale
         self._hi[nz:].reshape(self._nb, 2)[:] = (w_max - w0) * scale
 
-    def _warm(self, key: str) -> tuple[np.ndarray | None, np.ndarray | None]:
-        x, z = self._prev["x"], self._prev[key]
-        if not self.warm_start or x is None:
-            return None, None
-        nb, nz = self._nb, self._nz
-        x0 = x.reshape(nb, 2)[self._block_of][self._shift].ravel()  # the previous plan, one step on
-        if z is None:
-            return x0, None
-        zt = z[:nz].reshape(nb, 2)[self._block_of][self._shift].ravel()
-        return x0, np.concatenate([zt, z[nz:]])
+    _n_inputs = 2  # (ẍ_c, ÿ_c) per block
 
-    def _within(self, x: np.ndarray, rows: slice) -> bool:
-        cx = self._C[rows] @ x
-        return bool(np.all(cx >= self._lo[rows] - _EPS_ABS) and np.all(cx <= self._hi[rows] + _EPS_ABS))
-
-    def _solve(self, g: np.ndarray) -> QPSolution:
-        """Unconstrained, then torque-only, then full QP: the first whose solution meets every row."""
-        st, nz = self.stats, self._nz
-        x = self._qp_tau.unconstrained(g)
-        if self._within(x, slice(None)):
-            st.unconstrained += 1
-            return QPSolution(x, np.zeros(0), 0, "unconstrained", 0.0)
-        x0, z0 = self._warm("z_tau")
-        sol = self._qp_tau.solve(g, self._C[:nz], self._lo[:nz], self._hi[:nz], x0, z0)
-        self._prev["z_tau"] = sol.z
-        st.iterations += sol.iterations
-        if not sol.ok:  # not converged: the limits hold only through the safety clip; counted, not hidden
-            st.fallbacks += 1
-        if self._qp_full is None or self._within(sol.x, slice(nz, None)):
-            st.torque_qp += 1
-            return sol
-        x0, z0 = self._warm("z_full")
-        full = self._qp_full.solve(g, self._C, self._lo, self._hi, x0, z0)
-        st.iterations += full.iterations
-        st.full_qp += 1
-        if not full.ok:
-            st.fallbacks += 1
-            return sol
-        self._prev["z_full"] = full.z
-        return full
+    def _unconstrained_ok(self, x: np.ndarray) -> bool:
+        """Base: every row within the solver tolerance."""
+        return self._within(x, slice(None))
 
     # --- Controller protocol ---------------------------------------------------------------------
     def reset(self, t0: float, q: np.ndarray, w: np.ndarray) -> None:

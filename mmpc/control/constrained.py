@@ -58,6 +58,7 @@ import pinocchio as pin
 from mmpc.control.condensing import MpcWeights, condense, default_blocks, gradient, mpc_weights
 from mmpc.control.protocol import Reference
 from mmpc.control.qp import SOLVERS, QPSolution, make_solver
+from mmpc.control.staged_qp import EPS_ABS, StagedSolve
 from mmpc.errors import ParameterError
 from mmpc.plan.trajectory import Sample
 from mmpc.robot import Robot
@@ -66,7 +67,6 @@ __all__ = ["DEFAULT_HORIZON_STEPS", "ConstrainedMPC", "MpcWeights", "Stats", "de
 
 DEFAULT_HORIZON_STEPS = 20
 _BACKOFF = 1e-4  # [N m] off the torque bounds: absorbs the solver's primal tolerance
-_EPS_ABS = 1e-6  # solver tolerance (torque rows in N m, state rows normalised)
 
 
 def _as_vector(name: str, value: Any, n: int) -> np.ndarray:
@@ -97,7 +97,7 @@ class Stats:
     active: list[bool] = field(default_factory=list)
 
 
-class ConstrainedMPC:
+class ConstrainedMPC(StagedSolve):
     """Computed torque with a torque-, speed- and position-constrained N-step MPC on every joint.
 
     Args:
@@ -216,8 +216,8 @@ class ConstrainedMPC:
         self._shift = np.minimum(starts + 1, N - 1)  # step of the previous plan each block starts at, one on
         self._rest = None  # reference samples once the reference rests at its goal
         pattern = np.vstack([np.kron(np.eye(nb), np.ones((n, n))), np.abs(S)]) > 0
-        self._qp_tau = make_solver(solver, self._H, pattern[:nz], eps_abs=_EPS_ABS, shortcut=False)
-        self._qp_full = make_solver(solver, self._H, pattern, eps_abs=_EPS_ABS, shortcut=False) if state else None
+        self._qp_tau = make_solver(solver, self._H, pattern[:nz], eps_abs=EPS_ABS, shortcut=False)
+        self._qp_full = make_solver(solver, self._H, pattern, eps_abs=EPS_ABS, shortcut=False) if state else None
         self._prev: dict[str, np.ndarray | None] = {"x": None, "z_tau": None, "z_full": None}
 
     def _samples(self, t: float) -> Sample:
@@ -242,47 +242,16 @@ class ConstrainedMPC:
             self._lo[sl].reshape(self._nb, self.n)[:] = lo * s
             self._hi[sl].reshape(self._nb, self.n)[:] = hi * s
 
-    def _warm(self, key: str) -> tuple[np.ndarray | None, np.ndarray | None]:
-        x, z = self._prev["x"], self._prev[key]
-        if not self.warm_start or x is None:
-            return None, None
-        nb, n, nz = self._nb, self.n, self._nz
-        x0 = x.reshape(nb, n)[self._block_of][self._shift].ravel()  # the previous plan, one step on
-        if z is None:
-            return x0, None
-        zt = z[:nz].reshape(nb, n)[self._block_of][self._shift].ravel()
-        return x0, np.concatenate([zt, z[nz:]])
+    @property
+    def _n_inputs(self) -> int:
+        return self.n  # one acceleration per joint and block
 
-    def _within(self, x: np.ndarray, rows: slice) -> bool:
-        cx = self._C[rows] @ x
-        return bool(np.all(cx >= self._lo[rows] - _EPS_ABS) and np.all(cx <= self._hi[rows] + _EPS_ABS))
-
-    def _solve(self, g: np.ndarray) -> QPSolution:
-        """Unconstrained, then torque-only, then full QP: the first whose solution meets every row."""
-        st, nz = self.stats, self._nz
-        x = self._qp_tau.unconstrained(g)
+    def _unconstrained_ok(self, x: np.ndarray) -> bool:
+        """Arm: the torque rows strictly, the other rows within the solver tolerance."""
         cx = self._C_tau @ x
-        if np.all(cx >= self._lo_tau) and np.all(cx <= self._hi_tau) and self._within(x, slice(nz, None)):
-            st.unconstrained += 1
-            return QPSolution(x, np.zeros(0), 0, "unconstrained", 0.0)
-        x0, z0 = self._warm("z_tau")
-        sol = self._qp_tau.solve(g, self._C_tau, self._lo_tau, self._hi_tau, x0, z0)
-        self._prev["z_tau"] = sol.z
-        st.iterations += sol.iterations
-        if not sol.ok:  # not converged: the limits hold only through the safety clip; counted, not hidden
-            st.fallbacks += 1
-        if self._qp_full is None or self._within(sol.x, slice(nz, None)):
-            st.torque_qp += 1
-            return sol
-        x0, z0 = self._warm("z_full")
-        full = self._qp_full.solve(g, self._C, self._lo, self._hi, x0, z0)
-        st.iterations += full.iterations
-        st.full_qp += 1
-        if not full.ok:
-            st.fallbacks += 1
-            return sol
-        self._prev["z_full"] = full.z
-        return full
+        return bool(np.all(cx >= self._lo_tau) and np.all(cx <= self._hi_tau)) and self._within(
+            x, slice(self._nz, None)
+        )
 
     # --- Controller protocol ---------------------------------------------------------------------
     def reset(self, t0: float, q: np.ndarray, w: np.ndarray) -> None:

@@ -1,0 +1,64 @@
+"""The staged solve shared by the condensed constrained MPCs (arm: mmpc.control.constrained, base:
+mmpc.control.base_constrained): unconstrained minimiser, then the torque-only QP, then the full QP — the first
+whose solution meets every row — each warm-started from the previous plan shifted by one step.
+
+A class using :class:`StagedSolve` provides: ``_C``, ``_lo``, ``_hi`` (all constraint rows, the first ``_nz``
+being the torque rows), ``_qp_tau``/``_qp_full`` (solvers; ``_qp_full`` None when there are no other rows),
+``_prev`` (previous plan and duals), ``warm_start``, ``_nb``, ``_nz``, ``_block_of``, ``_shift``, ``stats``
+(with counters unconstrained, torque_qp, full_qp, iterations, fallbacks), ``_n_inputs`` (inputs per block)
+and ``_unconstrained_ok(x)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mmpc.control.qp import QPSolution
+
+#: Solver tolerance on a row (torque rows in N m, state rows normalised).
+EPS_ABS = 1e-6
+
+
+class StagedSolve:
+    """Mixin: :meth:`_solve` for a condensed MPC (see the module docstring for what the host provides)."""
+
+    def _warm(self, key: str) -> tuple[np.ndarray | None, np.ndarray | None]:
+        x, z = self._prev["x"], self._prev[key]
+        if not self.warm_start or x is None:
+            return None, None
+        nb, n, nz = self._nb, self._n_inputs, self._nz
+        x0 = x.reshape(nb, n)[self._block_of][self._shift].ravel()  # the previous plan, one step on
+        if z is None:
+            return x0, None
+        zt = z[:nz].reshape(nb, n)[self._block_of][self._shift].ravel()
+        return x0, np.concatenate([zt, z[nz:]])
+
+    def _within(self, x: np.ndarray, rows: slice) -> bool:
+        cx = self._C[rows] @ x
+        return bool(np.all(cx >= self._lo[rows] - EPS_ABS) and np.all(cx <= self._hi[rows] + EPS_ABS))
+
+    def _solve(self, g: np.ndarray) -> QPSolution:
+        """Unconstrained, then torque-only, then full QP: the first whose solution meets every row."""
+        st, nz = self.stats, self._nz
+        x = self._qp_tau.unconstrained(g)
+        if self._unconstrained_ok(x):
+            st.unconstrained += 1
+            return QPSolution(x, np.zeros(0), 0, "unconstrained", 0.0)
+        x0, z0 = self._warm("z_tau")
+        sol = self._qp_tau.solve(g, self._C[:nz], self._lo[:nz], self._hi[:nz], x0, z0)
+        self._prev["z_tau"] = sol.z
+        st.iterations += sol.iterations
+        if not sol.ok:  # not converged: the limits hold only through the safety clip; counted, not hidden
+            st.fallbacks += 1
+        if self._qp_full is None or self._within(sol.x, slice(nz, None)):
+            st.torque_qp += 1
+            return sol
+        x0, z0 = self._warm("z_full")
+        full = self._qp_full.solve(g, self._C, self._lo, self._hi, x0, z0)
+        st.iterations += full.iterations
+        st.full_qp += 1
+        if not full.ok:
+            st.fallbacks += 1
+            return sol
+        self._prev["z_full"] = full.z
+        return full

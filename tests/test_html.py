@@ -429,6 +429,7 @@ def test_browser_draws_the_arm_and_it_moves(arm_html, chromium, tmp_path):
 
 FOLLOW_PROBE = """<script>
 setTimeout(function () {
+  viewer.render();  // draw one frame now: the follow camera updates the orbit target when a frame is drawn
   var V = MeshCat.THREE.Vector3, robot = viewer.scene_tree.children["meshcat"].children["robot"];
   var node = viewer.scene_tree.children["meshcat"].children["camera_target"].object;
   var p = document.createElement("pre"); p.id = "mmpc-probe";
@@ -463,12 +464,15 @@ def test_browser_follow_camera_keeps_the_driving_robot_in_view(mmr_html, mmr_fix
         ("fixed", "3.0"): (mmr_fixed_html.path, tmp_path / "fixed3.png"),
     }
     with tempfile.TemporaryDirectory() as profiles:
-        procs = [
-            run_chromium(chromium, f"{page.as_uri()}#t={t}", Path(profiles) / f"{mode}{t}", [f"--screenshot={png}"])
-            for (mode, t), (page, png) in shots.items()
-        ]
+        # one browser at a time: on 2 loaded cores, parallel renderers can miss frames before the probe reads
+        procs, outputs = [], []
+        for (mode, t), (page, png) in shots.items():
+            procs.append(
+                run_chromium(chromium, f"{page.as_uri()}#t={t}", Path(profiles) / f"{mode}{t}", [f"--screenshot={png}"])
+            )
+            outputs.append(procs[-1].communicate(timeout=120)[0])
         procs.append(run_chromium(chromium, f"{probe_page.as_uri()}#t=11.0", Path(profiles) / "probe", ["--dump-dom"]))
-        outputs = [p.communicate(timeout=120)[0] for p in procs]
+        outputs.append(procs[-1].communicate(timeout=120)[0])
     assert all(p.returncode == 0 for p in procs)
 
     probe = re.search(r'<pre id="mmpc-probe">(.*?)</pre>', outputs[-1].decode("utf-8", "replace"))

@@ -22,7 +22,7 @@ from mmpc.control.gains import Horizon, horizon_from_gains
 from mmpc.control.laws import PDLaw
 from mmpc.control.lq import lq_law
 from mmpc.control.predictive import horizons_from_natural, predictive_law
-from mmpc.errors import MmpcError, SpecError
+from mmpc.errors import MmpcError, SingularityError, SpecError
 from mmpc.robot import Robot, load_robot
 from mmpc.sim import SimSettings
 from mmpc.spec import Spec, vector
@@ -173,3 +173,21 @@ def import_controller(spec: Spec, section: str, **kwargs: Any) -> Any:
         if not callable(getattr(ctrl, method, None)):
             raise spec.error(section, "kind", f"{target} has no {method}() (see mmpc.control.protocol.Controller)")
     return ctrl
+
+
+def build_io_linearization(spec: Spec, base: Any) -> Any:
+    """The I/O linearization (eq. 3.30–3.37) about the point C of ``[controller] offset`` for a DiffDriveModel.
+
+    Raises:
+        SpecError: the offset is missing or not two numbers.
+        SingularityError: C on the wheel axis (x_c^a = 0), naming the key.
+    """
+    from mmpc.control.io_linearization import IOLinearization
+
+    if "offset" not in spec.section("controller"):
+        raise spec.error("controller", "offset", "missing (point C [x_c^a, y_c^a] in the base frame, m; eq. 3.30)")
+    x_ca, y_ca = vector(spec, "controller", "offset", 2)
+    try:
+        return IOLinearization(base, x_ca, y_ca)
+    except SingularityError as exc:
+        raise SingularityError(f"{spec.where('controller', 'offset')}: {exc}") from None

@@ -13,13 +13,12 @@ from typing import Any
 import numpy as np
 
 from mmpc.base import DiffDriveModel
-from mmpc.build import LawReport, build_law, build_settings
+from mmpc.build import LawReport, build_io_linearization, build_law, build_settings
 from mmpc.control.base_constrained import DEFAULT_STEP_PERIOD, THESIS_TAU_LIMIT, BaseConstrainedMPC
 from mmpc.control.constrained import DEFAULT_HORIZON_STEPS, ConstrainedMPC
 from mmpc.control.gains import Horizon, horizon_from_gains
-from mmpc.control.io_linearization import IOLinearization
 from mmpc.control.protocol import Reference
-from mmpc.errors import MmpcError, ParameterError, PlanningError, SingularityError, SpecError
+from mmpc.errors import MmpcError, ParameterError, PlanningError, SpecError
 from mmpc.plan.time_optimal import time_optimal_path
 from mmpc.plan.trajectory import JointSetpoint
 from mmpc.robot import Robot
@@ -153,13 +152,7 @@ def build_base_constrained(
         SingularityError: C on the wheel axis (x_c^a = 0).
     """
     c = spec.section("controller")
-    if "offset" not in c:
-        raise spec.error("controller", "offset", "missing (point C [x_c^a, y_c^a] in the base frame, m; eq. 3.30)")
-    x_ca, y_ca = vector(spec, "controller", "offset", 2)
-    try:
-        io = IOLinearization(base, x_ca, y_ca)
-    except SingularityError as exc:
-        raise SingularityError(f"{spec.where('controller', 'offset')}: {exc}") from None
+    io = build_io_linearization(spec, base)
     params = _base_params(spec)
     law, _ = build_law(spec, "controller", 2)
     try:

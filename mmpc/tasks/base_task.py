@@ -35,11 +35,11 @@ import pinocchio as pin
 
 from mmpc import metrics
 from mmpc.base import DiffDriveModel
-from mmpc.build import LawReport, build_law, build_plant_robot, build_robot, build_settings
+from mmpc.build import LawReport, build_io_linearization, build_law, build_plant_robot, build_robot, build_settings
 from mmpc.cmpc_build import build_base_constrained
 from mmpc.control.base_tracking import IOTracking
 from mmpc.control.io_linearization import IOLinearization
-from mmpc.errors import MmpcError, SingularityError, SpecError
+from mmpc.errors import MmpcError, SpecError
 from mmpc.experiment import RUNNERS, Result, metadata
 from mmpc.plan.trajectory import JointSetpoint, Reference, RuckigLine, StraightLine
 from mmpc.sim import Recording, SimSettings, simulate
@@ -168,13 +168,7 @@ def build_base_controller(spec: Spec, base: DiffDriveModel, reference: Reference
         raise spec.error(
             "controller", "kind", f"'{c['kind']}' is not available for a base task (use {', '.join(_KINDS)})"
         )
-    if "offset" not in c:
-        raise spec.error("controller", "offset", "missing (point C [x_c^a, y_c^a] in the base frame, m; eq. 3.30)")
-    x_ca, y_ca = vector(spec, "controller", "offset", 2)
-    try:
-        io = IOLinearization(base, x_ca, y_ca)
-    except SingularityError as exc:
-        raise SingularityError(f"{spec.where('controller', 'offset')}: {exc}") from None
+    io = build_io_linearization(spec, base)
     law, report = build_law(spec, "controller", 2)
     return IOTracking(io, law, reference), report
 

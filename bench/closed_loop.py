@@ -9,9 +9,12 @@ the torque held over each step (dt = 1 ms), 10 s from rest, semi-implicit Euler 
 Contenders, timed round-robin in process CPU time (``--clock wall`` for the wall clock): µs per robot-step, best
 and median of the repetitions; ratios are the median over repetitions of the ratio within one repetition.
 
-* mmpc: ``mmpc.sim.simulate`` (semi-implicit Euler; and RK4), recording every step.
-* floor: exactly the Pinocchio calls one step needs, nothing else: ``rnea`` + ``aba`` + ``integrate`` on the
-  states of mmpc's run (RK4: + 3 ``aba`` + 3 ``integrate``).
+* mmpc: ``mmpc.sim.simulate`` (semi-implicit Euler; and RK4), recording every step: the native kernel
+  (mmpc/native, C++ on Pinocchio's compiled rnea/aba) when it is built, and the Python loop
+  (``MMPC_NATIVE=0``).
+* floor: exactly the Pinocchio calls one step needs, nothing else, on the states of mmpc's run: in C++
+  (``rnea`` + ``aba``, the native kernel's ``mmpc_floor``: the floor of the native loop) and from Python
+  (``rnea`` + ``aba`` + ``integrate``: the floor of the Python loop); RK4: 3 more ``aba``.
 * hand loop: the obvious Python loop with numpy glue (how far the floor is from naive code).
 * MuJoCo (optional): the same URDF, contacts and constraints off, Euler, ``mj_inverse`` + ``mj_step``; and
   ``mj_step1`` + ``mj_rne`` + ``mj_step2`` (no second position pass). The faster is ``mujoco_us``.
@@ -29,6 +32,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import warnings
 from collections.abc import Callable
@@ -38,14 +42,18 @@ import numpy as np
 import pinocchio as pin
 from _common import DT, DURATION, Task, Timing, engine_task, interleaved, machine, paired_ratio, root_link
 
+from mmpc import native
 from mmpc.control.computed_torque import ComputedTorque
 from mmpc.control.protocol import JointSetpoint
 from mmpc.sim import ArmPlant, SimSettings, simulate
 
 Result = tuple[np.ndarray, np.ndarray]  # q at the check step, q at the end
 MMPC = "mmpc simulate (semi-implicit Euler)"
+MMPC_PY = "mmpc simulate, Python loop"
 FLOOR = "floor: rnea + aba + integrate"
 FLOOR_RK4 = "floor RK4: rnea + 4 aba + 4 integrate"
+FLOOR_CPP = "floor C++: rnea + aba"
+FLOOR_CPP_RK4 = "floor C++ RK4: rnea + 4 aba"
 BATCH_FLOOR = "batch floor"
 Runner = Callable[[], Result]
 
@@ -63,11 +71,13 @@ class Loop:
         self.reference = self.mmpc("semi_implicit_euler")
 
     # --- mmpc ----------------------------------------------------------------------------------------
-    def mmpc(self, integrator: str, keep: bool = False) -> Runner:
+    def mmpc(self, integrator: str, keep: bool = False, python: bool = False) -> Runner:
+        """``python``: the Python loop even when the native kernel is built."""
         tk, check = self.tk, self.check
         settings = SimSettings(dt=DT, duration=self.steps * DT, integrator=integrator)
 
         def run() -> Result:
+            os.environ["MMPC_NATIVE"] = "0" if python else "1"
             ctrl = ComputedTorque(tk.robot, tk.law, JointSetpoint(tk.q_goal))
             rec = simulate(ArmPlant(tk.robot), ctrl, tk.q0, np.zeros(self.n), settings)
             if keep:
@@ -113,6 +123,31 @@ class Loop:
             return out[0], out[1]
 
         return euler if stages == 1 else rk4
+
+    def floor_cpp(self, stages: int) -> Runner | None:
+        """The floor of the native loop: ``rnea`` + ``stages`` ``aba`` per step in one C++ loop, on mmpc's states."""
+        robot = native.NativeRobot.create(self.tk.robot.model)
+        if robot is None:
+            return None
+        rec, check = self.rec, self.check
+        q, v, a = (np.ascontiguousarray(x[:-1]) for x in (rec.q, rec.w, rec.a_cmd))
+        out = np.empty_like(q)
+        floor = robot.lib.mmpc_floor
+
+        def run() -> Result:
+            floor(
+                robot.handle,
+                robot.handle,
+                self.steps,
+                stages,
+                native.ptr(q),
+                native.ptr(v),
+                native.ptr(a),
+                native.ptr(out),
+            )
+            return rec.q[check], rec.q[-1]
+
+        return run
 
     def hand(self) -> Runner:
         """The obvious loop a user writes: numpy glue around rnea, aba, integrate."""
@@ -341,14 +376,18 @@ def main(argv: list[str] | None = None) -> int:
 
     tk, tmp = engine_task(args.robot)
     loop = Loop(tk, args.duration)
-    notes: list[str] = []
-    runners: dict[str, Runner] = {
-        MMPC: loop.reference,
-        "mmpc simulate (RK4)": loop.mmpc("rk4"),
-        FLOOR: loop.floor(1),
-        FLOOR_RK4: loop.floor(4),
-        "hand-written loop (numpy glue)": loop.hand(),
-    }
+    notes: list[str] = [f"native kernel: {native.status()}"]
+    runners: dict[str, Runner] = {MMPC: loop.reference, "mmpc simulate (RK4)": loop.mmpc("rk4")}
+    cpp = {FLOOR_CPP: loop.floor_cpp(1), FLOOR_CPP_RK4: loop.floor_cpp(4)}
+    if cpp[FLOOR_CPP] is not None:
+        runners |= {
+            MMPC_PY: loop.mmpc("semi_implicit_euler", python=True),
+            f"{MMPC_PY} (RK4)": loop.mmpc("rk4", python=True),
+            **cpp,
+        }
+    else:
+        notes.append(f"native kernel {native.status()}: mmpc runs its Python loop")
+    runners |= {FLOOR: loop.floor(1), FLOOR_RK4: loop.floor(4), "hand-written loop (numpy glue)": loop.hand()}
     runners |= optional("MuJoCo", loop.mujoco, notes)
     runners |= optional("Drake", loop.drake, notes)
     batch = optional("batch (mmpc.sim.batch)", lambda: loop.batch(args.batch), notes)
@@ -365,6 +404,17 @@ def main(argv: list[str] | None = None) -> int:
     else:
         print_table(report)
     return 0
+
+
+def floor_of(name: str, timing: dict[str, Timing]) -> str:
+    """The floor a row is measured against: its integrator's, in C++ for the native loop (when it ran)."""
+    if name.startswith("batch"):
+        return BATCH_FLOOR
+    rk4 = "RK4" in name
+    python = name.startswith((MMPC_PY, "floor:", "floor RK4", "hand")) or FLOOR_CPP not in timing
+    if python:
+        return FLOOR_RK4 if rk4 else FLOOR
+    return FLOOR_CPP_RK4 if rk4 else FLOOR_CPP
 
 
 def best_of(per_step: dict[str, float], prefix: str) -> tuple[str | None, float | None]:
@@ -401,7 +451,7 @@ def summarize(
     rows = []
     for name in names:
         mid, end = timing[name].result  # type: ignore[misc]
-        ref = BATCH_FLOOR if name.startswith("batch") else FLOOR_RK4 if "RK4" in name else FLOOR
+        ref = floor_of(name, timing)
         inv_mj, inv_dr = ratio(name, mj_name), ratio(name, dr_name)
         rows.append(
             {
@@ -422,11 +472,11 @@ def summarize(
             f"the floor's {floor:.2f} us are about {cpp:.2f} us of Pinocchio C++ work (the batch floor's cost per "
             f"robot-step) and {floor - cpp:.2f} us of Python call overhead (3 calls, argument conversions)"
         )
-    x_floor = ratio(MMPC, FLOOR)
+    x_floor = ratio(MMPC, floor_of(MMPC, timing))
     x_mj, x_dr = ratio(mj_name, MMPC) if mj_name else None, ratio(dr_name, MMPC) if dr_name else None
     x_batch = ratio("batch", BATCH_FLOOR) if batch else None
     targets = {
-        "mmpc <= 1.3 x floor": {"ratio": x_floor, "met": x_floor <= 1.3},
+        f"mmpc <= 1.3 x floor ({floor_of(MMPC, timing)})": {"ratio": x_floor, "met": x_floor <= 1.3},
         "mmpc >= 1.8 x faster than MuJoCo": {"ratio": x_mj, "met": None if x_mj is None else x_mj >= 1.8},
         "mmpc >= 7 x faster than Drake": {"ratio": x_dr, "met": None if x_dr is None else x_dr >= 7.0},
         "batch <= 1.2 x batch floor": {"ratio": x_batch, "met": None if x_batch is None else x_batch <= 1.2},
@@ -442,8 +492,12 @@ def summarize(
         "batch_size": args.batch,
         "mmpc_us": per_step[MMPC],
         "mmpc_rk4_us": per_step["mmpc simulate (RK4)"],
-        "floor_us": floor,
+        "floor_us": per_step[floor_of(MMPC, timing)],
+        "floor_python_us": floor,
         "floor_rk4_us": per_step[FLOOR_RK4],
+        "mmpc_python_us": per_step.get(MMPC_PY),
+        "floor_cpp_us": per_step.get(FLOOR_CPP),
+        "native": native.status(),
         "mujoco_us": mj,
         "mujoco_variant": mj_name,
         "drake_us": dr,

@@ -9,7 +9,8 @@ that point.
 The common case, an :class:`~mmpc.sim.plant.ArmPlant` driven by a
 :class:`~mmpc.control.computed_torque.ComputedTorque` PD law on a set point without noise or delay, runs in
 a fused loop (:class:`_FusedArm`) with the same arithmetic up to round-off and a fraction of the Python
-overhead (docs/performance.md).
+overhead; in C++ when the native kernel is built (:mod:`mmpc.native`, :mod:`mmpc.sim.native_loop`), with no
+Python in the loop at all (docs/performance.md).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from mmpc.control.computed_torque import ComputedTorque, SetpointPD
 from mmpc.control.protocol import Controller
 from mmpc.errors import DivergenceError, ParameterError
 from mmpc.sim.integrators import INTEGRATORS, rk4_step_rate, semi_implicit_euler_step_rate
+from mmpc.sim.native_loop import NativeArm
 from mmpc.sim.plant import ArmPlant, Plant
 from mmpc.sim.recording import Recording
 
@@ -336,6 +338,7 @@ class _FusedArm:
         self.block = -(-self.block // self.every) * self.every  # blocks start at control instants
         self.lim = None if settings.tau_limit is None else np.broadcast_to(np.asarray(settings.tau_limit, float), (n,))
         self.q = self.w = self.tau = np.zeros(n)
+        self.native = NativeArm.create(self)  # None: the kernel is not built, or a model is not copyable
 
     @classmethod
     def create(cls, plant: Plant, controller: Controller, settings: SimSettings) -> _FusedArm | None:
@@ -372,6 +375,8 @@ class _FusedArm:
     ) -> int:
         """Simulate all steps into ``buf``; return the number of samples; leave the final state in q, w."""
         n, s, every, st = self.n, self.stages, self.every, self.settings
+        if self.native is not None and buf.ny == n and buf.na == n:
+            return self.native.run(self, q, w, buf, bar, recording, _diverged)
         step_map, stage_maps = self.maps()
         width = (3 + s) * n + 1
         rows = self.block

@@ -1,0 +1,221 @@
+"""The native kernel: the fused computed-torque closed loop in C++ on Pinocchio's compiled rnea/aba.
+
+:func:`mmpc.sim.simulate` uses it, when it is built, for the loop :class:`mmpc.sim.closed_loop._FusedArm`
+otherwise runs in Python (an arm, computed torque with a PD law on a set point, no noise or delay); the
+results are those of the general Python loop, to round-off (tests/test_native.py). Build it with
+``python -m mmpc.native.build`` (``make`` does); ``MMPC_NATIVE=0`` in the environment switches it off.
+
+:class:`NativeRobot` copies a ``pin.Model`` into the kernel (revolute and prismatic joints about one axis,
+nq = nv = 1 each) and checks the copy against ``pin.rnea`` and ``pin.aba`` at a random state; a model it
+cannot copy exactly gives ``None`` and the Python loop runs.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import weakref
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+ABI_VERSION = 1
+
+_P = ctypes.POINTER(ctypes.c_double)
+_KINDS = {
+    "JointModelRX": 0,
+    "JointModelRY": 1,
+    "JointModelRZ": 2,
+    "JointModelRevoluteUnaligned": 3,
+    "JointModelPX": 4,
+    "JointModelPY": 5,
+    "JointModelPZ": 6,
+    "JointModelPrismaticUnaligned": 7,
+}
+
+
+class FusedArgs(ctypes.Structure):
+    """The arguments of ``mmpc_fused_run`` (kernel.cpp); arrays are float64, nv long (rec_*: rows of nv)."""
+
+    _fields_ = [
+        ("ctrl", ctypes.c_void_p),
+        ("plant", ctypes.c_void_p),
+        ("i0", ctypes.c_int64),
+        ("n_steps", ctypes.c_int64),
+        ("k", ctypes.c_int64),
+        ("bad", ctypes.c_int64),
+        ("stages", ctypes.c_int32),
+        ("every", ctypes.c_int32),
+        ("rec_every", ctypes.c_int32),
+        ("pad", ctypes.c_int32),
+        ("dt", ctypes.c_double),
+        ("max_speed", ctypes.c_double),
+        *((name, _P) for name in ("kp", "kd", "q_goal", "lim", "q", "v", "tau", "a_cmd", "y")),
+        *((f"rec_{name}", _P) for name in ("t", "q", "w", "a", "tau", "y", "a_cmd")),
+    ]
+
+
+def ptr(x: np.ndarray | None) -> ctypes._Pointer | None:
+    """A pointer to the data of a C-contiguous float64 array (``None``: NULL)."""
+    if x is None:
+        return None
+    if x.dtype != np.float64 or not x.flags.c_contiguous:
+        raise ValueError("the native kernel needs C-contiguous float64 arrays")
+    return x.ctypes.data_as(_P)
+
+
+def enabled() -> bool:
+    """False when ``MMPC_NATIVE=0`` is set."""
+    return os.environ.get("MMPC_NATIVE", "1") != "0"
+
+
+@cache
+def _load() -> tuple[ctypes.CDLL | None, str]:
+    from mmpc.native import build
+
+    try:
+        k = build.key()
+    except build.BuildError as exc:
+        return None, str(exc)
+    path = next((p for p in build.candidates(k) if p.is_file()), None)
+    if path is None:
+        return None, "not built (python -m mmpc.native.build)"
+    try:
+        lib = ctypes.CDLL(str(path))
+    except OSError as exc:
+        return None, f"{path}: {exc}"
+    if lib.mmpc_abi_version() != ABI_VERSION:
+        return None, f"{path}: ABI {lib.mmpc_abi_version()} != {ABI_VERSION} (rebuild)"
+    lib.mmpc_robot_new.restype = ctypes.c_void_p
+    lib.mmpc_robot_new.argtypes = [ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, _P, _P, _P, _P, _P]
+    lib.mmpc_robot_free.argtypes = [ctypes.c_void_p]
+    lib.mmpc_robot_nv.argtypes = [ctypes.c_void_p]
+    for name in ("mmpc_rnea", "mmpc_aba"):
+        getattr(lib, name).argtypes = [ctypes.c_void_p, _P, _P, _P, _P]
+    lib.mmpc_fused_run.restype = ctypes.c_int64
+    lib.mmpc_fused_run.argtypes = [ctypes.POINTER(FusedArgs)]
+    lib.mmpc_floor.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64, ctypes.c_int32, _P, _P, _P, _P]
+    return lib, str(path)
+
+
+def library() -> ctypes.CDLL | None:
+    """The loaded kernel, or ``None`` (not built, disabled, or built for another pin / compiler)."""
+    return _load()[0] if enabled() else None
+
+
+def status() -> str:
+    """One line: where the kernel is, or why it is not used."""
+    if not enabled():
+        return "disabled (MMPC_NATIVE=0)"
+    lib, where = _load()
+    return f"loaded from {where}" if lib is not None else f"unavailable: {where}"
+
+
+class NativeRobot:
+    """A copy of a ``pin.Model`` (and its own data) in the kernel.
+
+    Use :meth:`create`, which returns ``None`` when the kernel is unavailable or the model has a joint it
+    does not copy (anything but a one-axis revolute or prismatic joint), or when the copy's ``rnea``/``aba``
+    differ from Pinocchio's at a random state.
+    """
+
+    def __init__(self, lib: ctypes.CDLL, handle: int, nv: int) -> None:
+        self.lib, self.handle, self.nv = lib, handle, nv
+        self._finalizer = weakref.finalize(self, lib.mmpc_robot_free, handle)
+
+    @classmethod
+    def create(cls, model: pin.Model) -> NativeRobot | None:
+        lib = library()
+        if lib is None:
+            return None
+        arrays = _model_arrays(model)
+        if arrays is None:
+            return None
+        parents, kinds, axes, placements, inertias = arrays
+        armature = np.ascontiguousarray(model.armature, dtype=float)
+        gravity = np.ascontiguousarray(model.gravity.linear, dtype=float)
+        handle = lib.mmpc_robot_new(
+            len(parents),
+            parents.ctypes.data,
+            kinds.ctypes.data,
+            ptr(axes),
+            ptr(placements),
+            ptr(inertias),
+            ptr(armature),
+            ptr(gravity),
+        )
+        if not handle:
+            return None
+        robot = cls(lib, handle, model.nv)
+        return robot if robot.nv == lib.mmpc_robot_nv(handle) and robot._agrees(model) else None
+
+    def rnea(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """Pinocchio's RNEA on the copy [N m]."""
+        return self._call(self.lib.mmpc_rnea, q, v, a)
+
+    def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Pinocchio's ABA on the copy [rad/s²]."""
+        return self._call(self.lib.mmpc_aba, q, v, tau)
+
+    def _call(self, fn: ctypes._CFuncPtr, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
+        x, y, z = (np.ascontiguousarray(u, dtype=float).reshape(self.nv) for u in (x, y, z))
+        out = np.empty(self.nv)
+        fn(self.handle, ptr(x), ptr(y), ptr(z), ptr(out))
+        return out
+
+    def _agrees(self, model: pin.Model, tol: float = 1e-9) -> bool:
+        rng = np.random.default_rng(0)
+        q, v, a = (rng.uniform(-1.0, 1.0, model.nv) for _ in range(3))
+        data = model.createData()
+        tau = pin.rnea(model, data, q, v, a).copy()
+        ddq = pin.aba(model, data, q, v, tau).copy()
+        scale = 1.0 + np.abs(tau).max()
+        return bool(
+            np.abs(self.rnea(q, v, a) - tau).max() <= tol * scale
+            and np.abs(self.aba(q, v, tau) - ddq).max() <= tol * (1.0 + np.abs(ddq).max())
+        )
+
+
+def _model_arrays(model: pin.Model) -> tuple[np.ndarray, ...] | None:
+    """parents, kinds, axes, placements, inertias of every joint, or ``None`` if one cannot be copied."""
+    nj = model.njoints - 1
+    if nj < 1 or model.nq != nj or model.nv != nj:
+        return None
+    parents = np.empty(nj, dtype=np.intc)
+    kinds = np.empty(nj, dtype=np.intc)
+    axes = np.zeros((nj, 3))
+    placements = np.empty((nj, 12))
+    inertias = np.empty((nj, 10))
+    for j in range(1, model.njoints):
+        joint = model.joints[j]
+        kind = _KINDS.get(joint.shortname())
+        if kind is None or joint.idx_q != j - 1 or joint.idx_v != j - 1:
+            return None
+        if kind in (3, 7):
+            axes[j - 1] = joint.extract().axis
+        kinds[j - 1] = kind
+        parents[j - 1] = model.parents[j]
+        m = model.jointPlacements[j]
+        placements[j - 1, :9] = m.rotation.reshape(9)
+        placements[j - 1, 9:] = m.translation
+        body = model.inertias[j]
+        inertia = body.inertia
+        inertias[j - 1] = [
+            body.mass,
+            *body.lever,
+            inertia[0, 0],
+            inertia[0, 1],
+            inertia[1, 1],
+            inertia[0, 2],
+            inertia[1, 2],
+            inertia[2, 2],
+        ]
+    return parents, kinds, axes, placements, inertias
+
+
+def kernel_path() -> Path | None:
+    """The loaded shared object's path (``None`` when not loaded)."""
+    lib, where = _load()
+    return Path(where) if lib is not None else None

@@ -1,0 +1,139 @@
+"""Compile the native kernel (kernel.cpp) against the Pinocchio of the installed ``pin`` wheel.
+
+``python -m mmpc.native.build`` (``make`` runs it after installing): one ``c++`` call, ~15 s. The kernel links
+``libpinocchio_default`` (the library behind ``pin``'s bindings) and its compiled ``rnea``/``aba``; Eigen's
+headers come from ``cmeel-eigen``. The shared object is cached under a key of the source, the ``pin`` version
+and the compiler, in ``mmpc/native/_build`` (or ``~/.cache/mmpc/native`` when the package is read-only); a
+build that fails leaves nothing behind and mmpc runs its Python loop instead.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import sys
+import sysconfig
+import tempfile
+from importlib import metadata
+from pathlib import Path
+
+SOURCE = Path(__file__).with_name("kernel.cpp")
+
+#: The compile definitions ``pinocchioConfig.cmake`` exports (INTERFACE_COMPILE_DEFINITIONS of pinocchio::
+#: pinocchio_default): the Boost.MPL limits its 25-type joint variant needs, and the switch that turns the
+#: algorithm templates into ``extern template`` declarations of the library's instantiations.
+DEFINES = (
+    "PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION",
+    "BOOST_MPL_LIMIT_LIST_SIZE=30",
+    "BOOST_MPL_LIMIT_VECTOR_SIZE=30",
+    "BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS",
+    "BOOST_FUSION_INVOKE_MAX_ARITY=12",
+    "NDEBUG",
+)
+
+
+class BuildError(RuntimeError):
+    """The kernel could not be compiled (no compiler, headers or library; or the compiler failed)."""
+
+
+def prefix() -> Path:
+    """The cmeel prefix of the installed ``pin`` wheel (headers in include/, libpinocchio_default in lib/)."""
+    for root in (sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"], *sys.path):
+        p = Path(root) / "cmeel.prefix"
+        if (p / "include" / "pinocchio").is_dir():
+            return p
+    raise BuildError("the pin wheel's cmeel.prefix (Pinocchio headers and library) was not found on sys.path")
+
+
+def compiler() -> str:
+    cxx = os.environ.get("CXX") or shutil.which("c++") or shutil.which("g++")
+    if not cxx:
+        raise BuildError("no C++ compiler (set CXX or install g++)")
+    return cxx
+
+
+def _compiler_id(cxx: str) -> str:
+    try:
+        return subprocess.run([cxx, "--version"], capture_output=True, text=True, timeout=30).stdout.splitlines()[0]
+    except (OSError, subprocess.SubprocessError, IndexError) as exc:
+        raise BuildError(f"{cxx} --version failed: {exc}") from exc
+
+
+def key(cxx: str | None = None) -> str:
+    """What the shared object depends on: the source, the pin version, the compiler."""
+    h = hashlib.sha256(SOURCE.read_bytes())
+    h.update(metadata.version("pin").encode())
+    h.update(_compiler_id(cxx or compiler()).encode())
+    return h.hexdigest()[:16]
+
+
+def candidates(k: str) -> list[Path]:
+    """Where the shared object of key ``k`` may be, in the order it is looked for."""
+    name = f"kernel-{k}.so"
+    return [Path(__file__).with_name("_build") / name, Path.home() / ".cache" / "mmpc" / "native" / name]
+
+
+def command(out: Path, cxx: str) -> list[str]:
+    p = prefix()
+    eigen = p / "include" / "eigen3"
+    if not (eigen / "Eigen" / "Core").is_file():
+        raise BuildError(f"Eigen headers not found in {eigen} (pip install cmeel-eigen)")
+    lib = p / "lib"
+    return [
+        cxx,
+        "-O2",
+        "-std=c++17",
+        "-fPIC",
+        "-shared",
+        *(f"-D{d}" for d in DEFINES),
+        f"-I{eigen}",
+        f"-I{p / 'include'}",
+        str(SOURCE),
+        "-o",
+        str(out),
+        f"-L{lib}",
+        "-lpinocchio_default",
+        f"-Wl,-rpath,{lib}",
+    ]
+
+
+def build(force: bool = False) -> Path:
+    """Compile the kernel unless a build of the same key exists; return the shared object's path."""
+    cxx = compiler()
+    k = key(cxx)
+    if not force:
+        for path in candidates(k):
+            if path.is_file():
+                return path
+    last: Exception | None = None
+    for path in candidates(k):
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            with tempfile.TemporaryDirectory(dir=path.parent) as tmp:
+                staged = Path(tmp) / path.name
+                run = subprocess.run(command(staged, cxx), capture_output=True, text=True)
+                if run.returncode != 0:
+                    tail = "\n".join(run.stderr.strip().splitlines()[-15:])
+                    raise BuildError(f"{cxx} failed (exit {run.returncode}):\n{tail}")
+                os.replace(staged, path)  # atomic: a reader sees no half-written object
+            return path
+        except OSError as exc:  # read-only package directory: try the next place
+            last = exc
+    raise BuildError(f"cannot write the kernel: {last}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = sys.argv[1:] if argv is None else argv
+    try:
+        path = build(force="--force" in args)
+    except BuildError as exc:
+        print(f"mmpc.native.build: {exc}", file=sys.stderr)
+        return 1
+    print(f"mmpc native kernel: {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,284 @@
+// mmpc native kernel: the fused computed-torque closed loop of mmpc.sim.closed_loop in C++.
+//
+// The dynamics are Pinocchio's own: this file links libpinocchio_default (the library behind the `pin`
+// wheel's Python bindings) and calls its compiled instantiations of rnea and aba, so a step does exactly the
+// work pin.rnea + pin.aba do, without the Python call overhead around them.
+//
+// The model is rebuilt here from plain arrays (mmpc/native/__init__.py reads them off a pin.Model): one
+// joint per body, revolute or prismatic about a fixed axis (nq = nv = 1), with the joint placement, the
+// body inertia at the joint frame, the armature and the gravity. Python checks the copy against pin.rnea /
+// pin.aba before using it.
+//
+// A C ABI (ctypes), no Python headers: build with `python -m mmpc.native.build`.
+
+#include <pinocchio/multibody.hpp>
+#include <pinocchio/algorithm/aba.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
+
+#include <cmath>
+#include <cstdint>
+#include <new>
+
+namespace
+{
+  using Model = pinocchio::Model;
+  using Data = pinocchio::Data;
+  using VectorXd = Eigen::VectorXd;
+  using CRef = Eigen::Ref<const VectorXd>;
+  using CMap = Eigen::Map<const VectorXd>;
+  using Map = Eigen::Map<VectorXd>;
+
+  struct Robot
+  {
+    Model model;
+    Data data;
+    explicit Robot(const Model & m)
+    : model(m)
+    , data(m)
+    {
+    }
+  };
+
+  // The compiled instantiations of libpinocchio_default take Eigen::Ref<const VectorXd> arguments; aba in
+  // the LOCAL convention, pin.aba's default, so that results are pin.aba's bit for bit.
+  inline const VectorXd & rnea(Robot & r, const CRef & q, const CRef & v, const CRef & a)
+  {
+    return pinocchio::rnea<double, 0, pinocchio::JointCollectionDefaultTpl, CRef, CRef, CRef>(
+      r.model, r.data, q, v, a);
+  }
+
+  inline const VectorXd & aba(Robot & r, const CRef & q, const CRef & v, const CRef & tau)
+  {
+    return pinocchio::aba<double, 0, pinocchio::JointCollectionDefaultTpl, CRef, CRef, CRef>(
+      r.model, r.data, q, v, tau, pinocchio::Convention::LOCAL);
+  }
+
+  pinocchio::JointModel joint_of(int kind, const double * axis)
+  {
+    const Eigen::Vector3d u(axis[0], axis[1], axis[2]);
+    switch (kind)
+    {
+    case 0:
+      return pinocchio::JointModelRX();
+    case 1:
+      return pinocchio::JointModelRY();
+    case 2:
+      return pinocchio::JointModelRZ();
+    case 3:
+      return pinocchio::JointModelRevoluteUnaligned(u);
+    case 4:
+      return pinocchio::JointModelPX();
+    case 5:
+      return pinocchio::JointModelPY();
+    case 6:
+      return pinocchio::JointModelPZ();
+    default:
+      return pinocchio::JointModelPrismaticUnaligned(u);
+    }
+  }
+} // namespace
+
+extern "C" {
+
+// Bumped whenever a signature or the FusedArgs layout changes (checked by the Python loader).
+int mmpc_abi_version()
+{
+  return 1;
+}
+
+// njoints bodies after the universe; per joint: parent index, kind (0-2 RX RY RZ, 3 revolute about axis,
+// 4-6 PX PY PZ, 7 prismatic along axis), axis (3), placement (12: rotation row-major, translation),
+// inertia (10: mass, lever (3), rotational inertia about the centre of mass xx xy yy xz yz zz).
+// armature: nv values; gravity: 3 values [m/s^2]. Returns NULL on failure.
+void * mmpc_robot_new(
+  int njoints,
+  const int * parents,
+  const int * kinds,
+  const double * axes,
+  const double * placements,
+  const double * inertias,
+  const double * armature,
+  const double * gravity)
+{
+  try
+  {
+    Model m;
+    for (int j = 0; j < njoints; ++j)
+    {
+      const double * P = placements + 12 * j;
+      Eigen::Matrix3d R;
+      R << P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8];
+      const pinocchio::SE3 placement(R, Eigen::Vector3d(P[9], P[10], P[11]));
+      const double * I = inertias + 10 * j;
+      const pinocchio::Symmetric3 inertia(I[4], I[5], I[6], I[7], I[8], I[9]);
+      const pinocchio::Inertia body(I[0], Eigen::Vector3d(I[1], I[2], I[3]), inertia);
+      const auto id = m.addJoint(
+        static_cast<pinocchio::JointIndex>(parents[j]), joint_of(kinds[j], axes + 3 * j), placement,
+        "j" + std::to_string(j + 1));
+      m.inertias[id] = body; // as stored, not appended (appending to the zero inertia rounds)
+    }
+    m.armature = CMap(armature, m.nv);
+    m.gravity.linear(Eigen::Vector3d(gravity[0], gravity[1], gravity[2]));
+    return new Robot(m);
+  }
+  catch (...)
+  {
+    return nullptr;
+  }
+}
+
+void mmpc_robot_free(void * robot)
+{
+  delete static_cast<Robot *>(robot);
+}
+
+int mmpc_robot_nv(void * robot)
+{
+  return static_cast<Robot *>(robot)->model.nv;
+}
+
+void mmpc_rnea(void * robot, const double * q, const double * v, const double * a, double * tau)
+{
+  Robot & r = *static_cast<Robot *>(robot);
+  const int n = r.model.nv;
+  Map(tau, n) = rnea(r, CMap(q, n), CMap(v, n), CMap(a, n));
+}
+
+void mmpc_aba(void * robot, const double * q, const double * v, const double * tau, double * a)
+{
+  Robot & r = *static_cast<Robot *>(robot);
+  const int n = r.model.nv;
+  Map(a, n) = aba(r, CMap(q, n), CMap(v, n), CMap(tau, n));
+}
+
+// One call of the fused loop: see mmpc/native/__init__.py (FusedArgs) for the meaning of every field.
+struct FusedArgs
+{
+  void * ctrl;
+  void * plant;
+  int64_t i0;      // global index of the first step
+  int64_t n_steps; // steps in this call
+  int64_t k;       // in/out: next recording row
+  int64_t bad;     // out: global index of the step whose next state diverged, or -1
+  int32_t stages;  // 1: semi-implicit Euler, 4: RK4
+  int32_t every;   // control every `every` steps (global index multiple of it)
+  int32_t rec_every;
+  int32_t pad;
+  double dt;
+  double max_speed;
+  const double * kp;
+  const double * kd;
+  const double * q_goal;
+  const double * lim; // NULL: no saturation
+  double * q;         // in/out: state at step i0 (out: after the last step, or the divergent next state)
+  double * v;
+  double * tau;   // in/out: held torque
+  double * a_cmd; // in/out: the controller's last a_cmd
+  double * y;     // in/out: the state the controller last measured
+  double * rec_t; // recording rows (row-major, nv columns), written from row k on
+  double * rec_q;
+  double * rec_w;
+  double * rec_a;
+  double * rec_tau;
+  double * rec_y;
+  double * rec_a_cmd;
+};
+
+// The thesis's computed torque (eq. 2.28-2.29) with the PD law a_cmd = kp (q_goal - q) - kd v on the
+// controller's model, held over `every` steps, saturated, on the plant's forward dynamics (eq. 2.12);
+// the arithmetic of mmpc.sim.integrators in the same order. Returns the number of steps taken.
+int64_t mmpc_fused_run(FusedArgs * a)
+{
+  Robot & C = *static_cast<Robot *>(a->ctrl);
+  Robot & P = *static_cast<Robot *>(a->plant);
+  const int n = P.model.nv;
+  const double dt = a->dt, h = 0.5 * dt, s = dt / 6.0, max_speed = a->max_speed;
+  const CMap kp(a->kp, n), kd(a->kd, n), goal(a->q_goal, n);
+  Map q(a->q, n), v(a->v, n), tau(a->tau, n), a_cmd(a->a_cmd, n), y(a->y, n);
+  VectorXd a1(n), a2(n), a3(n), a4(n), qs(n), vs(n), qn(n), vn(n);
+  a->bad = -1;
+  int64_t k = a->k;
+  int64_t done = 0;
+  for (int64_t i = a->i0; i < a->i0 + a->n_steps; ++i)
+  {
+    if (i % a->every == 0)
+    {
+      a_cmd = kp.cwiseProduct(goal - q) + kd.cwiseProduct(-v);
+      y = q;
+      tau = rnea(C, q, v, a_cmd);
+      if (a->lim)
+      {
+        const CMap lim(a->lim, n);
+        tau = tau.cwiseMax(-lim).cwiseMin(lim);
+      }
+    }
+    a1 = aba(P, q, v, tau);
+    if (a->stages == 1)
+    { // semi_implicit_euler_step_rate: v+ = v + dt a, q+ = q + dt v+
+      vn = v + dt * a1;
+      qn = q + dt * vn;
+    }
+    else
+    { // rk4_step_rate with dq = v
+      qs = q + h * v;
+      vs = v + h * a1;
+      a2 = aba(P, qs, vs, tau);
+      const VectorXd v2 = vs;
+      qs = q + h * v2;
+      vs = v + h * a2;
+      a3 = aba(P, qs, vs, tau);
+      const VectorXd v3 = vs;
+      qs = q + dt * v3;
+      vs = v + dt * a3;
+      a4 = aba(P, qs, vs, tau);
+      qn = q + s * (((v + 2.0 * v2) + 2.0 * v3) + vs);
+      vn = v + s * (((a1 + 2.0 * a2) + 2.0 * a3) + a4);
+    }
+    if (i % a->rec_every == 0)
+    {
+      a->rec_t[k] = static_cast<double>(i) * dt;
+      Map(a->rec_q + k * n, n) = q;
+      Map(a->rec_w + k * n, n) = v;
+      Map(a->rec_a + k * n, n) = a1;
+      Map(a->rec_tau + k * n, n) = tau;
+      Map(a->rec_y + k * n, n) = y;
+      Map(a->rec_a_cmd + k * n, n) = a_cmd;
+      ++k;
+    }
+    q = qn;
+    v = vn;
+    ++done;
+    if (!(v.cwiseAbs().maxCoeff() <= max_speed) || !q.allFinite())
+    {
+      a->bad = i;
+      break;
+    }
+  }
+  a->k = k;
+  return done;
+}
+
+// The floor of bench/closed_loop.py in C++: at each given state, rnea then `stages` aba, nothing else.
+void mmpc_floor(
+  void * ctrl,
+  void * plant,
+  int64_t n_steps,
+  int32_t stages,
+  const double * qs,
+  const double * vs,
+  const double * a_cmds,
+  double * out)
+{
+  Robot & C = *static_cast<Robot *>(ctrl);
+  Robot & P = *static_cast<Robot *>(plant);
+  const int n = P.model.nv;
+  for (int64_t i = 0; i < n_steps; ++i)
+  {
+    const CMap q(qs + i * n, n), v(vs + i * n, n);
+    const VectorXd & tau = rnea(C, q, v, CMap(a_cmds + i * n, n));
+    for (int32_t j = 0; j < stages; ++j)
+      Map(out + i * n, n) = aba(P, q, v, tau);
+  }
+}
+
+} // extern "C"

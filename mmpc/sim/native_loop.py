@@ -1,0 +1,109 @@
+"""The fused arm loop run by the native kernel (mmpc/native/kernel.cpp) instead of Python.
+
+Same inputs and outputs as :meth:`mmpc.sim.closed_loop._FusedArm.run`: the kernel writes the recording rows
+itself, stops at the first divergent step, and keeps the controller's held torque, ``a_cmd`` and ``y``
+across calls, so the run is cut into chunks only to update a progress bar. Its arithmetic is the general
+Python loop's, operation for operation, on Pinocchio's compiled rnea/aba (tests/test_native.py).
+"""
+
+from __future__ import annotations
+
+import ctypes
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from mmpc.errors import DivergenceError
+from mmpc.native import FusedArgs, NativeRobot, ptr
+from mmpc.sim.recording import Recording
+
+if TYPE_CHECKING:
+    from mmpc.sim.closed_loop import _Buffers, _FusedArm
+
+#: Steps per kernel call when a progress bar is shown.
+CHUNK = 4096
+
+
+class NativeArm:
+    """The controller's and the plant's models copied into the kernel, for one fused run."""
+
+    def __init__(self, ctrl: NativeRobot, plant: NativeRobot) -> None:
+        self.ctrl, self.plant = ctrl, plant
+
+    @classmethod
+    def create(cls, fused: _FusedArm) -> NativeArm | None:
+        """``None`` when the kernel is unavailable or a model cannot be copied into it."""
+        ctrl = NativeRobot.create(fused.terms.model)
+        if ctrl is None:
+            return None
+        plant = ctrl if fused.plant.model is fused.terms.model else NativeRobot.create(fused.plant.model)
+        return None if plant is None else cls(ctrl, plant)
+
+    def run(
+        self,
+        fused: _FusedArm,
+        q: np.ndarray,
+        w: np.ndarray,
+        buf: _Buffers,
+        bar: object,
+        recording: Callable[[int], Recording],
+        diverged: Callable[[float, np.ndarray, float, int], str],
+    ) -> int:
+        """Simulate all steps into ``buf``; return the number of samples; leave the final state in ``fused``."""
+        st, n = fused.settings, fused.n
+        arrays = {
+            "kp": np.ascontiguousarray(fused.terms.kp, dtype=float),
+            "kd": np.ascontiguousarray(fused.terms.kd, dtype=float),
+            "q_goal": np.ascontiguousarray(fused.terms.q_goal, dtype=float),
+            "lim": None if fused.lim is None else np.ascontiguousarray(fused.lim, dtype=float),
+            "q": np.array(q, dtype=float),
+            "v": np.array(w, dtype=float),
+            "tau": np.zeros(n),
+            "a_cmd": np.array(fused.ctrl.a_cmd, dtype=float).reshape(n),
+            "y": np.array(fused.ctrl.y, dtype=float).reshape(n),
+            "rec_t": buf.t,
+            "rec_q": buf.q,
+            "rec_w": buf.w,
+            "rec_a": buf.a,
+            "rec_tau": buf.tau,
+            "rec_y": buf.y,
+            "rec_a_cmd": buf.a_cmd,
+        }
+        args = FusedArgs(
+            ctrl=self.ctrl.handle,
+            plant=self.plant.handle,
+            k=0,
+            stages=fused.stages,
+            every=fused.every,
+            rec_every=st.record_every,
+            dt=st.dt,
+            max_speed=st.max_speed,
+            **{name: ptr(x) for name, x in arrays.items()},
+        )
+        run = self.ctrl.lib.mmpc_fused_run
+        n_steps = st.n_steps
+        chunk = n_steps if bar is None else CHUNK
+        i0 = 0
+        while i0 < n_steps:
+            args.i0, args.n_steps = i0, min(chunk, n_steps - i0)
+            done = run(ctypes.byref(args))
+            if args.bad >= 0:
+                k = int(args.k)
+                self._leave(fused, arrays, buf, k)
+                message = diverged(args.bad * st.dt + st.dt, arrays["v"], st.max_speed, k)
+                raise DivergenceError(message, recording(k))
+            i0 += done
+            if bar is not None:
+                bar.update(done)  # type: ignore[attr-defined]
+        k = int(args.k)
+        self._leave(fused, arrays, buf, k)
+        return k
+
+    @staticmethod
+    def _leave(fused: _FusedArm, arrays: dict[str, np.ndarray | None], buf: _Buffers, k: int) -> None:
+        """The set point into the recording; the state, torque and controller outputs where the run left them."""
+        buf.y_ref[:k] = fused.terms.q_goal
+        fused.q, fused.w, fused.tau = arrays["q"], arrays["v"], arrays["tau"]
+        fused.ctrl.a_cmd[:] = arrays["a_cmd"]
+        fused.ctrl.y[:] = arrays["y"]

@@ -1,0 +1,178 @@
+"""The native kernel (mmpc/native): Pinocchio's rnea/aba on a copied model, and the fused loop in C++.
+
+Oracles: pin.rnea / pin.aba on the original model (the copy must give the same numbers bit for bit: the same
+compiled functions on the same data), and the general Python loop of mmpc.sim.simulate (the kernel evaluates
+its arithmetic operation for operation: equal bit for bit as well).
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from mmpc import load_robot, native
+from mmpc.control.computed_torque import ComputedTorque
+from mmpc.control.laws import PDLaw
+from mmpc.control.protocol import JointSetpoint
+from mmpc.errors import DivergenceError
+from mmpc.native import build
+from mmpc.sim import ArmPlant, SimSettings, simulate
+from mmpc.sim.closed_loop import _FusedArm
+
+URDF = Path(__file__).resolve().parents[1] / "urdf"
+FIELDS = ("t", "q", "w", "a", "tau", "y", "y_ref", "v_ref", "a_cmd", "phase")
+HAS_COMPILER = bool(shutil.which("c++") or shutil.which("g++"))
+
+pytestmark = pytest.mark.skipif(
+    native.library() is None and not HAS_COMPILER, reason=f"native kernel {native.status()}, and no compiler"
+)
+
+
+def test_the_kernel_is_built_where_a_compiler_is():
+    """`make` builds it: with a compiler present, a missing kernel is a broken build, not a fallback."""
+    assert native.library() is not None, native.status()
+
+
+@pytest.fixture(scope="module")
+def ur5():
+    return load_robot("ur5", load_visuals=False)
+
+
+def prismatic_model() -> pin.Model:
+    """Every joint kind the kernel copies: R{X,Y,Z}, revolute about an axis, P{X,Y,Z}, prismatic along one."""
+    rng = np.random.default_rng(3)
+    joints = [
+        pin.JointModelRZ(),
+        pin.JointModelPX(),
+        pin.JointModelRevoluteUnaligned(np.array([0.6, 0.0, 0.8])),
+        pin.JointModelPY(),
+        pin.JointModelRX(),
+        pin.JointModelPrismaticUnaligned(np.array([0.0, 0.6, -0.8])),
+        pin.JointModelPZ(),
+        pin.JointModelRY(),
+    ]
+    model, parent = pin.Model(), 0
+    for i, joint in enumerate(joints):
+        placement = pin.SE3(pin.exp3(rng.normal(size=3)), rng.normal(size=3))
+        parent = model.addJoint(parent if i != 5 else 2, joint, placement, f"j{i}")  # a branch at joint 2
+        model.appendBodyToJoint(parent, pin.Inertia.Random(), pin.SE3.Random())
+    model.armature = rng.uniform(0.0, 0.3, model.nv)
+    model.gravity.linear = np.array([0.3, -0.2, -9.7])
+    return model
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda", "arm_6dof", "planar_2dof", "arm_3dof", "prismatic"])
+def test_copied_model_gives_pinocchios_rnea_and_aba_bit_for_bit(name):
+    if name == "prismatic":
+        model = prismatic_model()
+    else:
+        source = str(URDF / f"{name}.urdf") if (URDF / f"{name}.urdf").is_file() else name
+        robot = load_robot(source, load_visuals=False).with_payload(0.7)
+        model = robot.model
+    copy = native.NativeRobot.create(model)
+    assert copy is not None
+    data = model.createData()
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        q, v, a = (rng.uniform(-3.0, 3.0, model.nv) for _ in range(3))
+        assert np.array_equal(copy.rnea(q, v, a), pin.rnea(model, data, q, v, a))
+        assert np.array_equal(copy.aba(q, v, a), pin.aba(model, data, q, v, a))
+
+
+def test_models_the_kernel_cannot_copy_run_in_python():
+    free_flyer = pin.buildSampleModelHumanoidRandom()  # a free-flyer root: nq != nv
+    assert native.NativeRobot.create(free_flyer) is None
+    wheel = pin.Model()  # a continuous joint (nq = 2, nv = 1)
+    j = wheel.addJoint(0, pin.JointModelRUBZ(), pin.SE3.Identity(), "wheel")
+    wheel.appendBodyToJoint(j, pin.Inertia.Random(), pin.SE3.Identity())
+    assert native.NativeRobot.create(wheel) is None
+    spherical = pin.Model()  # nq = 4, nv = 3
+    j = spherical.addJoint(0, pin.JointModelSpherical(), pin.SE3.Identity(), "ball")
+    spherical.appendBodyToJoint(j, pin.Inertia.Random(), pin.SE3.Identity())
+    assert native.NativeRobot.create(spherical) is None
+
+
+class General(ComputedTorque):  # a subclass: simulate takes its general Python loop
+    pass
+
+
+Q0 = np.array([0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0])
+GOAL = np.array([1.0, -1.0, 1.2, -1.8, -1.2, 0.5])
+SETTINGS = {
+    "euler": {"integrator": "semi_implicit_euler"},
+    "rk4": {"integrator": "rk4"},
+    "saturated, 3 ms control, record 1 in 7": {"tau_limit": 20.0, "control_period": 3e-3, "record_every": 7},
+    "per-joint limits, RK4, 5 ms control": {"tau_limit": (40.0, 40.0, 30.0, 8.0, 8.0, 8.0), "control_period": 5e-3},
+}
+
+
+def run(plant_robot, ctrl_robot, cls, settings, monkeypatch, enabled=True, progress=False):
+    monkeypatch.setenv("MMPC_NATIVE", "1" if enabled else "0")
+    ctrl = cls(ctrl_robot, PDLaw.create(25.0, 8.0, 6), JointSetpoint(GOAL))
+    return simulate(ArmPlant(plant_robot), ctrl, Q0, np.zeros(6), settings, progress=progress), ctrl
+
+
+@pytest.mark.parametrize("case", list(SETTINGS))
+def test_native_loop_equals_the_general_python_loop_bit_for_bit(ur5, case, monkeypatch):
+    s = SimSettings(dt=1e-3, duration=1.5, **SETTINGS[case])
+    fast, c_fast = run(ur5, ur5, ComputedTorque, s, monkeypatch)
+    slow, c_slow = run(ur5, ur5, General, s, monkeypatch)
+    python, _ = run(ur5, ur5, ComputedTorque, s, monkeypatch, enabled=False)
+    for name in FIELDS:
+        assert np.array_equal(getattr(fast, name), getattr(slow, name)), name
+        np.testing.assert_allclose(getattr(python, name), getattr(slow, name), atol=1e-9, err_msg=name)
+    assert np.array_equal(c_fast.a_cmd, c_slow.a_cmd) and np.array_equal(c_fast.y, c_slow.y)
+    assert np.abs(fast.q[-1] - Q0).max() > 0.1  # the arm moved
+    if "tau_limit" in SETTINGS[case]:  # and saturation was active
+        assert np.isclose(np.abs(fast.tau).max(axis=0), s.tau_limit).any()
+
+
+def test_native_loop_with_a_model_mismatch_and_a_progress_bar(ur5, monkeypatch):
+    """The plant carries a payload the controller ignores (two copies in the kernel); chunked calls."""
+    heavy = ur5.with_payload(2.0)
+    s = SimSettings(dt=1e-3, duration=9.0, integrator="semi_implicit_euler")  # > 2 chunks of 4096 steps
+    fast, _ = run(heavy, ur5, ComputedTorque, s, monkeypatch, progress=True)
+    slow, _ = run(heavy, ur5, General, s, monkeypatch)
+    for name in FIELDS:
+        assert np.array_equal(getattr(fast, name), getattr(slow, name)), name
+    assert np.abs(fast.q[-1] - GOAL).max() > 1e-4  # the payload's steady error: the plant really differs
+
+
+def test_native_loop_diverges_where_the_general_loop_does(ur5, monkeypatch):
+    s = SimSettings(dt=5e-2, duration=5.0, integrator="semi_implicit_euler", max_speed=50.0)
+    errors = []
+    for cls in (ComputedTorque, General):
+        monkeypatch.setenv("MMPC_NATIVE", "1")
+        ctrl = cls(ur5, PDLaw.create(900.0, 60.0, 6), JointSetpoint(GOAL))
+        with pytest.raises(DivergenceError) as info:
+            simulate(ArmPlant(ur5), ctrl, Q0, np.zeros(6), s)
+        errors.append(info.value)
+    fast, slow = errors
+    assert str(fast) == str(slow)
+    for name in FIELDS:
+        assert np.array_equal(getattr(fast.recording, name), getattr(slow.recording, name)), name
+
+
+def test_the_switch_and_the_status(ur5, monkeypatch):
+    ctrl = ComputedTorque(ur5, PDLaw.create(25.0, 8.0, 6), JointSetpoint(GOAL))
+    ctrl.reset(0.0, Q0, np.zeros(6))
+    monkeypatch.setenv("MMPC_NATIVE", "0")
+    assert _FusedArm.create(ArmPlant(ur5), ctrl, SimSettings()).native is None
+    assert native.status() == "disabled (MMPC_NATIVE=0)"
+    monkeypatch.setenv("MMPC_NATIVE", "1")
+    assert _FusedArm.create(ArmPlant(ur5), ctrl, SimSettings()).native is not None
+    assert native.status().startswith("loaded from ")
+
+
+def test_build_is_cached_by_key_and_reports_a_missing_compiler(monkeypatch, capsys):
+    path = build.build()
+    assert path == native.kernel_path() and path.name == f"kernel-{build.key()}.so"
+    assert build.build() == path  # cached: no second compile
+    monkeypatch.setenv("CXX", "/nonexistent/c++")
+    assert build.main([]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("mmpc.native.build: /nonexistent/c++ --version failed") and "\n" not in err

@@ -77,9 +77,16 @@ class Loop:
         settings = SimSettings(dt=DT, duration=self.steps * DT, integrator=integrator)
 
         def run() -> Result:
+            saved = os.environ.get("MMPC_NATIVE")
             os.environ["MMPC_NATIVE"] = "0" if python else "1"
-            ctrl = ComputedTorque(tk.robot, tk.law, JointSetpoint(tk.q_goal))
-            rec = simulate(ArmPlant(tk.robot), ctrl, tk.q0, np.zeros(self.n), settings)
+            try:
+                ctrl = ComputedTorque(tk.robot, tk.law, JointSetpoint(tk.q_goal))
+                rec = simulate(ArmPlant(tk.robot), ctrl, tk.q0, np.zeros(self.n), settings)
+            finally:
+                if saved is None:
+                    del os.environ["MMPC_NATIVE"]
+                else:
+                    os.environ["MMPC_NATIVE"] = saved
             if keep:
                 self.rec = rec
             return rec.q[check].copy(), rec.q[-1].copy()

@@ -3,8 +3,8 @@
 ``python -m mmpc.native.build`` (``make`` runs it after installing): one ``c++`` call, ~15 s. The kernel links
 ``libpinocchio_default`` (the library behind ``pin``'s bindings) and its compiled ``rnea``/``aba``; Eigen's
 headers come from ``cmeel-eigen``. The shared object is cached under a key of the source, the ``pin`` version
-and the compiler, in ``mmpc/native/_build`` (or ``~/.cache/mmpc/native`` when the package is read-only); a
-build that fails leaves nothing behind and mmpc runs its Python loop instead.
+and its location, and the compiler, in ``mmpc/native/_build`` (or ``~/.cache/mmpc/native`` when the package is
+read-only); a build that fails leaves nothing behind and mmpc runs its Python loop instead.
 """
 
 from __future__ import annotations
@@ -62,9 +62,11 @@ def _compiler_id(cxx: str) -> str:
 
 
 def key(cxx: str | None = None) -> str:
-    """What the shared object depends on: the source, the pin version, the compiler."""
+    """What the shared object depends on: the source, the pin version and where it is (the object's rpath
+    points into that environment), the compiler."""
     h = hashlib.sha256(SOURCE.read_bytes())
     h.update(metadata.version("pin").encode())
+    h.update(str(prefix()).encode())
     h.update(_compiler_id(cxx or compiler()).encode())
     return h.hexdigest()[:16]
 

@@ -23,7 +23,7 @@ import pinocchio as pin
 
 ABI_VERSION = 1
 
-_P = ctypes.POINTER(ctypes.c_double)
+_P = ctypes.c_void_p  # float64 arrays pass as addresses (ndarray.ctypes.data: ~20x cheaper than data_as)
 _KINDS = {
     "JointModelRX": 0,
     "JointModelRY": 1,
@@ -57,13 +57,13 @@ class FusedArgs(ctypes.Structure):
     ]
 
 
-def ptr(x: np.ndarray | None) -> ctypes._Pointer | None:
-    """A pointer to the data of a C-contiguous float64 array (``None``: NULL)."""
+def ptr(x: np.ndarray | None) -> int | None:
+    """The address of the data of a C-contiguous float64 array (``None``: NULL)."""
     if x is None:
         return None
     if x.dtype != np.float64 or not x.flags.c_contiguous:
         raise ValueError("the native kernel needs C-contiguous float64 arrays")
-    return x.ctypes.data_as(_P)
+    return x.ctypes.data
 
 
 def enabled() -> bool:
@@ -89,7 +89,7 @@ def _load() -> tuple[ctypes.CDLL | None, str]:
     if lib.mmpc_abi_version() != ABI_VERSION:
         return None, f"{path}: ABI {lib.mmpc_abi_version()} != {ABI_VERSION} (rebuild)"
     lib.mmpc_robot_new.restype = ctypes.c_void_p
-    lib.mmpc_robot_new.argtypes = [ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, _P, _P, _P, _P, _P]
+    lib.mmpc_robot_new.argtypes = [ctypes.c_int, _P, _P, _P, _P, _P, _P, _P]
     lib.mmpc_robot_free.argtypes = [ctypes.c_void_p]
     lib.mmpc_robot_nv.argtypes = [ctypes.c_void_p]
     for name in ("mmpc_rnea", "mmpc_aba"):

@@ -120,22 +120,27 @@ def _check_state(name: str, x: np.ndarray, size: int) -> np.ndarray:
 
 
 class _Buffers:
-    """Preallocated recording arrays, filled row by row."""
+    """Preallocated recording arrays, filled row by row.
+
+    The float arrays are views of one allocation: above 4 MiB numpy asks for transparent huge pages, and
+    first-touching ten separate arrays of 4 KiB pages costs ~0.15 us per step of a 6-DOF run
+    (docs/performance.md).
+    """
 
     def __init__(self, n: int, nq: int, nw: int, nu: int, controller: Controller) -> None:
         self.ny = np.size(getattr(controller, "y", np.zeros(0)))
         self.nyr = np.size(getattr(controller, "y_ref", np.zeros(0)))
         self.nvr = np.size(getattr(controller, "v_ref", np.zeros(0)))
         self.na = np.size(getattr(controller, "a_cmd", np.zeros(0)))
-        self.t = np.empty(n)
-        self.q = np.empty((n, nq))
-        self.w = np.empty((n, nw))
-        self.a = np.empty((n, nw))
-        self.tau = np.empty((n, nu))
-        self.y = np.empty((n, self.ny))
-        self.y_ref = np.empty((n, self.nyr))
-        self.v_ref = np.zeros((n, self.nvr))  # zeros: the fused loop leaves it untouched (a set point)
-        self.a_cmd = np.empty((n, self.na))
+        widths = {"t": 1, "q": nq, "w": nw, "a": nw, "tau": nu, "y": self.ny, "y_ref": self.nyr}
+        widths |= {"v_ref": self.nvr, "a_cmd": self.na}
+        arena = np.empty(n * sum(widths.values()))
+        start = 0
+        for name, width in widths.items():
+            view = arena[start : start + n * width]
+            setattr(self, name, view if name == "t" else view.reshape(n, width))
+            start += n * width
+        self.v_ref[:] = 0.0  # the fused loop leaves it untouched (a set point)
         self.phase = np.zeros(n, dtype=np.int16)
 
     def controller_row(self, k: int, controller: Controller) -> None:

@@ -195,7 +195,7 @@ int64_t mmpc_fused_run(FusedArgs * a)
   const double dt = a->dt, h = 0.5 * dt, s = dt / 6.0, max_speed = a->max_speed;
   const CMap kp(a->kp, n), kd(a->kd, n), goal(a->q_goal, n);
   Map q(a->q, n), v(a->v, n), tau(a->tau, n), a_cmd(a->a_cmd, n), y(a->y, n);
-  VectorXd a1(n), a2(n), a3(n), a4(n), qs(n), vs(n), qn(n), vn(n);
+  VectorXd a1(n), a2(n), a3(n), a4(n), qs(n), vs(n), v2(n), v3(n), qn(n), vn(n);
   a->bad = -1;
   int64_t k = a->k;
   int64_t done = 0;
@@ -223,11 +223,11 @@ int64_t mmpc_fused_run(FusedArgs * a)
       qs = q + h * v;
       vs = v + h * a1;
       a2 = aba(P, qs, vs, tau);
-      const VectorXd v2 = vs;
+      v2 = vs;
       qs = q + h * v2;
       vs = v + h * a2;
       a3 = aba(P, qs, vs, tau);
-      const VectorXd v3 = vs;
+      v3 = vs;
       qs = q + dt * v3;
       vs = v + dt * a3;
       a4 = aba(P, qs, vs, tau);

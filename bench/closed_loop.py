@@ -9,7 +9,8 @@ the torque held over each step (dt = 1 ms), 10 s from rest, semi-implicit Euler 
 Contenders, timed round-robin in process CPU time (``--clock wall`` for the wall clock): µs per robot-step, best
 and median of the repetitions; ratios are the median over repetitions of the ratio within one repetition.
 
-* mmpc: ``mmpc.sim.simulate`` (semi-implicit Euler; and RK4), recording every step: the native kernel
+* mmpc: ``mmpc.sim.simulate`` (semi-implicit Euler; and RK4), recording every step (and, to show what the
+  recording costs, one step in 100; the other engines record nothing): the native kernel
   (mmpc/native, C++ on Pinocchio's compiled rnea/aba) when it is built, and the Python loop
   (``MMPC_NATIVE=0``).
 * floor: exactly the Pinocchio calls one step needs, nothing else, on the states of mmpc's run: in C++
@@ -71,10 +72,10 @@ class Loop:
         self.reference = self.mmpc("semi_implicit_euler")
 
     # --- mmpc ----------------------------------------------------------------------------------------
-    def mmpc(self, integrator: str, keep: bool = False, python: bool = False) -> Runner:
+    def mmpc(self, integrator: str, keep: bool = False, python: bool = False, record_every: int = 1) -> Runner:
         """``python``: the Python loop even when the native kernel is built."""
         tk, check = self.tk, self.check
-        settings = SimSettings(dt=DT, duration=self.steps * DT, integrator=integrator)
+        settings = SimSettings(dt=DT, duration=self.steps * DT, integrator=integrator, record_every=record_every)
 
         def run() -> Result:
             saved = os.environ.get("MMPC_NATIVE")
@@ -89,7 +90,7 @@ class Loop:
                     os.environ["MMPC_NATIVE"] = saved
             if keep:
                 self.rec = rec
-            return rec.q[check].copy(), rec.q[-1].copy()
+            return rec.q[check // record_every].copy(), rec.q[-1].copy()
 
         return run
 
@@ -384,7 +385,11 @@ def main(argv: list[str] | None = None) -> int:
     tk, tmp = engine_task(args.robot)
     loop = Loop(tk, args.duration)
     notes: list[str] = [f"native kernel: {native.status()}"]
-    runners: dict[str, Runner] = {MMPC: loop.reference, "mmpc simulate (RK4)": loop.mmpc("rk4")}
+    runners: dict[str, Runner] = {
+        MMPC: loop.reference,
+        "mmpc simulate, 1 sample in 100 recorded": loop.mmpc("semi_implicit_euler", record_every=100),
+        "mmpc simulate (RK4)": loop.mmpc("rk4"),
+    }
     cpp = {FLOOR_CPP: loop.floor_cpp(1), FLOOR_CPP_RK4: loop.floor_cpp(4)}
     if cpp[FLOOR_CPP] is not None:
         runners |= {

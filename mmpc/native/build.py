@@ -98,6 +98,7 @@ def command(out: Path, cxx: str) -> list[str]:
         f"-L{lib}",
         "-lpinocchio_default",
         f"-Wl,-rpath,{lib}",
+        *(["-Wl,--no-undefined"] if sys.platform.startswith("linux") else []),  # a missing symbol fails here
     ]
 
 

@@ -121,6 +121,9 @@ def build(force: bool = False) -> Path:
                     tail = "\n".join(run.stderr.strip().splitlines()[-15:])
                     raise BuildError(f"{cxx} failed (exit {run.returncode}):\n{tail}")
                 os.replace(staged, path)  # atomic: a reader sees no half-written object
+            from mmpc import native
+
+            native._load.cache_clear()  # this process may have looked for the kernel before it existed
             return path
         except OSError as exc:  # read-only package directory: try the next place
             last = exc

@@ -131,10 +131,16 @@ def test_native_loop_equals_the_general_python_loop_bit_for_bit(ur5, case, monke
         assert np.isclose(np.abs(fast.tau).max(axis=0), s.tau_limit).any()
 
 
-def test_native_loop_with_a_model_mismatch_and_a_progress_bar(ur5, monkeypatch):
-    """The plant carries a payload the controller ignores (two copies in the kernel); chunked calls."""
+@pytest.mark.parametrize(
+    "extra",
+    [{"integrator": "semi_implicit_euler"}, {"control_period": 5e-3, "record_every": 3, "tau_limit": 60.0}],
+    ids=["euler", "rk4, 5 ms control across chunk ends, record 1 in 3, saturated"],
+)
+def test_native_loop_with_a_model_mismatch_and_a_progress_bar(ur5, extra, monkeypatch):
+    """The plant carries a payload the controller ignores (two copies in the kernel); chunked calls whose ends
+    (4096, 8192) fall inside a control period: the held torque carries over."""
     heavy = ur5.with_payload(2.0)
-    s = SimSettings(dt=1e-3, duration=9.0, integrator="semi_implicit_euler")  # > 2 chunks of 4096 steps
+    s = SimSettings(dt=1e-3, duration=9.0, **extra)  # > 2 chunks of 4096 steps
     fast, _ = run(heavy, ur5, ComputedTorque, s, monkeypatch, progress=True)
     slow, _ = run(heavy, ur5, General, s, monkeypatch)
     for name in FIELDS:

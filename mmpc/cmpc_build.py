@@ -110,9 +110,7 @@ def build_constrained(spec: Spec, robot: Robot, reference: Reference) -> tuple[C
         raise
     except MmpcError as exc:
         raise SpecError(f"{spec.where('controller')}: {exc}") from None
-    kp, kd = ctrl.gains
-    hz = [_horizon(a, b) for a, b in zip(kp, kd, strict=True)]
-    return ctrl, LawReport("fl-cmpc", kp.tolist(), kd.tolist(), [x and x.h for x in hz], [x and x.rho for x in hz])
+    return ctrl, _report(*ctrl.gains)
 
 
 # --- base task -----------------------------------------------------------------------------------
@@ -172,9 +170,13 @@ def build_base_constrained(
         raise
     except MmpcError as exc:
         raise SpecError(f"{spec.where('controller')}: {exc}") from None
-    kp, kd = ctrl.gains
+    return ctrl, _report(*ctrl.gains)
+
+
+def _report(kp: np.ndarray, kd: np.ndarray) -> LawReport:
+    """The fl-cmpc law's gains, with the (h, ρ) of eq. 4.11 where they exist."""
     hz = [_horizon(a, b) for a, b in zip(kp, kd, strict=True)]
-    return ctrl, LawReport("fl-cmpc", kp.tolist(), kd.tolist(), [x and x.h for x in hz], [x and x.rho for x in hz])
+    return LawReport("fl-cmpc", kp.tolist(), kd.tolist(), [x and x.h for x in hz], [x and x.rho for x in hz])
 
 
 def _horizon(kp: float, kd: float) -> Horizon | None:

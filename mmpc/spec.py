@@ -30,6 +30,7 @@ class Field:
     required: bool = False
     check: Check | None = None
     length_of: str | None = None  # for vectors: "nv", "nq", "n_arm", or None
+    kinds: tuple[str, ...] | None = None  # [task] keys: the task kinds that read the key (None: all)
 
 
 def _positive(v: Any) -> str | None:
@@ -90,9 +91,11 @@ SCHEMA: dict[str, dict[str, Field]] = {
             check=_one_of("joint", "base", "mobile_manipulator"),
         ),
         "duration": Field(NUM, "simulated time [s]", required=True, check=_positive),
-        "q0": Field(VEC, "joint task: initial configuration (nq values) [rad]", check=_finite_vector),
-        "v0": Field(VEC, "joint task: initial velocity (nv values) [rad/s]", check=_finite_vector),
-        "q_goal": Field(VEC, "joint task: goal configuration (nq values) [rad]", check=_finite_vector),
+        "q0": Field(VEC, "joint task: initial configuration (nq values) [rad]", check=_finite_vector, kinds=("joint",)),
+        "v0": Field(VEC, "joint task: initial velocity (nv values) [rad/s]", check=_finite_vector, kinds=("joint",)),
+        "q_goal": Field(
+            VEC, "joint task: goal configuration (nq values) [rad]", check=_finite_vector, kinds=("joint",)
+        ),
         "reference": Field(
             (str,),
             "`step` (default), `ruckig` (jerk-limited, time-optimal) or `line`",
@@ -101,34 +104,74 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "v_max": Field(NUM_OR_VEC, "ruckig reference: velocity limit [rad/s or m/s]", check=_positive),
         "a_max": Field(NUM_OR_VEC, "ruckig reference: acceleration limit", check=_positive),
         "j_max": Field(NUM_OR_VEC, "ruckig reference: jerk limit", check=_positive),
-        "p_start": Field(VEC, "base task: start of the point C path [x, y] [m]", check=_finite_vector),
-        "p_goal": Field(VEC, "base task: end of the point C path [x, y] [m]", check=_finite_vector),
-        "travel_time": Field(NUM, "base and mobile-manipulator tasks: time to travel the line [s]", check=_positive),
-        "theta0": Field(
-            NUM, "base task: initial heading [rad] (default: along the path)", check=_finite_vector_or_number
+        "p_start": Field(VEC, "base task: start of the point C path [x, y] [m]", check=_finite_vector, kinds=("base",)),
+        "p_goal": Field(VEC, "base task: end of the point C path [x, y] [m]", check=_finite_vector, kinds=("base",)),
+        "travel_time": Field(
+            NUM,
+            "base and mobile-manipulator tasks: time to travel the line [s]",
+            check=_positive,
+            kinds=("base", "mobile_manipulator"),
         ),
-        "base_start": Field(VEC, "mobile manipulator: base start A [x, y] [m]", check=_finite_vector),
-        "target": Field(VEC, "mobile manipulator: end-effector target N [x, y, z] [m]", check=_finite_vector),
-        "q0_arm": Field(VEC, "mobile manipulator: arm initial posture [rad]", check=_finite_vector),
-        "q_wrist": Field(VEC, "mobile manipulator: wrist set-points [rad] (thesis section 4.6)", check=_finite_vector),
-        "elbow": Field((str,), "mobile manipulator: IK branch `up` or `down`", check=_one_of("up", "down")),
+        "theta0": Field(
+            NUM,
+            "base task: initial heading [rad] (default: along the path)",
+            check=_finite_vector_or_number,
+            kinds=("base",),
+        ),
+        "base_start": Field(
+            VEC, "mobile manipulator: base start A [x, y] [m]", check=_finite_vector, kinds=("mobile_manipulator",)
+        ),
+        "target": Field(
+            VEC,
+            "mobile manipulator: end-effector target N [x, y, z] [m]",
+            check=_finite_vector,
+            kinds=("mobile_manipulator",),
+        ),
+        "q0_arm": Field(
+            VEC, "mobile manipulator: arm initial posture [rad]", check=_finite_vector, kinds=("mobile_manipulator",)
+        ),
+        "q_wrist": Field(
+            VEC,
+            "mobile manipulator: wrist set-points [rad] (thesis section 4.6)",
+            check=_finite_vector,
+            kinds=("mobile_manipulator",),
+        ),
+        "elbow": Field(
+            (str,),
+            "mobile manipulator: IK branch `up` or `down`",
+            check=_one_of("up", "down"),
+            kinds=("mobile_manipulator",),
+        ),
         "mode": Field(
-            (str,), "mobile manipulator: `two_phase` (thesis) or `whole_body`", check=_one_of("two_phase", "whole_body")
+            (str,),
+            "mobile manipulator: `two_phase` (thesis) or `whole_body`",
+            check=_one_of("two_phase", "whole_body"),
+            kinds=("mobile_manipulator",),
         ),
         "ik": Field(
             (str,),
             "mobile manipulator: `analytic` (thesis arm) or `dls` (any URDF arm)",
             check=_one_of("analytic", "dls"),
+            kinds=("mobile_manipulator",),
         ),
-        "arm_joints": Field(VEC, "mobile manipulator: names of the arm joints to control (default: all)"),
+        "arm_joints": Field(
+            VEC, "mobile manipulator: names of the arm joints to control (default: all)", kinds=("mobile_manipulator",)
+        ),
         "standoff_radius": Field(
             NUM,
             "mobile manipulator: distance R of M from N's ground point [m] (default (L2 + L3)/2, eq. 4.13)",
             check=_positive,
+            kinds=("mobile_manipulator",),
         ),
-        "position_tolerance": Field(NUM, "switch: base position tolerance [m]", check=_positive),
-        "speed_tolerance": Field(NUM, "switch: base speed tolerance [m/s]", check=_positive),
-        "dwell": Field(NUM, "switch: time the base must stay within tolerance [s]", check=_nonneg),
+        "position_tolerance": Field(
+            NUM, "switch: base position tolerance [m]", check=_positive, kinds=("mobile_manipulator",)
+        ),
+        "speed_tolerance": Field(
+            NUM, "switch: base speed tolerance [m/s]", check=_positive, kinds=("mobile_manipulator",)
+        ),
+        "dwell": Field(
+            NUM, "switch: time the base must stay within tolerance [s]", check=_nonneg, kinds=("mobile_manipulator",)
+        ),
     },
     "controller": {
         "kind": Field(
@@ -286,6 +329,7 @@ def validate(path: Path, data: dict[str, Any]) -> Spec:
             if field.required and key not in out:
                 raise SpecError(f"{path}: [{section}] missing key '{key}' ({field.doc})")
         sections[section] = out
+    _check_task_kind(path, sections["task"])
     robot = sections["robot"]
     if ("urdf" in robot) == ("name" in robot):
         raise SpecError(f"{path}: [robot] needs exactly one of 'urdf' or 'name'")
@@ -293,6 +337,16 @@ def validate(path: Path, data: dict[str, Any]) -> Spec:
         if name in sections:
             _check_gain_choice(path, name, sections[name])
     return Spec(path=path, sections=sections)
+
+
+def _check_task_kind(path: Path, task: dict[str, Any]) -> None:
+    """A [task] key that the task's kind does not read is an error, not silently ignored."""
+    kind = task.get("kind", "joint")
+    for key in task:
+        kinds = SCHEMA["task"][key].kinds
+        if kinds is not None and kind not in kinds:
+            readers = " and ".join(f"{k} tasks" for k in kinds)
+            raise SpecError(f"{path}: [task] key '{key}' applies to {readers}, not to this {kind} task")
 
 
 def _check_gain_choice(path: Path, section: str, ctrl: dict[str, Any]) -> None:
@@ -371,6 +425,8 @@ Gains of `fl-mpc` come from exactly one of `omega0`+`zeta` (eq. 2.41–2.44 / 2.
 controlled output; an array gives one per output.
 
 This reference is generated from `mmpc.spec.SCHEMA` (`python -m mmpc.spec` rewrites it; a test checks it).
+A [task] key whose description names a task kind (`joint task:`, `base task:`, `mobile manipulator:`) is read by
+that kind only; given to another kind it is an error, not ignored.
 
 """
 

@@ -174,6 +174,13 @@ CASES = [
     c("spec-unknown-section", "an unknown section", "run {tmp}/unknown_section.toml", errors.SpecError, "[simulation]"),
     c("spec-unknown-key", "an unknown key", "run {tmp}/unknown_key.toml", errors.SpecError, "unknown key 'colour'"),
     c(
+        "spec-task-key-of-another-kind",
+        "a [task] key the task's kind does not read",
+        f"run {T2} --set task.p_start=[0.0,0.0]",
+        errors.SpecError,
+        "key 'p_start' applies to base tasks, not to this joint task",
+    ),
+    c(
         "spec-set-unknown-key",
         "an unknown key in --set",
         f"run {T2} --set controller.omega=4",

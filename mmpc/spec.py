@@ -30,7 +30,7 @@ class Field:
     required: bool = False
     check: Check | None = None
     length_of: str | None = None  # for vectors: "nv", "nq", "n_arm", or None
-    kinds: tuple[str, ...] | None = None  # [task] keys: the task kinds that read the key (None: all)
+    kinds: tuple[str, ...] | None = None  # the kinds that read the key (None: all); enforced for [task] only
 
 
 def _positive(v: Any) -> str | None:
@@ -178,32 +178,48 @@ SCHEMA: dict[str, dict[str, Field]] = {
             (str,), "`fl-mpc`, `fl-lq`, `fl-pd`, `pid`, `fl-cmpc`, or `package.module:ClassName`", required=True
         ),
         "cost": Field(
-            (str,), "predictive cost: `velocity` (eq. 2.34) or `effort` (eq. 2.81)", check=_one_of("velocity", "effort")
+            (str,),
+            "predictive cost: `velocity` (eq. 2.34) or `effort` (eq. 2.81)",
+            check=_one_of("velocity", "effort"),
+            kinds=("fl-mpc", "fl-cmpc"),
         ),
         "effort_on": Field(
             (str,),
             "effort cost penalises `tracking` (a_cmd − ÿ_ref, default) or `absolute` a_cmd",
             check=_one_of("tracking", "absolute"),
+            kinds=("fl-mpc", "fl-cmpc"),
         ),
-        "omega0": Field(NUM_OR_VEC, "natural frequency [rad/s] (with `zeta`)", check=_positive),
-        "zeta": Field(NUM_OR_VEC, "damping ratio (with `omega0`)", check=_positive),
-        "h": Field(NUM_OR_VEC, "prediction horizon [s] (with `rho`)"),
-        "rho": Field(NUM_OR_VEC, "weight factor (with `h`)"),
-        "kp": Field(NUM_OR_VEC, "proportional gain(s) [1/s²] (PID: N m/rad)"),
-        "kd": Field(NUM_OR_VEC, "derivative gain(s) [1/s] (PID: N m s/rad)"),
-        "ki": Field(NUM_OR_VEC, "PID integral gain(s) [N m/(rad s)]", check=_nonneg),
-        "r": Field(NUM_OR_VEC, "LQ input weight R (eq. 2.49)", check=_positive),
-        "q_pos": Field(NUM_OR_VEC, "LQ state weight on the error (default 1)", check=_positive),
+        "omega0": Field(
+            NUM_OR_VEC, "natural frequency [rad/s] (with `zeta`)", check=_positive, kinds=("fl-mpc", "fl-cmpc")
+        ),
+        "zeta": Field(NUM_OR_VEC, "damping ratio (with `omega0`)", check=_positive, kinds=("fl-mpc", "fl-cmpc")),
+        "h": Field(NUM_OR_VEC, "prediction horizon [s] (with `rho`)", kinds=("fl-mpc", "fl-cmpc")),
+        "rho": Field(NUM_OR_VEC, "weight factor (with `h`)", kinds=("fl-mpc", "fl-cmpc")),
+        "kp": Field(
+            NUM_OR_VEC, "proportional gain(s) [1/s²] (PID: N m/rad)", kinds=("fl-mpc", "fl-cmpc", "fl-pd", "pid")
+        ),
+        "kd": Field(
+            NUM_OR_VEC, "derivative gain(s) [1/s] (PID: N m s/rad)", kinds=("fl-mpc", "fl-cmpc", "fl-pd", "pid")
+        ),
+        "ki": Field(NUM_OR_VEC, "PID integral gain(s) [N m/(rad s)]", check=_nonneg, kinds=("pid",)),
+        "r": Field(NUM_OR_VEC, "LQ input weight R (eq. 2.49)", check=_positive, kinds=("fl-lq",)),
+        "q_pos": Field(NUM_OR_VEC, "LQ state weight on the error (default 1)", check=_positive, kinds=("fl-lq",)),
         "q_vel": Field(
-            NUM_OR_VEC, "LQ state weight on the error rate (default 0, as the thesis's gains)", check=_nonneg
+            NUM_OR_VEC,
+            "LQ state weight on the error rate (default 0, as the thesis's gains)",
+            check=_nonneg,
+            kinds=("fl-lq",),
         ),
         "offset": Field(VEC, "base: point C offset [x_c^a, y_c^a] in the base frame [m]", check=_finite_vector),
-        "horizon_steps": Field((int,), "fl-cmpc: number of prediction steps (default 20)", check=_positive),
+        "horizon_steps": Field(
+            (int,), "fl-cmpc: number of prediction steps (default 20)", check=_positive, kinds=("fl-cmpc",)
+        ),
         "params": Field(
             (dict,),
             "custom controller: keyword arguments of its constructor; fl-cmpc: reference, "
             "torque_margin, step_period, blocks, solver; base fl-cmpc: step_period, blocks, solver, wheel_speed_max "
             "(docs/beyond.md)",
+            kinds=("fl-cmpc", "custom"),
         ),
         "model": Field(
             (str,),
@@ -329,7 +345,7 @@ def validate(path: Path, data: dict[str, Any]) -> Spec:
             if field.required and key not in out:
                 raise SpecError(f"{path}: [{section}] missing key '{key}' ({field.doc})")
         sections[section] = out
-    _check_task_kind(path, sections["task"])
+    _check_kind_keys(path, "task", sections["task"], sections["task"].get("kind", "joint"))
     robot = sections["robot"]
     if ("urdf" in robot) == ("name" in robot):
         raise SpecError(f"{path}: [robot] needs exactly one of 'urdf' or 'name'")
@@ -339,14 +355,13 @@ def validate(path: Path, data: dict[str, Any]) -> Spec:
     return Spec(path=path, sections=sections)
 
 
-def _check_task_kind(path: Path, task: dict[str, Any]) -> None:
-    """A [task] key that the task's kind does not read is an error, not silently ignored."""
-    kind = task.get("kind", "joint")
-    for key in task:
-        kinds = SCHEMA["task"][key].kinds
+def _check_kind_keys(path: Path, section: str, table: dict[str, Any], kind: str) -> None:
+    """A key that the section's kind does not read is an error, not silently ignored."""
+    for key in table:
+        kinds = SCHEMA[section][key].kinds
         if kinds is not None and kind not in kinds:
-            readers = " and ".join(f"{k} tasks" for k in kinds)
-            raise SpecError(f"{path}: [task] key '{key}' applies to {readers}, not to this {kind} task")
+            readers = " and ".join(kinds)
+            raise SpecError(f"{path}: [{section}] key '{key}' applies to {readers}, not to kind '{kind}'")
 
 
 def _check_gain_choice(path: Path, section: str, ctrl: dict[str, Any]) -> None:
@@ -406,7 +421,8 @@ def schema_markdown() -> str:
         lines.append("| key | type | required | meaning |")
         lines.append("|---|---|---|---|")
         for key, f in fields.items():
-            lines.append(f"| `{key}` | {_type_name(f.types)} | {'yes' if f.required else ''} | {f.doc} |")
+            only = "" if f.kinds is None or section == "task" else f" (kinds: {', '.join(f.kinds)})"
+            lines.append(f"| `{key}` | {_type_name(f.types)} | {'yes' if f.required else ''} | {f.doc}{only} |")
         lines.append("")
     return "\n".join(lines)
 
@@ -426,7 +442,9 @@ controlled output; an array gives one per output.
 
 This reference is generated from `mmpc.spec.SCHEMA` (`python -m mmpc.spec` rewrites it; a test checks it).
 A [task] key whose description names a task kind (`joint task:`, `base task:`, `mobile manipulator:`) is read by
-that kind only; given to another kind it is an error, not ignored.
+that kind only; given to another kind it is an error, not ignored. A [controller] key lists the controller kinds
+that read it ("custom": `package.module:Class`); others ignore it, so that `--set controller.kind=...` can
+compare laws on one spec.
 
 """
 

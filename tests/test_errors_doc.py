@@ -178,7 +178,7 @@ CASES = [
         "a [task] key the task's kind does not read",
         f"run {T2} --set task.p_start=[0.0,0.0]",
         errors.SpecError,
-        "key 'p_start' applies to base tasks, not to this joint task",
+        "key 'p_start' applies to base, not to kind 'joint'",
     ),
     c(
         "spec-set-unknown-key",

@@ -1,0 +1,52 @@
+"""Every `mmpc ...` command line of the README runs, in order (the render line reads the run line's recording).
+
+Outputs go to a temporary directory instead of out/. Three lines get flags that shorten them and nothing else
+(the full runs take 80 s; the spec files are exercised in full by test_cli.py and `make demo`).
+"""
+
+from __future__ import annotations
+
+import re
+import shlex
+from pathlib import Path
+
+import pytest
+
+from mmpc.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+COMMANDS = [
+    re.sub(r"\s+#.*$", "", line.strip())
+    for line in (ROOT / "README.md").read_text().splitlines()
+    if line.startswith("    mmpc ")
+]
+SHORTER = {  # what a line gets appended, keyed by a word only it contains
+    "thesis_mmr_6dof": ["--set", "task.duration=4.0"],
+    "pso": ["--particles", "8", "--iterations", "2"],
+    "robustness": ["--samples", "3"],
+}
+
+
+def test_readme_lists_the_commands():
+    assert len(COMMANDS) >= 8 and all(
+        c.split()[1] in ("run", "render", "reproduce", "tune", "robustness") for c in COMMANDS
+    )
+
+
+def test_readme_commands_run(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(ROOT)
+    for command in COMMANDS:
+        argv = [arg.replace("out/", f"{tmp_path}/") for arg in shlex.split(command)[1:]]
+        for word, extra in SHORTER.items():
+            if word in command:
+                argv += extra
+        assert main(argv) == 0, command
+        out = capsys.readouterr()
+        assert out.out.strip() or out.err.strip(), command
+    for name in ("run.npz", "run.html", "mmr.html"):
+        assert (tmp_path / name).stat().st_size > 0, name
+
+
+@pytest.mark.parametrize("path", sorted({w for c in COMMANDS for w in c.split() if w.startswith("controllers/")}))
+def test_readme_spec_paths_exist(path):
+    assert (ROOT / path).is_file()

@@ -122,9 +122,9 @@ def _check_state(name: str, x: np.ndarray, size: int) -> np.ndarray:
 class _Buffers:
     """Preallocated recording arrays, filled row by row.
 
-    The float arrays are views of one allocation: above 4 MiB numpy asks for transparent huge pages, and
-    first-touching ten separate arrays of 4 KiB pages costs ~0.15 us per step of a 6-DOF run
-    (docs/performance.md).
+    The float arrays are views of one allocation: one allocation and, above 4 MiB, transparent huge pages
+    (numpy asks for them) instead of ten allocations first touched 4 KiB at a time (allocating and touching
+    ten 480 kB arrays took 1.7 ms here, one 4.8 MB array 0.3 ms).
     """
 
     def __init__(self, n: int, nq: int, nw: int, nu: int, controller: Controller) -> None:

@@ -107,7 +107,17 @@ SETTINGS = {
     "rk4": {"integrator": "rk4"},
     "saturated, 3 ms control, record 1 in 7": {"tau_limit": 20.0, "control_period": 3e-3, "record_every": 7},
     "per-joint limits, RK4, 5 ms control": {"tau_limit": (40.0, 40.0, 30.0, 8.0, 8.0, 8.0), "control_period": 5e-3},
+    "encoder noise": {"noise_std": 1e-3, "noise_seed": 11},
+    "delay of 1 period": {"delay_steps": 1, "integrator": "semi_implicit_euler"},
+    "noise, delay 3, saturated, 2 ms control, RK4": {
+        "noise_std": 2e-3,
+        "noise_seed": 5,
+        "delay_steps": 3,
+        "tau_limit": 30.0,
+        "control_period": 2e-3,
+    },
 }
+PYTHON_FUSED = ("noise", "delay")  # cases the Python fused loop does not take (the general loop runs)
 
 
 def run(plant_robot, ctrl_robot, cls, settings, monkeypatch, enabled=True, progress=False):
@@ -125,6 +135,11 @@ def test_native_loop_equals_the_general_python_loop_bit_for_bit(ur5, case, monke
     for name in FIELDS:
         assert np.array_equal(getattr(fast, name), getattr(slow, name)), name
         np.testing.assert_allclose(getattr(python, name), getattr(slow, name), atol=1e-9, err_msg=name)
+    if any(word in case for word in PYTHON_FUSED):
+        monkeypatch.setenv("MMPC_NATIVE", "1")
+        ctrl = ComputedTorque(ur5, PDLaw.create(25.0, 8.0, 6), JointSetpoint(GOAL))
+        ctrl.reset(0.0, Q0, np.zeros(6))
+        assert _FusedArm.create(ArmPlant(ur5), ctrl, s) is not None  # the kernel really ran it
     assert np.array_equal(c_fast.a_cmd, c_slow.a_cmd) and np.array_equal(c_fast.y, c_slow.y)
     assert np.abs(fast.q[-1] - Q0).max() > 0.1  # the arm moved
     if "tau_limit" in SETTINGS[case]:  # and saturation was active
@@ -133,8 +148,12 @@ def test_native_loop_equals_the_general_python_loop_bit_for_bit(ur5, case, monke
 
 @pytest.mark.parametrize(
     "extra",
-    [{"integrator": "semi_implicit_euler"}, {"control_period": 5e-3, "record_every": 3, "tau_limit": 60.0}],
-    ids=["euler", "rk4, 5 ms control across chunk ends, record 1 in 3, saturated"],
+    [
+        {"integrator": "semi_implicit_euler"},
+        {"control_period": 5e-3, "record_every": 3, "tau_limit": 60.0},
+        {"control_period": 5e-3, "noise_std": 1e-3, "delay_steps": 2},
+    ],
+    ids=["euler", "rk4, 5 ms control across chunk ends, record 1 in 3, saturated", "noise and delay across chunks"],
 )
 def test_native_loop_with_a_model_mismatch_and_a_progress_bar(ur5, extra, monkeypatch):
     """The plant carries a payload the controller ignores (two copies in the kernel); chunked calls whose ends
@@ -148,8 +167,9 @@ def test_native_loop_with_a_model_mismatch_and_a_progress_bar(ur5, extra, monkey
     assert np.abs(fast.q[-1] - GOAL).max() > 1e-4  # the payload's steady error: the plant really differs
 
 
-def test_native_loop_diverges_where_the_general_loop_does(ur5, monkeypatch):
-    s = SimSettings(dt=5e-2, duration=5.0, integrator="semi_implicit_euler", max_speed=50.0)
+@pytest.mark.parametrize("extra", [{}, {"delay_steps": 2, "noise_std": 1e-3}], ids=["plain", "noise and delay"])
+def test_native_loop_diverges_where_the_general_loop_does(ur5, extra, monkeypatch):
+    s = SimSettings(dt=5e-2, duration=5.0, integrator="semi_implicit_euler", max_speed=50.0, **extra)
     errors = []
     for cls in (ComputedTorque, General):
         monkeypatch.setenv("MMPC_NATIVE", "1")

@@ -1,7 +1,8 @@
 """The native kernel: the fused computed-torque closed loop in C++ on Pinocchio's compiled rnea/aba.
 
 :func:`mmpc.sim.simulate` uses it, when it is built, for the loop :class:`mmpc.sim.closed_loop._FusedArm`
-otherwise runs in Python (an arm, computed torque with a PD law on a set point, no noise or delay); the
+otherwise runs in Python (an arm, computed torque with a PD law on a set point; with encoder noise or an
+actuation delay only here, the Python fused loop has neither); the
 results are those of the general Python loop, to round-off (tests/test_native.py). Build it with
 ``python -m mmpc.native.build`` (``make`` does); ``MMPC_NATIVE=0`` in the environment switches it off.
 
@@ -21,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-ABI_VERSION = 1
+ABI_VERSION = 2
 
 _P = ctypes.c_void_p  # float64 arrays pass as addresses (ndarray.ctypes.data: ~20x cheaper than data_as)
 _KINDS = {
@@ -54,6 +55,10 @@ class FusedArgs(ctypes.Structure):
         ("max_speed", ctypes.c_double),
         *((name, _P) for name in ("kp", "kd", "q_goal", "lim", "q", "v", "tau", "a_cmd", "y")),
         *((f"rec_{name}", _P) for name in ("t", "q", "w", "a", "tau", "y", "a_cmd")),
+        ("noise", _P),
+        ("cmds", _P),
+        ("delay", ctypes.c_int32),
+        ("pad2", ctypes.c_int32),
     ]
 
 

@@ -83,7 +83,7 @@ extern "C" {
 // Bumped whenever a signature or the FusedArgs layout changes (checked by the Python loader).
 int mmpc_abi_version()
 {
-  return 1;
+  return 2;
 }
 
 // njoints bodies after the universe; per joint: parent index, kind (0-2 RX RY RZ, 3 revolute about axis,
@@ -182,10 +182,18 @@ struct FusedArgs
   double * rec_tau;
   double * rec_y;
   double * rec_a_cmd;
+  // encoder noise and actuation delay (mmpc.sim.closed_loop's `measure` and `command`), by control index
+  // c = i / every: the controller sees q + noise[c] (NULL: no noise); with delay > 0 the command of instant
+  // c is stored in cmds[c] and the torque applied is cmds[c - delay] (zero before the first delay instants).
+  const double * noise;
+  double * cmds;
+  int32_t delay;
+  int32_t pad2;
 };
 
-// The thesis's computed torque (eq. 2.28-2.29) with the PD law a_cmd = kp (q_goal - q) - kd v on the
-// controller's model, held over `every` steps, saturated, on the plant's forward dynamics (eq. 2.12);
+// The thesis's computed torque (eq. 2.28-2.29) with the PD law a_cmd = kp (q_goal - q_m) - kd v on the
+// controller's model at the measured q_m, held over `every` steps, saturated, delayed, on the plant's forward
+// dynamics (eq. 2.12);
 // the arithmetic of mmpc.sim.integrators in the same order. Returns the number of steps taken.
 int64_t mmpc_fused_run(FusedArgs * a)
 {
@@ -195,7 +203,7 @@ int64_t mmpc_fused_run(FusedArgs * a)
   const double dt = a->dt, h = 0.5 * dt, s = dt / 6.0, max_speed = a->max_speed;
   const CMap kp(a->kp, n), kd(a->kd, n), goal(a->q_goal, n);
   Map q(a->q, n), v(a->v, n), tau(a->tau, n), a_cmd(a->a_cmd, n), y(a->y, n);
-  VectorXd a1(n), a2(n), a3(n), a4(n), qs(n), vs(n), v2(n), v3(n), qn(n), vn(n);
+  VectorXd a1(n), a2(n), a3(n), a4(n), qs(n), vs(n), v2(n), v3(n), qn(n), vn(n), qm(n), cmd(n);
   a->bad = -1;
   int64_t k = a->k;
   int64_t done = 0;
@@ -203,14 +211,29 @@ int64_t mmpc_fused_run(FusedArgs * a)
   {
     if (i % a->every == 0)
     {
-      a_cmd = kp.cwiseProduct(goal - q) + kd.cwiseProduct(-v);
-      y = q;
-      tau = rnea(C, q, v, a_cmd);
+      const int64_t c = i / a->every;
+      if (a->noise)
+        qm = q + CMap(a->noise + c * n, n);
+      else
+        qm = q;
+      a_cmd = kp.cwiseProduct(goal - qm) + kd.cwiseProduct(-v);
+      y = qm;
+      cmd = rnea(C, qm, v, a_cmd);
       if (a->lim)
       {
         const CMap lim(a->lim, n);
-        tau = tau.cwiseMax(-lim).cwiseMin(lim);
+        cmd = cmd.cwiseMax(-lim).cwiseMin(lim);
       }
+      if (a->delay > 0)
+      {
+        Map(a->cmds + c * n, n) = cmd;
+        if (c >= a->delay)
+          tau = CMap(a->cmds + (c - a->delay) * n, n);
+        else
+          tau.setZero();
+      }
+      else
+        tau = cmd;
     }
     a1 = aba(P, q, v, tau);
     if (a->stages == 1)

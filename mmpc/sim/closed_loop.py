@@ -7,10 +7,10 @@ the controller its own :class:`~mmpc.robot.Robot`). A state that becomes NaN/inf
 that point.
 
 The common case, an :class:`~mmpc.sim.plant.ArmPlant` driven by a
-:class:`~mmpc.control.computed_torque.ComputedTorque` PD law on a set point without noise or delay, runs in
-a fused loop (:class:`_FusedArm`) with the same arithmetic up to round-off and a fraction of the Python
-overhead; in C++ when the native kernel is built (:mod:`mmpc.native`, :mod:`mmpc.sim.native_loop`), with no
-Python in the loop at all (docs/performance.md).
+:class:`~mmpc.control.computed_torque.ComputedTorque` PD law on a set point, runs in a fused loop
+(:class:`_FusedArm`): in C++ when the native kernel is built (:mod:`mmpc.native`, :mod:`mmpc.sim.native_loop`),
+equal to the general loop bit for bit, with encoder noise and delay too; otherwise in Python without noise or
+delay, the same arithmetic up to round-off (docs/performance.md).
 """
 
 from __future__ import annotations
@@ -247,7 +247,7 @@ def simulate(
     fused = _FusedArm.create(plant, controller, settings)
     try:
         if fused is not None:
-            k = fused.run(q, w, buf, bar, lambda n: buf.recording(n, phase_names, meta))
+            k = fused.run(q, w, buf, bar, lambda n: buf.recording(n, phase_names, meta), rng, queue)
             q, w, tau_end = fused.q, fused.w, fused.tau
             if n_steps % every == 0:
                 tau_end = command(n_steps * dt, q, w)
@@ -323,7 +323,7 @@ def _blocks(n: int, *rows: tuple[float, ...]) -> np.ndarray:
 
 
 class _FusedArm:
-    r"""ArmPlant + ComputedTorque (PD law, set point), nq == nv, no noise or delay, fused.
+    r"""ArmPlant + ComputedTorque (PD law, set point), nq == nv, fused (noise or delay: native kernel only).
 
     Every block row holds ``[a_cmd, q, v, a_1..a_s, 1]`` of one step (s = 1 stage for semi-implicit Euler,
     4 for RK4). A step is one RNEA (at control instants), one ABA per stage, and one matrix-vector product
@@ -349,12 +349,15 @@ class _FusedArm:
     def create(cls, plant: Plant, controller: Controller, settings: SimSettings) -> _FusedArm | None:
         if type(plant) is not ArmPlant or type(controller) is not ComputedTorque:
             return None
-        if settings.noise_std > 0 or settings.delay_steps or settings.n_steps < 1:
+        if settings.n_steps < 1:
             return None
         terms = controller.setpoint_pd()
         if terms is None or plant.robot.nq != plant.nw or terms.kp.shape != (plant.nw,):
             return None
-        return cls(plant, terms, controller, settings)
+        fused = cls(plant, terms, controller, settings)
+        if (settings.noise_std > 0 or settings.delay_steps) and fused.native is None:
+            return None  # encoder noise and delay: the native kernel only
+        return fused
 
     def maps(self) -> tuple[np.ndarray, list[np.ndarray]]:
         """The next-row map (3n x (2+s)n+1) and the stage maps (2n x (2+j)n), j = 1..s-1."""
@@ -376,12 +379,23 @@ class _FusedArm:
         return np.column_stack([np.vstack([a_cmd, qv]), const]), stages
 
     def run(
-        self, q: np.ndarray, w: np.ndarray, buf: _Buffers, bar: object, recording: Callable[[int], Recording]
+        self,
+        q: np.ndarray,
+        w: np.ndarray,
+        buf: _Buffers,
+        bar: object,
+        recording: Callable[[int], Recording],
+        rng: np.random.Generator | None = None,
+        queue: deque[np.ndarray] | None = None,
     ) -> int:
-        """Simulate all steps into ``buf``; return the number of samples; leave the final state in q, w."""
+        """Simulate all steps into ``buf``; return the number of samples; leave the final state in q, w.
+
+        ``rng`` (encoder noise) and ``queue`` (delayed commands) are :func:`simulate`'s: the native kernel
+        draws the noise from the one and leaves the commands still to apply in the other.
+        """
         n, s, every, st = self.n, self.stages, self.every, self.settings
         if self.native is not None and buf.ny == n and buf.na == n:
-            return self.native.run(self, q, w, buf, bar, recording, _diverged)
+            return self.native.run(self, q, w, buf, bar, recording, _diverged, rng, queue)
         step_map, stage_maps = self.maps()
         width = (3 + s) * n + 1
         rows = self.block

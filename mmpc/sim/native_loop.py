@@ -9,6 +9,7 @@ Python loop's, operation for operation, on Pinocchio's compiled rnea/aba (tests/
 from __future__ import annotations
 
 import ctypes
+from collections import deque
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
@@ -49,9 +50,18 @@ class NativeArm:
         bar: object,
         recording: Callable[[int], Recording],
         diverged: Callable[[float, np.ndarray, float, int], str],
+        rng: np.random.Generator | None = None,
+        queue: deque[np.ndarray] | None = None,
     ) -> int:
-        """Simulate all steps into ``buf``; return the number of samples; leave the final state in ``fused``."""
+        """Simulate all steps into ``buf``; return the number of samples; leave the final state in ``fused``.
+
+        Encoder noise: the draws of all control instants are taken from ``rng`` at once (the same numbers as one
+        draw per instant). Delay: the commands not yet applied at the end are left in ``queue``.
+        """
         st, n = fused.settings, fused.n
+        controls = -(-st.n_steps // fused.every)  # control instants inside the run
+        noise = None if rng is None or st.noise_std <= 0 else rng.normal(0.0, st.noise_std, (controls, n))
+        cmds = np.empty((controls, n)) if st.delay_steps else None
         arrays = {
             "kp": np.ascontiguousarray(fused.terms.kp, dtype=float),
             "kd": np.ascontiguousarray(fused.terms.kd, dtype=float),
@@ -69,6 +79,8 @@ class NativeArm:
             "rec_tau": buf.tau,
             "rec_y": buf.y,
             "rec_a_cmd": buf.a_cmd,
+            "noise": noise,
+            "cmds": cmds,
         }
         args = FusedArgs(
             ctrl=self.ctrl.handle,
@@ -79,6 +91,7 @@ class NativeArm:
             rec_every=st.record_every,
             dt=st.dt,
             max_speed=st.max_speed,
+            delay=st.delay_steps,
             **{name: ptr(x) for name, x in arrays.items()},
         )
         run = self.ctrl.lib.mmpc_fused_run
@@ -98,6 +111,8 @@ class NativeArm:
                 bar.update(done)  # type: ignore[attr-defined]
         k = int(args.k)
         self._leave(fused, arrays, buf, k)
+        if cmds is not None and queue is not None:  # as the general loop's queue: the last `delay` commands
+            queue.extend(row.copy() for row in cmds[max(0, controls - st.delay_steps) :])
         return k
 
     @staticmethod

@@ -39,6 +39,7 @@ import pinocchio as pin
 from scipy.linalg import lapack
 
 from mmpc.errors import ParameterError, RobotLoadError, SingularityError
+from mmpc.native import NativeRobot
 from mmpc.robot import Robot
 
 __all__ = [
@@ -257,6 +258,8 @@ class DiffDriveModel:
         # Recent Pinocchio fills the whole of data.M in crba, older ones only its upper triangle: check once.
         M = pin.crba(model, data, pin.integrate(model, q0, np.full(model.nv, 0.3)))
         self._crba_full = bool(np.allclose(M, M.T))
+        native = NativeRobot.create(model)  # the terms in one C++ call, when the kernel is built
+        self._native = None if native is None else native.reduced(self._S)
 
     # --- kinematics -------------------------------------------------------------------------------
     @property
@@ -361,8 +364,10 @@ class DiffDriveModel:
 
     # --- dynamics ---------------------------------------------------------------------------------
     def _terms(self, q: np.ndarray, eta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """S (internal buffer), v = S eta, M̄, V̄: one CRBA and one RNEA call."""
+        """S (internal buffer), v = S eta, M̄, V̄: one CRBA and one RNEA call (in the native kernel when built)."""
         S = self._fill_S(q)
+        if self._native is not None:
+            return (S, *self._native(q, eta))
         v = S @ eta
         thd = float(v[2])
         a = self._a

@@ -54,6 +54,7 @@ def prismatic_model() -> pin.Model:
         pin.JointModelPrismaticUnaligned(np.array([0.0, 0.6, -0.8])),
         pin.JointModelPZ(),
         pin.JointModelRY(),
+        pin.JointModelRUBY(),  # continuous: nq = 2 (cos, sin), nv = 1
     ]
     model, parent = pin.Model(), 0
     for i, joint in enumerate(joints):
@@ -65,10 +66,12 @@ def prismatic_model() -> pin.Model:
     return model
 
 
-@pytest.mark.parametrize("name", ["ur5", "panda", "arm_6dof", "planar_2dof", "arm_3dof", "prismatic"])
-def test_copied_model_gives_pinocchios_rnea_and_aba_bit_for_bit(name):
+@pytest.mark.parametrize("name", ["ur5", "panda", "arm_6dof", "planar_2dof", "arm_3dof", "prismatic", "mmr_6dof"])
+def test_copied_model_gives_pinocchios_rnea_aba_and_crba_bit_for_bit(name):
     if name == "prismatic":
         model = prismatic_model()
+    elif name == "mmr_6dof":  # the thesis mobile manipulator: planar root, continuous wheels (nq = nv + 2)
+        model = load_robot(URDF / "mmr_6dof.urdf", "planar").model
     else:
         source = str(URDF / f"{name}.urdf") if (URDF / f"{name}.urdf").is_file() else name
         robot = load_robot(source, load_visuals=False).with_payload(0.7)
@@ -78,16 +81,22 @@ def test_copied_model_gives_pinocchios_rnea_and_aba_bit_for_bit(name):
     data = model.createData()
     rng = np.random.default_rng(7)
     for _ in range(20):
-        q, v, a = (rng.uniform(-3.0, 3.0, model.nv) for _ in range(3))
+        dq, v, a = (rng.uniform(-3.0, 3.0, model.nv) for _ in range(3))
+        q = pin.integrate(model, pin.neutral(model), dq)
         assert np.array_equal(copy.rnea(q, v, a), pin.rnea(model, data, q, v, a))
         assert np.array_equal(copy.aba(q, v, a), pin.aba(model, data, q, v, a))
+        assert np.array_equal(copy.crba(q), pin.crba(model, data, q))
 
 
 def test_models_the_kernel_cannot_copy_run_in_python():
     free_flyer = pin.buildSampleModelHumanoidRandom()  # a free-flyer root: nq != nv
     assert native.NativeRobot.create(free_flyer) is None
-    wheel = pin.Model()  # a continuous joint (nq = 2, nv = 1)
-    j = wheel.addJoint(0, pin.JointModelRUBZ(), pin.SE3.Identity(), "wheel")
+    slider = pin.Model()  # a translation joint (nq = nv = 3)
+    j = slider.addJoint(0, pin.JointModelTranslation(), pin.SE3.Identity(), "slider")
+    slider.appendBodyToJoint(j, pin.Inertia.Random(), pin.SE3.Identity())
+    assert native.NativeRobot.create(slider) is None
+    wheel = pin.Model()  # continuous about an arbitrary axis: its binding does not expose the axis
+    j = wheel.addJoint(0, pin.JointModelRevoluteUnboundedUnaligned(), pin.SE3.Identity(), "wheel")
     wheel.appendBodyToJoint(j, pin.Inertia.Random(), pin.SE3.Identity())
     assert native.NativeRobot.create(wheel) is None
     spherical = pin.Model()  # nq = 4, nv = 3
@@ -202,3 +211,26 @@ def test_build_is_cached_by_key_and_reports_a_missing_compiler(monkeypatch, caps
     assert build.main([]) == 1
     err = capsys.readouterr().err.strip()
     assert err.startswith("mmpc.native.build: /nonexistent/c++ --version failed") and "\n" not in err
+
+
+@pytest.mark.parametrize("urdf", ["ddmr.urdf", "mmr_6dof.urdf"])
+def test_base_reduced_dynamics_in_the_kernel_equal_the_numpy_terms(urdf, monkeypatch):
+    """DiffDriveModel's M̄, V̄ (eq. 3.24-3.25) from one kernel call equal the CRBA/RNEA + numpy products."""
+    from mmpc.base import DiffDriveModel
+
+    robot = load_robot(URDF / urdf, "planar")
+    fast = DiffDriveModel(robot)
+    monkeypatch.setenv("MMPC_NATIVE", "0")
+    slow = DiffDriveModel(robot)
+    assert fast._native is not None and slow._native is None
+    rng = np.random.default_rng(2)
+    for _ in range(10):
+        q = robot.integrate(robot.neutral(), rng.uniform(-2.0, 2.0, robot.nv))
+        eta = rng.uniform(-3.0, 3.0, fast.n_eta)
+        a, b = fast.reduced_dynamics(q, eta), slow.reduced_dynamics(q, eta)
+        np.testing.assert_allclose(a.M_bar, b.M_bar, rtol=1e-13, atol=1e-13)
+        np.testing.assert_allclose(a.V_bar, b.V_bar, rtol=1e-13, atol=1e-12)
+        np.testing.assert_allclose(fast.velocity(q, eta), slow.velocity(q, eta), rtol=0, atol=0)
+        first = fast.reduced_dynamics(q, eta)
+        fast.reduced_dynamics(q, 2.0 * eta)  # results are fresh arrays: a later call does not change them
+        assert np.array_equal(first.M_bar, a.M_bar) and np.array_equal(first.V_bar, a.V_bar)

@@ -1,14 +1,15 @@
 """The native kernel: the fused computed-torque closed loop in C++ on Pinocchio's compiled rnea/aba.
 
 :func:`mmpc.sim.simulate` uses it, when it is built, for the loop :class:`mmpc.sim.closed_loop._FusedArm`
-otherwise runs in Python (an arm, computed torque with a PD law on a set point; with encoder noise or an
-actuation delay only here, the Python fused loop has neither); the
-results are those of the general Python loop, to round-off (tests/test_native.py). Build it with
-``python -m mmpc.native.build`` (``make`` does); ``MMPC_NATIVE=0`` in the environment switches it off.
+otherwise runs in Python (an arm, computed torque with a PD law on a set point; encoder noise and actuation
+delay only here); the results are those of the general Python loop, bit for bit (tests/test_native.py).
+:class:`mmpc.base.DiffDriveModel` uses it for its reduced dynamics (M̄, V̄: one CRBA, one RNEA and the
+products with S in one call). Build it with ``python -m mmpc.native.build`` (``make`` does);
+``MMPC_NATIVE=0`` in the environment switches it off.
 
 :class:`NativeRobot` copies a ``pin.Model`` into the kernel (revolute and prismatic joints about one axis,
-nq = nv = 1 each) and checks the copy against ``pin.rnea`` and ``pin.aba`` at a random state; a model it
-cannot copy exactly gives ``None`` and the Python loop runs.
+nv = 1 each; continuous ones with nq = 2) and checks the copy against ``pin.rnea``, ``pin.aba`` and
+``pin.crba`` at a random state; a model it cannot copy exactly gives ``None`` and Python runs.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-ABI_VERSION = 2
+ABI_VERSION = 3
 
 _P = ctypes.c_void_p  # float64 arrays pass as addresses (ndarray.ctypes.data: ~20x cheaper than data_as)
 _KINDS = {
@@ -34,7 +35,11 @@ _KINDS = {
     "JointModelPY": 5,
     "JointModelPZ": 6,
     "JointModelPrismaticUnaligned": 7,
-}
+    "JointModelRUBX": 8,
+    "JointModelRUBY": 9,
+    "JointModelRUBZ": 10,
+}  # not the continuous joint about an arbitrary axis: its binding does not expose the axis
+_AXIS = (3, 7)  # kinds with an axis
 
 
 class FusedArgs(ctypes.Structure):
@@ -97,6 +102,9 @@ def _load() -> tuple[ctypes.CDLL | None, str]:
     lib.mmpc_robot_new.argtypes = [ctypes.c_int, _P, _P, _P, _P, _P, _P, _P]
     lib.mmpc_robot_free.argtypes = [ctypes.c_void_p]
     lib.mmpc_robot_nv.argtypes = [ctypes.c_void_p]
+    lib.mmpc_robot_nq.argtypes = [ctypes.c_void_p]
+    lib.mmpc_crba.argtypes = [ctypes.c_void_p, _P, _P]
+    lib.mmpc_reduced.argtypes = [ctypes.c_void_p, _P, _P, ctypes.c_int, _P, _P, _P, _P]
     for name in ("mmpc_rnea", "mmpc_aba"):
         getattr(lib, name).argtypes = [ctypes.c_void_p, _P, _P, _P, _P]
     lib.mmpc_fused_run.restype = ctypes.c_int64
@@ -122,12 +130,12 @@ class NativeRobot:
     """A copy of a ``pin.Model`` (and its own data) in the kernel.
 
     Use :meth:`create`, which returns ``None`` when the kernel is unavailable or the model has a joint it
-    does not copy (anything but a one-axis revolute or prismatic joint), or when the copy's ``rnea``/``aba``
-    differ from Pinocchio's at a random state.
+    does not copy (anything but a one-axis revolute, continuous or prismatic joint), or when the copy's
+    ``rnea``/``aba``/``crba`` differ from Pinocchio's at a random state.
     """
 
-    def __init__(self, lib: ctypes.CDLL, handle: int, nv: int) -> None:
-        self.lib, self.handle, self.nv = lib, handle, nv
+    def __init__(self, lib: ctypes.CDLL, handle: int, nq: int, nv: int) -> None:
+        self.lib, self.handle, self.nq, self.nv = lib, handle, nq, nv
         self._finalizer = weakref.finalize(self, lib.mmpc_robot_free, handle)
 
     @classmethod
@@ -153,8 +161,9 @@ class NativeRobot:
         )
         if not handle:
             return None
-        robot = cls(lib, handle, model.nv)
-        return robot if robot.nv == lib.mmpc_robot_nv(handle) and robot._agrees(model) else None
+        robot = cls(lib, handle, model.nq, model.nv)
+        same = robot.nv == lib.mmpc_robot_nv(handle) and robot.nq == lib.mmpc_robot_nq(handle)
+        return robot if same and robot._agrees(model) else None
 
     def rnea(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """Pinocchio's RNEA on the copy [N m]."""
@@ -164,41 +173,85 @@ class NativeRobot:
         """Pinocchio's ABA on the copy [rad/s²]."""
         return self._call(self.lib.mmpc_aba, q, v, tau)
 
+    def crba(self, q: np.ndarray) -> np.ndarray:
+        """Pinocchio's CRBA on the copy, both triangles [kg m²]."""
+        out = np.empty((self.nv, self.nv))
+        self.lib.mmpc_crba(self.handle, ptr(self._q(q)), ptr(out))
+        return out
+
+    def reduced(self, S: np.ndarray) -> ReducedTerms:
+        """The reduced-dynamics call of a base whose selection matrix lives in the buffer ``S``."""
+        return ReducedTerms(self, S)
+
+    def _q(self, q: np.ndarray) -> np.ndarray:
+        return np.ascontiguousarray(q, dtype=float).reshape(self.nq)
+
     def _call(self, fn: ctypes._CFuncPtr, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
-        x, y, z = (np.ascontiguousarray(u, dtype=float).reshape(self.nv) for u in (x, y, z))
+        y, z = (np.ascontiguousarray(u, dtype=float).reshape(self.nv) for u in (y, z))
         out = np.empty(self.nv)
-        fn(self.handle, ptr(x), ptr(y), ptr(z), ptr(out))
+        fn(self.handle, ptr(self._q(x)), ptr(y), ptr(z), ptr(out))
         return out
 
     def _agrees(self, model: pin.Model, tol: float = 1e-9) -> bool:
         rng = np.random.default_rng(0)
-        q, v, a = (rng.uniform(-1.0, 1.0, model.nv) for _ in range(3))
+        dq, v, a = (rng.uniform(-1.0, 1.0, model.nv) for _ in range(3))
+        q = pin.integrate(model, pin.neutral(model), dq)  # unit-complex angles stay normalised
         data = model.createData()
         tau = pin.rnea(model, data, q, v, a).copy()
         ddq = pin.aba(model, data, q, v, tau).copy()
-        scale = 1.0 + np.abs(tau).max()
+        M = pin.crba(model, data, q)
         return bool(
-            np.abs(self.rnea(q, v, a) - tau).max() <= tol * scale
+            np.abs(self.rnea(q, v, a) - tau).max() <= tol * (1.0 + np.abs(tau).max())
             and np.abs(self.aba(q, v, tau) - ddq).max() <= tol * (1.0 + np.abs(ddq).max())
+            and np.abs(self.crba(q) - M).max() <= tol * (1.0 + np.abs(M).max())
         )
+
+
+class ReducedTerms:
+    """v = S eta, M̄ = Sᵀ M S, V̄ = Sᵀ RNEA(q, v, Ṡ eta) in one kernel call (kernel.cpp ``mmpc_reduced``): the
+    terms of :meth:`mmpc.base.DiffDriveModel.reduced_dynamics` (thesis eq. 3.24-3.25).
+
+    The arguments go through buffers whose addresses are taken once: ``ndarray.ctypes`` costs ~1 µs an array,
+    more than the call itself. ``S`` is the caller's buffer (row-major, nv x n_eta), read at every call.
+    """
+
+    def __init__(self, robot: NativeRobot, S: np.ndarray) -> None:
+        if S.dtype != np.float64 or not S.flags.c_contiguous or S.shape[0] != robot.nv:
+            raise ValueError("S must be a C-contiguous float64 nv x n_eta array")
+        m = S.shape[1]
+        self.robot, self.S, self.m = robot, S, m
+        self.q, self.eta = np.empty(robot.nq), np.empty(m)
+        self.v, self.M_bar, self.V_bar = np.empty(robot.nv), np.empty((m, m)), np.empty(m)
+        self._fn = robot.lib.mmpc_reduced
+        self._args = (robot.handle, *(ptr(x) for x in (self.q, S)), m, *(ptr(x) for x in (self.eta, self.v)))
+        self._out = (ptr(self.M_bar), ptr(self.V_bar))
+
+    def __call__(self, q: np.ndarray, eta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(v, M̄, V̄), fresh arrays."""
+        self.q[:] = q
+        self.eta[:] = eta
+        self._fn(*self._args, *self._out)
+        return self.v.copy(), self.M_bar.copy(), self.V_bar.copy()
 
 
 def _model_arrays(model: pin.Model) -> tuple[np.ndarray, ...] | None:
     """parents, kinds, axes, placements, inertias of every joint, or ``None`` if one cannot be copied."""
     nj = model.njoints - 1
-    if nj < 1 or model.nq != nj or model.nv != nj:
+    if nj < 1 or model.nv != nj:
         return None
     parents = np.empty(nj, dtype=np.intc)
     kinds = np.empty(nj, dtype=np.intc)
     axes = np.zeros((nj, 3))
     placements = np.empty((nj, 12))
     inertias = np.empty((nj, 10))
+    iq = 0
     for j in range(1, model.njoints):
         joint = model.joints[j]
         kind = _KINDS.get(joint.shortname())
-        if kind is None or joint.idx_q != j - 1 or joint.idx_v != j - 1:
+        if kind is None or joint.idx_q != iq or joint.idx_v != j - 1:  # the copy numbers q and v in this order
             return None
-        if kind in (3, 7):
+        iq += joint.nq
+        if kind in _AXIS:
             axes[j - 1] = joint.extract().axis
         kinds[j - 1] = kind
         parents[j - 1] = model.parents[j]

@@ -5,7 +5,7 @@
 // work pin.rnea + pin.aba do, without the Python call overhead around them.
 //
 // The model is rebuilt here from plain arrays (mmpc/native/__init__.py reads them off a pin.Model): one
-// joint per body, revolute or prismatic about a fixed axis (nq = nv = 1), with the joint placement, the
+// joint per body, revolute (also continuous, nq = 2) or prismatic about a fixed axis, with the joint placement, the
 // body inertia at the joint frame, the armature and the gravity. Python checks the copy against pin.rnea /
 // pin.aba before using it.
 //
@@ -13,6 +13,7 @@
 
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/algorithm/aba.hpp>
+#include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 
 #include <cmath>
@@ -53,6 +54,15 @@ namespace
       r.model, r.data, q, v, tau, pinocchio::Convention::LOCAL);
   }
 
+  // M(q) with both triangles (the library fills the upper one; pin.crba's binding mirrors it the same way).
+  inline const Eigen::MatrixXd & crba(Robot & r, const CRef & q)
+  {
+    pinocchio::crba<double, 0, pinocchio::JointCollectionDefaultTpl, CRef>(
+      r.model, r.data, q, pinocchio::Convention::LOCAL);
+    r.data.M.triangularView<Eigen::StrictlyLower>() = r.data.M.transpose().triangularView<Eigen::StrictlyLower>();
+    return r.data.M;
+  }
+
   pinocchio::JointModel joint_of(int kind, const double * axis)
   {
     const Eigen::Vector3d u(axis[0], axis[1], axis[2]);
@@ -72,8 +82,14 @@ namespace
       return pinocchio::JointModelPY();
     case 6:
       return pinocchio::JointModelPZ();
-    default:
+    case 7:
       return pinocchio::JointModelPrismaticUnaligned(u);
+    case 8:
+      return pinocchio::JointModelRUBX();
+    case 9:
+      return pinocchio::JointModelRUBY();
+    default:
+      return pinocchio::JointModelRUBZ();
     }
   }
 } // namespace
@@ -83,11 +99,11 @@ extern "C" {
 // Bumped whenever a signature or the FusedArgs layout changes (checked by the Python loader).
 int mmpc_abi_version()
 {
-  return 2;
+  return 3;
 }
 
 // njoints bodies after the universe; per joint: parent index, kind (0-2 RX RY RZ, 3 revolute about axis,
-// 4-6 PX PY PZ, 7 prismatic along axis), axis (3), placement (12: rotation row-major, translation),
+// 4-6 PX PY PZ, 7 prismatic along axis, 8-10 continuous (unbounded, nq = 2) about X Y Z), axis (3), placement (12: rotation row-major, translation),
 // inertia (10: mass, lever (3), rotational inertia about the centre of mass xx xy yy xz yz zz).
 // armature: nv values; gravity: 3 values [m/s^2]. Returns NULL on failure.
 void * mmpc_robot_new(
@@ -137,18 +153,56 @@ int mmpc_robot_nv(void * robot)
   return static_cast<Robot *>(robot)->model.nv;
 }
 
+int mmpc_robot_nq(void * robot)
+{
+  return static_cast<Robot *>(robot)->model.nq;
+}
+
 void mmpc_rnea(void * robot, const double * q, const double * v, const double * a, double * tau)
 {
   Robot & r = *static_cast<Robot *>(robot);
   const int n = r.model.nv;
-  Map(tau, n) = rnea(r, CMap(q, n), CMap(v, n), CMap(a, n));
+  Map(tau, n) = rnea(r, CMap(q, r.model.nq), CMap(v, n), CMap(a, n));
 }
 
 void mmpc_aba(void * robot, const double * q, const double * v, const double * tau, double * a)
 {
   Robot & r = *static_cast<Robot *>(robot);
   const int n = r.model.nv;
-  Map(a, n) = aba(r, CMap(q, n), CMap(v, n), CMap(tau, n));
+  Map(a, n) = aba(r, CMap(q, r.model.nq), CMap(v, n), CMap(tau, n));
+}
+
+// The joint-space inertia M(q) (nv x nv, row-major = column-major: symmetric), both triangles filled.
+void mmpc_crba(void * robot, const double * q, double * M)
+{
+  Robot & r = *static_cast<Robot *>(robot);
+  const int n = r.model.nv;
+  Eigen::Map<Eigen::MatrixXd>(M, n, n) = crba(r, CMap(q, r.model.nq));
+}
+
+// The reduced dynamics of a differential-drive base (mmpc.base.DiffDriveModel._terms, thesis eq. 3.24-3.25):
+// v = S eta, M_bar = S^T M S, V_bar = S^T RNEA(q, v, Sdot eta) with Sdot eta = (-thetadot v_y, thetadot v_x,
+// 0, ...), thetadot = v[2] (the planar root x, y, yaw comes first). S: nv x m, row-major.
+void mmpc_reduced(
+  void * robot, const double * q, const double * S, int m, const double * eta, double * v, double * M_bar,
+  double * V_bar)
+{
+  Robot & r = *static_cast<Robot *>(robot);
+  const int n = r.model.nv;
+  using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  const Eigen::Map<const RowMat> Sm(S, n, m);
+  Map vm(v, n);
+  vm.noalias() = Sm * CMap(eta, m);
+  VectorXd a = VectorXd::Zero(n);
+  const double thd = vm[2];
+  a[0] = -thd * vm[1];
+  a[1] = thd * vm[0];
+  const CRef qr = CMap(q, r.model.nq);
+  // coefficient-wise products: at these sizes Eigen's blocked GEMM costs more than the arithmetic
+  const Eigen::MatrixXd MS = crba(r, qr).lazyProduct(Sm);
+  Eigen::Map<RowMat>(M_bar, m, m).noalias() = Sm.transpose().lazyProduct(MS);
+  const VectorXd & h = rnea(r, qr, vm, a);
+  Map(V_bar, m).noalias() = Sm.transpose().lazyProduct(h);
 }
 
 // One call of the fused loop: see mmpc/native/__init__.py (FusedArgs) for the meaning of every field.

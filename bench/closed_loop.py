@@ -15,7 +15,9 @@ and median of the repetitions; ratios are the median over repetitions of the rat
   (``MMPC_NATIVE=0``).
 * floor: exactly the Pinocchio calls one step needs, nothing else, on the states of mmpc's run: in C++
   (``rnea`` + ``aba``, the native kernel's ``mmpc_floor``: the floor of the native loop) and from Python
-  (``rnea`` + ``aba`` + ``integrate``: the floor of the Python loop); RK4: 3 more ``aba``.
+  (``rnea`` + ``aba`` + ``integrate``: the floor of the Python loop); RK4: 3 more ``aba``. Beside it, the same
+  work as the native loop does it (mmpc/native/shared_pass.hpp: one forward sweep shared by ``rnea`` and ``aba``,
+  the same accelerations bit for bit), to show what the regrouping buys.
 * hand loop: the obvious Python loop with numpy glue (how far the floor is from naive code).
 * MuJoCo (optional): the same URDF, contacts and constraints off, Euler, ``mj_inverse`` + ``mj_step``; and
   ``mj_step1`` + ``mj_rne`` + ``mj_step2`` (no second position pass). The faster is ``mujoco_us``.
@@ -55,6 +57,7 @@ FLOOR = "floor: rnea + aba + integrate"
 FLOOR_RK4 = "floor RK4: rnea + 4 aba + 4 integrate"
 FLOOR_CPP = "floor C++: rnea + aba"
 FLOOR_CPP_RK4 = "floor C++ RK4: rnea + 4 aba"
+SHARED_CPP = "C++ rnea + aba sharing one sweep"
 BATCH_FLOOR = "batch floor"
 Runner = Callable[[], Result]
 
@@ -132,27 +135,26 @@ class Loop:
 
         return euler if stages == 1 else rk4
 
-    def floor_cpp(self, stages: int) -> Runner | None:
-        """The floor of the native loop: ``rnea`` + ``stages`` ``aba`` per step in one C++ loop, on mmpc's states."""
+    def floor_cpp(self, stages: int, shared: bool = False) -> Runner | None:
+        """The floor of the native loop: ``rnea`` + ``stages`` ``aba`` per step in one C++ loop, on mmpc's states.
+
+        ``shared``: the same work as the kernel's loop does it (mmpc/native/shared_pass.hpp: one forward sweep for
+        ``rnea`` and the first ``aba``, none of ABA's unused outputs), bit for bit the same accelerations.
+        """
         robot = native.NativeRobot.create(self.tk.robot.model)
         if robot is None:
             return None
         rec, check = self.rec, self.check
         q, v, a = (np.ascontiguousarray(x[:-1]) for x in (rec.q, rec.w, rec.a_cmd))
         out = np.empty_like(q)
-        floor = robot.lib.mmpc_floor
+        arrays = (q, v, a, out)
 
-        def run() -> Result:
-            floor(
-                robot.handle,
-                robot.handle,
-                self.steps,
-                stages,
-                native.ptr(q),
-                native.ptr(v),
-                native.ptr(a),
-                native.ptr(out),
-            )
+        def run() -> Result:  # holds `robot` and `arrays`: the handle and the buffers live as long as the runner
+            ptrs = [native.ptr(x) for x in arrays]
+            if shared:
+                robot.lib.mmpc_floor_shared(robot.handle, self.steps, stages, *ptrs)
+            else:
+                robot.lib.mmpc_floor(robot.handle, robot.handle, self.steps, stages, *ptrs)
             return rec.q[check], rec.q[-1]
 
         return run
@@ -390,7 +392,7 @@ def main(argv: list[str] | None = None) -> int:
         "mmpc simulate, 1 sample in 100 recorded": loop.mmpc("semi_implicit_euler", record_every=100),
         "mmpc simulate (RK4)": loop.mmpc("rk4"),
     }
-    cpp = {FLOOR_CPP: loop.floor_cpp(1), FLOOR_CPP_RK4: loop.floor_cpp(4)}
+    cpp = {FLOOR_CPP: loop.floor_cpp(1), FLOOR_CPP_RK4: loop.floor_cpp(4), SHARED_CPP: loop.floor_cpp(1, True)}
     if cpp[FLOOR_CPP] is not None:
         runners |= {
             MMPC_PY: loop.mmpc("semi_implicit_euler", python=True),

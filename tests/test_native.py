@@ -86,6 +86,32 @@ def test_copied_model_gives_pinocchios_rnea_aba_and_crba_bit_for_bit(name):
         assert np.array_equal(copy.rnea(q, v, a), pin.rnea(model, data, q, v, a))
         assert np.array_equal(copy.aba(q, v, a), pin.aba(model, data, q, v, a))
         assert np.array_equal(copy.crba(q), pin.crba(model, data, q))
+        # the loop's own forms (shared_pass.hpp): the same operations regrouped, the same bits
+        assert np.array_equal(copy.aba_shared(q, v, a), pin.aba(model, data, q, v, a))
+        tau, ddq = copy.rnea_aba(q, v, a)
+        assert np.array_equal(tau, pin.rnea(model, data, q, v, a))
+        assert np.array_equal(ddq, pin.aba(model, data, q, v, tau))
+
+
+def test_copies_are_kept_by_content_and_thread():
+    """A second create of the same model reuses the copy; a model changed in place, or another thread,
+    gets its own (a stale copy would simulate the old robot; a shared one would race on its data)."""
+    import threading
+
+    model = prismatic_model()
+    first = native.NativeRobot.create(model)
+    assert native.NativeRobot.create(model.copy()) is first
+    model.inertias[3] = pin.Inertia.Random()
+    changed = native.NativeRobot.create(model)
+    assert changed is not None and changed is not first
+    rng = np.random.default_rng(4)
+    q, v, tau = pin.neutral(model), rng.normal(size=model.nv), rng.normal(size=model.nv)
+    assert np.array_equal(changed.aba(q, v, tau), pin.aba(model, model.createData(), q, v, tau))
+    other: list[native.NativeRobot | None] = []
+    worker = threading.Thread(target=lambda: other.append(native.NativeRobot.create(model)))
+    worker.start()
+    worker.join()
+    assert other[0] is not None and other[0] is not changed
 
 
 def test_models_the_kernel_cannot_copy_run_in_python():

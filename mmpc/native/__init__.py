@@ -1,8 +1,9 @@
-"""The native kernel: the fused computed-torque closed loop in C++ on Pinocchio's compiled rnea/aba.
+"""The native kernel: the fused computed-torque closed loop in C++ on Pinocchio's rnea/aba.
 
 :func:`mmpc.sim.simulate` uses it, when it is built, for the loop :class:`mmpc.sim.closed_loop._FusedArm`
 otherwise runs in Python (an arm, computed torque with a PD law on a set point; encoder noise and actuation
-delay only here); the results are those of the general Python loop, bit for bit (tests/test_native.py).
+delay only here); the results are those of the general Python loop, bit for bit (tests/test_native.py). Its
+step runs RNEA and ABA with one shared forward sweep when the controller's model is the plant's (shared_pass.hpp).
 :class:`mmpc.base.DiffDriveModel` uses it for its reduced dynamics (M̄, V̄: one CRBA, one RNEA and the
 products with S in one call). Build it with ``python -m mmpc.native.build`` (``make`` does);
 ``MMPC_NATIVE=0`` in the environment switches it off.
@@ -16,14 +17,16 @@ from __future__ import annotations
 
 import ctypes
 import os
+import threading
 import weakref
+from collections import OrderedDict
 from functools import cache
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
-ABI_VERSION = 3
+ABI_VERSION = 4
 
 _P = ctypes.c_void_p  # float64 arrays pass as addresses (ndarray.ctypes.data: ~20x cheaper than data_as)
 _KINDS = {
@@ -105,11 +108,13 @@ def _load() -> tuple[ctypes.CDLL | None, str]:
     lib.mmpc_robot_nq.argtypes = [ctypes.c_void_p]
     lib.mmpc_crba.argtypes = [ctypes.c_void_p, _P, _P]
     lib.mmpc_reduced.argtypes = [ctypes.c_void_p, _P, _P, ctypes.c_int, _P, _P, _P, _P]
-    for name in ("mmpc_rnea", "mmpc_aba"):
+    for name in ("mmpc_rnea", "mmpc_aba", "mmpc_aba_lean"):
         getattr(lib, name).argtypes = [ctypes.c_void_p, _P, _P, _P, _P]
+    lib.mmpc_rnea_aba.argtypes = [ctypes.c_void_p, _P, _P, _P, _P, _P]
     lib.mmpc_fused_run.restype = ctypes.c_int64
     lib.mmpc_fused_run.argtypes = [ctypes.POINTER(FusedArgs)]
     lib.mmpc_floor.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64, ctypes.c_int32, _P, _P, _P, _P]
+    lib.mmpc_floor_shared.argtypes = [ctypes.c_void_p, ctypes.c_int64, ctypes.c_int32, _P, _P, _P, _P]
     return lib, str(path)
 
 
@@ -126,12 +131,21 @@ def status() -> str:
     return f"loaded from {where}" if lib is not None else f"unavailable: {where}"
 
 
+#: Copies made by :meth:`NativeRobot.create`, by thread and model content (most recent last).
+_COPIES: OrderedDict[tuple, NativeRobot] = OrderedDict()
+_COPIES_KEPT = 32
+
+
 class NativeRobot:
     """A copy of a ``pin.Model`` (and its own data) in the kernel.
 
     Use :meth:`create`, which returns ``None`` when the kernel is unavailable or the model has a joint it
     does not copy (anything but a one-axis revolute, continuous or prismatic joint), or when the copy's
     ``rnea``/``aba``/``crba`` differ from Pinocchio's at a random state.
+
+    Copying and checking a model takes ~0.5 ms, as long as 100 steps of a 6-joint arm, so :meth:`create`
+    keeps the last 32 copies, keyed by everything that is copied (a model changed in place gets a new copy)
+    and by the calling thread (a copy's data is scratch space: two threads never share one).
     """
 
     def __init__(self, lib: ctypes.CDLL, handle: int, nq: int, nv: int) -> None:
@@ -149,6 +163,11 @@ class NativeRobot:
         parents, kinds, axes, placements, inertias = arrays
         armature = np.ascontiguousarray(model.armature, dtype=float)
         gravity = np.ascontiguousarray(model.gravity.linear, dtype=float)
+        key = (threading.get_ident(), model.nq, *(x.tobytes() for x in (*arrays, armature, gravity)))
+        robot = _COPIES.get(key)
+        if robot is not None:
+            _COPIES.move_to_end(key)
+            return robot
         handle = lib.mmpc_robot_new(
             len(parents),
             parents.ctypes.data,
@@ -163,7 +182,12 @@ class NativeRobot:
             return None
         robot = cls(lib, handle, model.nq, model.nv)
         same = robot.nv == lib.mmpc_robot_nv(handle) and robot.nq == lib.mmpc_robot_nq(handle)
-        return robot if same and robot._agrees(model) else None
+        if not (same and robot._agrees(model)):
+            return None
+        _COPIES[key] = robot
+        while len(_COPIES) > _COPIES_KEPT:
+            _COPIES.popitem(last=False)
+        return robot
 
     def rnea(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """Pinocchio's RNEA on the copy [N m]."""
@@ -172,6 +196,17 @@ class NativeRobot:
     def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Pinocchio's ABA on the copy [rad/s²]."""
         return self._call(self.lib.mmpc_aba, q, v, tau)
+
+    def aba_shared(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """ABA as the loop runs it (shared_pass.hpp), equal to :meth:`aba` bit for bit [rad/s²]."""
+        return self._call(self.lib.mmpc_aba_lean, q, v, tau)
+
+    def rnea_aba(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``tau = rnea(q, v, a)`` and ``aba(q, v, tau)`` in one shared sweep (shared_pass.hpp) [N m, rad/s²]."""
+        v, a = (np.ascontiguousarray(u, dtype=float).reshape(self.nv) for u in (v, a))
+        tau, ddq = np.empty(self.nv), np.empty(self.nv)
+        self.lib.mmpc_rnea_aba(self.handle, ptr(self._q(q)), ptr(v), ptr(a), ptr(tau), ptr(ddq))
+        return tau, ddq
 
     def crba(self, q: np.ndarray) -> np.ndarray:
         """Pinocchio's CRBA on the copy, both triangles [kg m²]."""
@@ -203,6 +238,8 @@ class NativeRobot:
         return bool(
             np.abs(self.rnea(q, v, a) - tau).max() <= tol * (1.0 + np.abs(tau).max())
             and np.abs(self.aba(q, v, tau) - ddq).max() <= tol * (1.0 + np.abs(ddq).max())
+            and np.abs(self.aba_shared(q, v, tau) - ddq).max() <= tol * (1.0 + np.abs(ddq).max())
+            and np.abs(self.rnea_aba(q, v, a)[1] - ddq).max() <= tol * (1.0 + np.abs(ddq).max())
             and np.abs(self.crba(q) - M).max() <= tol * (1.0 + np.abs(M).max())
         )
 

@@ -20,6 +20,7 @@ from importlib import metadata
 from pathlib import Path
 
 SOURCE = Path(__file__).with_name("kernel.cpp")
+HEADERS = (Path(__file__).with_name("shared_pass.hpp"),)  # included by SOURCE
 
 #: The compile definitions ``pinocchioConfig.cmake`` exports (INTERFACE_COMPILE_DEFINITIONS of pinocchio::
 #: pinocchio_default): the Boost.MPL limits its 25-type joint variant needs, and the switch that turns the
@@ -62,9 +63,11 @@ def _compiler_id(cxx: str) -> str:
 
 
 def key(cxx: str | None = None) -> str:
-    """What the shared object depends on: the source, the pin version and where it is (the object's rpath
+    """What the shared object depends on: the sources, the pin version and where it is (the object's rpath
     points into that environment), the compiler."""
     h = hashlib.sha256(SOURCE.read_bytes())
+    for header in HEADERS:
+        h.update(header.read_bytes())
     h.update(metadata.version("pin").encode())
     h.update(str(prefix()).encode())
     h.update(_compiler_id(cxx or compiler()).encode())

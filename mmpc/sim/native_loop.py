@@ -3,7 +3,8 @@
 Same inputs and outputs as :meth:`mmpc.sim.closed_loop._FusedArm.run`: the kernel writes the recording rows
 itself, stops at the first divergent step, and keeps the controller's held torque, ``a_cmd`` and ``y``
 across calls, so the run is cut into chunks only to update a progress bar. Its arithmetic is the general
-Python loop's, operation for operation, on Pinocchio's compiled rnea/aba (tests/test_native.py).
+Python loop's, operation for operation, on Pinocchio's rnea/aba (regrouped to share their first sweep when the
+controller's model is the plant's: mmpc/native/shared_pass.hpp), equal bit for bit (tests/test_native.py).
 """
 
 from __future__ import annotations

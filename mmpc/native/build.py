@@ -34,6 +34,10 @@ DEFINES = (
     "NDEBUG",
 )
 
+#: -ffp-contract=off: no fused multiply-add, so that shared_pass.hpp rounds as the wheel's library does (the x86-64
+#: baseline has no FMA anyway; aarch64 and clang's default would contract). -O3 measured no faster than -O2.
+FLAGS = ("-O2", "-ffp-contract=off", "-std=c++17", "-fPIC", "-shared")
+
 
 class BuildError(RuntimeError):
     """The kernel could not be compiled (no compiler, headers or library; or the compiler failed)."""
@@ -63,11 +67,12 @@ def _compiler_id(cxx: str) -> str:
 
 
 def key(cxx: str | None = None) -> str:
-    """What the shared object depends on: the sources, the pin version and where it is (the object's rpath
+    """What the shared object depends on: the sources and flags, the pin version and where it is (the object's rpath
     points into that environment), the compiler."""
     h = hashlib.sha256(SOURCE.read_bytes())
     for header in HEADERS:
         h.update(header.read_bytes())
+    h.update(" ".join((*FLAGS, *DEFINES)).encode())
     h.update(metadata.version("pin").encode())
     h.update(str(prefix()).encode())
     h.update(_compiler_id(cxx or compiler()).encode())
@@ -88,10 +93,7 @@ def command(out: Path, cxx: str) -> list[str]:
     lib = p / "lib"
     return [
         cxx,
-        "-O2",
-        "-std=c++17",
-        "-fPIC",
-        "-shared",
+        *FLAGS,
         *(f"-D{d}" for d in DEFINES),
         f"-I{eigen}",
         f"-I{p / 'include'}",

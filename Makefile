@@ -16,7 +16,7 @@ $(STAMP): $(BIN)/python pyproject.toml
 
 venv: $(STAMP)
 
-# The C++ closed loop on Pinocchio's compiled rnea/aba (mmpc/native): ~15 s once, cached by a key of its
+# The C++ closed loop on Pinocchio's compiled rnea/aba (mmpc/native): ~25 s once, cached by a key of its
 # source, the pin version and the compiler. Without a compiler mmpc runs its Python loop.
 native: $(STAMP)
 	@$(BIN)/python -m mmpc.native.build || echo "make: native kernel not built; mmpc runs its Python loop"

@@ -1,6 +1,6 @@
 """Compile the native kernel (kernel.cpp) against the Pinocchio of the installed ``pin`` wheel.
 
-``python -m mmpc.native.build`` (``make`` runs it after installing): one ``c++`` call, ~15 s. The kernel links
+``python -m mmpc.native.build`` (``make`` runs it after installing): one ``c++`` call, ~25 s. The kernel links
 ``libpinocchio_default`` (the library behind ``pin``'s bindings) and its compiled ``rnea``/``aba``; Eigen's
 headers come from ``cmeel-eigen``. The shared object is cached under a key of the source, the ``pin`` version
 and its location, and the compiler, in ``mmpc/native/_build`` (or ``~/.cache/mmpc/native`` when the package is

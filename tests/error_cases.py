@@ -1,0 +1,461 @@
+"""The CLI half of the bad-input catalogue of tests/test_errors_doc.py: the workspace of broken files and
+one :class:`Case` per user mistake made on the command line."""
+
+import contextlib
+import dataclasses
+import io
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from mmpc import errors
+from mmpc.cli import main
+from mmpc.errors import MmpcError
+
+ROOT = Path(__file__).resolve().parents[1]
+SENTINEL = b"an existing output file: must survive a failed command\n"
+
+T2 = "controllers/thesis_2dof_mpc.toml"
+T3 = "controllers/thesis_3dof_mpc.toml"
+PID = "controllers/thesis_2dof_pid.toml"
+DDMR = "controllers/thesis_ddmr_mpc.toml"
+DDMR_RUCKIG = "controllers/ddmr_ruckig.toml"
+MMR = "controllers/thesis_mmr_6dof.toml"
+
+ARM = "[robot]\nurdf = '{urdf}'\n[task]\nduration = 1.0\nq0 = [0.0, 0.0]\nq_goal = [1.0, 1.0]\n"
+PD = "[controller]\nkind = 'fl-pd'\nkp = 1.0\nkd = 1.0\n"
+SPECS = {
+    "robot_malformed.toml": ARM.format(urdf="malformed.urdf") + PD,
+    "robot_missing_link.toml": ARM.format(urdf="missing_link.urdf") + PD,
+    "robot_missing_mesh.toml": ARM.format(urdf="missing_mesh.urdf") + PD,
+    "robot_sdf.toml": ARM.format(urdf="model.sdf.urdf") + PD,
+    "robot_no_file.toml": ARM.format(urdf="nowhere.urdf") + PD,
+    "robot_erd.toml": "[robot]\nname = 'r2d2'\n[task]\nduration = 1.0\n" + PD,
+    "not_toml.toml": "[robot\nurdf = 'urdf/planar_2dof.urdf'\n",
+    "unknown_section.toml": ARM.format(urdf="urdf/planar_2dof.urdf") + PD + "[simulation]\ndt = 1e-3\n",
+    "unknown_key.toml": ARM.format(urdf="urdf/planar_2dof.urdf") + PD + "colour = 'red'\n",
+    "missing_section.toml": ARM.format(urdf="urdf/planar_2dof.urdf"),
+    "missing_key.toml": "[robot]\nurdf = 'urdf/planar_2dof.urdf'\n[task]\nq0 = [0.0, 0.0]\n" + PD,
+    "h_zero.toml": ARM.format(urdf="urdf/planar_2dof.urdf") + "[controller]\nkind = 'fl-mpc'\nh = 0.0\nrho = 0.1\n",
+    "rho_negative.toml": ARM.format(urdf="urdf/planar_2dof.urdf")
+    + "[controller]\nkind = 'fl-mpc'\nh = 0.2\nrho = -0.1\n",
+    "huge_int.toml": ARM.format(urdf="urdf/planar_2dof.urdf") + PD + "[sim]\ndt = 1" + "0" * 400 + "\n",
+    "not_predictive.toml": ARM.format(urdf="urdf/planar_2dof.urdf")
+    + "[controller]\nkind = 'fl-mpc'\ncost = 'velocity'\nkp = 16.0\nkd = 2.0\n",
+}
+_URDF_EDITS = {
+    "malformed.urdf": ("</robot>", ""),
+    "missing_link.urdf": ('<child link="link2"/>', '<child link="link9"/>'),
+    "missing_mesh.urdf": ('<sphere radius="0.08"/>', '<mesh filename="meshes/forearm.stl"/>'),
+}
+
+
+def build_workspace(ws: Path) -> None:
+    """Bad URDFs, specs and recordings in ``ws``; ``ws/urdf`` links to the repository's URDFs."""
+    (ws / "urdf").symlink_to(ROOT / "urdf")
+    good = (ROOT / "urdf" / "planar_2dof.urdf").read_text()
+    for name, (old, new) in _URDF_EDITS.items():
+        (ws / name).write_text(good.replace(old, new, 1))
+    (ws / "model.sdf.urdf").write_text('<?xml version="1.0"?>\n<sdf version="1.6"><model name="arm"/></sdf>\n')
+    for name, text in SPECS.items():
+        (ws / name).write_text(text)
+    from mmpc.sim import load
+
+    run = ws / "run.npz"
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert main(["run", str(ROOT / T2), "--set", "task.duration=0.1", "--record", str(run)]) == 0
+    (ws / "truncated.npz").write_bytes(run.read_bytes()[:200])
+    (ws / "notes.npz").write_text("not a recording\n")
+    np.savez(ws / "arrays.npz", q=np.zeros((3, 2)))
+    rec = load(run)
+    for name, change in {
+        "arm_3dof.npz": {"source": str(ROOT / "urdf/arm_3dof.urdf")},
+        "ur5.npz": {"name": "ur5"},
+    }.items():
+        meta = {**rec.metadata, "robot": {**rec.metadata["robot"], **change}}
+        dataclasses.replace(rec, metadata=meta).save(ws / name)
+
+
+@dataclass(frozen=True)
+class Case:
+    """One mistake through the CLI (``{tmp}`` is the workspace); ``error`` is the API's exception type."""
+
+    id: str
+    title: str
+    argv: tuple[str, ...]
+    error: type[MmpcError]
+    expect: str  # a part of the message that names the culprit
+    xfail: str | None = None
+
+
+def c(id: str, title: str, argv: str, error: type[MmpcError], expect: str, xfail: str | None = None) -> Case:
+    return Case(id, title, tuple(argv.split(" ")), error, expect, xfail)
+
+
+XFAIL_RUCKIG = None  # fixed
+XFAIL_HUGE_INT = None  # fixed
+XFAIL_SEED = None  # fixed
+XFAIL_STEPS = None  # fixed
+XFAIL_TAU_LEN = None  # fixed
+
+CASES = [
+    # robot descriptions
+    c("urdf-malformed", "malformed URDF XML", "run {tmp}/robot_malformed.toml", errors.RobotLoadError, "malformed XML"),
+    c(
+        "urdf-missing-link",
+        "a joint naming a missing link",
+        "run {tmp}/robot_missing_link.toml",
+        errors.RobotLoadError,
+        "joint 'joint2' names child link 'link9', which does not exist",
+    ),
+    c(
+        "urdf-missing-mesh",
+        "a missing mesh",
+        "run {tmp}/robot_missing_mesh.toml",
+        errors.RobotLoadError,
+        "mesh 'meshes/forearm.stl' not found",
+    ),
+    c("urdf-not-urdf", "a file that is not URDF (SDF)", "run {tmp}/robot_sdf.toml", errors.RobotLoadError, "<sdf>"),
+    c(
+        "urdf-no-file",
+        "a URDF path that does not exist",
+        "run {tmp}/robot_no_file.toml",
+        errors.RobotLoadError,
+        "no such",
+    ),
+    c(
+        "robot-unknown-name",
+        "an unknown example-robot-data name",
+        "run {tmp}/robot_erd.toml",
+        errors.RobotLoadError,
+        "'r2d2'",
+    ),
+    c(
+        "robot-ee-frame",
+        "an unknown end-effector frame",
+        f"run {T2} --set robot.ee_frame='tip'",
+        errors.RobotLoadError,
+        "'tip'",
+    ),
+    c(
+        "robot-root-joint",
+        "an unknown root joint",
+        f"run {T2} --set robot.root_joint='wheels'",
+        errors.RobotLoadError,
+        "'wheels'",
+    ),
+    # spec structure
+    c(
+        "spec-no-file",
+        "a spec file that does not exist",
+        "run {tmp}/nowhere.toml",
+        errors.SpecError,
+        "no such spec file",
+    ),
+    c("spec-not-toml", "a spec that is not TOML", "run {tmp}/not_toml.toml", errors.SpecError, "not valid TOML"),
+    c("spec-unknown-section", "an unknown section", "run {tmp}/unknown_section.toml", errors.SpecError, "[simulation]"),
+    c("spec-unknown-key", "an unknown key", "run {tmp}/unknown_key.toml", errors.SpecError, "unknown key 'colour'"),
+    c(
+        "spec-task-key-of-another-kind",
+        "a [task] key the task's kind does not read",
+        f"run {T2} --set task.p_start=[0.0,0.0]",
+        errors.SpecError,
+        "key 'p_start' applies to base, not to kind 'joint'",
+    ),
+    c(
+        "spec-set-unknown-key",
+        "an unknown key in --set",
+        f"run {T2} --set controller.omega=4",
+        errors.SpecError,
+        "'omega'",
+    ),
+    c(
+        "spec-set-not-toml",
+        "a --set value that is no TOML literal",
+        f"run {T2} --set sim.integrator=rk4",
+        errors.SpecError,
+        "quote",
+    ),
+    c("spec-wrong-type", "a wrong type", f"run {T2} --set sim.dt='fast'", errors.SpecError, "[sim] dt: expected"),
+    c("spec-missing-section", "a missing section", "run {tmp}/missing_section.toml", errors.SpecError, "[controller]"),
+    c("spec-missing-key", "a missing required key", "run {tmp}/missing_key.toml", errors.SpecError, "'duration'"),
+    c(
+        "spec-vector-length",
+        "a vector of the wrong length",
+        f"run {T2} --set task.q0=[0.0]",
+        errors.SpecError,
+        "q0: has 1",
+    ),
+    c(
+        "spec-gain-length",
+        "a gain vector of the wrong length",
+        f"run {T2} --set controller.omega0=[1.0,2.0,3.0]",
+        errors.SpecError,
+        "omega0: has 3",
+    ),
+    c(
+        "spec-tau-limit-length",
+        "a torque-limit vector of the wrong length",
+        f"run {T2} --set sim.tau_limit=[100.0,100.0,100.0]",
+        errors.SpecError,
+        "tau_limit",
+        XFAIL_TAU_LEN,
+    ),
+    c(
+        "spec-huge-int",
+        "an integer too large for a float",
+        "run {tmp}/huge_int.toml",
+        errors.SpecError,
+        "dt",
+        XFAIL_HUGE_INT,
+    ),
+    c(
+        "spec-unknown-kind",
+        "an unknown controller kind",
+        f"run {T2} --set controller.kind='mpc'",
+        errors.SpecError,
+        "'mpc'",
+    ),
+    # simulation settings
+    c("sim-dt-zero", "dt <= 0", f"run {T2} --set sim.dt=0.0", errors.SpecError, "[sim] dt: must be > 0"),
+    c(
+        "sim-duration-negative",
+        "duration <= 0",
+        f"run {T2} --set task.duration=-1.0",
+        errors.SpecError,
+        "duration: must be > 0",
+    ),
+    c(
+        "sim-period-zero",
+        "control period <= 0",
+        f"run {T2} --set sim.control_period=0.0",
+        errors.SpecError,
+        "control_period: must be > 0",
+    ),
+    c(
+        "sim-period-multiple",
+        "a control period that is not a multiple of dt",
+        f"run {T2} --set sim.control_period=0.0015",
+        errors.SpecError,
+        "not a multiple",
+    ),
+    c(
+        "sim-tau-limit-zero",
+        "torque limit <= 0",
+        f"run {T2} --set sim.tau_limit=0.0",
+        errors.SpecError,
+        "tau_limit: must be > 0",
+    ),
+    c(
+        "sim-tau-limit-negative",
+        "one torque limit < 0",
+        f"run {T2} --set sim.tau_limit=[100.0,-1.0]",
+        errors.SpecError,
+        "got -1.0",
+    ),
+    c(
+        "sim-noise-seed",
+        "a negative noise seed",
+        f"run {T2} --set sim.noise_std=0.001 --set sim.noise_seed=-1",
+        errors.SpecError,
+        "noise_seed",
+        XFAIL_SEED,
+    ),
+    c(
+        "sim-too-long",
+        "more steps than memory holds",
+        f"run {T2} --set task.duration=1e12",
+        errors.SpecError,
+        "steps",
+        XFAIL_STEPS,
+    ),
+    c(
+        "sim-diverges",
+        "a closed loop that diverges (dt too large)",
+        f"run {PID} --set sim.dt=0.05",
+        errors.DivergenceError,
+        "diverged",
+    ),
+    # gains
+    c("gains-h-zero", "h <= 0", "run {tmp}/h_zero.toml", errors.SpecError, "h=0.0 is invalid"),
+    c("gains-rho-negative", "rho < 0", "run {tmp}/rho_negative.toml", errors.SpecError, "rho=-0.1 is invalid"),
+    c(
+        "gains-zeta-velocity",
+        "unattainable (omega0, zeta): zeta < 1/sqrt(2), velocity cost",
+        f"run {T2} --set controller.zeta=0.5",
+        errors.SpecError,
+        "zeta=0.5",
+    ),
+    c(
+        "gains-zeta-effort",
+        "unattainable (omega0, zeta): zeta > 1/sqrt(2), effort cost",
+        f"run {T3} --set controller.zeta=0.9",
+        errors.SpecError,
+        "zeta=0.9",
+    ),
+    c(
+        "gains-not-predictive",
+        "kp, kd that no predictive law has",
+        "run {tmp}/not_predictive.toml",
+        errors.SpecError,
+        "eq. 4.11",
+    ),
+    # states and targets
+    c(
+        "state-nan-q0",
+        "NaN in the initial state",
+        f"run {T2} --set task.q0=[nan,0.0]",
+        errors.SpecError,
+        "q0: contains nan",
+    ),
+    c(
+        "state-nan-v0",
+        "NaN in the initial velocity",
+        f"run {T2} --set task.v0=[0.0,nan]",
+        errors.SpecError,
+        "v0: contains nan",
+    ),
+    c(
+        "state-inf-goal",
+        "inf in the joint target",
+        f"run {T2} --set task.q_goal=[inf,0.0]",
+        errors.SpecError,
+        "q_goal: contains inf",
+    ),
+    c(
+        "state-inf-base",
+        "inf in a base path",
+        f"run {DDMR} --set task.p_start=[inf,1.0]",
+        errors.SpecError,
+        "p_start: contains inf",
+    ),
+    c(
+        "state-nan-target",
+        "NaN in an end-effector target",
+        f"run {MMR} --set task.target=[nan,50.0,1.75]",
+        errors.SpecError,
+        "target: contains nan",
+    ),
+    c(
+        "state-goal-limits",
+        "a joint target outside the joint limits",
+        f"run {T2} --set task.q_goal=[7.0,0.0]",
+        errors.SpecError,
+        "outside its limits",
+    ),
+    # planning
+    c(
+        "plan-out-of-reach",
+        "an end-effector target out of reach",
+        f"run {MMR} --set task.target=[30.0,50.0,10.0]",
+        errors.PlanningError,
+        "not reachable",
+    ),
+    c(
+        "plan-standoff-start",
+        "a standoff point that coincides with the start",
+        f"run {MMR} --set task.base_start=[30.0,50.0]",
+        errors.PlanningError,
+        "within the standoff radius",
+    ),
+    c(
+        "plan-ruckig-vmax",
+        "infeasible ruckig limits (v_max <= 0), arm",
+        f"run {T2} --set task.reference='ruckig' --set task.v_max=0.0 --set task.a_max=1.0 --set task.j_max=1.0",
+        errors.SpecError,
+        "v_max: must be > 0",
+    ),
+    c(
+        "plan-ruckig-vmax-base",
+        "infeasible ruckig limits (v_max <= 0), base",
+        f"run {DDMR_RUCKIG} --set task.v_max=-1.0",
+        errors.SpecError,
+        "v_max: must be > 0",
+    ),
+    c(
+        "plan-ruckig-missing",
+        "ruckig limits missing",
+        f"run {T2} --set task.reference='ruckig'",
+        errors.SpecError,
+        "v_max",
+        XFAIL_RUCKIG,
+    ),
+    # singular decoupling
+    c(
+        "gamma-base",
+        "a singular decoupling matrix (base offset [0, 0])",
+        f"run {DDMR} --set controller.offset=[0.0,0.0]",
+        errors.SingularityError,
+        "singular",
+    ),
+    c(
+        "gamma-mm",
+        "a singular decoupling matrix (mobile manipulator)",
+        f"run {MMR} --set base_controller.offset=[0.0,0.0]",
+        errors.SingularityError,
+        "singular",
+    ),
+    # recordings
+    c(
+        "rec-truncated",
+        "a truncated recording",
+        "render {tmp}/truncated.npz",
+        errors.RecordingError,
+        "truncated or corrupt",
+    ),
+    c("rec-text", "a text file given as a recording", "render {tmp}/notes.npz", errors.RecordingError, "notes.npz"),
+    c(
+        "rec-not-mmpc",
+        "an .npz that is no mmpc recording",
+        "render {tmp}/arrays.npz",
+        errors.RecordingError,
+        "not an mmpc recording",
+    ),
+    c(
+        "rec-other-robot",
+        "a recording from another robot (nq)",
+        "render {tmp}/arm_3dof.npz",
+        errors.RecordingError,
+        "nq = 3",
+    ),
+    c(
+        "rec-other-name",
+        "a recording from another robot (name)",
+        "render {tmp}/ur5.npz",
+        errors.RecordingError,
+        "'ur5'",
+    ),
+    c(
+        "rec-no-file",
+        "a recording that does not exist",
+        "render {tmp}/nowhere.npz",
+        errors.RecordingError,
+        "no such recording",
+    ),
+    c("render-fps", "a frame rate <= 0", "render {tmp}/run.npz --fps 0", errors.ParameterError, "fps"),
+    # robustness study
+    c(
+        "robust-samples",
+        "mmpc robustness with no samples",
+        f"robustness {T2} --samples 0",
+        errors.ParameterError,
+        "--samples = 0",
+    ),
+    c(
+        "robust-seed",
+        "mmpc robustness with a negative seed",
+        f"robustness {T2} --seed -1",
+        errors.ParameterError,
+        "--seed = -1",
+    ),
+    c(
+        "robust-task",
+        "mmpc robustness of a base task",
+        f"robustness {DDMR} --samples 1",
+        errors.SpecError,
+        "joint (arm) tasks only",
+    ),
+]
+BY_ID = {case.id: case for case in CASES}
+assert len(BY_ID) == len(CASES)

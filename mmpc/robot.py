@@ -13,7 +13,7 @@ from __future__ import annotations
 import contextlib
 import io
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -76,6 +76,13 @@ class RobotSource:
     package_dirs: tuple[str, ...]
     ee_frame: str
     gravity: float | None = None  # [m/s²] along −z; None: Pinocchio's default (9.81)
+    #: What was done to the loaded robot, in order: ("payload", mass, frame), ("inertia_scale", scales) or
+    #: ("lock", joint names, q_ref) — :meth:`Robot.with_payload`, :meth:`Robot.with_scaled_inertias`,
+    #: :meth:`Robot.locked`; :func:`reload_robot` replays them.
+    changes: tuple[tuple, ...] = ()
+
+    def changed(self, *change: object) -> RobotSource:
+        return replace(self, changes=(*self.changes, tuple(change)))
 
 
 class Robot:
@@ -219,6 +226,7 @@ class Robot:
         point = pin.Inertia(float(mass), f.placement.translation.copy(), np.zeros((3, 3)))
         out.model.inertias[f.parentJoint] = out.model.inertias[f.parentJoint] + point
         out.data = out.model.createData()
+        out.source = self.source.changed("payload", float(mass), frame)
         return out
 
     def with_scaled_inertias(self, scale: float | np.ndarray) -> Robot:
@@ -232,6 +240,7 @@ class Robot:
             body = out.model.inertias[j]
             out.model.inertias[j] = pin.Inertia(body.mass * k, body.lever.copy(), body.inertia * k)
         out.data = out.model.createData()
+        out.source = self.source.changed("inertia_scale", tuple(float(k) for k in scales))
         return out
 
     def locked(self, joints: list[str], q_ref: np.ndarray) -> Robot:
@@ -245,9 +254,10 @@ class Robot:
             if not self.model.existJointName(name):
                 raise RobotLoadError(f"{self.source.source}: joint '{name}' does not exist")
             ids.append(self.model.getJointId(name))
-        reduced = pin.buildReducedModel(self.model, ids, np.asarray(q_ref, dtype=float))
+        q_ref = np.asarray(q_ref, dtype=float)
+        reduced = pin.buildReducedModel(self.model, ids, q_ref)
         reduced.name = self.model.name
-        return Robot(reduced, None, self.source)
+        return Robot(reduced, None, self.source.changed("lock", tuple(joints), tuple(float(x) for x in q_ref)))
 
     def copy(self) -> Robot:
         """An independent Robot (own model and data), for mismatch studies or threads."""
@@ -363,7 +373,17 @@ def _bound_planar_root(model: pin.Model) -> None:
 
 
 def reload_robot(source: RobotSource, *, load_visuals: bool = False) -> Robot:
-    """Rebuild a robot from its :class:`RobotSource` (e.g. in a worker process)."""
-    return load_robot(
+    """Rebuild a robot from its :class:`RobotSource` (e.g. in a worker process), its changes replayed."""
+    robot = load_robot(
         source.source, source.root_joint, source.ee_frame, load_visuals=load_visuals, gravity=source.gravity
     )
+    for kind, *args in source.changes:
+        if kind == "payload":
+            robot = robot.with_payload(*args)
+        elif kind == "inertia_scale":
+            robot = robot.with_scaled_inertias(np.asarray(args[0]))
+        elif kind == "lock":
+            robot = robot.locked(list(args[0]), np.asarray(args[1]))
+        else:
+            raise RobotLoadError(f"{source.source}: unknown robot change {kind!r}")
+    return robot

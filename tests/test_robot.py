@@ -320,3 +320,25 @@ def test_scaled_inertias_scale_mass_matrix_and_gravity():
     q = np.random.default_rng(3).uniform(-1, 1, 6)
     np.testing.assert_allclose(s.mass_matrix(q), 1.2 * r.mass_matrix(q), atol=1e-12)
     np.testing.assert_allclose(s.gravity(q), 1.2 * r.gravity(q), atol=1e-12)
+
+
+def test_a_changed_robot_rebuilds_from_its_source():
+    """A worker rebuilds the robot from its RobotSource: payload, inertia scale and locked joints included, in
+    order (a source that named only the URDF would give the worker the nominal robot)."""
+    import pickle
+
+    from mmpc.robot import reload_robot
+
+    r = load_robot(URDF / "arm_6dof.urdf", load_visuals=False)
+    q_ref = np.random.default_rng(5).uniform(-1.0, 1.0, 6)
+    names = [r.model.names[1], r.model.names[4]]
+    changed = r.with_scaled_inertias(np.linspace(0.8, 1.3, 6)).with_payload(0.7).locked(names, q_ref)
+    assert [c[0] for c in changed.source.changes] == ["inertia_scale", "payload", "lock"]
+    assert r.source.changes == ()  # the original is untouched
+    again = reload_robot(pickle.loads(pickle.dumps(changed.source)))
+    assert again.nq == changed.nq == 4 and list(again.model.names) == list(changed.model.names)
+    rng = np.random.default_rng(6)
+    for _ in range(5):
+        q, v, a = (rng.uniform(-1.0, 1.0, 4) for _ in range(3))
+        np.testing.assert_array_equal(again.inverse_dynamics(q, v, a), changed.inverse_dynamics(q, v, a))
+    assert hash(changed.source) == hash(pickle.loads(pickle.dumps(changed.source)))  # a cache key

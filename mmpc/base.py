@@ -260,6 +260,7 @@ class DiffDriveModel:
         self._crba_full = bool(np.allclose(M, M.T))
         native = NativeRobot.create(model)  # the terms in one C++ call, when the kernel is built
         self._native = None if native is None else native.reduced(self._S)
+        self._step = None if native is None else native.base_step(self._S, self._u, self._yaw_q)
 
     # --- kinematics -------------------------------------------------------------------------------
     @property
@@ -402,6 +403,32 @@ class DiffDriveModel:
             src = self.robot.source.source
             raise SingularityError(f"{src}: reduced inertia M̄ is not positive definite (LAPACK dposv info {info})")
         return BaseRates(v, deta)
+
+    @property
+    def has_native_step(self) -> bool:
+        """True when :meth:`native_step` runs (the native kernel is built and copied this model)."""
+        return self._step is not None
+
+    def native_step(
+        self, q: np.ndarray, eta: np.ndarray, tau: np.ndarray, dt: float, rk4: bool
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q⁺, eta⁺, etadot at q) after one step of ``dt`` [s] with ``tau`` held, in one native-kernel call.
+
+        The arithmetic of :func:`mmpc.sim.integrators.rk4_step_rate` (``rk4``) or
+        :func:`~mmpc.sim.integrators.semi_implicit_euler_step_rate` on :meth:`rates` and ``pin.integrate``;
+        equal to them to round-off (the products and the Cholesky solve are Eigen's, not numpy's and LAPACK's).
+        :func:`mmpc.sim.simulate` uses it when :attr:`has_native_step`.
+
+        Raises:
+            SingularityError: M̄ is not positive definite at one of the stages.
+        """
+        if self._step is None:
+            raise RuntimeError("the native kernel is not available for this model (see has_native_step)")
+        out = self._step(q, eta, tau, dt, rk4)
+        if out is None:
+            src = self.robot.source.source
+            raise SingularityError(f"{src}: reduced inertia M̄ is not positive definite (Cholesky failed)")
+        return out
 
     def inverse_dynamics(self, q: np.ndarray, eta: np.ndarray, deta: np.ndarray) -> np.ndarray:
         """tau = M̄ deta + V̄ [N m] (eq. 3.24, 3.37), the inverse of :meth:`rates`, ordered like eta.

@@ -260,3 +260,71 @@ def test_base_reduced_dynamics_in_the_kernel_equal_the_numpy_terms(urdf, monkeyp
         first = fast.reduced_dynamics(q, eta)
         fast.reduced_dynamics(q, 2.0 * eta)  # results are fresh arrays: a later call does not change them
         assert np.array_equal(first.M_bar, a.M_bar) and np.array_equal(first.V_bar, a.V_bar)
+
+
+@pytest.mark.parametrize("urdf", ["ddmr.urdf", "mmr_6dof.urdf"])
+def test_base_step_in_the_kernel_equals_the_python_integrators(urdf, monkeypatch):
+    """DiffDriveModel.native_step (eq. 3.27 at every stage, pin's integrate, S refilled per stage) against
+    rk4_step_rate / semi_implicit_euler_step_rate on the Python rates, at random states."""
+    from mmpc.base import DiffDriveModel
+    from mmpc.sim.integrators import rk4_step_rate, semi_implicit_euler_step_rate
+
+    robot = load_robot(URDF / urdf, "planar")
+    fast = DiffDriveModel(robot)
+    monkeypatch.setenv("MMPC_NATIVE", "0")
+    slow = DiffDriveModel(robot)
+    assert fast.has_native_step and not slow.has_native_step
+    rng = np.random.default_rng(8)
+    for _ in range(20):
+        q = robot.integrate(robot.neutral(), rng.uniform(-3.0, 3.0, robot.nv))
+        eta, tau = rng.uniform(-4.0, 4.0, fast.n_eta), rng.uniform(-3.0, 3.0, fast.n_eta)
+
+        def f(q_, w_, tau=tau):
+            return slow.rates(q_, w_, tau)
+
+        for rk4, dt in ((True, 1e-3), (False, 1e-3), (True, 0.05)):
+            if rk4:
+                ref = rk4_step_rate(q, eta, dt, f, robot.integrate)
+            else:
+                ref = semi_implicit_euler_step_rate(q, eta, dt, f, robot.integrate, slow.tangent)
+            got = fast.native_step(q, eta, tau, dt, rk4)
+            for x, y in zip(got, ref, strict=True):
+                np.testing.assert_allclose(x, y, rtol=1e-13, atol=1e-13)
+    assert np.array_equal(fast.selection_matrix(q), slow.selection_matrix(q))  # S's buffer left consistent
+
+
+def test_base_run_in_the_kernel_and_its_singular_inertia(monkeypatch):
+    """A whole base run takes the kernel's step and equals the Python loop to round-off; a reduced inertia that
+    is not positive definite raises the Python path's SingularityError."""
+    from mmpc.base import DiffDriveModel
+    from mmpc.errors import SingularityError
+
+    robot = load_robot(URDF / "ddmr.urdf", "planar")
+    q0 = robot.neutral()
+
+    class Torques:  # a constant torque: open loop, the plant alone
+        def reset(self, t, q, w):
+            pass
+
+        def __call__(self, t, q, w):
+            return np.array([0.4, 0.3])
+
+    recs = []
+    for flag in ("1", "0"):
+        monkeypatch.setenv("MMPC_NATIVE", flag)
+        base = DiffDriveModel(robot)
+        assert base.has_native_step == (flag == "1")
+        recs.append(simulate(base, Torques(), q0, np.zeros(2), SimSettings(dt=1e-3, duration=2.0)))
+    for name in ("q", "w", "a", "tau"):
+        np.testing.assert_allclose(getattr(recs[0], name), getattr(recs[1], name), rtol=1e-12, atol=1e-12)
+    assert np.abs(recs[0].q[-1] - q0).max() > 0.1  # it moved
+
+    # M̄ = Sᵀ M S is positive definite whenever the copy passed its ABA check (M is), so the kernel's failed
+    # Cholesky is reached here through an S with a zero column: the same SingularityError as LAPACK's
+    monkeypatch.setenv("MMPC_NATIVE", "1")
+    base = DiffDriveModel(robot)
+    S = base.selection_matrix(q0)
+    S[:, 1] = 0.0
+    base._step = native.NativeRobot.create(robot.model).base_step(S, ((1.0, 0.0), (0.0, 0.0)), 2)
+    with pytest.raises(SingularityError, match="not positive definite"):
+        simulate(base, Torques(), q0, np.zeros(2), SimSettings(dt=1e-3, duration=0.01))

@@ -5,8 +5,8 @@ otherwise runs in Python (an arm, computed torque with a PD law on a set point; 
 delay only here); the results are those of the general Python loop, bit for bit (tests/test_native.py). Its
 step runs RNEA and ABA with one shared forward sweep when the controller's model is the plant's (shared_pass.hpp).
 :class:`mmpc.base.DiffDriveModel` uses it for its reduced dynamics (M̄, V̄: one CRBA, one RNEA and the
-products with S in one call). Build it with ``python -m mmpc.native.build`` (``make`` does);
-``MMPC_NATIVE=0`` in the environment switches it off.
+products with S in one call) and for its whole integration step (:class:`BaseStep`). Build it with
+``python -m mmpc.native.build`` (``make`` does); ``MMPC_NATIVE=0`` in the environment switches it off.
 
 :class:`NativeRobot` copies a ``pin.Model`` into the kernel (revolute and prismatic joints about one axis,
 nv = 1 each; continuous ones with nq = 2) and checks the copy against ``pin.rnea``, ``pin.aba`` and
@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-ABI_VERSION = 4
+ABI_VERSION = 5
 
 _P = ctypes.c_void_p  # float64 arrays pass as addresses (ndarray.ctypes.data: ~20x cheaper than data_as)
 _KINDS = {
@@ -114,6 +114,8 @@ def _load() -> tuple[ctypes.CDLL | None, str]:
     lib.mmpc_fused_run.restype = ctypes.c_int64
     lib.mmpc_fused_run.argtypes = [ctypes.POINTER(FusedArgs)]
     lib.mmpc_floor.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64, ctypes.c_int32, _P, _P, _P, _P]
+    lib.mmpc_base_step.restype = ctypes.c_int
+    lib.mmpc_base_step.argtypes = [ctypes.POINTER(BaseStepArgs)]
     lib.mmpc_floor_shared.argtypes = [ctypes.c_void_p, ctypes.c_int64, ctypes.c_int32, _P, _P, _P, _P]
     return lib, str(path)
 
@@ -218,6 +220,10 @@ class NativeRobot:
         """The reduced-dynamics call of a base whose selection matrix lives in the buffer ``S``."""
         return ReducedTerms(self, S)
 
+    def base_step(self, S: np.ndarray, u: tuple[tuple[float, float], ...], yaw_q: int) -> BaseStep:
+        """The integration step of a base whose selection matrix lives in ``S`` (see :class:`BaseStep`)."""
+        return BaseStep(self, S, u, yaw_q)
+
     def _q(self, q: np.ndarray) -> np.ndarray:
         return np.ascontiguousarray(q, dtype=float).reshape(self.nq)
 
@@ -269,6 +275,62 @@ class ReducedTerms:
         self.eta[:] = eta
         self._fn(*self._args, *self._out)
         return self.v.copy(), self.M_bar.copy(), self.V_bar.copy()
+
+
+class BaseStepArgs(ctypes.Structure):
+    """The arguments of ``mmpc_base_step`` (kernel.cpp)."""
+
+    _fields_ = [
+        ("robot", ctypes.c_void_p),
+        ("S", _P),
+        ("u", _P),
+        ("m", ctypes.c_int32),
+        ("yaw_q", ctypes.c_int32),
+        ("stages", ctypes.c_int32),
+        ("pad", ctypes.c_int32),
+        ("dt", ctypes.c_double),
+        *((name, _P) for name in ("q", "eta", "tau", "q_next", "eta_next", "deta")),
+    ]
+
+
+class BaseStep:
+    """One integration step of a differential-drive base (or mobile manipulator) in one kernel call
+    (kernel.cpp ``mmpc_base_step``): the rates of :meth:`mmpc.base.DiffDriveModel.rates` (eq. 3.27) at every
+    stage and Pinocchio's ``integrate``, RK4 or semi-implicit Euler as in :mod:`mmpc.sim.integrators`.
+
+    ``S`` is the caller's selection-matrix buffer (row-major, nv x n_eta, its constant entries set); the kernel
+    writes its x, y rows from the yaw ``q[yaw_q]`` as ``R(yaw) [u0 u1]``.
+    """
+
+    def __init__(self, robot: NativeRobot, S: np.ndarray, u: tuple[tuple[float, float], ...], yaw_q: int) -> None:
+        if S.dtype != np.float64 or not S.flags.c_contiguous or S.shape[0] != robot.nv:
+            raise ValueError("S must be a C-contiguous float64 nv x n_eta array")
+        m = S.shape[1]
+        self.robot, self.S = robot, S
+        self.u = np.array(u, dtype=float).reshape(4)
+        self.q, self.eta, self.tau = np.empty(robot.nq), np.empty(m), np.empty(m)
+        self.q_next, self.eta_next, self.deta = np.empty(robot.nq), np.empty(m), np.empty(m)
+        self._args = BaseStepArgs(
+            robot=robot.handle,
+            m=m,
+            yaw_q=yaw_q,
+            **{name: ptr(getattr(self, name)) for name in ("S", "u", "q", "eta", "tau", "q_next", "eta_next", "deta")},
+        )
+        self._ref = ctypes.byref(self._args)
+        self._fn = robot.lib.mmpc_base_step
+
+    def __call__(
+        self, q: np.ndarray, eta: np.ndarray, tau: np.ndarray, dt: float, rk4: bool
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """(q_next, eta_next, etadot at q), fresh arrays; ``None`` when M̄ is not positive definite."""
+        self.q[:] = q
+        self.eta[:] = eta
+        self.tau[:] = tau
+        self._args.dt = dt
+        self._args.stages = 4 if rk4 else 1
+        if self._fn(self._ref) != 0:
+            return None
+        return self.q_next.copy(), self.eta_next.copy(), self.deta.copy()
 
 
 def _model_arrays(model: pin.Model) -> tuple[np.ndarray, ...] | None:

@@ -218,6 +218,8 @@ def simulate(
         return rates(q_, w_, holder[0])
 
     rk4 = settings.integrator == "rk4"
+    # a plant that integrates itself in the native kernel (a base: mmpc.base.DiffDriveModel.native_step)
+    native_step = plant.native_step if getattr(plant, "has_native_step", False) else None  # type: ignore[attr-defined]
     integrate = robot.integrate
     tangent = plant.tangent
     dt = settings.dt
@@ -257,7 +259,9 @@ def simulate(
             t = i * dt
             if i % every == 0:
                 holder[0] = command(t, q, w)
-            if rk4:
+            if native_step is not None:
+                q_next, w_next, dw = native_step(q, w, holder[0], dt, rk4)
+            elif rk4:
                 q_next, w_next, dw = rk4_step_rate(q, w, dt, f, integrate)
             else:
                 q_next, w_next, dw = semi_implicit_euler_step_rate(q, w, dt, f, integrate, tangent)

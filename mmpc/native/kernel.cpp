@@ -1,5 +1,6 @@
-// mmpc native kernel: the fused computed-torque closed loop of mmpc.sim.closed_loop in C++, and the integration
-// step of a differential-drive base (mmpc.base.DiffDriveModel.native_step).
+// mmpc native kernel: the fused computed-torque closed loop of mmpc.sim.closed_loop in C++ (this file), and the
+// reduced dynamics and integration step of a differential-drive base (base_step.hpp). One translation unit:
+// robot.hpp (the copied robot and the calls into the library), shared_pass.hpp (RNEA and ABA in one sweep).
 //
 // The dynamics are Pinocchio's own: this file links libpinocchio_default (the library behind the `pin`
 // wheel's Python bindings) and calls its compiled instantiations of rnea, aba and crba. The loop's ABA, and its
@@ -13,13 +14,8 @@
 //
 // A C ABI (ctypes), no Python headers: build with `python -m mmpc.native.build`.
 
-#include <pinocchio/multibody.hpp>
-#include <pinocchio/algorithm/aba.hpp>
-#include <pinocchio/algorithm/crba.hpp>
-#include <pinocchio/algorithm/joint-configuration.hpp>
-#include <pinocchio/algorithm/rnea.hpp>
-
-#include "shared_pass.hpp"
+#include "base_step.hpp"
+#include "robot.hpp"
 
 #include <cmath>
 #include <cstdint>
@@ -27,75 +23,7 @@
 
 namespace
 {
-  using Model = pinocchio::Model;
-  using Data = pinocchio::Data;
-  using VectorXd = Eigen::VectorXd;
-  using CRef = Eigen::Ref<const VectorXd>;
-  using CMap = Eigen::Map<const VectorXd>;
-  using Map = Eigen::Map<VectorXd>;
-
-  struct Robot
-  {
-    Model model;
-    Data data;
-    mmpc::SharedPass pass;
-    Robot(const Model & m, std::vector<int> kinds)
-    : model(m)
-    , data(m)
-    , pass(m, std::move(kinds))
-    {
-    }
-  };
-
-  // The compiled instantiations of libpinocchio_default take Eigen::Ref<const VectorXd> arguments; aba in
-  // the LOCAL convention, pin.aba's default, so that results are pin.aba's bit for bit.
-  inline const VectorXd & rnea(Robot & r, const CRef & q, const CRef & v, const CRef & a)
-  {
-    return pinocchio::rnea<double, 0, pinocchio::JointCollectionDefaultTpl, CRef, CRef, CRef>(
-      r.model, r.data, q, v, a);
-  }
-
-  inline const VectorXd & aba(Robot & r, const CRef & q, const CRef & v, const CRef & tau)
-  {
-    return pinocchio::aba<double, 0, pinocchio::JointCollectionDefaultTpl, CRef, CRef, CRef>(
-      r.model, r.data, q, v, tau, pinocchio::Convention::LOCAL);
-  }
-
-  // M(q) with both triangles (the library fills the upper one; pin.crba's binding mirrors it the same way).
-  inline const Eigen::MatrixXd & crba(Robot & r, const CRef & q)
-  {
-    pinocchio::crba<double, 0, pinocchio::JointCollectionDefaultTpl, CRef>(
-      r.model, r.data, q, pinocchio::Convention::LOCAL);
-    r.data.M.triangularView<Eigen::StrictlyLower>() = r.data.M.transpose().triangularView<Eigen::StrictlyLower>();
-    return r.data.M;
-  }
-
-  // ABA in one call of shared_pass.hpp: pin.aba's ddq bit for bit, without the outputs a simulation never reads.
-  template<typename T>
-  inline const VectorXd & aba_lean(Robot & r, const CRef & q, const CRef & v, const T & tau)
-  {
-    r.pass.forward(r.model, r.data, q, v);
-    return r.pass.aba_rest(r.model, r.data, tau);
-  }
-
-  // The body of mmpc_reduced (see there): v = S eta, M_bar = S^T M S, V_bar = S^T RNEA(q, v, Sdot eta).
-  template<typename Q, typename E, typename V, typename MB, typename VB>
-  void reduced_terms(Robot & r, const Q & q, const double * S, int m, const E & eta, V & v, MB & M_bar, VB & V_bar)
-  {
-    const int n = r.model.nv;
-    using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-    const Eigen::Map<const RowMat> Sm(S, n, m);
-    v.noalias() = Sm * eta;
-    VectorXd a = VectorXd::Zero(n);
-    const double thd = v[2];
-    a[0] = -thd * v[1];
-    a[1] = thd * v[0];
-    // coefficient-wise products: at these sizes Eigen's blocked GEMM costs more than the arithmetic
-    const Eigen::MatrixXd MS = crba(r, q).lazyProduct(Sm);
-    M_bar.noalias() = Sm.transpose().lazyProduct(MS);
-    const VectorXd & h = rnea(r, q, v, a);
-    V_bar.noalias() = Sm.transpose().lazyProduct(h);
-  }
+  using namespace mmpc;
 
   pinocchio::JointModel joint_of(int kind, const double * axis)
   {
@@ -234,98 +162,6 @@ void mmpc_crba(void * robot, const double * q, double * M)
   Eigen::Map<Eigen::MatrixXd>(M, n, n) = crba(r, CMap(q, r.model.nq));
 }
 
-// The reduced dynamics of a differential-drive base (mmpc.base.DiffDriveModel._terms, thesis eq. 3.24-3.25):
-// v = S eta, M_bar = S^T M S, V_bar = S^T RNEA(q, v, Sdot eta) with Sdot eta = (-thetadot v_y, thetadot v_x,
-// 0, ...), thetadot = v[2] (the planar root x, y, yaw comes first). S: nv x m, row-major.
-void mmpc_reduced(
-  void * robot, const double * q, const double * S, int m, const double * eta, double * v, double * M_bar,
-  double * V_bar)
-{
-  Robot & r = *static_cast<Robot *>(robot);
-  using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-  Eigen::Map<RowMat> Mb(M_bar, m, m);
-  Map Vb(V_bar, m), vm(v, r.model.nv);
-  reduced_terms(r, CMap(q, r.model.nq), S, m, CMap(eta, m), vm, Mb, Vb);
-}
-
-// One step of a differential-drive base or mobile manipulator (mmpc.base.DiffDriveModel.native_step): the
-// rates (v, etadot) = (S eta, M_bar^-1 (tau - V_bar)) (eq. 3.27) at every stage, S's x, y rows refilled from
-// the yaw (DiffDriveModel._fill_S), configurations advanced with Pinocchio's integrate; RK4 (stages = 4) or
-// semi-implicit Euler (1) in the order of mmpc.sim.integrators. Returns 0, or 1 when M_bar is not positive
-// definite.
-struct BaseStepArgs
-{
-  void * robot;
-  double * S;       // nv x m, row-major: the caller's buffer with the constant entries; rows 0-1 written here
-  const double * u; // ux0, uy0, ux1, uy1: S[0:2, 0:2] = R(yaw) [u0 u1]
-  int32_t m;
-  int32_t yaw_q;
-  int32_t stages;
-  int32_t pad;
-  double dt;
-  const double * q; // nq
-  const double * eta;
-  const double * tau;
-  double * q_next;
-  double * eta_next;
-  double * deta; // etadot at the start of the step (the recorded acceleration)
-};
-
-int mmpc_base_step(BaseStepArgs * a)
-{
-  Robot & r = *static_cast<Robot *>(a->robot);
-  const int nq = r.model.nq, nv = r.model.nv, m = a->m;
-  const double dt = a->dt;
-  using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-  const Eigen::Map<const RowMat> S(a->S, nv, m);
-  const VectorXd q = CMap(a->q, nq), w = CMap(a->eta, m), tau = CMap(a->tau, m);
-  RowMat Mb(m, m);
-  VectorXd Vb(m), dq1(nv), dq2(nv), dq3(nv), dq4(nv), dw1(m), dw2(m), dw3(m), dw4(m), qs(nq), qn(nq), wn(m);
-  Eigen::LLT<Eigen::MatrixXd> llt(m);
-  auto rates = [&](const VectorXd & qq, const VectorXd & ww, VectorXd & dq, VectorXd & dw) {
-    const double th = qq[a->yaw_q], c = std::cos(th), sn = std::sin(th);
-    a->S[0] = c * a->u[0] - sn * a->u[1];
-    a->S[m] = sn * a->u[0] + c * a->u[1];
-    a->S[1] = c * a->u[2] - sn * a->u[3];
-    a->S[m + 1] = sn * a->u[2] + c * a->u[3];
-    reduced_terms(r, qq, a->S, m, ww, dq, Mb, Vb);
-    llt.compute(Mb);
-    if (llt.info() != Eigen::Success)
-      return false;
-    dw = llt.solve(tau - Vb);
-    return true;
-  };
-  auto integrate = [&](const VectorXd & dv, VectorXd & out) {
-    pinocchio::integrate<double, 0, pinocchio::JointCollectionDefaultTpl, VectorXd, VectorXd, VectorXd>(
-      r.model, q, dv, out);
-  };
-  if (!rates(q, w, dq1, dw1))
-    return 1;
-  if (a->stages == 1)
-  { // semi_implicit_euler_step_rate with tangent = S(q) w+ (S is still filled at q)
-    wn = w + dt * dw1;
-    integrate(VectorXd(dt * (S * wn)), qn);
-  }
-  else
-  { // rk4_step_rate
-    const double h2 = 0.5 * dt, s = dt / 6.0;
-    integrate(VectorXd(h2 * dq1), qs);
-    if (!rates(qs, VectorXd(w + h2 * dw1), dq2, dw2))
-      return 1;
-    integrate(VectorXd(h2 * dq2), qs);
-    if (!rates(qs, VectorXd(w + h2 * dw2), dq3, dw3))
-      return 1;
-    integrate(VectorXd(dt * dq3), qs);
-    if (!rates(qs, VectorXd(w + dt * dw3), dq4, dw4))
-      return 1;
-    integrate(VectorXd(s * (((dq1 + 2.0 * dq2) + 2.0 * dq3) + dq4)), qn);
-    wn = w + s * (((dw1 + 2.0 * dw2) + 2.0 * dw3) + dw4);
-  }
-  Map(a->q_next, nq) = qn;
-  Map(a->eta_next, m) = wn;
-  Map(a->deta, m) = dw1;
-  return 0;
-}
 
 // One call of the fused loop: see mmpc/native/__init__.py (FusedArgs) for the meaning of every field.
 struct FusedArgs

@@ -7,6 +7,9 @@ The sweep: the 3-DOF arm of sect. 2.6.3, 100 values of ω0 in [1, 10] rad/s, 3 s
 Target for COPSO on the 2-core machine: 20 s.
 
     .venv/bin/python bench/tuning.py [--integrator semi_implicit_euler|rk4] [--jobs -1] [--profile]
+
+The wall time depends on how many cores the shared host really gives the workers: the script reads the
+hypervisor's steal time during the run (/proc/stat) and prints what the run should take on the cores it got.
 """
 
 from __future__ import annotations
@@ -37,6 +40,15 @@ def copso_problem(integrator: str) -> TuningProblem:
     return TuningProblem(robot.source, THETA_INIT, THETA_D, settings, cost="velocity", label="arm_6dof")
 
 
+def cpu_ticks() -> tuple[int, int] | None:
+    """(steal, total) jiffies of all vCPUs from /proc/stat (Linux), or None."""
+    try:
+        fields = [int(x) for x in Path("/proc/stat").read_text().split("\n")[0].split()[1:9]]
+    except (OSError, ValueError, IndexError):
+        return None
+    return fields[7], sum(fields)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--integrator", default="semi_implicit_euler", choices=["semi_implicit_euler", "rk4"])
@@ -65,7 +77,7 @@ def main() -> None:
     cpu_iteration = time.process_time() - c0
     load_before = os.getloadavg()[0]
 
-    t0, c0 = time.perf_counter(), time.process_time()
+    t0, c0, ticks0 = time.perf_counter(), time.process_time(), cpu_ticks()
     evaluator = make_evaluator(problem, args.jobs)
     try:
         t_ready = time.perf_counter()
@@ -80,6 +92,7 @@ def main() -> None:
     finally:
         evaluator.close()
     wall = time.perf_counter() - t0
+    ticks1 = cpu_ticks()
     steps = args.particles * args.iterations * problem.settings.n_steps
     print(
         f"COPSO {args.particles} x {args.iterations}, 6-DOF, 3 s at 1 kHz, {args.integrator}, "
@@ -92,6 +105,14 @@ def main() -> None:
         f"us/robot-step) -> {idle:.1f} s for the run on {evaluator.workers} idle core(s); "
         f"load average {load_before:.1f} before, {os.getloadavg()[0]:.1f} after (other processes share the cores)"
     )
+    if ticks0 is not None and ticks1 is not None and ticks1[1] > ticks0[1]:
+        steal = (ticks1[0] - ticks0[0]) / (ticks1[1] - ticks0[1])
+        cores = (os.cpu_count() or 1) * (1.0 - steal)
+        print(
+            f"  the hypervisor took {100 * steal:.0f} % of the vCPUs' time during the run (steal, /proc/stat): "
+            f"{cores:.2f} cores left -> {args.iterations * cpu_iteration / min(cores, evaluator.workers):.1f} s "
+            "expected for the run on them"
+        )
     print(f"  kp  = {np.round(res.kp, 2).tolist()}   (Table 4.1: {TABLE_4_1['kp']})")
     print(f"  kd  = {np.round(res.kd, 2).tolist()}   (Table 4.1: {TABLE_4_1['kd']})")
     print(f"  h   = {[round(x.h, 4) if x else None for x in res.horizons]}")

@@ -406,8 +406,9 @@ class DiffDriveModel:
 
     @property
     def has_native_step(self) -> bool:
-        """True when :meth:`native_step` runs (the native kernel is built and copied this model)."""
-        return self._step is not None
+        """True when :meth:`native_step` runs: the native kernel is built and copied this model, and :meth:`rates`
+        is this class's (a subclass that changes the rates, with friction say, integrates them in Python)."""
+        return self._step is not None and type(self).rates is DiffDriveModel.rates
 
     def native_step(
         self, q: np.ndarray, eta: np.ndarray, tau: np.ndarray, dt: float, rk4: bool

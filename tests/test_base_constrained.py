@@ -36,18 +36,16 @@ def ddmr() -> DiffDriveModel:
 
 @pytest.fixture(scope="module")
 def runs():
-    """ddmr_cmpc.toml for 3 s with fl-cmpc and with the saturated thesis law (fl-mpc + sim.tau_limit)."""
-    original = base_task.build_base_controller
+    """ddmr_cmpc.toml for 3 s with fl-cmpc and with the saturated thesis law (fl-mpc + sim.tau_limit), through the
+    real dispatcher (base_task.build_base_controller); a spy on the builder it calls keeps the controller."""
 
-    def dispatch(spec, base, reference):  # the two-line change of base_task.build_base_controller
-        if spec.section("controller")["kind"] == "fl-cmpc":
-            ctrl, report = build_base_constrained(spec, base, reference)
-            BUILT.append(ctrl)
-            return ctrl, report
-        return original(spec, base, reference)
+    def spy(spec, base, reference):
+        ctrl, report = build_base_constrained(spec, base, reference)
+        BUILT.append(ctrl)
+        return ctrl, report
 
     mp = pytest.MonkeyPatch()
-    mp.setattr(base_task, "build_base_controller", dispatch)
+    mp.setattr(base_task, "build_base_constrained", spy)
     try:
         out = {
             kind: run_spec(load_spec(SPEC, ["task.duration=3.0", f"controller.kind='{kind}'"]))
@@ -55,6 +53,7 @@ def runs():
         }
     finally:
         mp.undo()
+    assert len(BUILT) == 1  # fl-cmpc went through the builder, fl-mpc did not
     return out
 
 
@@ -131,16 +130,8 @@ def test_one_step_far_off_binds_exactly_at_the_limit(ddmr):
 
 def test_wheel_speed_limit(ddmr):
     """params.wheel_speed_max: |η| stays within it (Γ held over the horizon, so up to its change)."""
-    original = base_task.build_base_controller
-    mp = pytest.MonkeyPatch()
-    mp.setattr(base_task, "build_base_controller", lambda s, b, r: build_base_constrained(s, b, r))
-    try:
-        res = run_spec(
-            load_spec(SPEC, ["task.duration=1.5", "controller.params={step_period=0.02, wheel_speed_max=9}"])
-        )
-    finally:
-        mp.undo()
-    assert base_task.build_base_controller is original
+    res = run_spec(load_spec(SPEC, ["task.duration=1.5", "controller.params={step_period=0.02, wheel_speed_max=9}"]))
+    assert res.summary["controller"]["kind"] == "fl-cmpc"
     assert np.abs(res.recording.w[:, :2]).max() <= 9.0 * 1.01
     assert np.abs(res.extras["wheel_tau"]).max() <= LIMIT
 

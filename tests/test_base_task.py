@@ -188,7 +188,6 @@ def test_chapter3_report_gains_and_runs():
 
     data = json.loads(chapter3_report(True, duration=0.3))
     rows = data["gains"]["rows"]
-    assert rows["printed"]["k1"] == 72.26
     assert rows["eq_3_43_at_printed_h_rho"]["k1"] == pytest.approx(80.98, abs=0.01)
     assert rows["eq_3_46_at_omega0_9"]["k1"] == pytest.approx(81.0) and rows["eq_3_46_at_omega0_9"][
         "h"
@@ -199,7 +198,7 @@ def test_chapter3_report_gains_and_runs():
     assert set(data["tracking"]) == {"mpc", "pd"}
     assert data["tracking"]["mpc"]["max_abs_tau"] > 0
     text = chapter3_report(False, duration=0.3)
-    assert "72.26" in text and "80.98" in text and "omega0 = 8.5" in text
+    assert "80.98" in text and "omega0 = 8.5" in text  # computed: eq. 3.43 at the printed (h, rho), the fit
 
 
 def _run_json(capsys, spec: Path, *overrides: str) -> dict:

@@ -93,3 +93,16 @@ def test_json_has_plan_and_ee_error(capsys):
     assert len(data["plan"]["standoff"]) == 2
     assert {"name", "t_start", "t_end"} <= set(data["plan"]["phases"][0])
     assert data["metrics"]["ee_final_error"] > 0.5  # after 1 s the base is still on its way
+
+
+def test_analytic_ik_on_an_arm_of_other_lengths_is_refused(tmp_path):
+    """The closed form is the thesis arm's: on a URDF whose forearm is 1.2 m instead of 1 m it would plan a goal
+    that misses N by centimetres, so the plan is checked on the robot's own kinematics before simulating."""
+    from mmpc.errors import SpecError
+
+    text = (ROOT / "urdf/mmr_6dof.urdf").read_text()
+    joint4 = text.index('<joint name="joint4"')
+    longer = text[:joint4] + text[joint4:].replace('<origin xyz="1 0 0"/>', '<origin xyz="1.2 0 0"/>', 1)
+    (tmp_path / "longer.urdf").write_text(longer)
+    with pytest.raises(SpecError, match=r"\[task\] ik.*'analytic' is the thesis arm's closed form.*ik = 'dls'"):
+        run_spec(load_spec(THESIS, [f'robot.urdf="{tmp_path / "longer.urdf"}"']))

@@ -93,25 +93,44 @@ def test_copied_model_gives_pinocchios_rnea_aba_and_crba_bit_for_bit(name):
         assert np.array_equal(ddq, pin.aba(model, data, q, v, tau))
 
 
-def test_copies_are_kept_by_content_and_thread():
-    """A second create of the same model reuses the copy; a model changed in place, or another thread,
-    gets its own (a stale copy would simulate the old robot; a shared one would race on its data)."""
+def test_copies_are_checked_once_per_content_and_never_shared(monkeypatch):
+    """create() checks a model's copy once and then clones it: every NativeRobot has its own data, so two
+    threads (two bases) never share scratch space; a model changed in place is a new content, checked again."""
     import threading
 
+    checks = []
+    agrees = native.NativeRobot._agrees
+    monkeypatch.setattr(native.NativeRobot, "_agrees", lambda self, m, tol=1e-9: checks.append(1) or agrees(self, m))
     model = prismatic_model()
-    first = native.NativeRobot.create(model)
-    assert native.NativeRobot.create(model.copy()) is first
+    first, second = native.NativeRobot.create(model), native.NativeRobot.create(model.copy())
+    assert len(checks) == 1 and first.handle != second.handle
     model.inertias[3] = pin.Inertia.Random()
     changed = native.NativeRobot.create(model)
-    assert changed is not None and changed is not first
+    assert len(checks) == 2 and changed is not None
     rng = np.random.default_rng(4)
     q, v, tau = pin.neutral(model), rng.normal(size=model.nv), rng.normal(size=model.nv)
     assert np.array_equal(changed.aba(q, v, tau), pin.aba(model, model.createData(), q, v, tau))
-    other: list[native.NativeRobot | None] = []
-    worker = threading.Thread(target=lambda: other.append(native.NativeRobot.create(model)))
-    worker.start()
-    worker.join()
-    assert other[0] is not None and other[0] is not changed
+
+    # two bases stepped in two threads at once give the serial results (ctypes releases the GIL in a call)
+    from mmpc.base import DiffDriveModel
+
+    robot = load_robot(URDF / "mmr_6dof.urdf", "planar")
+    bases = [DiffDriveModel(robot), DiffDriveModel(robot.copy())]
+    states = [robot.integrate(robot.neutral(), rng.uniform(-2.0, 2.0, robot.nv)) for _ in range(200)]
+    eta, u = np.full(8, 0.5), np.full(8, 0.2)
+    serial = [[b.native_step(q, eta, u, 1e-3, True)[1] for q in states] for b in bases]
+    out: list[list[np.ndarray]] = [[], []]
+
+    def work(i: int) -> None:
+        for _ in range(5):
+            out[i] = [bases[i].native_step(q, eta, u, 1e-3, True)[1] for q in states]
+
+    workers = [threading.Thread(target=work, args=(i,)) for i in range(2)]
+    for w in workers:
+        w.start()
+    for w in workers:
+        w.join()
+    assert all(np.array_equal(x, y) for i in range(2) for x, y in zip(out[i], serial[i], strict=True))
 
 
 def test_models_the_kernel_cannot_copy_run_in_python():

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-ABI_VERSION = 5
+ABI_VERSION = 6
 
 _P = ctypes.c_void_p  # float64 arrays pass as addresses (ndarray.ctypes.data: ~20x cheaper than data_as)
 _KINDS = {
@@ -103,6 +103,8 @@ def _load() -> tuple[ctypes.CDLL | None, str]:
         return None, f"{path}: ABI {lib.mmpc_abi_version()} != {ABI_VERSION} (rebuild)"
     lib.mmpc_robot_new.restype = ctypes.c_void_p
     lib.mmpc_robot_new.argtypes = [ctypes.c_int, _P, _P, _P, _P, _P, _P, _P]
+    lib.mmpc_robot_clone.restype = ctypes.c_void_p
+    lib.mmpc_robot_clone.argtypes = [ctypes.c_void_p]
     lib.mmpc_robot_free.argtypes = [ctypes.c_void_p]
     lib.mmpc_robot_nv.argtypes = [ctypes.c_void_p]
     lib.mmpc_robot_nq.argtypes = [ctypes.c_void_p]
@@ -133,9 +135,11 @@ def status() -> str:
     return f"loaded from {where}" if lib is not None else f"unavailable: {where}"
 
 
-#: Copies made by :meth:`NativeRobot.create`, by thread and model content (most recent last).
+#: Checked copies by model content (most recent last): templates that :meth:`NativeRobot.create` clones, never
+#: computed with (so threads may clone one at once).
 _COPIES: OrderedDict[tuple, NativeRobot] = OrderedDict()
 _COPIES_KEPT = 32
+_COPIES_LOCK = threading.Lock()
 
 
 class NativeRobot:
@@ -146,8 +150,9 @@ class NativeRobot:
     ``rnea``/``aba``/``crba`` differ from Pinocchio's at a random state.
 
     Copying and checking a model takes ~0.5 ms, as long as 100 steps of a 6-joint arm, so :meth:`create`
-    keeps the last 32 copies, keyed by everything that is copied (a model changed in place gets a new copy)
-    and by the calling thread (a copy's data is scratch space: two threads never share one).
+    keeps the last 32 checked copies, keyed by everything that is copied (a model changed in place gets a new
+    one), and hands out clones of them: every ``NativeRobot`` has its own data (its scratch space), like a
+    ``pin.Data``; one must not be used by two threads at once.
     """
 
     def __init__(self, lib: ctypes.CDLL, handle: int, nq: int, nv: int) -> None:
@@ -162,14 +167,29 @@ class NativeRobot:
         arrays = _model_arrays(model)
         if arrays is None:
             return None
-        parents, kinds, axes, placements, inertias = arrays
         armature = np.ascontiguousarray(model.armature, dtype=float)
         gravity = np.ascontiguousarray(model.gravity.linear, dtype=float)
-        key = (threading.get_ident(), model.nq, *(x.tobytes() for x in (*arrays, armature, gravity)))
-        robot = _COPIES.get(key)
-        if robot is not None:
-            _COPIES.move_to_end(key)
-            return robot
+        key = (model.nq, *(x.tobytes() for x in (*arrays, armature, gravity)))
+        with _COPIES_LOCK:
+            template = _COPIES.get(key)
+            if template is not None:
+                _COPIES.move_to_end(key)
+        if template is None:
+            template = cls._checked_copy(lib, model, arrays, armature, gravity)
+            if template is None:
+                return None
+            with _COPIES_LOCK:
+                _COPIES[key] = template
+                while len(_COPIES) > _COPIES_KEPT:
+                    _COPIES.popitem(last=False)
+        handle = lib.mmpc_robot_clone(template.handle)
+        return cls(lib, handle, model.nq, model.nv) if handle else None
+
+    @classmethod
+    def _checked_copy(
+        cls, lib: ctypes.CDLL, model: pin.Model, arrays: tuple[np.ndarray, ...], armature: np.ndarray, g: np.ndarray
+    ) -> NativeRobot | None:
+        parents, kinds, axes, placements, inertias = arrays
         handle = lib.mmpc_robot_new(
             len(parents),
             parents.ctypes.data,
@@ -178,18 +198,13 @@ class NativeRobot:
             ptr(placements),
             ptr(inertias),
             ptr(armature),
-            ptr(gravity),
+            ptr(g),
         )
         if not handle:
             return None
         robot = cls(lib, handle, model.nq, model.nv)
         same = robot.nv == lib.mmpc_robot_nv(handle) and robot.nq == lib.mmpc_robot_nq(handle)
-        if not (same and robot._agrees(model)):
-            return None
-        _COPIES[key] = robot
-        while len(_COPIES) > _COPIES_KEPT:
-            _COPIES.popitem(last=False)
-        return robot
+        return robot if same and robot._agrees(model) else None
 
     def rnea(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """Pinocchio's RNEA on the copy [N m]."""
@@ -233,6 +248,10 @@ class NativeRobot:
         fn(self.handle, ptr(self._q(x)), ptr(y), ptr(z), ptr(out))
         return out
 
+    def _separately(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        tau = self.rnea(q, v, a)
+        return tau, self.aba(q, v, tau)
+
     def _agrees(self, model: pin.Model, tol: float = 1e-9) -> bool:
         rng = np.random.default_rng(0)
         dq, v, a = (rng.uniform(-1.0, 1.0, model.nv) for _ in range(3))
@@ -244,8 +263,9 @@ class NativeRobot:
         return bool(
             np.abs(self.rnea(q, v, a) - tau).max() <= tol * (1.0 + np.abs(tau).max())
             and np.abs(self.aba(q, v, tau) - ddq).max() <= tol * (1.0 + np.abs(ddq).max())
-            and np.abs(self.aba_shared(q, v, tau) - ddq).max() <= tol * (1.0 + np.abs(ddq).max())
-            and np.abs(self.rnea_aba(q, v, a)[1] - ddq).max() <= tol * (1.0 + np.abs(ddq).max())
+            # the shared sweep promises the library's bits (a build that rounds otherwise runs in Python)
+            and np.array_equal(self.aba_shared(q, v, tau), self.aba(q, v, tau))
+            and all(map(np.array_equal, self.rnea_aba(q, v, a), self._separately(q, v, a)))
             and np.abs(self.crba(q) - M).max() <= tol * (1.0 + np.abs(M).max())
         )
 

@@ -34,8 +34,10 @@ DEFINES = (
     "NDEBUG",
 )
 
-#: -ffp-contract=off: no fused multiply-add, so that shared_pass.hpp rounds as the wheel's library does (the x86-64
-#: baseline has no FMA anyway; aarch64 and clang's default would contract). -O3 measured no faster than -O2.
+#: -ffp-contract=off: no fused multiply-add in shared_pass.hpp, as in the x86-64 wheel's library (built for the
+#: baseline ISA, which has none). Where the library itself was built with contraction (aarch64), the kernel would
+#: round differently: NativeRobot's check then finds its shared sweep not bit-equal to the library and mmpc runs
+#: its Python loop. -O3 measured no faster than -O2.
 FLAGS = ("-O2", "-ffp-contract=off", "-std=c++17", "-fPIC", "-shared")
 
 
@@ -73,7 +75,11 @@ def key(cxx: str | None = None) -> str:
     for header in HEADERS:
         h.update(header.read_bytes())
     h.update(" ".join((*FLAGS, *DEFINES)).encode())
-    h.update(metadata.version("pin").encode())
+    for dist in ("pin", "cmeel-eigen", "cmeel-boost"):  # libpinocchio, and the headers compiled into the kernel
+        try:
+            h.update(f"{dist}={metadata.version(dist)}".encode())
+        except metadata.PackageNotFoundError:
+            h.update(f"{dist}=?".encode())
     h.update(str(prefix()).encode())
     h.update(_compiler_id(cxx or compiler()).encode())
     return h.hexdigest()[:16]
@@ -126,6 +132,10 @@ def build(force: bool = False) -> Path:
                     tail = "\n".join(run.stderr.strip().splitlines()[-15:])
                     raise BuildError(f"{cxx} failed (exit {run.returncode}):\n{tail}")
                 os.replace(staged, path)  # atomic: a reader sees no half-written object
+            if path == candidates(k)[0]:  # the package's own _build (not the per-user cache other venvs share):
+                for old in path.parent.glob("kernel-*.so"):  # drop the builds of older sources
+                    if old != path:
+                        old.unlink(missing_ok=True)
             from mmpc import native
 
             native._load.cache_clear()  # this process may have looked for the kernel before it existed

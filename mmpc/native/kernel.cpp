@@ -61,7 +61,7 @@ extern "C" {
 // Bumped whenever a signature or the FusedArgs layout changes (checked by the Python loader).
 int mmpc_abi_version()
 {
-  return 5;
+  return 6;
 }
 
 // njoints bodies after the universe; per joint: parent index, kind (0-2 RX RY RZ, 3 revolute about axis,
@@ -98,6 +98,20 @@ void * mmpc_robot_new(
     m.armature = CMap(armature, m.nv);
     m.gravity.linear(Eigen::Vector3d(gravity[0], gravity[1], gravity[2]));
     return new Robot(m, std::vector<int>(kinds, kinds + njoints));
+  }
+  catch (...)
+  {
+    return nullptr;
+  }
+}
+
+// An independent copy of a copy (its own data): what NativeRobot.create hands out from its checked templates.
+void * mmpc_robot_clone(void * robot)
+{
+  try
+  {
+    const Robot & r = *static_cast<Robot *>(robot);
+    return new Robot(r.model, r.pass.kinds);
   }
   catch (...)
   {

@@ -16,6 +16,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from mmpc import metrics
 from mmpc.base import DiffDriveModel
@@ -93,6 +94,7 @@ def build_plan(spec: Spec, robot: Robot, plant: DiffDriveModel, arm_names: list[
         q0_arm = _require(spec, "q0_arm", n_arm)
         wrist = tuple(vector(spec, "task", "q_wrist", 3)) if "q_wrist" in task else THESIS_WRIST_GOAL
         plan = plan_two_phase(a, n, q0_arm, elbow=task.get("elbow", "down"), wrist_goal=wrist, **common)
+        _check_analytic_ik(spec, robot, plan, plant_q, arm_names)
         q0[plant_q] = q0_arm
     else:
         joints = task.get("arm_joints")
@@ -109,6 +111,28 @@ def build_plan(spec: Spec, robot: Robot, plant: DiffDriveModel, arm_names: list[
         plan = plan_two_phase(a, n, q0_arm, arm_ik=_EmbeddedIK(dls, positions, template), **common)
     q0[:3] = (*plan.base_start, plan.standoff.alpha)
     return plan, q0
+
+
+def _check_analytic_ik(spec: Spec, robot: Robot, plan: Plan, plant_q: list[int], arm_names: list[str]) -> None:
+    """The closed form (eq. 4.19-4.24) is the thesis arm's (l = 0.5, 1, 1 m, joint 1 at 0.25 m above A): check
+    on the robot's own kinematics that its goal puts the wrist centre (joint 4's origin) on N."""
+    q = robot.neutral()
+    q[:3] = plan.nominal_base_pose
+    q[plant_q] = plan.q_arm_goal
+    wrist = robot.model.getJointId(arm_names[3]) if len(arm_names) > 3 else None
+    if wrist is None:
+        raise spec.error("task", "ik", "'analytic' is the thesis's 6-joint arm; this arm has fewer joints (use 'dls')")
+    pin.forwardKinematics(robot.model, robot.data, q)
+    reached = robot.data.oMi[wrist].translation
+    miss = float(np.linalg.norm(reached - plan.target))
+    if miss > 1e-6:
+        raise spec.error(
+            "task",
+            "ik",
+            f"'analytic' is the thesis arm's closed form (l = 0.5, 1, 1 m, joint 1 at 0.25 m above A); on "
+            f"{robot.name} it puts the wrist centre at {np.round(reached, 4).tolist()}, {miss:.3g} m from the "
+            "target (use ik = 'dls' with arm_joints)",
+        )
 
 
 def _base_controller_model(

@@ -44,7 +44,9 @@ RS = (1.0, 1 / 100, 1 / 150, 1 / 200)  # Table 2.3
 ZETA = math.sqrt(2) / 2
 G_THESIS = 10.0  # [m/s²]: reproduces every t = 0 torque of Tables 2.2 / 2.3 (2 kp π + 2 g)
 STOP = 10.0  # [s] Simulink stop time of the thesis's runs (max step 0.2 s) ...
-STOP_R150 = 3.0  # ... except R = 1/150 (of the stop times tried in 2–30 s, the only one giving its τ1min, τ2min)
+# ... except R = 1/150: a FIT, chosen among the stop times 2–30 s as the only one giving the two printed values it
+# reproduces (its τ1min, τ2min), so those two are no evidence for the solver hypothesis (docs/reproduction.md, item 3)
+STOP_R150 = 3.0
 
 # Printed values (strings keep the printed digits). Table 2.2: h, rho, tau..., t(±5%), D(%); both joints
 # print the same t and D.

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import json
 import math
 
@@ -44,13 +45,21 @@ def test_t0_torque_needs_g_10_and_h_with_4_decimals(omega0):
 
 
 def test_thesis_solver_reproduces_every_printed_torque():
-    """All 32 torque extrema of Tables 2.2 and 2.3 to the printed digits (g = 10, the solver's output points)."""
+    """All 32 torque extrema of Tables 2.2 and 2.3 to the printed digits (g = 10, the solver's output points).
+
+    Fitted, hence no evidence: RelTol/AbsTol (scanned on early-transient τ2 extrema) and R = 1/150's stop time
+    (chosen for its τ1min, τ2min, which the common 10 s stop misses: checked below). The other values are the test.
+    """
     for table, printed in (("2.2", {w: v[2:6] for w, v in ch2.T22.items()}), ("2.3", ch2.T23)):
         for column, values in printed.items():
             run = ch2.thesis_run(table, column)
             got = ch2.step_values(run, "thesis-interp")
             for key, text in zip(ch2.TORQUES, values[:4], strict=True):
                 assert ch2.truncates_to(got[key], text), (table, column, key, got[key], text)
+    common_stop = ch2.run_thesis_solver(ch2.lq_spec(1 / 150, swapped=True), ch2.G_THESIS, ch2.STOP)
+    common = ch2.step_values(common_stop, "thesis")
+    printed = dict(zip(ch2.TORQUES, ch2.T23[1 / 150][:4], strict=True))
+    assert [k for k in ch2.TORQUES if not ch2.truncates_to(common[k], printed[k])] == ["tau1_min", "tau2_min"]
 
 
 def test_dense_runs_do_not_reproduce_the_interior_extrema():
@@ -133,13 +142,8 @@ def test_chapter2_report_on_reduced_columns():
         ch2.chapter2_tables(omega0s=(5.0,))
 
 
-def test_reproduce_dispatch(monkeypatch):
+def test_reproduce_dispatch():
     with pytest.raises(MmpcError, match="unknown chapter"):
         reproduce("chapter5", False)
-
-    def missing(name: str):
-        raise ModuleNotFoundError(f"No module named {name!r}", name=name)
-
-    monkeypatch.setattr(reproduce_module.importlib, "import_module", missing)
-    with pytest.raises(MmpcError, match="chapter4 report is not available yet"):
-        reproduce("chapter4", True)
+    for chapter, (module, name) in reproduce_module._REPORTS.items():  # every chapter has its report
+        assert callable(getattr(importlib.import_module(module), name)), chapter

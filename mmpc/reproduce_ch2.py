@@ -406,11 +406,13 @@ def comparison_2_4_2(window: float = 5.0) -> Table:
 
 def three_dof_2_6_4() -> Table:
     """Sect. 2.6.4: 3-DOF arm, effort cost, ω0 = 2.79, ζ = 0.999/√2: T(±5 %) ≤ 1.7 s and |τ| ≤ 100 N m?"""
-    res = run_spec(_spec("thesis_3dof_mpc.toml", []))
+    spec = _spec("thesis_3dof_mpc.toml", [])
+    law = spec.section("controller")
+    res = run_spec(spec)
     m, c = res.summary["metrics"], res.summary["controller"]
     rad = metrics.settling_time(res.recording.t, res.recording.q, res.summary["task"]["q_goal"], 0.05, "absolute")
     col: dict[str, float | None] = {"h": c["h"][0], "rho": c["rho"][0], "kp": c["kp"][0], "kd": c["kd"][0]}
-    col["T_eq_2_93"] = settling_time_estimate(2.79, 0.999 / math.sqrt(2))
+    col["T_eq_2_93"] = settling_time_estimate(law["omega0"], law["zeta"])
     for j in range(3):
         col[f"t{j + 1}"], col[f"t{j + 1}_rad"] = m["settling_time"][j], rad[j]
         col[f"tau{j + 1}_min"], col[f"tau{j + 1}_max"] = m["tau_min"][j], m["tau_max"][j]
@@ -422,7 +424,7 @@ def three_dof_2_6_4() -> Table:
         ("settling <= 1.7 s, band 0.05 rad (Tables 2.2/2.3)", all(x is not None and x <= 1.7 for x in rad)),
         ("|tau| <= 100 N m", col["max_abs_tau"] <= 100.0),
     )
-    block = Block("omega0 = 2.79 rad/s", _rows(printed, [col], keys))
+    block = Block(f"omega0 = {law['omega0']:g} rad/s", _rows(printed, [col], keys))
     return Table("Sect. 2.6.4 (3-DOF arm)", ("mmpc",), (block,), checks)
 
 

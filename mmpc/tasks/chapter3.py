@@ -75,10 +75,11 @@ def gain_table() -> dict[str, Any]:
             "rho": hz85.rho,
             **_k(gains_from_horizon(*hz85, "effort")),
         },
-        "eq_3_43_at_h_0.1662_rho_2.3e-6": {
-            "h": 0.1662,
-            "rho": 2.3e-6,
-            **_k(gains_from_horizon(0.1662, 2.3e-6, "effort")),
+        # the ω0 = 8.5 horizon rounded the way the thesis prints (h to 4 decimals, ρ to 2 significant digits)
+        "eq_3_43_at_omega0_8.5_rounded": {
+            "h": (h := round(hz85.h, 4)),
+            "rho": (rho := float(f"{hz85.rho:.2g}")),
+            **_k(gains_from_horizon(h, rho, "effort")),
         },
     }
     back = natural_from_gains(t["k1"], t["k2"])

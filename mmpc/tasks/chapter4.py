@@ -1,7 +1,7 @@
 """``mmpc reproduce chapter4``: the mobile manipulator of thesis chapter 4 next to the thesis's numbers.
 
 * Table 4.2: (h, ρ) identified from the COPSO gains of Table 4.1 by eq. 4.11 (corrected sign, docs/errata.md).
-* The base gains of section 4.5 (h = 0.1483, ρ = 1e-4): printed kp, kd vs the effort cost's own formula.
+* The base gains of section 4.5 (the spec's h = 0.1483, ρ = 1e-4): printed kp, kd vs the effort cost's formula.
 * The plan of section 4.6: the standoff point M and α (eq. 4.12–4.16), the desired posture θ_d (eq. 4.21–4.24).
 * The two-phase run of controllers/thesis_mmr_6dof.toml on the coupled plant: phases, end-effector error,
   torques; and the same task with the coupled controller and in whole-body mode (beyond the thesis).
@@ -15,8 +15,10 @@ from typing import Any
 
 import numpy as np
 
-from mmpc.control.gains import gains_from_horizon, horizon_from_gains
+from mmpc.control.gains import Gains, gains_from_horizon, horizon_from_gains
 from mmpc.plan.standoff import standoff_point, standoff_point_as_printed
+from mmpc.plan.two_phase import THESIS_ARM_LENGTHS
+from mmpc.spec import Spec, load_spec, vector
 
 ROOT = Path(__file__).resolve().parents[2]
 SPEC = ROOT / "controllers" / "thesis_mmr_6dof.toml"
@@ -44,10 +46,30 @@ def table_4_2() -> list[dict[str, float]]:
     return rows
 
 
-def plan_table() -> dict[str, Any]:
-    a, n = (1.0, 1.0), (30.0, 50.0, 1.75)
-    right, literal = standoff_point(a, n, 1.0), standoff_point_as_printed(a, n, 1.0)
+def _thesis_spec() -> Spec:
+    return load_spec(SPEC)
+
+
+def plan_inputs(spec: Spec) -> tuple[tuple[float, ...], tuple[float, ...], float]:
+    """A, N and R of the spec's task (R: its ``standoff_radius``, else (l2 + l3)/2 of section 4.6)."""
+    task = spec.section("task")
+    radius = float(task.get("standoff_radius", sum(THESIS_ARM_LENGTHS[1:]) / 2))
+    return tuple(vector(spec, "task", "base_start", 2)), tuple(vector(spec, "task", "target", 3)), radius
+
+
+def base_gains(spec: Spec) -> tuple[Gains, dict[str, Any]]:
+    """The base's gains from the spec's [base_controller] horizon (sect. 4.5), with the inputs used."""
+    c = spec.section("base_controller")
+    return gains_from_horizon(c["h"], c["rho"], c["cost"]), {"h": c["h"], "rho": c["rho"], "cost": c["cost"]}
+
+
+def plan_table(spec: Spec | None = None) -> dict[str, Any]:
+    a, n, r = plan_inputs(spec or _thesis_spec())
+    right, literal = standoff_point(a, n, r), standoff_point_as_printed(a, n, r)
     return {
+        "A": list(a),
+        "N": list(n),
+        "R": r,
         "M": right.point.tolist(),
         "alpha_deg": float(np.degrees(right.alpha)),
         "M_literal_eq_4_14": literal.point.tolist(),
@@ -87,13 +109,14 @@ def runs(duration: float | None = None) -> dict[str, dict[str, Any]]:
 
 def chapter4_report(json_output: bool, *, duration: float | None = None) -> str:
     """The chapter 4 report as text (or one JSON object with ``json_output``)."""
-    t42, plan, results = table_4_2(), plan_table(), runs(duration)
-    base = gains_from_horizon(0.1483, 1e-4, "effort")
+    spec = _thesis_spec()
+    t42, plan, results = table_4_2(), plan_table(spec), runs(duration)
+    base, used = base_gains(spec)
     if json_output:
         return json.dumps(
             {
                 "table_4_2": t42,
-                "base_gains": {"kp": base.kp, "kd": base.kd, "printed": PRINTED_BASE_GAINS},
+                "base_gains": {"kp": base.kp, "kd": base.kd, **used, "printed": PRINTED_BASE_GAINS},
                 "plan": plan,
                 "runs": results,
             },
@@ -111,12 +134,14 @@ def chapter4_report(json_output: bool, *, duration: float | None = None) -> str:
         )
     lines += [
         "",
-        f"Base gains of sect. 4.5 (h = 0.1483, rho = 1e-4, effort cost): kp = {base.kp:.2f}, kd = {base.kd:.2f}"
+        f"Base gains of sect. 4.5 (h = {used['h']:g}, rho = {used['rho']:g}, {used['cost']} cost): "
+        f"kp = {base.kp:.2f}, kd = {base.kd:.2f}"
         f" | printed {PRINTED_BASE_GAINS[0]}, {PRINTED_BASE_GAINS[1]} (the velocity-cost formula)",
         "",
     ]
     lines.append(
-        f"Standoff point (A = (1, 1), N = (30, 50, 1.75), R = 1 m): M = ({plan['M'][0]:.4f}, {plan['M'][1]:.4f})"
+        f"Standoff point (A = {tuple(plan['A'])}, N = {tuple(plan['N'])}, R = {plan['R']:g} m): "
+        f"M = ({plan['M'][0]:.4f}, {plan['M'][1]:.4f})"
         f", alpha = {plan['alpha_deg']:.2f} deg"
     )
     lines.append(

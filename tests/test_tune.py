@@ -237,3 +237,33 @@ def test_cli_errors_are_one_line_exit_2(capsys):
     assert err.count("\n") == 1 and "--omega0" in err
     assert main(["tune", str(SPEC_3DOF), "--method", "pso", "--particles", "0", "--jobs", "1"]) == 2
     assert "particles" in capsys.readouterr().err
+
+
+def test_cli_sweep_plots_are_written_together_or_not_at_all(capsys, tmp_path, monkeypatch):
+    """The sweep's six figures are staged and renamed into place together: a failure at the fourth leaves none
+    (and an existing file of the same name untouched)."""
+    from mmpc.errors import OutputError
+    from mmpc.tune import sweep
+
+    out_dir = tmp_path / "figs"
+    out_dir.mkdir()
+    (out_dir / "thesis_3dof_mpc_sweep_tau_max.png").write_bytes(b"old")
+    argv = ["tune", str(SPEC_3DOF), "--method", "sweep", "--omega0", "1:3:3", "--jobs", "1", "--set"]
+    argv += ["task.duration=0.3", "--plots", str(out_dir)]
+    real, count = sweep.write_figure, []
+
+    def failing(fig, path):
+        count.append(path)
+        if len(count) == 4:
+            raise OutputError(f"{path}: cannot write the figure: No space left on device")
+        return real(fig, path)
+
+    monkeypatch.setattr(sweep, "write_figure", failing)
+    assert main(argv) == 2
+    assert sorted(p.name for p in out_dir.iterdir()) == ["thesis_3dof_mpc_sweep_tau_max.png"]
+    assert (out_dir / "thesis_3dof_mpc_sweep_tau_max.png").read_bytes() == b"old"
+    monkeypatch.setattr(sweep, "write_figure", real)
+    assert main(argv) == 0
+    names = sorted(p.name for p in out_dir.iterdir())
+    assert len(names) == 6 and all(n.startswith("thesis_3dof_mpc_sweep_") for n in names), names
+    capsys.readouterr()

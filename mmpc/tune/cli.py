@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -171,8 +172,19 @@ def _sweep_output(args: argparse.Namespace, res: Any, label: str) -> dict[str, A
             },
         }
     if args.plots:
-        out["written"] = [str(p) for p in plot_sweep(res, Path(args.plots), label)]
+        out["written"] = _staged_plots(args.plots, lambda d: plot_sweep(res, d, label))
     return out
+
+
+def _staged_plots(directory: str, write: Callable[[Path], list[Path]]) -> list[str]:
+    """Figures written into a staging directory and renamed into ``directory`` together (mmpc.atomic.Outputs):
+    a failure part-way leaves none of them."""
+    from mmpc.atomic import Outputs
+
+    with Outputs() as out:
+        written = [out.final(p) for p in write(out.directory(directory, "the plots"))]
+        out.commit()
+    return [str(p) for p in written]
 
 
 def _pso(args: argparse.Namespace, problem: TuningProblem, evaluator: Evaluator, progress: bool) -> dict[str, Any]:
@@ -201,8 +213,9 @@ def _pso(args: argparse.Namespace, problem: TuningProblem, evaluator: Evaluator,
         "history": {"best_fitness": res.pso.best_fitness.tolist(), "best_violation": res.pso.best_violation.tolist()},
     }
     if args.plots:
-        path = Path(args.plots) / f"{problem.label + '_' if problem.label else ''}copso_convergence.png"
-        out["written"] = [str(plot_convergence(res.pso, path, f"COPSO fitness convergence ({problem.label})"))]
+        name = f"{problem.label + '_' if problem.label else ''}copso_convergence.png"
+        title = f"COPSO fitness convergence ({problem.label})"
+        out["written"] = _staged_plots(args.plots, lambda d: [plot_convergence(res.pso, d / name, title)])
     return out
 
 

@@ -347,3 +347,38 @@ def test_base_run_in_the_kernel_and_its_singular_inertia(monkeypatch):
     base._step = native.NativeRobot.create(robot.model).base_step(S, ((1.0, 0.0), (0.0, 0.0)), 2)
     with pytest.raises(SingularityError, match="not positive definite"):
         simulate(base, Torques(), q0, np.zeros(2), SimSettings(dt=1e-3, duration=0.01))
+
+
+@pytest.mark.parametrize("urdf", ["planar_2dof.urdf", "arm_3dof.urdf", "arm_6dof.urdf"])
+@pytest.mark.parametrize("integrator", ["semi_implicit_euler", "rk4"])
+def test_batch_setpoint_in_the_kernel_equals_the_python_batch_bit_for_bit(urdf, integrator, monkeypatch):
+    """simulate_batch's common case (set point, exact identity, no limit) in batch.hpp: every metric the same bits
+    as mmpc.sim.batch._Loop, block reductions (300 steps: blocks of 128, 128, 45), divergence freeze included."""
+    import dataclasses
+
+    from mmpc.sim import batch
+    from mmpc.sim.batch import simulate_batch
+
+    taken: list[bool] = []
+    real = batch._native_run
+    monkeypatch.setattr(batch, "_native_run", lambda *a: taken.append(real(*a)) or taken[-1])
+    robot = load_robot(URDF / urdf, load_visuals=False)
+    n = robot.nv
+    rng = np.random.default_rng(1)
+    kp, kd = rng.uniform(1.0, 400.0, (9, n)), rng.uniform(0.5, 40.0, (9, n))
+    kp[0] = 1e7  # diverges
+    q0, goal = rng.uniform(-1.0, 1.0, n), rng.uniform(-1.0, 1.0, n)
+    settings = SimSettings(dt=1e-3, duration=0.3, integrator=integrator, max_speed=200.0)
+    out = []
+    for flag in ("1", "0"):
+        monkeypatch.setenv("MMPC_NATIVE", flag)
+        out.append(simulate_batch(robot, kp, kd, q0, goal, settings, band_mode="absolute" if n == 3 else "relative"))
+    fast, slow = out
+    assert taken == [True, False]  # the kernel ran the first, Python the second
+    assert fast.diverged[0] and fast.diverged.sum() == 1
+    for field in dataclasses.fields(fast):
+        x, y = getattr(fast, field.name), getattr(slow, field.name)
+        if isinstance(x, np.ndarray):
+            assert np.array_equal(x, y, equal_nan=True), field.name
+        else:
+            assert x == y or (x is None and y is None), field.name

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-ABI_VERSION = 6
+ABI_VERSION = 7
 
 _P = ctypes.c_void_p  # float64 arrays pass as addresses (ndarray.ctypes.data: ~20x cheaper than data_as)
 _KINDS = {
@@ -116,6 +116,7 @@ def _load() -> tuple[ctypes.CDLL | None, str]:
     lib.mmpc_fused_run.restype = ctypes.c_int64
     lib.mmpc_fused_run.argtypes = [ctypes.POINTER(FusedArgs)]
     lib.mmpc_floor.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64, ctypes.c_int32, _P, _P, _P, _P]
+    lib.mmpc_batch_setpoint.argtypes = [ctypes.POINTER(BatchArgs)]
     lib.mmpc_base_step.restype = ctypes.c_int
     lib.mmpc_base_step.argtypes = [ctypes.POINTER(BaseStepArgs)]
     lib.mmpc_floor_shared.argtypes = [ctypes.c_void_p, ctypes.c_int64, ctypes.c_int32, _P, _P, _P, _P]
@@ -295,6 +296,43 @@ class ReducedTerms:
         self.eta[:] = eta
         self._fn(*self._args, *self._out)
         return self.v.copy(), self.M_bar.copy(), self.V_bar.copy()
+
+
+class BatchArgs(ctypes.Structure):
+    """The arguments of ``mmpc_batch_setpoint`` (batch.hpp): (B, n) float64 arrays, C-ordered."""
+
+    _fields_ = [
+        ("robot", ctypes.c_void_p),
+        ("batch", ctypes.c_int64),
+        ("n_steps", ctypes.c_int64),
+        ("stages", ctypes.c_int32),
+        ("block", ctypes.c_int32),
+        ("dt", ctypes.c_double),
+        ("max_speed", ctypes.c_double),
+        *(
+            (name, _P)
+            for name in (
+                "q",
+                "v",
+                "kp",
+                "kd",
+                "goal",
+                "tol",
+                "ndir",
+                "sum_e2",
+                "sum_ed2",
+                "last_out",
+                "beyond",
+                "tau_min",
+                "tau_max",
+                "power_sum",
+                "p_first",
+                "p_last",
+                "diverged",
+                "t_div",
+            )
+        ),
+    ]
 
 
 class BaseStepArgs(ctypes.Structure):

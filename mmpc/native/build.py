@@ -20,7 +20,8 @@ from importlib import metadata
 from pathlib import Path
 
 SOURCE = Path(__file__).with_name("kernel.cpp")
-HEADERS = tuple(Path(__file__).with_name(f) for f in ("robot.hpp", "shared_pass.hpp", "base_step.hpp"))  # in SOURCE
+#: included by SOURCE
+HEADERS = tuple(Path(__file__).with_name(f) for f in ("robot.hpp", "shared_pass.hpp", "base_step.hpp", "batch.hpp"))
 
 #: The compile definitions ``pinocchioConfig.cmake`` exports (INTERFACE_COMPILE_DEFINITIONS of pinocchio::
 #: pinocchio_default): the Boost.MPL limits its 25-type joint variant needs, and the switch that turns the

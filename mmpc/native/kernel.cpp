@@ -1,5 +1,6 @@
 // mmpc native kernel: the fused computed-torque closed loop of mmpc.sim.closed_loop in C++ (this file), and the
-// reduced dynamics and integration step of a differential-drive base (base_step.hpp). One translation unit:
+// reduced dynamics and integration step of a differential-drive base (base_step.hpp), the batched loop's common
+// case (batch.hpp). One translation unit:
 // robot.hpp (the copied robot and the calls into the library), shared_pass.hpp (RNEA and ABA in one sweep).
 //
 // The dynamics are Pinocchio's own: this file links libpinocchio_default (the library behind the `pin`
@@ -15,6 +16,7 @@
 // A C ABI (ctypes), no Python headers: build with `python -m mmpc.native.build`.
 
 #include "base_step.hpp"
+#include "batch.hpp"
 #include "robot.hpp"
 
 #include <cmath>
@@ -61,7 +63,7 @@ extern "C" {
 // Bumped whenever a signature or the FusedArgs layout changes (checked by the Python loader).
 int mmpc_abi_version()
 {
-  return 6;
+  return 7;
 }
 
 // njoints bodies after the universe; per joint: parent index, kind (0-2 RX RY RZ, 3 revolute about axis,

@@ -48,6 +48,13 @@ namespace mmpc
       r.model, r.data, q, v, tau, pinocchio::Convention::LOCAL);
   }
 
+  // ABA in the WORLD convention: what pin.abaInParallel runs (the batched loop's RK4 stages).
+  inline const VectorXd & aba_world(Robot & r, const CRef & q, const CRef & v, const CRef & tau)
+  {
+    return pinocchio::aba<double, 0, pinocchio::JointCollectionDefaultTpl, CRef, CRef, CRef>(
+      r.model, r.data, q, v, tau, pinocchio::Convention::WORLD);
+  }
+
   // M(q) with both triangles (the library fills the upper one; pin.crba's binding mirrors it the same way).
   inline const Eigen::MatrixXd & crba(Robot & r, const CRef & q)
   {

@@ -32,6 +32,7 @@ it runs in (serial, chunked over processes, or on a cluster).
 
 from __future__ import annotations
 
+import ctypes
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -255,7 +256,52 @@ def simulate_batch(
     dyn = _plant_dynamics(robot, plant, batch, pool, num_threads)
     lim = None if settings.tau_limit is None else np.broadcast_to(np.asarray(settings.tau_limit, float), (n,)).copy()
     loop = _Loop(pool, dyn, KP, KD, FF, Q, V, goal, ref, lim, band, band_mode, dyn is pool and exact_identity)
+    if not record and _native_run(loop, robot, settings):
+        return loop.result(settings.n_steps, settings.dt, None)
     return loop.run(settings, record)
+
+
+def _native_run(loop: _Loop, robot: Robot, settings: SimSettings) -> bool:
+    """The common case in the native kernel (batch.hpp): a set point, the exact identity (the plant is the
+    controller's model), a command every step, no torque limit, n < 9 joints. Fills ``loop``'s state and
+    accumulators exactly as :meth:`_Loop.run` would (bit for bit); False when the case or the kernel is not there."""
+    if loop.ref is not None or loop.lim is not None or not loop.matched or settings.control_every != 1:
+        return False
+    batch, n = loop.q.shape
+    if n >= 9:  # batch.hpp sums a sample's τᵀτ in numpy's order for rows shorter than 9
+        return False
+    from mmpc import native
+
+    copy = native.NativeRobot.create(robot.model)
+    if copy is None:
+        return False
+    arrays = {
+        name: np.ascontiguousarray(getattr(loop, name), dtype=float)
+        for name in ("q", "v", "kp", "kd", "goal", "tol", "ndir", "sum_e2", "sum_ed2", "beyond", "tau_min")
+    }
+    arrays |= {name: np.ascontiguousarray(getattr(loop, name), dtype=float) for name in ("tau_max", "power_sum")}
+    arrays |= {name: np.ascontiguousarray(getattr(loop, name), dtype=float) for name in ("p_first", "p_last")}
+    arrays["t_div"] = np.ascontiguousarray(loop.t_div, dtype=float)
+    last_out = np.ascontiguousarray(loop.last_out, dtype=np.int64)
+    diverged = np.ascontiguousarray(loop.diverged, dtype=np.bool_)
+    args = native.BatchArgs(
+        robot=copy.handle,
+        batch=batch,
+        n_steps=settings.n_steps,
+        stages=4 if settings.integrator == "rk4" else 1,
+        block=BLOCK,
+        dt=settings.dt,
+        max_speed=settings.max_speed,
+        last_out=last_out.ctypes.data,
+        diverged=diverged.ctypes.data,
+        **{name: native.ptr(x) for name, x in arrays.items()},
+    )
+    copy.lib.mmpc_batch_setpoint(ctypes.byref(args))
+    for name, x in arrays.items():
+        setattr(loop, name, x)
+    loop.last_out, loop.diverged = last_out, diverged
+    loop.k0 = settings.n_steps + 1
+    return True
 
 
 #: Samples per accumulator block: per-step work is a few array operations into (BLOCK, B, n) buffers, the

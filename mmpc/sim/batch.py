@@ -28,6 +28,10 @@ once per block of :data:`BLOCK` samples, so memory is O(BLOCK·B·n) whatever th
 
 Each candidate's arithmetic depends only on its own data, so its results are bit-identical whatever batch
 it runs in (serial, chunked over processes, or on a cluster).
+
+The common case — a set point, the exact identity, a command every step, no torque limit, no recording, fewer
+than 9 joints (COPSO, the ω0 sweeps) — runs in the native kernel when it is built (mmpc/native/batch.hpp), with
+the same results bit for bit; ``MMPC_NATIVE=0`` keeps it in Python.
 """
 
 from __future__ import annotations

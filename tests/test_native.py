@@ -349,7 +349,7 @@ def test_base_run_in_the_kernel_and_its_singular_inertia(monkeypatch):
         simulate(base, Torques(), q0, np.zeros(2), SimSettings(dt=1e-3, duration=0.01))
 
 
-@pytest.mark.parametrize("urdf", ["planar_2dof.urdf", "arm_3dof.urdf", "arm_6dof.urdf"])
+@pytest.mark.parametrize("urdf", ["planar_2dof.urdf", "arm_3dof.urdf", "arm_6dof.urdf", "panda"])
 @pytest.mark.parametrize("integrator", ["semi_implicit_euler", "rk4"])
 def test_batch_setpoint_in_the_kernel_equals_the_python_batch_bit_for_bit(urdf, integrator, monkeypatch):
     """simulate_batch's common case (set point, exact identity, no limit) in batch.hpp: every metric the same bits
@@ -362,12 +362,13 @@ def test_batch_setpoint_in_the_kernel_equals_the_python_batch_bit_for_bit(urdf, 
     taken: list[bool] = []
     real = batch._native_run
     monkeypatch.setattr(batch, "_native_run", lambda *a: taken.append(real(*a)) or taken[-1])
-    robot = load_robot(URDF / urdf, load_visuals=False)
+    robot = load_robot(URDF / urdf if urdf.endswith(".urdf") else urdf, load_visuals=False)
     n = robot.nv
     rng = np.random.default_rng(1)
     kp, kd = rng.uniform(1.0, 400.0, (9, n)), rng.uniform(0.5, 40.0, (9, n))
     kp[0] = 1e7  # diverges
-    q0, goal = rng.uniform(-1.0, 1.0, n), rng.uniform(-1.0, 1.0, n)
+    lo, hi = robot.model.lowerPositionLimit, robot.model.upperPositionLimit
+    q0, goal = (lo + (hi - lo) * rng.uniform(0.3, 0.7, n) for _ in range(2))
     settings = SimSettings(dt=1e-3, duration=0.3, integrator=integrator, max_speed=200.0)
     out = []
     for flag in ("1", "0"):
@@ -376,6 +377,11 @@ def test_batch_setpoint_in_the_kernel_equals_the_python_batch_bit_for_bit(urdf, 
     fast, slow = out
     assert taken == [True, False]  # the kernel ran the first, Python the second
     assert fast.diverged[0] and fast.diverged.sum() == 1
+    # a batch of one candidate is that candidate of the larger batch (in either loop: the sums run in order)
+    for flag in ("1", "0"):
+        monkeypatch.setenv("MMPC_NATIVE", flag)
+        one = simulate_batch(robot, kp[3:4], kd[3:4], q0, goal, settings)
+        assert np.array_equal(one.energy, fast.energy[3:4]) and np.array_equal(one.sum_e2, fast.sum_e2[3:4])
     for field in dataclasses.fields(fast):
         x, y = getattr(fast, field.name), getattr(slow, field.name)
         if isinstance(x, np.ndarray):

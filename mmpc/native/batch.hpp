@@ -4,9 +4,9 @@
 //
 // Candidate by candidate (each one's arithmetic depends only on its own data), it does what mmpc.sim.batch._Loop
 // does, operation for operation: e = goal - q, ed = -v, a_cmd = kp e + kd ed, tau = RNEA(q, v, a_cmd), the state
-// update, the divergence freeze, and the metric accumulators reduced per block of `block` samples in numpy's
-// order (sums along the sample axis start from the block's first sample, a sample's power tau^T tau is summed
-// left to right), RK4's later stages on the WORLD-convention ABA that pin.abaInParallel runs. Its results equal
+// update, the divergence freeze, and the metric accumulators reduced per block of `block` samples in _Loop.flush's
+// order (cumulative sums: along the sample axis from the block's first sample, a sample's tau^T tau left to right;
+// NaN passed on by min and max), RK4's later stages on the WORLD-convention ABA that pin.abaInParallel runs. Its results equal
 // the Python loop's bit for bit (tests/test_native.py).
 
 #pragma once
@@ -48,7 +48,18 @@ namespace mmpc
     double * t_div;
   };
 
-  // tau^T tau summed left to right, as numpy reduces a row shorter than 9
+  // min / max that pass a NaN on, as np.minimum / np.maximum do
+  inline double nan_min(double a, double b)
+  {
+    return (b < a || std::isnan(b)) ? b : a;
+  }
+
+  inline double nan_max(double a, double b)
+  {
+    return (b > a || std::isnan(b)) ? b : a;
+  }
+
+  // tau^T tau summed left to right, as mmpc.sim.batch._Loop.flush sums it (a cumulative sum)
   inline double power_of(const VectorXd & tau)
   {
     double p = tau[0] * tau[0];
@@ -106,9 +117,9 @@ namespace mmpc
         {
           if (std::abs(e[j]) > tol[j])
             last_out[j] = i;
-          beyond[j] = std::max(beyond[j], e[j] * ndir[j]);
-          tau_min[j] = std::min(tau_min[j], tau[j]);
-          tau_max[j] = std::max(tau_max[j], tau[j]);
+          beyond[j] = nan_max(beyond[j], e[j] * ndir[j]);
+          tau_min[j] = nan_min(tau_min[j], tau[j]);
+          tau_max[j] = nan_max(tau_max[j], tau[j]);
         }
         if (i - k0 + 1 == A->block || i == A->n_steps)
         { // flush: the block's sums into the accumulators
@@ -139,7 +150,7 @@ namespace mmpc
           qn = (((v + 2.0 * v2) + 2.0 * v3) + v4) * s6 + q;
           vn = (((a + 2.0 * a2) + 2.0 * a3) + a4) * s6 + v;
         }
-        if (!(vn.cwiseAbs().maxCoeff() <= A->max_speed) || !qn.allFinite())
+        if (!(vn.cwiseAbs().maxCoeff<Eigen::PropagateNaN>() <= A->max_speed) || !qn.allFinite())
         { // mmpc.sim.batch._Loop.freeze: parked at rest, gains zero
           if (!A->diverged[b])
             A->t_div[b] = static_cast<double>(i + 1) * dt;

@@ -309,7 +309,7 @@ int64_t mmpc_fused_run(FusedArgs * a)
     q = qn;
     v = vn;
     ++done;
-    if (!(v.cwiseAbs().maxCoeff() <= max_speed) || !q.allFinite())
+    if (!(v.cwiseAbs().maxCoeff<Eigen::PropagateNaN>() <= max_speed) || !q.allFinite())
     {
       a->bad = i;
       break;

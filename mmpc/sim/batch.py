@@ -29,8 +29,8 @@ once per block of :data:`BLOCK` samples, so memory is O(BLOCK·B·n) whatever th
 Each candidate's arithmetic depends only on its own data, so its results are bit-identical whatever batch
 it runs in (serial, chunked over processes, or on a cluster).
 
-The common case — a set point, the exact identity, a command every step, no torque limit, no recording, fewer
-than 9 joints (COPSO, the ω0 sweeps) — runs in the native kernel when it is built (mmpc/native/batch.hpp), with
+The common case — a set point, the exact identity, a command every step, no torque limit, no recording (COPSO,
+the ω0 sweeps) — runs in the native kernel when it is built (mmpc/native/batch.hpp), with
 the same results bit for bit; ``MMPC_NATIVE=0`` keeps it in Python.
 """
 
@@ -267,13 +267,11 @@ def simulate_batch(
 
 def _native_run(loop: _Loop, robot: Robot, settings: SimSettings) -> bool:
     """The common case in the native kernel (batch.hpp): a set point, the exact identity (the plant is the
-    controller's model), a command every step, no torque limit, n < 9 joints. Fills ``loop``'s state and
+    controller's model), a command every step, no torque limit. Fills ``loop``'s state and
     accumulators exactly as :meth:`_Loop.run` would (bit for bit); False when the case or the kernel is not there."""
     if loop.ref is not None or loop.lim is not None or not loop.matched or settings.control_every != 1:
         return False
-    batch, n = loop.q.shape
-    if n >= 9:  # batch.hpp sums a sample's τᵀτ in numpy's order for rows shorter than 9
-        return False
+    batch = loop.q.shape[0]
     from mmpc import native
 
     copy = native.NativeRobot.create(robot.model)
@@ -400,18 +398,20 @@ class _Loop:
         if count == 0:
             return
         E, ED, EG, TB = self.E[:count], self.ED[:count], self.EG[:count], self.TB[:count]
-        self.sum_e2 += np.multiply(E, E).sum(axis=0)
-        self.sum_ed2 += np.multiply(ED, ED).sum(axis=0)
+        # cumulative sums: in sample order whatever the shape (numpy's sum goes pairwise along a contiguous axis, so
+        # B = 1 summed differently from the same candidate in a larger batch); the native kernel sums the same way
+        self.sum_e2 += np.cumsum(np.multiply(E, E), axis=0)[-1]
+        self.sum_ed2 += np.cumsum(np.multiply(ED, ED), axis=0)[-1]
         outside = np.abs(EG) > self.tol
         last = count - 1 - np.argmax(outside[::-1], axis=0)
         np.copyto(self.last_out, self.k0 + last, where=outside.any(axis=0))
         np.maximum(self.beyond, np.multiply(EG, self.ndir).max(axis=0), out=self.beyond)
         np.minimum(self.tau_min, TB.min(axis=0), out=self.tau_min)
         np.maximum(self.tau_max, TB.max(axis=0), out=self.tau_max)
-        power = np.multiply(TB, TB).sum(axis=2)  # (count, B)
+        power = np.cumsum(np.multiply(TB, TB), axis=2)[..., -1]  # (count, B): τᵀτ, joints left to right
         if self.k0 == 0:
             self.p_first = power[0].copy()
-        self.power_sum += power.sum(axis=0)
+        self.power_sum += np.cumsum(power, axis=0)[-1]
         self.p_last = power[-1].copy()
         self.k0 += count
 

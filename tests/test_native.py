@@ -21,7 +21,7 @@ from mmpc.control.protocol import JointSetpoint
 from mmpc.errors import DivergenceError
 from mmpc.native import build
 from mmpc.sim import ArmPlant, SimSettings, simulate
-from mmpc.sim.closed_loop import _FusedArm
+from mmpc.sim.fused_loop import _FusedArm
 
 URDF = Path(__file__).resolve().parents[1] / "urdf"
 FIELDS = ("t", "q", "w", "a", "tau", "y", "y_ref", "v_ref", "a_cmd", "phase")

@@ -36,9 +36,7 @@ the same results bit for bit; ``MMPC_NATIVE=0`` keeps it in Python.
 
 from __future__ import annotations
 
-import ctypes
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
@@ -47,77 +45,11 @@ from mmpc.control.protocol import Reference
 from mmpc.errors import ParameterError
 from mmpc.metrics import BandMode, relative_tolerance
 from mmpc.robot import Robot
+from mmpc.sim.batch_metrics import BatchMetrics, BatchTrajectory, _Recorder
+from mmpc.sim.batch_native import native_run as _native_run
 from mmpc.sim.closed_loop import SimSettings
 
 __all__ = ["BatchMetrics", "BatchTrajectory", "simulate_batch"]
-
-
-@dataclass(frozen=True)
-class BatchTrajectory:
-    """Full trajectories (only with ``record=True``): ``t`` (N+1,) [s]; ``q``, ``v``, ``tau`` (N+1, B, n)."""
-
-    t: np.ndarray
-    q: np.ndarray
-    v: np.ndarray
-    tau: np.ndarray
-
-
-@dataclass(frozen=True)
-class BatchMetrics:
-    """Per-candidate results of :func:`simulate_batch` (B candidates, n joints).
-
-    Attributes:
-        q, v: final state (B, n) [rad, rad/s].
-        tau_min, tau_max: extrema of the applied torque per joint (B, n) [N m].
-        max_abs_tau: max |τ| over joints and time (B,) [N m].
-        settling_time: per joint (B, n) [s]; NaN when the joint is outside the band at the last sample.
-        sum_e2, sum_edot2: Σ_k e_k², Σ_k ė_k² per joint over the N+1 samples (B, n) [rad², rad²/s²].
-        energy: ∫ τᵀτ dt (B,) [N² m² s].
-        overshoot: largest excursion beyond the goal in the direction of the step (B, n) [rad].
-        final_error: q_goal − q at the end (B, n) [rad].
-        diverged: (B,) bool; t_diverged: (B,) [s], NaN when the candidate did not diverge.
-        duration: simulated time [s]; dt: step [s].
-        trajectory: full trajectories when requested, else None.
-    """
-
-    q: np.ndarray
-    v: np.ndarray
-    tau_min: np.ndarray
-    tau_max: np.ndarray
-    max_abs_tau: np.ndarray
-    settling_time: np.ndarray
-    sum_e2: np.ndarray
-    sum_edot2: np.ndarray
-    energy: np.ndarray
-    overshoot: np.ndarray
-    final_error: np.ndarray
-    diverged: np.ndarray
-    t_diverged: np.ndarray
-    duration: float
-    dt: float
-    trajectory: BatchTrajectory | None = None
-
-    @property
-    def size(self) -> int:
-        return int(self.diverged.size)
-
-    @property
-    def fitness(self) -> np.ndarray:
-        """Eq. 4.9, δ = Σe² + Σė² summed over the joints (B,); inf for a diverged candidate."""
-        f = self.sum_e2.sum(axis=1) + self.sum_edot2.sum(axis=1)
-        return np.where(self.diverged, np.inf, f)
-
-    @staticmethod
-    def concatenate(parts: Sequence[BatchMetrics]) -> BatchMetrics:
-        """Join the metrics of consecutive chunks (trajectories dropped)."""
-        if not parts:
-            raise ParameterError("no batch results to concatenate")
-        fields = {k: np.concatenate([getattr(p, k) for p in parts]) for k in _PER_CANDIDATE}
-        return BatchMetrics(**fields, duration=parts[0].duration, dt=parts[0].dt)
-
-
-_PER_CANDIDATE = "q v tau_min tau_max max_abs_tau settling_time sum_e2 sum_edot2 energy overshoot final_error".split()
-_PER_CANDIDATE += ["diverged", "t_diverged"]
 
 
 def _rows(name: str, value: float | np.ndarray, batch: int, n: int) -> np.ndarray:
@@ -260,50 +192,9 @@ def simulate_batch(
     dyn = _plant_dynamics(robot, plant, batch, pool, num_threads)
     lim = None if settings.tau_limit is None else np.broadcast_to(np.asarray(settings.tau_limit, float), (n,)).copy()
     loop = _Loop(pool, dyn, KP, KD, FF, Q, V, goal, ref, lim, band, band_mode, dyn is pool and exact_identity)
-    if not record and _native_run(loop, robot, settings):
+    if not record and _native_run(loop, robot, settings, BLOCK):
         return loop.result(settings.n_steps, settings.dt, None)
     return loop.run(settings, record)
-
-
-def _native_run(loop: _Loop, robot: Robot, settings: SimSettings) -> bool:
-    """The common case in the native kernel (batch.hpp): a set point, the exact identity (the plant is the
-    controller's model), a command every step, no torque limit. Fills ``loop``'s state and
-    accumulators exactly as :meth:`_Loop.run` would (bit for bit); False when the case or the kernel is not there."""
-    if loop.ref is not None or loop.lim is not None or not loop.matched or settings.control_every != 1:
-        return False
-    batch = loop.q.shape[0]
-    from mmpc import native
-
-    copy = native.NativeRobot.create(robot.model)
-    if copy is None:
-        return False
-    arrays = {
-        name: np.ascontiguousarray(getattr(loop, name), dtype=float)
-        for name in ("q", "v", "kp", "kd", "goal", "tol", "ndir", "sum_e2", "sum_ed2", "beyond", "tau_min")
-    }
-    arrays |= {name: np.ascontiguousarray(getattr(loop, name), dtype=float) for name in ("tau_max", "power_sum")}
-    arrays |= {name: np.ascontiguousarray(getattr(loop, name), dtype=float) for name in ("p_first", "p_last")}
-    arrays["t_div"] = np.ascontiguousarray(loop.t_div, dtype=float)
-    last_out = np.ascontiguousarray(loop.last_out, dtype=np.int64)
-    diverged = np.ascontiguousarray(loop.diverged, dtype=np.bool_)
-    args = native.BatchArgs(
-        robot=copy.handle,
-        batch=batch,
-        n_steps=settings.n_steps,
-        stages=4 if settings.integrator == "rk4" else 1,
-        block=BLOCK,
-        dt=settings.dt,
-        max_speed=settings.max_speed,
-        last_out=last_out.ctypes.data,
-        diverged=diverged.ctypes.data,
-        **{name: native.ptr(x) for name, x in arrays.items()},
-    )
-    copy.lib.mmpc_batch_setpoint(ctypes.byref(args))
-    for name, x in arrays.items():
-        setattr(loop, name, x)
-    loop.last_out, loop.diverged = last_out, diverged
-    loop.k0 = settings.n_steps + 1
-    return True
 
 
 #: Samples per accumulator block: per-step work is a few array operations into (BLOCK, B, n) buffers, the
@@ -529,20 +420,3 @@ class _Loop:
             dt=dt,
             trajectory=traj,
         )
-
-
-class _Recorder:
-    def __init__(self, rows: int, batch: int, n: int) -> None:
-        self.t = np.empty(rows)
-        self.q = np.empty((rows, batch, n))
-        self.v = np.empty((rows, batch, n))
-        self.tau = np.empty((rows, batch, n))
-
-    def row(self, k: int, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> None:
-        self.t[k] = t
-        self.q[k] = q
-        self.v[k] = v
-        self.tau[k] = tau
-
-    def result(self) -> BatchTrajectory:
-        return BatchTrajectory(self.t, self.q, self.v, self.tau)

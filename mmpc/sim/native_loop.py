@@ -1,6 +1,6 @@
 """The fused arm loop run by the native kernel (mmpc/native/kernel.cpp) instead of Python.
 
-Same inputs and outputs as :meth:`mmpc.sim.closed_loop._FusedArm.run`: the kernel writes the recording rows
+Same inputs and outputs as :meth:`mmpc.sim.fused_loop._FusedArm.run`: the kernel writes the recording rows
 itself, stops at the first divergent step, and keeps the controller's held torque, ``a_cmd`` and ``y``
 across calls, so the run is cut into chunks only to update a progress bar. Its arithmetic is the general
 Python loop's, operation for operation, on Pinocchio's rnea/aba (regrouped to share their first sweep when the
@@ -21,7 +21,8 @@ from mmpc.native import FusedArgs, NativeRobot, ptr
 from mmpc.sim.recording import Recording
 
 if TYPE_CHECKING:
-    from mmpc.sim.closed_loop import _Buffers, _FusedArm
+    from mmpc.sim.closed_loop import _Buffers
+    from mmpc.sim.fused_loop import _FusedArm
 
 #: Steps per kernel call when a progress bar is shown.
 CHUNK = 4096

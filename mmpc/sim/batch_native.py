@@ -14,6 +14,13 @@ if TYPE_CHECKING:
     from mmpc.sim.closed_loop import SimSettings
 
 
+#: The float64 arrays of ``_Loop`` the kernel reads or fills (BatchArgs fields of the same names).
+_FLOAT_ARRAYS = (
+    "q", "v", "kp", "kd", "goal", "tol", "ndir", "sum_e2", "sum_ed2", "beyond", "tau_min", "tau_max",
+    "power_sum", "p_first", "p_last", "t_div",
+)  # fmt: skip
+
+
 def native_run(loop: _Loop, robot: Robot, settings: SimSettings, block: int) -> bool:
     """The common case in the native kernel (batch.hpp): a set point, the exact identity (the plant is the
     controller's model), a command every step, no torque limit. Fills ``loop``'s state and
@@ -26,13 +33,7 @@ def native_run(loop: _Loop, robot: Robot, settings: SimSettings, block: int) -> 
     copy = native.NativeRobot.create(robot.model)
     if copy is None:
         return False
-    arrays = {
-        name: np.ascontiguousarray(getattr(loop, name), dtype=float)
-        for name in ("q", "v", "kp", "kd", "goal", "tol", "ndir", "sum_e2", "sum_ed2", "beyond", "tau_min")
-    }
-    arrays |= {name: np.ascontiguousarray(getattr(loop, name), dtype=float) for name in ("tau_max", "power_sum")}
-    arrays |= {name: np.ascontiguousarray(getattr(loop, name), dtype=float) for name in ("p_first", "p_last")}
-    arrays["t_div"] = np.ascontiguousarray(loop.t_div, dtype=float)
+    arrays = {name: np.ascontiguousarray(getattr(loop, name), dtype=float) for name in _FLOAT_ARRAYS}
     last_out = np.ascontiguousarray(loop.last_out, dtype=np.int64)
     diverged = np.ascontiguousarray(loop.diverged, dtype=np.bool_)
     args = native.BatchArgs(

@@ -22,7 +22,7 @@ native: $(STAMP)
 	@$(BIN)/python -m mmpc.native.build || echo "make: native kernel not built; mmpc runs its Python loop"
 
 demo: native
-	$(BIN)/python -m mmpc.demo
+	$(BIN)/python -m mmpc.app.demo
 
 lint: $(STAMP)
 	$(BIN)/ruff check mmpc tests bench

@@ -28,13 +28,13 @@ import numpy as np
 import pinocchio as pin
 
 from mmpc import metrics
-from mmpc.build import build_robot, build_settings
-from mmpc.experiment import build_joint_controller, joint_reference, run_spec
+from mmpc.app.build import build_robot, build_settings
+from mmpc.app.experiment import build_joint_controller, joint_reference, run_spec
+from mmpc.app.spec import Spec, load_spec, validate
 from mmpc.plan.time_optimal import minimum_time, time_optimal_path
 from mmpc.plan.trajectory import RuckigProfile
 from mmpc.robot import load_robot
 from mmpc.sim import ArmPlant, simulate
-from mmpc.spec import Spec, load_spec, validate
 
 ROOT = Path(__file__).resolve().parents[1]
 Q0 = np.array([np.pi / 2, -np.pi / 2])  # thesis section 2.4.2

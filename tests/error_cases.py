@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from mmpc import errors
-from mmpc.cli import main
+from mmpc.app.cli import main
 from mmpc.errors import MmpcError
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -12,16 +12,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import mmpc.tasks.base_task as base_task
+import mmpc.app.tasks.base as base_task
 from mmpc import load_robot
+from mmpc.app.cmpc_build import build_base_constrained
+from mmpc.app.experiment import run_spec
+from mmpc.app.spec import load_spec
 from mmpc.base import DiffDriveModel
-from mmpc.cmpc_build import build_base_constrained
 from mmpc.control.base_constrained import BaseConstrainedMPC, wheel_torque_map
 from mmpc.control.io_linearization import IOLinearization
 from mmpc.errors import ParameterError, SingularityError, SpecError
-from mmpc.experiment import run_spec
 from mmpc.plan.trajectory import JointSetpoint, StraightLine
-from mmpc.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "controllers" / "ddmr_cmpc.toml"

@@ -6,10 +6,10 @@ from pathlib import Path
 
 import numpy as np
 
-from mmpc.cli import main
+from mmpc.app.base_sweep import sweep_base
+from mmpc.app.cli import main
+from mmpc.app.spec import load_spec
 from mmpc.control.gains import settling_time_estimate
-from mmpc.spec import load_spec
-from mmpc.tune.base_sweep import sweep_base
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "controllers/thesis_ddmr_mpc.toml"

@@ -14,16 +14,16 @@ import numpy as np
 import pytest
 
 from mmpc import load_robot
+from mmpc.app.cli import main
+from mmpc.app.experiment import run_spec
+from mmpc.app.spec import load_spec
 from mmpc.base import DiffDriveModel
-from mmpc.cli import main
 from mmpc.control.base_tracking import IOTracking
 from mmpc.control.io_linearization import IOLinearization
 from mmpc.control.laws import PDLaw
 from mmpc.errors import ParameterError, SingularityError
-from mmpc.experiment import run_spec
 from mmpc.plan.trajectory import StraightLine
 from mmpc.sim import SimSettings, simulate
-from mmpc.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 MPC = ROOT / "controllers" / "thesis_ddmr_mpc.toml"
@@ -184,7 +184,7 @@ def test_literal_eq_3_43_lags_by_h_times_speed(ddmr):
 
 
 def test_chapter3_report_gains_and_runs():
-    from mmpc.tasks.chapter3 import chapter3_report
+    from mmpc.app.reports.chapter3 import chapter3_report
 
     data = json.loads(chapter3_report(True, duration=0.3))
     rows = data["gains"]["rows"]

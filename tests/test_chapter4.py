@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from mmpc.tasks.chapter4 import chapter4_report, plan_table, table_4_2
+from mmpc.app.reports.chapter4 import chapter4_report, plan_table, table_4_2
 
 
 def test_table_4_2_is_eq_4_11_of_table_4_1_to_the_printed_digits():

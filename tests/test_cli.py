@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mmpc.cli import main
+from mmpc.app.cli import main
+from mmpc.app.spec import load_spec, schema_markdown
 from mmpc.errors import MmpcError, SpecError
-from mmpc.spec import load_spec, schema_markdown
 
 ROOT = Path(__file__).resolve().parents[1]
 SPECS = sorted((ROOT / "controllers").glob("*.toml"))
@@ -160,7 +160,7 @@ def test_unknown_set_key_is_an_error_like_in_the_file(capsys):
 
 def test_cli_in_a_subprocess_has_no_traceback(tmp_path):
     proc = subprocess.run(
-        [sys.executable, "-m", "mmpc.cli", "run", str(tmp_path / "missing.toml")], capture_output=True, text=True
+        [sys.executable, "-m", "mmpc.app.cli", "run", str(tmp_path / "missing.toml")], capture_output=True, text=True
     )
     assert proc.returncode == 2
     assert proc.stderr.strip().endswith("no such spec file")
@@ -207,7 +207,7 @@ def test_spec_parsing_raises_only_mmpc_errors(tmp_path):
     @settings(max_examples=150, deadline=None)
     @given(st.dictionaries(sections, st.dictionaries(keys, values, max_size=4), max_size=5))
     def check(data):
-        from mmpc.spec import validate
+        from mmpc.app.spec import validate
 
         try:
             validate(tmp_path / "x.toml", data)
@@ -219,7 +219,7 @@ def test_spec_parsing_raises_only_mmpc_errors(tmp_path):
 
 def test_docs_specs_is_generated_from_the_schema():
     text = (ROOT / "docs" / "specs.md").read_text()
-    assert schema_markdown() in text, "docs/specs.md is stale: regenerate with python -m mmpc.spec"
+    assert schema_markdown() in text, "docs/specs.md is stale: regenerate with python -m mmpc.app.spec"
 
 
 def test_load_spec_missing_file():

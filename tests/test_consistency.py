@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mmpc.experiment import run_spec
+from mmpc.app.experiment import run_spec
+from mmpc.app.spec import load_spec
+from mmpc.app.tune_cli import problem_from_spec
 from mmpc.metrics import settling_time
-from mmpc.spec import load_spec
-from mmpc.tune.cli import problem_from_spec
 from mmpc.tune.parallel import SerialEvaluator
 from mmpc.tune.sweep import sweep_omega0
 

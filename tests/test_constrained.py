@@ -9,17 +9,17 @@ import pinocchio as pin
 import pytest
 
 from mmpc import metrics
-from mmpc.build import build_robot, build_settings
+from mmpc.app.build import build_robot, build_settings
+from mmpc.app.experiment import build_joint_controller, joint_reference, run_spec
+from mmpc.app.spec import Spec, load_spec, validate
 from mmpc.control.constrained import ConstrainedMPC, default_blocks, mpc_weights
 from mmpc.control.gains import gains_from_horizon, lq_gains
 from mmpc.control.qp import make_solver
 from mmpc.errors import MmpcError, ParameterError, PlanningError, SpecError
-from mmpc.experiment import build_joint_controller, joint_reference, run_spec
 from mmpc.plan.time_optimal import minimum_time, time_optimal_path
 from mmpc.plan.trajectory import JointSetpoint
 from mmpc.robot import load_robot
 from mmpc.sim import ArmPlant, simulate
-from mmpc.spec import Spec, load_spec, validate
 
 ROOT = Path(__file__).resolve().parents[1]
 CMPC = ROOT / "controllers" / "thesis_2dof_cmpc.toml"

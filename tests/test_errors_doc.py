@@ -1,7 +1,7 @@
 """The bad-input catalogue: every user mistake is one line, exit code 2, a typed error, no output file.
 
-Each case runs through the real CLI entry point (``mmpc.cli.main`` in-process; three through ``python -m
-mmpc.cli`` in a subprocess), and through the equivalent API call, which must raise the expected
+Each case runs through the real CLI entry point (``mmpc.app.cli.main`` in-process; three through ``python -m
+mmpc.app.cli`` in a subprocess), and through the equivalent API call, which must raise the expected
 :mod:`mmpc.errors` type with the same message. Every ``run`` is given ``--record`` (an existing file),
 ``--html`` and ``--plots``; every ``render`` an existing ``--html`` file: nothing may be created or changed.
 
@@ -25,7 +25,7 @@ import pytest
 from error_cases import BY_ID, CASES, ROOT, SENTINEL, Case, build_workspace
 from error_cases_api import API_CASES, ApiCase
 
-from mmpc.cli import build_parser, main
+from mmpc.app.cli import build_parser, main
 from mmpc.errors import MmpcError
 
 DOC = ROOT / "docs" / "errors.md"
@@ -71,7 +71,7 @@ def argv_of(case: Case, ws: Path) -> list[str]:
 
 
 def observe(case: Case, ws: Path, capsys: pytest.CaptureFixture[str] | None = None) -> Observation:
-    """Run the case through ``mmpc.cli.main`` once (cached: the per-case test and the doc share it)."""
+    """Run the case through ``mmpc.app.cli.main`` once (cached: the per-case test and the doc share it)."""
     if case.id in _OBSERVED:
         return _OBSERVED[case.id]
     out = ws / "out" / case.id
@@ -105,16 +105,16 @@ def api_call(case: Case, ws: Path) -> object:
     html = ["--html", str(ws / "api.html")] if case.argv[0] == "render" else []
     args = build_parser().parse_args([*argv_of(case, ws), *html])
     if case.argv[0] == "run":
-        from mmpc.experiment import run_spec
-        from mmpc.spec import load_spec
+        from mmpc.app.experiment import run_spec
+        from mmpc.app.spec import load_spec
 
         return run_spec(load_spec(args.spec, args.set))
     if case.argv[0] == "render":
         from mmpc.viz.render import render_recording
 
         return render_recording(Path(args.recording), Path(args.html), fps=args.fps)
-    from mmpc.robustness import run_study
-    from mmpc.spec import load_spec
+    from mmpc.app.robustness import run_study
+    from mmpc.app.spec import load_spec
 
     return run_study(load_spec(args.spec, args.set), args.samples, args.seed, jobs=1)
 
@@ -176,7 +176,7 @@ def test_subprocess_has_no_traceback(case_id: str, ws: Path) -> None:
     out = ws / "out-subprocess" / case_id
     extra, before = _outputs(case, out)
     proc = subprocess.run(
-        [sys.executable, "-m", "mmpc.cli", *argv_of(case, ws), *extra], cwd=ROOT, capture_output=True, text=True
+        [sys.executable, "-m", "mmpc.app.cli", *argv_of(case, ws), *extra], cwd=ROOT, capture_output=True, text=True
     )
     assert proc.returncode == 2
     assert proc.stdout == ""

@@ -15,11 +15,11 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from mmpc.app.experiment import Result, run_spec
+from mmpc.app.spec import load_spec
 from mmpc.errors import ParameterError
-from mmpc.experiment import Result, run_spec
 from mmpc.robot import load_robot
 from mmpc.sim.recording import Recording
-from mmpc.spec import load_spec
 from mmpc.viz import figures as F
 from mmpc.viz import style as st
 

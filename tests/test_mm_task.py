@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mmpc.cli import main
+from mmpc.app.cli import main
+from mmpc.app.experiment import run_spec
+from mmpc.app.spec import load_spec
 from mmpc.errors import PlanningError
-from mmpc.experiment import run_spec
-from mmpc.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 THESIS = ROOT / "controllers/thesis_mmr_6dof.toml"

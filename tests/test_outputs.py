@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
+from mmpc.app.cli import main
 from mmpc.atomic import Outputs, check_writable, write_atomically
-from mmpc.cli import main
 from mmpc.errors import MmpcError, OutputError, RenderError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -36,7 +36,7 @@ def no_simulation(monkeypatch: pytest.MonkeyPatch) -> None:
     def fail(*args: object, **kwargs: object) -> None:
         raise AssertionError("simulated before checking the output paths")
 
-    monkeypatch.setattr("mmpc.experiment.run_spec", fail)
+    monkeypatch.setattr("mmpc.app.experiment.run_spec", fail)
 
 
 def _tree(root: Path) -> dict[str, bytes | None]:

@@ -1,7 +1,7 @@
 """Property tests: gain maps through the laws and the spec builder, FL's analytic response, spec parsing.
 
 tests/test_gains.py covers the scalar gain maps; here the same maps are checked where users meet them: the
-vectorised :func:`mmpc.control.predictive.predictive_law`, and :func:`mmpc.build.build_law` from a spec.
+vectorised :func:`mmpc.control.predictive.predictive_law`, and :func:`mmpc.app.build.build_law` from a spec.
 """
 
 from __future__ import annotations
@@ -18,11 +18,11 @@ import scipy.linalg
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from mmpc.build import build_law, build_settings
+from mmpc.app.build import build_law, build_settings
+from mmpc.app.spec import SCHEMA, load_spec, validate
 from mmpc.control.gains import gains_from_horizon, horizon_from_gains, horizon_from_natural, lq_gains
 from mmpc.control.predictive import predictive_law
 from mmpc.errors import MmpcError, ParameterError, SpecError
-from mmpc.spec import SCHEMA, load_spec, validate
 
 ROOT = Path(__file__).resolve().parents[1]
 ZETA_B = 1.0 / math.sqrt(2.0)

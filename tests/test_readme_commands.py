@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from mmpc.cli import main
+from mmpc.app.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 COMMANDS = [

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from mmpc.cli import main
+from mmpc.app.cli import main
 from mmpc.errors import RecordingError
 from mmpc.sim import load
 from mmpc.viz.render import render_recording

@@ -9,10 +9,10 @@ import math
 import numpy as np
 import pytest
 
-from mmpc import reproduce as reproduce_module
-from mmpc import reproduce_ch2 as ch2
+from mmpc.app import reproduce as reproduce_module
+from mmpc.app.reports import chapter2 as ch2
+from mmpc.app.reproduce import reproduce
 from mmpc.errors import MmpcError
-from mmpc.reproduce import reproduce
 
 
 def test_truncates_to_reads_the_printed_digits():

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from mmpc.reproduce import write_overlays
+from mmpc.app.reproduce import write_overlays
 
 
 def test_chapter2_overlays(tmp_path):

@@ -12,10 +12,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mmpc.cli import main
-from mmpc.errors import ParameterError, SpecError
-from mmpc.experiment import run_spec
-from mmpc.robustness import (
+from mmpc.app.cli import main
+from mmpc.app.experiment import run_spec
+from mmpc.app.robustness import (
     StudyConfig,
     bandwidth,
     comparables,
@@ -26,7 +25,8 @@ from mmpc.robustness import (
     run_study,
     wilson_interval,
 )
-from mmpc.spec import load_spec
+from mmpc.app.spec import load_spec
+from mmpc.errors import ParameterError, SpecError
 
 ROOT = Path(__file__).resolve().parents[1]
 T2 = ROOT / "controllers/thesis_2dof_mpc.toml"
@@ -93,7 +93,7 @@ def test_fl_steady_state_error_is_the_gravity_mismatch_over_the_stiffness():
 
 def test_comparables_of_the_thesis_specs():
     robot_spec = spec2()
-    from mmpc.build import build_robot
+    from mmpc.app.build import build_robot
 
     robot = build_robot(robot_spec)
     cands = comparables(robot_spec, robot)
@@ -124,7 +124,7 @@ def test_bandwidth_is_the_minus_3_db_frequency(omega0, zeta):
 
 
 def test_limits_name_their_source():
-    from mmpc.build import build_robot
+    from mmpc.app.build import build_robot
 
     spec = spec2()
     lim = limits_of(spec, build_robot(spec))

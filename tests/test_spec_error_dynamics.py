@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mmpc.experiment import run_spec
-from mmpc.spec import load_spec
+from mmpc.app.experiment import run_spec
+from mmpc.app.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 SPECS = [

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mmpc.cli import main
+from mmpc.app.cli import main
 from mmpc.control.gains import gains_from_horizon
 from mmpc.errors import ParameterError
 from mmpc.robot import load_robot

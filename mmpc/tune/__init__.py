@@ -3,7 +3,7 @@
 * :mod:`mmpc.tune.sweep`: graphical tuning over ω0 (thesis sect. 2.6.3 / 3.4.3, Figs. 2.25–2.27);
 * :mod:`mmpc.tune.pso`: COPSO over (kp, kd) with Deb's feasibility rules (sect. 4.5, eq. 4.7–4.11);
 * :mod:`mmpc.tune.parallel`: the tuning problem and its evaluators (serial, joblib, Dask);
-* :mod:`mmpc.tune.cli`: ``mmpc tune``.
+* :mod:`mmpc.app.tune_cli`: ``mmpc tune``.
 
 The batched closed loop itself is :func:`mmpc.sim.batch.simulate_batch`.
 """

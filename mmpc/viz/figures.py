@@ -37,7 +37,7 @@ from mmpc.viz import style as st
 from mmpc.viz.style import M_S2, NM, RAD, RAD_S, RAD_S2, M, S
 
 if TYPE_CHECKING:  # the runners' Result; viz itself needs only its fields (recording, robot, summary, extras)
-    from mmpc.experiment import Result
+    from mmpc.app.experiment import Result
 
 FigureSet = Callable[["Result"], dict[str, Figure]]
 #: Figure set of each task kind.

@@ -26,19 +26,19 @@ import dataclasses
 import json
 import math
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from mmpc import metrics
-from mmpc.build import build_law, build_robot, build_settings
+from mmpc.app.build import build_law, build_robot, build_settings
+from mmpc.app.experiment import build_joint_controller, joint_reference, joint_vector, run_spec
+from mmpc.app.jsonio import jsonable
+from mmpc.app.resources import specs_dir
+from mmpc.app.spec import Spec, load_spec, validate, vector
 from mmpc.errors import DivergenceError, ParameterError
-from mmpc.experiment import build_joint_controller, joint_reference, joint_vector, run_spec
-from mmpc.jsonio import jsonable
 from mmpc.robot import Robot
 from mmpc.sim import ArmPlant, SimSettings, simulate
-from mmpc.spec import Spec, load_spec, validate, vector
 from mmpc.tune.parallel import check_jobs
 
 __all__ = [
@@ -63,7 +63,7 @@ __all__ = [
 ]
 
 #: Gains of the PID comparable on the thesis's 2-DOF arm (ours: the thesis gives none).
-PID_SPEC = Path(__file__).resolve().parents[1] / "controllers" / "thesis_2dof_pid.toml"
+PID_SPEC = specs_dir() / "thesis_2dof_pid.toml"
 #: The loop of the FL comparables when the spec's own law is no PD (pid, custom): thesis section 2.3.3.
 THESIS_OMEGA0, THESIS_ZETA = 4.0, 1.0 / math.sqrt(2.0)
 _PD_KINDS = ("fl-mpc", "fl-lq", "fl-pd")

@@ -19,17 +19,17 @@ import numpy as np
 import pinocchio as pin
 
 from mmpc import metrics
+from mmpc.app.build import LawReport, build_law, build_robot, build_settings
+from mmpc.app.experiment import RUNNERS, Result, metadata
+from mmpc.app.spec import Spec, vector
 from mmpc.base import DiffDriveModel
-from mmpc.build import LawReport, build_law, build_robot, build_settings
 from mmpc.control.base_tracking import IOTracking
 from mmpc.control.io_linearization import IOLinearization
 from mmpc.control.mobile_manipulator import MobileManipulatorController
 from mmpc.errors import MmpcError, ParameterError, PlanningError, SpecError
-from mmpc.experiment import RUNNERS, Result, metadata
 from mmpc.plan.two_phase import THESIS_WRIST_GOAL, DlsArmIK, PathLimits, Plan, SwitchCondition, plan_two_phase
 from mmpc.robot import Robot, load_robot
 from mmpc.sim import simulate
-from mmpc.spec import Spec, vector
 
 __all__ = ["EE_TOLERANCE", "build_plan", "run_mobile_manipulator"]
 

@@ -16,14 +16,14 @@ import numpy as np
 import pinocchio as pin
 
 from mmpc import __version__, metrics
-from mmpc.build import LawReport, build_law, build_plant_robot, build_robot, build_settings, import_controller
+from mmpc.app.build import LawReport, build_law, build_plant_robot, build_robot, build_settings, import_controller
+from mmpc.app.spec import Spec, vector
 from mmpc.control.computed_torque import ComputedTorque
 from mmpc.control.pid import PID
 from mmpc.errors import MmpcError, SpecError
 from mmpc.plan.trajectory import JointSetpoint, RuckigProfile
 from mmpc.robot import Robot
 from mmpc.sim import ArmPlant, Recording, simulate
-from mmpc.spec import Spec, vector
 
 
 @dataclass(frozen=True)
@@ -123,7 +123,7 @@ def build_joint_controller(spec: Spec, robot: Robot, reference) -> tuple[Any, La
             raise SpecError(f"{spec.where('controller')}: {exc}") from None
         return ctrl, LawReport(kind, ctrl.kp.tolist(), ctrl.kd.tolist(), None, None)
     if kind == "fl-cmpc":
-        from mmpc.cmpc_build import build_constrained
+        from mmpc.app.cmpc_build import build_constrained
 
         return build_constrained(spec, robot, reference)
     ctrl = import_controller(spec, "controller", robot=robot, reference=reference)
@@ -176,7 +176,7 @@ def run_spec(spec: Spec, progress: bool = False) -> Result:
 
 def _load_runner(kind: str) -> None:
     """Task kinds whose runners live in their own modules register on import."""
-    modules = {"base": "mmpc.tasks.base_task", "mobile_manipulator": "mmpc.tasks.mm_task"}
+    modules = {"base": "mmpc.app.tasks.base", "mobile_manipulator": "mmpc.app.tasks.mobile_manipulator"}
     import importlib
 
     importlib.import_module(modules[kind])

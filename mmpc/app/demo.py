@@ -12,19 +12,20 @@ from pathlib import Path
 
 from mmpc.errors import MmpcError
 
-ROOT = Path(__file__).resolve().parents[1]
-SPEC = ROOT / "controllers" / "thesis_mmr_6dof.toml"
+SPEC_NAME = "thesis_mmr_6dof"
 
 
-def main(out: Path = ROOT / "out") -> int:
-    from mmpc.experiment import run_spec
-    from mmpc.spec import load_spec
+def main(out: Path = Path("out")) -> int:
+    from mmpc.app.experiment import run_spec
+    from mmpc.app.resources import shipped_spec
+    from mmpc.app.spec import load_spec
     from mmpc.viz.figures import write_figures
     from mmpc.viz.render import render_result
 
     t0 = time.perf_counter()
-    print(f"mmpc demo: {SPEC.relative_to(ROOT)}")
-    result = run_spec(load_spec(SPEC), progress=True)
+    spec_path = shipped_spec(SPEC_NAME)
+    print(f"mmpc demo: controllers/{spec_path.name}")
+    result = run_spec(load_spec(spec_path), progress=True)
     t_sim = time.perf_counter() - t0
     s = result.summary
     m, plan = s["metrics"], s["plan"]

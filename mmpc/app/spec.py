@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from mmpc.app.resources import find_spec
 from mmpc.errors import SpecError
 
 Check = Callable[[Any], str | None]  # returns the cause when the value is bad
@@ -379,9 +380,7 @@ def _check_gain_choice(path: Path, section: str, ctrl: dict[str, Any]) -> None:
 
 def load_spec(path: str | Path, overrides: list[str] | None = None) -> Spec:
     """Read and validate a spec file, with ``--set`` overrides applied first."""
-    path = Path(path)
-    if not path.is_file():
-        raise SpecError(f"{path}: no such spec file")
+    path = find_spec(path)  # a file, else a shipped spec by its name (mmpc specs lists them)
     try:
         data = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:
@@ -440,7 +439,7 @@ Gains of `fl-mpc` come from exactly one of `omega0`+`zeta` (eq. 2.41–2.44 / 2.
 (eq. 2.38 / 2.85), or `kp`+`kd` (identified back to (h, rho) by eq. 4.11). A scalar gain applies to every
 controlled output; an array gives one per output.
 
-This reference is generated from `mmpc.spec.SCHEMA` (`python -m mmpc.spec` rewrites it; a test checks it).
+This reference is generated from `mmpc.app.spec.SCHEMA` (`python -m mmpc.app.spec` rewrites it; a test checks it).
 A [task] key whose description names a task kind (`joint task:`, `base task:`, `mobile manipulator:`) is read by
 that kind only; given to another kind it is an error, not ignored. A [controller] key lists the controller kinds
 that read it ("custom": `package.module:Class`); others ignore it, so that `--set controller.kind=...` can
@@ -450,6 +449,6 @@ compare laws on one spec.
 
 
 if __name__ == "__main__":
-    out = Path(__file__).resolve().parents[1] / "docs" / "specs.md"
+    out = Path(__file__).resolve().parents[2] / "docs" / "specs.md"  # run from the repository
     out.write_text(SPECS_DOC_HEADER + schema_markdown())
     print(f"wrote {out}")

@@ -1,4 +1,4 @@
-"""From a validated :class:`~mmpc.spec.Spec` to live objects: robot, outer law, controller, settings.
+"""From a validated :class:`~mmpc.app.spec.Spec` to live objects: robot, outer law, controller, settings.
 
 Controller kinds (``[controller] kind``):
 
@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from mmpc.app.spec import Spec, vector
 from mmpc.control.gains import Horizon, horizon_from_gains
 from mmpc.control.laws import PDLaw
 from mmpc.control.lq import lq_law
@@ -25,7 +26,6 @@ from mmpc.control.predictive import horizons_from_natural, predictive_law
 from mmpc.errors import MmpcError, SingularityError, SpecError
 from mmpc.robot import Robot, load_robot
 from mmpc.sim import SimSettings
-from mmpc.spec import Spec, vector
 
 
 @dataclass(frozen=True)

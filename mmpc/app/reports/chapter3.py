@@ -16,27 +16,26 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from mmpc.app.experiment import run_spec
+from mmpc.app.resources import specs_dir, urdf_dir
+from mmpc.app.spec import load_spec
+from mmpc.app.tasks.base import initial_state
 from mmpc.base import DiffDriveModel
 from mmpc.control.base_tracking import IOTracking
 from mmpc.control.gains import gains_from_horizon, horizon_from_natural, natural_from_gains
 from mmpc.control.io_linearization import IOLinearization
 from mmpc.control.laws import PDLaw
-from mmpc.experiment import run_spec
 from mmpc.plan.trajectory import StraightLine
 from mmpc.robot import load_robot
 from mmpc.sim import SimSettings, simulate
-from mmpc.spec import load_spec
-from mmpc.tasks.base_task import initial_state
 
 __all__ = ["THESIS_GAINS", "chapter3_report", "gain_table", "literal_law", "tracking_table"]
 
-ROOT = Path(__file__).resolve().parents[2]
-SPECS = {"mpc": ROOT / "controllers" / "thesis_ddmr_mpc.toml", "pd": ROOT / "controllers" / "thesis_ddmr_pd.toml"}
+SPECS = {"mpc": specs_dir() / "thesis_ddmr_mpc.toml", "pd": specs_dir() / "thesis_ddmr_pd.toml"}
 #: Sect. 3.4.3 as printed.
 THESIS_GAINS = {"omega0": 9.0, "zeta": 0.999 / math.sqrt(2.0), "h": 0.157, "rho": 1.9e-6, "k1": 72.26, "k2": 12.0}
 #: What sect. 3.5 claims of the runs (no tracking number is printed).
@@ -124,7 +123,7 @@ def literal_law(travel: float = 20.0, settle: float = 5.0, dt: float = 1e-3) -> 
     invariant); the lag is read at its end, where the transient of the start has died out, and the overshoot
     past the end point along the line over the following ``settle`` [s].
     """
-    robot = load_robot(ROOT / "urdf" / "ddmr.urdf", root_joint="planar", load_visuals=True)
+    robot = load_robot(urdf_dir() / "ddmr.urdf", root_joint="planar", load_visuals=True)
     base = DiffDriveModel(robot)
     io = IOLinearization(base, 0.1, 0.0)
     p0, p1, T = np.array([1.0, 1.0]), np.array([40.0, 60.0]), 60.0

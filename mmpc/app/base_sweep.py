@@ -2,7 +2,7 @@
 
 For each ω0 of the grid the base task of the spec (``[task] kind = "base"``) runs with the predictive law
 at that ω0 (and the spec's ζ and cost), and the wheel torque extrema and the tracking-error settling time
-(``tracking_settling_time`` of :mod:`mmpc.tasks.base_task`: the thesis's T_r±5% ≤ 1 s read on the tracking
+(``tracking_settling_time`` of :mod:`mmpc.app.tasks.base`: the thesis's T_r±5% ≤ 1 s read on the tracking
 error while the reference moves) are collected into the same :class:`~mmpc.tune.sweep.SweepResult` as the
 arm's sweep, so the feasible band, the choice rule and the figures are shared.
 
@@ -15,9 +15,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from mmpc.app.spec import Spec, load_spec
 from mmpc.control.gains import settling_time_estimate
 from mmpc.errors import DivergenceError, MmpcError
-from mmpc.spec import Spec, load_spec
 from mmpc.tune.sweep import SweepResult, _feasible
 
 __all__ = ["sweep_base"]
@@ -34,7 +34,7 @@ def sweep_base(
     overrides: list[str] | None = None,
 ) -> SweepResult:
     """Run the base task at every ω0 of the grid and read torques and tracking settling (Figs. 3.7–3.9)."""
-    from mmpc.experiment import run_spec
+    from mmpc.app.experiment import run_spec
 
     if "omega0" not in spec.section("controller"):
         raise spec.error("controller", "omega0", "missing: the base sweep replaces omega0 (give omega0 + zeta)")

@@ -6,7 +6,7 @@ plant mismatch (``[plant]``) and the law: ``[controller]`` ``cost`` and ``zeta``
 ``kp``/``kd`` or ``h``/``rho`` instead, ζ of the first joint's gains). Constraints come from ``--tau-max`` and
 ``--settling-max``; the COPSO search box from ``--kp-bounds LO:HI`` / ``--kd-bounds LO:HI`` when the CLI
 offers them, else :class:`mmpc.tune.pso.GainBounds`. Arm (``kind = "joint"``) tasks run batched; a base task
-(``kind = "base"``) supports the ω0 sweep by serial runs (:mod:`mmpc.tune.base_sweep`); COPSO of the base
+(``kind = "base"``) supports the ω0 sweep by serial runs (:mod:`mmpc.app.base_sweep`); COPSO of the base
 (eq. 4.10) needs a batched base loop, which does not exist yet.
 """
 
@@ -21,10 +21,10 @@ from typing import Any
 
 import numpy as np
 
-from mmpc.build import build_law, build_robot, build_settings
+from mmpc.app.build import build_law, build_robot, build_settings
+from mmpc.app.spec import Spec, load_spec, vector
 from mmpc.control.gains import horizon_from_natural, natural_from_gains
 from mmpc.errors import ParameterError
-from mmpc.spec import Spec, load_spec, vector
 from mmpc.tune.parallel import Evaluator, PlantChange, TuningProblem, make_evaluator
 from mmpc.tune.pso import ArmConstraints, GainBounds, PSOSettings, plot_convergence, tune_gains
 from mmpc.tune.sweep import omega0_grid, plot_sweep, sweep_omega0
@@ -36,7 +36,7 @@ _PD_KINDS = ("fl-mpc", "fl-lq", "fl-pd")
 
 def problem_from_spec(spec: Spec) -> TuningProblem:
     """The tuning problem of a joint-task spec (robot, move, settings, band, cost, plant mismatch)."""
-    from mmpc.experiment import joint_reference
+    from mmpc.app.experiment import joint_reference
 
     kind = spec.section("task").get("kind", "joint")
     if kind != "joint":
@@ -252,8 +252,8 @@ def _print(out: dict[str, Any], label: str, workers: int, wall: float) -> None:
 
 
 def run_tune(args: argparse.Namespace) -> int:
-    """The ``mmpc tune`` command (``args`` from :func:`mmpc.cli.build_parser`). Returns the exit code."""
-    from mmpc.jsonio import dumps
+    """The ``mmpc tune`` command (``args`` from :func:`mmpc.app.cli.build_parser`). Returns the exit code."""
+    from mmpc.app.jsonio import dumps
 
     spec = load_spec(args.spec, args.set)
     ArmConstraints(args.tau_max, args.settling_max)  # the same checks for the sweep as for COPSO
@@ -283,8 +283,8 @@ def run_tune(args: argparse.Namespace) -> int:
 
 def _run_base_sweep(args: argparse.Namespace, spec: Spec) -> int:
     """``mmpc tune BASE_SPEC --method sweep``: the base's Figs. 3.7–3.9 (serial runs, see base_sweep)."""
-    from mmpc.jsonio import dumps
-    from mmpc.tune.base_sweep import sweep_base
+    from mmpc.app.base_sweep import sweep_base
+    from mmpc.app.jsonio import dumps
 
     if args.method != "sweep":
         raise spec.error("task", "kind", "'base': only --method sweep is available for the base")

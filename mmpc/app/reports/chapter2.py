@@ -24,21 +24,21 @@ import math
 import re
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from mmpc import metrics
-from mmpc.build import LawReport, build_plant_robot, build_robot, build_settings
+from mmpc.app.build import LawReport, build_plant_robot, build_robot, build_settings
+from mmpc.app.experiment import build_joint_controller, joint_reference, run_spec
+from mmpc.app.resources import specs_dir
+from mmpc.app.spec import Spec, load_spec, vector
 from mmpc.control.gains import horizon_from_natural, settling_time_estimate
 from mmpc.control.protocol import Controller
 from mmpc.errors import MmpcError
-from mmpc.experiment import build_joint_controller, joint_reference, run_spec
 from mmpc.robot import Robot
 from mmpc.sim import ArmPlant, simulate
-from mmpc.spec import Spec, load_spec, vector
 
-SPECS = Path(__file__).resolve().parents[1] / "controllers"
+SPECS = specs_dir()
 OMEGA0S = (1.0, 4.0, 8.0, 9.0)  # Table 2.2 [rad/s]
 RS = (1.0, 1 / 100, 1 / 150, 1 / 200)  # Table 2.3
 ZETA = math.sqrt(2) / 2
@@ -186,7 +186,7 @@ class Run:
 def _spec(name: str, overrides: list[str]) -> Spec:
     path = SPECS / name
     if not path.is_file():
-        raise MmpcError(f"{path}: missing (mmpc reproduce needs the repository's controllers/ folder)")
+        raise MmpcError(f"{path}: missing (a shipped spec of mmpc; reinstall the package)")
     return load_spec(path, overrides)
 
 

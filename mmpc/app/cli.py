@@ -1,4 +1,4 @@
-"""The ``mmpc`` command line: ``run``, ``reproduce``, ``render``, ``tune``, ``robustness``.
+"""The ``mmpc`` command line: ``run``, ``specs``, ``reproduce``, ``render``, ``tune``, ``robustness``.
 
 Every error is one line on stderr and exit code 2, with no traceback; outputs are written atomically.
 """
@@ -10,8 +10,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from mmpc.app.jsonio import dumps
 from mmpc.errors import MmpcError
-from mmpc.jsonio import dumps
 
 
 class _Parser(argparse.ArgumentParser):
@@ -74,9 +74,9 @@ def _check_outputs(args: argparse.Namespace) -> None:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    from mmpc.app.experiment import run_spec
+    from mmpc.app.spec import load_spec
     from mmpc.atomic import Outputs
-    from mmpc.experiment import run_spec
-    from mmpc.spec import load_spec
 
     spec = load_spec(args.spec, args.set)
     _check_outputs(args)
@@ -109,6 +109,16 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_specs(args: argparse.Namespace) -> int:
+    from mmpc.app.resources import shipped_specs, spec_summary, specs_dir
+
+    names = shipped_specs()
+    width = max(map(len, names))
+    for name in names:
+        print(f"{name:<{width}}  {spec_summary(specs_dir() / f'{name}.toml')}")
+    return 0
+
+
 def cmd_render(args: argparse.Namespace) -> int:
     from mmpc.atomic import Outputs
     from mmpc.viz.render import render_recording
@@ -122,8 +132,8 @@ def cmd_render(args: argparse.Namespace) -> int:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
+    from mmpc.app.reproduce import reproduce, write_overlays
     from mmpc.atomic import Outputs, check_writable
-    from mmpc.reproduce import reproduce, write_overlays
 
     if args.plots:
         check_writable(args.plots, "dir", PLOTS)
@@ -140,8 +150,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def cmd_tune(args: argparse.Namespace) -> int:
+    from mmpc.app.tune_cli import run_tune
     from mmpc.atomic import check_writable
-    from mmpc.tune.cli import run_tune
 
     if args.plots:
         check_writable(args.plots, "dir", PLOTS)
@@ -150,7 +160,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
 
 
 def cmd_robustness(args: argparse.Namespace) -> int:
-    from mmpc.robustness import run_robustness
+    from mmpc.app.robustness import run_robustness
 
     return run_robustness(args)
 
@@ -160,7 +170,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     run = sub.add_parser("run", help="simulate a spec and report its metrics")
-    run.add_argument("spec", help="experiment spec (TOML)")
+    run.add_argument("spec", help="experiment spec (TOML file, or the name of a shipped spec: mmpc specs)")
     run.add_argument(
         "--set",
         action="append",
@@ -181,6 +191,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--progress", action="store_true", help="show a progress bar")
     run.set_defaults(func=cmd_run)
+
+    specs = sub.add_parser("specs", help="list the shipped specs (run one by its name: mmpc run thesis_2dof_mpc)")
+    specs.set_defaults(func=cmd_specs)
 
     render = sub.add_parser("render", help="render a recording as a self-contained HTML animation")
     render.add_argument("recording", help="recording (.npz) from mmpc run --record")

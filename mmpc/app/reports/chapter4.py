@@ -10,18 +10,17 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from mmpc.app.resources import specs_dir
+from mmpc.app.spec import Spec, load_spec, vector
 from mmpc.control.gains import Gains, gains_from_horizon, horizon_from_gains
 from mmpc.plan.standoff import standoff_point, standoff_point_as_printed
 from mmpc.plan.two_phase import THESIS_ARM_LENGTHS
-from mmpc.spec import Spec, load_spec, vector
 
-ROOT = Path(__file__).resolve().parents[2]
-SPEC = ROOT / "controllers" / "thesis_mmr_6dof.toml"
+SPEC = specs_dir() / "thesis_mmr_6dof.toml"
 
 TABLE_4_1 = {"kp": [21, 21, 25, 17, 25, 25], "kd": [9, 9, 10, 7, 10, 10]}
 TABLE_4_2 = {
@@ -80,8 +79,8 @@ def plan_table(spec: Spec | None = None) -> dict[str, Any]:
 
 
 def runs(duration: float | None = None) -> dict[str, dict[str, Any]]:
-    from mmpc.experiment import run_spec
-    from mmpc.spec import load_spec
+    from mmpc.app.experiment import run_spec
+    from mmpc.app.spec import load_spec
 
     out = {}
     extra = [] if duration is None else [f"task.duration={duration!r}"]

@@ -1,9 +1,9 @@
-"""From a validated :class:`~mmpc.spec.Spec` to the constrained MPC (``[controller] kind = "fl-cmpc"``).
+"""From a validated :class:`~mmpc.app.spec.Spec` to the constrained MPC (``[controller] kind = "fl-cmpc"``).
 
 :func:`build_constrained` for a joint task (:class:`mmpc.control.constrained.ConstrainedMPC`),
 :func:`build_base_constrained` for a ``[task] kind = "base"`` spec
 (:class:`mmpc.control.base_constrained.BaseConstrainedMPC`); their ``[controller.params]`` in docs/beyond.md.
-The spec-facing half of those controllers, next to :mod:`mmpc.build`: the control layer knows no spec.
+The spec-facing half of those controllers, next to :mod:`mmpc.app.build`: the control layer knows no spec.
 """
 
 from __future__ import annotations
@@ -12,8 +12,9 @@ from typing import Any
 
 import numpy as np
 
+from mmpc.app.build import LawReport, build_io_linearization, build_law, build_settings
+from mmpc.app.spec import Spec, vector
 from mmpc.base import DiffDriveModel
-from mmpc.build import LawReport, build_io_linearization, build_law, build_settings
 from mmpc.control.base_constrained import DEFAULT_STEP_PERIOD, THESIS_TAU_LIMIT, BaseConstrainedMPC
 from mmpc.control.constrained import DEFAULT_HORIZON_STEPS, ConstrainedMPC
 from mmpc.control.gains import Horizon, horizon_from_gains
@@ -22,7 +23,6 @@ from mmpc.errors import MmpcError, ParameterError, PlanningError, SpecError
 from mmpc.plan.time_optimal import time_optimal_path
 from mmpc.plan.trajectory import JointSetpoint
 from mmpc.robot import Robot
-from mmpc.spec import Spec, vector
 
 __all__ = ["BASE_PARAMS", "PARAMS", "build_base_constrained", "build_constrained"]
 

@@ -34,16 +34,16 @@ import numpy as np
 import pinocchio as pin
 
 from mmpc import metrics
+from mmpc.app.build import LawReport, build_io_linearization, build_law, build_plant_robot, build_robot, build_settings
+from mmpc.app.cmpc_build import build_base_constrained
+from mmpc.app.experiment import RUNNERS, Result, metadata
+from mmpc.app.spec import Spec, vector
 from mmpc.base import DiffDriveModel
-from mmpc.build import LawReport, build_io_linearization, build_law, build_plant_robot, build_robot, build_settings
-from mmpc.cmpc_build import build_base_constrained
 from mmpc.control.base_tracking import IOTracking
 from mmpc.control.io_linearization import IOLinearization
 from mmpc.errors import MmpcError, SpecError
-from mmpc.experiment import RUNNERS, Result, metadata
 from mmpc.plan.trajectory import JointSetpoint, Reference, RuckigLine, StraightLine
 from mmpc.sim import Recording, SimSettings, simulate
-from mmpc.spec import Spec, vector
 
 __all__ = ["THESIS_TAU_LIMIT", "base_metrics", "base_reference", "initial_state", "run_base"]
 

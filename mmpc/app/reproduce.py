@@ -1,7 +1,7 @@
 """``mmpc reproduce CHAPTER``: a thesis chapter's tables next to mmpc's numbers (docs/reproduction.md).
 
-Chapter 2 lives in :mod:`mmpc.reproduce_ch2`; chapters 3 and 4 in ``mmpc.tasks.chapter3`` /
-``mmpc.tasks.chapter4`` (each imported only when asked for).
+Chapter 2 lives in :mod:`mmpc.app.reports.chapter2`; chapters 3 and 4 in ``mmpc.app.reports.chapter3`` /
+``mmpc.app.reports.chapter4`` (each imported only when asked for).
 """
 
 from __future__ import annotations
@@ -13,9 +13,9 @@ from mmpc.errors import MmpcError
 
 #: chapter -> (module, report function)
 _REPORTS = {
-    "chapter2": ("mmpc.reproduce_ch2", "chapter2_report"),
-    "chapter3": ("mmpc.tasks.chapter3", "chapter3_report"),
-    "chapter4": ("mmpc.tasks.chapter4", "chapter4_report"),
+    "chapter2": ("mmpc.app.reports.chapter2", "chapter2_report"),
+    "chapter3": ("mmpc.app.reports.chapter3", "chapter3_report"),
+    "chapter4": ("mmpc.app.reports.chapter4", "chapter4_report"),
 }
 CHAPTERS = tuple(_REPORTS)
 
@@ -43,13 +43,14 @@ OVERLAYS = {
 
 def write_overlays(chapter: str, out_dir: Path, formats: tuple[str, ...] = ("png", "svg")) -> list[Path]:
     """Run the chapter's compared controllers on the same task and write the overlay figures."""
-    from mmpc.experiment import run_spec
-    from mmpc.spec import load_spec
+    from mmpc.app.experiment import run_spec
+    from mmpc.app.resources import specs_dir
+    from mmpc.app.spec import load_spec
     from mmpc.viz.figures import write_comparison
 
     if chapter not in OVERLAYS:
         raise MmpcError(f"unknown chapter {chapter!r} (one of {', '.join(OVERLAYS)})")
-    root = Path(__file__).resolve().parents[1] / "controllers"
+    root = specs_dir()
     results = {}
     for label, name in OVERLAYS[chapter].items():
         sets = ['controller.model="coupled"'] if label == "coupled" else []

@@ -1,5 +1,0 @@
-"""Task runners beyond the joint task: each module registers its runner in :data:`mmpc.experiment.RUNNERS`.
-
-``base_task`` (``[task] kind = "base"``, thesis chapter 3) and ``chapter3`` (its reproduction report). The
-modules are imported on demand by :func:`mmpc.experiment.run_spec`, so this package imports nothing.
-"""

@@ -26,51 +26,27 @@ the reduced dynamics (eq. 3.24-3.25, corrected in docs/errata.md) are::
 with M and the bias from Pinocchio (CRBA and RNEA), never hand-coded, and tau = [tau_R, tau_L, tau_w...]
 ordered like eta (B̄ = Sᵀ B = I, eq. 3.25). The output map and decoupling matrix of the input-output
 linearization (eq. 3.30-3.37) are in :mod:`mmpc.control.io_linearization`.
+
+:class:`DiffDriveModel` implements :class:`mmpc.base.MobileBase` with n_drive = 2 (the wheels) and the
+reference point A; the geometry is read by :mod:`mmpc.base.diff_drive_geometry`.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
-from mmpc.errors import ParameterError, RobotLoadError, SingularityError
+from mmpc.base.diff_drive_geometry import read_diff_drive_geometry
+from mmpc.base.protocol import BaseRates, ReducedDynamics
+from mmpc.errors import SingularityError
 from mmpc.native import NativeRobot
 from mmpc.robot import Robot
 
-__all__ = [
-    "BaseRates",
-    "DiffDriveGeometry",
-    "DiffDriveModel",
-    "ReducedDynamics",
-    "RollingResiduals",
-    "UnicycleVelocity",
-]
-
-#: Joint types of the planar root (``load_robot(..., root_joint="planar")``): x, y, yaw.
-_PLANAR_ROOT = ("JointModelPX", "JointModelPY", "JointModelRZ")
-#: |cos| of the angle between a wheel axis and the base y axis below which the axis is rejected.
-_AXIS_TOL = 1.0e-6
-#: The wheel centres must share the same x in the base frame (axle perpendicular to the heading) [m].
-_AXLE_TOL = 1.0e-9
-
-
-class ReducedDynamics(NamedTuple):
-    """Reduced dynamics M̄ etadot + V̄ = tau (eq. 3.24-3.25), ordered like eta."""
-
-    M_bar: np.ndarray  # (n_eta, n_eta) [kg m²]: Sᵀ M S, symmetric positive definite
-    V_bar: np.ndarray  # (n_eta,) [N m]: Sᵀ (M Ṡ eta + C(q, S eta) S eta + g(q))
-
-
-class BaseRates(NamedTuple):
-    """State derivative for :func:`mmpc.sim.integrators.rk4_step` (eq. 3.27)."""
-
-    dq: np.ndarray  # (nv,) configuration rate in the tangent space, v = S(q) eta
-    deta: np.ndarray  # (n_eta,) etadot = M̄⁻¹ (tau - V̄) [rad/s²]
+__all__ = ["DiffDriveModel", "RollingResiduals", "UnicycleVelocity"]
 
 
 class RollingResiduals(NamedTuple):
@@ -87,65 +63,11 @@ class UnicycleVelocity(NamedTuple):
     yaw_rate: float  # [rad/s]
 
 
-@dataclass(frozen=True)
-class DiffDriveGeometry:
-    """Geometric constants of a differential-drive base, read from the model.
-
-    Attributes:
-        wheel_radius: R [m].
-        half_track: L [m], half the distance between the wheel centres (eq. 3.5).
-        axle_midpoint: (x, y) of A in the base frame [m] (the thesis's origin, so (0, 0) there).
-        wheel_signs: (right, left): +1 when a positive wheel angle rolls forward (axis along +y), -1 if
-            the URDF axis is along -y.
-        wheel_v_index: (right, left) indices of the wheel rates in v.
-        other_v_index: indices in v of the other non-root joints, in v order (eta[2:]).
-        yaw_q_index: index of theta in q (and in v: 2).
-    """
-
-    wheel_radius: float
-    half_track: float
-    axle_midpoint: tuple[float, float]
-    wheel_signs: tuple[float, float]
-    wheel_v_index: tuple[int, int]
-    other_v_index: tuple[int, ...]
-    yaw_q_index: int
-
-
-def _check(ok: bool, error: type[Exception], message: str) -> None:
-    """The one validation helper of this module: raise ``error(message)`` unless ``ok``."""
-    if not ok:
-        raise error(message)
-
-
-def _wheel_joint(model: pin.Model, name: str, yaw_id: int, source: str) -> int:
-    _check(model.existJointName(name), RobotLoadError, f"{source}: no wheel joint '{name}'")
-    jid = model.getJointId(name)
-    _check(
-        model.joints[jid].nv == 1 and model.parents[jid] == yaw_id,
-        RobotLoadError,
-        f"{source}: wheel joint '{name}' must be a 1-DOF joint of the base body (child of the planar root)",
-    )
-    return jid
-
-
-def _visual_wheel_radius(robot: Robot, jid: int, axis_local: np.ndarray) -> float | None:
-    """Radius of the cylinder visual of joint ``jid`` whose axis is the wheel axis, if there is exactly one."""
-    if robot.visual_model is None:
-        return None
-    radii = []
-    for geom in robot.visual_model.geometryObjects:
-        if geom.parentJoint != jid or type(geom.geometry).__name__ != "Cylinder":
-            continue
-        cyl_axis = geom.placement.rotation[:, 2]  # a cylinder's axis is its local z
-        if abs(abs(float(cyl_axis @ axis_local)) - 1.0) < _AXIS_TOL:
-            radii.append(float(geom.geometry.radius))
-    return radii[0] if len(radii) == 1 else None
-
-
 class DiffDriveModel:
     """Constrained kinematics and reduced dynamics of a differential-drive base (with any arm on top).
 
-    It is also a plant for the simulator (``mmpc.sim.plant.Plant``: ``nw``, ``nu``, ``rates``, ``tangent``,
+    A :class:`mmpc.base.MobileBase` whose drive inputs are the wheel rates eta[:2] = [phiR_dot, phiL_dot] and
+    whose reference point is the axle midpoint A. It is also a plant for the simulator (``mmpc.sim.plant.Plant``: ``nw``, ``nu``, ``rates``, ``tangent``,
     ``joint_velocity``) with w = eta.
 
     Args:
@@ -169,70 +91,19 @@ class DiffDriveModel:
         right_wheel: str = "wheel_right_joint",
         left_wheel: str = "wheel_left_joint",
     ) -> None:
+        g = read_diff_drive_geometry(robot, wheel_radius, right_wheel, left_wheel)
         model = robot.model
-        src = robot.source.source
-        _check(
-            model.njoints > 3 and tuple(model.joints[i].shortname() for i in (1, 2, 3)) == _PLANAR_ROOT,
-            RobotLoadError,
-            f"{src}: DiffDriveModel needs the root x, y, yaw of load_robot(..., root_joint='planar')",
-        )
-        yaw_id = 3
-        jr = _wheel_joint(model, right_wheel, yaw_id, src)
-        jl = _wheel_joint(model, left_wheel, yaw_id, src)
-
-        # Wheel centres and axes in the base frame: world quantities at q = neutral (x = y = theta = 0).
-        data = model.createData()
-        q0 = pin.neutral(model)
-        pin.computeJointJacobians(model, data, q0)
-        centres, signs, axes_local = [], [], []
-        for name, jid in ((right_wheel, jr), (left_wheel, jl)):
-            col = pin.getJointJacobian(model, data, jid, pin.LOCAL_WORLD_ALIGNED)[:, model.idx_vs[jid]]
-            axis = col[3:]
-            _check(
-                np.linalg.norm(col[:3]) < _AXIS_TOL and abs(abs(axis[1]) - 1.0) < _AXIS_TOL,
-                RobotLoadError,
-                f"{src}: wheel joint '{name}' is not a revolute joint about the base y axis (axis {axis.round(6)})",
-            )
-            centres.append(data.oMi[jid].translation.copy())
-            signs.append(math.copysign(1.0, axis[1]))
-            axes_local.append(data.oMi[jid].rotation.T @ axis)
-        (xr, yr, _), (xl, yl, _) = centres
-        _check(
-            abs(xr - xl) < _AXLE_TOL and yl > yr,
-            RobotLoadError,
-            f"{src}: wheel centres {centres[0].round(4)} (right), {centres[1].round(4)} (left) are not on one "
-            "axle line along the base y axis with the left wheel at larger y",
-        )
-        if wheel_radius is None:
-            radii = {_visual_wheel_radius(robot, jid, ax) for jid, ax in zip((jr, jl), axes_local, strict=True)}
-            _check(
-                len(radii) == 1 and None not in radii,
-                ParameterError,
-                f"{src}: wheel radius not found (no single cylinder visual along each wheel axis): pass wheel_radius",
-            )
-            wheel_radius = radii.pop()
-        _check(
-            math.isfinite(wheel_radius) and wheel_radius > 0.0,
-            ParameterError,
-            f"{src}: wheel_radius = {wheel_radius} must be a positive finite length [m]",
-        )
-
-        iv_r, iv_l = model.idx_vs[jr], model.idx_vs[jl]
-        others = tuple(i for i in range(3, model.nv) if i not in (iv_r, iv_l))
+        iv_r, iv_l = g.wheel_v_index
+        others = g.other_v_index
+        yr, yl = g.wheel_y
+        signs = g.wheel_signs
         self.robot = robot
         self.model = model
         self.data = model.createData()
-        self.geometry = DiffDriveGeometry(
-            wheel_radius=float(wheel_radius),
-            half_track=0.5 * float(yl - yr),
-            axle_midpoint=(float(xr), 0.5 * float(yl + yr)),
-            wheel_signs=(signs[0], signs[1]),
-            wheel_v_index=(iv_r, iv_l),
-            other_v_index=others,
-            yaw_q_index=model.idx_qs[yaw_id],
-        )
+        self.geometry = g
         self.nv = model.nv
         self.n_eta = 2 + len(others)
+        self.n_drive = 2  # eta[:2]: the wheels
         self.nw = self.n_eta  # mmpc.sim.plant.Plant: size of the velocity-like state w = eta
         self.nu = self.n_eta  # ... and of tau (B̄ = I)
         self._eta_to_v = np.array([iv_r, iv_l, *others])
@@ -256,7 +127,8 @@ class DiffDriveModel:
         self._a = np.zeros(self.nv)  # Ṡ eta, only its x, y entries are ever non-zero
 
         # Recent Pinocchio fills the whole of data.M in crba, older ones only its upper triangle: check once.
-        M = pin.crba(model, data, pin.integrate(model, q0, np.full(model.nv, 0.3)))
+        q1 = pin.integrate(model, pin.neutral(model), np.full(model.nv, 0.3))
+        M = pin.crba(model, model.createData(), q1)
         self._crba_full = bool(np.allclose(M, M.T))
         native = NativeRobot.create(model)  # the terms in one C++ call, when the kernel is built
         self._native = None if native is None else native.reduced(self._S)
@@ -268,9 +140,37 @@ class DiffDriveModel:
         """(right, left) indices of the wheel rates in v."""
         return self.geometry.wheel_v_index
 
+    @property
+    def drive_v_index(self) -> tuple[int, ...]:
+        """Indices in v of the drive inputs eta[:2]: the (right, left) wheel rates."""
+        return self.geometry.wheel_v_index
+
+    @property
+    def other_v_index(self) -> tuple[int, ...]:
+        """Indices in v of the other joints, in v order (eta[2:])."""
+        return self.geometry.other_v_index
+
+    @property
+    def reference_point(self) -> tuple[float, float]:
+        """The axle midpoint A in the base frame [m]: the thesis's offsets of C are measured from it."""
+        return self.geometry.axle_midpoint
+
     def heading(self, q: np.ndarray) -> float:
         """Yaw theta of the base [rad] (eq. 3.1)."""
         return float(q[self._yaw_q])
+
+    def planar_pose(self, q: np.ndarray) -> np.ndarray:
+        """(x, y, theta) [m, m, rad] of the base frame origin O (eq. 3.1)."""
+        return np.array([q[0], q[1], q[self._yaw_q]], dtype=float)
+
+    def planar_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """(xdot, ydot, thetadot) of O per unit eta, 3 x n_eta: rows x, y, yaw of S(q) (eq. 3.12)."""
+        return self._fill_S(q)[:3].copy()
+
+    def planar_drift(self, q: np.ndarray, eta: np.ndarray) -> np.ndarray:
+        """Rows x, y, yaw of Ṡ(q, eta) eta [m/s², rad/s²]: thetadot J (xdot, ydot), and 0 for the yaw."""
+        v = self._fill_S(q)[:3] @ eta
+        return np.array([-v[2] * v[1], v[2] * v[0], 0.0])
 
     def axle_midpoint(self, q: np.ndarray) -> np.ndarray:
         """World position of the axle midpoint A, (x_a, y_a) [m] (eq. 3.1)."""
@@ -364,6 +264,10 @@ class DiffDriveModel:
         return RollingResiduals(float(r[0]), float(r[1]))
 
     # --- dynamics ---------------------------------------------------------------------------------
+    def input_matrix(self, q: np.ndarray) -> np.ndarray:
+        """B̄ = Sᵀ B = I (n_eta x n_eta): tau = [tau_R, tau_L, other joints] is ordered like eta (eq. 3.25)."""
+        return np.eye(self.n_eta)
+
     def _terms(self, q: np.ndarray, eta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """S (internal buffer), v = S eta, M̄, V̄: one CRBA and one RNEA call (in the native kernel when built)."""
         S = self._fill_S(q)

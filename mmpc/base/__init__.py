@@ -1,0 +1,27 @@
+"""Mobile bases: the :class:`MobileBase` protocol, the differential drive, and the registry of base kinds.
+
+* :mod:`mmpc.base.protocol`: :class:`MobileBase` (S(q), Ṡ eta, reduced dynamics M̄, V̄, the torque map B̄,
+  the planar pose, the plant interface and the native-step capability), :class:`ReducedDynamics`,
+  :class:`BaseRates`;
+* :mod:`mmpc.base.diff_drive`: :class:`DiffDriveModel` (thesis ch. 3), with the geometry read from the
+  model by :mod:`mmpc.base.diff_drive_geometry` (:class:`DiffDriveGeometry`);
+* :mod:`mmpc.base.registry`: :data:`BASE_KINDS`, :func:`register_base_kind`, :func:`make_base`.
+"""
+
+from mmpc.base.diff_drive import DiffDriveModel, RollingResiduals, UnicycleVelocity
+from mmpc.base.diff_drive_geometry import DiffDriveGeometry
+from mmpc.base.protocol import BaseRates, MobileBase, ReducedDynamics
+from mmpc.base.registry import BASE_KINDS, make_base, register_base_kind
+
+__all__ = [
+    "BASE_KINDS",
+    "BaseRates",
+    "DiffDriveGeometry",
+    "DiffDriveModel",
+    "MobileBase",
+    "ReducedDynamics",
+    "RollingResiduals",
+    "UnicycleVelocity",
+    "make_base",
+    "register_base_kind",
+]

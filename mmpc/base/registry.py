@@ -29,7 +29,8 @@ def register_base_kind(name: str, cls: Callable[..., MobileBase]) -> None:
     if not isinstance(name, str) or not name:
         raise ParameterError(f"base kind name {name!r} must be a non-empty string")
     if name in BASE_KINDS:
-        raise ParameterError(f"base kind {name!r} is already registered ({getattr(BASE_KINDS[name], "__qualname__", BASE_KINDS[name])})")
+        known = getattr(BASE_KINDS[name], "__qualname__", BASE_KINDS[name])
+        raise ParameterError(f"base kind {name!r} is already registered ({known})")
     BASE_KINDS[name] = cls
 
 

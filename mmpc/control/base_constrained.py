@@ -97,7 +97,7 @@ def wheel_torque_map(
         io: the linearization about C.
         q: configuration (nq,).
         eta: reduced velocity (n_eta,) [rad/s].
-        joint_acc: accelerations of the other joints (n_eta − 2,) [rad/s²], fixed in the map; default zero.
+        joint_acc: accelerations of the other joints (n_eta − n_drive,) [rad/s²], fixed in the map; default 0.
     """
     b = io.wheel_torques(q, eta, np.zeros(2), joint_acc)
     A = np.empty((b.size, 2))
@@ -117,7 +117,9 @@ def _pair(name: str, value: float | np.ndarray, unit: str) -> np.ndarray:
 class BaseConstrainedMPC(StagedSolve):
     """I/O linearization of C + a wheel-torque-constrained N-step MPC on (x_c, y_c) (module docstring).
 
-    A :class:`~mmpc.control.protocol.Controller` for the plant :class:`~mmpc.base.DiffDriveModel` (w = η);
+    A :class:`~mmpc.control.protocol.Controller` for a plant :class:`~mmpc.base.MobileBase` with two drive
+    inputs (the differential drive :class:`~mmpc.base.DiffDriveModel`: its torque rows are the two wheels'; a
+    base with more drive inputs is refused, since Γ must be square for the map A below to be invertible) (w = η);
     after each call it keeps ``y``, ``y_ref`` [m], ``v_ref`` [m/s], ``a_cmd`` [m/s²] (like IOTracking) and
     ``tau_unclipped`` [N m] (all n_eta torques before the safety clip of the wheels).
 
@@ -137,7 +139,7 @@ class BaseConstrainedMPC(StagedSolve):
 
     Raises:
         ParameterError: N <= 0, Δ <= 0, gains <= 0, limits <= 0 or not finite, bad blocks, an unknown solver,
-            a reference that is not 2-D.
+            a reference that is not 2-D, a base whose number of drive inputs is not 2.
     """
 
     def __init__(
@@ -167,6 +169,11 @@ class BaseConstrainedMPC(StagedSolve):
             raise ParameterError(f"solver = {solver!r} is not one of {', '.join(SOLVERS)}")
         if reference.dim != 2:
             raise ParameterError(f"the reference of C has dimension {reference.dim}, expected 2 (x_c, y_c)")
+        if io.base.n_drive != 2:
+            raise ParameterError(
+                f"BaseConstrainedMPC needs a base with 2 drive inputs (a differential drive), this one has "
+                f"{io.base.n_drive}"
+            )
         self.tau_max = _pair("tau_max", tau_max, "N m")
         self.wheel_speed_max = None if wheel_speed_max is None else _pair("wheel_speed_max", wheel_speed_max, "rad/s")
         law = PDLaw.create(kp, kd, 2)  # validates the gains; IOTracking below only holds the other joints

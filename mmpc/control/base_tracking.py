@@ -38,7 +38,8 @@ __all__ = ["IOTracking"]
 class IOTracking:
     """The base controller: tau = I/O linearization of C + an outer double-integrator law (eq. 3.36-3.43).
 
-    A :class:`~mmpc.control.protocol.Controller` for the plant :class:`~mmpc.base.DiffDriveModel` (w = eta).
+    A :class:`~mmpc.control.protocol.Controller` for a plant :class:`~mmpc.base.MobileBase` (w = eta): the
+    differential drive :class:`~mmpc.base.DiffDriveModel`, or any base kind the linearization accepts.
     After each call it keeps ``y`` = (x_c, y_c) [m], ``y_ref`` [m], ``v_ref`` [m/s] and ``a_cmd`` [m/s²], which
     the simulator records.
 
@@ -73,9 +74,10 @@ class IOTracking:
         self.reference = reference
         self.feedforward = bool(feedforward)
         base = io.base
-        self.n_other = base.n_eta - 2
+        self.n_drive = base.n_drive
+        self.n_other = base.n_eta - base.n_drive
         self.hold_gains = hold_gains or Gains(float(law.kp[0]), float(law.kd[0]))
-        self._other_v = np.asarray(base.geometry.other_v_index, dtype=int)
+        self._other_v = np.asarray(base.other_v_index, dtype=int)
         self._q_hold: np.ndarray | None = None
         self.y = np.zeros(2)
         self.y_ref = np.zeros(2)
@@ -103,7 +105,7 @@ class IOTracking:
         return self.a_cmd
 
     def hold_acceleration(self, q: np.ndarray, eta: np.ndarray) -> np.ndarray:
-        """PD acceleration [rad/s²] holding the other joints at their posture of :meth:`reset` (n_eta − 2,)."""
+        """PD acceleration [rad/s²] holding the other joints at their posture of :meth:`reset` (n_eta − n_drive,)."""
         if self.n_other == 0:
             return np.zeros(0)
         if self._q_hold is None:
@@ -111,7 +113,7 @@ class IOTracking:
         base = self.io.base
         dq = pin.difference(base.model, q, self._q_hold)[self._other_v]
         kp, kd = self.hold_gains
-        return kp * dq - kd * np.asarray(eta[2:], dtype=float)
+        return kp * dq - kd * np.asarray(eta[self.n_drive :], dtype=float)
 
     def wheel_torques(
         self, t: float, q: np.ndarray, eta: np.ndarray, joint_acc: np.ndarray | None = None
@@ -121,12 +123,12 @@ class IOTracking:
         Args:
             t: time [s].
             q: configuration (nq,).
-            eta: reduced velocity [phiR_dot, phiL_dot, other joints...] (n_eta,) [rad/s].
-            joint_acc: accelerations of the other joints (n_eta − 2,) [rad/s²], e.g. from an arm controller;
+            eta: reduced velocity [drive inputs (phiR_dot, phiL_dot), other joints...] (n_eta,) [rad/s].
+            joint_acc: accelerations of the other joints (n_eta − n_drive,) [rad/s²], e.g. from an arm controller;
                 default: :meth:`hold_acceleration`.
 
         Returns:
-            [tau_R, tau_L, other joint torques...] (n_eta,) [N m]: the wheel torques that make ÿ = a_cmd, and
+            [drive torques (tau_R, tau_L), other joint torques...] (n_eta,) [N m]: the drive torques that make ÿ = a_cmd, and
             the torques that give the other joints ``joint_acc``, for the coupled dynamics.
         """
         a_cmd = self.command(t, q, eta)

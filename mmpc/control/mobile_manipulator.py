@@ -1,7 +1,8 @@
 r"""The mobile manipulator's controller: base phase, then arm phase (thesis section 4.6), or whole-body.
 
-The plant is one coupled Pinocchio model (:class:`~mmpc.base.DiffDriveModel` of the whole robot, state
-(q, eta) with eta = [φ̇_R, φ̇_L, q̇_arm...]). The controllers may use models of their own:
+The plant is one coupled Pinocchio model (a :class:`~mmpc.base.MobileBase` of the whole robot, the
+differential drive :class:`~mmpc.base.DiffDriveModel` in the thesis, state (q, eta) with eta = [drive inputs
+(φ̇_R, φ̇_L), q̇_arm...]). The controllers may use models of their own:
 
 * ``model="decoupled"`` (the thesis): the base's I/O linearization (eq. 3.30–3.37) uses a base model without
   the arm's motion (a URDF of the bare base, or the robot with the arm locked), and the arm's computed torque
@@ -23,12 +24,14 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from mmpc.base import DiffDriveModel
+from mmpc.base import MobileBase
 from mmpc.control.base_tracking import IOTracking
 from mmpc.control.laws import PDLaw
 from mmpc.errors import ParameterError
 from mmpc.plan.two_phase import Plan
 from mmpc.robot import Robot
+
+__all__ = ["MODELS", "MODES", "MobileManipulatorController"]
 
 MODES = ("two_phase", "whole_body")
 MODELS = ("decoupled", "coupled")
@@ -36,7 +39,8 @@ MODELS = ("decoupled", "coupled")
 
 def _q_map(src: pin.Model, dst: pin.Model) -> tuple[np.ndarray, np.ndarray]:
     """Index arrays copying each joint's configuration of ``src`` into the same-named joint of ``dst``."""
-    s, d = [], []
+    s: list[int] = []
+    d: list[int] = []
     for j in range(1, dst.njoints):
         name = dst.names[j]
         if not src.existJointName(name):
@@ -49,7 +53,7 @@ def _q_map(src: pin.Model, dst: pin.Model) -> tuple[np.ndarray, np.ndarray]:
 
 
 class MobileManipulatorController:
-    """Base-then-arm (or whole-body) control of a mobile manipulator; a Controller for its DiffDriveModel.
+    """Base-then-arm (or whole-body) control of a mobile manipulator; a Controller for its MobileBase.
 
     Args:
         plant: the coupled model of the robot (used for indices only: which q/eta entries are the arm's).
@@ -64,7 +68,7 @@ class MobileManipulatorController:
 
     def __init__(
         self,
-        plant: DiffDriveModel,
+        plant: MobileBase,
         base: IOTracking,
         arm_law: PDLaw,
         plan: Plan,
@@ -75,8 +79,8 @@ class MobileManipulatorController:
         if mode not in MODES:
             raise ParameterError(f"mode = {mode!r} is not one of {', '.join(MODES)}")
         model = plant.model
-        others = plant.geometry.other_v_index
-        joint_ids = [j for j in range(4, model.njoints) if model.idx_vs[j] in others]
+        others = plant.other_v_index
+        joint_ids = [j for j in range(1, model.njoints) if model.idx_vs[j] in others]
         if any(model.joints[j].nq != 1 for j in joint_ids):
             raise ParameterError("the arm joints of a mobile manipulator must be scalar (nq = 1) joints")
         self.arm_q = np.array([model.idx_qs[j] for j in joint_ids], dtype=int)
@@ -88,22 +92,23 @@ class MobileManipulatorController:
         self.q0 = np.array(q0, dtype=float)
         self.arm_robot = arm_robot
         self.coupled = arm_robot is None
-        if not self.coupled:
+        self.n_drive = nd = plant.n_drive
+        if arm_robot is not None:
             if arm_robot.nv != self.n_arm or arm_robot.joint_names != self.arm_names:
                 raise ParameterError(f"the arm model's joints {arm_robot.joint_names} are not {self.arm_names}")
             self._arm_data = arm_robot.model.createData()
             base_model = base.io.base.model
             self._base_src, self._base_dst = _q_map(model, base_model)
             self._q_base = pin.neutral(base_model)
-            if base.io.base.n_eta != 2:
-                raise ParameterError("a decoupled base model must have the two wheels only (lock its arm)")
+            if base.io.base.n_eta != nd:
+                raise ParameterError("a decoupled base model must have the drive inputs (wheels) only (lock its arm)")
         self.phase_names = ("base", "arm") if mode == "two_phase" else ("whole_body", "arm")
         self.phase = 0
         self.switch_time: float | None = None
         self.switch_pose: np.ndarray | None = None
         self.arm_goal = self.q0[self.arm_q].copy() if mode == "two_phase" else plan.q_arm_goal.copy()
         self._within_since: float | None = None
-        n = 2 + self.n_arm
+        n = 2 + self.n_arm  # C's (x_c, y_c), then the arm joints
         self.y, self.y_ref, self.v_ref, self.a_cmd = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
         self._zero_arm = np.zeros(self.n_arm)
         self._switch = plan.phases[0].switch
@@ -125,7 +130,7 @@ class MobileManipulatorController:
         return self._q_base
 
     def _base_eta(self, eta: np.ndarray) -> np.ndarray:
-        return eta if self.coupled else eta[:2]
+        return eta if self.coupled else eta[: self.n_drive]
 
     def _maybe_switch(self, t: float, q: np.ndarray, eta: np.ndarray) -> None:
         if self.phase != 0 or t < self._ref_end:
@@ -140,7 +145,7 @@ class MobileManipulatorController:
             if t - self._within_since >= self._switch.dwell:
                 self.phase = 1
                 self.switch_time = t
-                self.switch_pose = np.array(q[:3], dtype=float)
+                self.switch_pose = self.plant.planar_pose(q)
                 # the arm phase's reference, re-planned from the base's actual pose (eq. 4.19-4.20)
                 arm = self.plan.phases[1]
                 ref = arm.replan(self.switch_pose) if arm.replan is not None else arm.reference
@@ -151,15 +156,16 @@ class MobileManipulatorController:
     def __call__(self, t: float, q: np.ndarray, eta: np.ndarray) -> np.ndarray:
         self._maybe_switch(t, q, eta)
         q_arm = q[self.arm_q]
-        v_arm = eta[2:]
+        nd = self.n_drive
+        v_arm = eta[nd:]
         a_arm = self.arm_law(self.arm_goal - q_arm, -v_arm, self._zero_arm)
         qb, eb = self._base_q(q), self._base_eta(eta)
-        if self.coupled:
+        if self.arm_robot is None:
             tau = self.base.wheel_torques(t, qb, eb, a_arm)
         else:
-            tau = np.empty(2 + self.n_arm)
-            tau[:2] = self.base.wheel_torques(t, qb, eb)
-            tau[2:] = pin.rnea(self.arm_robot.model, self._arm_data, q_arm, v_arm, a_arm)
+            tau = np.empty(nd + self.n_arm)
+            tau[:nd] = self.base.wheel_torques(t, qb, eb)
+            tau[nd:] = pin.rnea(self.arm_robot.model, self._arm_data, q_arm, v_arm, a_arm)
         b = self.base
         self.y[:2], self.y_ref[:2], self.v_ref[:2], self.a_cmd[:2] = b.y, b.y_ref, b.v_ref, b.a_cmd
         self.y[2:], self.y_ref[2:], self.v_ref[2:], self.a_cmd[2:] = q_arm, self.arm_goal, 0.0, a_arm

@@ -22,7 +22,7 @@ from mmpc import metrics
 from mmpc.app.build import LawReport, build_law, build_robot, build_settings
 from mmpc.app.experiment import RUNNERS, Result, metadata
 from mmpc.app.spec import Spec, vector
-from mmpc.base import DiffDriveModel
+from mmpc.base import DiffDriveModel, MobileBase
 from mmpc.control.base_tracking import IOTracking
 from mmpc.control.io_linearization import IOLinearization
 from mmpc.control.mobile_manipulator import MobileManipulatorController
@@ -58,7 +58,7 @@ class _EmbeddedIK:
         return out
 
 
-def build_plan(spec: Spec, robot: Robot, plant: DiffDriveModel, arm_names: list[str]) -> tuple[Plan, np.ndarray]:
+def build_plan(spec: Spec, robot: Robot, plant: MobileBase, arm_names: list[str]) -> tuple[Plan, np.ndarray]:
     """The plan of ``[task]`` and the robot's initial configuration q0."""
     task = spec.section("task")
     a = _require(spec, "base_start", 2)

@@ -15,8 +15,7 @@ import pinocchio as pin
 import pytest
 
 from mmpc import Robot, load_robot
-from mmpc.base import BASE_KINDS, BaseRates, DiffDriveModel, MobileBase, ReducedDynamics, make_base
-from mmpc.base import register_base_kind
+from mmpc.base import BASE_KINDS, BaseRates, DiffDriveModel, MobileBase, ReducedDynamics, make_base, register_base_kind
 from mmpc.control.base_constrained import BaseConstrainedMPC
 from mmpc.control.base_tracking import IOTracking
 from mmpc.control.io_linearization import IOLinearization
@@ -83,7 +82,7 @@ class HolonomicBase:
     def rates(self, q: np.ndarray, eta: np.ndarray, tau: np.ndarray) -> BaseRates:
         return BaseRates(np.array(eta, dtype=float), pin.aba(self.model, self.data, q, eta, tau).copy())
 
-    def native_step(self, q, eta, tau, dt, rk4):  # noqa: ANN001, ANN201 - never called (has_native_step)
+    def native_step(self, q, eta, tau, dt, rk4):
         raise RuntimeError("no native step")
 
 

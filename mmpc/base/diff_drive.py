@@ -67,8 +67,8 @@ class DiffDriveModel:
     """Constrained kinematics and reduced dynamics of a differential-drive base (with any arm on top).
 
     A :class:`mmpc.base.MobileBase` whose drive inputs are the wheel rates eta[:2] = [phiR_dot, phiL_dot] and
-    whose reference point is the axle midpoint A. It is also a plant for the simulator (``mmpc.sim.plant.Plant``: ``nw``, ``nu``, ``rates``, ``tangent``,
-    ``joint_velocity``) with w = eta.
+    whose reference point is the axle midpoint A. It is also a plant for the simulator
+    (``mmpc.sim.plant.Plant``: ``nw``, ``nu``, ``rates``, ``tangent``, ``joint_velocity``) with w = eta.
 
     Args:
         robot: a robot loaded with ``root_joint="planar"``; its model is used, its data is not (this object

@@ -241,7 +241,9 @@ class BaseConstrainedMPC(StagedSolve):
         self._lo[nz:].reshape(self._nb, 2)[:] = (-w_max - w0) * scale
         self._hi[nz:].reshape(self._nb, 2)[:] = (w_max - w0) * scale
 
-    _n_inputs = 2  # (ẍ_c, ÿ_c) per block
+    @property
+    def _n_inputs(self) -> int:
+        return 2  # (ẍ_c, ÿ_c) per block
 
     def _unconstrained_ok(self, x: np.ndarray) -> bool:
         """Base: every row within the solver tolerance."""

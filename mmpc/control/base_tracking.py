@@ -128,8 +128,8 @@ class IOTracking:
                 default: :meth:`hold_acceleration`.
 
         Returns:
-            [drive torques (tau_R, tau_L), other joint torques...] (n_eta,) [N m]: the drive torques that make ÿ = a_cmd, and
-            the torques that give the other joints ``joint_acc``, for the coupled dynamics.
+            [drive torques (tau_R, tau_L), other joint torques...] (n_eta,) [N m]: the drive torques that make
+            ÿ = a_cmd, and the torques that give the other joints ``joint_acc``, for the coupled dynamics.
         """
         a_cmd = self.command(t, q, eta)
         if joint_acc is None and self.n_other:

@@ -214,7 +214,7 @@ class ConstrainedMPC(StagedSolve):
         self._E = np.empty((2 * N, n))
         self._block_of = np.searchsorted(ends, np.arange(N), side="right")  # block of each step
         self._shift = np.minimum(starts + 1, N - 1)  # step of the previous plan each block starts at, one on
-        self._rest = None  # reference samples once the reference rests at its goal
+        self._rest: Sample | None = None  # reference samples once the reference rests at its goal
         pattern = np.vstack([np.kron(np.eye(nb), np.ones((n, n))), np.abs(S)]) > 0
         self._qp_tau = make_solver(solver, self._H, pattern[:nz], eps_abs=EPS_ABS, shortcut=False)
         self._qp_full = make_solver(solver, self._H, pattern, eps_abs=EPS_ABS, shortcut=False) if state else None

@@ -24,7 +24,7 @@ variables, 36 torque rows): proxsuite 217 µs median per QP (2.6 iterations warm
 from __future__ import annotations
 
 import time
-from typing import NamedTuple, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
@@ -228,7 +228,7 @@ class Osqp(_Base):
         self._rows, self._cols = rows, cols
         self._P = sp.csc_matrix(np.triu(self.H))
         self._A_shape = pattern.shape
-        self._prob = None
+        self._prob: Any = None  # an osqp.OSQP once set up (the backend is imported here, lazily)
 
     def _backend(
         self,

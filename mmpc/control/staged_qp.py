@@ -11,9 +11,16 @@ and ``_unconstrained_ok(x)``.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from mmpc.control.qp import QPSolution
+from mmpc.control.qp import QPSolution, QPSolver
+
+if TYPE_CHECKING:  # the host's counters; mmpc.control.constrained imports this module
+    from mmpc.control.constrained import Stats
+
+__all__ = ["EPS_ABS", "StagedSolve"]
 
 #: Solver tolerance on a row (torque rows in N m, state rows normalised).
 EPS_ABS = 1e-6
@@ -21,6 +28,29 @@ EPS_ABS = 1e-6
 
 class StagedSolve:
     """Mixin: :meth:`_solve` for a condensed MPC (see the module docstring for what the host provides)."""
+
+    # provided by the host class (module docstring)
+    _C: np.ndarray
+    _lo: np.ndarray
+    _hi: np.ndarray
+    _qp_tau: QPSolver
+    _qp_full: QPSolver | None
+    _prev: dict[str, np.ndarray | None]
+    warm_start: bool
+    _nb: int
+    _nz: int
+    _block_of: np.ndarray
+    _shift: np.ndarray
+    stats: Stats
+
+    @property
+    def _n_inputs(self) -> int:
+        """Inputs per block (the host's)."""
+        raise NotImplementedError
+
+    def _unconstrained_ok(self, x: np.ndarray) -> bool:
+        """Whether the unconstrained minimiser ``x`` meets every row (the host's)."""
+        raise NotImplementedError
 
     def _warm(self, key: str) -> tuple[np.ndarray | None, np.ndarray | None]:
         x, z = self._prev["x"], self._prev[key]

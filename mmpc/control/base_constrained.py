@@ -257,8 +257,9 @@ class BaseConstrainedMPC(StagedSolve):
         self._hold.reset(t0, q, w)
         self(t0, q, w)
 
-    def __call__(self, t: float, q: np.ndarray, eta: np.ndarray) -> np.ndarray:
-        """τ = [τ_R, τ_L, other joints] [N m] at time t [s] for the state (q, η)."""
+    def __call__(self, t: float, q: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """τ = [τ_R, τ_L, other joints] [N m] at time t [s] for the state (q, w = η)."""
+        eta = w
         io = self.io
         ref = self._samples(t)
         y, yd = io.output(q), io.output_velocity(q, eta)

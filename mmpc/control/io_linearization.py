@@ -24,6 +24,7 @@ these assumptions (checked at construction where they can be):
 from __future__ import annotations
 
 import math
+from typing import Generic, TypeVar
 
 import numpy as np
 import pinocchio as pin
@@ -33,11 +34,14 @@ from mmpc.errors import ParameterError, SingularityError
 
 __all__ = ["IOLinearization"]
 
+#: The base kind a linearization is about: ``IOLinearization[DiffDriveModel]`` keeps its diff-drive members typed.
+BaseT = TypeVar("BaseT", bound=MobileBase)
+
 #: Γ is treated as singular when its smallest singular value is below this fraction of its largest.
 _SINGULAR_REL = 1.0e-9
 
 
-class IOLinearization:
+class IOLinearization(Generic[BaseT]):
     """Input-output linearization of the base about an output point C (eq. 3.30-3.37).
 
     The output is y = (x_c, y_c), the world position of the point with coordinates (x_c^a, y_c^a) in the
@@ -60,10 +64,10 @@ class IOLinearization:
         ParameterError: an offset is not finite, or the other joints of the base move its frame.
     """
 
-    def __init__(self, base: MobileBase, x_ca: float, y_ca: float = 0.0) -> None:
+    def __init__(self, base: BaseT, x_ca: float, y_ca: float = 0.0) -> None:
         if not (math.isfinite(x_ca) and math.isfinite(y_ca)):
             raise ParameterError(f"IOLinearization: offset (x_c^a, y_c^a) = ({x_ca}, {y_ca}) m must be finite")
-        self.base = base
+        self.base: BaseT = base
         self.x_ca = float(x_ca)
         self.y_ca = float(y_ca)
         self.n_drive = nd = base.n_drive

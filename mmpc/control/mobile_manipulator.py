@@ -153,7 +153,9 @@ class MobileManipulatorController:
         else:
             self._within_since = None
 
-    def __call__(self, t: float, q: np.ndarray, eta: np.ndarray) -> np.ndarray:
+    def __call__(self, t: float, q: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """tau = [drive torques, arm torques] [N m] at time t [s] for the state (q, w = eta)."""
+        eta = w
         self._maybe_switch(t, q, eta)
         q_arm = q[self.arm_q]
         nd = self.n_drive

@@ -449,3 +449,21 @@ def test_io_linearized_loop_output_acceleration(name, request):
     ys = np.array(ys)
     acc = (ys[2:] - 2 * ys[1:-1] + ys[:-2]) / dt**2
     np.testing.assert_allclose(acc, np.broadcast_to(a_cmd, acc.shape), atol=1e-6)
+
+
+def test_protocol_members_are_the_rows_of_S_and_S_dot(base):
+    """The MobileBase members the consumers use: pose rows of S and of Ṡ eta, B̄ = I, the drive/other split."""
+    from mmpc.base import MobileBase
+
+    assert isinstance(base, MobileBase) and base.n_drive == 2
+    assert base.drive_v_index == base.wheel_v_index and base.reference_point == base.geometry.axle_midpoint
+    assert sorted((0, 1, 2, *base.drive_v_index, *base.other_v_index)) == list(range(base.nv))
+    rng = np.random.default_rng(12)
+    for _ in range(5):
+        q, eta = random_state(base, rng)
+        S = base.selection_matrix(q)
+        np.testing.assert_array_equal(base.planar_jacobian(q), S[:3])
+        np.testing.assert_allclose(base.planar_drift(q, eta), (base.S_dot(q, eta) @ eta)[:3], rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(base.planar_pose(q), [q[0], q[1], base.heading(q)])
+        np.testing.assert_array_equal(base.input_matrix(q), np.eye(base.n_eta))
+        np.testing.assert_array_equal(base.eta_from_velocity(base.velocity(q, eta))[2:], eta[2:])

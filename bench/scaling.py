@@ -21,7 +21,7 @@ from closed_loop import Loop
 from mmpc.control.computed_torque import ComputedTorque
 from mmpc.control.protocol import JointSetpoint
 from mmpc.sim import ArmPlant, SimSettings
-from mmpc.sim.closed_loop import _FusedArm
+from mmpc.sim import loop_kind as sim_loop_kind
 
 ROBOTS = ("planar_2dof", "arm_3dof", "arm_6dof", "ur5", "panda", "tiago_planar", "talos")
 
@@ -30,8 +30,7 @@ def loop_kind(loop: Loop) -> str:
     """Which loop mmpc's simulate takes for this task: native, fused (Python) or general."""
     tk = loop.tk
     ctrl = ComputedTorque(tk.robot, tk.law, JointSetpoint(tk.q_goal))
-    fused = _FusedArm.create(ArmPlant(tk.robot), ctrl, SimSettings(dt=1e-3, duration=1.0))
-    return "general" if fused is None else "fused" if fused.native is None else "native"
+    return sim_loop_kind(ArmPlant(tk.robot), ctrl, SimSettings(dt=1e-3, duration=1.0))
 
 
 def main(argv: list[str] | None = None) -> int:

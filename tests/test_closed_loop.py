@@ -272,8 +272,9 @@ def test_nan_initial_state_is_rejected(arm2):
 def test_fused_loop_matches_the_general_loop(arm2, integrator):
     """The fast path (ArmPlant + ComputedTorque + PDLaw + set point) equals the general loop to round-off."""
 
-    class General(ComputedTorque):  # a subclass: simulate takes the general loop
-        pass
+    class General(ComputedTorque):  # refuses the fast path: simulate takes the general loop
+        def fused_terms(self) -> None:
+            return None
 
     law = PDLaw.create(16.0, 8.0, 2)
     s = SimSettings(dt=1e-3, duration=1.0, integrator=integrator, tau_limit=30.0, control_period=2e-3, record_every=3)

@@ -21,7 +21,7 @@ from mmpc.control.protocol import JointSetpoint
 from mmpc.errors import DivergenceError
 from mmpc.native import build
 from mmpc.sim import ArmPlant, SimSettings, simulate
-from mmpc.sim.fused_loop import _FusedArm
+from mmpc.sim.fused_loop import FusedArm
 
 URDF = Path(__file__).resolve().parents[1] / "urdf"
 FIELDS = ("t", "q", "w", "a", "tau", "y", "y_ref", "v_ref", "a_cmd", "phase")
@@ -150,8 +150,9 @@ def test_models_the_kernel_cannot_copy_run_in_python():
     assert native.NativeRobot.create(spherical) is None
 
 
-class General(ComputedTorque):  # a subclass: simulate takes its general Python loop
-    pass
+class General(ComputedTorque):  # a subclass that refuses the fast path: simulate takes its general Python loop
+    def fused_terms(self) -> None:
+        return None
 
 
 Q0 = np.array([0.0, -1.5708, 1.5708, -1.5708, -1.5708, 0.0])
@@ -193,7 +194,7 @@ def test_native_loop_equals_the_general_python_loop_bit_for_bit(ur5, case, monke
         monkeypatch.setenv("MMPC_NATIVE", "1")
         ctrl = ComputedTorque(ur5, PDLaw.create(25.0, 8.0, 6), JointSetpoint(GOAL))
         ctrl.reset(0.0, Q0, np.zeros(6))
-        assert _FusedArm.create(ArmPlant(ur5), ctrl, s) is not None  # the kernel really ran it
+        assert FusedArm.create(ArmPlant(ur5), ctrl, s) is not None  # the kernel really ran it
     assert np.array_equal(c_fast.a_cmd, c_slow.a_cmd) and np.array_equal(c_fast.y, c_slow.y)
     assert np.abs(fast.q[-1] - Q0).max() > 0.1  # the arm moved
     if "tau_limit" in SETTINGS[case]:  # and saturation was active
@@ -241,10 +242,10 @@ def test_the_switch_and_the_status(ur5, monkeypatch):
     ctrl = ComputedTorque(ur5, PDLaw.create(25.0, 8.0, 6), JointSetpoint(GOAL))
     ctrl.reset(0.0, Q0, np.zeros(6))
     monkeypatch.setenv("MMPC_NATIVE", "0")
-    assert _FusedArm.create(ArmPlant(ur5), ctrl, SimSettings()).native is None
+    assert FusedArm.create(ArmPlant(ur5), ctrl, SimSettings()).native is None
     assert native.status() == "disabled (MMPC_NATIVE=0)"
     monkeypatch.setenv("MMPC_NATIVE", "1")
-    assert _FusedArm.create(ArmPlant(ur5), ctrl, SimSettings()).native is not None
+    assert FusedArm.create(ArmPlant(ur5), ctrl, SimSettings()).native is not None
     assert native.status().startswith("loaded from ")
 
 
@@ -353,15 +354,15 @@ def test_base_run_in_the_kernel_and_its_singular_inertia(monkeypatch):
 @pytest.mark.parametrize("integrator", ["semi_implicit_euler", "rk4"])
 def test_batch_setpoint_in_the_kernel_equals_the_python_batch_bit_for_bit(urdf, integrator, monkeypatch):
     """simulate_batch's common case (set point, exact identity, no limit) in batch.hpp: every metric the same bits
-    as mmpc.sim.batch._Loop, block reductions (300 steps: blocks of 128, 128, 45), divergence freeze included."""
+    as mmpc.sim.batch.BatchLoop, block reductions (300 steps: blocks of 128, 128, 45), divergence freeze included."""
     import dataclasses
 
     from mmpc.sim import batch
     from mmpc.sim.batch import simulate_batch
 
     taken: list[bool] = []
-    real = batch._native_run
-    monkeypatch.setattr(batch, "_native_run", lambda *a: taken.append(real(*a)) or taken[-1])
+    real = batch.native_run
+    monkeypatch.setattr(batch, "native_run", lambda *a: taken.append(real(*a)) or taken[-1])
     robot = load_robot(URDF / urdf if urdf.endswith(".urdf") else urdf, load_visuals=False)
     n = robot.nv
     rng = np.random.default_rng(1)

@@ -12,14 +12,23 @@ with k3 = k1 (eq. 2.37). The feed-forward gain ``ff`` extends the thesis to time
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from mmpc.errors import ParameterError
 
+__all__ = ["PDGains", "PDLaw", "per_output"]
 
-def _vector(name: str, value: float | np.ndarray, n: int) -> np.ndarray:
+
+def per_output(name: str, value: float | Sequence[float] | np.ndarray, n: int) -> np.ndarray:
+    """``value`` as one finite entry per controlled output: a scalar is broadcast to ``n``, an array must have ``n``.
+
+    Raises:
+        ParameterError: a wrong size or a NaN/inf.
+    """
     arr = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy() if np.ndim(value) == 0 else None
     if arr is None:
         arr = np.asarray(value, dtype=float)
@@ -28,6 +37,13 @@ def _vector(name: str, value: float | np.ndarray, n: int) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise ParameterError(f"{name} = {arr.tolist()} must be finite")
     return arr
+
+
+class PDGains(NamedTuple):
+    """A law as plain gains, a_cmd = kp e + kd ė on a set point, for a fused simulation loop."""
+
+    kp: np.ndarray  # [1/s²]
+    kd: np.ndarray  # [1/s]
 
 
 @dataclass(frozen=True)
@@ -39,15 +55,37 @@ class PDLaw:
     ff: np.ndarray
 
     @classmethod
-    def create(cls, kp: float | np.ndarray, kd: float | np.ndarray, n: int, ff: float | np.ndarray = 1.0) -> PDLaw:
-        kp_, kd_, ff_ = _vector("kp", kp, n), _vector("kd", kd, n), _vector("ff", ff, n)
+    def create(
+        cls,
+        kp: float | Sequence[float] | np.ndarray,
+        kd: float | Sequence[float] | np.ndarray,
+        n: int,
+        ff: float | Sequence[float] | np.ndarray = 1.0,
+    ) -> PDLaw:
+        """The law for ``n`` outputs; scalars are shared by all of them.
+
+        Raises:
+            ParameterError: a wrong size, a NaN/inf, or kp, kd not > 0.
+        """
+        kp_, kd_, ff_ = per_output("kp", kp, n), per_output("kd", kd, n), per_output("ff", ff, n)
         if np.any(kp_ <= 0) or np.any(kd_ <= 0):
             raise ParameterError(f"kp = {kp_.tolist()}, kd = {kd_.tolist()} must be > 0 for a stable double integrator")
         return cls(kp_, kd_, ff_)
 
     @property
     def n(self) -> int:
-        return self.kp.size
+        """Controlled outputs."""
+        return int(self.kp.size)
+
+    def pd_gains(self) -> PDGains | None:
+        """The gains a fused loop runs on a set point, where the law is a_cmd = kp e + kd ė (ÿ_ref = 0).
+
+        ``None`` in a subclass that overrides ``__call__`` (the fused loop would not call it): override
+        ``pd_gains`` too to keep the fast path.
+        """
+        if type(self).__call__ is not PDLaw.__call__:
+            return None
+        return PDGains(self.kp, self.kd)
 
     def __call__(
         self, e: np.ndarray, e_dot: np.ndarray, a_ref: np.ndarray, out: np.ndarray | None = None

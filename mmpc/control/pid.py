@@ -11,9 +11,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from mmpc.control.laws import _vector
+from mmpc.control.laws import per_output
 from mmpc.control.protocol import Reference
 from mmpc.errors import ParameterError
+
+__all__ = ["PID"]
 
 
 class PID:
@@ -28,7 +30,7 @@ class PID:
         n: int,
         integral_limit: float | None = None,
     ) -> None:
-        self.kp, self.ki, self.kd = _vector("kp", kp, n), _vector("ki", ki, n), _vector("kd", kd, n)
+        self.kp, self.ki, self.kd = per_output("kp", kp, n), per_output("ki", ki, n), per_output("kd", kd, n)
         if np.any(self.kp < 0) or np.any(self.ki < 0) or np.any(self.kd < 0):
             raise ParameterError("PID gains kp, ki, kd must be >= 0")
         if integral_limit is not None and not integral_limit > 0:

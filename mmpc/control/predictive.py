@@ -24,8 +24,10 @@ from typing import Literal
 import numpy as np
 
 from mmpc.control.gains import Horizon, gains_from_horizon, horizon_from_natural
-from mmpc.control.laws import PDLaw, _vector
+from mmpc.control.laws import PDLaw, per_output
 from mmpc.errors import ParameterError
+
+__all__ = ["EffortOn", "horizons_from_natural", "predictive_law"]
 
 EffortOn = Literal["tracking", "absolute"]
 
@@ -38,7 +40,7 @@ def predictive_law(
     effort_on: EffortOn = "tracking",
 ) -> PDLaw:
     """The PD form of the predictive law for ``n`` outputs with horizon(s) ``h`` [s] and weight(s) ``rho``."""
-    h_, rho_ = _vector("h", h, n), _vector("rho", rho, n)
+    h_, rho_ = per_output("h", h, n), per_output("rho", rho, n)
     gains = [gains_from_horizon(float(hi), float(ri), cost) for hi, ri in zip(h_, rho_, strict=True)]
     kp = np.array([g.kp for g in gains])
     kd = np.array([g.kd for g in gains])
@@ -50,5 +52,5 @@ def predictive_law(
 
 def horizons_from_natural(omega0: float | np.ndarray, zeta: float | np.ndarray, cost: str, n: int) -> list[Horizon]:
     """(ω0, ζ) → (h, ρ) per output (eq. 2.41–2.44 / 2.90–2.91, corrected: docs/errata.md)."""
-    w_, z_ = _vector("omega0", omega0, n), _vector("zeta", zeta, n)
+    w_, z_ = per_output("omega0", omega0, n), per_output("zeta", zeta, n)
     return [horizon_from_natural(float(w), float(z), cost) for w, z in zip(w_, z_, strict=True)]

@@ -85,6 +85,10 @@ class _Reference:
     def goal(self) -> np.ndarray:
         return self._goal.copy()
 
+    def constant_goal(self) -> np.ndarray | None:
+        """The position when it is the same for every t (a set point), else ``None`` (a fused loop's capability)."""
+        return None
+
     def _inside(self, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         raise NotImplementedError
 
@@ -187,6 +191,14 @@ class JointSetpoint(_Reference):
 
     def _at(self, t: float) -> Sample:
         return Sample(self._goal.copy(), np.zeros(self._vdim), np.zeros(self._vdim))
+
+    def constant_goal(self) -> np.ndarray | None:
+        """``q_goal``, which every sample returns (zero velocity and acceleration); ``None`` in a subclass that
+        overrides ``sample`` or ``_at`` (a fused loop would not call them): override ``constant_goal`` too."""
+        cls = type(self)
+        if cls.sample is not _Reference.sample or cls._at is not JointSetpoint._at:
+            return None
+        return self._goal.copy()
 
     def _inside(self, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         zeros = np.zeros((ts.size, self._vdim))

@@ -37,6 +37,7 @@ the same results bit for bit; ``MMPC_NATIVE=0`` keeps it in Python.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import cast
 
 import numpy as np
 import pinocchio as pin
@@ -45,11 +46,13 @@ from mmpc.control.protocol import Reference
 from mmpc.errors import ParameterError
 from mmpc.metrics import BandMode, relative_tolerance
 from mmpc.robot import Robot
-from mmpc.sim.batch_metrics import BatchMetrics, BatchTrajectory, _Recorder
-from mmpc.sim.batch_native import native_run as _native_run
-from mmpc.sim.closed_loop import SimSettings
+from mmpc.sim.batch_dynamics import PerCandidateDynamics, PooledDynamics, plant_dynamics
+from mmpc.sim.batch_metrics import BatchMetrics, BatchTrajectory, TrajectoryRecorder
+from mmpc.sim.batch_native import native_run
+from mmpc.sim.integrators import integrator
+from mmpc.sim.settings import SimSettings
 
-__all__ = ["BatchMetrics", "BatchTrajectory", "simulate_batch"]
+__all__ = ["BLOCK", "BatchLoop", "simulate_batch"]
 
 
 def _rows(name: str, value: float | np.ndarray, batch: int, n: int) -> np.ndarray:
@@ -74,48 +77,6 @@ def _batch_size(kp: np.ndarray, kd: np.ndarray) -> int:
     if batch < 1:
         raise ParameterError("the batch is empty (B = 0 candidates)")
     return int(batch)
-
-
-class _Pool:
-    """One model, batched RNEA/ABA over the columns of (n, B) matrices (in place)."""
-
-    def __init__(self, model: pin.Model, num_threads: int) -> None:
-        self.threads = num_threads
-        self.pool = pin.ModelPool(model, num_threads)
-
-    def rnea(self, q: np.ndarray, v: np.ndarray, a: np.ndarray, out: np.ndarray) -> None:
-        pin.rneaInParallel(self.threads, self.pool, q.T, v.T, a.T, out.T)
-
-    def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, out: np.ndarray) -> None:
-        pin.abaInParallel(self.threads, self.pool, q.T, v.T, tau.T, out.T)
-
-
-class _PerCandidate:
-    """One plant model per candidate (perturbed models): B ABA calls per stage, there is no batched form."""
-
-    def __init__(self, models: Sequence[pin.Model]) -> None:
-        self.models = list(models)
-        self.datas = [m.createData() for m in self.models]
-
-    def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, out: np.ndarray) -> None:
-        for b, (m, d) in enumerate(zip(self.models, self.datas, strict=True)):
-            out[b] = pin.aba(m, d, q[b], v[b], tau[b])
-
-
-def _plant_dynamics(
-    robot: Robot, plant: Robot | Sequence[Robot] | None, batch: int, pool: _Pool, num_threads: int
-) -> _Pool | _PerCandidate:
-    if plant is None or plant is robot:
-        return pool
-    robots = [plant] if isinstance(plant, Robot) else list(plant)
-    for r in robots:
-        if r.nq != robot.nq or r.nv != robot.nv:
-            raise ParameterError(f"plant model has nq={r.nq}, nv={r.nv}; the controller's has {robot.nq}, {robot.nv}")
-    if isinstance(plant, Robot):
-        return _Pool(plant.model, num_threads)
-    if len(robots) != batch:
-        raise ParameterError(f"{len(robots)} plant models for {batch} candidates (one each, or one for all)")
-    return _PerCandidate([r.model for r in robots])
 
 
 def simulate_batch(
@@ -161,6 +122,7 @@ def simulate_batch(
     Raises:
         ParameterError: shapes, non-finite values, nq != nv, delay or noise requested, bad plant list.
     """
+    integrator(settings.integrator)  # ParameterError: not a name of mmpc.sim.INTEGRATORS
     if settings.delay_steps or settings.noise_std > 0:
         raise ParameterError(
             "the batch simulator has no actuation delay nor encoder noise (sim.delay_steps, noise_std)"
@@ -188,11 +150,11 @@ def simulate_batch(
             raise ParameterError(f"the reference has dim {ref.dim}, the robot has nv = {n}")
         goal = np.asarray(ref.sample(max(settings.duration, ref.duration)).pos, dtype=float)
 
-    pool = _Pool(robot.model, num_threads)
-    dyn = _plant_dynamics(robot, plant, batch, pool, num_threads)
+    pool = PooledDynamics(robot.model, num_threads)
+    dyn = plant_dynamics(robot, plant, batch, pool, num_threads)
     lim = None if settings.tau_limit is None else np.broadcast_to(np.asarray(settings.tau_limit, float), (n,)).copy()
-    loop = _Loop(pool, dyn, KP, KD, FF, Q, V, goal, ref, lim, band, band_mode, dyn is pool and exact_identity)
-    if not record and _native_run(loop, robot, settings, BLOCK):
+    loop = BatchLoop(pool, dyn, KP, KD, FF, Q, V, goal, ref, lim, band, band_mode, dyn is pool and exact_identity)
+    if not record and native_run(loop, robot, settings, BLOCK):
         return loop.result(settings.n_steps, settings.dt, None)
     return loop.run(settings, record)
 
@@ -202,13 +164,13 @@ def simulate_batch(
 BLOCK = 128
 
 
-class _Loop:
+class BatchLoop:
     """The batched loop's state, work arrays and O(B·n) accumulators."""
 
     def __init__(
         self,
-        pool: _Pool,
-        dyn: _Pool | _PerCandidate,
+        pool: PooledDynamics,
+        dyn: PooledDynamics | PerCandidateDynamics,
         kp: np.ndarray,
         kd: np.ndarray,
         ff: np.ndarray,
@@ -319,12 +281,15 @@ class _Loop:
 
     def run(self, settings: SimSettings, record: bool) -> BatchMetrics:
         dt, n_steps, every = settings.dt, settings.n_steps, settings.control_every
-        rk4, max_speed = settings.integrator == "rk4", settings.max_speed
+        stages, max_speed = integrator(settings.integrator).kernel_stages, settings.max_speed
+        if stages not in (1, 4):  # the batched forms written below
+            raise ParameterError(f"the batch simulator has no batched form of sim.integrator = {settings.integrator!r}")
+        rk4 = stages == 4
         batch, n = self.q.shape
         h2, s6 = 0.5 * dt, dt / 6.0
         aba, tmp = self.dyn.aba, self.tmp
         A1, A2, A3, A4, Q2, V2, Q3, V3, Q4, V4 = (np.empty((batch, n)) for _ in range(10))
-        traj = _Recorder(n_steps + 1, batch, n) if record else None
+        traj = TrajectoryRecorder(n_steps + 1, batch, n) if record else None
         tau = self.TB[0]
         for i in range(n_steps):
             if i - self.k0 == BLOCK:
@@ -340,7 +305,7 @@ class _Loop:
             if traj is not None:
                 traj.row(i, i * dt, Q, V, tau)
             a1 = self.first_stage(at_control, tau, A1)
-            if rk4:  # mmpc.sim.integrators.rk4_step_rate, batched, same operation order
+            if rk4:  # mmpc.sim.integrators.rk4, batched, same operation order
                 np.multiply(h2, V, out=tmp)
                 np.add(Q, tmp, out=Q2)
                 np.multiply(h2, a1, out=tmp)

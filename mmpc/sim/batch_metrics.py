@@ -9,6 +9,8 @@ import numpy as np
 
 from mmpc.errors import ParameterError
 
+__all__ = ["BatchMetrics", "BatchTrajectory", "TrajectoryRecorder"]
+
 
 @dataclass(frozen=True)
 class BatchTrajectory:
@@ -78,7 +80,9 @@ _PER_CANDIDATE = "q v tau_min tau_max max_abs_tau settling_time sum_e2 sum_edot2
 _PER_CANDIDATE += ["diverged", "t_diverged"]
 
 
-class _Recorder:
+class TrajectoryRecorder:
+    """Preallocated full trajectories of a batch, filled sample by sample (``simulate_batch(record=True)``)."""
+
     def __init__(self, rows: int, batch: int, n: int) -> None:
         self.t = np.empty(rows)
         self.q = np.empty((rows, batch, n))

@@ -9,23 +9,30 @@ import numpy as np
 
 from mmpc.robot import Robot
 
+from mmpc.sim.integrators import integrator
+from mmpc.sim.settings import SimSettings
+
 if TYPE_CHECKING:
-    from mmpc.sim.batch import _Loop
-    from mmpc.sim.closed_loop import SimSettings
+    from mmpc.sim.batch import BatchLoop
+
+__all__ = ["native_run"]
 
 
-#: The float64 arrays of ``_Loop`` the kernel reads or fills (BatchArgs fields of the same names).
+#: The float64 arrays of ``BatchLoop`` the kernel reads or fills (BatchArgs fields of the same names).
 _FLOAT_ARRAYS = (
     "q", "v", "kp", "kd", "goal", "tol", "ndir", "sum_e2", "sum_ed2", "beyond", "tau_min", "tau_max",
     "power_sum", "p_first", "p_last", "t_div",
 )  # fmt: skip
 
 
-def native_run(loop: _Loop, robot: Robot, settings: SimSettings, block: int) -> bool:
+def native_run(loop: BatchLoop, robot: Robot, settings: SimSettings, block: int) -> bool:
     """The common case in the native kernel (batch.hpp): a set point, the exact identity (the plant is the
     controller's model), a command every step, no torque limit. Fills ``loop``'s state and
-    accumulators exactly as :meth:`_Loop.run` would (bit for bit); False when the case or the kernel is not there."""
+    accumulators exactly as :meth:`BatchLoop.run` would (bit for bit); False when the case or the kernel is not there."""
+    stages = integrator(settings.integrator).kernel_stages
     if loop.ref is not None or loop.lim is not None or not loop.matched or settings.control_every != 1:
+        return False
+    if stages not in (1, 4):  # the kernel's schemes
         return False
     batch = loop.q.shape[0]
     from mmpc import native
@@ -40,7 +47,7 @@ def native_run(loop: _Loop, robot: Robot, settings: SimSettings, block: int) -> 
         robot=copy.handle,
         batch=batch,
         n_steps=settings.n_steps,
-        stages=4 if settings.integrator == "rk4" else 1,
+        stages=stages,
         block=block,
         dt=settings.dt,
         max_speed=settings.max_speed,

@@ -6,106 +6,46 @@ the controller its own :class:`~mmpc.robot.Robot`). A state that becomes NaN/inf
 ``max_speed`` stops the run with :class:`~mmpc.errors.DivergenceError`, which carries the recording up to
 that point.
 
-The common case, an :class:`~mmpc.sim.plant.ArmPlant` driven by a
-:class:`~mmpc.control.computed_torque.ComputedTorque` PD law on a set point, runs in a fused loop
-(:mod:`mmpc.sim.fused_loop`): in C++ when the native kernel is built (:mod:`mmpc.native`, :mod:`mmpc.sim.native_loop`),
-equal to the general loop bit for bit, with encoder noise and delay too; otherwise in Python without noise or
-delay, the same arithmetic up to round-off (docs/performance.md).
+The common case, a plant offering :class:`~mmpc.sim.capabilities.FusedPlant` dynamics (an
+:class:`~mmpc.sim.plant.ArmPlant`) driven by a controller offering
+:class:`~mmpc.sim.capabilities.FusedController` terms (a :class:`~mmpc.control.computed_torque.ComputedTorque`
+PD law on a set point, or a subclass that keeps the capability), runs in a fused loop
+(:mod:`mmpc.sim.fused_loop`): in C++ when the native kernel is built (:mod:`mmpc.native`,
+:mod:`mmpc.sim.native_loop`), equal to the general loop bit for bit, with encoder noise and delay too; otherwise
+in Python without noise or delay, the same arithmetic up to round-off (docs/performance.md).
+:func:`mmpc.sim.loop_kind` says which loop a run takes.
 """
 
 from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Callable
-from dataclasses import dataclass
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
 from mmpc.control.protocol import Controller
 from mmpc.errors import DivergenceError, ParameterError
-from mmpc.sim.fused_loop import _diverged, _FusedArm
-from mmpc.sim.integrators import INTEGRATORS, rk4_step_rate, semi_implicit_euler_step_rate
+from mmpc.sim.buffers import Progress, RecordBuffers, divergence_message
+from mmpc.sim.fused_loop import FusedArm
+from mmpc.sim.integrators import integrator
 from mmpc.sim.plant import Plant
 from mmpc.sim.recording import Recording
+from mmpc.sim.settings import SimSettings
+
+__all__ = ["NativeSteppingPlant", "simulate"]
 
 
-def _positive(name: str, value: float) -> None:
-    if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-        raise ParameterError(f"sim.{name} = {value!r} must be a finite number > 0")
-
-
-#: Most integration steps one run may take (the recording is preallocated).
-MAX_STEPS = 1e9
-
-
-@dataclass(frozen=True)
-class SimSettings:
-    """Simulation settings.
-
-    Attributes:
-        dt: integration step [s].
-        duration: simulated time [s]; the run takes round(duration / dt) steps, so it ends within dt/2 of it
-            (the recording's last time says where).
-        integrator: ``"rk4"`` or ``"semi_implicit_euler"``.
-        control_period: controller period [s], a multiple of ``dt`` (default: ``dt``).
-        tau_limit: symmetric actuation limit [N m], scalar or per actuator; ``None``: no saturation.
-        delay_steps: actuation delay in control periods (0: none; 1: the torque computed at step k is
-            applied during step k+1).
-        noise_std: standard deviation of the encoder noise added to q before the controller sees it [rad].
-        noise_seed: seed of that noise.
-        max_speed: divergence bound on |w| [rad/s or m/s].
-        record_every: keep one sample in ``record_every`` integration steps.
-    """
-
-    dt: float = 1e-3
-    duration: float = 5.0
-    integrator: str = "rk4"
-    control_period: float | None = None
-    tau_limit: float | tuple[float, ...] | None = None
-    delay_steps: int = 0
-    noise_std: float = 0.0
-    noise_seed: int = 0
-    max_speed: float = 1.0e4
-    record_every: int = 1
-
-    def __post_init__(self) -> None:
-        _positive("dt", self.dt)
-        _positive("duration", self.duration)
-        if self.integrator not in INTEGRATORS:
-            raise ParameterError(f"sim.integrator = {self.integrator!r} is not one of {', '.join(INTEGRATORS)}")
-        if self.control_period is not None:
-            _positive("control_period", self.control_period)
-            ratio = self.control_period / self.dt
-            if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
-                raise ParameterError(
-                    f"sim.control_period = {self.control_period} is not a multiple of sim.dt = {self.dt}"
-                )
-        if self.tau_limit is not None:
-            lim = np.atleast_1d(np.asarray(self.tau_limit, dtype=float))
-            if not np.all(np.isfinite(lim)) or np.any(lim <= 0):
-                raise ParameterError(f"sim.tau_limit = {self.tau_limit!r} must be > 0")
-        if not isinstance(self.delay_steps, int) or self.delay_steps < 0:
-            raise ParameterError(f"sim.delay_steps = {self.delay_steps!r} must be an integer >= 0")
-        if not (math.isfinite(self.noise_std) and self.noise_std >= 0):
-            raise ParameterError(f"sim.noise_std = {self.noise_std!r} must be >= 0")
-        _positive("max_speed", self.max_speed)
-        if not isinstance(self.noise_seed, int) or self.noise_seed < 0:
-            raise ParameterError(f"sim.noise_seed = {self.noise_seed!r} must be an integer >= 0")
-        if self.duration / self.dt > MAX_STEPS:
-            raise ParameterError(
-                f"sim.duration / sim.dt = {self.duration / self.dt:.3g} steps exceeds {MAX_STEPS:.0e} steps"
-            )
-        if not isinstance(self.record_every, int) or self.record_every < 1:
-            raise ParameterError(f"sim.record_every = {self.record_every!r} must be an integer >= 1")
+@runtime_checkable
+class NativeSteppingPlant(Protocol):
+    """A plant that integrates one step itself in the native kernel (:class:`mmpc.base.DiffDriveModel`)."""
 
     @property
-    def n_steps(self) -> int:
-        return round(self.duration / self.dt)
+    def has_native_step(self) -> bool: ...
 
-    @property
-    def control_every(self) -> int:
-        return 1 if self.control_period is None else round(self.control_period / self.dt)
+    def native_step(
+        self, q: np.ndarray, w: np.ndarray, tau: np.ndarray, dt: float, rk4: bool
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
 
 
 def _check_state(name: str, x: np.ndarray, size: int) -> np.ndarray:
@@ -117,59 +57,34 @@ def _check_state(name: str, x: np.ndarray, size: int) -> np.ndarray:
     return x
 
 
-class _Buffers:
-    """Preallocated recording arrays, filled row by row.
+class _Command:
+    """The torque a controller call puts on the plant: measured q (encoder noise), saturation, delay."""
 
-    The float arrays are views of one allocation: one allocation and, above 4 MiB, transparent huge pages
-    (numpy asks for them) instead of ten allocations first touched 4 KiB at a time (allocating and touching
-    ten 480 kB arrays took 1.7 ms here, one 4.8 MB array 0.3 ms).
-    """
+    def __init__(self, controller: Controller, plant: Plant, settings: SimSettings) -> None:
+        self.controller, self.nu, self.nv = controller, plant.nu, plant.robot.nv
+        self.integrate = plant.robot.integrate
+        lim = settings.tau_limit
+        self.lim = None if lim is None else np.broadcast_to(np.asarray(lim, float), (plant.nu,))
+        self.neg_lim = None if self.lim is None else -self.lim
+        self.noise_std = settings.noise_std
+        self.rng = np.random.default_rng(settings.noise_seed) if settings.noise_std > 0 else None
+        self.delay = settings.delay_steps
+        self.queue: deque[np.ndarray] = deque()
+        #: no noise, saturation or delay: the torque is the controller's output itself
+        self.plain = self.rng is None and self.lim is None and not self.delay
 
-    def __init__(self, n: int, nq: int, nw: int, nu: int, controller: Controller) -> None:
-        self.ny = np.size(getattr(controller, "y", np.zeros(0)))
-        self.nyr = np.size(getattr(controller, "y_ref", np.zeros(0)))
-        self.nvr = np.size(getattr(controller, "v_ref", np.zeros(0)))
-        self.na = np.size(getattr(controller, "a_cmd", np.zeros(0)))
-        widths = {"t": 1, "q": nq, "w": nw, "a": nw, "tau": nu, "y": self.ny, "y_ref": self.nyr}
-        widths |= {"v_ref": self.nvr, "a_cmd": self.na}
-        arena = np.empty(n * sum(widths.values()))
-        start = 0
-        for name, width in widths.items():
-            view = arena[start : start + n * width]
-            setattr(self, name, view if name == "t" else view.reshape(n, width))
-            start += n * width
-        self.v_ref[:] = 0.0  # the fused loop leaves it untouched (a set point)
-        self.phase = np.zeros(n, dtype=np.int16)
+    def measure(self, q: np.ndarray) -> np.ndarray:
+        # noise in the tangent space, so that unit-complex angles (continuous joints) stay normalised
+        return q if self.rng is None else self.integrate(q, self.rng.normal(0.0, self.noise_std, self.nv))
 
-    def controller_row(self, k: int, controller: Controller) -> None:
-        if self.ny:
-            self.y[k] = controller.y
-        if self.nyr:
-            self.y_ref[k] = controller.y_ref
-        if self.nvr:
-            self.v_ref[k] = controller.v_ref
-        if self.na:
-            self.a_cmd[k] = controller.a_cmd
-        self.phase[k] = getattr(controller, "phase", 0)
-
-    def recording(self, n: int, phase_names: tuple[str, ...], metadata: dict) -> Recording:
-        def rows(x: np.ndarray) -> np.ndarray:  # a full buffer is handed over, not copied (~2 us per page)
-            return x if n == x.shape[0] else x[:n].copy()
-
-        return Recording(
-            t=rows(self.t),
-            q=rows(self.q),
-            w=rows(self.w),
-            a=rows(self.a),
-            tau=rows(self.tau),
-            y=rows(self.y),
-            y_ref=rows(self.y_ref),
-            v_ref=rows(self.v_ref),
-            a_cmd=rows(self.a_cmd),
-            phase=rows(self.phase),
-            phase_names=phase_names,
-            metadata=metadata,
-        )
+    def __call__(self, t: float, q: np.ndarray, w: np.ndarray) -> np.ndarray:
+        cmd = np.asarray(self.controller(t, self.measure(q), w), dtype=float)
+        if self.lim is not None and self.neg_lim is not None:
+            cmd = np.minimum(np.maximum(cmd, self.neg_lim), self.lim)
+        if self.delay:
+            self.queue.append(cmd)
+            return self.queue.popleft() if len(self.queue) > self.delay else np.zeros(self.nu)
+        return cmd
 
 
 def simulate(
@@ -179,7 +94,7 @@ def simulate(
     w0: np.ndarray,
     settings: SimSettings,
     *,
-    metadata: dict | None = None,
+    metadata: dict[str, Any] | None = None,
     progress: bool = False,
 ) -> Recording:
     """Run the closed loop from (q0, w0) for ``settings.duration`` and return the recording.
@@ -188,120 +103,110 @@ def simulate(
     torque is held (zero-order hold) until the next call. Samples are recorded at the start of every
     ``record_every``-th step and at the end.
 
+    Args:
+        plant: what is integrated (:class:`~mmpc.sim.Plant`).
+        controller: state in, torque out (:class:`~mmpc.control.Controller`).
+        q0: initial configuration (nq) [rad, m].
+        w0: initial velocity-like state (nw) [rad/s, m/s].
+        settings: step, duration, integrator and the robustness options.
+        metadata: JSON-serialisable data kept in the recording (``settings`` is added).
+        progress: show a progress bar (tqdm).
+
     Raises:
-        ParameterError: bad initial state.
+        ParameterError: bad initial state, or an integrator name not in :data:`mmpc.sim.INTEGRATORS`.
         DivergenceError: the state became NaN/inf or |w| > max_speed; ``.recording`` has the samples so far.
     """
+    integ = integrator(settings.integrator)
     robot = plant.robot
     q = _check_state("initial q", q0, robot.nq)
     w = _check_state("initial w", w0, plant.nw)
     n_steps = settings.n_steps
-    every = settings.control_every
     rec_every = settings.record_every
-    n_rec = -(-n_steps // rec_every) + 1
-    buf = _Buffers(n_rec, robot.nq, plant.nw, plant.nu, controller)
+    buf = RecordBuffers(-(-n_steps // rec_every) + 1, robot.nq, plant.nw, plant.nu, controller)
     phase_names = tuple(getattr(controller, "phase_names", ("run",)))
     meta = dict(metadata or {})
     meta.setdefault("settings", {k: getattr(settings, k) for k in settings.__dataclass_fields__})
-
-    lim = None if settings.tau_limit is None else np.broadcast_to(np.asarray(settings.tau_limit, float), (plant.nu,))
-    neg_lim = None if lim is None else -lim
-    rng = np.random.default_rng(settings.noise_seed) if settings.noise_std > 0 else None
-    queue: deque[np.ndarray] = deque()
-    tau = np.zeros(plant.nu)
-    holder = [tau]
-    rates = plant.rates
-
-    def f(q_: np.ndarray, w_: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return rates(q_, w_, holder[0])
-
-    rk4 = settings.integrator == "rk4"
-    # a plant that integrates itself in the native kernel (a base: mmpc.base.DiffDriveModel.native_step)
-    native_step = plant.native_step if getattr(plant, "has_native_step", False) else None  # type: ignore[attr-defined]
-    integrate = robot.integrate
-    tangent = plant.tangent
-    dt = settings.dt
-    max_speed = settings.max_speed
-    # |w|_max <= |w|_2: a cheap sufficient test, margin for the rounding of the dot product
-    safe_w2 = max_speed * max_speed * (1.0 - 1e-12)
-    bar = None
+    command = _Command(controller, plant, settings)
+    bar: Progress | None = None
     if progress:
         from tqdm import tqdm
 
         bar = tqdm(total=n_steps, unit="step", unit_scale=True, desc="simulate", leave=False)
-
-    def measure(q_: np.ndarray) -> np.ndarray:
-        # noise in the tangent space, so that unit-complex angles (continuous joints) stay normalised
-        return q_ if rng is None else integrate(q_, rng.normal(0.0, settings.noise_std, robot.nv))
-
-    def command(t_: float, q_: np.ndarray, w_: np.ndarray) -> np.ndarray:
-        cmd = np.asarray(controller(t_, measure(q_), w_), dtype=float)
-        if lim is not None:
-            cmd = np.minimum(np.maximum(cmd, neg_lim), lim)
-        if settings.delay_steps:
-            queue.append(cmd)
-            return queue.popleft() if len(queue) > settings.delay_steps else np.zeros(plant.nu)
-        return cmd
-
-    controller.reset(0.0, measure(q), w)
-    fused = _FusedArm.create(plant, controller, settings)
+    controller.reset(0.0, command.measure(q), w)
+    fused = FusedArm.create(plant, controller, settings)
+    t_end = n_steps * settings.dt
     try:
         if fused is not None:
-            k = fused.run(q, w, buf, bar, lambda n: buf.recording(n, phase_names, meta), rng, queue)
+            k = fused.run(q, w, buf, bar, lambda n: buf.recording(n, phase_names, meta), command.rng, command.queue)
             q, w, tau_end = fused.q, fused.w, fused.tau
-            if n_steps % every == 0:
-                tau_end = command(n_steps * dt, q, w)
-            return _final_sample(buf, k, n_steps * dt, q, w, tau_end, rates, controller, phase_names, meta)
-        k = 0
-        for i in range(n_steps):
-            t = i * dt
-            if i % every == 0:
-                holder[0] = command(t, q, w)
-            if native_step is not None:
-                q_next, w_next, dw = native_step(q, w, holder[0], dt, rk4)
-            elif rk4:
-                q_next, w_next, dw = rk4_step_rate(q, w, dt, f, integrate)
-            else:
-                q_next, w_next, dw = semi_implicit_euler_step_rate(q, w, dt, f, integrate, tangent)
-            if i % rec_every == 0:
-                buf.t[k] = t
-                buf.q[k] = q
-                buf.w[k] = w
-                buf.a[k] = dw
-                buf.tau[k] = holder[0]
-                buf.controller_row(k, controller)
-                k += 1
-            if not (w_next.dot(w_next) <= safe_w2 and q_next.dot(q_next) < math.inf) and (
-                not np.abs(w_next).max() <= max_speed or not np.isfinite(q_next).all()
-            ):
-                raise DivergenceError(_diverged(t + dt, w_next, max_speed, k), buf.recording(k, phase_names, meta))
-            q, w = q_next, w_next
-            if bar is not None and i % 1000 == 999:
-                bar.update(1000)
-        tau_end = command(n_steps * dt, q, w) if n_steps % every == 0 else holder[0]
-        return _final_sample(buf, k, n_steps * dt, q, w, tau_end, rates, controller, phase_names, meta)
+        else:
+            recording = (buf, phase_names, meta)
+            k, q, w, tau_end = _general(plant, controller, command, q, w, settings, integ.kernel_stages, recording, bar)
+        if n_steps % settings.control_every == 0:
+            tau_end = command(t_end, q, w)
+        return buf.final_sample(k, t_end, q, w, tau_end, plant.rates, controller, phase_names, meta)
     finally:
         if bar is not None:
-            bar.close()
+            bar.close()  # type: ignore[attr-defined]  # tqdm's, not part of Progress
 
 
-def _final_sample(
-    buf: _Buffers,
-    k: int,
-    t_end: float,
+def _general(
+    plant: Plant,
+    controller: Controller,
+    command: _Command,
     q: np.ndarray,
     w: np.ndarray,
-    tau_end: np.ndarray,
-    rates: Callable[[np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]],
-    controller: Controller,
-    phase_names: tuple[str, ...],
-    meta: dict,
-) -> Recording:
-    """The state at t_end with the torque commanded there, then the recording."""
-    buf.t[k] = t_end
-    buf.q[k] = q
-    buf.w[k] = w
-    buf.a[k] = rates(q, w, tau_end)[1]
-    buf.tau[k] = tau_end
-    buf.controller_row(k, controller)
-    return buf.recording(k + 1, phase_names, meta)
+    settings: SimSettings,
+    kernel_stages: int | None,
+    recording: tuple[RecordBuffers, tuple[str, ...], dict[str, Any]],
+    bar: Progress | None,
+) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+    """The general loop: every step through the plant's rates and the integrator's step function.
+
+    Returns (samples recorded, q, w at the end, the torque held over the last step). The recorded times are
+    written once at the end (``i * dt``, the same numbers).
+    """
+    buf, phase_names, meta = recording
+    n_steps, dt, every, rec_every = settings.n_steps, settings.dt, settings.control_every, settings.record_every
+    step = integrator(settings.integrator).step_rate
+    rates, integrate, tangent = plant.rates, plant.robot.integrate, plant.tangent
+    # a plant that integrates itself in the native kernel (a base: mmpc.base.DiffDriveModel.native_step)
+    native = isinstance(plant, NativeSteppingPlant) and plant.has_native_step and kernel_stages in (1, 4)
+    native_step = plant.native_step if native else None  # type: ignore[attr-defined]  # narrowed above
+    rk4 = kernel_stages == 4
+    call = controller if command.plain else None
+    asarray = np.asarray
+    rec_q, rec_w, rec_a, rec_tau = buf.q, buf.w, buf.a, buf.tau
+    outputs = buf.controller_row if buf.widths != (0, 0, 0, 0) or hasattr(controller, "phase") else None
+    max_speed = settings.max_speed
+    # |w|_max <= |w|_2: a cheap sufficient test, margin for the rounding of the dot product
+    safe_w2 = max_speed * max_speed * (1.0 - 1e-12)
+    inf = math.inf
+    tau = np.zeros(plant.nu)
+    k = 0
+    for i in range(n_steps):
+        if i % every == 0:
+            tau = command(i * dt, q, w) if call is None else asarray(call(i * dt, q, w), dtype=float)
+        if native_step is None:
+            q_next, w_next, dw = step(q, w, tau, dt, rates, integrate, tangent)
+        else:
+            q_next, w_next, dw = native_step(q, w, tau, dt, rk4)
+        if i % rec_every == 0:
+            rec_q[k] = q
+            rec_w[k] = w
+            rec_a[k] = dw
+            rec_tau[k] = tau
+            if outputs is not None:
+                outputs(k, controller)
+            k += 1
+        if not (w_next.dot(w_next) <= safe_w2 and q_next.dot(q_next) < inf) and (
+            not np.abs(w_next).max() <= max_speed or not np.isfinite(q_next).all()
+        ):
+            buf.t[:k] = np.arange(0, k * rec_every, rec_every) * dt
+            message = divergence_message(i * dt + dt, w_next, max_speed, k)
+            raise DivergenceError(message, buf.recording(k, phase_names, meta))
+        q, w = q_next, w_next
+        if bar is not None and i % 1000 == 999:
+            bar.update(1000)
+    buf.t[:k] = np.arange(0, k * rec_every, rec_every) * dt
+    return k, q, w, tau

@@ -1,33 +1,32 @@
-"""The fused arm loop in Python: ArmPlant + ComputedTorque (PD law, set point), nq == nv, one RNEA, one ABA
-per stage and one matrix-vector product per step (docs/performance.md). :func:`mmpc.sim.simulate` hands it the
-common case; with the native kernel built it hands the run on to :mod:`mmpc.sim.native_loop`.
+"""The fused arm loop in Python: a plant offering :class:`~mmpc.sim.capabilities.FusedPlant` dynamics (ArmPlant)
+and a controller offering :class:`~mmpc.sim.capabilities.FusedController` terms (ComputedTorque, PD law, set
+point), nq == nv: one RNEA, one ABA per stage and one matrix-vector product per step (docs/performance.md).
+:func:`mmpc.sim.simulate` hands it the common case; with the native kernel built it hands the run on to
+:mod:`mmpc.sim.native_loop`. :func:`loop_kind` says which loop a run takes.
 """
 
 from __future__ import annotations
 
 from collections import deque
 from collections.abc import Callable
-from typing import TYPE_CHECKING
+from typing import Literal
 
 import numpy as np
 import pinocchio as pin
 
-from mmpc.control.computed_torque import ComputedTorque, SetpointPD
-from mmpc.control.protocol import Controller
+from mmpc.control.computed_torque import SetpointPD
 from mmpc.errors import DivergenceError
+from mmpc.sim.buffers import OutputWidths, Progress, RecordBuffers, divergence_message
+from mmpc.sim.capabilities import FusedController, FusedPlant
+from mmpc.sim.integrators import integrator
 from mmpc.sim.native_loop import NativeArm
-from mmpc.sim.plant import ArmPlant, Plant
+from mmpc.sim.plant import ArmDynamics
 from mmpc.sim.recording import Recording
+from mmpc.sim.settings import SimSettings
 
-if TYPE_CHECKING:
-    from mmpc.sim.closed_loop import SimSettings, _Buffers
+__all__ = ["FusedArm", "LoopKind", "loop_kind"]
 
-
-def _diverged(t: float, w: np.ndarray, max_speed: float, k: int) -> str:
-    return (
-        f"simulation diverged at t = {t:.4g} s (|w| = {np.abs(w).max():.3g} > "
-        f"{max_speed:g} or NaN/inf); the recording keeps the {k} samples before it"
-    )
+LoopKind = Literal["native", "fused", "general"]
 
 
 #: Steps per block of the fused loop: its work rows, divergence checks and recording flushes.
@@ -40,7 +39,7 @@ def _blocks(n: int, *rows: tuple[float, ...]) -> np.ndarray:
     return (c[:, None, :, None] * np.eye(n)[None, :, None, :]).reshape(c.shape[0] * n, c.shape[1] * n)
 
 
-class _FusedArm:
+class FusedArm:
     r"""ArmPlant + ComputedTorque (PD law, set point), nq == nv, fused (noise or delay: native kernel only).
 
     Every block row holds ``[a_cmd, q, v, a_1..a_s, 1]`` of one step (s = 1 stage for semi-implicit Euler,
@@ -51,11 +50,11 @@ class _FusedArm:
     checked, once per block. The results equal :func:`simulate`'s general loop up to round-off.
     """
 
-    def __init__(self, plant: ArmPlant, terms: SetpointPD, ctrl: ComputedTorque, settings: SimSettings) -> None:
-        self.plant, self.terms, self.ctrl, self.settings = plant, terms, ctrl, settings
-        n = plant.nw
+    def __init__(self, dynamics: ArmDynamics, terms: SetpointPD, stages: int, settings: SimSettings) -> None:
+        self.dynamics, self.terms, self.settings = dynamics, terms, settings
+        n = terms.kp.shape[0]
         self.n = n
-        self.stages = 4 if settings.integrator == "rk4" else 1
+        self.stages = stages
         self.every = settings.control_every
         self.block = min(_BLOCK, settings.n_steps)
         self.block = -(-self.block // self.every) * self.every  # blocks start at control instants
@@ -64,15 +63,30 @@ class _FusedArm:
         self.native = NativeArm.create(self)  # None: the kernel is not built, or a model is not copyable
 
     @classmethod
-    def create(cls, plant: Plant, controller: Controller, settings: SimSettings) -> _FusedArm | None:
-        if type(plant) is not ArmPlant or type(controller) is not ComputedTorque:
+    def create(cls, plant: object, controller: object, settings: SimSettings) -> FusedArm | None:
+        """The fused run of ``plant`` and ``controller``, or ``None`` when one of them does not offer its capability
+        (:class:`FusedPlant`, :class:`FusedController`), the integrator has no fused form, or noise or delay are
+        asked without the native kernel.
+
+        Raises:
+            ParameterError: ``settings.integrator`` is not a name of :data:`mmpc.sim.INTEGRATORS`.
+        """
+        stages = integrator(settings.integrator).kernel_stages
+        if stages not in (1, 4) or settings.n_steps < 1:  # the two schemes maps() and the kernel know
             return None
-        if settings.n_steps < 1:
+        if not isinstance(plant, FusedPlant) or not isinstance(controller, FusedController):
             return None
-        terms = controller.setpoint_pd()
-        if terms is None or plant.robot.nq != plant.nw or terms.kp.shape != (plant.nw,):
+        dynamics, terms = plant.fused_dynamics(), controller.fused_terms()
+        if dynamics is None or terms is None:
             return None
-        fused = cls(plant, terms, controller, settings)
+        n = terms.kp.shape[0]
+        shapes = (terms.kp, terms.kd, terms.q_goal, terms.a_cmd, terms.y)
+        if dynamics.model.nq != n or dynamics.model.nv != n or any(x.shape != (n,) for x in shapes):
+            return None
+        widths = OutputWidths.of(controller)
+        if (widths.y, widths.y_ref, widths.a_cmd) != (n, n, n):
+            return None  # the recording's y, y_ref, a_cmd columns are the fused loop's
+        fused = cls(dynamics, terms, int(stages), settings)
         if (settings.noise_std > 0 or settings.delay_steps) and fused.native is None:
             return None  # encoder noise and delay: the native kernel only
         return fused
@@ -100,8 +114,8 @@ class _FusedArm:
         self,
         q: np.ndarray,
         w: np.ndarray,
-        buf: _Buffers,
-        bar: object,
+        buf: RecordBuffers,
+        bar: Progress | None,
         recording: Callable[[int], Recording],
         rng: np.random.Generator | None = None,
         queue: deque[np.ndarray] | None = None,
@@ -112,14 +126,14 @@ class _FusedArm:
         draws the noise from the one and leaves the commands still to apply in the other.
         """
         n, s, every, st = self.n, self.stages, self.every, self.settings
-        if self.native is not None and buf.ny == n and buf.na == n:
-            return self.native.run(self, q, w, buf, bar, recording, _diverged, rng, queue)
+        if self.native is not None:
+            return self.native.run(self, q, w, buf, bar, recording, rng, queue)
         step_map, stage_maps = self.maps()
         width = (3 + s) * n + 1
         rows = self.block
         Z = np.zeros((rows + 1, width))
         Z[:, width - 1] = 1.0
-        Z[0, :n] = self.ctrl.a_cmd
+        Z[0, :n] = self.terms.a_cmd
         Z[0, n : 2 * n] = q
         Z[0, 2 * n : 3 * n] = w
         views = [[r[j * n : (j + 1) * n] for r in Z] for j in range(3 + s)]  # a_cmd, q, v, a_1..a_s
@@ -129,11 +143,11 @@ class _FusedArm:
         scratch = np.zeros(2 * n)
         sq, sv = scratch[:n], scratch[n:]
         m_c, d_c = self.terms.model, self.terms.data
-        m_p, d_p = self.plant.model, self.plant.data
+        m_p, d_p = self.dynamics.model, self.dynamics.data
         rnea, aba = pin.rnea, pin.aba
         step = step_map.dot  # the bound method skips np.dot's __array_function__ dispatch (~0.4 us)
         lim = self.lim
-        neg = None if lim is None else -lim
+        neg = -lim if lim is not None else np.zeros(0)
         T = np.zeros((rows, n))  # the applied torques (stored: keeping Pinocchio's arrays alive costs more)
         taus = list(T)
         control = [j % every == 0 for j in range(rows)]  # blocks start at control instants
@@ -177,10 +191,12 @@ class _FusedArm:
                 if bad is not None:
                     self._sync(Z, bad)
                     w_bad = Z[bad + 1, 2 * n : 3 * n]
-                    raise DivergenceError(_diverged((i0 + bad) * st.dt + st.dt, w_bad, st.max_speed, k), recording(k))
+                    raise DivergenceError(
+                        divergence_message((i0 + bad) * st.dt + st.dt, w_bad, st.max_speed, k), recording(k)
+                    )
                 i0 += nb
                 if bar is not None:
-                    bar.update(nb)  # type: ignore[attr-defined]
+                    bar.update(nb)
                 if i0 < n_steps:
                     Z[0] = Z[nb]
             self._sync(Z, nb - 1)
@@ -197,7 +213,7 @@ class _FusedArm:
         bad = ~(np.abs(w_next).max(axis=1) <= max_speed) | ~np.isfinite(q_next).all(axis=1)
         return int(np.argmax(bad)) if bad.any() else None
 
-    def _flush(self, Z: np.ndarray, taus: np.ndarray, i0: int, nb: int, buf: _Buffers, k: int) -> int:
+    def _flush(self, Z: np.ndarray, taus: np.ndarray, i0: int, nb: int, buf: RecordBuffers, k: int) -> int:
         """Copy the recorded rows among the block's first ``nb`` into ``buf`` from sample ``k`` on (``v_ref`` and
         ``phase`` are allocated as zeros, which they stay)."""
         n, re, every = self.n, self.settings.record_every, self.every
@@ -218,5 +234,16 @@ class _FusedArm:
     def _sync(self, Z: np.ndarray, j: int) -> None:
         """Leave the controller's outputs as its last call (at block row ``j``'s control instant) left them."""
         n, held = self.n, j - j % self.every
-        self.ctrl.a_cmd[:] = Z[held, :n]
-        self.ctrl.y[:] = Z[held, n : 2 * n]
+        self.terms.a_cmd[:] = Z[held, :n]
+        self.terms.y[:] = Z[held, n : 2 * n]
+
+
+def loop_kind(plant: object, controller: object, settings: SimSettings) -> LoopKind:
+    """Which loop :func:`mmpc.sim.simulate` runs for ``plant``, ``controller`` and ``settings``: ``"native"`` (the
+    fused loop in the C++ kernel), ``"fused"`` (the fused loop in Python) or ``"general"``.
+
+    Raises:
+        ParameterError: ``settings.integrator`` is not a name of :data:`mmpc.sim.INTEGRATORS`.
+    """
+    fused = FusedArm.create(plant, controller, settings)
+    return "general" if fused is None else "fused" if fused.native is None else "native"

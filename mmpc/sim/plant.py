@@ -7,12 +7,21 @@ nonholonomic base and the coupled mobile manipulator provide the same three meth
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 import pinocchio as pin
 
 from mmpc.robot import Robot
+
+__all__ = ["ArmDynamics", "ArmPlant", "Plant"]
+
+
+class ArmDynamics(NamedTuple):
+    """A plant as plain terms for a fused loop: q̈ = ABA(model, data, q, v, tau) with nq == nv."""
+
+    model: pin.Model
+    data: pin.Data
 
 
 class Plant(Protocol):
@@ -48,11 +57,23 @@ class ArmPlant:
         """The plant's own Pinocchio data, where ABA works."""
         return self._data
 
+    def fused_dynamics(self) -> ArmDynamics | None:
+        """The plant as :class:`ArmDynamics`, the capability a fused loop runs on, when nq == nv; ``None`` otherwise,
+        and in a subclass that overrides ``rates`` or ``tangent`` (a fused loop would not call them): override
+        ``fused_dynamics`` too to keep the fast path."""
+        cls = type(self)
+        if cls.rates is not ArmPlant.rates or cls.tangent is not ArmPlant.tangent or self.robot.nq != self.nw:
+            return None
+        return ArmDynamics(self._model, self._data)
+
     def rates(self, q: np.ndarray, w: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(q̇, q̈) = (v, ABA(q, v, tau)) [rad/s, rad/s²]."""
         return w, pin.aba(self._model, self._data, q, w, tau)
 
     def tangent(self, q: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """The configuration rate of w: w itself."""
         return w
 
     def joint_velocity(self, q: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """The joint velocities of w: w itself."""
         return w

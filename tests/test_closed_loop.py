@@ -292,3 +292,144 @@ def test_computed_torque_on_a_robot_with_nq_greater_than_nv():
     ctrl = ComputedTorque(robot, PDLaw.create(25.0, 10.0, robot.nv), JointSetpoint(goal, nv=robot.nv))
     rec = simulate(ArmPlant(robot), ctrl, q0, np.zeros(robot.nv), SimSettings(dt=1e-3, duration=2.0))
     np.testing.assert_allclose(robot.difference(rec.q[-1], goal), 0.0, atol=1e-4)  # ω0 = 5, ζ = 1: e^(-10) · 11
+
+
+# --- the fast path is a capability, not a type --------------------------------------------------------------
+
+
+class Plain(ComputedTorque):  # a researcher's subclass that overrides nothing: keeps the fast path
+    pass
+
+
+class Halved(ComputedTorque):  # overrides __call__: must run in the general loop, its override honoured
+    def __call__(self, t, q, v):
+        return 0.5 * super().__call__(t, q, v)
+
+
+class HalvedByHand:  # the same controller, duck-typed (no capability at all)
+    def __init__(self, inner):
+        self.inner = inner
+        self.y, self.y_ref, self.v_ref, self.a_cmd = inner.y, inner.y_ref, inner.v_ref, inner.a_cmd
+
+    def reset(self, t0, q, w):
+        self.inner.reset(t0, q, w)
+
+    def __call__(self, t, q, v):
+        return 0.5 * self.inner(t, q, v)
+
+
+FIELDS = ("t", "q", "w", "a", "tau", "y", "y_ref", "v_ref", "a_cmd", "phase")
+
+
+@pytest.mark.parametrize("integrator", ["rk4", "semi_implicit_euler"])
+def test_a_subclass_that_overrides_nothing_takes_the_fast_path_bit_for_bit(arm2, integrator, monkeypatch):
+    from mmpc.sim import closed_loop, loop_kind
+
+    law = PDLaw.create(16.0, 8.0, 2)
+    s = SimSettings(dt=1e-3, duration=0.5, integrator=integrator, tau_limit=30.0, control_period=2e-3)
+    ran = []
+    real_run = closed_loop.FusedArm.run
+    monkeypatch.setattr(closed_loop.FusedArm, "run", lambda self, *a: ran.append(type(self)) or real_run(self, *a))
+    built_in = simulate(ArmPlant(arm2), ComputedTorque(arm2, law, JointSetpoint(QG)), Q0, np.zeros(2), s)
+    sub = Plain(arm2, law, JointSetpoint(QG))
+    assert loop_kind(ArmPlant(arm2), sub, s) == loop_kind(
+        ArmPlant(arm2), ComputedTorque(arm2, law, JointSetpoint(QG)), s
+    )
+    assert loop_kind(ArmPlant(arm2), sub, s) != "general"
+    mine = simulate(ArmPlant(arm2), sub, Q0, np.zeros(2), s)
+    assert len(ran) == 2  # both runs went through the fused loop
+    for name in FIELDS:
+        assert np.array_equal(getattr(mine, name), getattr(built_in, name)), name
+
+
+def test_a_subclass_that_overrides_call_runs_in_the_general_loop_and_is_honoured(arm2):
+    from mmpc.sim import loop_kind
+
+    law = PDLaw.create(16.0, 8.0, 2)
+    s = SimSettings(dt=1e-3, duration=0.5)
+    ctrl = Halved(arm2, law, JointSetpoint(QG))
+    assert ctrl.fused_terms() is None and loop_kind(ArmPlant(arm2), ctrl, s) == "general"
+    halved = simulate(ArmPlant(arm2), ctrl, Q0, np.zeros(2), s)
+    by_hand = simulate(ArmPlant(arm2), HalvedByHand(ComputedTorque(arm2, law, JointSetpoint(QG))), Q0, np.zeros(2), s)
+    full = simulate(ArmPlant(arm2), ComputedTorque(arm2, law, JointSetpoint(QG)), Q0, np.zeros(2), s)
+    for name in FIELDS:
+        assert np.array_equal(getattr(halved, name), getattr(by_hand, name)), name
+    np.testing.assert_allclose(halved.tau[0], 0.5 * full.tau[0], rtol=1e-12)  # the override acted
+    assert np.abs(halved.q[-1] - full.q[-1]).max() > 1e-3
+
+
+def test_overrides_of_the_law_the_reference_or_the_plant_also_refuse_the_fast_path(arm2):
+    from mmpc.sim import loop_kind
+
+    class ZeroLaw(PDLaw):
+        def __call__(self, e, e_dot, a_ref, out=None):
+            return np.multiply(0.0, e, out=out)
+
+    class Shifted(JointSetpoint):
+        def sample(self, t):
+            s = super().sample(t)
+            return Sample(s.pos + 0.1, s.vel, s.acc)
+
+    class Damped(ArmPlant):
+        def rates(self, q, w, tau):
+            return super().rates(q, w, tau - 0.5 * w)
+
+    law, s = PDLaw.create(16.0, 8.0, 2), SimSettings(dt=1e-3, duration=0.3)
+    zero = ZeroLaw(law.kp, law.kd, law.ff)
+    assert zero.pd_gains() is None and Shifted(QG).constant_goal() is None and Damped(arm2).fused_dynamics() is None
+    assert (
+        JointSetpoint(QG).constant_goal() is not None
+        and loop_kind(ArmPlant(arm2), Plain(arm2, law, JointSetpoint(QG)), s) != "general"
+    )
+    cases = [
+        (ArmPlant(arm2), ComputedTorque(arm2, zero, JointSetpoint(QG))),
+        (ArmPlant(arm2), ComputedTorque(arm2, law, Shifted(QG))),
+        (Damped(arm2), ComputedTorque(arm2, law, JointSetpoint(QG))),
+    ]
+    for plant, ctrl in cases:
+        assert loop_kind(plant, ctrl, s) == "general"
+    rec = simulate(*cases[0], Q0, np.zeros(2), s)
+    np.testing.assert_allclose(rec.a_cmd, 0.0)  # the law's override ran
+    rec = simulate(*cases[1], Q0, np.zeros(2), s)
+    np.testing.assert_allclose(rec.y_ref[-1], QG + 0.1)  # the reference's override ran
+    free = simulate(ArmPlant(arm2), ComputedTorque(arm2, law, JointSetpoint(QG)), Q0, np.zeros(2), s)
+    damped = simulate(*cases[2], Q0, np.zeros(2), s)
+    assert np.abs(damped.w[-1] - free.w[-1]).max() > 1e-3  # the plant's override ran
+
+
+def _forced(settings: SimSettings, integrator: str) -> SimSettings:
+    object.__setattr__(settings, "integrator", integrator)  # past the constructor's validation
+    return settings
+
+
+def test_an_unknown_integrator_is_a_parameter_error_in_every_loop(arm2, monkeypatch):
+    from mmpc.sim import INTEGRATORS, integrator, loop_kind, simulate_batch
+
+    assert all(name == entry.name for name, entry in INTEGRATORS.items())
+    with pytest.raises(ParameterError, match="heun"):
+        SimSettings(integrator="heun")
+    with pytest.raises(ParameterError, match="heun"):
+        integrator("heun")
+    law = PDLaw.create(16.0, 8.0, 2)
+    for flag in ("0", "1"):  # Python fused loop / native kernel
+        monkeypatch.setenv("MMPC_NATIVE", flag)
+        s = _forced(SimSettings(dt=1e-3, duration=0.1), "heun")
+        fast = ComputedTorque(arm2, law, JointSetpoint(QG))
+        general = Halved(arm2, law, JointSetpoint(QG))
+        with pytest.raises(ParameterError, match="heun"):
+            loop_kind(ArmPlant(arm2), fast, s)
+        for ctrl in (fast, general):
+            with pytest.raises(ParameterError, match="heun"):
+                simulate(ArmPlant(arm2), ctrl, Q0, np.zeros(2), s)
+        with pytest.raises(ParameterError, match="heun"):
+            simulate_batch(arm2, law.kp[None], law.kd[None], Q0, QG, s)
+
+
+def test_the_packages_export_their_api_from_one_path():
+    import mmpc.control
+    import mmpc.sim
+
+    for package in (mmpc.sim, mmpc.control):
+        for name in package.__all__:
+            assert getattr(package, name) is not None, name
+    assert mmpc.control.ComputedTorque is ComputedTorque and mmpc.sim.simulate is simulate

@@ -238,6 +238,25 @@ def test_native_loop_diverges_where_the_general_loop_does(ur5, extra, monkeypatc
         assert np.array_equal(getattr(fast.recording, name), getattr(slow.recording, name)), name
 
 
+class Plain(ComputedTorque):  # a subclass that overrides nothing: keeps the fast path (the kernel)
+    pass
+
+
+@pytest.mark.parametrize("case", ["rk4", "noise, delay 3, saturated, 2 ms control, RK4"])
+def test_a_subclass_that_overrides_nothing_runs_in_the_kernel_bit_for_bit(ur5, case, monkeypatch):
+    from mmpc.sim import loop_kind
+
+    s = SimSettings(dt=1e-3, duration=1.0, **SETTINGS[case])
+    monkeypatch.setenv("MMPC_NATIVE", "1")
+    assert loop_kind(ArmPlant(ur5), Plain(ur5, PDLaw.create(25.0, 8.0, 6), JointSetpoint(GOAL)), s) == "native"
+    assert loop_kind(ArmPlant(ur5), General(ur5, PDLaw.create(25.0, 8.0, 6), JointSetpoint(GOAL)), s) == "general"
+    mine, c_mine = run(ur5, ur5, Plain, s, monkeypatch)
+    built_in, c_built_in = run(ur5, ur5, ComputedTorque, s, monkeypatch)
+    for name in FIELDS:
+        assert np.array_equal(getattr(mine, name), getattr(built_in, name)), name
+    assert np.array_equal(c_mine.a_cmd, c_built_in.a_cmd) and np.array_equal(c_mine.y, c_built_in.y)
+
+
 def test_the_switch_and_the_status(ur5, monkeypatch):
     ctrl = ComputedTorque(ur5, PDLaw.create(25.0, 8.0, 6), JointSetpoint(GOAL))
     ctrl.reset(0.0, Q0, np.zeros(6))

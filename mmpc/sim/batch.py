@@ -37,10 +37,8 @@ the same results bit for bit; ``MMPC_NATIVE=0`` keeps it in Python.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import cast
 
 import numpy as np
-import pinocchio as pin
 
 from mmpc.control.protocol import Reference
 from mmpc.errors import ParameterError
@@ -66,7 +64,7 @@ def _rows(name: str, value: float | np.ndarray, batch: int, n: int) -> np.ndarra
     return out
 
 
-def _batch_size(kp: np.ndarray, kd: np.ndarray) -> int:
+def _batch_size(kp: float | np.ndarray, kd: float | np.ndarray) -> int:
     shapes = [np.shape(kp), np.shape(kd)]
     sizes = {s[0] for s in shapes if len(s) == 2}
     if len(sizes) > 1:
@@ -140,8 +138,8 @@ def simulate_batch(
     FF = _rows("ff", ff, batch, n)
     Q = _rows("q0", q0, batch, n)
     V = _rows("v0", np.zeros(n) if v0 is None else v0, batch, n)
-    setpoint = not isinstance(target, Reference)
-    if setpoint:
+    ref: Reference | None
+    if not isinstance(target, Reference):
         goal = _rows("target", target, 1, n)[0]
         ref = None
     else:
@@ -187,8 +185,10 @@ class BatchLoop:
         self.pool, self.dyn, self.matched = pool, dyn, matched
         self.kp, self.kd, self.ff = kp, kd, ff
         self.q, self.v = q, v
-        self.goal, self.ref, self.acc = goal, ref, None
-        self.lim, self.neg_lim = lim, None if lim is None else -lim
+        self.goal, self.ref = goal, ref
+        self.acc = np.zeros(n)  # ÿ_ref of the last sample (a reference only)
+        self.lim = lim
+        self.neg_lim = -lim if lim is not None else np.zeros(0)
         step = goal - q
         self.tol = relative_tolerance(step, band) if band_mode == "relative" else np.full((batch, n), float(band))
         self.ndir = -np.sign(step)  # (q − goal)·sign(step) = e·ndir

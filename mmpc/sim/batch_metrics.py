@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -72,7 +73,7 @@ class BatchMetrics:
         """Join the metrics of consecutive chunks (trajectories dropped)."""
         if not parts:
             raise ParameterError("no batch results to concatenate")
-        fields = {k: np.concatenate([getattr(p, k) for p in parts]) for k in _PER_CANDIDATE}
+        fields: dict[str, Any] = {k: np.concatenate([getattr(p, k) for p in parts]) for k in _PER_CANDIDATE}
         return BatchMetrics(**fields, duration=parts[0].duration, dt=parts[0].dt)
 
 

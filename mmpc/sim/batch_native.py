@@ -8,7 +8,6 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from mmpc.robot import Robot
-
 from mmpc.sim.integrators import integrator
 from mmpc.sim.settings import SimSettings
 
@@ -27,8 +26,8 @@ _FLOAT_ARRAYS = (
 
 def native_run(loop: BatchLoop, robot: Robot, settings: SimSettings, block: int) -> bool:
     """The common case in the native kernel (batch.hpp): a set point, the exact identity (the plant is the
-    controller's model), a command every step, no torque limit. Fills ``loop``'s state and
-    accumulators exactly as :meth:`BatchLoop.run` would (bit for bit); False when the case or the kernel is not there."""
+    controller's model), a command every step, no torque limit. Fills ``loop``'s state and accumulators exactly as
+    :meth:`BatchLoop.run` would (bit for bit); False when the case or the kernel is not there."""
     stages = integrator(settings.integrator).kernel_stages
     if loop.ref is not None or loop.lim is not None or not loop.matched or settings.control_every != 1:
         return False

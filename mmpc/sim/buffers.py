@@ -17,9 +17,11 @@ OUTPUTS = ("y", "y_ref", "v_ref", "a_cmd")
 
 
 class Progress(Protocol):
-    """A progress bar (tqdm's): ``update(n)`` after n more integration steps."""
+    """A progress bar (tqdm's): ``update(n)`` after n more integration steps, ``close()`` at the end."""
 
     def update(self, n: int) -> object: ...
+
+    def close(self) -> object: ...
 
 
 class OutputWidths(NamedTuple):

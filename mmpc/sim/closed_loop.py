@@ -147,7 +147,7 @@ def simulate(
         return buf.final_sample(k, t_end, q, w, tau_end, plant.rates, controller, phase_names, meta)
     finally:
         if bar is not None:
-            bar.close()  # type: ignore[attr-defined]  # tqdm's, not part of Progress
+            bar.close()
 
 
 def _general(
@@ -171,8 +171,9 @@ def _general(
     step = integrator(settings.integrator).step_rate
     rates, integrate, tangent = plant.rates, plant.robot.integrate, plant.tangent
     # a plant that integrates itself in the native kernel (a base: mmpc.base.DiffDriveModel.native_step)
-    native = isinstance(plant, NativeSteppingPlant) and plant.has_native_step and kernel_stages in (1, 4)
-    native_step = plant.native_step if native else None  # type: ignore[attr-defined]  # narrowed above
+    native_step = None
+    if isinstance(plant, NativeSteppingPlant) and plant.has_native_step and kernel_stages in (1, 4):
+        native_step = plant.native_step
     rk4 = kernel_stages == 4
     call = controller if command.plain else None
     asarray = np.asarray

@@ -27,6 +27,11 @@ and median of the repetitions; ratios are the median over repetitions of the rat
   Euler integrator). The fastest is ``drake_us``.
 * batch: ``mmpc.sim.batch.simulate_batch`` with B = 100 identical candidates, and its floor (one
   ``rneaInParallel`` + one ``abaInParallel`` per step), per robot-step.
+* capability: a subclass of ``ComputedTorque`` that overrides nothing, through ``simulate``, against the built-in
+  (it keeps the fast path: target <= 1.2 x).
+* own controller: a researcher's Python controller (the README's, with the task's gains) through ``simulate``'s
+  general loop, against the same controller calls and plant rates alone on the run's states: the difference is
+  what the general loop adds per step (integrator arithmetic, ``integrate``, recording, divergence test).
 
 Every contender's state is compared with mmpc's at t = 0.5 s (mid-transient) and at the end.
 """
@@ -36,6 +41,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import statistics
 import sys
 import warnings
 from collections.abc import Callable
@@ -46,9 +52,8 @@ import pinocchio as pin
 from _common import DT, DURATION, Task, Timing, engine_task, interleaved, machine, paired_ratio, root_link
 
 from mmpc import native
-from mmpc.control.computed_torque import ComputedTorque
-from mmpc.control.protocol import JointSetpoint
-from mmpc.sim import ArmPlant, SimSettings, simulate
+from mmpc.control import ComputedTorque, JointSetpoint
+from mmpc.sim import ArmPlant, SimSettings, loop_kind, simulate
 
 Result = tuple[np.ndarray, np.ndarray]  # q at the check step, q at the end
 MMPC = "mmpc simulate (semi-implicit Euler)"
@@ -59,7 +64,29 @@ FLOOR_CPP = "floor C++: rnea + aba"
 FLOOR_CPP_RK4 = "floor C++ RK4: rnea + 4 aba"
 SHARED_CPP = "C++ rnea + aba sharing one sweep"
 BATCH_FLOOR = "batch floor"
+SUBCLASS = "mmpc simulate, ComputedTorque subclass"
+OWN = "own Python controller, simulate"
+OWN_FLOOR = "own controller calls + plant rates alone"
 Runner = Callable[[], Result]
+
+
+class Subclassed(ComputedTorque):
+    """A researcher's subclass that overrides nothing: it keeps the fast path (a capability, not a type)."""
+
+
+class OwnController:
+    """The README's own controller (computed torque by hand), with the task's gains."""
+
+    def __init__(self, robot: object, reference: JointSetpoint, kp: np.ndarray, kd: np.ndarray) -> None:
+        self.robot, self.reference, self.kp, self.kd = robot, reference, kp, kd
+
+    def reset(self, t0: float, q: np.ndarray, w: np.ndarray) -> None:
+        pass
+
+    def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        ref = self.reference.sample(t)
+        a_cmd = ref.acc + self.kp * (ref.pos - q) + self.kd * (ref.vel - v)
+        return self.robot.inverse_dynamics(q, v, a_cmd)  # type: ignore[attr-defined]
 
 
 class Loop:
@@ -75,8 +102,15 @@ class Loop:
         self.reference = self.mmpc("semi_implicit_euler")
 
     # --- mmpc ----------------------------------------------------------------------------------------
-    def mmpc(self, integrator: str, keep: bool = False, python: bool = False, record_every: int = 1) -> Runner:
-        """``python``: the Python loop even when the native kernel is built."""
+    def mmpc(
+        self,
+        integrator: str,
+        keep: bool = False,
+        python: bool = False,
+        record_every: int = 1,
+        cls: type[ComputedTorque] = ComputedTorque,
+    ) -> Runner:
+        """``python``: the Python loop even when the native kernel is built; ``cls``: the controller's class."""
         tk, check = self.tk, self.check
         settings = SimSettings(dt=DT, duration=self.steps * DT, integrator=integrator, record_every=record_every)
 
@@ -84,7 +118,7 @@ class Loop:
             saved = os.environ.get("MMPC_NATIVE")
             os.environ["MMPC_NATIVE"] = "0" if python else "1"
             try:
-                ctrl = ComputedTorque(tk.robot, tk.law, JointSetpoint(tk.q_goal))
+                ctrl = cls(tk.robot, tk.law, JointSetpoint(tk.q_goal))
                 rec = simulate(ArmPlant(tk.robot), ctrl, tk.q0, np.zeros(self.n), settings)
             finally:
                 if saved is None:
@@ -96,6 +130,33 @@ class Loop:
             return rec.q[check // record_every].copy(), rec.q[-1].copy()
 
         return run
+
+    def own(self) -> dict[str, Runner]:
+        """The README's own controller through ``simulate`` (general loop), and its calls + the plant's rates alone
+        on the states of that run (what the loop cannot avoid)."""
+        tk, check = self.tk, self.check
+        settings = SimSettings(dt=DT, duration=self.steps * DT, integrator="semi_implicit_euler")
+
+        def controller() -> OwnController:
+            return OwnController(tk.robot, JointSetpoint(tk.q_goal), self.kp, self.kd)
+
+        plant = ArmPlant(tk.robot)
+        if loop_kind(plant, controller(), settings) != "general":
+            raise RuntimeError("the own controller should run in the general loop")
+        rec = simulate(plant, controller(), tk.q0, np.zeros(self.n), settings)
+        states = list(zip(range(self.steps), list(rec.q[:-1]), list(rec.w[:-1]), strict=True))
+
+        def through_simulate() -> Result:
+            r = simulate(ArmPlant(tk.robot), controller(), tk.q0, np.zeros(self.n), settings)
+            return r.q[check].copy(), r.q[-1].copy()
+
+        def alone() -> Result:
+            ctrl, rates = controller(), plant.rates
+            for i, q, w in states:
+                rates(q, w, ctrl(i * DT, q, w))
+            return rec.q[check], rec.q[-1]
+
+        return {OWN: through_simulate, OWN_FLOOR: alone}
 
     def floor(self, stages: int) -> Runner:
         """The Pinocchio calls of mmpc's run, on its recorded states, and nothing else (RK4: 3 more ``aba`` and
@@ -389,6 +450,7 @@ def main(argv: list[str] | None = None) -> int:
     notes: list[str] = [f"native kernel: {native.status()}"]
     runners: dict[str, Runner] = {
         MMPC: loop.reference,
+        SUBCLASS: loop.mmpc("semi_implicit_euler", cls=Subclassed),
         "mmpc simulate, 1 sample in 100 recorded": loop.mmpc("semi_implicit_euler", record_every=100),
         "mmpc simulate (RK4)": loop.mmpc("rk4"),
     }
@@ -402,6 +464,7 @@ def main(argv: list[str] | None = None) -> int:
     else:
         notes.append(f"native kernel {native.status()}: mmpc runs its Python loop")
     runners |= {FLOOR: loop.floor(1), FLOOR_RK4: loop.floor(4), "hand-written loop (numpy glue)": loop.hand()}
+    runners |= loop.own()
     runners |= optional("MuJoCo", loop.mujoco, notes)
     runners |= optional("Drake", loop.drake, notes)
     batch = optional("batch (mmpc.sim.batch)", lambda: loop.batch(args.batch), notes)
@@ -424,6 +487,8 @@ def floor_of(name: str, timing: dict[str, Timing]) -> str:
     """The floor a row is measured against: its integrator's, in C++ for the native loop (when it ran)."""
     if name.startswith("batch"):
         return BATCH_FLOOR
+    if name.startswith("own"):
+        return OWN_FLOOR
     rk4 = "RK4" in name
     python = name.startswith((MMPC_PY, "floor:", "floor RK4", "hand")) or FLOOR_CPP not in timing
     if python:
@@ -489,11 +554,18 @@ def summarize(
     x_floor = ratio(MMPC, floor_of(MMPC, timing))
     x_mj, x_dr = ratio(mj_name, MMPC) if mj_name else None, ratio(dr_name, MMPC) if dr_name else None
     x_batch = ratio("batch", BATCH_FLOOR) if batch else None
+    x_subclass = ratio(SUBCLASS, MMPC)
+    overhead = [(a - b) / loop.steps * 1e6 for a, b in zip(timing[OWN].runs, timing[OWN_FLOOR].runs, strict=True)]
+    notes.append(
+        f"the general loop adds {statistics.median(overhead):.2f} us per step (median over repetitions) around the "
+        f"own controller's {median[OWN_FLOOR]:.2f} us of controller calls and plant rates"
+    )
     targets = {
         f"mmpc <= 1.3 x floor ({floor_of(MMPC, timing)})": {"ratio": x_floor, "met": x_floor <= 1.3},
         "mmpc >= 1.8 x faster than MuJoCo": {"ratio": x_mj, "met": None if x_mj is None else x_mj >= 1.8},
         "mmpc >= 7 x faster than Drake": {"ratio": x_dr, "met": None if x_dr is None else x_dr >= 7.0},
         "batch <= 1.2 x batch floor": {"ratio": x_batch, "met": None if x_batch is None else x_batch <= 1.2},
+        "ComputedTorque subclass <= 1.2 x built-in": {"ratio": x_subclass, "met": x_subclass <= 1.2},
     }
     return {
         "robot": args.robot,
@@ -518,6 +590,10 @@ def summarize(
         "drake_variant": dr_name,
         "batch_us": per_step.get("batch"),
         "batch_floor_us": per_step.get(BATCH_FLOOR),
+        "subclass_us": per_step[SUBCLASS],
+        "own_us": per_step[OWN],
+        "own_floor_us": per_step[OWN_FLOOR],
+        "general_loop_overhead_us": statistics.median(overhead),
         "targets": targets,
         "rows": rows,
         "notes": notes,

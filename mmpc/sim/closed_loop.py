@@ -18,17 +18,21 @@ in Python without noise or delay, the same arithmetic up to round-off (docs/perf
 
 from __future__ import annotations
 
+import functools
 import math
 from collections import deque
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
+import pinocchio as pin
 
 from mmpc.control.protocol import Controller
 from mmpc.errors import DivergenceError, ParameterError
+from mmpc.robot import Robot
 from mmpc.sim.buffers import Progress, RecordBuffers, divergence_message
+from mmpc.sim.capabilities import FusedPlant
 from mmpc.sim.fused_loop import FusedArm
-from mmpc.sim.integrators import integrator
+from mmpc.sim.integrators import Integrate, Tangent, integrator
 from mmpc.sim.plant import Plant
 from mmpc.sim.recording import Recording
 from mmpc.sim.settings import SimSettings
@@ -150,6 +154,22 @@ def simulate(
             bar.close()
 
 
+def _integrate(robot: Robot) -> Integrate:
+    """``robot.integrate``, as Pinocchio's function bound to the model when the method is Robot's own (one Python
+    call less per stage, the same numbers)."""
+    if type(robot).integrate is Robot.integrate:
+        return functools.partial(pin.integrate, robot.model)
+    return robot.integrate
+
+
+def _tangent(plant: Plant) -> Tangent | None:
+    """The plant's ``tangent``, or ``None`` (the identity, skipped) when the plant offers arm dynamics
+    (:class:`~mmpc.sim.capabilities.FusedPlant`: w = v)."""
+    if isinstance(plant, FusedPlant) and plant.fused_dynamics() is not None:
+        return None
+    return plant.tangent
+
+
 def _general(
     plant: Plant,
     controller: Controller,
@@ -169,7 +189,7 @@ def _general(
     buf, phase_names, meta = recording
     n_steps, dt, every, rec_every = settings.n_steps, settings.dt, settings.control_every, settings.record_every
     step = integrator(settings.integrator).step_rate
-    rates, integrate, tangent = plant.rates, plant.robot.integrate, plant.tangent
+    rates, integrate, tangent = plant.rates, _integrate(plant.robot), _tangent(plant)
     # a plant that integrates itself in the native kernel (a base: mmpc.base.DiffDriveModel.native_step)
     native_step = None
     if isinstance(plant, NativeSteppingPlant) and plant.has_native_step and kernel_stages in (1, 4):

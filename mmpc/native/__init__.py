@@ -1,6 +1,6 @@
 """The native kernel: the fused computed-torque closed loop in C++ on Pinocchio's rnea/aba.
 
-:func:`mmpc.sim.simulate` uses it, when it is built, for the loop :class:`mmpc.sim.closed_loop._FusedArm`
+:func:`mmpc.sim.simulate` uses it, when it is built, for the loop :class:`mmpc.sim.fused_loop.FusedArm`
 otherwise runs in Python (an arm, computed torque with a PD law on a set point; encoder noise and actuation
 delay only here); the results are those of the general Python loop, bit for bit (tests/test_native.py). Its
 step runs RNEA and ABA with one shared forward sweep when the controller's model is the plant's (shared_pass.hpp).

@@ -40,7 +40,8 @@ def _blocks(n: int, *rows: tuple[float, ...]) -> np.ndarray:
 
 
 class FusedArm:
-    r"""ArmPlant + ComputedTorque (PD law, set point), nq == nv, fused (noise or delay: native kernel only).
+    r"""A :class:`FusedPlant` (ArmPlant) and a :class:`FusedController` (ComputedTorque, PD law, set point), nq == nv,
+    fused (noise or delay: native kernel only). Build it with :meth:`create`.
 
     Every block row holds ``[a_cmd, q, v, a_1..a_s, 1]`` of one step (s = 1 stage for semi-implicit Euler,
     4 for RK4). A step is one RNEA (at control instants), one ABA per stage, and one matrix-vector product

@@ -1,6 +1,6 @@
 """The native kernel: the fused computed-torque closed loop in C++ on Pinocchio's rnea/aba.
 
-:func:`mmpc.sim.simulate` uses it, when it is built, for the loop :class:`mmpc.sim.closed_loop._FusedArm`
+:func:`mmpc.sim.simulate` uses it, when it is built, for the loop :class:`mmpc.sim.fused_loop.FusedArm`
 otherwise runs in Python (an arm, computed torque with a PD law on a set point; encoder noise and actuation
 delay only here); the results are those of the general Python loop, bit for bit (tests/test_native.py). Its
 step runs RNEA and ABA with one shared forward sweep when the controller's model is the plant's (shared_pass.hpp).
@@ -20,6 +20,7 @@ import os
 import threading
 import weakref
 from collections import OrderedDict
+from collections.abc import Callable
 from functools import cache
 from pathlib import Path
 
@@ -243,7 +244,7 @@ class NativeRobot:
     def _q(self, q: np.ndarray) -> np.ndarray:
         return np.ascontiguousarray(q, dtype=float).reshape(self.nq)
 
-    def _call(self, fn: ctypes._CFuncPtr, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
+    def _call(self, fn: Callable[..., object], x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
         y, z = (np.ascontiguousarray(u, dtype=float).reshape(self.nv) for u in (y, z))
         out = np.empty(self.nv)
         fn(self.handle, ptr(self._q(x)), ptr(y), ptr(z), ptr(out))

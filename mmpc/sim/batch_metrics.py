@@ -4,10 +4,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from mmpc.errors import ParameterError
+
+__all__ = ["BatchMetrics", "BatchTrajectory", "TrajectoryRecorder"]
 
 
 @dataclass(frozen=True)
@@ -70,7 +73,7 @@ class BatchMetrics:
         """Join the metrics of consecutive chunks (trajectories dropped)."""
         if not parts:
             raise ParameterError("no batch results to concatenate")
-        fields = {k: np.concatenate([getattr(p, k) for p in parts]) for k in _PER_CANDIDATE}
+        fields: dict[str, Any] = {k: np.concatenate([getattr(p, k) for p in parts]) for k in _PER_CANDIDATE}
         return BatchMetrics(**fields, duration=parts[0].duration, dt=parts[0].dt)
 
 
@@ -78,7 +81,9 @@ _PER_CANDIDATE = "q v tau_min tau_max max_abs_tau settling_time sum_e2 sum_edot2
 _PER_CANDIDATE += ["diverged", "t_diverged"]
 
 
-class _Recorder:
+class TrajectoryRecorder:
+    """Preallocated full trajectories of a batch, filled sample by sample (``simulate_batch(record=True)``)."""
+
     def __init__(self, rows: int, batch: int, n: int) -> None:
         self.t = np.empty(rows)
         self.q = np.empty((rows, batch, n))

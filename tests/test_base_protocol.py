@@ -163,3 +163,29 @@ def test_diff_drive_only_consumers_refuse_another_kind(robot):
     io = IOLinearization(HolonomicBase(robot), 0.3, 0.0)
     with pytest.raises(ParameterError, match="2 drive inputs"):
         BaseConstrainedMPC(io, JointSetpoint([0.0, 0.0]), 81.0, 12.7, 5, 0.02, 150.0)
+
+
+def test_the_diff_drive_closed_form_equals_the_generic_linearization():
+    """The differential drive's closed-form Γ, Γ̇ eta, ydot and Γ⁻¹ (eq. 3.31-3.36) against the generic form from
+    the rows of S and Ṡ eta, at random states of the mobile manipulator (an arm on the base)."""
+    from mmpc.base.diff_drive_output import DiffDrivePointOutput
+
+    robot = load_robot(URDF / "mmr_6dof.urdf", root_joint="planar", load_visuals=True)
+    base = DiffDriveModel(robot)
+    io = IOLinearization(base, 0.3, -0.12)
+    assert isinstance(base.point_output(0.3, -0.12), DiffDrivePointOutput)
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        q = pin.neutral(base.model)
+        q[:3] = rng.uniform(-3.0, 3.0, 3)
+        eta = rng.normal(0.0, 2.0, base.n_eta)
+        a_cmd = rng.normal(0.0, 1.0, 2)
+        np.testing.assert_allclose(io.decoupling_matrix(q), io.generic_gamma(q), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(io.output_velocity(q, eta), io.generic_velocity(q, eta), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(io.decoupling_drift(q, eta), io.generic_drift(q, eta), rtol=0, atol=1e-11)
+        np.testing.assert_allclose(
+            io.wheel_inputs(q, eta, a_cmd), io.generic_inputs(q, eta, a_cmd), rtol=1e-10, atol=1e-10
+        )
+        gamma = io.decoupling_matrix(q)
+        u = io.wheel_inputs(q, eta, a_cmd)
+        np.testing.assert_allclose(gamma @ u + io.decoupling_drift(q, eta), a_cmd, atol=1e-12)

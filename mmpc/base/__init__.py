@@ -10,7 +10,7 @@
 
 from mmpc.base.diff_drive import DiffDriveModel, RollingResiduals, UnicycleVelocity
 from mmpc.base.diff_drive_geometry import DiffDriveGeometry
-from mmpc.base.protocol import BaseRates, MobileBase, ReducedDynamics
+from mmpc.base.protocol import BaseRates, MobileBase, PointOutput, ReducedDynamics
 from mmpc.base.registry import BASE_KINDS, make_base, register_base_kind
 
 __all__ = [
@@ -19,6 +19,7 @@ __all__ = [
     "DiffDriveGeometry",
     "DiffDriveModel",
     "MobileBase",
+    "PointOutput",
     "ReducedDynamics",
     "RollingResiduals",
     "UnicycleVelocity",

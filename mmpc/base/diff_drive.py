@@ -41,6 +41,7 @@ import pinocchio as pin
 from scipy.linalg import lapack
 
 from mmpc.base.diff_drive_geometry import read_diff_drive_geometry
+from mmpc.base.diff_drive_output import DiffDrivePointOutput
 from mmpc.base.protocol import BaseRates, ReducedDynamics
 from mmpc.errors import SingularityError
 from mmpc.native import NativeRobot
@@ -190,6 +191,10 @@ class DiffDriveModel:
         R, L = g.wheel_radius, g.half_track
         sr, sl = g.wheel_signs
         return np.array([sr * (forward + L * yaw_rate) / R, sl * (forward - L * yaw_rate) / R])
+
+    def point_output(self, x_ca: float, y_ca: float) -> DiffDrivePointOutput:
+        """The I/O linearization of the point C at (x_c^a, y_c^a) [m] from A in closed form (eq. 3.31-3.36)."""
+        return DiffDrivePointOutput(self, x_ca, y_ca)
 
     def _fill_S(self, q: np.ndarray) -> np.ndarray:
         """The internal S buffer updated at q (only its 2 x 2 block of x, y rows depends on q)."""

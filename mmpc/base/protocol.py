@@ -16,6 +16,11 @@ with ``input_matrix`` B̄ (the identity for both kinds above, where tau is order
 
 A base is also a plant of :func:`mmpc.sim.simulate` (``mmpc.sim.plant.Plant``, w = eta), and may offer the
 native integration step as a capability (``has_native_step`` / ``native_step``).
+
+A base kind may also offer the I/O linearization of a point in closed form: a method
+``point_output(x_ca, y_ca) -> PointOutput`` (the differential drive does, eq. 3.31-3.36 as the thesis writes
+them). :class:`mmpc.control.io_linearization.IOLinearization` uses it when present and its generic form (Γ from
+the rows of S and Ṡ eta) otherwise.
 """
 
 from __future__ import annotations
@@ -27,7 +32,7 @@ import pinocchio as pin
 
 from mmpc.robot import Robot
 
-__all__ = ["BaseRates", "MobileBase", "ReducedDynamics"]
+__all__ = ["BaseRates", "MobileBase", "PointOutput", "ReducedDynamics"]
 
 
 class ReducedDynamics(NamedTuple):
@@ -151,4 +156,24 @@ class MobileBase(Protocol):
         self, q: np.ndarray, eta: np.ndarray, tau: np.ndarray, dt: float, rk4: bool
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q⁺, eta⁺, etadot at q) after one step of ``dt`` [s] (only when :attr:`has_native_step`)."""
+        ...
+
+
+class PointOutput(Protocol):
+    """The velocity map of a point C fixed to the base, y = (x_c, y_c): ydot = Γ(q) eta[:n_drive] (eq. 3.31-3.36)."""
+
+    def decoupling_matrix(self, q: np.ndarray) -> np.ndarray:
+        """Γ(q), 2 x n_drive [m/rad]."""
+        ...
+
+    def output_velocity(self, q: np.ndarray, eta: np.ndarray) -> np.ndarray:
+        """ydot = Γ eta [m/s]."""
+        ...
+
+    def decoupling_drift(self, q: np.ndarray, eta: np.ndarray) -> np.ndarray:
+        """Γ̇ eta [m/s²]."""
+        ...
+
+    def wheel_inputs(self, q: np.ndarray, eta: np.ndarray, a_cmd: np.ndarray) -> np.ndarray:
+        """The drive accelerations u with Γ u + Γ̇ eta = a_cmd [rad/s²] (n_drive,)."""
         ...

@@ -16,6 +16,9 @@ these assumptions (checked at construction where they can be):
 * the other joints do not move the base frame (their columns of ``planar_jacobian`` are zero), so Γ has
   the n_drive drive columns only;
 * B̄ is the identity (tau ordered like eta), as ``inverse_dynamics`` gives the torques;
+* a base kind may offer the four maps in closed form (``point_output(x_ca, y_ca)``, a
+  :class:`mmpc.base.PointOutput`): the differential drive does (:mod:`mmpc.base.diff_drive_output`, the
+  arithmetic of the thesis reproduction), and the generic form is tested against it;
 * with n_drive = 2 (a differential drive) Γ is square and inverted exactly; with more drive inputs (a
   holonomic base) u is the least-norm solution of Γ u = a_cmd − Γ̇ eta (the heading is then not an output:
   it gets the least-norm share of the acceleration).
@@ -29,7 +32,7 @@ from typing import Generic, TypeVar
 import numpy as np
 import pinocchio as pin
 
-from mmpc.base import MobileBase
+from mmpc.base import MobileBase, PointOutput
 from mmpc.errors import ParameterError, SingularityError
 
 __all__ = ["IOLinearization"]
@@ -73,6 +76,15 @@ class IOLinearization(Generic[BaseT]):
         self.n_drive = nd = base.n_drive
         xr, yr = base.reference_point
         self._p = (xr + self.x_ca, yr + self.y_ca)  # C from O, base frame
+        # the base's closed form of the four maps when it offers one (the differential drive), else the generic form
+        closed: PointOutput | None = None
+        point_output = getattr(base, "point_output", None)
+        if callable(point_output):
+            closed = point_output(self.x_ca, self.y_ca)
+        self._gamma = self.generic_gamma if closed is None else closed.decoupling_matrix
+        self._velocity = self.generic_velocity if closed is None else closed.output_velocity
+        self._drift = self.generic_drift if closed is None else closed.decoupling_drift
+        self._inputs = self.generic_inputs if closed is None else closed.wheel_inputs
         q0 = pin.neutral(base.model)
         J0 = base.planar_jacobian(q0)
         if np.any(J0[:, nd:] != 0.0):
@@ -115,17 +127,33 @@ class IOLinearization(Generic[BaseT]):
         return np.array([[1.0, 0.0, -ry], [0.0, 1.0, rx]])
 
     def decoupling_matrix(self, q: np.ndarray) -> np.ndarray:
+        """Γ(q), 2 x n_drive [m/rad] (eq. 3.31-3.33 corrected): the base's closed form, else :meth:`generic_gamma`."""
+        return self._gamma(q)
+
+    def output_velocity(self, q: np.ndarray, eta: np.ndarray) -> np.ndarray:
+        """ydot = Γ eta [m/s] (eq. 3.31)."""
+        return self._velocity(q, eta)
+
+    def decoupling_drift(self, q: np.ndarray, eta: np.ndarray) -> np.ndarray:
+        """Γ̇ eta [m/s²] (eq. 3.34)."""
+        return self._drift(q, eta)
+
+    def wheel_inputs(self, q: np.ndarray, eta: np.ndarray, a_cmd: np.ndarray) -> np.ndarray:
+        """u = Γ⁻¹ (a_cmd - Γ̇ eta) [rad/s²], the drive accelerations giving ÿ = a_cmd (eq. 3.36), (n_drive,)."""
+        return self._inputs(q, eta, a_cmd)
+
+    def generic_gamma(self, q: np.ndarray) -> np.ndarray:
         """Γ(q) = ∂y/∂q S(q) restricted to the drive columns, 2 x n_drive [m/rad] (eq. 3.31-3.33 corrected).
 
         The other joints do not move C, so their columns of ∂y/∂q S are zero.
         """
         return self._output_jacobian(q) @ self.base.planar_jacobian(q)[:, : self.n_drive]
 
-    def output_velocity(self, q: np.ndarray, eta: np.ndarray) -> np.ndarray:
-        """ydot = Γ eta [m/s] (eq. 3.31)."""
+    def generic_velocity(self, q: np.ndarray, eta: np.ndarray) -> np.ndarray:
+        """ydot = Γ eta [m/s] (eq. 3.31) from the rows of S."""
         return self._output_jacobian(q) @ (self.base.planar_jacobian(q) @ eta)
 
-    def decoupling_drift(self, q: np.ndarray, eta: np.ndarray) -> np.ndarray:
+    def generic_drift(self, q: np.ndarray, eta: np.ndarray) -> np.ndarray:
         """Γ̇ eta [m/s²] (eq. 3.34): ∂y/∂q (Ṡ eta) + (d/dt ∂y/∂q) v = ∂y/∂q (Ṡ eta) − thetadot² Rot(theta) p."""
         base = self.base
         _, _, rx, ry = self._rot_p(base.heading(q))
@@ -133,14 +161,14 @@ class IOLinearization(Generic[BaseT]):
         d = base.planar_drift(q, eta)
         return np.array([d[0] - ry * d[2] - thd * thd * rx, d[1] + rx * d[2] - thd * thd * ry])
 
-    def wheel_inputs(self, q: np.ndarray, eta: np.ndarray, a_cmd: np.ndarray) -> np.ndarray:
-        """u = Γ⁻¹ (a_cmd - Γ̇ eta) [rad/s²], the drive accelerations giving ÿ = a_cmd (eq. 3.36), (n_drive,).
+    def generic_inputs(self, q: np.ndarray, eta: np.ndarray, a_cmd: np.ndarray) -> np.ndarray:
+        """u = Γ⁻¹ (a_cmd - Γ̇ eta) [rad/s²] from :meth:`generic_gamma` and :meth:`generic_drift`, (n_drive,).
 
         The wheel accelerations of a differential drive; the least-norm solution with more than two drive
         inputs (module docstring).
         """
-        gamma = self.decoupling_matrix(q)
-        rhs = np.asarray(a_cmd, dtype=float) - self.decoupling_drift(q, eta)
+        gamma = self.generic_gamma(q)
+        rhs = np.asarray(a_cmd, dtype=float) - self.generic_drift(q, eta)
         if self.n_drive == 2:
             (a, b), (c, d) = gamma
             det = a * d - b * c

@@ -13,62 +13,82 @@ seconds, so the sweep runs ``duration`` seconds (default 5 s) of the task, not t
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
-from mmpc.app.spec import Spec, load_spec
+from mmpc.app.spec import Spec
+from mmpc.app.tasks.base import BaseTask, base_metrics, base_task, build_base_controller, simulate_base
 from mmpc.control.gains import settling_time_estimate
 from mmpc.errors import DivergenceError, MmpcError
-from mmpc.tune.sweep import SweepResult, _feasible
+from mmpc.tune.sweep import SweepResult
 
-__all__ = ["sweep_base"]
+__all__ = ["feasible", "sweep_base"]
+
+
+def feasible(
+    tau_max: np.ndarray,
+    tau_min: np.ndarray,
+    settling: np.ndarray,
+    diverged: np.ndarray,
+    tau_limit: float | None,
+    settling_limit: float | None,
+) -> np.ndarray:
+    """The grid points within the torque and settling limits (as :func:`mmpc.tune.sweep.sweep_omega0`)."""
+    ok = ~diverged
+    if tau_limit is not None:
+        ok &= (tau_max.max(axis=1) <= tau_limit) & (tau_min.min(axis=1) >= -tau_limit)
+    if settling_limit is not None:
+        with np.errstate(invalid="ignore"):
+            ok &= np.nan_to_num(settling, nan=np.inf).max(axis=1) <= settling_limit
+    return ok
 
 
 def sweep_base(
-    spec: Spec,
+    spec: Spec | BaseTask,
     omega0: np.ndarray,
     zeta: float,
     *,
     tau_limit: float | None = None,
     settling_limit: float | None = None,
-    duration: float = 5.0,
-    overrides: list[str] | None = None,
+    duration: float | None = 5.0,
 ) -> SweepResult:
-    """Run the base task at every ω0 of the grid and read torques and tracking settling (Figs. 3.7–3.9)."""
-    from mmpc.app.experiment import run_spec
+    """Run the base task at every ω0 of the grid and read torques and tracking settling (Figs. 3.7–3.9).
 
-    if "omega0" not in spec.section("controller"):
-        raise spec.error("controller", "omega0", "missing: the base sweep replaces omega0 (give omega0 + zeta)")
+    ``spec``: a base-task spec or its :class:`BaseTask`; ``duration`` [s] replaces the task's (None: keep it).
+    The controller at each ω0 is the spec's ``[controller]`` with ``omega0`` and ``zeta`` replaced.
+    """
+    task = base_task(spec) if isinstance(spec, Spec) else spec
+    section = task.spec.controller
+    if getattr(section.config, "omega0", None) is None:
+        raise task.spec.error("controller", "omega0", "missing: the base sweep replaces omega0 (give omega0 + zeta)")
+    if duration is not None:
+        task = dataclasses.replace(task, settings=dataclasses.replace(task.settings, duration=float(duration)))
     omega0 = np.asarray(omega0, dtype=float).ravel()
     k = omega0.size
     kp, kd = np.empty((k, 2)), np.empty((k, 2))
     tmax, tmin, settle = np.empty((k, 2)), np.empty((k, 2)), np.empty((k, 2))
     diverged = np.zeros(k, dtype=bool)
-    base = list(overrides or [])
     for i, w in enumerate(omega0):
-        # the user's --set (e.g. task.duration) wins over the sweep's default duration
-        sets = [
-            f"task.duration={float(duration)!r}",
-            *base,
-            f"controller.omega0={float(w)!r}",
-            f"controller.zeta={float(zeta)!r}",
-        ]
+        config = dataclasses.replace(section.config, omega0=float(w), zeta=float(zeta))
         try:
-            res = run_spec(load_spec(spec.path, sets))
+            built = build_base_controller(task, dataclasses.replace(section, config=config))
+            rec = simulate_base(task, built.controller)
         except DivergenceError:
             diverged[i] = True
             kp[i] = kd[i] = tmax[i] = tmin[i] = settle[i] = np.nan
             continue
-        m, c = res.summary["metrics"], res.summary["controller"]
-        kp[i], kd[i] = c["kp"], c["kd"]
-        tmax[i], tmin[i] = m["tau_max"], m["tau_min"]
-        settle[i] = [np.nan if s is None else s for s in m["tracking_settling_time"]]
+        m = base_metrics(rec, task.plant, task.p_goal, 150.0, task.band, task.band_mode, task.reference.duration)  # type: ignore[arg-type]
+        kp[i], kd[i] = built.report.kp, built.report.kd
+        tmax[i], tmin[i] = m.step.tau_max, m.step.tau_min
+        settle[i] = [np.nan if s is None else s for s in m.tracking_settling_time]
     try:
         estimate = np.array([settling_time_estimate(w, zeta) for w in omega0])
     except MmpcError:
         estimate = np.full(k, np.nan)
-    cost = spec.section("controller").get("cost", "velocity")
-    feasible = _feasible(tmax, tmin, settle, diverged, tau_limit, settling_limit)
-    thesis = _feasible(tmax, tmin, np.repeat(estimate[:, None], 2, axis=1), diverged, tau_limit, settling_limit)
+    cost = getattr(section.config, "cost", "velocity")
+    ok = feasible(tmax, tmin, settle, diverged, tau_limit, settling_limit)
+    thesis = feasible(tmax, tmin, np.repeat(estimate[:, None], 2, axis=1), diverged, tau_limit, settling_limit)
     return SweepResult(
         omega0=omega0,
         zeta=float(zeta),
@@ -82,6 +102,6 @@ def sweep_base(
         diverged=diverged,
         tau_limit=tau_limit,
         settling_limit=settling_limit,
-        feasible=feasible,
+        feasible=ok,
         thesis_feasible=thesis,
     )

@@ -31,11 +31,12 @@ from typing import Any
 import numpy as np
 
 from mmpc import metrics
-from mmpc.app.build import build_law, build_robot, build_settings
-from mmpc.app.experiment import build_joint_controller, joint_reference, joint_vector, run_spec
+from mmpc.app.build import build_law, build_settings
+from mmpc.app.experiment import build_joint_controller, joint_reference, run_spec
 from mmpc.app.jsonio import jsonable
 from mmpc.app.resources import specs_dir
 from mmpc.app.spec import Spec, load_spec, validate, vector
+from mmpc.app.tasks.joint import joint_task
 from mmpc.errors import DivergenceError, ParameterError
 from mmpc.robot import Robot
 from mmpc.sim import ArmPlant, SimSettings, simulate
@@ -247,21 +248,17 @@ def _task(spec: Spec, config: StudyConfig) -> _Task:
     key = (str(spec.path), json.dumps(spec.sections, sort_keys=True, default=str), config)
     if key in _TASKS:
         return _TASKS[key]
-    kind = spec.section("task").get("kind", "joint")
+    kind = spec.task_kind
     if kind != "joint":
         raise spec.error("task", "kind", f"'{kind}': mmpc robustness supports joint (arm) tasks only")
-    if spec.section("plant"):
+    if spec.sections.get("plant"):
         raise spec.error("plant", None, "mmpc robustness draws the plant itself: remove the [plant] section")
-    robot = build_robot(spec)
-    n = robot.nv
-    if robot.nq != n:
-        raise spec.error("robot", None, f"a joint task needs nq == nv (this robot has nq={robot.nq}, nv={n})")
-    v0 = np.asarray(vector(spec, "task", "v0", n)) if "v0" in spec.section("task") else np.zeros(n)
-    q0, q_goal = joint_vector(spec, "q0", n, robot), joint_vector(spec, "q_goal", n, robot)
-    m = spec.section("metrics")
-    band, band_mode = m.get("band", 0.05), m.get("band_mode", "relative")
+    jt = joint_task(spec)
+    robot = jt.robot
     cands = tuple(comparables(spec, robot))
-    t = _Task(robot, cands, q0, v0, q_goal, limits_of(spec, robot), band, band_mode, config.for_spec(spec))
+    t = _Task(
+        robot, cands, jt.q0, jt.v0, jt.q_goal, limits_of(spec, robot), jt.band, jt.band_mode, config.for_spec(spec)
+    )
     _TASKS[key] = t
     return t
 

@@ -21,7 +21,8 @@ from typing import Any
 
 import numpy as np
 
-from mmpc.app.build import build_law, build_robot, build_settings
+from mmpc.app.build import build_law
+from mmpc.app.registry import CONTROLLERS
 from mmpc.app.spec import Spec, load_spec, vector
 from mmpc.control.gains import horizon_from_natural, natural_from_gains
 from mmpc.errors import ParameterError
@@ -31,58 +32,43 @@ from mmpc.tune.sweep import omega0_grid, plot_sweep, sweep_omega0
 
 __all__ = ["law_zeta", "problem_from_spec", "run_tune"]
 
-_PD_KINDS = ("fl-mpc", "fl-lq", "fl-pd")
-
 
 def problem_from_spec(spec: Spec) -> TuningProblem:
     """The tuning problem of a joint-task spec (robot, move, settings, band, cost, plant mismatch)."""
-    from mmpc.app.experiment import joint_reference
+    from mmpc.app.tasks.joint import joint_task
 
-    kind = spec.section("task").get("kind", "joint")
-    if kind != "joint":
+    if spec.task_kind != "joint":
         raise spec.error(
-            "task", "kind", f"'{kind}': mmpc tune supports arm (joint) tasks only; the base's batched loop is missing"
+            "task",
+            "kind",
+            f"'{spec.task_kind}': mmpc tune supports arm (joint) tasks only; the base's batched loop is missing",
         )
-    ctrl = spec.section("controller")
-    if ctrl["kind"] not in _PD_KINDS:
-        raise spec.error("controller", "kind", f"'{ctrl['kind']}': tuning needs a computed-torque PD law {_PD_KINDS}")
-    robot = build_robot(spec)
-    n = robot.nv
-    if robot.nq != n:
-        raise spec.error("robot", None, f"tuning needs nq == nv (this robot has nq={robot.nq}, nv={n})")
-    task = spec.section("task")
-    for key in ("q0", "q_goal"):
-        if key not in task:
-            raise spec.error("task", key, "missing (a joint task needs q0 and q_goal)")
-    q0 = np.asarray(vector(spec, "task", "q0", n))
-    q_goal = np.asarray(vector(spec, "task", "q_goal", n))
-    v0 = np.asarray(vector(spec, "task", "v0", n)) if "v0" in task else None
-    reference = joint_reference(spec, q0, q_goal)
-    target = q_goal if task.get("reference", "step") == "step" else reference
-    settings = build_settings(spec)
-    p = spec.section("plant")
-    scale = p.get("inertia_scale")
-    plant = PlantChange(float(p.get("payload", 0.0)), tuple(scale) if isinstance(scale, list) else scale)
-    m = spec.section("metrics")
+    ctrl = spec.controller
+    if ctrl.registration.law is None or ctrl.kind == "fl-cmpc":
+        kinds = tuple(c.name for c in CONTROLLERS if c.law is not None and c.name != "fl-cmpc")
+        raise spec.error("controller", "kind", f"'{ctrl.kind}': tuning needs a computed-torque PD law {kinds}")
+    task = joint_task(spec, what="tuning")
+    target = task.q_goal if spec.task.reference == "step" else task.reference
+    scale = spec.plant.inertia_scale
     return TuningProblem(
-        source=robot.source,
-        q0=q0,
+        source=task.robot.source,
+        q0=task.q0,
         target=target,
-        settings=settings,
-        v0=v0,
-        plant=plant,
-        band=float(m.get("band", 0.05)),
-        band_mode=m.get("band_mode", "relative"),
-        cost=ctrl.get("cost", "velocity"),
+        settings=task.settings,
+        v0=None if spec.task.v0 is None else task.v0,
+        plant=PlantChange(float(spec.plant.payload), scale),
+        band=float(task.band),
+        band_mode=task.band_mode,  # type: ignore[arg-type]
+        cost=getattr(ctrl.config, "cost", "velocity"),
         label=spec.path.stem,
     )
 
 
 def law_zeta(spec: Spec, n: int) -> float:
     """The sweep's damping: ``[controller] zeta`` (one value), else ζ of the first output's gains."""
-    c = spec.section("controller")
-    if "zeta" in c:
-        z = vector(spec, "controller", "zeta", n)
+    zeta = getattr(spec.controller.config, "zeta", None)
+    if zeta is not None:
+        z = vector(spec, "controller", "zeta", n, zeta if not isinstance(zeta, tuple) else list(zeta))
         if len(set(z)) != 1:
             raise spec.error("controller", "zeta", "the sweep needs one damping for all joints")
         return float(z[0])
@@ -257,7 +243,7 @@ def run_tune(args: argparse.Namespace) -> int:
 
     spec = load_spec(args.spec, args.set)
     ArmConstraints(args.tau_max, args.settling_max)  # the same checks for the sweep as for COPSO
-    if spec.section("task").get("kind") == "base":
+    if spec.task_kind == "base":
         return _run_base_sweep(args, spec)
     problem = problem_from_spec(spec)
     progress = not args.json and sys.stderr.isatty()
@@ -296,7 +282,7 @@ def _run_base_sweep(args: argparse.Namespace, spec: Spec) -> int:
         zeta,
         tau_limit=args.tau_max,
         settling_limit=args.settling_max,
-        overrides=args.set,
+        duration=None if any(s.replace(" ", "").startswith("task.duration=") for s in args.set) else 5.0,
     )
     label = spec.path.stem
     out = _sweep_output(args, res, label)

@@ -28,10 +28,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from mmpc import metrics
-from mmpc.app.build import LawReport, build_plant_robot, build_robot, build_settings
-from mmpc.app.experiment import build_joint_controller, joint_reference, run_spec
+from mmpc.app.build import LawReport, build_plant_robot, build_settings
+from mmpc.app.experiment import run_spec
 from mmpc.app.resources import specs_dir
-from mmpc.app.spec import Spec, load_spec, vector
+from mmpc.app.spec import Spec, load_spec
+from mmpc.app.tasks.joint import build_controller, joint_task
 from mmpc.control.gains import horizon_from_natural, settling_time_estimate
 from mmpc.control.protocol import Controller
 from mmpc.errors import MmpcError
@@ -197,13 +198,10 @@ def _with_gravity(robot: Robot, g: float) -> None:
 
 
 def _setup(spec: Spec, g: float) -> tuple[Robot, Controller, LawReport, np.ndarray, np.ndarray]:
-    robot = build_robot(spec)
-    _with_gravity(robot, g)
-    n = robot.nv
-    q0 = np.asarray(vector(spec, "task", "q0", n))
-    q_goal = np.asarray(vector(spec, "task", "q_goal", n))
-    controller, report = build_joint_controller(spec, robot, joint_reference(spec, q0, q_goal))
-    return robot, controller, report, q0, q_goal
+    task = joint_task(spec)
+    _with_gravity(task.robot, g)
+    built = build_controller(task)
+    return task.robot, built.controller, built.report, task.q0, task.q_goal
 
 
 def run_closed_loop(spec: Spec, g: float | None = None) -> Run:

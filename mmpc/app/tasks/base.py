@@ -25,72 +25,172 @@ Metrics (``mmpc run --json``): those of :func:`mmpc.metrics.step_metrics` for y 
 * ``max_lateral_slip`` [m/s]: max |lateral velocity of A| (eq. 3.3), round-off on the constrained plant.
 """
 
+# ruff: noqa: RUF009  (schema.key() returns a dataclasses.field carrying the spec key)
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
 from mmpc import metrics
-from mmpc.app.build import LawReport, build_io_linearization, build_law, build_plant_robot, build_robot, build_settings
+from mmpc.app.build import build_plant_robot, build_robot, metadata
 from mmpc.app.cmpc_build import build_base_constrained
-from mmpc.app.experiment import RUNNERS, Result, metadata
-from mmpc.app.spec import Spec, vector
+from mmpc.app.registry import TASKS, BuiltController, TaskKind
+from mmpc.app.results import BaseMetrics, RunResult, StepMetrics
+from mmpc.app.schema import NUM, VEC, Field, finite_vector, finite_vector_or_number, key
+from mmpc.app.spec import ControllerSection, Spec, vector
+from mmpc.app.tasks import keys as k
+from mmpc.app.tasks.references import reference_for
 from mmpc.base import DiffDriveModel
-from mmpc.control.base_tracking import IOTracking
 from mmpc.control.io_linearization import IOLinearization
-from mmpc.errors import MmpcError, SpecError
-from mmpc.plan.trajectory import JointSetpoint, Reference, RuckigLine, StraightLine
+from mmpc.errors import MmpcError, SingularityError, SpecError
+from mmpc.plan.trajectory import Reference
+from mmpc.robot import Robot
 from mmpc.sim import Recording, SimSettings, simulate
 
-__all__ = ["THESIS_TAU_LIMIT", "base_metrics", "base_reference", "initial_state", "run_base"]
+__all__ = [
+    "THESIS_TAU_LIMIT",
+    "BaseTask",
+    "BaseTaskConfig",
+    "base_metrics",
+    "base_task",
+    "build_base_constrained",
+    "build_base_controller",
+    "initial_state",
+    "run_base",
+]
 
 #: Wheel torque limit of the thesis's tuning, |tau_i| <= 150 N m (eq. 3.47).
 THESIS_TAU_LIMIT = 150.0
-#: Outer-law kinds that are "I/O linearization + a PD-form law on (x_c, y_c)".
-_KINDS = ("fl-mpc", "fl-lq", "fl-pd")
 
 
-def _point(spec: Spec, key: str) -> np.ndarray:
-    if key not in spec.section("task"):
-        raise spec.error("task", key, "missing (a base task needs p_start and p_goal, [x, y] of C in m)")
-    return np.asarray(vector(spec, "task", key, 2))
+@dataclass(frozen=True)
+class BaseTaskConfig:
+    """``[task]`` of a base task."""
+
+    duration: float = key(k.DURATION)
+    reference: str = key(k.REFERENCE, "line")
+    v_max: Any = key(k.V_MAX)
+    a_max: Any = key(k.A_MAX)
+    j_max: Any = key(k.J_MAX)
+    p_start: tuple[float, ...] | None = key(
+        Field(VEC, "base task: start of the point C path [x, y] [m]", check=finite_vector)
+    )
+    p_goal: tuple[float, ...] | None = key(
+        Field(VEC, "base task: end of the point C path [x, y] [m]", check=finite_vector)
+    )
+    travel_time: float | None = key(k.TRAVEL_TIME)
+    theta0: float | None = key(
+        Field(NUM, "base task: initial heading [rad] (default: along the path)", check=finite_vector_or_number)
+    )
 
 
-def _scalar(spec: Spec, key: str) -> float:
-    task = spec.section("task")
-    if key not in task:
-        raise spec.error("task", key, "missing (a ruckig reference needs v_max, a_max, j_max)")
-    if isinstance(task[key], list):
-        raise spec.error("task", key, "must be one number for a base task (a limit along the line)")
-    return float(task[key])
+@dataclass(frozen=True)
+class BaseTask:
+    """Everything a base run needs but the controller: the controller's and the plant's base models, C's path
+    and reference, the initial heading, the settings and the band; ``offset`` is ``[controller] offset``."""
+
+    spec: Spec
+    robot: Robot
+    base: DiffDriveModel
+    plant: DiffDriveModel
+    p_start: np.ndarray
+    p_goal: np.ndarray
+    theta0: float
+    reference: Reference
+    settings: SimSettings
+    band: float
+    band_mode: str
+    offset: tuple[float, ...] | None
+
+    def where(self, section: str) -> str:
+        return self.spec.where(section)
+
+    def io_linearization(self) -> IOLinearization:
+        """The I/O linearization (eq. 3.30–3.37) about C at ``offset`` of the controller's base model.
+
+        Raises:
+            SpecError: the offset is missing or not two numbers.
+            SingularityError: C on the wheel axis (x_c^a = 0), naming the key.
+        """
+        if self.offset is None:
+            raise self.spec.error(
+                "controller", "offset", "missing (point C [x_c^a, y_c^a] in the base frame, m; eq. 3.30)"
+            )
+        x_ca, y_ca = vector(self.spec, "controller", "offset", 2, list(self.offset))
+        try:
+            return IOLinearization(self.base, x_ca, y_ca)
+        except SingularityError as exc:
+            raise SingularityError(f"{self.spec.where('controller', 'offset')}: {exc}") from None
+
+    @classmethod
+    def for_controller(cls, spec: Spec, base: DiffDriveModel, reference: Reference) -> BaseTask:
+        """The part of a base task a controller builder reads, for a given model and reference."""
+        z = np.zeros(2)
+        return cls(
+            spec,
+            base.robot,
+            base,
+            base,
+            z,
+            z,
+            0.0,
+            reference,
+            spec.settings(),
+            spec.metrics.band,
+            spec.metrics.band_mode,
+            spec.controller.offset,
+        )
+
+
+def _point(spec: Spec, name: str, value: Any) -> np.ndarray:
+    if value is None:
+        raise spec.error("task", name, "missing (a base task needs p_start and p_goal, [x, y] of C in m)")
+    return np.asarray(vector(spec, "task", name, 2, list(value)))
 
 
 def base_reference(spec: Spec, p_start: np.ndarray, p_goal: np.ndarray) -> Reference:
     """C's reference from ``[task] reference`` (``line`` by default, ``ruckig`` or ``step``)."""
-    task = spec.section("task")
-    kind = task.get("reference", "line")
+    c: BaseTaskConfig = spec.task
+    build = reference_for("base", c.reference)
+    if build is None:
+        raise spec.error("task", "reference", f"'{c.reference}' is not available for a base task")
     try:
-        if kind == "line":
-            if "travel_time" not in task:
-                raise spec.error("task", "travel_time", "missing (the time to travel the line, s)")
-            return StraightLine(p_start, p_goal, task["travel_time"])
-        if kind == "ruckig":
-            return RuckigLine(
-                p_start,
-                p_goal,
-                _scalar(spec, "v_max"),
-                _scalar(spec, "a_max"),
-                _scalar(spec, "j_max"),
-                min_duration=task.get("travel_time"),
-            )
-        return JointSetpoint(p_goal)
+        return build(c, p_start, p_goal, spec.where("task"))
     except SpecError:
         raise
     except MmpcError as exc:
         raise SpecError(f"{spec.where('task')}: {exc}") from None
+
+
+def base_task(spec: Spec) -> BaseTask:
+    """The :class:`BaseTask` of a ``kind = "base"`` spec."""
+    robot = build_robot(spec, load_visuals=True)  # R is the radius of the wheels' cylinder visuals
+    radius = spec.robot.wheel_radius
+    base = DiffDriveModel(robot, radius)
+    plant = DiffDriveModel(build_plant_robot(spec, robot), radius)
+    c: BaseTaskConfig = spec.task
+    p_start, p_goal = _point(spec, "p_start", c.p_start), _point(spec, "p_goal", c.p_goal)
+    delta = p_goal - p_start
+    theta0 = float(c.theta0) if c.theta0 is not None else (math.atan2(delta[1], delta[0]) if delta.any() else 0.0)
+    reference = base_reference(spec, p_start, p_goal)
+    return BaseTask(
+        spec,
+        robot,
+        base,
+        plant,
+        p_start,
+        p_goal,
+        theta0,
+        reference,
+        spec.settings(plant.nu),
+        spec.metrics.band,
+        spec.metrics.band_mode,
+        spec.controller.offset,
+    )
 
 
 def initial_state(io: IOLinearization, p_start: np.ndarray, theta0: float) -> tuple[np.ndarray, np.ndarray]:
@@ -122,8 +222,8 @@ def base_metrics(
     band: float = 0.05,
     band_mode: metrics.BandMode = "relative",
     travel_time: float = 0.0,
-) -> dict[str, Any]:
-    """The JSON-ready metrics of a base run (see the module docstring; keys are public).
+) -> BaseMetrics:
+    """The metrics of a base run (see the module docstring; ``as_dict()`` keys are public).
 
     Args:
         rec: the recording (y, y_ref of C; tau = [tau_R, tau_L, ...]).
@@ -135,21 +235,23 @@ def base_metrics(
             whole run).
     """
     wheels = rec.tau[:, :2]
-    out = metrics.step_metrics(rec.t, rec.y, p_goal, wheels, band, band_mode, y_ref=rec.y_ref)
+    step = StepMetrics.from_dict(metrics.step_metrics(rec.t, rec.y, p_goal, wheels, band, band_mode, y_ref=rec.y_ref))
     err = rec.y_ref - rec.y
-    out["max_tracking_error"] = np.abs(err).max(axis=0).tolist()
-    out["max_tracking_distance"] = float(np.linalg.norm(err, axis=1).max())
     moving = rec.t < travel_time
     if moving.sum() < 2:
         moving = np.ones(rec.t.size, dtype=bool)
-    out["tracking_settling_time"] = _tracking_settling(rec.t[moving], err[moving], band, band_mode)
     at_limit = np.abs(wheels) >= tau_limit * (1.0 - 1e-9)
-    out["tau_limit"] = float(tau_limit)
-    out["time_at_tau_limit"] = at_limit.mean(axis=0).tolist()
-    out["within_tau_limit"] = bool(np.abs(wheels).max() <= tau_limit * (1.0 + 1e-9))
     slip = [plant.lateral_slip_velocity(q, plant.velocity(q, w)) for q, w in zip(rec.q, rec.w, strict=True)]
-    out["max_lateral_slip"] = float(np.abs(slip).max())
-    return out
+    return BaseMetrics(
+        step,
+        max_tracking_error=np.abs(err).max(axis=0).tolist(),
+        max_tracking_distance=float(np.linalg.norm(err, axis=1).max()),
+        tracking_settling_time=_tracking_settling(rec.t[moving], err[moving], band, band_mode),
+        tau_limit=float(tau_limit),
+        time_at_tau_limit=at_limit.mean(axis=0).tolist(),
+        within_tau_limit=bool(np.abs(wheels).max() <= tau_limit * (1.0 + 1e-9)),
+        max_lateral_slip=float(np.abs(slip).max()),
+    )
 
 
 def _wheel_limit(settings: SimSettings) -> float:
@@ -159,65 +261,61 @@ def _wheel_limit(settings: SimSettings) -> float:
     return float(lim[:2].min())
 
 
-def build_base_controller(spec: Spec, base: DiffDriveModel, reference: Reference) -> tuple[IOTracking, LawReport]:
-    """``[controller]``: the outer law (``fl-mpc``, ``fl-lq``, ``fl-pd``) on C at ``offset`` = [x_c^a, y_c^a]."""
-    c = spec.section("controller")
-    if c["kind"] == "fl-cmpc":
-        return build_base_constrained(spec, base, reference)
-    if c["kind"] not in _KINDS:
-        raise spec.error(
-            "controller", "kind", f"'{c['kind']}' is not available for a base task (use {', '.join(_KINDS)})"
+def _base_kinds() -> str:
+    from mmpc.app.registry import CONTROLLERS
+
+    return ", ".join(c.name for c in CONTROLLERS if c.base is not None)
+
+
+def build_base_controller(task: BaseTask, section: ControllerSection | None = None) -> BuiltController:
+    """The controller of ``section`` (default ``[controller]``) for the base task, from the registry."""
+    section = task.spec.controller if section is None else section
+    builder = section.registration.base
+    if builder is None:
+        raise task.spec.error(
+            section.section, "kind", f"'{section.kind}' is not available for a base task (use {_base_kinds()})"
         )
-    io = build_io_linearization(spec, base)
-    law, report = build_law(spec, "controller", 2)
-    return IOTracking(io, law, reference), report
+    return builder(task, section.config)
 
 
-def run_base(spec: Spec, progress: bool = False) -> Result:
-    """Run a ``kind = "base"`` spec; the summary has the shape of ``run_joint``'s (robot, controller, metrics, task).
+def simulate_base(task: BaseTask, controller: Any, progress: bool = False) -> Recording:
+    """The closed loop of a base task: at rest, heading theta0, C at p_start."""
+    q0, eta0 = initial_state(controller.io, task.p_start, task.theta0)
+    meta = {**metadata(task.spec, task.robot), "outputs": ["x_c", "y_c"], "output_units": ["m", "m"]}
+    return simulate(task.plant, controller, q0, eta0, task.settings, metadata=meta, progress=progress)
 
-    ``Result.extras`` (for figures): ``p_start``, ``p_goal`` (2,) [m]; ``reference`` (the Reference object);
+
+def run_base(spec: Spec, progress: bool = False) -> RunResult:
+    """Run a ``kind = "base"`` spec; the summary has the shape of the joint task's (robot, controller, metrics, task).
+
+    ``RunResult.extras`` (for figures): ``p_start``, ``p_goal`` (2,) [m]; ``reference`` (the Reference object);
     ``t`` (N,) [s]; ``path`` and ``path_ref`` (N, 2) [m], C and its reference; ``tracking_error`` (N, 2) [m];
     ``axle_path`` (N, 2) [m], the axle midpoint A; ``heading`` (N,) [rad]; ``wheel_tau`` (N, 2) [N m],
     [tau_R, tau_L]; ``a_cmd`` (N, 2) [m/s²]; ``tau_limit`` [N m]; ``offset`` (2,) [m].
     """
-    robot = build_robot(spec, load_visuals=True)  # R is the radius of the wheels' cylinder visuals
-    radius = spec.section("robot").get("wheel_radius")
-    base = DiffDriveModel(robot, radius)
-    plant = DiffDriveModel(build_plant_robot(spec, robot), radius)
-    task = spec.section("task")
-    p_start, p_goal = _point(spec, "p_start"), _point(spec, "p_goal")
-    delta = p_goal - p_start
-    theta0 = float(task["theta0"]) if "theta0" in task else (math.atan2(delta[1], delta[0]) if delta.any() else 0.0)
-    reference = base_reference(spec, p_start, p_goal)
-    controller, report = build_base_controller(spec, base, reference)
-    q0, eta0 = initial_state(controller.io, p_start, theta0)
-    settings = build_settings(spec, plant.nu)
-    meta = {**metadata(spec, robot), "outputs": ["x_c", "y_c"], "output_units": ["m", "m"]}
-    rec = simulate(plant, controller, q0, eta0, settings, metadata=meta, progress=progress)
-    m = spec.section("metrics")
-    limit = _wheel_limit(settings)
-    summary_metrics = base_metrics(
-        rec, plant, p_goal, limit, m.get("band", 0.05), m.get("band_mode", "relative"), reference.duration
-    )
+    task = base_task(spec)
+    built = build_base_controller(task)
+    controller, report = built.controller, built.report
+    rec = simulate_base(task, controller, progress)
+    limit = _wheel_limit(task.settings)
+    m = base_metrics(rec, task.plant, task.p_goal, limit, task.band, task.band_mode, task.reference.duration)  # type: ignore[arg-type]
     offset = [controller.io.x_ca, controller.io.y_ca]
-    summary = {
-        "robot": rec.metadata["robot"],
-        "controller": {**report.as_dict(), "offset": offset},
-        "metrics": summary_metrics,
+    head = {"robot": rec.metadata["robot"], "controller": {**report.as_dict(), "offset": offset}}
+    tail = {
         "task": {
             "kind": "base",
-            "p_start": p_start.tolist(),
-            "p_goal": p_goal.tolist(),
-            "reference": task.get("reference", "line"),
-            "reference_duration": reference.duration,
-            "theta0": theta0,
+            "p_start": task.p_start.tolist(),
+            "p_goal": task.p_goal.tolist(),
+            "reference": spec.task.reference,
+            "reference_duration": task.reference.duration,
+            "theta0": task.theta0,
         },
     }
+    base = task.base
     extras = {
-        "p_start": p_start,
-        "p_goal": p_goal,
-        "reference": reference,
+        "p_start": task.p_start,
+        "p_goal": task.p_goal,
+        "reference": task.reference,
         "t": rec.t,
         "path": rec.y,
         "path_ref": rec.y_ref,
@@ -229,7 +327,7 @@ def run_base(spec: Spec, progress: bool = False) -> Result:
         "tau_limit": limit,
         "offset": np.array(offset),
     }
-    return Result(rec, summary, robot, extras)
+    return RunResult(rec, task.robot, m, head, tail, extras)
 
 
-RUNNERS["base"] = run_base
+TASKS.register(TaskKind("base", BaseTaskConfig, "a differential-drive base tracks a path of C", run_base))

@@ -11,17 +11,22 @@ The plant is always the whole robot, coupled (:class:`~mmpc.base.DiffDriveModel`
 decoupled models of the thesis or the coupled one (``[controller] model``).
 """
 
+# ruff: noqa: RUF009  (schema.key() returns a dataclasses.field carrying the spec key)
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
 from mmpc import metrics
-from mmpc.app.build import LawReport, build_law, build_robot, build_settings
-from mmpc.app.experiment import RUNNERS, Result, metadata
+from mmpc.app.build import build_law, build_robot, build_settings, metadata
+from mmpc.app.registry import TASKS, LawReport, TaskKind
+from mmpc.app.results import MobileManipulatorMetrics, RunResult, StepMetrics
+from mmpc.app.schema import NUM, VEC, Field, finite_vector, key, nonneg, one_of, positive
 from mmpc.app.spec import Spec, vector
+from mmpc.app.tasks import keys as k
 from mmpc.base import DiffDriveModel
 from mmpc.control.base_tracking import IOTracking
 from mmpc.control.io_linearization import IOLinearization
@@ -31,7 +36,42 @@ from mmpc.plan.two_phase import THESIS_WRIST_GOAL, DlsArmIK, PathLimits, Plan, S
 from mmpc.robot import Robot, load_robot
 from mmpc.sim import simulate
 
-__all__ = ["EE_TOLERANCE", "build_plan", "run_mobile_manipulator"]
+__all__ = ["EE_TOLERANCE", "MobileManipulatorConfig", "build_plan", "run_mobile_manipulator"]
+
+_MM = "mobile manipulator: "
+
+
+@dataclass(frozen=True)
+class MobileManipulatorConfig:
+    """``[task]`` of a mobile-manipulator task."""
+
+    duration: float = key(k.DURATION)
+    reference: str = key(k.REFERENCE, "line")
+    v_max: Any = key(k.V_MAX)
+    a_max: Any = key(k.A_MAX)
+    j_max: Any = key(k.J_MAX)
+    travel_time: float | None = key(k.TRAVEL_TIME)
+    base_start: Any = key(Field(VEC, _MM + "base start A [x, y] [m]", check=finite_vector))
+    target: Any = key(Field(VEC, _MM + "end-effector target N [x, y, z] [m]", check=finite_vector))
+    q0_arm: Any = key(Field(VEC, _MM + "arm initial posture [rad]", check=finite_vector))
+    q_wrist: Any = key(Field(VEC, _MM + "wrist set-points [rad] (thesis section 4.6)", check=finite_vector))
+    elbow: str = key(Field((str,), _MM + "IK branch `up` or `down`", check=one_of("up", "down")), "down")
+    mode: str = key(
+        Field((str,), _MM + "`two_phase` (thesis) or `whole_body`", check=one_of("two_phase", "whole_body")),
+        "two_phase",
+    )
+    ik: str = key(
+        Field((str,), _MM + "`analytic` (thesis arm) or `dls` (any URDF arm)", check=one_of("analytic", "dls")),
+        "analytic",
+    )
+    arm_joints: Any = key(Field(VEC, _MM + "names of the arm joints to control (default: all)", names=True))
+    standoff_radius: float | None = key(
+        Field(NUM, _MM + "distance R of M from N's ground point [m] (default (L2 + L3)/2, eq. 4.13)", check=positive)
+    )
+    position_tolerance: float = key(Field(NUM, "switch: base position tolerance [m]", check=positive), 0.01)
+    speed_tolerance: float = key(Field(NUM, "switch: base speed tolerance [m/s]", check=positive), 0.01)
+    dwell: float = key(Field(NUM, "switch: time the base must stay within tolerance [s]", check=nonneg), 0.0)
+
 
 #: The task is done when the end effector stays this close to N [m] (``metrics.task_time``).
 EE_TOLERANCE = 0.01
@@ -40,10 +80,11 @@ EE_TOLERANCE = 0.01
 DEFAULT_OFFSET = (0.3, 0.0)
 
 
-def _require(spec: Spec, key: str, n: int) -> np.ndarray:
-    if key not in spec.section("task"):
-        raise spec.error("task", key, "missing (a mobile-manipulator task needs base_start, target, q0_arm)")
-    return np.asarray(vector(spec, "task", key, n))
+def _require(spec: Spec, name: str, n: int) -> np.ndarray:
+    value = getattr(spec.task, name)
+    if value is None:
+        raise spec.error("task", name, "missing (a mobile-manipulator task needs base_start, target, q0_arm)")
+    return np.asarray(vector(spec, "task", name, n, list(value)))
 
 
 class _EmbeddedIK:
@@ -60,44 +101,40 @@ class _EmbeddedIK:
 
 def build_plan(spec: Spec, robot: Robot, plant: DiffDriveModel, arm_names: list[str]) -> tuple[Plan, np.ndarray]:
     """The plan of ``[task]`` and the robot's initial configuration q0."""
-    task = spec.section("task")
+    task: MobileManipulatorConfig = spec.task
     a = _require(spec, "base_start", 2)
     n = _require(spec, "target", 3)
-    kind = task.get("ik", "analytic")
+    kind = task.ik
     n_arm = len(arm_names)
-    offset = spec.section("base_controller").get("offset", list(DEFAULT_OFFSET))
-    base_ref = task.get("reference", "line")
+    offset = _offset(spec)
+    base_ref = task.reference
     limits = None
     if base_ref == "ruckig":
-        try:
-            limits = PathLimits(float(task["v_max"]), float(task["a_max"]), float(task["j_max"]))
-        except KeyError as exc:
-            raise spec.error(
-                "task", str(exc).strip("'"), "missing (a ruckig reference needs v_max, a_max, j_max)"
-            ) from None
+        for name in ("v_max", "a_max", "j_max"):
+            if getattr(task, name) is None:
+                raise spec.error("task", name, "missing (a ruckig reference needs v_max, a_max, j_max)")
+        limits = PathLimits(float(task.v_max), float(task.a_max), float(task.j_max))
     elif base_ref != "line":
         raise spec.error("task", "reference", f"'{base_ref}' is not 'line' or 'ruckig' for a mobile manipulator")
-    switch = SwitchCondition(
-        task.get("position_tolerance", 0.01), task.get("speed_tolerance", 0.01), task.get("dwell", 0.0)
-    )
-    common = dict(
+    switch = SwitchCondition(task.position_tolerance, task.speed_tolerance, task.dwell)
+    common: dict[str, Any] = dict(
         base_reference=base_ref,
-        duration=task.get("travel_time"),
+        duration=task.travel_time,
         limits=limits,
         tracked_point=tuple(offset),
         base_switch=switch,
-        radius=task.get("standoff_radius"),
+        radius=task.standoff_radius,
     )
     q0 = robot.neutral()
     plant_q = [robot.model.idx_qs[robot.model.getJointId(j)] for j in arm_names]
     if kind == "analytic":
         q0_arm = _require(spec, "q0_arm", n_arm)
-        wrist = tuple(vector(spec, "task", "q_wrist", 3)) if "q_wrist" in task else THESIS_WRIST_GOAL
-        plan = plan_two_phase(a, n, q0_arm, elbow=task.get("elbow", "down"), wrist_goal=wrist, **common)
+        wrist = tuple(vector(spec, "task", "q_wrist", 3, list(task.q_wrist))) if task.q_wrist else THESIS_WRIST_GOAL
+        plan = plan_two_phase(a, n, q0_arm, elbow=task.elbow, wrist_goal=wrist, **common)
         _check_analytic_ik(spec, robot, plan, plant_q, arm_names)
         q0[plant_q] = q0_arm
     else:
-        joints = task.get("arm_joints")
+        joints = list(task.arm_joints or [])
         if not joints:
             raise spec.error("task", "arm_joints", "missing (ik = 'dls' needs the names of the joints it moves)")
         unknown = [j for j in joints if j not in arm_names]
@@ -140,7 +177,7 @@ def _base_controller_model(
 ) -> DiffDriveModel:
     if coupled:
         return DiffDriveModel(robot.copy(), wheel_radius)
-    urdf = spec.section("base_controller").get("model_urdf")
+    urdf = spec.base_controller.model_urdf if spec.base_controller else None
     if urdf is not None:
         bare = load_robot(spec.resolve(urdf), "planar")
     else:
@@ -148,11 +185,11 @@ def _base_controller_model(
     return DiffDriveModel(bare, wheel_radius)
 
 
-def run_mobile_manipulator(spec: Spec, progress: bool = False) -> Result:
+def run_mobile_manipulator(spec: Spec, progress: bool = False) -> RunResult:
     robot = build_robot(spec, load_visuals=True)  # the wheel radius is read from the wheels' visuals
     if robot.source.root_joint != "planar":
         raise spec.error("robot", "root_joint", "a mobile manipulator needs root_joint = 'planar'")
-    wheel_radius = spec.section("robot").get("wheel_radius")
+    wheel_radius = spec.robot.wheel_radius
     try:
         plant = DiffDriveModel(robot, wheel_radius)
     except MmpcError as exc:
@@ -164,12 +201,12 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> Result:
         plan, q0 = build_plan(spec, robot, plant, arm_names)
     except (PlanningError, ParameterError) as exc:
         raise type(exc)(f"{spec.where('task')}: {exc}") from None
-    if "base_controller" not in spec.sections:
+    if spec.base_controller is None:
         raise SpecError(f"{spec.path}: missing section [base_controller] (the base's law of a mobile manipulator)")
-    coupled = spec.section("controller").get("model", "decoupled") == "coupled"
+    coupled = spec.controller.model == "coupled"
     base_law, base_report = build_law(spec, "base_controller", 2)
     arm_law, arm_report = build_law(spec, "controller", len(arm_names))
-    offset = spec.section("base_controller").get("offset", list(DEFAULT_OFFSET))
+    offset = _offset(spec)
     try:
         io = IOLinearization(_base_controller_model(spec, robot, q0, arm_names, coupled, wheel_radius), *offset)
     except MmpcError as exc:
@@ -178,17 +215,21 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> Result:
     arm_robot = None
     if not coupled:
         arm_robot = robot.locked(["root_x", "root_y", "root_yaw", *(model.names[j] for j in _wheel_joints(plant))], q0)
-    ctrl = MobileManipulatorController(
-        plant, base, arm_law, plan, q0, arm_robot, spec.section("task").get("mode", "two_phase")
-    )
+    ctrl = MobileManipulatorController(plant, base, arm_law, plan, q0, arm_robot, spec.task.mode)
     settings = build_settings(spec, plant.nu)
     meta = metadata(spec, robot)
     meta["scene"] = _scene(plan)
     meta["outputs"] = ["x_c", "y_c", *arm_names]
     meta["output_units"] = ["m", "m"] + ["rad"] * len(arm_names)
     rec = simulate(plant, ctrl, q0, np.zeros(plant.n_eta), settings, metadata=meta, progress=progress)
-    summary = _summary(spec, robot, plan, ctrl, rec, base_report, arm_report)
-    return Result(rec, summary, robot, {"plan": plan, "target": plan.target, "standoff": plan.standoff.point})
+    m, head, tail = _summary(spec, robot, plan, ctrl, rec, base_report, arm_report)
+    extras = {"plan": plan, "target": plan.target, "standoff": plan.standoff.point}
+    return RunResult(rec, robot, m, head, tail, extras)
+
+
+def _offset(spec: Spec) -> list[float]:
+    given = spec.base_controller.offset if spec.base_controller else None
+    return list(DEFAULT_OFFSET) if given is None else list(given)
 
 
 def _wheel_joints(plant: DiffDriveModel) -> list[int]:
@@ -212,26 +253,29 @@ def _summary(
     rec,
     base_report: LawReport,
     arm_report: LawReport,
-) -> dict[str, Any]:
-    band = spec.section("metrics").get("band", 0.05)
-    band_mode = spec.section("metrics").get("band_mode", "relative")
-    goal = np.concatenate([ctrl._c_goal, ctrl.arm_goal])
-    m = metrics.step_metrics(rec.t, rec.y, goal, rec.tau, band, band_mode)
+) -> tuple[MobileManipulatorMetrics, dict[str, Any], dict[str, Any]]:
+    band, band_mode = spec.metrics.band, spec.metrics.band_mode
+    base_ref = plan.phases[0].reference
+    goal = np.concatenate([base_ref.sample(base_ref.duration + 1.0).pos, ctrl.arm_goal])
+    step = StepMetrics.from_dict(metrics.step_metrics(rec.t, rec.y, goal, rec.tau, band, band_mode))  # type: ignore[arg-type]
     ee_end = robot.ee_position(rec.q[-1])
-    m["ee_final_error"] = float(np.linalg.norm(ee_end - plan.target))
-    m["base_final_error"] = float(np.linalg.norm(rec.q[-1, :2] - plan.standoff.point))
     phase0 = rec.phase == 0
-    m["base_tracking_rms"] = metrics.tracking_rms(rec.y[phase0, :2], rec.y_ref[phase0, :2])
-    m["wheel_max_abs_tau"] = float(np.abs(rec.tau[:, :2]).max())
-    m["arm_max_abs_tau"] = float(np.abs(rec.tau[:, 2:]).max()) if rec.tau.shape[1] > 2 else 0.0
     # task time: from then on the end effector stays within EE_TOLERANCE of N (both modes compare on it)
     ee = metrics.ee_path(robot, rec.q)
     far = np.flatnonzero(np.linalg.norm(ee - plan.target, axis=1) > EE_TOLERANCE)
     task_time = None if far.size and far[-1] == len(rec) - 1 else float(rec.t[far[-1] + 1] if far.size else rec.t[0])
-    m["ee_tolerance"] = EE_TOLERANCE
-    m["switch_time"] = ctrl.switch_time
-    m["task_time"] = task_time
-    return {
+    m = MobileManipulatorMetrics(
+        step,
+        ee_final_error=float(np.linalg.norm(ee_end - plan.target)),
+        base_final_error=float(np.linalg.norm(rec.q[-1, :2] - plan.standoff.point)),
+        base_tracking_rms=metrics.tracking_rms(rec.y[phase0, :2], rec.y_ref[phase0, :2]),
+        wheel_max_abs_tau=float(np.abs(rec.tau[:, :2]).max()),
+        arm_max_abs_tau=float(np.abs(rec.tau[:, 2:]).max()) if rec.tau.shape[1] > 2 else 0.0,
+        ee_tolerance=EE_TOLERANCE,
+        switch_time=ctrl.switch_time,
+        task_time=task_time,
+    )
+    head = {
         "robot": rec.metadata["robot"],
         "controller": {**arm_report.as_dict(), "model": "coupled" if ctrl.coupled else "decoupled"},
         "base_controller": base_report.as_dict(),
@@ -245,9 +289,10 @@ def _summary(
             "phases": rec.phase_intervals(),
             "mode": ctrl.mode,
         },
-        "metrics": m,
-        "task": {"kind": "mobile_manipulator"},
     }
+    return m, head, {"task": {"kind": "mobile_manipulator"}}
 
 
-RUNNERS["mobile_manipulator"] = run_mobile_manipulator
+TASKS.register(
+    TaskKind("mobile_manipulator", MobileManipulatorConfig, "thesis chapter 4's two-phase task", run_mobile_manipulator)
+)

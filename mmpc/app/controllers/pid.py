@@ -1,0 +1,45 @@
+"""``pid``: independent-joint PID, no dynamics compensation (a joint task)."""
+
+# ruff: noqa: RUF009  (schema.key() returns a dataclasses.field carrying the spec key)
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from mmpc.app.controllers import keys as k
+from mmpc.app.registry import CONTROLLERS, BuiltController, ControllerKind, LawReport
+from mmpc.app.schema import key
+from mmpc.control.pid import PID
+from mmpc.errors import MmpcError, SpecError
+
+__all__ = ["PIDConfig", "build_pid"]
+
+
+@dataclass(frozen=True)
+class PIDConfig:
+    kp: Any = key(k.KP)
+    kd: Any = key(k.KD)
+    ki: Any = key(k.KI, 0.0)
+
+
+def build_pid(task: Any, c: PIDConfig) -> BuiltController:
+    where, n = task.where("controller"), task.robot.nv
+    for name in ("kp", "kd"):
+        if getattr(c, name) is None:
+            raise SpecError(f"{where} {name}: missing")
+    try:
+        ctrl = PID(
+            k.vector(where, "kp", c.kp, n),
+            k.vector(where, "ki", c.ki, n),
+            k.vector(where, "kd", c.kd, n),
+            task.reference,
+            n,
+        )
+    except SpecError:
+        raise
+    except MmpcError as exc:
+        raise SpecError(f"{where}: {exc}") from None
+    return BuiltController(ctrl, LawReport("pid", ctrl.kp.tolist(), ctrl.kd.tolist(), None, None))
+
+
+CONTROLLERS.register(ControllerKind("pid", PIDConfig, "independent-joint PID", joint=build_pid))

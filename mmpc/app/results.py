@@ -1,0 +1,114 @@
+"""Typed results of a run: :class:`RunResult` (recording, robot, typed metrics, the controller's report) and the
+metrics dataclasses. JSON only at the CLI edge: ``as_dict()`` / ``RunResult.summary`` give today's keys."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from mmpc.robot import Robot
+from mmpc.sim import Recording
+
+__all__ = ["BaseMetrics", "MobileManipulatorMetrics", "RunResult", "StepMetrics"]
+
+
+@dataclass(frozen=True)
+class StepMetrics:
+    """:func:`mmpc.metrics.step_metrics`, typed (per output: lists; ``tracking_rms`` None without a reference)."""
+
+    settling_time: list[float | None]
+    overshoot: list[float]
+    overshoot_abs: list[float]
+    tau_min: list[float]
+    tau_max: list[float]
+    max_abs_tau: float
+    energy: float
+    final_error: list[float]
+    band: float
+    band_mode: str
+    tracking_rms: list[float] | None = None
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> StepMetrics:
+        return cls(**{f.name: d.get(f.name) for f in dataclasses.fields(cls)})
+
+    def as_dict(self) -> dict[str, Any]:
+        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        if self.tracking_rms is None:
+            del out["tracking_rms"]
+        return out
+
+
+@dataclass(frozen=True)
+class BaseMetrics:
+    """A base run: the step metrics of C towards p_goal, and the tracking, torque and slip figures."""
+
+    step: StepMetrics
+    max_tracking_error: list[float]
+    max_tracking_distance: float
+    tracking_settling_time: list[float | None]
+    tau_limit: float
+    time_at_tau_limit: list[float]
+    within_tau_limit: bool
+    max_lateral_slip: float
+
+    # the step metrics read as attributes of the whole
+    def __getattr__(self, name: str) -> Any:
+        if name == "step":
+            raise AttributeError(name)
+        return getattr(self.step, name)
+
+    def as_dict(self) -> dict[str, Any]:
+        out = self.step.as_dict()
+        out.update({f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "step"})
+        return out
+
+
+@dataclass(frozen=True)
+class MobileManipulatorMetrics:
+    """A mobile-manipulator run: the step metrics of (C, arm joints), and the task's figures."""
+
+    step: StepMetrics
+    ee_final_error: float
+    base_final_error: float
+    base_tracking_rms: list[float]
+    wheel_max_abs_tau: float
+    arm_max_abs_tau: float
+    ee_tolerance: float
+    switch_time: float | None
+    task_time: float | None
+
+    def __getattr__(self, name: str) -> Any:
+        if name == "step":
+            raise AttributeError(name)
+        return getattr(self.step, name)
+
+    def as_dict(self) -> dict[str, Any]:
+        out = self.step.as_dict()
+        out.update({f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "step"})
+        return out
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """A run: its recording, the robot it ran on, typed metrics, and the parts of the summary.
+
+    ``summary`` is the JSON-ready dict ``mmpc run --json`` prints (``head``, then ``metrics``, then ``tail``);
+    ``extras`` the plot and render inputs (plans, markers, ...).
+    """
+
+    recording: Recording
+    robot: Robot
+    metrics: Any  # StepMetrics | BaseMetrics | MobileManipulatorMetrics
+    head: Mapping[str, Any]
+    tail: Mapping[str, Any]
+    extras: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def summary(self) -> dict[str, Any]:
+        return {**self.head, "metrics": self.metrics.as_dict(), **self.tail}
+
+    def as_dict(self) -> dict[str, Any]:
+        return self.summary

@@ -27,10 +27,12 @@ demo: native
 lint: $(STAMP)
 	$(BIN)/ruff check mmpc tests bench
 	$(BIN)/ruff format --check mmpc tests bench
+	$(BIN)/mypy
 
 test: native
 	$(BIN)/ruff check mmpc tests bench
 	$(BIN)/ruff format --check mmpc tests bench
+	$(BIN)/mypy
 	@bash tools/ensure_chromium.sh || echo "make test: chromium unavailable, the browser test will be skipped"
 	$(BIN)/python -m pytest -q
 

@@ -12,7 +12,7 @@ Definitions (the thesis uses these names without defining all of them; docs/repr
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Literal, Protocol
 
 import numpy as np
 
@@ -29,8 +29,8 @@ def relative_tolerance(step: np.ndarray, band: float) -> np.ndarray:
     """band × |step| per output; an output that does not move (step 0) gets band × the largest step of the
     run (or ``band`` itself when nothing moves), so that holding still counts as settled."""
     mag = np.abs(np.asarray(step, dtype=float))
-    floor = band * (mag.max(axis=-1, keepdims=True) if mag.size else 1.0)
-    floor = np.where(floor > 0, floor, band)
+    largest = band * (mag.max(axis=-1, keepdims=True) if mag.size else 1.0)
+    floor = np.where(largest > 0, largest, band)
     return np.where(mag > 0, band * mag, floor)
 
 
@@ -130,6 +130,12 @@ def step_metrics(
     return out
 
 
-def ee_path(robot: object, q: np.ndarray) -> np.ndarray:
+class _EndEffector(Protocol):
+    """Anything with an end-effector position (:class:`mmpc.Robot`)."""
+
+    def ee_position(self, q: np.ndarray) -> np.ndarray: ...
+
+
+def ee_path(robot: _EndEffector, q: np.ndarray) -> np.ndarray:
     """End-effector positions (N, 3) [m] along the configurations ``q`` (N, nq)."""
     return np.array([robot.ee_position(qi) for qi in q])

@@ -56,7 +56,7 @@ def check_urdf(path: Path, package_dirs: list[Path]) -> None:
         raise RobotLoadError(f"{path}: URDF has no <link>")
     if None in links:
         raise RobotLoadError(f"{path}: a <link> has no name attribute")
-    link_set = set(links)
+    link_set = {name for name in links if name is not None}
     children: set[str] = set()
     for joint in root.findall("joint"):
         jname = joint.get("name")
@@ -69,7 +69,8 @@ def check_urdf(path: Path, package_dirs: list[Path]) -> None:
                 raise RobotLoadError(f"{path}: joint '{jname}' has no <{role} link=...>")
             if ref not in link_set:
                 raise RobotLoadError(f"{path}: joint '{jname}' names {role} link '{ref}', which does not exist")
-        children.add(joint.find("child").get("link"))
+            if role == "child":
+                children.add(ref)
     roots = link_set - children
     if len(roots) != 1:
         raise RobotLoadError(f"{path}: the links do not form one tree (roots: {sorted(roots)})")

@@ -298,7 +298,7 @@ def test_invalid_inputs(arm, tmp_path):
         export_html(arm, t, q, out, markers={"N": [1.0, 2.0]})
     with pytest.raises(ParameterError, match="path 'p'"):
         export_html(arm, t, q, out, paths={"p": [[0.0, 0.0, 0.0]]})
-    with pytest.raises(ParameterError, match="camera must be one of auto, follow, fixed"):
+    with pytest.raises(ParameterError, match="camera = 'chase' must be one of auto, follow, fixed"):
         export_html(arm, t, q, out, camera="chase")
     assert list(tmp_path.iterdir()) == []
 

@@ -243,7 +243,7 @@ class NativeRobot:
     def _q(self, q: np.ndarray) -> np.ndarray:
         return np.ascontiguousarray(q, dtype=float).reshape(self.nq)
 
-    def _call(self, fn: ctypes._CFuncPtr, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
+    def _call(self, fn: ctypes._NamedFuncPointer, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
         y, z = (np.ascontiguousarray(u, dtype=float).reshape(self.nv) for u in (y, z))
         out = np.empty(self.nv)
         fn(self.handle, ptr(self._q(x)), ptr(y), ptr(z), ptr(out))

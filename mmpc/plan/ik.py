@@ -29,8 +29,8 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from mmpc.errors import ParameterError, PlanningError
-from mmpc.plan._validate import finite_vector, positive
 from mmpc.robot import Robot
+from mmpc.validate import finite_vector, positive
 
 Elbow = Literal["up", "down"]
 

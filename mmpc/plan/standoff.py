@@ -20,7 +20,7 @@ import numpy as np
 import numpy.typing as npt
 
 from mmpc.errors import PlanningError
-from mmpc.plan._validate import finite_vector, positive
+from mmpc.validate import finite_vector, positive
 
 
 class Standoff(NamedTuple):

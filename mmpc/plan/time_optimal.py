@@ -32,9 +32,9 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from mmpc.errors import ParameterError, PlanningError
-from mmpc.plan._validate import finite_vector, positive, positive_vector
 from mmpc.plan.trajectory import Sample, _Reference
 from mmpc.robot import Robot
+from mmpc.validate import finite_vector, positive, positive_vector
 
 __all__ = ["TimeOptimal", "TimeOptimalPath", "minimum_time", "time_optimal_path"]
 

@@ -25,7 +25,7 @@ import numpy.typing as npt
 import ruckig
 
 from mmpc.errors import ParameterError, PlanningError
-from mmpc.plan._validate import finite_vector, positive, positive_vector
+from mmpc.validate import finite_vector, positive, positive_vector
 
 __all__ = ["JointSetpoint", "Reference", "RuckigLine", "RuckigProfile", "Sample", "StraightLine"]
 

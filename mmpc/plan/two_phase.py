@@ -21,11 +21,11 @@ import numpy as np
 import numpy.typing as npt
 
 from mmpc.errors import ParameterError, PlanningError
-from mmpc.plan._validate import finite_vector, positive
 from mmpc.plan.ik import Elbow, dls_ik, thesis_arm_ik
 from mmpc.plan.standoff import Standoff, standoff_point
 from mmpc.plan.trajectory import JointSetpoint, Reference, RuckigLine, StraightLine
 from mmpc.robot import Robot
+from mmpc.validate import finite_vector, positive
 
 #: Thesis arm lengths (l1, l2, l3) [m], section 4.7.
 THESIS_ARM_LENGTHS = (0.5, 1.0, 1.0)

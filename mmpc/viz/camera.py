@@ -31,11 +31,11 @@ import meshcat.geometry as mg
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
-from mmpc.errors import ParameterError
+from mmpc.validate import one_of
 from mmpc.viz.meshcat_scene import lowered_object
 
 CameraMode = Literal["auto", "follow", "fixed"]
-CAMERA_MODES = ("auto", "follow", "fixed")
+CAMERA_MODES: tuple[CameraMode, ...] = ("auto", "follow", "fixed")
 #: The fixed view switches to following when the motion is this many times larger than the robot.
 FOLLOW_RATIO = 3.0
 SMOOTHING = 0.5  # [s] standard deviation of the Gaussian that smooths the followed point
@@ -82,10 +82,9 @@ def robot_extent(points: np.ndarray) -> RobotExtent:
     return RobotExtent(size=float(per_frame.max()), motion=float(np.linalg.norm(whole)))
 
 
-def check_camera(camera: str) -> None:
-    """Raise ParameterError unless ``camera`` is one of ``"auto"``, ``"follow"``, ``"fixed"``."""
-    if camera not in CAMERA_MODES:
-        raise ParameterError(f"camera must be one of {', '.join(CAMERA_MODES)}, got {camera!r}")
+def camera_mode(camera: object) -> CameraMode:
+    """``camera`` as a :data:`CameraMode`; ParameterError unless it is ``"auto"``, ``"follow"`` or ``"fixed"``."""
+    return one_of("camera", camera, CAMERA_MODES)
 
 
 def resolve_camera(camera: str, mobile_root: bool, extent: RobotExtent) -> Literal["follow", "fixed"]:
@@ -94,8 +93,7 @@ def resolve_camera(camera: str, mobile_root: bool, extent: RobotExtent) -> Liter
     Raises:
         ParameterError: ``camera`` is not one of ``"auto"``, ``"follow"``, ``"fixed"``.
     """
-    check_camera(camera)
-    if camera == "auto":
+    if camera_mode(camera) == "auto":
         return "follow" if mobile_root or extent.motion > FOLLOW_RATIO * extent.size else "fixed"
     return "follow" if camera == "follow" else "fixed"
 

@@ -1,6 +1,6 @@
 """The thesis's figures of a run (``mmpc run SPEC --plots DIR``) and of several controllers on one task.
 
-Each task kind has a *figure set*, a function ``Result -> {file stem: Figure}`` registered in
+Each task kind has a *figure set*, a function ``RunResult -> {file stem: Figure}`` registered in
 :data:`FIGURE_SETS` (add a kind with ``@register_figures("kind")``); a kind without one gets
 :func:`generic_figures`. The sets and the thesis figures they reproduce:
 
@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import Any, NamedTuple, TypeVar
 
 import numpy as np
 import pinocchio as pin
@@ -34,21 +34,20 @@ from mmpc.atomic import check_writable
 from mmpc.errors import ParameterError
 from mmpc.sim.recording import Recording
 from mmpc.viz import style as st
+from mmpc.viz.protocol import RunResult
 from mmpc.viz.style import M_S2, NM, RAD, RAD_S, RAD_S2, M, S
 
-if TYPE_CHECKING:  # the runners' Result; viz itself needs only its fields (recording, robot, summary, extras)
-    from mmpc.app.experiment import Result
-
-FigureSet = Callable[["Result"], dict[str, Figure]]
+FigureSet = Callable[[RunResult], dict[str, Figure]]
+_Set = TypeVar("_Set", bound=FigureSet)
 #: Figure set of each task kind.
 FIGURE_SETS: dict[str, FigureSet] = {}
 Values = Callable[[Recording], np.ndarray]
 
 
-def register_figures(kind: str) -> Callable[[FigureSet], FigureSet]:
+def register_figures(kind: str) -> Callable[[_Set], _Set]:
     """Decorator: make ``fn`` the figure set of task ``kind``."""
 
-    def deco(fn: FigureSet) -> FigureSet:
+    def deco(fn: _Set) -> _Set:
         FIGURE_SETS[kind] = fn
         return fn
 
@@ -85,7 +84,7 @@ class Run(NamedTuple):
     """One curve family: a labelled result, drawn with ``style`` (None: one colour per series)."""
 
     label: str
-    result: Result
+    result: RunResult
     style: dict[str, Any] | None
 
 
@@ -205,10 +204,10 @@ def ee_path_figure(
         fig.add_subplot(1, 1, 1, projection="3d").set_box_aspect(np.maximum(rng, 0.15 * rng.max()))
     for k, view in enumerate(fig.axes):
         for r, (run, (path, first, last)) in enumerate(zip(runs, paths, strict=True)):
-            kw = dict(run.style) if run.style is not None else {"color": st.SERIES[0]}
+            kw: dict[str, Any] = dict(run.style) if run.style is not None else {"color": st.SERIES[0]}
             view.plot(*path[:, ix].T, label=f"{run.label}: end effector" if len(runs) > 1 else "end effector", **kw)
             if k == 0:
-                grey = {"label": "arm at t = 0"} if r == 0 else {}
+                grey: dict[str, Any] = {"label": "arm at t = 0"} if r == 0 else {}
                 view.plot(*first[:, ix].T, "o-", color="0.7", lw=2.5, ms=4, **grey)
                 end = "arm at the end" if r == 0 else None
                 view.plot(*last[:, ix].T, "o-", color=kw["color"], lw=2.5, ms=4, alpha=0.5, label=end)
@@ -231,7 +230,7 @@ def ee_path_figure(
     return fig
 
 
-def base_pose(result: Result) -> np.ndarray | None:
+def base_pose(result: RunResult) -> np.ndarray | None:
     """(x, y, θ) of a planar-root robot along the run, else None."""
     root = result.robot.source.root_joint
     q = result.recording.q
@@ -285,14 +284,14 @@ def _joint_set(runs: Sequence[Run], numbers: Numbers, goal: np.ndarray | None) -
 
 
 @register_figures("joint")
-def joint_figures(result: Result) -> dict[str, Figure]:
+def joint_figures(result: RunResult) -> dict[str, Figure]:
     """Chapter 2 (and 4.8-4.19): ee path, joint angles vs desired, errors, synthetic controls, torques."""
     numbers = JOINT_NUMBERS.get(result.recording.y.shape[1], _NONE)
     goal = result.extras.get("q_goal")
     return _joint_set([Run("run", result, None)], numbers, None if goal is None else np.asarray(goal))
 
 
-def _output_info(result: Result, default_unit: str) -> tuple[list[str], list[str]]:
+def _output_info(result: RunResult, default_unit: str) -> tuple[list[str], list[str]]:
     """Output names and units: ``recording.metadata["outputs"]`` / ``["output_units"]`` when present."""
     meta = result.recording.metadata
     n = result.recording.y.shape[1]
@@ -334,13 +333,22 @@ def _generic_set(runs: Sequence[Run], unit: str) -> dict[str, Figure]:
 
 
 @register_figures("generic")
-def generic_figures(result: Result, unit: str = "m or rad") -> dict[str, Figure]:
+def generic_figures(result: RunResult, unit: str = "m or rad") -> dict[str, Figure]:
     """Any kind: each output vs its reference, tracking error, synthetic controls, torques, 2-D path."""
     return _generic_set([Run("run", result, None)], unit)
 
 
+def _column(field: str, k: int) -> Values:
+    """The values ``rec.<field>[:, [k]]`` (one column, kept 2-D) of a recording."""
+
+    def values(rec: Recording) -> np.ndarray:
+        return getattr(rec, field)[:, [k]]
+
+    return values
+
+
 def _planar_set(
-    result: Result,
+    result: RunResult,
     col: int,
     numbers: Mapping[str, tuple[str | None, str | None]],
     markers: Mapping[str, np.ndarray] | None = None,
@@ -356,7 +364,7 @@ def _planar_set(
         panels = [(_title(a, f"{nm}: desired and real"), [0])]
         panels += [(_title(b, f"{nm}: zoom on the transient"), [0])] if b else []
         k = col + c
-        fig = time_figure(run, lambda r, k=k: r.y[:, [k]], [nm], M, panels, lambda r, k=k: r.y_ref[:, [k]])
+        fig = time_figure(run, _column("y", k), [nm], M, panels, _column("y_ref", k))
         if b:
             st.zoom_time(fig.axes[1], rec.t, np.column_stack([rec.y[:, k], rec.y_ref[:, k]]), t0, t1)
         figs[stem] = fig
@@ -370,7 +378,7 @@ def _planar_set(
 
 
 @register_figures("base")
-def base_figures(result: Result) -> dict[str, Figure]:
+def base_figures(result: RunResult) -> dict[str, Figure]:
     """Chapter 3, Figs 3.10-3.20: x_c, y_c vs desired (with zooms), path, tracking error, v, wheel torques."""
     rec = result.recording
     if rec.y.shape[1] != 2 or rec.y_ref.shape[1] != 2:
@@ -402,7 +410,7 @@ def base_figures(result: Result) -> dict[str, Figure]:
 
 
 @register_figures("mobile_manipulator")
-def mobile_manipulator_figures(result: Result) -> dict[str, Figure]:
+def mobile_manipulator_figures(result: RunResult) -> dict[str, Figure]:
     """Chapter 4, Figs 4.8-4.26: y = [x_c, y_c, arm joints], tau and eta = [τ_R, τ_L, arm...] (mm_task).
 
     Target N and standoff M from ``result.extras["target"]``, ``["standoff"]``. Any other layout gets the
@@ -443,14 +451,14 @@ def mobile_manipulator_figures(result: Result) -> dict[str, Figure]:
 
 
 # --- writing -------------------------------------------------------------------------------------------
-def build_figures(result: Result) -> dict[str, Figure]:
+def build_figures(result: RunResult) -> dict[str, Figure]:
     """The figure set of ``result``'s task kind: {file stem: Figure} (not saved)."""
     kind = result.summary.get("task", {}).get("kind", "generic")
     with st.style():
         return FIGURE_SETS.get(kind, generic_figures)(result)
 
 
-def build_comparison(results: Mapping[str, Result]) -> dict[str, Figure]:
+def build_comparison(results: Mapping[str, RunResult]) -> dict[str, Figure]:
     """Overlays of several runs of one task, one style per run (keys are the legend labels)."""
     if not results:
         raise ParameterError("write_comparison needs at least one result")
@@ -483,13 +491,13 @@ def _write(figs: Mapping[str, Figure], out_dir: Path, formats: Sequence[str]) ->
     return written
 
 
-def write_figures(result: Result, out_dir: Path, formats: Sequence[str] = ("png", "svg")) -> list[Path]:
+def write_figures(result: RunResult, out_dir: Path, formats: Sequence[str] = ("png", "svg")) -> list[Path]:
     """Write the thesis figure set of ``result`` to ``out_dir`` (created); returns the files written."""
     return _write(build_figures(result), out_dir, formats)
 
 
 def write_comparison(
-    results: Mapping[str, Result], out_dir: Path, formats: Sequence[str] = ("png", "svg")
+    results: Mapping[str, RunResult], out_dir: Path, formats: Sequence[str] = ("png", "svg")
 ) -> list[Path]:
-    """Write overlays of ``results`` (label -> Result, e.g. {"MPC": ..., "LQ": ...}) to ``out_dir``."""
+    """Write overlays of ``results`` (label -> RunResult, e.g. {"MPC": ..., "LQ": ...}) to ``out_dir``."""
     return _write(build_comparison(results), out_dir, formats)

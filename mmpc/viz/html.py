@@ -54,7 +54,7 @@ from mmpc.viz.camera import (
     CameraMode,
     FollowView,
     GridSpec,
-    check_camera,
+    camera_mode,
     fixed_grid,
     follow_script,
     follow_view,
@@ -256,11 +256,13 @@ def _meshcat_visualizer() -> Iterator[meshcat.Visualizer]:
         stderr=subprocess.DEVNULL,
         start_new_session=True,
     )
+    stdout = proc.stdout
+    assert stdout is not None  # stdout=PIPE
     vis = None
     try:
         zmq_url = None
         while zmq_url is None:
-            line = proc.stdout.readline().decode("utf-8", "replace").strip()
+            line = stdout.readline().decode("utf-8", "replace").strip()
             if line.startswith("zmq_url="):
                 zmq_url = line[len("zmq_url=") :]
             elif not line and proc.poll() is not None:
@@ -277,7 +279,7 @@ def _meshcat_visualizer() -> Iterator[meshcat.Visualizer]:
             vis.window.zmq_socket.close(linger=0)
         proc.kill()
         proc.wait()
-        proc.stdout.close()
+        stdout.close()
 
 
 def _build_scene(
@@ -414,7 +416,7 @@ def export_html(
         RenderError: the meshcat server failed.
     """
     t, q, marks, lines = _validate(robot, t, q, fps, markers, paths)
-    check_camera(camera)
+    camera = camera_mode(camera)
     geometries = scene_geometries(robot.model, robot.visual_model, robot.source.urdf_path)
     frames = resample(robot.model, t, q, fps)
     joints = sorted({g.parent_joint for g in geometries})

@@ -16,7 +16,9 @@ import numpy as np
 from mmpc.errors import MmpcError, RecordingError
 from mmpc.robot import Robot, load_robot
 from mmpc.sim.recording import Recording, load
+from mmpc.viz.camera import camera_mode
 from mmpc.viz.html import HtmlExport, export_html
+from mmpc.viz.protocol import RunResult
 
 
 def scene_overlays(rec: Recording, robot: Robot) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
@@ -61,11 +63,11 @@ def render_recording(path: Path, html: Path, fps: float = 30.0, camera: str = "a
     robot = robot_of(rec, str(path))
     markers, paths = scene_overlays(rec, robot)
     return export_html(
-        robot, rec.t, rec.q, html, fps=fps, markers=markers, paths=paths, title=robot.name, camera=camera
+        robot, rec.t, rec.q, html, fps=fps, markers=markers, paths=paths, title=robot.name, camera=camera_mode(camera)
     )
 
 
-def render_result(result: Any, html: Path, fps: float = 30.0, camera: str = "auto") -> HtmlExport:
+def render_result(result: RunResult, html: Path, fps: float = 30.0, camera: str = "auto") -> HtmlExport:
     """``mmpc run SPEC --html OUT.html``: the run's robot reloaded with its visuals."""
     rec = result.recording
     src = result.robot.source
@@ -73,5 +75,5 @@ def render_result(result: Any, html: Path, fps: float = 30.0, camera: str = "aut
     check_matches(rec, robot, "run")
     markers, paths = scene_overlays(rec, robot)
     return export_html(
-        robot, rec.t, rec.q, html, fps=fps, markers=markers, paths=paths, title=robot.name, camera=camera
+        robot, rec.t, rec.q, html, fps=fps, markers=markers, paths=paths, title=robot.name, camera=camera_mode(camera)
     )

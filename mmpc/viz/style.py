@@ -10,16 +10,20 @@ from __future__ import annotations
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import matplotlib as mpl
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.rcsetup import cycler
 
 from mmpc.atomic import write_atomically
 from mmpc.errors import ParameterError
+
+if TYPE_CHECKING:
+    from matplotlib.typing import RcKeyType
 
 #: Units of the axis labels.
 RAD, RAD_S, RAD_S2, NM, M, M_S2, S = "rad", "rad/s", "rad/s²", "N m", "m", "m/s²", "s"
@@ -34,7 +38,7 @@ FORMATS = ("png", "svg", "pdf")
 #: One colour per series (joint, actuator, output), colour-blind safe (Okabe-Ito).
 SERIES = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#F0E442", "#000000")
 #: The desired / reference curve of a series: same colour, dashed, thinner.
-DESIRED = {"linestyle": "--", "linewidth": 1.2, "alpha": 0.9}
+DESIRED: dict[str, Any] = {"linestyle": "--", "linewidth": 1.2, "alpha": 0.9}
 #: Phase shading, cycled.
 PHASE_COLOURS = ("#9ecae1", "#fdd0a2", "#c7e9c0", "#dadaeb")
 #: Marker shapes of named points, cycled.
@@ -58,7 +62,7 @@ CONTROLLERS = (
     LineStyle("#E69F00", (0, (5, 1, 1, 1)), 1.6),  # type: ignore[arg-type]
 )
 
-RC: dict[str, Any] = {
+RC: dict[RcKeyType, Any] = {
     "font.size": 9.0,
     "axes.titlesize": 9.5,
     "axes.labelsize": 9.0,
@@ -70,7 +74,7 @@ RC: dict[str, Any] = {
     "grid.linestyle": "-",
     "grid.linewidth": 0.6,
     "lines.linewidth": 1.6,
-    "axes.prop_cycle": mpl.cycler(color=list(SERIES)),
+    "axes.prop_cycle": cycler(color=list(SERIES)),
     "legend.framealpha": 0.85,
     "svg.fonttype": "none",  # text stays text: smaller, searchable SVG
     "path.simplify": True,

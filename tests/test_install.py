@@ -1,0 +1,144 @@
+"""A non-editable install of mmpc works from any folder: the wheel carries the shipped specs, the URDFs and the
+native kernel's sources.
+
+The module builds the wheel once from a copy of the work tree (``pip wheel --no-deps --no-build-isolation``:
+offline, with the environment's setuptools, so the repository's own ``build/`` is not used nor written),
+installs it with ``pip install --no-deps --target SITE`` and runs ``python -m mmpc.app.cli`` with
+``PYTHONPATH=SITE`` from an empty folder, with ``HOME`` in a temporary folder (the kernel's per-user cache).
+Every run checks that the ``mmpc`` it imported is the installed one, not the repository. ~45 s, most of it
+the kernel's compilation and ``reproduce chapter2``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from importlib import metadata
+from pathlib import Path
+from typing import NamedTuple
+
+import pytest
+
+from mmpc.native import build as build_module
+
+ROOT = Path(__file__).resolve().parents[1]
+pytestmark = pytest.mark.install
+
+#: What a build of the work tree does not need (and must not pick up: a stale build/ holds deleted modules).
+SKIP = shutil.ignore_patterns(
+    ".git", ".venv", "build", "dist", "*.egg-info", "out", "_build", "__pycache__", ".*_cache", ".hypothesis"
+)
+
+
+class Installed(NamedTuple):
+    site: Path  # the --target folder, put on PYTHONPATH
+    cwd: Path  # an empty folder the commands run in
+    env: dict[str, str]
+
+
+def _setuptools_ok() -> bool:
+    try:
+        major = int(metadata.version("setuptools").split(".")[0])
+    except (metadata.PackageNotFoundError, ValueError):
+        return False
+    return major >= 77  # pyproject's license = "BSD-3-Clause" (PEP 639) needs setuptools 77
+
+
+def _check(cmd: list[str], cwd: Path, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
+    run = subprocess.run(cmd, capture_output=True, text=True, cwd=cwd, env=env)
+    assert run.returncode == 0, f"{' '.join(cmd)} exited {run.returncode}:\n{run.stdout}\n{run.stderr}"
+    return run
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory: pytest.TempPathFactory) -> Installed:
+    if not _setuptools_ok():
+        pytest.skip("building the wheel offline needs setuptools>=77 (pip install -e '.[dev]' installs it)")
+    tmp = tmp_path_factory.mktemp("install")
+    src, wheels, site, home, cwd = (tmp / d for d in ("src", "wheels", "site", "home", "cwd"))
+    shutil.copytree(ROOT, src, symlinks=True, ignore=SKIP)  # the data links stay links, as in a clone
+    pip = [sys.executable, "-m", "pip", "--disable-pip-version-check", "--no-input", "-q"]
+    _check([*pip, "wheel", "--no-deps", "--no-build-isolation", "-w", str(wheels), str(src)], cwd=tmp)
+    (wheel,) = wheels.glob("mmpc-*.whl")
+    _check([*pip, "install", "--no-deps", "--no-compile", "--target", str(site), str(wheel)], cwd=tmp)
+    home.mkdir()
+    cwd.mkdir()
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "MMPC_NATIVE", "CXX")}
+    env |= {"PYTHONPATH": str(site), "HOME": str(home), "PYTHONDONTWRITEBYTECODE": "1"}
+    return Installed(site, cwd, env)
+
+
+def mmpc(inst: Installed, *args: str) -> str:
+    """``python -m mmpc.app.cli ARGS`` of the installed package, from the empty folder; its stdout."""
+    return _check([sys.executable, "-m", "mmpc.app.cli", *args], cwd=inst.cwd, env=inst.env).stdout
+
+
+def python(inst: Installed, code: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=inst.cwd, env=inst.env)
+
+
+def test_the_installed_package_is_what_runs(installed: Installed) -> None:
+    run = python(installed, "import mmpc, mmpc.app.resources as r; print(mmpc.__file__); print(r.specs_dir())")
+    assert run.returncode == 0, run.stderr
+    module, specs = (Path(line) for line in run.stdout.split())
+    assert module.is_relative_to(installed.site), module
+    assert specs.is_relative_to(installed.site) and not specs.is_symlink(), specs  # copies, not links
+    assert (installed.site / "mmpc" / "py.typed").is_file()
+    assert not list(installed.cwd.iterdir())
+
+
+def test_specs_lists_every_shipped_spec(installed: Installed) -> None:
+    listed = [line.split()[0] for line in mmpc(installed, "specs").splitlines()]
+    assert listed == sorted(p.stem for p in (ROOT / "controllers").glob("*.toml"))
+    urdfs = sorted(p.name for p in (installed.site / "mmpc" / "app" / "data" / "urdf").glob("*.urdf"))
+    assert urdfs == sorted(p.name for p in (ROOT / "urdf").glob("*.urdf"))
+
+
+def test_run_by_name_prints_the_repositorys_metrics(installed: Installed) -> None:
+    got = json.loads(mmpc(installed, "run", "thesis_2dof_mpc", "--json"))
+    repo_env = installed.env | {"PYTHONPATH": str(ROOT)}
+    cmd = [sys.executable, "-m", "mmpc.app.cli", "run", str(ROOT / "controllers" / "thesis_2dof_mpc.toml"), "--json"]
+    want = json.loads(_check(cmd, cwd=installed.cwd, env=repo_env).stdout)
+    source = Path(got["robot"].pop("source"))
+    assert source.is_relative_to(installed.site) and source.name == "planar_2dof.urdf", source
+    want["robot"].pop("source")
+    assert got == want
+
+
+def test_reproduce_chapter2(installed: Installed) -> None:
+    out = json.loads(mmpc(installed, "reproduce", "chapter2", "--json"))
+    first = out["tables"][0]
+    assert first["title"].startswith("Table 2.2")
+    h = first["columns"]["omega0 = 1 rad/s"]["h"]  # h = √2/ω0 (eq. 2.38), the thesis prints 1.41
+    assert h["thesis"] == 1.41 and h["mmpc"] == pytest.approx(2**0.5, rel=1e-12)
+
+
+def test_native_kernel_builds_from_the_installed_sources(installed: Installed) -> None:
+    """The package's own ``_build`` cannot be made (a file in its way, as in a read-only site-packages): the
+    kernel goes to the per-user cache. Without a compiler the build fails in one line and mmpc says so."""
+    (installed.site / "mmpc" / "native" / "_build").write_text("in the way")
+    build = subprocess.run(
+        [sys.executable, "-m", "mmpc.native.build"],
+        capture_output=True,
+        text=True,
+        cwd=installed.cwd,
+        env=installed.env,
+    )
+    status = python(installed, "from mmpc import native; print(native.status())")
+    assert status.returncode == 0, status.stderr
+    line = status.stdout.strip()
+    assert "\n" not in line
+    try:
+        build_module.compiler()
+    except build_module.BuildError:  # no compiler here: the fallback
+        assert build.returncode == 1 and build.stderr.startswith("mmpc.native.build: "), build.stderr
+        assert line.startswith("unavailable: "), line
+        return
+    assert build.returncode == 0, build.stderr
+    cache = Path(installed.env["HOME"]) / ".cache" / "mmpc" / "native"
+    (kernel,) = cache.glob("kernel-*.so")
+    assert build.stdout.strip() == f"mmpc native kernel: {kernel}"
+    assert line == f"loaded from {kernel}"

@@ -5,7 +5,15 @@ Nothing here imports a controller or a simulator; a :class:`Plan` is data the si
 
 from mmpc.plan.ik import IKResult, dls_ik, thesis_arm_fk, thesis_arm_ik
 from mmpc.plan.standoff import Standoff, standoff_point, standoff_point_as_printed
-from mmpc.plan.trajectory import JointSetpoint, Reference, RuckigLine, RuckigProfile, Sample, StraightLine
+from mmpc.plan.trajectory import (
+    ClampedReference,
+    JointSetpoint,
+    Reference,
+    RuckigLine,
+    RuckigProfile,
+    Sample,
+    StraightLine,
+)
 from mmpc.plan.two_phase import (
     THESIS_ARM_LENGTHS,
     THESIS_MOUNT_HEIGHT,
@@ -26,6 +34,7 @@ __all__ = [
     "THESIS_MOUNT_HEIGHT",
     "THESIS_WRIST_GOAL",
     "ArmIK",
+    "ClampedReference",
     "DlsArmIK",
     "IKResult",
     "JointSetpoint",

@@ -32,7 +32,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from mmpc.errors import ParameterError, PlanningError
-from mmpc.plan.trajectory import Sample, _Reference
+from mmpc.plan.trajectory import ClampedReference, Sample
 from mmpc.robot import Robot
 from mmpc.validate import finite_vector, positive, positive_vector
 
@@ -153,7 +153,7 @@ def minimum_time(
     return _solve(robot, a, b, hi, lo, vm, gridpoints).duration
 
 
-class TimeOptimalPath(_Reference):
+class TimeOptimalPath(ClampedReference):
     """The TOPP-RA profile on the segment as a reference: q = q0 + s(t) δ, piecewise-constant s̈.
 
     Built by :func:`time_optimal_path`; ``solution`` keeps the grid. Between grid times t_i < t < t_{i+1}:

@@ -60,8 +60,10 @@ def _times(ts: npt.ArrayLike) -> np.ndarray:
     return arr
 
 
-class _Reference:
-    """Shared clamping: rest at ``start`` before 0 and at ``goal`` after ``duration``."""
+class ClampedReference:
+    """Base class of the references here (a :class:`Reference`): rest at ``start`` before 0 and at ``goal``
+    after ``duration``; a subclass defines ``_inside(ts)`` (positions, velocities, accelerations for
+    0 <= t <= duration)."""
 
     def __init__(self, start: np.ndarray, goal: np.ndarray, duration: float) -> None:
         self._start = start
@@ -115,7 +117,7 @@ class _Reference:
         return Sample(pos, vel, acc)
 
 
-class StraightLine(_Reference):
+class StraightLine(ClampedReference):
     """From ``start`` to ``goal`` in ``duration`` [s] along the segment (eq. 4.17-4.18, section 3.5).
 
     ``profile="linear"`` is the thesis's constant speed, x(t) = a t + b with a = (goal - start)/T, b = start
@@ -170,7 +172,7 @@ class StraightLine(_Reference):
         return self._start + s[:, None] * delta, ds[:, None] * delta, dds[:, None] * delta
 
 
-class JointSetpoint(_Reference):
+class JointSetpoint(ClampedReference):
     """A constant set point ``q_goal`` (zero velocity and acceleration; duration 0).
 
     ``nv`` is the size of the velocity and acceleration when it differs from that of ``q_goal`` (a robot with
@@ -221,7 +223,7 @@ def _solve_ruckig(
     return traj
 
 
-class RuckigProfile(_Reference):
+class RuckigProfile(ClampedReference):
     """Time-optimal jerk-limited profile from ``start`` to ``goal`` (at rest), by ruckig, offline.
 
     Args:
@@ -270,7 +272,7 @@ class RuckigProfile(_Reference):
         return out[:, 0], out[:, 1], out[:, 2]
 
 
-class RuckigLine(_Reference):
+class RuckigLine(ClampedReference):
     """A 1-DOF ruckig profile of the arc length s in [0, |goal - start|], mapped onto the segment.
 
     pos = start + s u, vel = ṡ u, acc = s̈ u with u the unit direction: the path is exactly the line, and the

@@ -27,7 +27,7 @@ from mmpc.tune.pso import (
     deb_better,
     tune_gains,
 )
-from mmpc.tune.sweep import SweepResult, feasible_intervals, omega0_grid, sweep_omega0
+from mmpc.tune.sweep import SweepResult, feasible_intervals, feasible_mask, omega0_grid, sweep_omega0
 
 __all__ = [
     "ArmConstraints",
@@ -45,6 +45,7 @@ __all__ = [
     "copso",
     "deb_better",
     "feasible_intervals",
+    "feasible_mask",
     "make_evaluator",
     "omega0_grid",
     "sweep_omega0",

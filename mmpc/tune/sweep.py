@@ -113,7 +113,7 @@ class SweepResult:
         return int(np.argmin(np.abs(self.omega0 - omega0)))
 
 
-def _feasible(
+def feasible_mask(
     tau_max: np.ndarray,
     tau_min: np.ndarray,
     settling: np.ndarray,
@@ -121,6 +121,11 @@ def _feasible(
     tau_limit: float | None,
     settling_limit: float | None,
 ) -> np.ndarray:
+    """(K,) bool: run k did not diverge, kept |τ| ≤ ``tau_limit`` [N m] and settled every output within
+    ``settling_limit`` [s] (None: that limit is not checked; an unsettled output, NaN, fails it).
+
+    ``tau_max``, ``tau_min``, ``settling``: (K, n) per run and output; ``diverged``: (K,) bool.
+    """
     ok = ~diverged
     if tau_limit is not None:
         ok &= (tau_max.max(axis=1) <= tau_limit) & (tau_min.min(axis=1) >= -tau_limit)
@@ -128,6 +133,9 @@ def _feasible(
         with np.errstate(invalid="ignore"):
             ok &= np.nan_to_num(settling, nan=np.inf).max(axis=1) <= settling_limit
     return ok
+
+
+_feasible = feasible_mask  # the old name, until mmpc.app.base_sweep imports feasible_mask (tests/test_api.py)
 
 
 def sweep_omega0(
@@ -165,8 +173,8 @@ def sweep_omega0(
         estimate = np.array([settling_time_estimate(w, zeta) for w in omega0])
     except MmpcError:
         estimate = np.full(omega0.size, np.nan)  # eq. 2.93 is for 0 < ζ < 1 only
-    feasible = _feasible(m.tau_max, m.tau_min, m.settling_time, m.diverged, tau_limit, settling_limit)
-    thesis = _feasible(
+    feasible = feasible_mask(m.tau_max, m.tau_min, m.settling_time, m.diverged, tau_limit, settling_limit)
+    thesis = feasible_mask(
         m.tau_max, m.tau_min, np.repeat(estimate[:, None], n, axis=1), m.diverged, tau_limit, settling_limit
     )
     return SweepResult(

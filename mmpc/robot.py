@@ -21,6 +21,7 @@ import pinocchio as pin
 
 from mmpc.errors import RobotLoadError
 from mmpc.urdf_check import check_urdf
+from mmpc.validate import require
 
 #: Root joints ``load_robot`` can add. ``"planar"`` is x, y, yaw as three scalar joints (prismatic x,
 #: prismatic y, revolute z, named root_x, root_y, root_yaw), so that q = [x, y, theta, ...] and
@@ -219,8 +220,9 @@ class Robot:
 
     def with_payload(self, mass: float, frame: str | None = None) -> Robot:
         """A copy carrying a point mass ``mass`` [kg] at ``frame`` (default: the end effector)."""
-        if not (np.isfinite(mass) and mass >= 0):
-            raise RobotLoadError(f"payload mass {mass!r} must be a finite number >= 0")
+        require(
+            bool(np.isfinite(mass) and mass >= 0), RobotLoadError, f"payload mass {mass!r} must be a finite number >= 0"
+        )
         out = self.copy()
         f = out.model.frames[out.frame_id(frame)]
         point = pin.Inertia(float(mass), f.placement.translation.copy(), np.zeros((3, 3)))
@@ -233,8 +235,8 @@ class Robot:
         """A copy whose body masses and rotational inertias are multiplied by ``scale`` (one per joint body,
         or one for all): the link mass/inertia errors of a robustness study."""
         scales = np.broadcast_to(np.asarray(scale, dtype=float), (self.model.njoints - 1,))
-        if not np.all(np.isfinite(scales)) or np.any(scales < 0):
-            raise RobotLoadError(f"inertia scale {scale!r} must be finite and >= 0")
+        ok = bool(np.all(np.isfinite(scales)) and np.all(scales >= 0))
+        require(ok, RobotLoadError, f"inertia scale {scale!r} must be finite and >= 0")
         out = self.copy()
         for j, k in enumerate(scales, start=1):
             body = out.model.inertias[j]
@@ -318,8 +320,8 @@ def load_robot(
         urdf, package_dirs = _erd_urdf(text)
         name = text
     check_urdf(urdf, package_dirs)
-    if root_joint is not None and root_joint not in ROOT_JOINTS:
-        raise RobotLoadError(f"root_joint '{root_joint}' is not one of {', '.join(ROOT_JOINTS)}")
+    ok = root_joint is None or root_joint in ROOT_JOINTS
+    require(ok, RobotLoadError, f"root_joint '{root_joint}' is not one of {', '.join(ROOT_JOINTS)}")
     stderr = io.StringIO()
     try:
         with contextlib.redirect_stderr(stderr):
@@ -349,8 +351,8 @@ def load_robot(
     elif root_joint == "planar_se2":
         _bound_planar_root(model)
     if gravity is not None:
-        if not (np.isfinite(gravity) and gravity >= 0):
-            raise RobotLoadError(f"gravity = {gravity!r} must be a finite number >= 0 [m/s²]")
+        ok = bool(np.isfinite(gravity) and gravity >= 0)
+        require(ok, RobotLoadError, f"gravity = {gravity!r} must be a finite number >= 0 [m/s²]")
         model.gravity = pin.Motion(np.array([0.0, 0.0, -float(gravity), 0.0, 0.0, 0.0]))
     src = RobotSource(
         source=text,

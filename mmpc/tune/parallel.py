@@ -31,6 +31,7 @@ from mmpc.metrics import BandMode
 from mmpc.robot import Robot, RobotSource, reload_robot
 from mmpc.sim.batch import BatchMetrics, simulate_batch
 from mmpc.sim.closed_loop import SimSettings
+from mmpc.validate import require
 
 __all__ = [
     "DaskEvaluator",
@@ -146,8 +147,8 @@ def chunk_bounds(batch: int, chunks: int) -> list[tuple[int, int]]:
 
 def _check_gains(kp: np.ndarray, kd: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     kp, kd = np.atleast_2d(np.asarray(kp, dtype=float)), np.atleast_2d(np.asarray(kd, dtype=float))
-    if kp.shape != kd.shape or kp.ndim != 2 or kp.shape[1] != n:
-        raise ParameterError(f"kp {kp.shape} and kd {kd.shape} must both be (B, {n})")
+    ok = kp.shape == kd.shape and kp.ndim == 2 and kp.shape[1] == n
+    require(ok, ParameterError, f"kp {kp.shape} and kd {kd.shape} must both be (B, {n})")
     return kp, kd
 
 
@@ -179,7 +180,7 @@ class SerialEvaluator:
 
 def check_jobs(jobs: object) -> int:
     """joblib's worker count: a non-zero integer (-1 all cores, -2 all but one, ...)."""
-    if not isinstance(jobs, int) or isinstance(jobs, bool) or jobs == 0:
+    if not isinstance(jobs, int) or isinstance(jobs, bool) or jobs == 0:  # an isinstance test narrows the type
         raise ParameterError(f"--jobs = {jobs!r} must be a non-zero integer (-1: all cores)")
     return jobs
 
@@ -200,8 +201,7 @@ class JoblibEvaluator:
         cores = joblib.cpu_count()
         self.workers = jobs if jobs > 0 else max(1, cores + 1 + jobs)
         self.chunks = self.workers if chunks is None else int(chunks)
-        if self.chunks < 1:
-            raise ParameterError(f"chunks = {chunks!r} must be >= 1")
+        require(self.chunks >= 1, ParameterError, f"chunks = {chunks!r} must be >= 1")
         self.problem = problem
         robot_for(problem)
         self._parallel = joblib.Parallel(n_jobs=self.workers, backend="loky")

@@ -45,6 +45,7 @@ from mmpc.control.gains import COSTS, Horizon, horizon_from_gains
 from mmpc.errors import MmpcError, ParameterError
 from mmpc.sim.batch import BatchMetrics
 from mmpc.tune.parallel import Evaluator, TuningProblem
+from mmpc.validate import integer, require
 
 __all__ = [
     "ArmConstraints",
@@ -75,17 +76,13 @@ class PSOSettings:
 
     def __post_init__(self) -> None:
         for name in ("particles", "iterations"):
-            value = getattr(self, name)
-            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-                raise ParameterError(f"pso.{name} = {value!r} must be an integer >= 1")
+            integer(f"pso.{name}", getattr(self, name), 1)
         for name in ("w_max", "w_min", "c1", "c2", "v_max_fraction"):
             value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
-                raise ParameterError(f"pso.{name} = {value!r} must be a finite number >= 0")
-        if self.w_min > self.w_max:
-            raise ParameterError(f"pso.w_min = {self.w_min} must be <= w_max = {self.w_max}")
-        if self.v_max_fraction == 0:
-            raise ParameterError("pso.v_max_fraction must be > 0")
+            ok = isinstance(value, int | float) and math.isfinite(value) and value >= 0
+            require(ok, ParameterError, f"pso.{name} = {value!r} must be a finite number >= 0")
+        require(self.w_min <= self.w_max, ParameterError, f"pso.w_min = {self.w_min} must be <= w_max = {self.w_max}")
+        require(self.v_max_fraction != 0, ParameterError, "pso.v_max_fraction must be > 0")
 
     def inertia(self, update: int) -> float:
         """w of velocity update ``update`` = 0 .. iterations − 2, linear from w_max to w_min."""
@@ -138,10 +135,10 @@ class PSOResult:
 
 def _box(lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     lo, hi = np.asarray(lower, float).ravel(), np.asarray(upper, float).ravel()
-    if lo.shape != hi.shape or lo.size == 0:
-        raise ParameterError(f"lower {lo.shape} and upper {hi.shape} bounds must be non-empty and of one size")
-    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi > lo)):
-        raise ParameterError(f"bounds must be finite with upper > lower (got {lo.tolist()}, {hi.tolist()})")
+    shaped = lo.shape == hi.shape and lo.size > 0
+    require(shaped, ParameterError, f"lower {lo.shape} and upper {hi.shape} bounds must be non-empty and of one size")
+    ok = np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(hi > lo)
+    require(ok, ParameterError, f"bounds must be finite with upper > lower (got {lo.tolist()}, {hi.tolist()})")
     return lo, hi
 
 
@@ -247,8 +244,8 @@ class GainBounds:
 
     def __post_init__(self) -> None:
         for lo, hi, name in ((self.kp_min, self.kp_max, "kp"), (self.kd_min, self.kd_max, "kd")):
-            if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
-                raise ParameterError(f"{name} bounds [{lo}, {hi}] must be finite with 0 < min < max")
+            ok = math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi
+            require(ok, ParameterError, f"{name} bounds [{lo}, {hi}] must be finite with 0 < min < max")
 
 
 @dataclass(frozen=True)
@@ -262,8 +259,8 @@ class ArmConstraints:
     def __post_init__(self) -> None:
         for name in ("tau_max", "settling_max"):
             value = getattr(self, name)
-            if value is not None and not (math.isfinite(value) and value > 0):
-                raise ParameterError(f"{name} = {value!r} must be > 0")
+            ok = value is None or (math.isfinite(value) and value > 0)
+            require(ok, ParameterError, f"{name} = {value!r} must be > 0")
 
 
 def _settling_for_constraint(m: BatchMetrics, problem: TuningProblem) -> np.ndarray:

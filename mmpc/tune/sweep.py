@@ -29,6 +29,7 @@ from mmpc.atomic import write_atomically
 from mmpc.control.gains import gains_from_horizon, horizon_from_natural, settling_time_estimate
 from mmpc.errors import MmpcError, ParameterError
 from mmpc.tune.parallel import Evaluator, TuningProblem
+from mmpc.validate import require
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -44,11 +45,10 @@ def omega0_grid(text: str) -> np.ndarray:
         start, stop, step = (float(p) for p in parts)
     except ValueError:
         raise ParameterError(f"--omega0 {text!r}: expected START:STOP:STEP, e.g. 1:10:0.05") from None
-    if not all(math.isfinite(x) for x in (start, stop, step)) or start <= 0 or step <= 0 or stop < start:
-        raise ParameterError(f"--omega0 {text!r}: need 0 < START <= STOP and STEP > 0")
+    ok = all(math.isfinite(x) for x in (start, stop, step)) and 0 < start <= stop and step > 0
+    require(ok, ParameterError, f"--omega0 {text!r}: need 0 < START <= STOP and STEP > 0")
     count = math.floor((stop - start) / step + 1e-9) + 1
-    if count > 100_000:
-        raise ParameterError(f"--omega0 {text!r}: {count} points (at most 100000)")
+    require(count <= 100_000, ParameterError, f"--omega0 {text!r}: {count} points (at most 100000)")
     return start + step * np.arange(count)
 
 

@@ -46,6 +46,7 @@ from scipy.spatial.transform import Rotation
 from mmpc.atomic import write_atomically
 from mmpc.errors import ParameterError, RecordingError, RenderError
 from mmpc.robot import Robot
+from mmpc.validate import require
 from mmpc.viz.camera import (
     GRID_CELL,
     GRID_HALF,
@@ -208,29 +209,33 @@ def _validate(
 ) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray], dict[str, np.ndarray]]:
     t = np.asarray(t, dtype=float)
     q = np.asarray(q, dtype=float)
-    if t.ndim != 1 or t.shape[0] == 0:
-        raise RecordingError(f"t must be a non-empty 1-D array of times [s], got shape {t.shape}")
-    if q.ndim != 2 or q.shape != (t.shape[0], robot.nq):
-        raise RecordingError(
-            f"q must have shape (len(t), nq) = ({t.shape[0]}, {robot.nq}) for robot '{robot.name}', got {q.shape}"
-        )
-    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(q))):
-        raise RecordingError("t and q must be finite (the recording contains NaN or inf)")
-    if np.any(np.diff(t) < 0):
-        raise RecordingError(f"t must be non-decreasing (first decrease at sample {int(np.argmax(np.diff(t) < 0))})")
-    if not (np.isfinite(fps) and fps > 0):
-        raise ParameterError(f"fps must be a positive frame rate [1/s], got {fps}")
+    require(
+        t.ndim == 1 and t.shape[0] > 0,
+        RecordingError,
+        f"t must be a non-empty 1-D array of times [s], got shape {t.shape}",
+    )
+    require(
+        q.ndim == 2 and q.shape == (t.shape[0], robot.nq),
+        RecordingError,
+        f"q must have shape (len(t), nq) = ({t.shape[0]}, {robot.nq}) for robot '{robot.name}', got {q.shape}",
+    )
+    finite = bool(np.all(np.isfinite(t)) and np.all(np.isfinite(q)))
+    require(finite, RecordingError, "t and q must be finite (the recording contains NaN or inf)")
+    back = np.diff(t) < 0
+    first = int(np.argmax(back)) if back.any() else -1
+    require(first < 0, RecordingError, f"t must be non-decreasing (first decrease at sample {first})")
+    require(bool(np.isfinite(fps) and fps > 0), ParameterError, f"fps must be a positive frame rate [1/s], got {fps}")
     marks = {}
     for name, xyz in (markers or {}).items():
         p = np.asarray(xyz, dtype=float)
-        if p.shape != (3,) or not np.all(np.isfinite(p)):
-            raise ParameterError(f"marker '{name}' must be a finite xyz point [m], got {p.tolist()}")
+        ok = p.shape == (3,) and bool(np.all(np.isfinite(p)))
+        require(ok, ParameterError, f"marker '{name}' must be a finite xyz point [m], got {p.tolist()}")
         marks[str(name)] = p
     lines = {}
     for name, pts in (paths or {}).items():
         p = np.asarray(pts, dtype=float)
-        if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] < 2 or not np.all(np.isfinite(p)):
-            raise ParameterError(f"path '{name}' must be a finite (K >= 2, 3) polyline [m], got shape {p.shape}")
+        ok = p.ndim == 2 and p.shape[1] == 3 and p.shape[0] >= 2 and bool(np.all(np.isfinite(p)))
+        require(ok, ParameterError, f"path '{name}' must be a finite (K >= 2, 3) polyline [m], got shape {p.shape}")
         lines[str(name)] = p
     return t, q, marks, lines
 

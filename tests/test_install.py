@@ -98,8 +98,11 @@ def test_specs_lists_every_shipped_spec(installed: Installed) -> None:
 
 
 def test_run_by_name_prints_the_repositorys_metrics(installed: Installed) -> None:
-    got = json.loads(mmpc(installed, "run", "thesis_2dof_mpc", "--json"))
-    repo_env = installed.env | {"PYTHONPATH": str(ROOT)}
+    """Both runs in the Python loop (MMPC_NATIVE=0): whether a kernel is built in either place then does not
+    matter (the native loop of this spec differs from the Python one in the last digits: docs/design.md)."""
+    python_loop = installed._replace(env=installed.env | {"MMPC_NATIVE": "0"})
+    got = json.loads(mmpc(python_loop, "run", "thesis_2dof_mpc", "--json"))
+    repo_env = python_loop.env | {"PYTHONPATH": str(ROOT)}
     cmd = [sys.executable, "-m", "mmpc.app.cli", "run", str(ROOT / "controllers" / "thesis_2dof_mpc.toml"), "--json"]
     want = json.loads(_check(cmd, cwd=installed.cwd, env=repo_env).stdout)
     source = Path(got["robot"].pop("source"))

@@ -29,6 +29,7 @@ from mmpc.atomic import write_atomically
 from mmpc.control.gains import gains_from_horizon, horizon_from_natural, settling_time_estimate
 from mmpc.errors import MmpcError, ParameterError
 from mmpc.tune.parallel import Evaluator, TuningProblem
+from mmpc.validate import require
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -44,11 +45,10 @@ def omega0_grid(text: str) -> np.ndarray:
         start, stop, step = (float(p) for p in parts)
     except ValueError:
         raise ParameterError(f"--omega0 {text!r}: expected START:STOP:STEP, e.g. 1:10:0.05") from None
-    if not all(math.isfinite(x) for x in (start, stop, step)) or start <= 0 or step <= 0 or stop < start:
-        raise ParameterError(f"--omega0 {text!r}: need 0 < START <= STOP and STEP > 0")
+    ok = all(math.isfinite(x) for x in (start, stop, step)) and 0 < start <= stop and step > 0
+    require(ok, ParameterError, f"--omega0 {text!r}: need 0 < START <= STOP and STEP > 0")
     count = math.floor((stop - start) / step + 1e-9) + 1
-    if count > 100_000:
-        raise ParameterError(f"--omega0 {text!r}: {count} points (at most 100000)")
+    require(count <= 100_000, ParameterError, f"--omega0 {text!r}: {count} points (at most 100000)")
     return start + step * np.arange(count)
 
 
@@ -113,7 +113,7 @@ class SweepResult:
         return int(np.argmin(np.abs(self.omega0 - omega0)))
 
 
-def _feasible(
+def feasible_mask(
     tau_max: np.ndarray,
     tau_min: np.ndarray,
     settling: np.ndarray,
@@ -121,6 +121,11 @@ def _feasible(
     tau_limit: float | None,
     settling_limit: float | None,
 ) -> np.ndarray:
+    """(K,) bool: run k did not diverge, kept |τ| ≤ ``tau_limit`` [N m] and settled every output within
+    ``settling_limit`` [s] (None: that limit is not checked; an unsettled output, NaN, fails it).
+
+    ``tau_max``, ``tau_min``, ``settling``: (K, n) per run and output; ``diverged``: (K,) bool.
+    """
     ok = ~diverged
     if tau_limit is not None:
         ok &= (tau_max.max(axis=1) <= tau_limit) & (tau_min.min(axis=1) >= -tau_limit)
@@ -128,6 +133,9 @@ def _feasible(
         with np.errstate(invalid="ignore"):
             ok &= np.nan_to_num(settling, nan=np.inf).max(axis=1) <= settling_limit
     return ok
+
+
+_feasible = feasible_mask  # the old name, until mmpc.app.base_sweep imports feasible_mask (tests/test_api.py)
 
 
 def sweep_omega0(
@@ -165,8 +173,8 @@ def sweep_omega0(
         estimate = np.array([settling_time_estimate(w, zeta) for w in omega0])
     except MmpcError:
         estimate = np.full(omega0.size, np.nan)  # eq. 2.93 is for 0 < ζ < 1 only
-    feasible = _feasible(m.tau_max, m.tau_min, m.settling_time, m.diverged, tau_limit, settling_limit)
-    thesis = _feasible(
+    feasible = feasible_mask(m.tau_max, m.tau_min, m.settling_time, m.diverged, tau_limit, settling_limit)
+    thesis = feasible_mask(
         m.tau_max, m.tau_min, np.repeat(estimate[:, None], n, axis=1), m.diverged, tau_limit, settling_limit
     )
     return SweepResult(

@@ -21,7 +21,7 @@ import pinocchio as pin
 from mmpc import load_robot
 from mmpc.control.computed_torque import ComputedTorque
 from mmpc.control.laws import PDLaw
-from mmpc.control.protocol import JointSetpoint
+from mmpc.plan import JointSetpoint
 from mmpc.sim import ArmPlant, SimSettings, simulate
 from mmpc.sim.batch import simulate_batch
 

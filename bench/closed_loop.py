@@ -52,7 +52,8 @@ import pinocchio as pin
 from _common import DT, DURATION, Task, Timing, engine_task, interleaved, machine, paired_ratio, root_link
 
 from mmpc import native
-from mmpc.control import ComputedTorque, JointSetpoint
+from mmpc.control import ComputedTorque
+from mmpc.plan import JointSetpoint
 from mmpc.sim import ArmPlant, SimSettings, loop_kind, simulate
 
 Result = tuple[np.ndarray, np.ndarray]  # q at the check step, q at the end

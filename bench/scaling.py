@@ -19,7 +19,7 @@ from _common import CASES, interleaved, machine, paired_ratio, task
 from closed_loop import Loop
 
 from mmpc.control.computed_torque import ComputedTorque
-from mmpc.control.protocol import JointSetpoint
+from mmpc.plan import JointSetpoint
 from mmpc.sim import ArmPlant, SimSettings
 from mmpc.sim import loop_kind as sim_loop_kind
 

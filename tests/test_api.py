@@ -23,24 +23,13 @@ PACKAGES = sorted(p.parent for p in PKG.rglob("__init__.py"))
 #: (a) Packages that have no ``__all__`` yet, owned by other work in progress: their owners add one. A package
 #: listed here that has an ``__all__`` fails the test, so the list only shrinks.
 NO_ALL_YET = {
-    "mmpc.control",
     "mmpc.native",
 }
 
 #: (c) Modules that still import a private name from another module (see the test's message for what each
 #: imports), owned by other work in progress; emptied once that work is merged. A module listed here that no
 #: longer offends fails the test, so the list only shrinks.
-PRIVATE_IMPORTS_YET = {
-    "mmpc.app.base_sweep",  # mmpc.tune.sweep._feasible -> feasible_mask
-    "mmpc.control.lq",  # mmpc.control.laws._vector -> mmpc.validate.vector
-    "mmpc.control.pid",  # mmpc.control.laws._vector
-    "mmpc.control.predictive",  # mmpc.control.laws._vector
-    "mmpc.sim.batch",  # mmpc.sim.batch_metrics._Recorder
-    "mmpc.sim.batch_native",  # mmpc.sim.batch._Loop
-    "mmpc.sim.closed_loop",  # mmpc.sim.fused_loop._diverged, _FusedArm
-    "mmpc.sim.fused_loop",  # mmpc.sim.closed_loop._Buffers
-    "mmpc.sim.native_loop",  # mmpc.sim.closed_loop._Buffers, mmpc.sim.fused_loop._FusedArm
-}
+PRIVATE_IMPORTS_YET: set[str] = {}
 
 
 def module_name(path: Path) -> str:

@@ -10,8 +10,8 @@ import pytest
 from mmpc import load_robot, metrics
 from mmpc.control.computed_torque import ComputedTorque
 from mmpc.control.laws import PDLaw
-from mmpc.control.protocol import JointSetpoint
 from mmpc.errors import ParameterError
+from mmpc.plan import JointSetpoint
 from mmpc.plan.trajectory import StraightLine
 from mmpc.sim import ArmPlant, SimSettings, simulate
 from mmpc.sim.batch import BatchMetrics, simulate_batch

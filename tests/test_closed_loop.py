@@ -14,8 +14,8 @@ from mmpc.control.laws import PDLaw
 from mmpc.control.lq import lq_law
 from mmpc.control.pid import PID
 from mmpc.control.predictive import predictive_law
-from mmpc.control.protocol import JointSetpoint, Sample
 from mmpc.errors import DivergenceError, ParameterError, RecordingError
+from mmpc.plan import JointSetpoint, Sample
 from mmpc.sim import ArmPlant, SimSettings, load, simulate
 
 URDF = Path(__file__).resolve().parents[1] / "urdf"

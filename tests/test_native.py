@@ -17,9 +17,9 @@ import pytest
 from mmpc import load_robot, native
 from mmpc.control.computed_torque import ComputedTorque
 from mmpc.control.laws import PDLaw
-from mmpc.control.protocol import JointSetpoint
 from mmpc.errors import DivergenceError
 from mmpc.native import build
+from mmpc.plan import JointSetpoint
 from mmpc.sim import ArmPlant, SimSettings, simulate
 from mmpc.sim.fused_loop import FusedArm
 

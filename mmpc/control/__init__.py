@@ -25,7 +25,7 @@ from mmpc.control.laws import PDGains, PDLaw, per_output
 from mmpc.control.lq import lq_law
 from mmpc.control.pid import PID
 from mmpc.control.predictive import horizons_from_natural, predictive_law
-from mmpc.control.protocol import Controller, JointSetpoint, Reference, Sample
+from mmpc.control.protocol import Controller
 
 if TYPE_CHECKING:
     from mmpc.control.base_constrained import BaseConstrainedMPC
@@ -53,12 +53,9 @@ __all__ = [
     "Horizon",
     "IOLinearization",
     "IOTracking",
-    "JointSetpoint",
     "MobileManipulatorController",
     "PDGains",
     "PDLaw",
-    "Reference",
-    "Sample",
     "SecondOrder",
     "SetpointPD",
     "gains_from_horizon",

@@ -54,11 +54,10 @@ from mmpc.control.constrained import Stats
 from mmpc.control.gains import Gains
 from mmpc.control.io_linearization import IOLinearization
 from mmpc.control.laws import PDLaw
-from mmpc.control.protocol import Reference
 from mmpc.control.qp import SOLVERS, QPSolution, make_solver
 from mmpc.control.staged_qp import EPS_ABS, StagedSolve
 from mmpc.errors import ParameterError
-from mmpc.plan.trajectory import Sample
+from mmpc.plan.trajectory import Reference, Sample
 
 __all__ = [
     "DEFAULT_STEP_PERIOD",

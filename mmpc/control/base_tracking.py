@@ -29,8 +29,8 @@ import pinocchio as pin
 from mmpc.control.gains import Gains
 from mmpc.control.io_linearization import IOLinearization
 from mmpc.control.laws import PDLaw
-from mmpc.control.protocol import Reference
 from mmpc.errors import ParameterError
+from mmpc.plan.trajectory import Reference
 
 __all__ = ["IOTracking"]
 

@@ -9,7 +9,7 @@ masses) for mismatch studies.
 
 Fast path: :meth:`ComputedTorque.fused_terms` hands :func:`mmpc.sim.simulate` the controller as plain terms
 when its law offers PD gains (:meth:`~mmpc.control.laws.PDLaw.pd_gains`) and its reference a constant goal
-(:meth:`~mmpc.control.protocol.JointSetpoint.constant_goal`); the simulator then runs controller and plant fused
+(:meth:`~mmpc.plan.JointSetpoint.constant_goal`); the simulator then runs controller and plant fused
 (mmpc.sim.fused_loop, in C++ when the native kernel is built). A subclass inherits the capability; one that
 overrides ``__call__`` gets ``None`` (its ``__call__`` is honoured by the general loop): override
 ``fused_terms`` too to keep the fast path, or return ``None`` from it to refuse it.
@@ -24,8 +24,8 @@ import numpy as np
 import pinocchio as pin
 
 from mmpc.control.laws import PDLaw
-from mmpc.control.protocol import Reference
 from mmpc.errors import ParameterError
+from mmpc.plan.trajectory import Reference
 from mmpc.robot import Robot
 
 __all__ = ["ComputedTorque", "SetpointPD"]

@@ -56,11 +56,10 @@ import numpy as np
 import pinocchio as pin
 
 from mmpc.control.condensing import MpcWeights, condense, default_blocks, gradient, mpc_weights
-from mmpc.control.protocol import Reference
 from mmpc.control.qp import SOLVERS, QPSolution, make_solver
 from mmpc.control.staged_qp import EPS_ABS, StagedSolve
 from mmpc.errors import ParameterError
-from mmpc.plan.trajectory import Sample
+from mmpc.plan.trajectory import Reference, Sample
 from mmpc.robot import Robot
 
 __all__ = ["DEFAULT_HORIZON_STEPS", "ConstrainedMPC", "MpcWeights", "Stats", "default_blocks", "mpc_weights"]

@@ -12,8 +12,8 @@ from __future__ import annotations
 import numpy as np
 
 from mmpc.control.laws import per_output
-from mmpc.control.protocol import Reference
 from mmpc.errors import ParameterError
+from mmpc.plan.trajectory import Reference
 
 __all__ = ["PID"]
 

@@ -14,9 +14,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from mmpc.plan.trajectory import JointSetpoint, Reference, Sample
-
-__all__ = ["Controller", "JointSetpoint", "Reference", "Sample"]
+__all__ = ["Controller"]
 
 
 @runtime_checkable

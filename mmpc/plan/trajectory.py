@@ -198,7 +198,7 @@ class JointSetpoint(ClampedReference):
         """``q_goal``, which every sample returns (zero velocity and acceleration); ``None`` in a subclass that
         overrides ``sample`` or ``_at`` (a fused loop would not call them): override ``constant_goal`` too."""
         cls = type(self)
-        if cls.sample is not _Reference.sample or cls._at is not JointSetpoint._at:
+        if cls.sample is not ClampedReference.sample or cls._at is not JointSetpoint._at:
             return None
         return self._goal.copy()
 

@@ -40,9 +40,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from mmpc.control.protocol import Reference
 from mmpc.errors import ParameterError
 from mmpc.metrics import BandMode, relative_tolerance
+from mmpc.plan.trajectory import Reference
 from mmpc.robot import Robot
 from mmpc.sim.batch_dynamics import PerCandidateDynamics, PooledDynamics, plant_dynamics
 from mmpc.sim.batch_metrics import BatchMetrics, BatchTrajectory, TrajectoryRecorder
@@ -101,7 +101,7 @@ def simulate_batch(
         kp: position gains (B, n) [1/s²] (a (n,) row or a scalar is broadcast only if kd fixes B).
         kd: velocity gains (B, n) [1/s].
         q0: initial configuration (n,) or (B, n) [rad].
-        target: a set point q_goal (n,) [rad] or a :class:`~mmpc.control.protocol.Reference` (sampled at
+        target: a set point q_goal (n,) [rad] or a :class:`~mmpc.plan.Reference` (sampled at
             every step; its goal is its position at the end of the run).
         settings: dt, duration, integrator, control_period, tau_limit, max_speed of :class:`SimSettings`
             (``record_every`` is ignored: metrics use every step; delay and noise are not supported).

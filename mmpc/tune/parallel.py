@@ -25,9 +25,9 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from mmpc.control.protocol import Reference
 from mmpc.errors import MmpcError, ParameterError
 from mmpc.metrics import BandMode
+from mmpc.plan.trajectory import Reference
 from mmpc.robot import Robot, RobotSource, reload_robot
 from mmpc.sim.batch import BatchMetrics, simulate_batch
 from mmpc.sim.closed_loop import SimSettings
@@ -75,7 +75,7 @@ class TuningProblem:
     Attributes:
         source: the robot (rebuilt with :func:`~mmpc.robot.reload_robot` in workers).
         q0: initial configuration (n,) [rad]; v0: initial velocity (n,) [rad/s].
-        target: set point q_goal (n,) [rad] or a picklable :class:`~mmpc.control.protocol.Reference`.
+        target: set point q_goal (n,) [rad] or a picklable :class:`~mmpc.plan.Reference`.
         settings: the closed loop's :class:`~mmpc.sim.SimSettings` (dt, duration, integrator, ZOH, saturation).
         plant: plant/model mismatch (default none: the plant is the controller's model).
         band, band_mode: settling band of :func:`mmpc.metrics.settling_time`.

@@ -46,7 +46,7 @@ def import_controller(target: str, params: dict[str, Any], where: str, **kwargs:
         raise SpecError(f"{where} kind: {class_name}(...) failed: {type(exc).__name__}: {exc}") from None
     for method in ("reset", "__call__"):
         if not callable(getattr(ctrl, method, None)):
-            raise SpecError(f"{where} kind: {target} has no {method}() (see mmpc.control.protocol.Controller)")
+            raise SpecError(f"{where} kind: {target} has no {method}() (see mmpc.control.Controller)")
     return ctrl
 
 

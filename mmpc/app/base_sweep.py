@@ -78,7 +78,7 @@ def sweep_base(
             diverged[i] = True
             kp[i] = kd[i] = tmax[i] = tmin[i] = settle[i] = np.nan
             continue
-        m = base_metrics(rec, task.plant, task.p_goal, 150.0, task.band, task.band_mode, task.reference.duration)  # type: ignore[arg-type]
+        m = base_metrics(rec, task.plant, task.p_goal, 150.0, task.band, task.band_mode, task.reference.duration)
         kp[i], kd[i] = built.report.kp, built.report.kd
         tmax[i], tmin[i] = m.step.tau_max, m.step.tau_min
         settle[i] = [np.nan if s is None else s for s in m.tracking_settling_time]

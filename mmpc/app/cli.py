@@ -8,14 +8,14 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, NoReturn
 
 from mmpc.app.jsonio import dumps
 from mmpc.errors import MmpcError
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, exit 2 (argparse prints the usage too)
+    def error(self, message: str) -> NoReturn:  # one line, exit 2 (argparse prints the usage too)
         sys.stderr.write(f"mmpc: error: {message}\n")
         raise SystemExit(2)
 
@@ -62,7 +62,12 @@ def _check_outputs(args: argparse.Namespace) -> None:
     from mmpc.atomic import check_writable
 
     seen: dict[Path, str] = {}
-    for option, kind, what in (("record", "file", RECORDING), ("plots", "dir", PLOTS), ("html", "file", HTML)):
+    outputs: tuple[tuple[str, Literal["file", "dir"], str], ...] = (
+        ("record", "file", RECORDING),
+        ("plots", "dir", PLOTS),
+        ("html", "file", HTML),
+    )
+    for option, kind, what in outputs:
         value = getattr(args, option, None)
         if not value:
             continue

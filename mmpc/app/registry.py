@@ -24,7 +24,9 @@ from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Generic, Protocol, TypeVar
 
+from mmpc.control.io_linearization import IOLinearization
 from mmpc.control.laws import PDLaw
+from mmpc.control.protocol import Controller
 from mmpc.errors import SpecError
 
 __all__ = [
@@ -32,6 +34,7 @@ __all__ = [
     "CUSTOM",
     "REFERENCES",
     "TASKS",
+    "BaseController",
     "BuiltController",
     "ControllerKind",
     "LawReport",
@@ -58,16 +61,29 @@ class LawReport:
         return {"kind": self.kind, "kp": self.kp, "kd": self.kd, "h": self.h, "rho": self.rho}
 
 
+class BaseController(Controller, Protocol):
+    """A base task's controller: it tracks C through an I/O linearization (``io``: its offset, its base)."""
+
+    @property
+    def io(self) -> IOLinearization: ...
+
+
+C = TypeVar("C")
+
+
 @dataclass(frozen=True)
-class BuiltController:
+class BuiltController(Generic[C]):
     """A controller built from a spec, and the report of its gains."""
 
-    controller: Any
+    controller: C
     report: LawReport
 
 
-#: (task, config) -> the controller; the task is a JointTask or a BaseTask
-Builder = Callable[[Any, Any], BuiltController]
+#: (JointTask, config) -> the controller. Any: the library's arm controllers name their third argument ``v``, so
+#: they do not match :class:`~mmpc.control.protocol.Controller` (``w``) structurally.
+Builder = Callable[[Any, Any], BuiltController[Any]]
+#: (BaseTask, config) -> the controller
+BaseBuilder = Callable[[Any, Any], BuiltController[BaseController]]
 #: (config, n outputs, where: "<file>: [section]") -> (the outer law, its report)
 LawBuilder = Callable[[Any, int, str], tuple[PDLaw, LawReport]]
 
@@ -80,7 +96,7 @@ class ControllerKind:
     config: type
     doc: str
     joint: Builder | None = None
-    base: Builder | None = None
+    base: BaseBuilder | None = None
     law: LawBuilder | None = None
 
 

@@ -11,7 +11,7 @@ from typing import Any
 from mmpc.robot import Robot
 from mmpc.sim import Recording
 
-__all__ = ["BaseMetrics", "MobileManipulatorMetrics", "RunResult", "StepMetrics"]
+__all__ = ["BaseMetrics", "Metrics", "MobileManipulatorMetrics", "RunResult", "StepMetrics"]
 
 
 @dataclass(frozen=True)
@@ -32,7 +32,20 @@ class StepMetrics:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> StepMetrics:
-        return cls(**{f.name: d.get(f.name) for f in dataclasses.fields(cls)})
+        """The metrics of :func:`mmpc.metrics.step_metrics` (its dict keys are these fields)."""
+        return cls(
+            settling_time=d["settling_time"],
+            overshoot=d["overshoot"],
+            overshoot_abs=d["overshoot_abs"],
+            tau_min=d["tau_min"],
+            tau_max=d["tau_max"],
+            max_abs_tau=d["max_abs_tau"],
+            energy=d["energy"],
+            final_error=d["final_error"],
+            band=d["band"],
+            band_mode=d["band_mode"],
+            tracking_rms=d.get("tracking_rms"),
+        )
 
     def as_dict(self) -> dict[str, Any]:
         out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
@@ -54,16 +67,8 @@ class BaseMetrics:
     within_tau_limit: bool
     max_lateral_slip: float
 
-    # the step metrics read as attributes of the whole
-    def __getattr__(self, name: str) -> Any:
-        if name == "step":
-            raise AttributeError(name)
-        return getattr(self.step, name)
-
     def as_dict(self) -> dict[str, Any]:
-        out = self.step.as_dict()
-        out.update({f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "step"})
-        return out
+        return _with_step(self)
 
 
 @dataclass(frozen=True)
@@ -80,15 +85,19 @@ class MobileManipulatorMetrics:
     switch_time: float | None
     task_time: float | None
 
-    def __getattr__(self, name: str) -> Any:
-        if name == "step":
-            raise AttributeError(name)
-        return getattr(self.step, name)
-
     def as_dict(self) -> dict[str, Any]:
-        out = self.step.as_dict()
-        out.update({f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "step"})
-        return out
+        return _with_step(self)
+
+
+def _with_step(m: BaseMetrics | MobileManipulatorMetrics) -> dict[str, Any]:
+    """The step metrics' keys, then the task's own (one flat dict: the keys ``mmpc run --json`` prints)."""
+    out = m.step.as_dict()
+    out.update({f.name: getattr(m, f.name) for f in dataclasses.fields(m) if f.name != "step"})
+    return out
+
+
+#: The metrics of a run, one dataclass per task kind.
+Metrics = StepMetrics | BaseMetrics | MobileManipulatorMetrics
 
 
 @dataclass(frozen=True)
@@ -101,7 +110,7 @@ class RunResult:
 
     recording: Recording
     robot: Robot
-    metrics: Any  # StepMetrics | BaseMetrics | MobileManipulatorMetrics
+    metrics: Metrics
     head: Mapping[str, Any]
     tail: Mapping[str, Any]
     extras: dict[str, Any] = field(default_factory=dict)

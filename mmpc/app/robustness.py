@@ -38,8 +38,9 @@ from mmpc.app.resources import specs_dir
 from mmpc.app.spec import Spec, load_spec, validate, vector
 from mmpc.app.tasks.joint import joint_task
 from mmpc.errors import DivergenceError, ParameterError
+from mmpc.metrics import BandMode
 from mmpc.robot import Robot
-from mmpc.sim import ArmPlant, SimSettings, simulate
+from mmpc.sim import ArmPlant, Recording, SimSettings, simulate
 from mmpc.tune.parallel import check_jobs
 
 __all__ = [
@@ -92,8 +93,9 @@ class StudyConfig:
 
     def for_spec(self, spec: Spec) -> StudyConfig:
         """The spec's ``sim.noise_std`` / ``sim.delay_steps``, when it sets them, replace the defaults."""
-        sim = spec.section("sim")
-        noise, delay = float(sim.get("noise_std", self.noise_std)), int(sim.get("delay_steps", self.delay_steps))
+        sim = spec.sim
+        noise = float(self.noise_std if sim.noise_std is None else sim.noise_std)
+        delay = int(self.delay_steps if sim.delay_steps is None else sim.delay_steps)
         return dataclasses.replace(self, noise_std=noise, delay_steps=delay)
 
 
@@ -137,8 +139,9 @@ class Limits:
 
 def limits_of(spec: Spec, robot: Robot) -> Limits:
     """``sim.tau_limit`` when the spec sets it (enforced by saturation), else the URDF effort limits (reported)."""
-    if "tau_limit" in spec.section("sim"):
-        return Limits(tuple(vector(spec, "sim", "tau_limit", robot.nv)), "sim.tau_limit (saturated)", True)
+    if spec.sim.tau_limit is not None:
+        values = vector(spec, "sim", "tau_limit", robot.nv, spec.sim.tau_limit)
+        return Limits(tuple(values), "sim.tau_limit (saturated)", True)
     effort = np.asarray(robot.model.effortLimit, dtype=float)
     if not np.all(np.isfinite(effort) & (effort > 0)):
         raise spec.error("sim", "tau_limit", f"missing, and the URDF has no usable effort limits {effort.tolist()}")
@@ -237,7 +240,7 @@ class _Task:
     q_goal: np.ndarray
     limits: Limits
     band: float
-    band_mode: str
+    band_mode: BandMode
     config: StudyConfig
 
 
@@ -263,11 +266,11 @@ def _task(spec: Spec, config: StudyConfig) -> _Task:
     return t
 
 
-def _outcome(label: str, t: _Task, rec: Any, diverged: bool) -> Outcome:
-    if len(rec) == 0:
+def _outcome(label: str, t: _Task, rec: Recording | None, diverged: bool) -> Outcome:
+    if rec is None or len(rec) == 0:
         return Outcome(label, False, False, False, True, None, math.inf, math.inf)
     max_tau = np.abs(rec.tau).max(axis=0)
-    ts = metrics.settling_time(rec.t, rec.q, t.q_goal, t.band, t.band_mode)  # type: ignore[arg-type]
+    ts = metrics.settling_time(rec.t, rec.q, t.q_goal, t.band, t.band_mode)
     settled = not diverged and all(x is not None for x in ts)
     within = bool(np.all(max_tau <= np.asarray(t.limits.values) * (1.0 + 1e-9))) and not diverged
     ts_max = max(x for x in ts if x is not None) if settled else None
@@ -288,10 +291,11 @@ def robustness_sample(spec: Spec, seed: int, index: int, config: StudyConfig | N
             settings, noise_std=c.noise_std, noise_seed=p.noise_seed, delay_steps=c.delay_steps, record_every=1
         )
         controller, _ = build_joint_controller(cand.spec, t.robot, joint_reference(cand.spec, t.q0, t.q_goal))
+        rec: Recording | None
         try:
             rec, diverged = simulate(ArmPlant(plant), controller, t.q0, t.v0, settings), False
         except DivergenceError as exc:
-            rec, diverged = exc.recording, True
+            rec, diverged = (exc.recording if isinstance(exc.recording, Recording) else None), True
         outcomes.append(_outcome(cand.label, t, rec, diverged))
     return SampleResult(p, tuple(outcomes))
 

@@ -11,7 +11,7 @@ TOML literals applied before validation, so an unknown key given with ``--set`` 
 from __future__ import annotations
 
 import tomllib
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -22,6 +22,7 @@ from mmpc.app.resources import find_spec
 from mmpc.app.schema import NUM, NUM_OR_VEC, Field, check_value, fields_of, key, nonneg, one_of, parse, positive
 from mmpc.app.schema import type_name as _type_name
 from mmpc.errors import MmpcError, SpecError
+from mmpc.metrics import BandMode
 from mmpc.sim import SimSettings
 
 __all__ = [
@@ -87,7 +88,9 @@ class MetricsConfig:
     """``[metrics]``: the settling band."""
 
     band: float = key(Field(NUM, "settling band (fraction of the step, or rad/m when absolute)", check=positive), 0.05)
-    band_mode: str = key(Field((str,), "`relative` or `absolute`", check=one_of("relative", "absolute")), "relative")
+    band_mode: BandMode = key(
+        Field((str,), "`relative` or `absolute`", check=one_of("relative", "absolute")), "relative"
+    )
 
 
 @dataclass(frozen=True)
@@ -122,6 +125,8 @@ class KeyInfo:
     kinds: tuple[str, ...] | None = None
 
 
+#: ``[task] kind`` when the spec omits it
+DEFAULT_TASK = "joint"
 SECTIONS = ("robot", "task", "controller", "sim", "metrics", "plant", "base_controller")
 REQUIRED_SECTIONS = ("robot", "task", "controller")
 _FIXED = {"robot": RobotConfig, "sim": SimConfig, "metrics": MetricsConfig, "plant": PlantConfig}
@@ -151,8 +156,11 @@ def section_keys(section: str) -> dict[str, KeyInfo]:
     if section in _FIXED:
         return {k: KeyInfo(f) for k, f in fields_of(_FIXED[section]).items()}
     if section == "task":
-        kind = Field((str,), _kinds_text(list(TASKS.names()), True), check=one_of(*TASKS.names()))
-        return {"kind": KeyInfo(kind), **_union([(t.name, t.config) for t in TASKS], "task")}
+        # the default first, then by name: the docs do not depend on which module was imported first
+        kinds = sorted(TASKS, key=lambda t: (t.name != DEFAULT_TASK, t.name))
+        names = [t.name for t in kinds]
+        kind = Field((str,), _kinds_text(names, True), check=one_of(*names))
+        return {"kind": KeyInfo(kind), **_union([(t.name, t.config) for t in kinds], "task")}
     if section in ("controller", "base_controller"):
         names = [n for n in CONTROLLERS.names() if n != CUSTOM]
         kind = Field((str,), ", ".join(f"`{n}`" for n in names) + ", or `package.module:ClassName`", required=True)
@@ -217,7 +225,7 @@ class Spec:
     def settings(self, nu: int | None = None) -> SimSettings:
         """``[sim]`` and ``[task] duration``; with ``nu`` (actuators) a tau_limit vector is length-checked."""
         if isinstance(self.sim.tau_limit, tuple) and nu is not None:
-            vector(self, "sim", "tau_limit", nu)
+            vector(self, "sim", "tau_limit", nu, self.sim.tau_limit)
         return self.sim.settings(self.task.duration, str(self.path))
 
 
@@ -285,7 +293,7 @@ def validate(path: Path, data: dict[str, Any]) -> Spec:
             if field.required and name not in out:
                 raise SpecError(f"{path}: [{section}] missing key '{name}' ({field.doc})")
         sections[section] = out
-    task_kind = sections["task"].get("kind", "joint")
+    task_kind = sections["task"].get("kind", DEFAULT_TASK)
     _check_kind_keys(path, "task", sections["task"], task_kind)
     robot = sections["robot"]
     if ("urdf" in robot) == ("name" in robot):
@@ -340,14 +348,16 @@ def load_spec(path: str | Path, overrides: list[str] | None = None) -> Spec:
     return validate(path, data)
 
 
-def vector(spec: Spec, section: str, key: str, n: int, value: Any | None = None) -> list[float]:
-    """A scalar-or-array key as a list of ``n`` floats; a wrong length is a SpecError naming the key."""
-    v = spec.section(section).get(key) if value is None else value
-    if isinstance(v, list):
-        if len(v) != n:
-            raise spec.error(section, key, f"has {len(v)} values, expected {n}")
-        return list(v)
-    return [float(v)] * n
+def vector(spec: Spec, section: str, key: str, n: int, value: float | Sequence[float] | None) -> list[float]:
+    """The value of a scalar-or-array key (a typed section's field) as a list of ``n`` floats; a missing value
+    or a wrong length is a SpecError naming the key."""
+    if value is None:
+        raise spec.error(section, key, "missing")
+    if isinstance(value, int | float):
+        return [float(value)] * n
+    if len(value) != n:
+        raise spec.error(section, key, f"has {len(value)} values, expected {n}")
+    return list(value)
 
 
 def schema_markdown() -> str:

@@ -58,7 +58,7 @@ def problem_from_spec(spec: Spec) -> TuningProblem:
         v0=None if spec.task.v0 is None else task.v0,
         plant=PlantChange(float(spec.plant.payload), scale),
         band=float(task.band),
-        band_mode=task.band_mode,  # type: ignore[arg-type]
+        band_mode=task.band_mode,
         cost=getattr(ctrl.config, "cost", "velocity"),
         label=spec.path.stem,
     )

@@ -18,7 +18,7 @@ import numpy as np
 
 from mmpc.app.controllers import keys as k
 from mmpc.app.controllers.laws import PredictiveConfig, predictive_law_of
-from mmpc.app.registry import CONTROLLERS, BuiltController, ControllerKind, LawReport, law_of
+from mmpc.app.registry import CONTROLLERS, BaseController, BuiltController, ControllerKind, LawReport, law_of
 from mmpc.app.schema import NUM, VEC, Field, fields_of, key, positive
 from mmpc.control.base_constrained import DEFAULT_STEP_PERIOD, THESIS_TAU_LIMIT, BaseConstrainedMPC
 from mmpc.control.constrained import DEFAULT_HORIZON_STEPS, ConstrainedMPC
@@ -87,7 +87,7 @@ def _arm_torque_limits(task: Any) -> np.ndarray:
     return effort
 
 
-def build_arm(task: Any, c: CmpcConfig) -> BuiltController:
+def build_arm(task: Any, c: CmpcConfig) -> BuiltController[Any]:
     """fl-cmpc on a joint task (:class:`~mmpc.app.tasks.joint.JointTask`)."""
     where, robot, reference = task.where("controller"), task.robot, task.reference
     params: ArmParams = parse_params(ArmParams, c.params, where, "fl-cmpc")
@@ -141,7 +141,7 @@ def _wheel_torque_limit(task: Any) -> np.ndarray:
     return effort.copy() if np.all(np.isfinite(effort) & (effort > 0)) else np.full(2, THESIS_TAU_LIMIT)
 
 
-def build_base(task: Any, c: CmpcConfig) -> BuiltController:
+def build_base(task: Any, c: CmpcConfig) -> BuiltController[BaseController]:
     """fl-cmpc on a base task (:class:`~mmpc.app.tasks.base.BaseTask`): the constrained MPC on C."""
     where = task.where("controller")
     io = task.io_linearization()
@@ -173,7 +173,7 @@ def cmpc_report(kp: np.ndarray, kd: np.ndarray) -> LawReport:
     return LawReport("fl-cmpc", kp.tolist(), kd.tolist(), [x and x.h for x in hz], [x and x.rho for x in hz])
 
 
-def _base_entry(task: Any, c: CmpcConfig) -> BuiltController:
+def _base_entry(task: Any, c: CmpcConfig) -> BuiltController[BaseController]:
     """The base builder, through the spec-level entry point ``mmpc.app.tasks.base.build_base_constrained``
     (scripts and tests hook that name)."""
     from mmpc.app.tasks import base as base_module

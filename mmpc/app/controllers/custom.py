@@ -50,7 +50,7 @@ def import_controller(target: str, params: dict[str, Any], where: str, **kwargs:
     return ctrl
 
 
-def build_custom(task: Any, c: CustomConfig) -> BuiltController:
+def build_custom(task: Any, c: CustomConfig) -> BuiltController[Any]:
     params = dict(c.params or {})
     ctrl = import_controller(c.target, params, task.where("controller"), robot=task.robot, reference=task.reference)
     return BuiltController(ctrl, LawReport(c.target, None, None, None, None))

@@ -11,13 +11,22 @@ from typing import Any
 import numpy as np
 
 from mmpc.app.controllers import keys as k
-from mmpc.app.registry import CONTROLLERS, BuiltController, ControllerKind, LawReport, law_of
+from mmpc.app.registry import (
+    CONTROLLERS,
+    BaseBuilder,
+    BaseController,
+    Builder,
+    BuiltController,
+    ControllerKind,
+    LawReport,
+    law_of,
+)
 from mmpc.app.schema import NUM_OR_VEC, Field, key, nonneg, positive
 from mmpc.control.computed_torque import ComputedTorque
 from mmpc.control.gains import Horizon
 from mmpc.control.laws import PDLaw
 from mmpc.control.lq import lq_law
-from mmpc.control.predictive import horizons_from_natural, predictive_law
+from mmpc.control.predictive import EffortOn, horizons_from_natural, predictive_law
 from mmpc.errors import MmpcError, SpecError
 
 __all__ = ["LQConfig", "PDConfig", "PredictiveConfig", "base_builder", "joint_builder", "predictive_gains"]
@@ -28,7 +37,7 @@ class PredictiveConfig:
     """``fl-mpc``: exactly one of omega0+zeta (eq. 2.41–2.44 / 2.90–2.91), h+rho (eq. 2.38 / 2.85), kp+kd."""
 
     cost: str = key(k.COST, "velocity")
-    effort_on: str = key(k.EFFORT_ON, "tracking")
+    effort_on: EffortOn = key(k.EFFORT_ON, "tracking")
     omega0: Any = key(k.OMEGA0)
     zeta: Any = key(k.ZETA)
     h: Any = key(k.H)
@@ -69,7 +78,8 @@ def predictive_gains(c: PredictiveConfig, n: int, where: str) -> tuple[PDLaw, li
                 f"the '{c.cost}' predictive law (eq. 4.11 has no h > 0, rho >= 0)"
             )
         hz = [x for x in found if x is not None]
-    return predictive_law([x.h for x in hz], [x.rho for x in hz], c.cost, n, c.effort_on), hz
+    h, rho = np.array([x.h for x in hz]), np.array([x.rho for x in hz])
+    return predictive_law(h, rho, c.cost, n, c.effort_on), hz
 
 
 def _wrapped(where: str, make: Any) -> Any:
@@ -135,20 +145,20 @@ def pd_law_of(c: PDConfig, n: int, where: str) -> tuple[PDLaw, LawReport]:
     return law, _report("fl-pd", law)
 
 
-def joint_builder(kind: str) -> Any:
+def joint_builder(kind: str) -> Builder:
     """Computed torque (eq. 2.28) with the kind's outer law."""
 
-    def build(task: Any, config: Any) -> BuiltController:
+    def build(task: Any, config: Any) -> BuiltController[Any]:
         law, report = law_of(kind, config, task.robot.nv, task.where("controller"))
         return BuiltController(ComputedTorque(task.robot, law, task.reference), report)
 
     return build
 
 
-def base_builder(kind: str) -> Any:
+def base_builder(kind: str) -> BaseBuilder:
     """The I/O linearization of C (eq. 3.30–3.37) with the kind's outer law on (x_c, y_c)."""
 
-    def build(task: Any, config: Any) -> BuiltController:
+    def build(task: Any, config: Any) -> BuiltController[BaseController]:
         from mmpc.control.base_tracking import IOTracking
 
         io = task.io_linearization()

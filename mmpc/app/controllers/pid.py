@@ -6,6 +6,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from mmpc.app.controllers import keys as k
 from mmpc.app.registry import CONTROLLERS, BuiltController, ControllerKind, LawReport
 from mmpc.app.schema import key
@@ -22,16 +24,16 @@ class PIDConfig:
     ki: Any = key(k.KI, 0.0)
 
 
-def build_pid(task: Any, c: PIDConfig) -> BuiltController:
+def build_pid(task: Any, c: PIDConfig) -> BuiltController[Any]:
     where, n = task.where("controller"), task.robot.nv
     for name in ("kp", "kd"):
         if getattr(c, name) is None:
             raise SpecError(f"{where} {name}: missing")
     try:
         ctrl = PID(
-            k.vector(where, "kp", c.kp, n),
-            k.vector(where, "ki", c.ki, n),
-            k.vector(where, "kd", c.kd, n),
+            np.asarray(k.vector(where, "kp", c.kp, n)),
+            np.asarray(k.vector(where, "ki", c.ki, n)),
+            np.asarray(k.vector(where, "kd", c.kd, n)),
             task.reference,
             n,
         )

@@ -22,7 +22,7 @@ from __future__ import annotations
 import json
 import math
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -197,11 +197,18 @@ def _with_gravity(robot: Robot, g: float) -> None:
     robot.model.gravity = grav
 
 
-def _setup(spec: Spec, g: float) -> tuple[Robot, Controller, LawReport, np.ndarray, np.ndarray]:
+def _setup(spec: Spec, g: float) -> tuple[Robot, Controller, tuple[float, float], np.ndarray, np.ndarray]:
+    """The robot (|gravity| = g), the controller, its first joint's (kp, kd), q0 and q_goal of a spec."""
     task = joint_task(spec)
     _with_gravity(task.robot, g)
     built = build_controller(task)
-    return task.robot, built.controller, built.report, task.q0, task.q_goal
+    return task.robot, built.controller, _first_gains(built.report), task.q0, task.q_goal
+
+
+def _first_gains(report: LawReport) -> tuple[float, float]:
+    if report.kp is None or report.kd is None:
+        raise MmpcError(f"{report.kind}: the chapter 2 tables need a controller with kp and kd")
+    return report.kp[0], report.kd[0]
 
 
 def run_closed_loop(spec: Spec, g: float | None = None) -> Run:
@@ -211,16 +218,15 @@ def run_closed_loop(spec: Spec, g: float | None = None) -> Run:
         rec, task, ctrl = res.recording, res.summary["task"], res.summary["controller"]
         q0, q_goal, kp, kd = task["q0"], task["q_goal"], ctrl["kp"][0], ctrl["kd"][0]
     else:
-        robot, controller, report, q0, q_goal = _setup(spec, g)
+        robot, controller, (kp, kd), q0, q_goal = _setup(spec, g)
         plant = ArmPlant(build_plant_robot(spec, robot))
         rec = simulate(plant, controller, q0, np.zeros(robot.nv), build_settings(spec))
-        kp, kd = report.kp[0], report.kd[0]
     return Run(rec.t, rec.q, rec.tau, np.asarray(q0), np.asarray(q_goal), kp, kd)
 
 
 def run_thesis_solver(spec: Spec, g: float, stop: float) -> Run:
     """The spec's controller and plant (Pinocchio, |gravity| = g) integrated by :func:`simulink_ode45`."""
-    robot, controller, report, q0, q_goal = _setup(spec, g)
+    robot, controller, (kp, kd), q0, q_goal = _setup(spec, g)
     plant = ArmPlant(robot)
     n = robot.nv
 
@@ -232,7 +238,7 @@ def run_thesis_solver(spec: Spec, g: float, stop: float) -> Run:
 
     t, x = simulink_ode45(f, stop, np.concatenate([q0, np.zeros(n)]))
     tau = np.array([torque(ti, xi) for ti, xi in zip(t, x, strict=True)])
-    return Run(t, x[:, :n], tau, q0, q_goal, report.kp[0], report.kd[0])
+    return Run(t, x[:, :n], tau, q0, q_goal, kp, kd)
 
 
 def settling_interpolated(t: np.ndarray, y: np.ndarray, goal: float, band: float) -> float | None:
@@ -273,8 +279,25 @@ def step_values(run: Run, definition: str) -> dict[str, float | None]:
     return out
 
 
-def _rows(printed: dict[str, str | None], columns: list[dict[str, float | None]], keys: list[str]) -> tuple[Row, ...]:
+Column = dict[str, float | None]  # one variant's values by quantity
+
+
+def _rows(printed: Mapping[str, str | None], columns: list[Column], keys: list[str]) -> tuple[Row, ...]:
     return tuple(Row(k, printed.get(k), tuple(c.get(k) for c in columns)) for k in keys)
+
+
+def _num(col: Column, key: str) -> float:
+    """A value every run has (torque extrema, overshoot, energy)."""
+    value = col[key]
+    if value is None:
+        raise MmpcError(f"chapter 2: the run has no {key}")
+    return value
+
+
+def _time(col: Column, key: str) -> float:
+    """A settling time [s]; inf when the run has not settled."""
+    value = col[key]
+    return math.inf if value is None else value
 
 
 # --- tables -------------------------------------------------------------------------------------------------
@@ -362,7 +385,7 @@ def table_2_3(rs: tuple[float, ...] = RS) -> Table:
         label = "R = 1" if r == 1 else f"R = 1/{round(1 / r)}"
         blocks.append(Block(label, _rows(printed, cols, STEP_KEYS)))
         pairs = (("tau1_min", "tau1_max"), ("tau1_max", "tau1_min"), ("tau2_min", "tau2_max"), ("tau2_max", "tau2_min"))
-        negated = all(math.isclose(cols[2][a], -cols[0][b], rel_tol=1e-9, abs_tol=1e-9) for a, b in pairs)
+        negated = all(math.isclose(_num(cols[2], a), -_num(cols[0], b), rel_tol=1e-9, abs_tol=1e-9) for a, b in pairs)
         checks.append((f"{label}: swapped torques are the negated unswapped ones", negated))
     variants = ("mmpc", "thesis def", "swapped", "Q = I", "g=10", "solver")
     return Table("Table 2.3 (LQ, Q = diag(1, 0))", variants, tuple(blocks), tuple(checks))
@@ -393,11 +416,23 @@ def comparison_2_4_2(window: float = 5.0) -> Table:
     blocks = tuple(Block(lab, _rows(p, [c], keys)) for lab, p, c in zip(labels, printed, cols, strict=True))
     mpc, lq, pid = cols
     checks = (
-        ("max|tau| ~ 97 N m, MPC and LQ (within 1 N m)", all(abs(c["max_abs_tau"] - 97) < 1 for c in cols[:2])),
-        ("MPC overshoot < 0.01 rad ('without overshooting')", max(mpc["D1_rad"], mpc["D2_rad"]) / 100 < 0.01),
-        ("MPC overshoot < LQ overshoot", max(mpc["D1"], mpc["D2"]) < min(lq["D1"], lq["D2"])),
-        (f"MPC energy < LQ energy (0-{window:g} s, 'energy consumption lower')", mpc["energy"] < lq["energy"]),
-        ("MPC and LQ settle faster than PID (0.05 rad band)", max(mpc["t1_rad"], lq["t1_rad"]) < pid["t1_rad"]),
+        ("max|tau| ~ 97 N m, MPC and LQ (within 1 N m)", all(abs(_num(c, "max_abs_tau") - 97) < 1 for c in cols[:2])),
+        (
+            "MPC overshoot < 0.01 rad ('without overshooting')",
+            max(_num(mpc, "D1_rad"), _num(mpc, "D2_rad")) / 100 < 0.01,
+        ),
+        (
+            "MPC overshoot < LQ overshoot",
+            max(_num(mpc, "D1"), _num(mpc, "D2")) < min(_num(lq, "D1"), _num(lq, "D2")),
+        ),
+        (
+            f"MPC energy < LQ energy (0-{window:g} s, 'energy consumption lower')",
+            _num(mpc, "energy") < _num(lq, "energy"),
+        ),
+        (
+            "MPC and LQ settle faster than PID (0.05 rad band)",
+            max(_time(mpc, "t1_rad"), _time(lq, "t1_rad")) < _time(pid, "t1_rad"),
+        ),
     )
     return Table(f"Sect. 2.4.2 comparison (energy over 0-{window:g} s)", ("mmpc",), blocks, checks)
 
@@ -420,7 +455,7 @@ def three_dof_2_6_4() -> Table:
     checks = (
         ("settling <= 1.7 s, band 5 % of the step", all(x is not None and x <= 1.7 for x in m["settling_time"])),
         ("settling <= 1.7 s, band 0.05 rad (Tables 2.2/2.3)", all(x is not None and x <= 1.7 for x in rad)),
-        ("|tau| <= 100 N m", col["max_abs_tau"] <= 100.0),
+        ("|tau| <= 100 N m", m["max_abs_tau"] <= 100.0),
     )
     block = Block(f"omega0 = {law['omega0']:g} rad/s", _rows(printed, [col], keys))
     return Table("Sect. 2.6.4 (3-DOF arm)", ("mmpc",), (block,), checks)

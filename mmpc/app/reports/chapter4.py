@@ -14,8 +14,10 @@ from typing import Any
 
 import numpy as np
 
+from mmpc.app.controllers.laws import PredictiveConfig
 from mmpc.app.resources import specs_dir
 from mmpc.app.spec import Spec, load_spec, vector
+from mmpc.app.tasks.mobile_manipulator import MobileManipulatorConfig
 from mmpc.control.gains import Gains, gains_from_horizon, horizon_from_gains
 from mmpc.plan.standoff import standoff_point, standoff_point_as_printed
 from mmpc.plan.two_phase import THESIS_ARM_LENGTHS
@@ -51,15 +53,19 @@ def _thesis_spec() -> Spec:
 
 def plan_inputs(spec: Spec) -> tuple[tuple[float, ...], tuple[float, ...], float]:
     """A, N and R of the spec's task (R: its ``standoff_radius``, else (l2 + l3)/2 of section 4.6)."""
-    task = spec.section("task")
-    radius = float(task.get("standoff_radius", sum(THESIS_ARM_LENGTHS[1:]) / 2))
-    return tuple(vector(spec, "task", "base_start", 2)), tuple(vector(spec, "task", "target", 3)), radius
+    task: MobileManipulatorConfig = spec.task
+    radius = float(sum(THESIS_ARM_LENGTHS[1:]) / 2 if task.standoff_radius is None else task.standoff_radius)
+    a = tuple(vector(spec, "task", "base_start", 2, task.base_start))
+    return a, tuple(vector(spec, "task", "target", 3, task.target)), radius
 
 
 def base_gains(spec: Spec) -> tuple[Gains, dict[str, Any]]:
     """The base's gains from the spec's [base_controller] horizon (sect. 4.5), with the inputs used."""
-    c = spec.section("base_controller")
-    return gains_from_horizon(c["h"], c["rho"], c["cost"]), {"h": c["h"], "rho": c["rho"], "cost": c["cost"]}
+    section = spec.base_controller
+    c = None if section is None else section.config
+    if not isinstance(c, PredictiveConfig) or c.h is None or isinstance(c.h, tuple) or isinstance(c.rho, tuple):
+        raise spec.error("base_controller", "h", "missing: the report reads the base's horizon h and weight rho")
+    return gains_from_horizon(c.h, c.rho, c.cost), {"h": c.h, "rho": c.rho, "cost": c.cost}
 
 
 def plan_table(spec: Spec | None = None) -> dict[str, Any]:
@@ -82,7 +88,7 @@ def runs(duration: float | None = None) -> dict[str, dict[str, Any]]:
     from mmpc.app.experiment import run_spec
     from mmpc.app.spec import load_spec
 
-    out = {}
+    out: dict[str, dict[str, Any]] = {}
     extra = [] if duration is None else [f"task.duration={duration!r}"]
     for name, sets in VARIANTS.items():
         s = run_spec(load_spec(SPEC, sets + extra)).summary
@@ -149,12 +155,12 @@ def chapter4_report(json_output: bool, *, duration: float | None = None) -> str:
         "digits transposed (docs/reproduction.md)"
     )
     lines += ["", "Two-phase task on the coupled plant (controllers/thesis_mmr_6dof.toml):"]
-    for name, r in results.items():
-        phases = ", ".join(f"{p['name']} {p['t_start']:.2f}-{p['t_end']:.2f} s" for p in r["phases"])
-        task = "-" if r["task_time"] is None else f"{r['task_time']:.2f} s"
+    for name, run in results.items():
+        phases = ", ".join(f"{p['name']} {p['t_start']:.2f}-{p['t_end']:.2f} s" for p in run["phases"])
+        task = "-" if run["task_time"] is None else f"{run['task_time']:.2f} s"
         lines.append(
-            f"  {name}: {phases}; |ee - N| = {r['ee_final_error'] * 1e3:.2f} mm, task done at {task}, "
-            f"max |tau| wheels {r['wheel_max_abs_tau']:.2f} / arm {r['arm_max_abs_tau']:.2f} N m"
+            f"  {name}: {phases}; |ee - N| = {run['ee_final_error'] * 1e3:.2f} mm, task done at {task}, "
+            f"max |tau| wheels {run['wheel_max_abs_tau']:.2f} / arm {run['arm_max_abs_tau']:.2f} N m"
         )
     lines.append(f"  thesis: theta_d = {PRINTED_THETA_D} + wrist (computed at its printed M with heading 0)")
     return "\n".join(lines)

@@ -38,7 +38,7 @@ import pinocchio as pin
 from mmpc import metrics
 from mmpc.app.build import build_plant_robot, build_robot, metadata
 from mmpc.app.cmpc_build import build_base_constrained
-from mmpc.app.registry import TASKS, BuiltController, TaskKind
+from mmpc.app.registry import TASKS, BaseController, BuiltController, TaskKind
 from mmpc.app.results import BaseMetrics, RunResult, StepMetrics
 from mmpc.app.schema import NUM, VEC, Field, finite_vector, finite_vector_or_number, key
 from mmpc.app.spec import ControllerSection, Spec, vector
@@ -47,6 +47,7 @@ from mmpc.app.tasks.references import reference_for
 from mmpc.base import DiffDriveModel
 from mmpc.control.io_linearization import IOLinearization
 from mmpc.errors import MmpcError, SingularityError, SpecError
+from mmpc.metrics import BandMode
 from mmpc.plan.trajectory import Reference
 from mmpc.robot import Robot
 from mmpc.sim import Recording, SimSettings, simulate
@@ -103,7 +104,7 @@ class BaseTask:
     reference: Reference
     settings: SimSettings
     band: float
-    band_mode: str
+    band_mode: BandMode
     offset: tuple[float, ...] | None
 
     def where(self, section: str) -> str:
@@ -202,7 +203,7 @@ def initial_state(io: IOLinearization, p_start: np.ndarray, theta0: float) -> tu
     return q0, np.zeros(base.n_eta)
 
 
-def _tracking_settling(t: np.ndarray, err: np.ndarray, band: float, band_mode: str) -> list[float | None]:
+def _tracking_settling(t: np.ndarray, err: np.ndarray, band: float, band_mode: BandMode) -> list[float | None]:
     out: list[float | None] = []
     for j in range(err.shape[1]):
         peak = float(np.abs(err[:, j]).max())
@@ -220,7 +221,7 @@ def base_metrics(
     p_goal: np.ndarray,
     tau_limit: float,
     band: float = 0.05,
-    band_mode: metrics.BandMode = "relative",
+    band_mode: BandMode = "relative",
     travel_time: float = 0.0,
 ) -> BaseMetrics:
     """The metrics of a base run (see the module docstring; ``as_dict()`` keys are public).
@@ -267,7 +268,7 @@ def _base_kinds() -> str:
     return ", ".join(c.name for c in CONTROLLERS if c.base is not None)
 
 
-def build_base_controller(task: BaseTask, section: ControllerSection | None = None) -> BuiltController:
+def build_base_controller(task: BaseTask, section: ControllerSection | None = None) -> BuiltController[BaseController]:
     """The controller of ``section`` (default ``[controller]``) for the base task, from the registry."""
     section = task.spec.controller if section is None else section
     builder = section.registration.base
@@ -298,7 +299,7 @@ def run_base(spec: Spec, progress: bool = False) -> RunResult:
     controller, report = built.controller, built.report
     rec = simulate_base(task, controller, progress)
     limit = _wheel_limit(task.settings)
-    m = base_metrics(rec, task.plant, task.p_goal, limit, task.band, task.band_mode, task.reference.duration)  # type: ignore[arg-type]
+    m = base_metrics(rec, task.plant, task.p_goal, limit, task.band, task.band_mode, task.reference.duration)
     offset = [controller.io.x_ca, controller.io.y_ca]
     head = {"robot": rec.metadata["robot"], "controller": {**report.as_dict(), "offset": offset}}
     tail = {

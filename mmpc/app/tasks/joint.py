@@ -24,6 +24,7 @@ from mmpc.app.spec import ControllerSection, Spec, vector
 from mmpc.app.tasks import keys as k
 from mmpc.app.tasks.references import reference_for
 from mmpc.errors import SpecError
+from mmpc.metrics import BandMode
 from mmpc.robot import Robot
 from mmpc.sim import ArmPlant, SimSettings, simulate
 
@@ -63,7 +64,7 @@ class JointTask:
     settings: SimSettings
     plant_robot: Robot
     band: float
-    band_mode: str
+    band_mode: BandMode
 
     def where(self, section: str) -> str:
         return self.spec.where(section)
@@ -124,7 +125,7 @@ def joint_task(spec: Spec, robot: Robot | None = None, what: str = "a joint task
     )
 
 
-def build_controller(task: Any, section: ControllerSection | None = None) -> BuiltController:
+def build_controller(task: Any, section: ControllerSection | None = None) -> BuiltController[Any]:
     """The controller of ``section`` (default: the spec's ``[controller]``) for a joint task, from the registry."""
     section = task.spec.controller if section is None else section
     builder = section.registration.joint
@@ -156,7 +157,7 @@ def run_joint(spec: Spec, progress: bool = False) -> RunResult:
         task.q_goal,
         rec.tau,
         task.band,
-        task.band_mode,  # type: ignore[arg-type]
+        task.band_mode,
         y_ref=rec.y_ref if rec.y_ref.shape[1] == n else None,
     )
     head = {"robot": rec.metadata["robot"], "controller": built.report.as_dict()}

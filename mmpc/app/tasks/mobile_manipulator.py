@@ -15,7 +15,7 @@ decoupled models of the thesis or the coupled one (``[controller] model``).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import pinocchio as pin
@@ -55,7 +55,9 @@ class MobileManipulatorConfig:
     target: Any = key(Field(VEC, _MM + "end-effector target N [x, y, z] [m]", check=finite_vector))
     q0_arm: Any = key(Field(VEC, _MM + "arm initial posture [rad]", check=finite_vector))
     q_wrist: Any = key(Field(VEC, _MM + "wrist set-points [rad] (thesis section 4.6)", check=finite_vector))
-    elbow: str = key(Field((str,), _MM + "IK branch `up` or `down`", check=one_of("up", "down")), "down")
+    elbow: Literal["up", "down"] = key(
+        Field((str,), _MM + "IK branch `up` or `down`", check=one_of("up", "down")), "down"
+    )
     mode: str = key(
         Field((str,), _MM + "`two_phase` (thesis) or `whole_body`", check=one_of("two_phase", "whole_body")),
         "two_phase",
@@ -257,7 +259,7 @@ def _summary(
     band, band_mode = spec.metrics.band, spec.metrics.band_mode
     base_ref = plan.phases[0].reference
     goal = np.concatenate([base_ref.sample(base_ref.duration + 1.0).pos, ctrl.arm_goal])
-    step = StepMetrics.from_dict(metrics.step_metrics(rec.t, rec.y, goal, rec.tau, band, band_mode))  # type: ignore[arg-type]
+    step = StepMetrics.from_dict(metrics.step_metrics(rec.t, rec.y, goal, rec.tau, band, band_mode))
     ee_end = robot.ee_position(rec.q[-1])
     phase0 = rec.phase == 0
     # task time: from then on the end effector stays within EE_TOLERANCE of N (both modes compare on it)

@@ -13,18 +13,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mmpc.app.cli import main
+from mmpc.app.comparables import bandwidth, comparables
+from mmpc.app.controllers.laws import LQConfig, PredictiveConfig
 from mmpc.app.experiment import run_spec
-from mmpc.app.robustness import (
-    StudyConfig,
-    bandwidth,
-    comparables,
-    draw_perturbation,
-    limits_of,
-    robustness_sample,
-    run_robustness,
-    run_study,
-    wilson_interval,
-)
+from mmpc.app.robustness import run_study, wilson_interval
+from mmpc.app.robustness_cli import run_robustness
+from mmpc.app.robustness_samples import StudyConfig, draw_perturbation, limits_of, robustness_sample
 from mmpc.app.spec import load_spec
 from mmpc.errors import ParameterError, SpecError
 
@@ -98,20 +92,20 @@ def test_comparables_of_the_thesis_specs():
     robot = build_robot(robot_spec)
     cands = comparables(robot_spec, robot)
     assert [c.label for c in cands] == ["fl-mpc (spec)", "fl-lq", "pid"]
-    assert cands[2].spec.section("controller") == load_spec(ROOT / "controllers/thesis_2dof_pid.toml").section(
-        "controller"
-    )
-    lq = cands[1].spec.section("controller")
-    assert lq["r"] == pytest.approx([1 / 256, 1 / 256])  # omega0 = 4, zeta = 1/sqrt(2): the same loop
+    assert cands[2].controller == load_spec(ROOT / "controllers/thesis_2dof_pid.toml").controller
+    lq = cands[1].controller.config
+    assert isinstance(lq, LQConfig) and cands[1].controller.registration.name == "fl-lq"
+    assert lq.r == pytest.approx([1 / 256, 1 / 256])  # omega0 = 4, zeta = 1/sqrt(2): the same loop
+    assert (lq.q_pos, lq.q_vel) == (1.0, 0.0)
     spec3 = load_spec(ROOT / "controllers/thesis_3dof_mpc.toml")
     cands3 = comparables(spec3, build_robot(spec3))
     assert [c.label for c in cands3] == ["fl-mpc (spec)", "fl-lq"]  # no PID gains for this arm
     lq_spec = load_spec(ROOT / "controllers/thesis_2dof_lq.toml")
     cands_lq = comparables(lq_spec, robot)
-    mpc = cands_lq[1].spec.section("controller")
-    assert (
-        cands_lq[1].label == "fl-mpc" and mpc["cost"] == "velocity" and mpc["kp"] == pytest.approx([12.247] * 2, 1e-4)
-    )
+    mpc = cands_lq[1].controller.config
+    assert isinstance(mpc, PredictiveConfig) and cands_lq[1].label == "fl-mpc"
+    assert mpc.cost == "velocity" and mpc.kp == pytest.approx([12.247] * 2, 1e-4)
+    assert mpc.omega0 is None and mpc.h is None  # one gain pair: kp + kd
 
 
 @settings(max_examples=50, deadline=None, derandomize=True, database=None)

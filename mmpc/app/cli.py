@@ -165,7 +165,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
 
 
 def cmd_robustness(args: argparse.Namespace) -> int:
-    from mmpc.app.robustness import run_robustness
+    from mmpc.app.robustness_cli import run_robustness
 
     return run_robustness(args)
 

@@ -26,9 +26,19 @@ from mmpc.app.tasks.references import reference_for
 from mmpc.errors import SpecError
 from mmpc.metrics import BandMode
 from mmpc.robot import Robot
-from mmpc.sim import ArmPlant, SimSettings, simulate
+from mmpc.sim import ArmPlant, Recording, SimSettings, simulate
 
-__all__ = ["JointTask", "JointTaskConfig", "build_controller", "joint_task", "run_joint"]
+__all__ = [
+    "JointTask",
+    "JointTaskConfig",
+    "build_controller",
+    "joint_metrics",
+    "joint_reference",
+    "joint_task",
+    "run_joint",
+    "simulate_joint",
+    "with_reference",
+]
 
 
 @dataclass(frozen=True)
@@ -138,31 +148,27 @@ def with_reference(task: JointTask, reference: Any) -> JointTask:
     return dataclasses.replace(task, reference=reference)
 
 
+def simulate_joint(task: JointTask, controller: Any, progress: bool = False) -> Recording:
+    """The closed loop of a joint task on its plant robot, from (q0, v0)."""
+    meta = metadata(task.spec, task.robot)
+    plant = ArmPlant(task.plant_robot)
+    return simulate(plant, controller, task.q0, task.v0, task.settings, metadata=meta, progress=progress)
+
+
+def joint_metrics(task: JointTask, rec: Recording) -> StepMetrics:
+    """The step metrics of a joint-task run towards q_goal (``tracking_rms`` when the reference is per joint)."""
+    y_ref = rec.y_ref if rec.y_ref.shape[1] == task.n else None
+    m = metrics.step_metrics(rec.t, rec.q, task.q_goal, rec.tau, task.band, task.band_mode, y_ref=y_ref)
+    return StepMetrics.from_dict(m)
+
+
 def run_joint(spec: Spec, progress: bool = False) -> RunResult:
     task = joint_task(spec)
     built = build_controller(task)
-    rec = simulate(
-        ArmPlant(task.plant_robot),
-        built.controller,
-        task.q0,
-        task.v0,
-        task.settings,
-        metadata=metadata(spec, task.robot),
-        progress=progress,
-    )
-    n = task.n
-    m = metrics.step_metrics(
-        rec.t,
-        rec.q,
-        task.q_goal,
-        rec.tau,
-        task.band,
-        task.band_mode,
-        y_ref=rec.y_ref if rec.y_ref.shape[1] == n else None,
-    )
+    rec = simulate_joint(task, built.controller, progress)
     head = {"robot": rec.metadata["robot"], "controller": built.report.as_dict()}
     tail = {"task": {"kind": "joint", "q0": task.q0.tolist(), "q_goal": task.q_goal.tolist()}}
-    return RunResult(rec, task.robot, StepMetrics.from_dict(m), head, tail, {"q_goal": task.q_goal})
+    return RunResult(rec, task.robot, joint_metrics(task, rec), head, tail, {"q_goal": task.q_goal})
 
 
 TASKS.register(TaskKind("joint", JointTaskConfig, "an arm from q0 to q_goal", run_joint))

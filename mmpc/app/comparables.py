@@ -1,0 +1,90 @@
+"""The controllers a robustness study compares on one joint task: the spec's own, then each other kind chosen to
+be comparable (:func:`comparables`), built from typed configs through the controller registry."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from mmpc.app.registry import CONTROLLERS, law_of
+from mmpc.app.resources import specs_dir
+from mmpc.app.spec import ControllerSection, Spec, load_spec
+from mmpc.robot import Robot
+
+__all__ = ["PID_SPEC", "THESIS_OMEGA0", "THESIS_ZETA", "Candidate", "bandwidth", "comparables"]
+
+#: Gains of the PID comparable on the thesis's 2-DOF arm (ours: the thesis gives none).
+PID_SPEC = specs_dir() / "thesis_2dof_pid.toml"
+#: The loop of the FL comparables when the spec's own law is no PD (pid, custom): thesis section 2.3.3.
+THESIS_OMEGA0, THESIS_ZETA = 4.0, 1.0 / math.sqrt(2.0)
+_PD_KINDS = ("fl-mpc", "fl-lq", "fl-pd")
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One controller of the comparison: its ``[controller]`` (kind, registration, typed config), and how it was
+    chosen."""
+
+    label: str
+    kind: str
+    controller: ControllerSection
+    how: str
+
+
+def _section(spec: Spec, kind: str, **values: Any) -> ControllerSection:
+    """``[controller]`` of the registered ``kind``: its config's defaults with ``values`` replaced, checked."""
+    registration = CONTROLLERS.get(kind)
+    assert registration is not None  # a built-in kind
+    config = dataclasses.replace(registration.config(), **values)
+    check = getattr(config, "check", None)
+    if callable(check):
+        check(spec.where("controller"))
+    return dataclasses.replace(spec.controller, kind=kind, registration=registration, config=config)
+
+
+def bandwidth(kp: float, kd: float) -> float:
+    """-3 dB bandwidth [rad/s] of ω0²/(s² + 2ζω0 s + ω0²), ω0 = √kp, ζ = kd/(2ω0); it is ω0 at ζ = 1/√2."""
+    w0 = math.sqrt(kp)
+    c = 1.0 - 2.0 * (kd / (2.0 * w0)) ** 2
+    return w0 * math.sqrt(c + math.sqrt(c * c + 1.0))
+
+
+def comparables(spec: Spec, robot: Robot) -> list[Candidate]:
+    """The spec's controller, then each other kind on the same task, chosen to be comparable:
+
+    * ``fl-mpc``: the spec's outer gains (kp, kd) as a predictive law (cost ``velocity`` when every
+      kd² >= 2 kp, ``effort`` when every kd² <= 2 kp; eq. 4.11), i.e. the same closed loop;
+    * ``fl-lq``: the thesis's LQ (q_pos = 1, q_vel = 0, hence ζ = 1/√2) with r per joint such that its
+      -3 dB bandwidth equals that of the spec's loop (r = 1/ω_bw⁴);
+    * ``pid``: the gains of controllers/thesis_2dof_pid.toml, on the thesis's 2-DOF arm only.
+
+    When the spec's law is no PD on the double integrators (pid, custom), the FL comparables' loop is
+    ω0 = 4 rad/s, ζ = 1/√2 (thesis section 2.3.3).
+    """
+    own = spec.controller
+    kind = own.kind
+    out = [Candidate(f"{kind} (spec)", kind, own, "the spec's controller")]
+    n = robot.nv
+    if kind in (*_PD_KINDS, "fl-cmpc"):  # the constrained MPC's gains are those of its unconstrained law
+        law, _ = law_of(kind, own.config, n, spec.where("controller"))
+        kp, kd, source = law.kp.tolist(), law.kd.tolist(), "the spec's loop"
+    else:
+        kp, kd = [THESIS_OMEGA0**2] * n, [2.0 * THESIS_ZETA * THESIS_OMEGA0] * n
+        source = "omega0 = 4, zeta = 1/sqrt(2) (thesis 2.3.3)"
+    if kind != "fl-mpc":
+        disc = [(b * b - 2.0 * a) / a for a, b in zip(kp, kd, strict=True)]
+        cost = "velocity" if min(disc) >= -1e-9 else "effort" if max(disc) <= 1e-9 else None
+        if cost is not None:
+            mpc = _section(spec, "fl-mpc", cost=cost, kp=tuple(kp), kd=tuple(kd))
+            how = f"kp, kd of {source} as a '{cost}' predictive law"
+            out.append(Candidate("fl-mpc", "fl-mpc", mpc, how))
+    if kind != "fl-lq":
+        r = tuple(bandwidth(a, b) ** -4 for a, b in zip(kp, kd, strict=True))
+        how = f"q_pos = 1, q_vel = 0, r = 1/w_bw^4: the -3 dB bandwidth w_bw of {source}"
+        out.append(Candidate("fl-lq", "fl-lq", _section(spec, "fl-lq", r=r, q_pos=1.0, q_vel=0.0), how))
+    if kind != "pid" and robot.name == "planar_2dof" and n == 2 and PID_SPEC.is_file():
+        pid = load_spec(PID_SPEC).controller
+        out.append(Candidate("pid", "pid", pid, "gains of controllers/thesis_2dof_pid.toml"))
+    return out

@@ -1,0 +1,78 @@
+"""``mmpc robustness``: the study's text report (:func:`format_table`) and the command itself."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from mmpc.app.robustness import Study, run_study, sample_json, study_json
+from mmpc.app.robustness_samples import robustness_sample
+from mmpc.app.spec import load_spec
+
+__all__ = ["format_table", "run_robustness"]
+
+
+def _f(x: float | None, digits: int = 3) -> str:
+    return "-" if x is None else f"{x:.{digits}g}"
+
+
+def _vec(x: list[float] | tuple[float, ...] | None) -> str:
+    return "-" if x is None else "[" + ", ".join(f"{v:.4g}" for v in x) + "]"
+
+
+def format_table(study: Study) -> str:
+    """The text report: what was perturbed, then one row per controller (a Markdown table), then the gains."""
+    c, s = study.config, study.settings
+    band = f"{100 * study.band:g} % of the step" if study.band_mode == "relative" else f"{study.band:g} rad"
+    lines = [
+        f"spec        {study.spec} ({study.samples} samples, seed {study.seed})",
+        f"plant       mass/inertia x U({1 - c.mass_error:g}, {1 + c.mass_error:g}) per body, payload "
+        f"U(0, {c.payload_max:g}) kg at the end effector; the controllers keep the nominal model",
+        f"sensing     encoder noise {c.noise_std:g} rad; actuation delay {c.delay_steps} control period(s) of "
+        f"{1e3 * s.dt * s.control_every:g} ms (dt = {1e3 * s.dt:g} ms, {s.integrator})",
+        f"limits      {_vec(study.limits.values)} N m: {study.limits.source}",
+        f"success     settled within {band} at t = {s.duration:g} s, and max |tau_j| within the limits",
+        "",
+        "| controller | success [95% CI] | settled | in limits | Ts med / worst [s] | max abs tau med / worst [N m] "
+        "| final error med / worst [rad] | nominal Ts [s], max abs tau [N m] |",
+        "|---" * 8 + "|",
+    ]
+    for r in study.controllers:
+        lo, hi = r.success_ci95
+        cells = (
+            r.label,
+            f"{100 * r.success_rate:.0f} % [{100 * lo:.0f}, {100 * hi:.0f}]",
+            f"{100 * r.settled_rate:.0f} %",
+            f"{100 * r.within_limits_rate:.0f} %" + (f" ({r.diverged} diverged)" if r.diverged else ""),
+            f"{_f(r.settling_time_median)} / {_f(r.settling_time_worst)}",
+            f"{_f(r.max_abs_tau_median, 4)} / {_f(r.max_abs_tau_worst, 4)}",
+            f"{_f(r.final_error_median, 2)} / {_f(r.final_error_worst, 2)}",
+            f"{_f(r.nominal_settling_time)}, {_f(r.nominal_max_abs_tau, 4)}",
+        )
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += ["", "Ts '-': not settled by the end. Controllers:"]
+    lines += [f"- {r.label}: kp = {_vec(r.kp)}, kd = {_vec(r.kd)}; {r.how}" for r in study.controllers]
+    return "\n".join(lines)
+
+
+def run_robustness(args: argparse.Namespace) -> int:
+    """``mmpc robustness SPEC --samples N --seed S [--set ...] [--json]``, plus ``--sample I`` (replay one
+    sample) and ``--jobs J`` when the parser offers them."""
+    spec = load_spec(args.spec, args.set)
+    index = getattr(args, "sample", None)
+    if index is None:
+        study = run_study(spec, args.samples, args.seed, jobs=getattr(args, "jobs", None))
+        print(json.dumps(study_json(study), allow_nan=False) if args.json else format_table(study))
+        return 0
+    r = robustness_sample(spec, args.seed, index)
+    if args.json:
+        print(json.dumps(sample_json(r), allow_nan=False))
+        return 0
+    p = r.perturbation
+    print(f"sample {p.index} of seed {args.seed}: inertia scale {_vec(p.inertia_scale)}, payload {p.payload:.4g} kg")
+    for o in r.outcomes:
+        print(
+            f"  {o.label:<14} success {o.success!s:<5}  Ts {_f(o.settling_time)} s  max |tau| "
+            f"{_f(o.max_abs_tau, 4)} N m  final error {_f(o.final_error)} rad"
+        )
+    return 0

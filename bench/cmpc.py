@@ -28,9 +28,9 @@ import numpy as np
 import pinocchio as pin
 
 from mmpc import metrics
-from mmpc.app.build import build_robot, build_settings
-from mmpc.app.experiment import build_joint_controller, joint_reference, run_spec
+from mmpc.app.experiment import run_spec
 from mmpc.app.spec import Spec, load_spec, validate
+from mmpc.app.tasks.joint import build_controller, joint_task
 from mmpc.plan.time_optimal import minimum_time, time_optimal_path
 from mmpc.plan.trajectory import RuckigProfile
 from mmpc.robot import load_robot
@@ -191,14 +191,12 @@ def arm6_spec(tau_limit: float | None, reference: str, extra: dict | None = None
 
 
 def run_closed_loop(spec: Spec, **overrides) -> tuple[object, object]:
-    robot = build_robot(spec)
-    q0 = np.array(spec.section("task")["q0"])
-    q_goal = np.array(spec.section("task")["q_goal"])
-    ctrl, _ = build_joint_controller(spec, robot, joint_reference(spec, q0, q_goal))
+    task = joint_task(spec)
+    ctrl = build_controller(task).controller
     for key, value in overrides.items():
         setattr(ctrl, key, value)
     ctrl.record_times = True
-    rec = simulate(ArmPlant(robot), ctrl, q0, np.zeros(robot.nv), build_settings(spec))
+    rec = simulate(ArmPlant(task.robot), ctrl, task.q0, np.zeros(task.n), task.settings)
     return ctrl, rec
 
 

@@ -7,16 +7,17 @@ the saturated thesis law on the same task (controllers/ddmr_cmpc.toml, first sec
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-import mmpc.app.tasks.base as base_task
 from mmpc import load_robot
-from mmpc.app.cmpc_build import build_base_constrained
 from mmpc.app.experiment import run_spec
+from mmpc.app.registry import CONTROLLERS, load_builtin_kinds
 from mmpc.app.spec import load_spec
+from mmpc.app.tasks.base import BaseTask, build_base_controller
 from mmpc.base import DiffDriveModel
 from mmpc.control.base_constrained import BaseConstrainedMPC, wheel_torque_map
 from mmpc.control.io_linearization import IOLinearization
@@ -37,22 +38,26 @@ def ddmr() -> DiffDriveModel:
 @pytest.fixture(scope="module")
 def runs():
     """ddmr_cmpc.toml for 3 s with fl-cmpc and with the saturated thesis law (fl-mpc + sim.tau_limit), through the
-    real dispatcher (base_task.build_base_controller); a spy on the builder it calls keeps the controller."""
+    real dispatcher (build_base_controller); a spy wrapping fl-cmpc's registered base builder keeps the controller."""
+    load_builtin_kinds()
+    registered = CONTROLLERS.get("fl-cmpc")
+    assert registered is not None and registered.base is not None
+    builder = registered.base
 
-    def spy(spec, base, reference):
-        ctrl, report = build_base_constrained(spec, base, reference)
-        BUILT.append(ctrl)
-        return ctrl, report
+    def spy(task, config):
+        built = builder(task, config)
+        BUILT.append(built.controller)
+        return built
 
-    mp = pytest.MonkeyPatch()
-    mp.setattr(base_task, "build_base_constrained", spy)
+    # the registration the spec's [controller] resolves to when it is loaded (inside the block)
+    CONTROLLERS.register(dataclasses.replace(registered, base=spy), replace=True)
     try:
         out = {
             kind: run_spec(load_spec(SPEC, ["task.duration=3.0", f"controller.kind='{kind}'"]))
             for kind in ("fl-cmpc", "fl-mpc")
         }
     finally:
-        mp.undo()
+        CONTROLLERS.register(registered, replace=True)
     assert len(BUILT) == 1  # fl-cmpc went through the builder, fl-mpc did not
     return out
 
@@ -178,5 +183,5 @@ def test_bad_reference_dimension(ddmr):
 def test_bad_spec_raises_typed_one_line_errors(ddmr, overrides, error, match):
     with pytest.raises(error, match=match) as info:
         spec = load_spec(SPEC, overrides)
-        build_base_constrained(spec, ddmr, StraightLine([1.0, 1.0], [40.0, 60.0], 60.0))
+        build_base_controller(BaseTask.for_controller(spec, ddmr, StraightLine([1.0, 1.0], [40.0, 60.0], 60.0)))
     assert "\n" not in str(info.value)

@@ -9,9 +9,9 @@ import pinocchio as pin
 import pytest
 
 from mmpc import metrics
-from mmpc.app.build import build_robot, build_settings
-from mmpc.app.experiment import build_joint_controller, joint_reference, run_spec
+from mmpc.app.experiment import run_spec
 from mmpc.app.spec import Spec, load_spec, validate
+from mmpc.app.tasks.joint import build_controller, joint_task
 from mmpc.control.constrained import ConstrainedMPC, default_blocks, mpc_weights
 from mmpc.control.gains import gains_from_horizon, lq_gains
 from mmpc.control.qp import make_solver
@@ -34,14 +34,12 @@ def planar():
 
 def run(spec: Spec, **attrs):
     """Closed loop of a joint spec, keeping the controller (run_spec does not return it)."""
-    robot = build_robot(spec)
-    task = spec.section("task")
-    q0, goal = np.array(task["q0"]), np.array(task["q_goal"])
-    ctrl, _ = build_joint_controller(spec, robot, joint_reference(spec, q0, goal))
+    task = joint_task(spec)
+    ctrl = build_controller(task).controller
     for key, value in attrs.items():
         setattr(ctrl, key, value)
-    rec = simulate(ArmPlant(robot), ctrl, q0, np.zeros(robot.nv), build_settings(spec))
-    return ctrl, rec, goal
+    rec = simulate(ArmPlant(task.robot), ctrl, task.q0, np.zeros(task.n), task.settings)
+    return ctrl, rec, task.q_goal
 
 
 def settling(rec, goal, band: float = 0.01) -> float:

@@ -1,7 +1,8 @@
 """Property tests: gain maps through the laws and the spec builder, FL's analytic response, spec parsing.
 
 tests/test_gains.py covers the scalar gain maps; here the same maps are checked where users meet them: the
-vectorised :func:`mmpc.control.predictive.predictive_law`, and :func:`mmpc.app.build.build_law` from a spec.
+vectorised :func:`mmpc.control.predictive.predictive_law`, and :func:`mmpc.app.registry.law_of` of a spec's
+``[controller]``.
 """
 
 from __future__ import annotations
@@ -18,7 +19,8 @@ import scipy.linalg
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from mmpc.app.build import build_law, build_settings
+from mmpc.app.build import build_settings
+from mmpc.app.registry import law_of
 from mmpc.app.spec import SCHEMA, load_spec, validate
 from mmpc.control.gains import gains_from_horizon, horizon_from_gains, horizon_from_natural, lq_gains
 from mmpc.control.predictive import predictive_law
@@ -41,6 +43,12 @@ def _rho(h: float, ratio: float, cost: str) -> float:
 def _spec(controller: dict) -> object:
     data = {"robot": {"urdf": "x.urdf"}, "task": {"duration": 1.0}, "controller": controller}
     return validate(SPEC_PATH, data)
+
+
+def _law(spec, n: int):
+    """The outer law of the spec's ``[controller]`` for ``n`` outputs, from the controller registry."""
+    c = spec.controller
+    return law_of(c.kind, c.config, n, spec.where("controller"))
 
 
 # ------------------------------------------------------------------------------------------ gain maps
@@ -98,7 +106,7 @@ zeta_eff_st = st.one_of(st.just(ZETA_B), st.floats(0.01, ZETA_B))
 def test_spec_omega0_zeta_build_the_loop_asked_for(data, omega0, cost):
     zeta = data.draw(zeta_vel_st if cost == "velocity" else zeta_eff_st)
     spec = _spec({"kind": "fl-mpc", "cost": cost, "omega0": omega0, "zeta": zeta})
-    law, report = build_law(spec, "controller", 2)
+    law, report = _law(spec, 2)
     np.testing.assert_allclose(law.kp, omega0**2, rtol=1e-9)
     np.testing.assert_allclose(law.kd, 2 * zeta * omega0, rtol=1e-9)
     hz = horizon_from_natural(omega0, zeta, cost)
@@ -111,7 +119,7 @@ def test_spec_kp_kd_identify_the_horizon_of_either_cost(omega0, zeta):
     kp, kd = omega0**2, 2 * zeta * omega0
     cost = "velocity" if kd * kd >= 2 * kp else "effort"
     spec = _spec({"kind": "fl-mpc", "cost": cost, "kp": [kp, kp], "kd": [kd, kd]})
-    law, report = build_law(spec, "controller", 2)
+    law, report = _law(spec, 2)
     np.testing.assert_allclose(law.kp, kp, rtol=1e-9)
     np.testing.assert_allclose(law.kd, kd, rtol=1e-9)
     g = gains_from_horizon(report.h[0], report.rho[0], cost)
@@ -119,7 +127,7 @@ def test_spec_kp_kd_identify_the_horizon_of_either_cost(omega0, zeta):
     other = "effort" if cost == "velocity" else "velocity"
     if abs(kd * kd - 2 * kp) > 1e-6 * kp:  # off the boundary, the other cost has no (h, rho) for these gains
         with pytest.raises(SpecError, match=r"eq\. 4\.11"):
-            build_law(_spec({"kind": "fl-mpc", "cost": other, "kp": kp, "kd": kd}), "controller", 2)
+            _law(_spec({"kind": "fl-mpc", "cost": other, "kp": kp, "kd": kd}), 2)
 
 
 @quick
@@ -128,13 +136,13 @@ def test_spec_rejects_unattainable_damping(data, omega0, cost):
     low, high = st.floats(1e-3, ZETA_B * (1 - 1e-6)), st.floats(ZETA_B * (1 + 1e-6), 5.0)
     zeta = data.draw(low if cost == "velocity" else high)
     with pytest.raises(SpecError, match=re.escape(f"zeta={zeta!r} is invalid for cost '{cost}'")):
-        build_law(_spec({"kind": "fl-mpc", "cost": cost, "omega0": omega0, "zeta": zeta}), "controller", 2)
+        _law(_spec({"kind": "fl-mpc", "cost": cost, "omega0": omega0, "zeta": zeta}), 2)
 
 
 @quick
 @given(st.floats(0.01, 100.0), st.floats(0.0, 100.0), st.floats(1e-4, 10.0))
 def test_spec_lq_weights_give_the_closed_form_gains(q_pos, q_vel, r):
-    law, _ = build_law(_spec({"kind": "fl-lq", "q_pos": q_pos, "q_vel": q_vel, "r": r}), "controller", 3)
+    law, _ = _law(_spec({"kind": "fl-lq", "q_pos": q_pos, "q_vel": q_vel, "r": r}), 3)
     g = lq_gains(q_pos, q_vel, r)
     np.testing.assert_allclose(law.kp, g.kp, rtol=1e-6)
     np.testing.assert_allclose(law.kd, g.kd, rtol=1e-6)
@@ -227,7 +235,7 @@ def test_spec_parsing_raises_only_mmpc_errors(text, overrides):
             spec = load_spec(path, overrides)
             build_settings(spec)
             if spec.section("controller")["kind"] in ("fl-mpc", "fl-lq", "fl-pd"):
-                build_law(spec, "controller", 2)
+                _law(spec, 2)
         except MmpcError:
             pass
 

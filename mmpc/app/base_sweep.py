@@ -21,27 +21,9 @@ from mmpc.app.spec import Spec
 from mmpc.app.tasks.base import BaseTask, base_metrics, base_task, build_base_controller, simulate_base
 from mmpc.control.gains import settling_time_estimate
 from mmpc.errors import DivergenceError, MmpcError
-from mmpc.tune.sweep import SweepResult
+from mmpc.tune import SweepResult, feasible_mask
 
-__all__ = ["feasible", "sweep_base"]
-
-
-def feasible(
-    tau_max: np.ndarray,
-    tau_min: np.ndarray,
-    settling: np.ndarray,
-    diverged: np.ndarray,
-    tau_limit: float | None,
-    settling_limit: float | None,
-) -> np.ndarray:
-    """The grid points within the torque and settling limits (as :func:`mmpc.tune.sweep.sweep_omega0`)."""
-    ok = ~diverged
-    if tau_limit is not None:
-        ok &= (tau_max.max(axis=1) <= tau_limit) & (tau_min.min(axis=1) >= -tau_limit)
-    if settling_limit is not None:
-        with np.errstate(invalid="ignore"):
-            ok &= np.nan_to_num(settling, nan=np.inf).max(axis=1) <= settling_limit
-    return ok
+__all__ = ["sweep_base"]
 
 
 def sweep_base(
@@ -87,8 +69,8 @@ def sweep_base(
     except MmpcError:
         estimate = np.full(k, np.nan)
     cost = getattr(section.config, "cost", "velocity")
-    ok = feasible(tmax, tmin, settle, diverged, tau_limit, settling_limit)
-    thesis = feasible(tmax, tmin, np.repeat(estimate[:, None], 2, axis=1), diverged, tau_limit, settling_limit)
+    ok = feasible_mask(tmax, tmin, settle, diverged, tau_limit, settling_limit)
+    thesis = feasible_mask(tmax, tmin, np.repeat(estimate[:, None], 2, axis=1), diverged, tau_limit, settling_limit)
     return SweepResult(
         omega0=omega0,
         zeta=float(zeta),

@@ -13,13 +13,11 @@ import numpy as np
 import pinocchio as pin
 
 from mmpc import __version__
-from mmpc.app.registry import LawReport, law_of
 from mmpc.app.spec import Spec, vector
-from mmpc.control.laws import PDLaw
 from mmpc.robot import Robot, load_robot
 from mmpc.sim import SimSettings
 
-__all__ = ["LawReport", "build_law", "build_plant_robot", "build_robot", "build_settings", "metadata", "versions"]
+__all__ = ["build_plant_robot", "build_robot", "build_settings", "metadata", "versions"]
 
 
 def build_robot(spec: Spec, *, load_visuals: bool = False) -> Robot:
@@ -49,14 +47,6 @@ def build_plant_robot(spec: Spec, robot: Robot) -> Robot:
 def build_settings(spec: Spec, nu: int | None = None) -> SimSettings:
     """``[sim]`` as :class:`SimSettings`; with ``nu`` (number of actuators) a tau_limit vector is length-checked."""
     return spec.settings(nu)
-
-
-def build_law(spec: Spec, section: str, n: int) -> tuple[PDLaw, LawReport]:
-    """The outer double-integrator law of ``[controller]`` (or ``[base_controller]``) for ``n`` outputs."""
-    c = spec.controller if section == "controller" else spec.base_controller
-    if c is None:
-        raise spec.error(section, None, "missing")
-    return law_of(c.kind, c.config, n, spec.where(section))
 
 
 def versions() -> dict[str, str]:

@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from mmpc.app.registry import CONTROLLERS, law_of
+from mmpc.app.registry import controller_kind, law_of
 from mmpc.app.resources import specs_dir
 from mmpc.app.spec import ControllerSection, Spec, load_spec
 from mmpc.robot import Robot
@@ -35,8 +35,7 @@ class Candidate:
 
 def _section(spec: Spec, kind: str, **values: Any) -> ControllerSection:
     """``[controller]`` of the registered ``kind``: its config's defaults with ``values`` replaced, checked."""
-    registration = CONTROLLERS.get(kind)
-    assert registration is not None  # a built-in kind
+    registration = controller_kind(kind, spec.where("controller"))  # loads the built-in kinds (a fresh worker)
     config = dataclasses.replace(registration.config(), **values)
     check = getattr(config, "check", None)
     if callable(check):

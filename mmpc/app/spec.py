@@ -10,6 +10,7 @@ TOML literals applied before validation, so an unknown key given with ``--set`` 
 # ruff: noqa: RUF009  (schema.key() returns a dataclasses.field carrying the spec key)
 from __future__ import annotations
 
+import dataclasses
 import tomllib
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
@@ -206,6 +207,11 @@ class Spec:
     metrics: MetricsConfig
     plant: PlantConfig
     base_controller: ControllerSection | None = None
+    overridden: frozenset[tuple[str, str]] = frozenset()  # (section, key) given with --set
+
+    def is_overridden(self, section: str, key: str) -> bool:
+        """Whether ``--set section.key=...`` gave this key (rather than the file or a default)."""
+        return (section, key) in self.overridden
 
     def section(self, name: str) -> dict[str, Any]:
         """The plain table of a section (as validated; prefer the typed attributes)."""
@@ -338,6 +344,7 @@ def load_spec(path: str | Path, overrides: list[str] | None = None) -> Spec:
         raise SpecError(f"{path}: not valid TOML ({exc})") from None
     except UnicodeDecodeError:
         raise SpecError(f"{path}: not a text file") from None
+    overridden = set()
     for text in overrides or []:
         section, key, value = parse_override(text)
         if section not in SCHEMA:
@@ -345,7 +352,8 @@ def load_spec(path: str | Path, overrides: list[str] | None = None) -> Spec:
         if key not in SCHEMA[section]:
             raise SpecError(f"--set {text!r}: [{section}] unknown key '{key}' (known: {', '.join(SCHEMA[section])})")
         data.setdefault(section, {})[key] = value
-    return validate(path, data)
+        overridden.add((section, key))
+    return dataclasses.replace(validate(path, data), overridden=frozenset(overridden))
 
 
 def vector(spec: Spec, section: str, key: str, n: int, value: float | Sequence[float] | None) -> list[float]:

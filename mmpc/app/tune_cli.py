@@ -21,8 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from mmpc.app.build import build_law
-from mmpc.app.registry import CONTROLLERS
+from mmpc.app.registry import CONTROLLERS, law_of
 from mmpc.app.spec import Spec, load_spec, vector
 from mmpc.control.gains import horizon_from_natural, natural_from_gains
 from mmpc.errors import ParameterError
@@ -72,7 +71,7 @@ def law_zeta(spec: Spec, n: int) -> float:
         if len(set(z)) != 1:
             raise spec.error("controller", "zeta", "the sweep needs one damping for all joints")
         return float(z[0])
-    law, _ = build_law(spec, "controller", n)
+    law, _ = law_of(spec.controller.kind, spec.controller.config, n, spec.where("controller"))
     return natural_from_gains(float(law.kp[0]), float(law.kd[0])).zeta
 
 
@@ -282,7 +281,7 @@ def _run_base_sweep(args: argparse.Namespace, spec: Spec) -> int:
         zeta,
         tau_limit=args.tau_max,
         settling_limit=args.settling_max,
-        duration=None if any(s.replace(" ", "").startswith("task.duration=") for s in args.set) else 5.0,
+        duration=None if spec.is_overridden("task", "duration") else 5.0,
     )
     label = spec.path.stem
     out = _sweep_output(args, res, label)

@@ -22,7 +22,7 @@ from mmpc.app.registry import CONTROLLERS, BaseController, BuiltController, Cont
 from mmpc.app.schema import NUM, VEC, Field, fields_of, key, positive
 from mmpc.control.base_constrained import DEFAULT_STEP_PERIOD, THESIS_TAU_LIMIT, BaseConstrainedMPC
 from mmpc.control.constrained import DEFAULT_HORIZON_STEPS, ConstrainedMPC
-from mmpc.errors import MmpcError, ParameterError, PlanningError, SpecError
+from mmpc.errors import ParameterError, PlanningError, SpecError
 from mmpc.plan.time_optimal import time_optimal_path
 from mmpc.plan.trajectory import JointSetpoint
 
@@ -91,7 +91,7 @@ def build_arm(task: Any, c: CmpcConfig) -> BuiltController[Any]:
     """fl-cmpc on a joint task (:class:`~mmpc.app.tasks.joint.JointTask`)."""
     where, robot, reference = task.where("controller"), task.robot, task.reference
     params: ArmParams = parse_params(ArmParams, c.params, where, "fl-cmpc")
-    try:
+    with k.as_spec_error(where):
         law, _ = law_of("fl-cmpc", c, robot.nv, where)
         settings = task.settings
         tau_max = _arm_torque_limits(task)
@@ -126,10 +126,6 @@ def build_arm(task: Any, c: CmpcConfig) -> BuiltController[Any]:
             blocks=None if params.blocks is None else list(params.blocks),
             solver=str(params.solver),
         )
-    except SpecError:
-        raise
-    except MmpcError as exc:
-        raise SpecError(f"{where}: {exc}") from None
     return BuiltController(ctrl, cmpc_report(*ctrl.gains))
 
 
@@ -147,7 +143,7 @@ def build_base(task: Any, c: CmpcConfig) -> BuiltController[BaseController]:
     io = task.io_linearization()
     params: BaseParams = parse_params(BaseParams, c.params, where, "fl-cmpc base")
     law, _ = law_of("fl-cmpc", c, 2, where)
-    try:
+    with k.as_spec_error(where):
         ctrl = BaseConstrainedMPC(
             io,
             task.reference,
@@ -160,10 +156,6 @@ def build_base(task: Any, c: CmpcConfig) -> BuiltController[BaseController]:
             blocks=None if params.blocks is None else list(params.blocks),
             solver=str(params.solver),
         )
-    except SpecError:
-        raise
-    except MmpcError as exc:
-        raise SpecError(f"{where}: {exc}") from None
     return BuiltController(ctrl, cmpc_report(*ctrl.gains))
 
 
@@ -173,15 +165,6 @@ def cmpc_report(kp: np.ndarray, kd: np.ndarray) -> LawReport:
     return LawReport("fl-cmpc", kp.tolist(), kd.tolist(), [x and x.h for x in hz], [x and x.rho for x in hz])
 
 
-def _base_entry(task: Any, c: CmpcConfig) -> BuiltController[BaseController]:
-    """The base builder, through the spec-level entry point ``mmpc.app.tasks.base.build_base_constrained``
-    (scripts and tests hook that name)."""
-    from mmpc.app.tasks import base as base_module
-
-    ctrl, report = base_module.build_base_constrained(task.spec, task.base, task.reference)
-    return BuiltController(ctrl, report)
-
-
 CONTROLLERS.register(
-    ControllerKind("fl-cmpc", CmpcConfig, "constrained MPC", joint=build_arm, base=_base_entry, law=predictive_law_of)
+    ControllerKind("fl-cmpc", CmpcConfig, "constrained MPC", joint=build_arm, base=build_base, law=predictive_law_of)
 )

@@ -3,6 +3,8 @@ their builders share."""
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
 from mmpc.app.schema import NUM_OR_VEC, VEC, Field, finite_vector, nonneg, one_of, positive
@@ -23,6 +25,7 @@ __all__ = [
     "RHO",
     "ZETA",
     "H",
+    "as_spec_error",
     "horizons_of",
     "vector",
 ]
@@ -81,3 +84,15 @@ def horizons_of(kp: Any, kd: Any, cost: str) -> list[Horizon | None]:
         except MmpcError:
             out.append(None)
     return out
+
+
+@contextmanager
+def as_spec_error(where: str) -> Iterator[None]:
+    """A library error raised inside (ParameterError, PlanningError, ...) becomes one SpecError line naming
+    ``where`` (``"<file>: [section]"``); a SpecError passes as it is."""
+    try:
+        yield
+    except SpecError:
+        raise
+    except MmpcError as exc:
+        raise SpecError(f"{where}: {exc}") from None

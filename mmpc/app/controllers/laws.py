@@ -27,7 +27,7 @@ from mmpc.control.gains import Horizon
 from mmpc.control.laws import PDLaw
 from mmpc.control.lq import lq_law
 from mmpc.control.predictive import EffortOn, horizons_from_natural, predictive_law
-from mmpc.errors import MmpcError, SpecError
+from mmpc.errors import SpecError
 
 __all__ = ["LQConfig", "PDConfig", "PredictiveConfig", "base_builder", "joint_builder", "predictive_gains"]
 
@@ -83,12 +83,8 @@ def predictive_gains(c: PredictiveConfig, n: int, where: str) -> tuple[PDLaw, li
 
 
 def _wrapped(where: str, make: Any) -> Any:
-    try:
+    with k.as_spec_error(where):
         return make()
-    except SpecError:
-        raise
-    except MmpcError as exc:
-        raise SpecError(f"{where}: {exc}") from None
 
 
 def predictive_law_of(c: PredictiveConfig, n: int, where: str) -> tuple[PDLaw, LawReport]:
@@ -168,33 +164,11 @@ def base_builder(kind: str) -> BaseBuilder:
     return build
 
 
-CONTROLLERS.register(
-    ControllerKind(
-        "fl-mpc",
-        PredictiveConfig,
-        "computed torque + the thesis's predictive law",
-        joint=joint_builder("fl-mpc"),
-        base=base_builder("fl-mpc"),
-        law=predictive_law_of,
+for _name, _config, _doc, _law in (
+    ("fl-mpc", PredictiveConfig, "computed torque + the thesis's predictive law", predictive_law_of),
+    ("fl-lq", LQConfig, "computed torque + LQ", lq_law_of),
+    ("fl-pd", PDConfig, "computed torque + PD", pd_law_of),
+):
+    CONTROLLERS.register(
+        ControllerKind(_name, _config, _doc, joint=joint_builder(_name), base=base_builder(_name), law=_law)
     )
-)
-CONTROLLERS.register(
-    ControllerKind(
-        "fl-lq",
-        LQConfig,
-        "computed torque + LQ",
-        joint=joint_builder("fl-lq"),
-        base=base_builder("fl-lq"),
-        law=lq_law_of,
-    )
-)
-CONTROLLERS.register(
-    ControllerKind(
-        "fl-pd",
-        PDConfig,
-        "computed torque + PD",
-        joint=joint_builder("fl-pd"),
-        base=base_builder("fl-pd"),
-        law=pd_law_of,
-    )
-)

@@ -12,7 +12,7 @@ from mmpc.app.controllers import keys as k
 from mmpc.app.registry import CONTROLLERS, BuiltController, ControllerKind, LawReport
 from mmpc.app.schema import key
 from mmpc.control.pid import PID
-from mmpc.errors import MmpcError, SpecError
+from mmpc.errors import SpecError
 
 __all__ = ["PIDConfig", "build_pid"]
 
@@ -29,7 +29,7 @@ def build_pid(task: Any, c: PIDConfig) -> BuiltController[Any]:
     for name in ("kp", "kd"):
         if getattr(c, name) is None:
             raise SpecError(f"{where} {name}: missing")
-    try:
+    with k.as_spec_error(where):
         ctrl = PID(
             np.asarray(k.vector(where, "kp", c.kp, n)),
             np.asarray(k.vector(where, "ki", c.ki, n)),
@@ -37,10 +37,6 @@ def build_pid(task: Any, c: PIDConfig) -> BuiltController[Any]:
             task.reference,
             n,
         )
-    except SpecError:
-        raise
-    except MmpcError as exc:
-        raise SpecError(f"{where}: {exc}") from None
     return BuiltController(ctrl, LawReport("pid", ctrl.kp.tolist(), ctrl.kd.tolist(), None, None))
 
 

@@ -37,7 +37,6 @@ import pinocchio as pin
 
 from mmpc import metrics
 from mmpc.app.build import build_plant_robot, build_robot, metadata
-from mmpc.app.cmpc_build import build_base_constrained
 from mmpc.app.registry import TASKS, BaseController, BuiltController, TaskKind
 from mmpc.app.results import BaseMetrics, RunResult, StepMetrics
 from mmpc.app.schema import NUM, VEC, Field, finite_vector, finite_vector_or_number, key
@@ -58,7 +57,6 @@ __all__ = [
     "BaseTaskConfig",
     "base_metrics",
     "base_task",
-    "build_base_constrained",
     "build_base_controller",
     "initial_state",
     "run_base",

@@ -21,8 +21,8 @@ import numpy as np
 import pinocchio as pin
 
 from mmpc import metrics
-from mmpc.app.build import build_law, build_robot, build_settings, metadata
-from mmpc.app.registry import TASKS, LawReport, TaskKind
+from mmpc.app.build import build_robot, build_settings, metadata
+from mmpc.app.registry import TASKS, LawReport, TaskKind, law_of
 from mmpc.app.results import MobileManipulatorMetrics, RunResult, StepMetrics
 from mmpc.app.schema import NUM, VEC, Field, finite_vector, key, nonneg, one_of, positive
 from mmpc.app.spec import Spec, vector
@@ -206,8 +206,9 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> RunResult:
     if spec.base_controller is None:
         raise SpecError(f"{spec.path}: missing section [base_controller] (the base's law of a mobile manipulator)")
     coupled = spec.controller.model == "coupled"
-    base_law, base_report = build_law(spec, "base_controller", 2)
-    arm_law, arm_report = build_law(spec, "controller", len(arm_names))
+    b, c = spec.base_controller, spec.controller
+    base_law, base_report = law_of(b.kind, b.config, 2, spec.where("base_controller"))
+    arm_law, arm_report = law_of(c.kind, c.config, len(arm_names), spec.where("controller"))
     offset = _offset(spec)
     try:
         io = IOLinearization(_base_controller_model(spec, robot, q0, arm_names, coupled, wheel_radius), *offset)

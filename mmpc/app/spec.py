@@ -7,7 +7,6 @@ one :class:`~mmpc.errors.SpecError` line naming the file, the key and the cause.
 TOML literals applied before validation, so an unknown key given with ``--set`` fails like one in the file.
 """
 
-# ruff: noqa: RUF009  (schema.key() returns a dataclasses.field carrying the spec key)
 from __future__ import annotations
 
 import dataclasses
@@ -20,20 +19,16 @@ from typing import Any
 from mmpc.app.controllers.keys import MODEL, MODEL_URDF, OFFSET
 from mmpc.app.registry import CONTROLLERS, CUSTOM, TASKS, ControllerKind, controller_kind, load_builtin_kinds
 from mmpc.app.resources import find_spec
-from mmpc.app.schema import NUM, NUM_OR_VEC, Field, check_value, fields_of, key, nonneg, one_of, parse, positive
+from mmpc.app.schema import Field, check_value, fields_of, one_of, parse
 from mmpc.app.schema import type_name as _type_name
-from mmpc.errors import MmpcError, SpecError
-from mmpc.metrics import BandMode
+from mmpc.app.sections import MetricsConfig, PlantConfig, RobotConfig, SimConfig
+from mmpc.errors import SpecError
 from mmpc.sim import SimSettings
 
 __all__ = [
     "SCHEMA",
     "ControllerSection",
     "KeyInfo",
-    "MetricsConfig",
-    "PlantConfig",
-    "RobotConfig",
-    "SimConfig",
     "Spec",
     "load_spec",
     "parse_override",
@@ -42,66 +37,6 @@ __all__ = [
     "validate",
     "vector",
 ]
-
-
-@dataclass(frozen=True)
-class RobotConfig:
-    """``[robot]``: where the model comes from."""
-
-    urdf: str | None = key(Field((str,), "URDF path, relative to the spec file (or `name`)"))
-    name: str | None = key(Field((str,), "example-robot-data name: `ur5`, `panda`, `tiago_no_hand`, ... (or `urdf`)"))
-    root_joint: str | None = key(Field((str,), "`planar` for a mobile base (x, y, yaw), `planar_se2`, `freeflyer`"))
-    ee_frame: str | None = key(Field((str,), "end-effector frame (default: `ee` or the robot's tool frame)"))
-    gravity: float | None = key(
-        Field(NUM, "gravity magnitude [m/s²] along −z (default 9.81; the thesis's tables used 10)", check=nonneg)
-    )
-    wheel_radius: float | None = key(
-        Field(NUM, "driving-wheel radius [m] when the URDF has no cylinder wheel visual (TIAGo)", check=positive)
-    )
-
-
-@dataclass(frozen=True)
-class SimConfig:
-    """``[sim]``: the simulation settings (:class:`~mmpc.sim.SimSettings`) but the duration (``[task]``)."""
-
-    dt: float | None = key(Field(NUM, "integration step [s]", check=positive))
-    integrator: str | None = key(
-        Field((str,), "`rk4` or `semi_implicit_euler`", check=one_of("rk4", "semi_implicit_euler"))
-    )
-    control_period: float | None = key(Field(NUM, "controller period [s], a multiple of dt", check=positive))
-    tau_limit: Any = key(Field(NUM_OR_VEC, "torque saturation [N m] (scalar or per actuator)", check=positive))
-    delay_steps: int | None = key(Field((int,), "actuation delay in control periods", check=nonneg))
-    noise_std: float | None = key(Field(NUM, "encoder noise standard deviation [rad]", check=nonneg))
-    noise_seed: int | None = key(Field((int,), "seed of the encoder noise", check=nonneg))
-    record_every: int | None = key(Field((int,), "keep one sample every N steps", check=positive))
-
-    def settings(self, duration: float, where: str) -> SimSettings:
-        """The :class:`SimSettings` of a run of ``duration`` [s]; a bad combination is a SpecError at ``where``."""
-        given = {name: getattr(self, name) for name in fields_of(SimConfig) if getattr(self, name) is not None}
-        try:
-            return SimSettings(duration=duration, **given)
-        except MmpcError as exc:
-            raise SpecError(f"{where}: {exc}") from None
-
-
-@dataclass(frozen=True)
-class MetricsConfig:
-    """``[metrics]``: the settling band."""
-
-    band: float = key(Field(NUM, "settling band (fraction of the step, or rad/m when absolute)", check=positive), 0.05)
-    band_mode: BandMode = key(
-        Field((str,), "`relative` or `absolute`", check=one_of("relative", "absolute")), "relative"
-    )
-
-
-@dataclass(frozen=True)
-class PlantConfig:
-    """``[plant]``: controller/plant mismatch."""
-
-    payload: float = key(
-        Field(NUM, "unknown payload at the end effector [kg] (controller/plant mismatch)", check=nonneg), 0.0
-    )
-    inertia_scale: Any = key(Field(NUM_OR_VEC, "plant mass/inertia scale per body (mismatch)", check=positive))
 
 
 @dataclass(frozen=True)

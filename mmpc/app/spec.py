@@ -7,11 +7,11 @@ one :class:`~mmpc.errors.SpecError` line naming the file, the key and the cause.
 TOML literals applied before validation, so an unknown key given with ``--set`` fails like one in the file.
 """
 
-# ruff: noqa: RUF009  (schema.key() returns a dataclasses.field carrying the spec key)
 from __future__ import annotations
 
+import dataclasses
 import tomllib
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -19,19 +19,16 @@ from typing import Any
 from mmpc.app.controllers.keys import MODEL, MODEL_URDF, OFFSET
 from mmpc.app.registry import CONTROLLERS, CUSTOM, TASKS, ControllerKind, controller_kind, load_builtin_kinds
 from mmpc.app.resources import find_spec
-from mmpc.app.schema import NUM, NUM_OR_VEC, Field, check_value, fields_of, key, nonneg, one_of, parse, positive
+from mmpc.app.schema import Field, check_value, fields_of, one_of, parse
 from mmpc.app.schema import type_name as _type_name
-from mmpc.errors import MmpcError, SpecError
+from mmpc.app.sections import MetricsConfig, PlantConfig, RobotConfig, SimConfig
+from mmpc.errors import SpecError
 from mmpc.sim import SimSettings
 
 __all__ = [
     "SCHEMA",
     "ControllerSection",
     "KeyInfo",
-    "MetricsConfig",
-    "PlantConfig",
-    "RobotConfig",
-    "SimConfig",
     "Spec",
     "load_spec",
     "parse_override",
@@ -40,64 +37,6 @@ __all__ = [
     "validate",
     "vector",
 ]
-
-
-@dataclass(frozen=True)
-class RobotConfig:
-    """``[robot]``: where the model comes from."""
-
-    urdf: str | None = key(Field((str,), "URDF path, relative to the spec file (or `name`)"))
-    name: str | None = key(Field((str,), "example-robot-data name: `ur5`, `panda`, `tiago_no_hand`, ... (or `urdf`)"))
-    root_joint: str | None = key(Field((str,), "`planar` for a mobile base (x, y, yaw), `planar_se2`, `freeflyer`"))
-    ee_frame: str | None = key(Field((str,), "end-effector frame (default: `ee` or the robot's tool frame)"))
-    gravity: float | None = key(
-        Field(NUM, "gravity magnitude [m/s²] along −z (default 9.81; the thesis's tables used 10)", check=nonneg)
-    )
-    wheel_radius: float | None = key(
-        Field(NUM, "driving-wheel radius [m] when the URDF has no cylinder wheel visual (TIAGo)", check=positive)
-    )
-
-
-@dataclass(frozen=True)
-class SimConfig:
-    """``[sim]``: the simulation settings (:class:`~mmpc.sim.SimSettings`) but the duration (``[task]``)."""
-
-    dt: float | None = key(Field(NUM, "integration step [s]", check=positive))
-    integrator: str | None = key(
-        Field((str,), "`rk4` or `semi_implicit_euler`", check=one_of("rk4", "semi_implicit_euler"))
-    )
-    control_period: float | None = key(Field(NUM, "controller period [s], a multiple of dt", check=positive))
-    tau_limit: Any = key(Field(NUM_OR_VEC, "torque saturation [N m] (scalar or per actuator)", check=positive))
-    delay_steps: int | None = key(Field((int,), "actuation delay in control periods", check=nonneg))
-    noise_std: float | None = key(Field(NUM, "encoder noise standard deviation [rad]", check=nonneg))
-    noise_seed: int | None = key(Field((int,), "seed of the encoder noise", check=nonneg))
-    record_every: int | None = key(Field((int,), "keep one sample every N steps", check=positive))
-
-    def settings(self, duration: float, where: str) -> SimSettings:
-        """The :class:`SimSettings` of a run of ``duration`` [s]; a bad combination is a SpecError at ``where``."""
-        given = {name: getattr(self, name) for name in fields_of(SimConfig) if getattr(self, name) is not None}
-        try:
-            return SimSettings(duration=duration, **given)
-        except MmpcError as exc:
-            raise SpecError(f"{where}: {exc}") from None
-
-
-@dataclass(frozen=True)
-class MetricsConfig:
-    """``[metrics]``: the settling band."""
-
-    band: float = key(Field(NUM, "settling band (fraction of the step, or rad/m when absolute)", check=positive), 0.05)
-    band_mode: str = key(Field((str,), "`relative` or `absolute`", check=one_of("relative", "absolute")), "relative")
-
-
-@dataclass(frozen=True)
-class PlantConfig:
-    """``[plant]``: controller/plant mismatch."""
-
-    payload: float = key(
-        Field(NUM, "unknown payload at the end effector [kg] (controller/plant mismatch)", check=nonneg), 0.0
-    )
-    inertia_scale: Any = key(Field(NUM_OR_VEC, "plant mass/inertia scale per body (mismatch)", check=positive))
 
 
 @dataclass(frozen=True)
@@ -122,6 +61,8 @@ class KeyInfo:
     kinds: tuple[str, ...] | None = None
 
 
+#: ``[task] kind`` when the spec omits it
+DEFAULT_TASK = "joint"
 SECTIONS = ("robot", "task", "controller", "sim", "metrics", "plant", "base_controller")
 REQUIRED_SECTIONS = ("robot", "task", "controller")
 _FIXED = {"robot": RobotConfig, "sim": SimConfig, "metrics": MetricsConfig, "plant": PlantConfig}
@@ -151,8 +92,11 @@ def section_keys(section: str) -> dict[str, KeyInfo]:
     if section in _FIXED:
         return {k: KeyInfo(f) for k, f in fields_of(_FIXED[section]).items()}
     if section == "task":
-        kind = Field((str,), _kinds_text(list(TASKS.names()), True), check=one_of(*TASKS.names()))
-        return {"kind": KeyInfo(kind), **_union([(t.name, t.config) for t in TASKS], "task")}
+        # the default first, then by name: the docs do not depend on which module was imported first
+        kinds = sorted(TASKS, key=lambda t: (t.name != DEFAULT_TASK, t.name))
+        names = [t.name for t in kinds]
+        kind = Field((str,), _kinds_text(names, True), check=one_of(*names))
+        return {"kind": KeyInfo(kind), **_union([(t.name, t.config) for t in kinds], "task")}
     if section in ("controller", "base_controller"):
         names = [n for n in CONTROLLERS.names() if n != CUSTOM]
         kind = Field((str,), ", ".join(f"`{n}`" for n in names) + ", or `package.module:ClassName`", required=True)
@@ -198,6 +142,11 @@ class Spec:
     metrics: MetricsConfig
     plant: PlantConfig
     base_controller: ControllerSection | None = None
+    overridden: frozenset[tuple[str, str]] = frozenset()  # (section, key) given with --set
+
+    def is_overridden(self, section: str, key: str) -> bool:
+        """Whether ``--set section.key=...`` gave this key (rather than the file or a default)."""
+        return (section, key) in self.overridden
 
     def section(self, name: str) -> dict[str, Any]:
         """The plain table of a section (as validated; prefer the typed attributes)."""
@@ -217,7 +166,7 @@ class Spec:
     def settings(self, nu: int | None = None) -> SimSettings:
         """``[sim]`` and ``[task] duration``; with ``nu`` (actuators) a tau_limit vector is length-checked."""
         if isinstance(self.sim.tau_limit, tuple) and nu is not None:
-            vector(self, "sim", "tau_limit", nu)
+            vector(self, "sim", "tau_limit", nu, self.sim.tau_limit)
         return self.sim.settings(self.task.duration, str(self.path))
 
 
@@ -285,7 +234,7 @@ def validate(path: Path, data: dict[str, Any]) -> Spec:
             if field.required and name not in out:
                 raise SpecError(f"{path}: [{section}] missing key '{name}' ({field.doc})")
         sections[section] = out
-    task_kind = sections["task"].get("kind", "joint")
+    task_kind = sections["task"].get("kind", DEFAULT_TASK)
     _check_kind_keys(path, "task", sections["task"], task_kind)
     robot = sections["robot"]
     if ("urdf" in robot) == ("name" in robot):
@@ -330,6 +279,7 @@ def load_spec(path: str | Path, overrides: list[str] | None = None) -> Spec:
         raise SpecError(f"{path}: not valid TOML ({exc})") from None
     except UnicodeDecodeError:
         raise SpecError(f"{path}: not a text file") from None
+    overridden = set()
     for text in overrides or []:
         section, key, value = parse_override(text)
         if section not in SCHEMA:
@@ -337,17 +287,20 @@ def load_spec(path: str | Path, overrides: list[str] | None = None) -> Spec:
         if key not in SCHEMA[section]:
             raise SpecError(f"--set {text!r}: [{section}] unknown key '{key}' (known: {', '.join(SCHEMA[section])})")
         data.setdefault(section, {})[key] = value
-    return validate(path, data)
+        overridden.add((section, key))
+    return dataclasses.replace(validate(path, data), overridden=frozenset(overridden))
 
 
-def vector(spec: Spec, section: str, key: str, n: int, value: Any | None = None) -> list[float]:
-    """A scalar-or-array key as a list of ``n`` floats; a wrong length is a SpecError naming the key."""
-    v = spec.section(section).get(key) if value is None else value
-    if isinstance(v, list):
-        if len(v) != n:
-            raise spec.error(section, key, f"has {len(v)} values, expected {n}")
-        return list(v)
-    return [float(v)] * n
+def vector(spec: Spec, section: str, key: str, n: int, value: float | Sequence[float] | None) -> list[float]:
+    """The value of a scalar-or-array key (a typed section's field) as a list of ``n`` floats; a missing value
+    or a wrong length is a SpecError naming the key."""
+    if value is None:
+        raise spec.error(section, key, "missing")
+    if isinstance(value, int | float):
+        return [float(value)] * n
+    if len(value) != n:
+        raise spec.error(section, key, f"has {len(value)} values, expected {n}")
+    return list(value)
 
 
 def schema_markdown() -> str:

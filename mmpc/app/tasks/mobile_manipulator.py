@@ -15,14 +15,14 @@ decoupled models of the thesis or the coupled one (``[controller] model``).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import pinocchio as pin
 
 from mmpc import metrics
-from mmpc.app.build import build_law, build_robot, build_settings, metadata
-from mmpc.app.registry import TASKS, LawReport, TaskKind
+from mmpc.app.build import build_robot, build_settings, metadata
+from mmpc.app.registry import TASKS, LawReport, TaskKind, law_of
 from mmpc.app.results import MobileManipulatorMetrics, RunResult, StepMetrics
 from mmpc.app.schema import NUM, VEC, Field, finite_vector, key, nonneg, one_of, positive
 from mmpc.app.spec import Spec, vector
@@ -55,7 +55,9 @@ class MobileManipulatorConfig:
     target: Any = key(Field(VEC, _MM + "end-effector target N [x, y, z] [m]", check=finite_vector))
     q0_arm: Any = key(Field(VEC, _MM + "arm initial posture [rad]", check=finite_vector))
     q_wrist: Any = key(Field(VEC, _MM + "wrist set-points [rad] (thesis section 4.6)", check=finite_vector))
-    elbow: str = key(Field((str,), _MM + "IK branch `up` or `down`", check=one_of("up", "down")), "down")
+    elbow: Literal["up", "down"] = key(
+        Field((str,), _MM + "IK branch `up` or `down`", check=one_of("up", "down")), "down"
+    )
     mode: str = key(
         Field((str,), _MM + "`two_phase` (thesis) or `whole_body`", check=one_of("two_phase", "whole_body")),
         "two_phase",
@@ -204,8 +206,9 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> RunResult:
     if spec.base_controller is None:
         raise SpecError(f"{spec.path}: missing section [base_controller] (the base's law of a mobile manipulator)")
     coupled = spec.controller.model == "coupled"
-    base_law, base_report = build_law(spec, "base_controller", 2)
-    arm_law, arm_report = build_law(spec, "controller", len(arm_names))
+    b, c = spec.base_controller, spec.controller
+    base_law, base_report = law_of(b.kind, b.config, 2, spec.where("base_controller"))
+    arm_law, arm_report = law_of(c.kind, c.config, len(arm_names), spec.where("controller"))
     offset = _offset(spec)
     try:
         io = IOLinearization(_base_controller_model(spec, robot, q0, arm_names, coupled, wheel_radius), *offset)
@@ -257,7 +260,7 @@ def _summary(
     band, band_mode = spec.metrics.band, spec.metrics.band_mode
     base_ref = plan.phases[0].reference
     goal = np.concatenate([base_ref.sample(base_ref.duration + 1.0).pos, ctrl.arm_goal])
-    step = StepMetrics.from_dict(metrics.step_metrics(rec.t, rec.y, goal, rec.tau, band, band_mode))  # type: ignore[arg-type]
+    step = StepMetrics.from_dict(metrics.step_metrics(rec.t, rec.y, goal, rec.tau, band, band_mode))
     ee_end = robot.ee_position(rec.q[-1])
     phase0 = rec.phase == 0
     # task time: from then on the end effector stays within EE_TOLERANCE of N (both modes compare on it)

@@ -238,3 +238,15 @@ def test_gravity_key_sets_the_model_gravity(capsys):
         "robot.gravity=10",
     )
     assert data["metrics"]["tau_min"][0] == pytest.approx(-(2 * 16.0 * np.pi + 20.0), abs=1e-9)
+
+
+def test_a_closed_pipe_exits_quietly(tmp_path):
+    """`mmpc specs | true`: the reader is gone before mmpc writes (importing takes ~1 s); mmpc exits 141, the
+    shell's code for a closed pipe, with nothing on stderr."""
+    import subprocess
+    import sys
+
+    script = f"{sys.executable} -m mmpc.app.cli specs | true; echo ${{PIPESTATUS[0]}}"
+    proc = subprocess.run(["bash", "-c", script], capture_output=True, text=True, cwd=tmp_path)
+    assert proc.stderr == ""
+    assert proc.stdout.strip() == "141"

@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from mmpc.app.cli import main
+from mmpc.app.resources import shipped_specs
 
 ROOT = Path(__file__).resolve().parents[1]
 COMMANDS = [
@@ -47,6 +48,12 @@ def test_readme_commands_run(tmp_path, monkeypatch, capsys):
         assert (tmp_path / name).stat().st_size > 0, name
 
 
-@pytest.mark.parametrize("path", sorted({w for c in COMMANDS for w in c.split() if w.startswith("controllers/")}))
-def test_readme_spec_paths_exist(path):
-    assert (ROOT / path).is_file()
+@pytest.mark.parametrize(
+    "spec", sorted({c.split()[2] for c in COMMANDS if c.split()[1] in ("run", "tune", "robustness")})
+)
+def test_readme_specs_exist(spec):
+    """A path names a file of the repository; a bare name a shipped spec (mmpc specs)."""
+    if spec.endswith(".toml"):
+        assert (ROOT / spec).is_file()
+    else:
+        assert spec in shipped_specs()

@@ -6,6 +6,7 @@ Every error is one line on stderr and exit code 2, with no traceback; outputs ar
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 from typing import Any, Literal, NoReturn
@@ -253,6 +254,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("mmpc: interrupted\n")
         return 130
+    except BrokenPipeError:  # `mmpc run ... --json | head -1`: the reader left; exit quietly as a shell tool does
+        # stdout is dead: point it at devnull so the interpreter's final flush does not raise again
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":

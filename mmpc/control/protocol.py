@@ -19,8 +19,12 @@ __all__ = ["Controller"]
 
 @runtime_checkable
 class Controller(Protocol):
-    """State in, torque out. ``reset`` is called once before a run with the initial state."""
+    """State in, torque out. ``reset`` is called once before a run with the initial state.
 
-    def reset(self, t0: float, q: np.ndarray, w: np.ndarray) -> None: ...
+    The arguments are positional (the simulator passes them so), so an implementation may name them as it likes
+    (``v`` for an arm's velocity, ``eta`` for a base's wheel rates).
+    """
 
-    def __call__(self, t: float, q: np.ndarray, w: np.ndarray) -> np.ndarray: ...
+    def reset(self, t0: float, q: np.ndarray, w: np.ndarray, /) -> None: ...
+
+    def __call__(self, t: float, q: np.ndarray, w: np.ndarray, /) -> np.ndarray: ...

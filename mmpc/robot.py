@@ -13,6 +13,7 @@ from __future__ import annotations
 import contextlib
 import io
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -20,6 +21,14 @@ import numpy as np
 import pinocchio as pin
 
 from mmpc.errors import RobotLoadError
+from mmpc.robot_build import (
+    bound_planar_root,
+    check_bodies,
+    default_ee_frame,
+    erd_urdf,
+    planar_root,
+    visual_geometry,
+)
 from mmpc.urdf_check import check_urdf
 from mmpc.validate import require
 
@@ -29,43 +38,6 @@ from mmpc.validate import require
 #: ``"planar_se2"`` is Pinocchio's native JointModelPlanar (body-frame velocity, unit-complex angle: nq = nv + 1).
 ROOT_JOINTS = ("planar", "planar_se2", "freeflyer")
 
-#: End-effector frames of the example-robot-data models mmpc knows.
-DEFAULT_EE_FRAMES = {
-    "ur5": "tool0",
-    "ur10": "tool0",
-    "ur3": "tool0",
-    "panda": "panda_hand_tcp",
-    "tiago": "arm_tool_link",
-    "tiago_no_hand": "arm_tool_link",
-    "tiago_dual": "arm_left_tool_link",
-}
-
-#: Bound on the planar root's x, y [m] (Pinocchio needs finite limits for random configurations).
-PLANAR_BOUND = 1.0e3
-
-
-def _planar_root() -> tuple[pin.Model, int]:
-    """x, y, yaw as three scalar joints on massless bodies, and the frame to attach the robot to.
-
-    Three separate joints rather than one ``JointModelComposite``: Pinocchio 4.1's
-    ``computeCoriolisMatrix`` is wrong for composite joints (C v differs from RNEA's; see docs/design.md).
-    """
-    root = pin.Model()
-    eye = pin.SE3.Identity()
-    effort = velocity = np.array([1.0e3])
-    parent = 0
-    bounds = {"root_x": PLANAR_BOUND, "root_y": PLANAR_BOUND, "root_yaw": np.pi}
-    for name, joint in (
-        ("root_x", pin.JointModelPX()),
-        ("root_y", pin.JointModelPY()),
-        ("root_yaw", pin.JointModelRZ()),
-    ):
-        b = np.array([bounds[name]])
-        parent = root.addJoint(parent, joint, eye, name, effort, velocity, -b, b)
-        root.addJointFrame(parent)
-    frame = root.addFrame(pin.Frame("root_link", parent, eye, pin.FrameType.OP_FRAME))
-    return root, frame
-
 
 @dataclass(frozen=True)
 class RobotSource:
@@ -74,7 +46,7 @@ class RobotSource:
     source: str  # URDF path or example-robot-data name
     root_joint: str | None
     urdf_path: str
-    package_dirs: tuple[str, ...]
+    package_dirs: tuple[str, ...]  # the folders given to load_robot (absolute), searched first for package://
     ee_frame: str
     gravity: float | None = None  # [m/s²] along −z; None: Pinocchio's default (9.81)
     #: What was done to the loaded robot, in order: ("payload", mass, frame), ("inertia_scale", scales) or
@@ -98,11 +70,14 @@ class Robot:
         model: pin.Model,
         visual_model: pin.GeometryModel | None,
         source: RobotSource,
+        inertia_warnings: tuple[str, ...] = (),
     ) -> None:
         self.model = model
         self.data = model.createData()
         self.visual_model = visual_model
         self.source = source
+        #: One line per link whose inertia breaks the triangle inequality (loaded, but not a physical body).
+        self.inertia_warnings = tuple(inertia_warnings)
         if not model.existFrame(source.ee_frame):
             raise RobotLoadError(f"{source.source}: end-effector frame '{source.ee_frame}' does not exist")
         self.ee_frame_id = model.getFrameId(source.ee_frame)
@@ -259,33 +234,18 @@ class Robot:
         q_ref = np.asarray(q_ref, dtype=float)
         reduced = pin.buildReducedModel(self.model, ids, q_ref)
         reduced.name = self.model.name
-        return Robot(reduced, None, self.source.changed("lock", tuple(joints), tuple(float(x) for x in q_ref)))
+        src = self.source.changed("lock", tuple(joints), tuple(float(x) for x in q_ref))
+        return Robot(reduced, None, src, self.inertia_warnings)
 
     def copy(self) -> Robot:
         """An independent Robot (own model and data), for mismatch studies or threads."""
         vis = None if self.visual_model is None else self.visual_model.copy()
-        return Robot(self.model.copy(), vis, self.source)
+        return Robot(self.model.copy(), vis, self.source, self.inertia_warnings)
 
-
-def _erd_urdf(name: str) -> tuple[Path, list[Path]]:
-    from example_robot_data import robots_loader
-
-    loader = robots_loader.ROBOTS.get(name)
-    if loader is None:
-        known = ", ".join(sorted(robots_loader.ROBOTS))
-        raise RobotLoadError(f"unknown robot '{name}': not a URDF path nor an example-robot-data name ({known})")
-    model_path = Path(robots_loader.getModelPath(loader.path))
-    urdf = model_path / loader.path / loader.urdf_subpath / loader.urdf_filename
-    return urdf, [model_path, model_path.parent, model_path.parent.parent]
-
-
-def _default_ee_frame(model: pin.Model, name: str) -> str:
-    if name in DEFAULT_EE_FRAMES:
-        return DEFAULT_EE_FRAMES[name]
-    for candidate in ("ee", "end_effector", "tool0", "ee_link", "base_link"):
-        if model.existFrame(candidate):
-            return candidate
-    return model.frames[len(model.frames) - 1].name
+    @property
+    def effort_limit(self) -> np.ndarray:
+        """The URDF's effort limit per velocity coordinate [N m or N] (nv,); inf or 0 where it gives none."""
+        return self.model.effortLimit.copy()
 
 
 def load_robot(
@@ -295,6 +255,7 @@ def load_robot(
     *,
     load_visuals: bool = True,
     gravity: float | None = None,
+    package_dirs: Sequence[str | os.PathLike[str]] = (),
 ) -> Robot:
     """Load a robot from a URDF path or an example-robot-data name.
 
@@ -302,24 +263,30 @@ def load_robot(
         source: path to a ``.urdf`` file, or a name such as ``"ur5"``, ``"panda"``, ``"tiago_no_hand"``.
         root_joint: ``None`` (fixed base), ``"planar"`` (x, y, yaw for a mobile base), ``"planar_se2"``
             or ``"freeflyer"``.
-        ee_frame: the end-effector frame; default ``ee`` for the thesis robots and the tool frame of the
-            known example-robot-data models.
-        load_visuals: also build the visual geometry (needed for rendering).
+        ee_frame: the end-effector frame; without it, the known frames of :mod:`mmpc.robot_build` (the tool
+            frame of known example-robot-data models, ``ee``/``tool0``/..., a serial robot's tip, a bare
+            base's root link), else an error listing the candidates.
+        load_visuals: also build the visual geometry (needed for rendering); only then must the meshes exist.
         gravity: gravity magnitude [m/s²] along −z (default: Pinocchio's 9.81).
+        package_dirs: folders searched first for ``package://`` meshes (then ``ROS_PACKAGE_PATH``,
+            ``AMENT_PREFIX_PATH`` and the URDF's ancestors: :mod:`mmpc.packages`).
 
     Raises:
-        RobotLoadError: the file is not a valid URDF (with the reason), a mesh is missing, or the name is
-            unknown.
+        RobotLoadError: the file is not a valid URDF (with the reason), a model is not physical (negative or
+            non-finite mass, inertia not positive semi-definite, non-finite origin or limit, zero axis), a
+            mesh is missing when visuals are loaded, the name is unknown or the end effector is not known.
     """
     text = os.fspath(source)
     path = Path(text)
+    given = [Path(d).resolve() for d in package_dirs]
     if path.suffix.lower() in (".urdf", ".xml") or path.exists():
-        urdf, package_dirs = path.resolve() if path.exists() else path, [path.parent.resolve()]
+        urdf, dirs = path.resolve() if path.exists() else path, list(given)
         name = path.stem
     else:
-        urdf, package_dirs = _erd_urdf(text)
+        urdf, erd_dirs = erd_urdf(text)
+        dirs = [*given, *erd_dirs]
         name = text
-    check_urdf(urdf, package_dirs)
+    report = check_urdf(urdf, dirs, meshes=load_visuals)
     ok = root_joint is None or root_joint in ROOT_JOINTS
     require(ok, RobotLoadError, f"root_joint '{root_joint}' is not one of {', '.join(ROOT_JOINTS)}")
     stderr = io.StringIO()
@@ -331,16 +298,13 @@ def load_robot(
                 model = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
             else:
                 model = pin.buildModelFromUrdf(str(urdf))
-            visual_model = None
-            if load_visuals:
-                visual_model = pin.buildGeomFromUrdf(
-                    model, str(urdf), pin.GeometryType.VISUAL, package_dirs=[str(d) for d in package_dirs]
-                )
     except (ValueError, RuntimeError) as exc:
         detail = stderr.getvalue().strip().replace("\n", " ")
         raise RobotLoadError(f"{urdf}: Pinocchio cannot build it: {exc} {detail}".strip()) from None
+    check_bodies(model, str(urdf))
+    visual_model = visual_geometry(model, urdf, report) if load_visuals else None
     if root_joint == "planar":
-        root, frame = _planar_root()
+        root, frame = planar_root()
         if visual_model is None:
             model = pin.appendModel(root, model, frame, pin.SE3.Identity())
         else:
@@ -349,7 +313,7 @@ def load_robot(
             )
         model.name = Path(urdf).stem
     elif root_joint == "planar_se2":
-        _bound_planar_root(model)
+        bound_planar_root(model)
     if gravity is not None:
         ok = bool(np.isfinite(gravity) and gravity >= 0)
         require(ok, RobotLoadError, f"gravity = {gravity!r} must be a finite number >= 0 [m/s²]")
@@ -358,26 +322,22 @@ def load_robot(
         source=text,
         root_joint=root_joint,
         urdf_path=str(urdf),
-        package_dirs=tuple(str(d) for d in package_dirs),
-        ee_frame=ee_frame or _default_ee_frame(model, name),
+        package_dirs=tuple(str(d) for d in given),
+        ee_frame=ee_frame or default_ee_frame(model, name, text, report),
         gravity=None if gravity is None else float(gravity),
     )
-    return Robot(model, visual_model, src)
-
-
-def _bound_planar_root(model: pin.Model) -> None:
-    """Give the planar root finite position limits so that sampling and checks stay finite."""
-    lo = model.lowerPositionLimit.copy()
-    hi = model.upperPositionLimit.copy()
-    lo[:2], hi[:2] = -PLANAR_BOUND, PLANAR_BOUND
-    model.lowerPositionLimit = lo
-    model.upperPositionLimit = hi
+    return Robot(model, visual_model, src, report.inertia_warnings)
 
 
 def reload_robot(source: RobotSource, *, load_visuals: bool = False) -> Robot:
     """Rebuild a robot from its :class:`RobotSource` (e.g. in a worker process), its changes replayed."""
     robot = load_robot(
-        source.source, source.root_joint, source.ee_frame, load_visuals=load_visuals, gravity=source.gravity
+        source.source,
+        source.root_joint,
+        source.ee_frame,
+        load_visuals=load_visuals,
+        gravity=source.gravity,
+        package_dirs=source.package_dirs,
     )
     for kind, *args in source.changes:
         if kind == "payload":

@@ -28,7 +28,6 @@ PD = "[controller]\nkind = 'fl-pd'\nkp = 1.0\nkd = 1.0\n"
 SPECS = {
     "robot_malformed.toml": ARM.format(urdf="malformed.urdf") + PD,
     "robot_missing_link.toml": ARM.format(urdf="missing_link.urdf") + PD,
-    "robot_missing_mesh.toml": ARM.format(urdf="missing_mesh.urdf") + PD,
     "robot_sdf.toml": ARM.format(urdf="model.sdf.urdf") + PD,
     "robot_no_file.toml": ARM.format(urdf="nowhere.urdf") + PD,
     "robot_erd.toml": "[robot]\nname = 'r2d2'\n[task]\nduration = 1.0\n" + PD,
@@ -108,13 +107,6 @@ CASES = [
         "run {tmp}/robot_missing_link.toml",
         errors.RobotLoadError,
         "joint 'joint2' names child link 'link9', which does not exist",
-    ),
-    c(
-        "urdf-missing-mesh",
-        "a missing mesh",
-        "run {tmp}/robot_missing_mesh.toml",
-        errors.RobotLoadError,
-        "mesh 'meshes/forearm.stl' not found",
     ),
     c("urdf-not-urdf", "a file that is not URDF (SDF)", "run {tmp}/robot_sdf.toml", errors.RobotLoadError, "<sdf>"),
     c(

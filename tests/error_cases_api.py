@@ -68,6 +68,14 @@ API_CASES = [
         "malformed XML",
     ),
     ApiCase(
+        "api-load-robot-missing-mesh",
+        "a missing mesh, with visuals (a dynamics-only load, and so `mmpc run`, needs no meshes)",
+        "load_robot('<tmp>/missing_mesh.urdf')",
+        lambda ws: _lazy("mmpc.robot", "load_robot")(ws / "missing_mesh.urdf"),
+        errors.RobotLoadError,
+        "mesh 'meshes/forearm.stl' not found",
+    ),
+    ApiCase(
         "api-h-zero",
         "h <= 0",
         "gains_from_horizon(h=0.0, rho=0.1, cost='velocity')",

@@ -1,5 +1,6 @@
 """From a validated :class:`~mmpc.app.spec.Spec` to the objects every task kind shares: the robot, the plant's
-robot (``[plant]`` mismatch), the settings, the run's metadata, and the outer law of a controller section.
+robot (``[plant]`` mismatch), the settings (``[sim] tau_limit = "urdf"``: the URDF's effort limits), the URDF
+effort limits a run exceeded, the run's metadata.
 
 Controllers come from the controller registry (:mod:`mmpc.app.registry`, kinds in :mod:`mmpc.app.controllers`).
 """
@@ -7,6 +8,8 @@ Controllers come from the controller registry (:mod:`mmpc.app.registry`, kinds i
 from __future__ import annotations
 
 import platform
+from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -17,7 +20,16 @@ from mmpc.app.spec import Spec, vector
 from mmpc.robot import Robot, load_robot
 from mmpc.sim import SimSettings
 
-__all__ = ["build_plant_robot", "build_robot", "build_settings", "metadata", "versions"]
+__all__ = [
+    "EffortExcess",
+    "actuator_effort_limits",
+    "build_plant_robot",
+    "build_robot",
+    "build_settings",
+    "effort_excess",
+    "metadata",
+    "versions",
+]
 
 
 def build_robot(spec: Spec, *, load_visuals: bool = False) -> Robot:
@@ -25,7 +37,8 @@ def build_robot(spec: Spec, *, load_visuals: bool = False) -> Robot:
     r = spec.robot
     # an absolute path: recordings name the robot they were made with, to be rendered from anywhere
     source = str(spec.resolve(r.urdf).resolve()) if r.urdf is not None else str(r.name)
-    return load_robot(source, r.root_joint, r.ee_frame, load_visuals=load_visuals, gravity=r.gravity)
+    dirs = [str(spec.resolve(d).resolve()) for d in r.package_dirs or ()]
+    return load_robot(source, r.root_joint, r.ee_frame, load_visuals=load_visuals, gravity=r.gravity, package_dirs=dirs)
 
 
 def build_plant_robot(spec: Spec, robot: Robot) -> Robot:
@@ -44,9 +57,62 @@ def build_plant_robot(spec: Spec, robot: Robot) -> Robot:
     return out
 
 
-def build_settings(spec: Spec, nu: int | None = None) -> SimSettings:
-    """``[sim]`` as :class:`SimSettings`; with ``nu`` (number of actuators) a tau_limit vector is length-checked."""
-    return spec.settings(nu)
+def actuator_effort_limits(robot: Robot, actuated_v: Sequence[int]) -> list[float]:
+    """The URDF effort limit [N m or N] of each actuator (its velocity index in ``actuated_v``); inf where the
+    URDF gives none (no ``<limit>``, or effort 0)."""
+    lim = robot.effort_limit[list(actuated_v)]
+    return [float(x) if np.isfinite(x) and x > 0 else float("inf") for x in lim]
+
+
+def build_settings(
+    spec: Spec, nu: int | None = None, robot: Robot | None = None, actuated_v: Any = None
+) -> SimSettings:
+    """``[sim]`` as :class:`SimSettings`; with ``nu`` (number of actuators) a tau_limit vector is length-checked;
+    with ``robot`` (and its actuators' velocity indices, default all), ``tau_limit = "urdf"`` is its effort limits.
+    """
+    if spec.sim.tau_limit != "urdf":
+        return spec.settings(nu)
+    if robot is None:
+        raise spec.error("sim", "tau_limit", "'urdf' is not available for this command (give numbers)")
+    index = list(range(robot.nv)) if actuated_v is None else list(actuated_v)
+    limits = actuator_effort_limits(robot, index)
+    missing = [_v_name(robot, v) for v, x in zip(index, limits, strict=True) if not np.isfinite(x)]
+    if missing:
+        raise spec.error("sim", "tau_limit", f"'urdf': the URDF gives no effort limit to {', '.join(missing)}")
+    return spec.sim.settings(spec.task.duration, str(spec.path), tuple(limits))
+
+
+def _v_name(robot: Robot, v: int) -> str:
+    model = robot.model
+    for j in range(1, model.njoints):
+        if model.idx_vs[j] <= v < model.idx_vs[j] + model.nvs[j]:
+            return model.names[j] if model.nvs[j] == 1 else f"{model.names[j]}[{v - model.idx_vs[j]}]"
+    return f"v[{v}]"
+
+
+@dataclass(frozen=True)
+class EffortExcess:
+    """An actuator whose torque exceeded its URDF effort limit during a run."""
+
+    joint: str
+    max_abs_tau: float  # [N m or N]
+    limit: float  # [N m or N]
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"joint": self.joint, "max_abs_tau": self.max_abs_tau, "limit": self.limit}
+
+
+def effort_excess(robot: Robot, actuated_v: Sequence[int], tau: np.ndarray) -> tuple[EffortExcess, ...] | None:
+    """The actuators whose max |tau| over a run (``tau``: (N, nu) [N m]) exceeds their URDF effort limit, or
+    None when every one stays within (or has none)."""
+    limits = actuator_effort_limits(robot, actuated_v)
+    peak = np.abs(np.asarray(tau, dtype=float)).max(axis=0) if len(tau) else np.zeros(len(limits))
+    out = tuple(
+        EffortExcess(_v_name(robot, v), float(p), lim)
+        for v, p, lim in zip(actuated_v, peak, limits, strict=True)
+        if p > lim * (1.0 + 1e-9)
+    )
+    return out or None
 
 
 def versions() -> dict[str, str]:
@@ -68,6 +134,7 @@ def metadata(spec: Spec, robot: Robot) -> dict[str, Any]:
             "nv": robot.nv,
             "name": robot.name,
             "ee_frame": robot.source.ee_frame,
+            "package_dirs": list(robot.source.package_dirs),
         },
         "spec": {"path": str(spec.path), "sections": spec.sections},
         "versions": versions(),

@@ -29,6 +29,8 @@ class StepMetrics:
     band: float
     band_mode: str
     tracking_rms: list[float] | None = None
+    #: The actuators over their URDF effort limit ({joint, max_abs_tau, limit} each), None when all stay within.
+    exceeds_effort_limits: tuple[Any, ...] | None = None
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> StepMetrics:
@@ -51,6 +53,8 @@ class StepMetrics:
         out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         if self.tracking_rms is None:
             del out["tracking_rms"]
+        if self.exceeds_effort_limits is not None:
+            out["exceeds_effort_limits"] = [e.as_dict() for e in self.exceeds_effort_limits]
         return out
 
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from mmpc.app.schema import NUM, NUM_OR_VEC, Field, fields_of, key, nonneg, one_of, positive
+from mmpc.app.schema import NUM, NUM_OR_VEC, VEC, Field, fields_of, key, nonneg, one_of, positive
 from mmpc.errors import MmpcError, SpecError
 from mmpc.metrics import BandMode
 from mmpc.sim import SimSettings
@@ -22,13 +22,33 @@ class RobotConfig:
     urdf: str | None = key(Field((str,), "URDF path, relative to the spec file (or `name`)"))
     name: str | None = key(Field((str,), "example-robot-data name: `ur5`, `panda`, `tiago_no_hand`, ... (or `urdf`)"))
     root_joint: str | None = key(Field((str,), "`planar` for a mobile base (x, y, yaw), `planar_se2`, `freeflyer`"))
-    ee_frame: str | None = key(Field((str,), "end-effector frame (default: `ee` or the robot's tool frame)"))
+    ee_frame: str | None = key(
+        Field(
+            (str,),
+            "end-effector frame (default: the known tool frame, `ee`/`end_effector`/`tool0`/`ee_link`, a serial "
+            "robot's tip or a bare base's root link; else required)",
+        )
+    )
+    package_dirs: Any = key(
+        Field(
+            VEC,
+            "folders searched first for `package://` meshes, relative to the spec file (then ROS_PACKAGE_PATH, "
+            "AMENT_PREFIX_PATH, the URDF's ancestors)",
+            names=True,
+        )
+    )
     gravity: float | None = key(
         Field(NUM, "gravity magnitude [m/s²] along −z (default 9.81; the thesis's tables used 10)", check=nonneg)
     )
     wheel_radius: float | None = key(
         Field(NUM, "driving-wheel radius [m] when the URDF has no cylinder wheel visual (TIAGo)", check=positive)
     )
+
+
+def _tau_limit(v: Any) -> str | None:
+    if isinstance(v, str):
+        return None if v == "urdf" else f"must be numbers or 'urdf' (got {v!r})"
+    return positive(v)
 
 
 @dataclass(frozen=True)
@@ -40,15 +60,29 @@ class SimConfig:
         Field((str,), "`rk4` or `semi_implicit_euler`", check=one_of("rk4", "semi_implicit_euler"))
     )
     control_period: float | None = key(Field(NUM, "controller period [s], a multiple of dt", check=positive))
-    tau_limit: Any = key(Field(NUM_OR_VEC, "torque saturation [N m] (scalar or per actuator)", check=positive))
+    tau_limit: Any = key(
+        Field(
+            (*NUM_OR_VEC, str),
+            "torque saturation [N m] (scalar, per actuator, or `urdf`: the URDF's effort limits; without it they "
+            "are reported, metrics.exceeds_effort_limits)",
+            check=_tau_limit,
+        )
+    )
     delay_steps: int | None = key(Field((int,), "actuation delay in control periods", check=nonneg))
     noise_std: float | None = key(Field(NUM, "encoder noise standard deviation [rad]", check=nonneg))
     noise_seed: int | None = key(Field((int,), "seed of the encoder noise", check=nonneg))
     record_every: int | None = key(Field((int,), "keep one sample every N steps", check=positive))
 
-    def settings(self, duration: float, where: str) -> SimSettings:
-        """The :class:`SimSettings` of a run of ``duration`` [s]; a bad combination is a SpecError at ``where``."""
+    def settings(self, duration: float, where: str, effort_limit: tuple[float, ...] | None = None) -> SimSettings:
+        """The :class:`SimSettings` of a run of ``duration`` [s]; a bad combination is a SpecError at ``where``.
+
+        ``effort_limit``: the actuators' URDF effort limits [N m], the saturation of ``tau_limit = "urdf"``.
+        """
         given = {name: getattr(self, name) for name in fields_of(SimConfig) if getattr(self, name) is not None}
+        if self.tau_limit == "urdf":
+            if effort_limit is None:
+                raise SpecError(f"{where}: [sim] tau_limit = 'urdf' is not available here (give numbers)")
+            given["tau_limit"] = tuple(effort_limit)
         try:
             return SimSettings(duration=duration, **given)
         except MmpcError as exc:

@@ -29,7 +29,7 @@ from mmpc.tune.parallel import Evaluator, PlantChange, TuningProblem, make_evalu
 from mmpc.tune.pso import ArmConstraints, GainBounds, PSOSettings, plot_convergence, tune_gains
 from mmpc.tune.sweep import omega0_grid, plot_sweep, sweep_omega0
 
-__all__ = ["law_zeta", "problem_from_spec", "run_tune"]
+__all__ = ["law_zeta", "parse_tau_max", "problem_from_spec", "run_tune", "tau_max_for"]
 
 
 def problem_from_spec(spec: Spec) -> TuningProblem:
@@ -61,6 +61,30 @@ def problem_from_spec(spec: Spec) -> TuningProblem:
         cost=getattr(ctrl.config, "cost", "velocity"),
         label=spec.path.stem,
     )
+
+
+def parse_tau_max(value: str | float | None) -> tuple[float, ...] | None:
+    """``--tau-max``: one value, or one per joint comma-separated (``87,87,87,87,12,12,12``) [N m]."""
+    if value is None:
+        return None
+    if isinstance(value, int | float):
+        return (float(value),)
+    try:
+        values = tuple(float(x) for x in str(value).split(","))
+    except ValueError:
+        raise ParameterError(f"--tau-max {value!r}: expected a number or comma-separated numbers [N m]") from None
+    ArmConstraints(values)  # each finite and > 0
+    return values
+
+
+def tau_max_for(value: str | float | None, n: int) -> float | tuple[float, ...] | None:
+    """The torque constraint of ``--tau-max`` for ``n`` joints: one value for all, or a tuple of ``n``."""
+    values = parse_tau_max(value)
+    if values is None or len(values) == 1:
+        return None if values is None else values[0]
+    if len(values) != n:
+        raise ParameterError(f"--tau-max {value!r}: {len(values)} values for {n} joints (give one, or one per joint)")
+    return values
 
 
 def law_zeta(spec: Spec, n: int) -> float:
@@ -106,10 +130,10 @@ def _intervals(items: list[tuple[float, float]]) -> str:
     return ", ".join(f"[{a:.4g}, {b:.4g}]" for a, b in items) or "none"
 
 
-def _constraints_text(tau_max: float | None, settling_max: float | None) -> str:
+def _constraints_text(tau_max: float | tuple[float, ...] | None, settling_max: float | None) -> str:
     parts = []
     if tau_max is not None:
-        parts.append(f"|tau| <= {tau_max:g} N m")
+        parts.append(f"|tau| <= {_fmt(list(tau_max)) if isinstance(tau_max, list | tuple) else f'{tau_max:g}'} N m")
     if settling_max is not None:
         parts.append(f"T <= {settling_max:g} s")
     return ", ".join(parts) or "none"
@@ -152,7 +176,7 @@ def _sweep_output(args: argparse.Namespace, res: Any, label: str) -> dict[str, A
             "tau_min": res.tau_min[i].tolist(),
             "settling_time": res.settling_time[i].tolist(),
             "margins": {
-                "tau": None if args.tau_max is None else (args.tau_max - peak).tolist(),
+                "tau": None if args.tau_max is None else (np.asarray(args.tau_max, dtype=float) - peak).tolist(),
                 "settling": None if args.settling_max is None else (args.settling_max - res.settling_time[i]).tolist(),
             },
         }
@@ -241,10 +265,12 @@ def run_tune(args: argparse.Namespace) -> int:
     from mmpc.app.jsonio import dumps
 
     spec = load_spec(args.spec, args.set)
-    ArmConstraints(args.tau_max, args.settling_max)  # the same checks for the sweep as for COPSO
+    ArmConstraints(parse_tau_max(args.tau_max), args.settling_max)  # the same checks for the sweep as for COPSO
     if spec.task_kind == "base":
+        args.tau_max = tau_max_for(args.tau_max, 2)  # the two wheels
         return _run_base_sweep(args, spec)
     problem = problem_from_spec(spec)
+    args.tau_max = tau_max_for(args.tau_max, problem.n)
     progress = not args.json and sys.stderr.isatty()
     start = time.perf_counter()
     evaluator = make_evaluator(problem, args.jobs, args.scheduler)

@@ -252,14 +252,15 @@ class GainBounds:
 class ArmConstraints:
     """|τ_i| ≤ tau_max [N m], settling T_i ≤ settling_max [s] (None: not constrained), identifiable gains."""
 
-    tau_max: float | None = None
+    tau_max: float | tuple[float, ...] | None = None  # one value, or one per joint
     settling_max: float | None = None
     identifiable: bool = True
 
     def __post_init__(self) -> None:
         for name in ("tau_max", "settling_max"):
             value = getattr(self, name)
-            ok = value is None or (math.isfinite(value) and value > 0)
+            values = [] if value is None else np.atleast_1d(np.asarray(value, dtype=float)).tolist()
+            ok = all(math.isfinite(v) and v > 0 for v in values)
             require(ok, ParameterError, f"{name} = {value!r} must be > 0")
 
 
@@ -279,7 +280,7 @@ def arm_evaluation(
     g = np.zeros(m.size)
     if constraints.tau_max is not None:
         peak = np.maximum(np.abs(m.tau_min), np.abs(m.tau_max))
-        g += np.maximum(peak / constraints.tau_max - 1.0, 0.0).sum(axis=1)
+        g += np.maximum(peak / np.asarray(constraints.tau_max, dtype=float) - 1.0, 0.0).sum(axis=1)
     if constraints.settling_max is not None:
         ts = _settling_for_constraint(m, problem)
         g += np.maximum(ts / constraints.settling_max - 1.0, 0.0).sum(axis=1)
@@ -309,7 +310,7 @@ class GainTuning:
         peak = np.maximum(np.abs(m.tau_min[0]), np.abs(m.tau_max[0]))
         c = self.constraints
         return {
-            "tau": None if c.tau_max is None else (c.tau_max - peak).tolist(),
+            "tau": None if c.tau_max is None else (np.asarray(c.tau_max, dtype=float) - peak).tolist(),
             "settling": None if c.settling_max is None else (c.settling_max - m.settling_time[0]).tolist(),
         }
 

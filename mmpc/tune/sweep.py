@@ -90,7 +90,7 @@ class SweepResult:
     settling_time: np.ndarray
     settling_estimate: np.ndarray
     diverged: np.ndarray
-    tau_limit: float | None
+    tau_limit: float | tuple[float, ...] | None
     settling_limit: float | None
     feasible: np.ndarray
     thesis_feasible: np.ndarray
@@ -118,17 +118,18 @@ def feasible_mask(
     tau_min: np.ndarray,
     settling: np.ndarray,
     diverged: np.ndarray,
-    tau_limit: float | None,
+    tau_limit: float | tuple[float, ...] | None,
     settling_limit: float | None,
 ) -> np.ndarray:
-    """(K,) bool: run k did not diverge, kept |τ| ≤ ``tau_limit`` [N m] and settled every output within
-    ``settling_limit`` [s] (None: that limit is not checked; an unsettled output, NaN, fails it).
+    """(K,) bool: run k did not diverge, kept |τ| ≤ ``tau_limit`` [N m] (one, or one per output) and settled every
+    output within ``settling_limit`` [s] (None: that limit is not checked; an unsettled output, NaN, fails it).
 
     ``tau_max``, ``tau_min``, ``settling``: (K, n) per run and output; ``diverged``: (K,) bool.
     """
     ok = ~diverged
-    if tau_limit is not None:
-        ok &= (tau_max.max(axis=1) <= tau_limit) & (tau_min.min(axis=1) >= -tau_limit)
+    if tau_limit is not None:  # one limit, or one per output
+        lim = np.asarray(tau_limit, dtype=float)
+        ok &= np.all(tau_max <= lim, axis=1) & np.all(tau_min >= -lim, axis=1)
     if settling_limit is not None:
         with np.errstate(invalid="ignore"):
             ok &= np.nan_to_num(settling, nan=np.inf).max(axis=1) <= settling_limit
@@ -144,7 +145,7 @@ def sweep_omega0(
     omega0: np.ndarray,
     zeta: float,
     *,
-    tau_limit: float | None = None,
+    tau_limit: float | tuple[float, ...] | None = None,
     settling_limit: float | None = None,
 ) -> SweepResult:
     """Run the closed loop for every ω0 of the grid (one batch, or the evaluator's chunks) and read the band.
@@ -154,7 +155,7 @@ def sweep_omega0(
         evaluator: where the batch runs (:func:`mmpc.tune.parallel.make_evaluator`).
         omega0: the grid (K,) [rad/s].
         zeta: damping ratio of the law (in the domain of ``problem.cost``).
-        tau_limit: |τ_i| ≤ tau_limit [N m] (None: not constrained).
+        tau_limit: |τ_i| ≤ tau_limit [N m], one value or one per joint (None: not constrained).
         settling_limit: T_i ≤ settling_limit [s] (None: not constrained).
 
     Raises:
@@ -240,7 +241,7 @@ def plot_sweep(result: SweepResult, directory: Path, label: str = "") -> list[Pa
             "tau_min",
             "minimum torque τ_i,min [N m]",
             result.tau_min,
-            None if result.tau_limit is None else -result.tau_limit,
+            None if result.tau_limit is None else tuple(-np.atleast_1d(result.tau_limit)),
         ),
         ("settling", "settling time T_r±5% [s]", result.settling_time, result.settling_limit),
     )
@@ -252,7 +253,8 @@ def plot_sweep(result: SweepResult, directory: Path, label: str = "") -> list[Pa
         if name == "settling" and np.any(np.isfinite(result.settling_estimate)):
             ax.plot(result.omega0, result.settling_estimate, "k--", lw=1.0, label="eq. 2.93 (thesis estimate)")
         if limit is not None:
-            ax.axhline(limit, color="#D55E00", lw=1.2, ls="--", label=f"constraint {limit:g}")
+            for lim in dict.fromkeys(np.atleast_1d(np.asarray(limit, dtype=float)).tolist()):
+                ax.axhline(lim, color="#D55E00", lw=1.2, ls="--", label=f"constraint {lim:g}")
         _shade(ax, result)
         ax.set_xlabel("natural frequency ω0 [rad/s]")
         ax.set_ylabel(ylabel)

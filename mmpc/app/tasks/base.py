@@ -28,6 +28,7 @@ Metrics (``mmpc run --json``): those of :func:`mmpc.metrics.step_metrics` for y 
 # ruff: noqa: RUF009  (schema.key() returns a dataclasses.field carrying the spec key)
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -36,14 +37,14 @@ import numpy as np
 import pinocchio as pin
 
 from mmpc import metrics
-from mmpc.app.build import build_plant_robot, build_robot, metadata
+from mmpc.app.build import build_plant_robot, build_robot, build_settings, effort_excess, metadata
 from mmpc.app.registry import TASKS, BaseController, BuiltController, TaskKind
 from mmpc.app.results import BaseMetrics, RunResult, StepMetrics
 from mmpc.app.schema import NUM, VEC, Field, finite_vector, finite_vector_or_number, key
 from mmpc.app.spec import ControllerSection, Spec, vector
 from mmpc.app.tasks import keys as k
 from mmpc.app.tasks.references import reference_for
-from mmpc.base import DiffDriveModel
+from mmpc.base import DiffDriveModel, MobileBase
 from mmpc.control.io_linearization import IOLinearization
 from mmpc.errors import MmpcError, SingularityError, SpecError
 from mmpc.metrics import BandMode
@@ -55,11 +56,13 @@ __all__ = [
     "THESIS_TAU_LIMIT",
     "BaseTask",
     "BaseTaskConfig",
+    "actuated_v",
     "base_metrics",
     "base_task",
     "build_base_controller",
     "initial_state",
     "run_base",
+    "with_effort_excess",
 ]
 
 #: Wheel torque limit of the thesis's tuning, |tau_i| <= 150 N m (eq. 3.47).
@@ -138,7 +141,7 @@ class BaseTask:
             z,
             0.0,
             reference,
-            spec.settings(),
+            build_settings(spec, base.nu, base.robot, actuated_v(base)),
             spec.metrics.band,
             spec.metrics.band_mode,
             spec.controller.offset,
@@ -185,11 +188,22 @@ def base_task(spec: Spec) -> BaseTask:
         p_goal,
         theta0,
         reference,
-        spec.settings(plant.nu),
+        build_settings(spec, plant.nu, robot, actuated_v(plant)),
         spec.metrics.band,
         spec.metrics.band_mode,
         spec.controller.offset,
     )
+
+
+def actuated_v(base: MobileBase) -> list[int]:
+    """The velocity index of each actuator of ``base``, in tau's order (the drive, then the other joints)."""
+    return [*base.drive_v_index, *base.other_v_index]
+
+
+def with_effort_excess(m: Any, robot: Robot, base: MobileBase, tau: np.ndarray) -> Any:
+    """``m`` (base or mobile-manipulator metrics) with the actuators over their URDF effort limits."""
+    step = dataclasses.replace(m.step, exceeds_effort_limits=effort_excess(robot, actuated_v(base), tau))
+    return dataclasses.replace(m, step=step)
 
 
 def initial_state(io: IOLinearization, p_start: np.ndarray, theta0: float) -> tuple[np.ndarray, np.ndarray]:
@@ -298,6 +312,7 @@ def run_base(spec: Spec, progress: bool = False) -> RunResult:
     rec = simulate_base(task, controller, progress)
     limit = _wheel_limit(task.settings)
     m = base_metrics(rec, task.plant, task.p_goal, limit, task.band, task.band_mode, task.reference.duration)
+    m = with_effort_excess(m, task.robot, task.plant, rec.tau)
     offset = [controller.io.x_ca, controller.io.y_ca]
     head = {"robot": rec.metadata["robot"], "controller": {**report.as_dict(), "offset": offset}}
     tail = {

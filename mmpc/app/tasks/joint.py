@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from mmpc import metrics
-from mmpc.app.build import build_plant_robot, build_robot, metadata
+from mmpc.app.build import build_plant_robot, build_robot, build_settings, effort_excess, metadata
 from mmpc.app.registry import TASKS, BuiltController, TaskKind
 from mmpc.app.results import RunResult, StepMetrics
 from mmpc.app.schema import VEC, Field, finite_vector, key
@@ -120,7 +120,7 @@ def joint_task(spec: Spec, robot: Robot | None = None, what: str = "a joint task
     q_goal = _joint_vector(spec, "q_goal", c.q_goal, robot)
     v0 = np.zeros(n) if c.v0 is None else np.asarray(vector(spec, "task", "v0", n, list(c.v0)))
     reference = joint_reference(spec, q0, q_goal)
-    settings = spec.settings(n)
+    settings = build_settings(spec, n, robot)
     return JointTask(
         spec,
         robot,
@@ -156,10 +156,12 @@ def simulate_joint(task: JointTask, controller: Any, progress: bool = False) -> 
 
 
 def joint_metrics(task: JointTask, rec: Recording) -> StepMetrics:
-    """The step metrics of a joint-task run towards q_goal (``tracking_rms`` when the reference is per joint)."""
+    """The step metrics of a joint-task run towards q_goal (``tracking_rms`` when the reference is per joint;
+    ``exceeds_effort_limits`` against the URDF's effort limits)."""
     y_ref = rec.y_ref if rec.y_ref.shape[1] == task.n else None
     m = metrics.step_metrics(rec.t, rec.q, task.q_goal, rec.tau, task.band, task.band_mode, y_ref=y_ref)
-    return StepMetrics.from_dict(m)
+    excess = effort_excess(task.robot, range(task.robot.nv), rec.tau)
+    return dataclasses.replace(StepMetrics.from_dict(m), exceeds_effort_limits=excess)
 
 
 def run_joint(spec: Spec, progress: bool = False) -> RunResult:

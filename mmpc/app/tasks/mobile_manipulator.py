@@ -7,8 +7,9 @@ reference A → M (``reference = "line"`` in ``travel_time``, eq. 4.17, or ``"ru
 and the switch tolerances. ``[controller]`` is the arm's law, ``[base_controller]`` the base's (with the
 offset of C). The plan is checked before anything is simulated (target out of reach, start on N).
 
-The plant is always the whole robot, coupled (:class:`~mmpc.base.DiffDriveModel`); the controllers use the
-decoupled models of the thesis or the coupled one (``[controller] model``).
+The plant is always the whole robot, coupled (:class:`~mmpc.base.DiffDriveModel`), perturbed by ``[plant]``
+(payload, inertia scale); the controllers use the nominal robot's decoupled models of the thesis or its
+coupled one (``[controller] model``).
 """
 
 # ruff: noqa: RUF009  (schema.key() returns a dataclasses.field carrying the spec key)
@@ -21,12 +22,13 @@ import numpy as np
 import pinocchio as pin
 
 from mmpc import metrics
-from mmpc.app.build import build_robot, build_settings, metadata
+from mmpc.app.build import build_plant_robot, build_robot, build_settings, metadata
 from mmpc.app.registry import TASKS, LawReport, TaskKind, law_of
 from mmpc.app.results import MobileManipulatorMetrics, RunResult, StepMetrics
 from mmpc.app.schema import NUM, VEC, Field, finite_vector, key, nonneg, one_of, positive
 from mmpc.app.spec import Spec, vector
 from mmpc.app.tasks import keys as k
+from mmpc.app.tasks.base import actuated_v, with_effort_excess
 from mmpc.base import DiffDriveModel, MobileBase
 from mmpc.control.base_tracking import IOTracking
 from mmpc.control.io_linearization import IOLinearization
@@ -193,7 +195,9 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> RunResult:
         raise spec.error("robot", "root_joint", "a mobile manipulator needs root_joint = 'planar'")
     wheel_radius = spec.robot.wheel_radius
     try:
-        plant = DiffDriveModel(robot, wheel_radius)
+        plant = DiffDriveModel(robot, wheel_radius)  # the nominal model: indices, plan, controllers
+        plant_robot = build_plant_robot(spec, robot)
+        true_plant = plant if plant_robot is robot else DiffDriveModel(plant_robot, wheel_radius)  # simulated
     except MmpcError as exc:
         raise SpecError(f"{spec.where('robot')}: {exc}") from None
     model = robot.model
@@ -219,13 +223,14 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> RunResult:
     if not coupled:
         arm_robot = robot.locked(["root_x", "root_y", "root_yaw", *(model.names[j] for j in _wheel_joints(plant))], q0)
     ctrl = MobileManipulatorController(plant, base, arm_law, plan, q0, arm_robot, spec.task.mode)
-    settings = build_settings(spec, plant.nu)
+    settings = build_settings(spec, plant.nu, robot, actuated_v(plant))
     meta = metadata(spec, robot)
     meta["scene"] = _scene(plan)
     meta["outputs"] = ["x_c", "y_c", *arm_names]
     meta["output_units"] = ["m", "m"] + ["rad"] * len(arm_names)
-    rec = simulate(plant, ctrl, q0, np.zeros(plant.n_eta), settings, metadata=meta, progress=progress)
+    rec = simulate(true_plant, ctrl, q0, np.zeros(plant.n_eta), settings, metadata=meta, progress=progress)
     m, head, tail = _summary(spec, robot, plan, ctrl, rec, base_report, arm_report)
+    m = with_effort_excess(m, robot, plant, rec.tau)
     extras = {"plan": plan, "target": plan.target, "standoff": plan.standoff.point}
     return RunResult(rec, robot, m, head, tail, extras)
 

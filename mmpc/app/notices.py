@@ -1,0 +1,41 @@
+"""The warnings of a run, one line each, for the CLI to print on stderr (``mmpc: warning: ...``).
+
+* the robot's links whose inertia is not a physical rigid body's (:attr:`mmpc.robot.Robot.inertia_warnings`:
+  the triangle inequality broken, as the thesis's idealized models do on purpose), in one line;
+* the actuators whose torque exceeded their URDF effort limit (``metrics.exceeds_effort_limits``).
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Any, TextIO
+
+from mmpc.app.results import RunResult
+
+__all__ = ["print_warnings", "run_warnings"]
+
+
+def run_warnings(result: RunResult) -> list[str]:
+    """The warning lines of ``result`` (no ``mmpc: warning:`` prefix), at most one per kind."""
+    out = []
+    robot = result.robot
+    if robot.inertia_warnings:
+        out.append(
+            f"{robot.source.source}: {len(robot.inertia_warnings)} link inertia(s) not of a physical rigid body "
+            f"(loaded as given): {'; '.join(w.split(': ', 1)[-1] for w in robot.inertia_warnings)}"
+        )
+    excess: Any = result.metrics.as_dict().get("exceeds_effort_limits")
+    if excess:
+        joints = ", ".join(f"{e['joint']} {e['max_abs_tau']:.4g} > {e['limit']:.4g}" for e in excess)
+        out.append(
+            f"{robot.name}: torques exceed the URDF effort limits (max |tau| > limit, N m): {joints} "
+            "(set [sim] tau_limit = 'urdf' to enforce them)"
+        )
+    return out
+
+
+def print_warnings(result: RunResult, stream: TextIO | None = None) -> None:
+    """Print :func:`run_warnings` on ``stream`` (default stderr), each as ``mmpc: warning: <line>``."""
+    stream = sys.stderr if stream is None else stream
+    for line in run_warnings(result):
+        stream.write(f"mmpc: warning: {line}\n")

@@ -469,3 +469,34 @@ def test_inertia_scale_changes_the_mobile_manipulator_plant_not_its_controller()
     nominal = run_spec(load_spec("thesis_mmr_6dof", ["task.duration=0.3"]))
     assert result.summary["controller"] == nominal.summary["controller"]
     assert result.summary["metrics"]["wheel_max_abs_tau"] != nominal.summary["metrics"]["wheel_max_abs_tau"]
+
+
+def test_tune_sweep_with_one_torque_limit_per_joint(capsys):
+    import argparse
+    import json
+
+    from mmpc.app.tune_cli import run_tune
+    from mmpc.errors import ParameterError
+
+    args = argparse.Namespace(
+        spec="thesis_2dof_mpc",
+        method="sweep",
+        set=["task.duration=1.0"],
+        omega0="2:6:1",
+        tau_max="100,50",  # what `--tau-max 100,50` gives once the parser passes the text through
+        settling_max=None,
+        jobs=1,
+        scheduler=None,
+        plots=None,
+        json=True,
+    )
+    assert run_tune(args) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["constraints"]["tau_max"] == [100.0, 50.0]
+    peaks = np.maximum(np.abs(out["tau_max"]), np.abs(out["tau_min"]))
+    feasible = np.all(peaks <= [100.0, 50.0], axis=1) & ~np.array(out["diverged"])
+    assert [list(x) for x in out["intervals"]] == [[2.0, 3.0]]
+    assert feasible.tolist() == [True, True, False, False, False]
+    args.tau_max = "100,50,3"
+    with pytest.raises(ParameterError, match="3 values for 2 joints"):
+        run_tune(args)

@@ -27,9 +27,14 @@ URDF = Path(__file__).resolve().parents[1] / "urdf"
 FIELDS = ("t", "q", "w", "a", "tau", "y", "y_ref", "v_ref", "a_cmd", "phase")
 HAS_COMPILER = bool(shutil.which("c++") or shutil.which("g++"))
 
-pytestmark = pytest.mark.skipif(
-    native.library() is None and not HAS_COMPILER, reason=f"native kernel {native.status()}, and no compiler"
-)
+pytestmark = [
+    pytest.mark.skipif(
+        not native.enabled(), reason="MMPC_NATIVE=0: the kernel's own tests run in the configuration with it"
+    ),
+    pytest.mark.skipif(
+        native.library() is None and not HAS_COMPILER, reason=f"native kernel {native.status()}, and no compiler"
+    ),
+]
 
 
 def test_the_kernel_is_built_where_a_compiler_is():

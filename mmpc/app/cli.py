@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 from typing import Any, Literal, NoReturn
 
+from mmpc.app.doctor import configure_logging, run_doctor
 from mmpc.app.jsonio import dumps
 from mmpc.errors import MmpcError
 
@@ -173,6 +174,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="mmpc", description=__doc__.splitlines()[0])
+    p.add_argument("--quiet", action="store_true", help="do not print why the native kernel is not used")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     run = sub.add_parser("run", help="simulate a spec and report its metrics")
@@ -241,11 +243,15 @@ def build_parser() -> argparse.ArgumentParser:
     rob.add_argument("--jobs", type=int, default=-1, help="joblib workers (default: all cores)")
     rob.add_argument("--json", action="store_true")
     rob.set_defaults(func=cmd_robustness)
+
+    doc = sub.add_parser("doctor", help="versions, the native kernel's status and the optional extras found")
+    doc.set_defaults(func=lambda args: run_doctor())
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    configure_logging(args.quiet)
     try:
         return int(args.func(args) or 0)
     except MmpcError as exc:

@@ -11,11 +11,17 @@ products with S in one call) and for its whole integration step (:class:`BaseSte
 :class:`NativeRobot` copies a ``pin.Model`` into the kernel (revolute and prismatic joints about one axis,
 nv = 1 each; continuous ones with nq = 2) and checks the copy against ``pin.rnea``, ``pin.aba`` and
 ``pin.crba`` at a random state; a model it cannot copy exactly gives ``None`` and Python runs.
+
+Whenever the kernel is not used, one line on the ``mmpc.native`` logger says why, once per reason and process:
+a warning when it is enabled but unavailable (not built, built for another ``pin``, a stale ABI), an info line
+when ``MMPC_NATIVE=0`` switched it off or a model has a joint it does not copy. The ``mmpc`` command prints
+them on stderr (``--quiet`` silences them); ``mmpc doctor`` prints :func:`status`.
 """
 
 from __future__ import annotations
 
 import ctypes
+import logging
 import os
 import threading
 import weakref
@@ -28,6 +34,17 @@ import numpy as np
 import pinocchio as pin
 
 ABI_VERSION = 7
+
+log = logging.getLogger(__name__)
+_LOGGED: set[str] = set()
+
+
+def _not_used(why: str, level: int = logging.INFO) -> None:
+    """Log once per process why the kernel is not used (``why`` is the whole reason, in words)."""
+    if why not in _LOGGED:
+        _LOGGED.add(why)
+        log.log(level, "native kernel not used: %s; mmpc runs its Python loops", why)
+
 
 _P = ctypes.c_void_p  # float64 arrays pass as addresses (ndarray.ctypes.data: ~20x cheaper than data_as)
 _KINDS = {
@@ -125,8 +142,17 @@ def _load() -> tuple[ctypes.CDLL | None, str]:
 
 
 def library() -> ctypes.CDLL | None:
-    """The loaded kernel, or ``None`` (not built, disabled, or built for another pin / compiler)."""
-    return _load()[0] if enabled() else None
+    """The loaded kernel, or ``None`` (not built, disabled, or built for another pin / compiler).
+
+    ``None`` is logged once on the ``mmpc.native`` logger with the reason (:func:`status`).
+    """
+    if not enabled():
+        _not_used("disabled (MMPC_NATIVE=0)")
+        return None
+    lib, where = _load()
+    if lib is None:
+        _not_used(f"unavailable: {where}", logging.WARNING)
+    return lib
 
 
 def status() -> str:
@@ -168,6 +194,7 @@ class NativeRobot:
             return None
         arrays = _model_arrays(model)
         if arrays is None:
+            _not_used(f"model {model.name!r}: {_why_not_copied(model)}")
             return None
         armature = np.ascontiguousarray(model.armature, dtype=float)
         gravity = np.ascontiguousarray(model.gravity.linear, dtype=float)
@@ -179,6 +206,7 @@ class NativeRobot:
         if template is None:
             template = cls._checked_copy(lib, model, arrays, armature, gravity)
             if template is None:
+                _not_used(f"model {model.name!r}: the kernel's copy differs from Pinocchio's rnea/aba/crba")
                 return None
             with _COPIES_LOCK:
                 _COPIES[key] = template
@@ -429,6 +457,17 @@ def _model_arrays(model: pin.Model) -> tuple[np.ndarray, ...] | None:
             inertia[2, 2],
         ]
     return parents, kinds, axes, placements, inertias
+
+
+def _why_not_copied(model: pin.Model) -> str:
+    """In words, why :func:`_model_arrays` gives ``None`` for ``model`` (for the log line)."""
+    if model.njoints < 2:
+        return "no joints"
+    for j in range(1, model.njoints):
+        name = model.joints[j].shortname()
+        if name not in _KINDS:
+            return f"joint {model.names[j]!r} is a {name} (the kernel copies one-axis revolute/prismatic joints)"
+    return "its joints are not numbered in order in q and v"
 
 
 def kernel_path() -> Path | None:

@@ -1,0 +1,58 @@
+"""The two configurations of the suite: with the native kernel, and without it (``MMPC_NATIVE=0``).
+
+A run with the kernel records which tests called it (in this process: :func:`mmpc.native.library` returned
+it) in pytest's cache; a later run with ``-m native`` selects those tests, and those of the modules that run
+mmpc in subprocesses (NATIVE_MODULES), for ``MMPC_NATIVE=0 pytest -m native``, which ``make test`` runs second:
+the tests whose code path differs without the kernel. With nothing recorded yet, every test is selected.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from mmpc import native
+
+#: Modules whose tests run mmpc in a subprocess (the kernel's use there is not seen from here).
+NATIVE_MODULES = {"test_cli.py", "test_examples.py", "test_readme_commands.py", "test_errors_doc.py", "test_html.py"}
+CACHE_KEY = "mmpc/native_tests"
+
+_used: set[str] = set()
+_current: list[str] = []
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    config.addinivalue_line("markers", "native: its code path differs without the kernel (MMPC_NATIVE=0 run)")
+    real = native.library
+
+    def library():  # type: ignore[no-untyped-def]
+        lib = real()
+        if lib is not None and _current:
+            _used.add(_current[0])
+        return lib
+
+    native.library = library  # type: ignore[assignment]
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    cache = getattr(config, "cache", None)
+    recorded = cache.get(CACHE_KEY, None) if cache is not None else None
+    for item in items:
+        if recorded is None or item.nodeid in recorded or item.path.name in NATIVE_MODULES:
+            item.add_marker(pytest.mark.native)
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_protocol(item: pytest.Item, nextitem: pytest.Item | None):  # type: ignore[no-untyped-def]
+    _current[:] = [item.nodeid]
+    yield
+    _current.clear()
+
+
+def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    # only a whole run with the kernel records (the suite's own paths, no -m or -k), adding to what was there
+    config = session.config
+    whole = config.args_source == pytest.Config.ArgsSource.TESTPATHS
+    whole = whole and not config.option.markexpr and not config.option.keyword
+    cache = getattr(config, "cache", None)
+    if native.enabled() and whole and _used and cache is not None:
+        cache.set(CACHE_KEY, sorted(_used | set(cache.get(CACHE_KEY, []))))

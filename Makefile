@@ -4,14 +4,14 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint venv native clean
+.PHONY: demo test lint venv native docs clean
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
 $(STAMP): $(BIN)/python pyproject.toml
-	$(BIN)/python -m pip install --quiet -e '.[dev,dask]'
+	$(BIN)/python -m pip install --quiet -e '.[dev,dask,docs]'
 	touch $(STAMP)
 
 venv: $(STAMP)
@@ -25,16 +25,24 @@ demo: native
 	$(BIN)/python -m mmpc.app.demo
 
 lint: $(STAMP)
-	$(BIN)/ruff check mmpc tests bench
-	$(BIN)/ruff format --check mmpc tests bench
+	$(BIN)/ruff check mmpc tests bench examples
+	$(BIN)/ruff format --check mmpc tests bench examples
 	$(BIN)/mypy
 
+# The documentation site from docs/ and the docstrings (mkdocs.yml), warnings as errors. tests/test_docs_site.py
+# builds it too, so `make test` fails on a broken page.
+docs: $(STAMP)
+	$(BIN)/mkdocs build --strict --quiet
+
+# The suite twice: with the kernel, then without it (MMPC_NATIVE=0) on the tests whose code path differs, which
+# the first run recorded (-m native: tests/conftest.py).
 test: native
-	$(BIN)/ruff check mmpc tests bench
-	$(BIN)/ruff format --check mmpc tests bench
+	$(BIN)/ruff check mmpc tests bench examples
+	$(BIN)/ruff format --check mmpc tests bench examples
 	$(BIN)/mypy
 	@bash tools/ensure_chromium.sh || echo "make test: chromium unavailable, the browser test will be skipped"
 	$(BIN)/python -m pytest -q
+	MMPC_NATIVE=0 $(BIN)/python -m pytest -q -m native
 
 clean:
-	rm -rf $(VENV) out .pytest_cache .ruff_cache mmpc/native/_build
+	rm -rf $(VENV) out site .pytest_cache .ruff_cache mmpc/native/_build

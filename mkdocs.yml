@@ -54,6 +54,9 @@ markdown_extensions:
       permalink: true
       slugify: !!python/object/apply:pymdownx.slugs.slugify {kwds: {case: lower}}
   - pymdownx.superfences
+  - pymdownx.snippets:  # --8<-- "examples/NN_name.py": the pages show the scripts the suite runs
+      base_path: ["."]
+      check_paths: true
   - pymdownx.highlight
   - pymdownx.arithmatex:
       generic: true

@@ -310,6 +310,15 @@ def load_robot(
     Raises:
         RobotLoadError: the file is not a valid URDF (with the reason), a mesh is missing, or the name is
             unknown.
+
+    Examples:
+        >>> import numpy as np
+        >>> from mmpc import load_robot
+        >>> robot = load_robot("ur5", load_visuals=False)
+        >>> robot.name, robot.nq, robot.nv
+        ('ur5', 6, 6)
+        >>> np.round(robot.gravity(robot.neutral()), 3).tolist()  # G(q) [N m]
+        [0.0, -59.171, -15.684, -0.0, 0.0, 0.0]
     """
     text = os.fspath(source)
     path = Path(text)

@@ -39,7 +39,16 @@ def predictive_law(
     n: int,
     effort_on: EffortOn = "tracking",
 ) -> PDLaw:
-    """The PD form of the predictive law for ``n`` outputs with horizon(s) ``h`` [s] and weight(s) ``rho``."""
+    """The PD form of the predictive law for ``n`` outputs with horizon(s) ``h`` [s] and weight(s) ``rho``.
+
+    Examples:
+        Table 2.2's ω0 = 4 rad/s row (cost "velocity", h = √2/ω0, ρ = 0: kp = 2/h², kd = 2/h):
+
+        >>> from mmpc.control import predictive_law
+        >>> law = predictive_law(2**0.5 / 4.0, 0.0, "velocity", 2)
+        >>> law.kp.round(6).tolist(), law.kd.round(4).tolist()
+        ([16.0, 16.0], [5.6569, 5.6569])
+    """
     h_, rho_ = per_output("h", h, n), per_output("rho", rho, n)
     gains = [gains_from_horizon(float(hi), float(ri), cost) for hi, ri in zip(h_, rho_, strict=True)]
     kp = np.array([g.kp for g in gains])

@@ -119,6 +119,20 @@ def simulate_batch(
 
     Raises:
         ParameterError: shapes, non-finite values, nq != nv, delay or noise requested, bad plant list.
+
+    Examples:
+        Two candidate gain sets on the UR5, one batch:
+
+        >>> import numpy as np
+        >>> from mmpc import load_robot
+        >>> from mmpc.sim import SimSettings, simulate_batch
+        >>> robot = load_robot("ur5", load_visuals=False)
+        >>> kp, kd = np.array([[25.0] * 6, [100.0] * 6]), np.array([[10.0] * 6, [20.0] * 6])
+        >>> m = simulate_batch(robot, kp, kd, np.zeros(6), np.full(6, 0.5), SimSettings(duration=2.0))
+        >>> m.settling_time.shape, m.diverged.tolist()
+        ((2, 6), [False, False])
+        >>> m.settling_time[:, 0].round(3).tolist()  # ω0 = 5 and 10 rad/s, critically damped [s]
+        [0.949, 0.475]
     """
     integrator(settings.integrator)  # ParameterError: not a name of mmpc.sim.INTEGRATORS
     if settings.delay_steps or settings.noise_std > 0:

@@ -119,6 +119,21 @@ def simulate(
     Raises:
         ParameterError: bad initial state, or an integrator name not in :data:`mmpc.sim.INTEGRATORS`.
         DivergenceError: the state became NaN/inf or |w| > max_speed; ``.recording`` has the samples so far.
+
+    Examples:
+        >>> import numpy as np
+        >>> from mmpc import load_robot
+        >>> from mmpc.control import ComputedTorque, PDLaw
+        >>> from mmpc.plan import JointSetpoint
+        >>> from mmpc.sim import ArmPlant, SimSettings, simulate
+        >>> robot = load_robot("ur5", load_visuals=False)
+        >>> goal = np.full(6, 0.5)
+        >>> ctrl = ComputedTorque(robot, PDLaw.create(25.0, 10.0, 6), JointSetpoint(goal))
+        >>> rec = simulate(ArmPlant(robot), ctrl, np.zeros(6), np.zeros(6), SimSettings(duration=2.0))
+        >>> rec.q.shape  # 2000 steps of 1 ms, both ends recorded
+        (2001, 6)
+        >>> bool(np.abs(rec.q[-1] - goal).max() < 1e-3)
+        True
     """
     integ = integrator(settings.integrator)
     robot = plant.robot

@@ -1,0 +1,18 @@
+"""The ``Examples:`` blocks in the docstrings of the main public functions run, and print what they show."""
+
+from __future__ import annotations
+
+import doctest
+import importlib
+
+import pytest
+
+#: Modules whose docstrings carry examples (load_robot, simulate, simulate_batch, predictive_law).
+MODULES = ("mmpc.robot", "mmpc.sim.closed_loop", "mmpc.sim.batch", "mmpc.control.predictive")
+
+
+@pytest.mark.parametrize("name", MODULES)
+def test_docstring_examples(name):
+    result = doctest.testmod(importlib.import_module(name), optionflags=doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted > 0, f"{name} has no docstring example"
+    assert result.failed == 0

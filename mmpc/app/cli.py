@@ -82,12 +82,14 @@ def _check_outputs(args: argparse.Namespace) -> None:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from mmpc.app.experiment import run_spec
+    from mmpc.app.notices import print_warnings
     from mmpc.app.spec import load_spec
     from mmpc.atomic import Outputs
 
     spec = load_spec(args.spec, args.set)
     _check_outputs(args)
     result = run_spec(spec, progress=args.progress)
+    print_warnings(result)  # "mmpc: warning: ..." on stderr: inertias, URDF effort limits exceeded
     staged: list[Path] = []
     export = None
     with Outputs() as out:  # every output staged, renamed into place only when all were written
@@ -221,7 +223,9 @@ def build_parser() -> argparse.ArgumentParser:
     tune.add_argument("--method", choices=["sweep", "pso"], required=True)
     tune.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE")
     tune.add_argument("--omega0", default="1:10:0.05", metavar="START:STOP:STEP")
-    tune.add_argument("--tau-max", type=float, default=None, help="torque constraint |tau| <= TAU_MAX [N m]")
+    tune.add_argument(
+        "--tau-max", default=None, help="torque constraint [N m]: one value, or one per joint (comma-separated)"
+    )
     tune.add_argument("--settling-max", type=float, default=None, help="settling-time constraint [s]")
     tune.add_argument("--seed", type=int, default=0)
     tune.add_argument("--particles", type=int, default=100)

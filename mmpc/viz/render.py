@@ -39,7 +39,9 @@ def robot_of(rec: Recording, where: str) -> Robot:
     if not meta or "source" not in meta:
         raise RecordingError(f"{where}: the recording does not say which robot it was made with")
     try:
-        robot = load_robot(meta["source"], meta.get("root_joint"), meta.get("ee_frame"))
+        robot = load_robot(
+            meta["source"], meta.get("root_joint"), meta.get("ee_frame"), package_dirs=meta.get("package_dirs", ())
+        )
     except MmpcError as exc:
         raise RecordingError(f"{where}: cannot load its robot ({exc})") from None
     check_matches(rec, robot, where)
@@ -71,7 +73,7 @@ def render_result(result: RunResult, html: Path, fps: float = 30.0, camera: str 
     """``mmpc run SPEC --html OUT.html``: the run's robot reloaded with its visuals."""
     rec = result.recording
     src = result.robot.source
-    robot = load_robot(src.source, src.root_joint, src.ee_frame)
+    robot = load_robot(src.source, src.root_joint, src.ee_frame, package_dirs=src.package_dirs)
     check_matches(rec, robot, "run")
     markers, paths = scene_overlays(rec, robot)
     return export_html(

@@ -7,8 +7,19 @@ it as is (exit code 2) and API users can catch one base class.
 from __future__ import annotations
 
 
+def one_line(message: object) -> str:
+    """``message`` folded into one line (runs of whitespace, newlines included, become one space): what a
+    library below mmpc says (Pinocchio's multi-line URDF errors, a TOML decoder, yourdfpy) fits the CLI's line."""
+    return " ".join(str(message).split())
+
+
 class MmpcError(Exception):
-    """Base class of every error mmpc raises on purpose."""
+    """Base class of every error mmpc raises on purpose; its message is folded into one line (:func:`one_line`)."""
+
+    def __init__(self, *args: object) -> None:
+        if args and isinstance(args[0], str):
+            args = (one_line(args[0]), *args[1:])
+        super().__init__(*args)
 
 
 class RobotLoadError(MmpcError):
@@ -37,6 +48,11 @@ class SimulationError(MmpcError):
     def __init__(self, message: str, recording: object | None = None) -> None:
         super().__init__(message)
         self.recording = recording
+
+
+class ControllerError(SimulationError):
+    """A controller misbehaved inside a closed loop: it raised, or returned a torque of the wrong shape or type,
+    ``None``, NaN or inf. The message names the controller's class, the time and the problem."""
 
 
 class DivergenceError(SimulationError):

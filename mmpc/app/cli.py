@@ -1,6 +1,9 @@
 """The ``mmpc`` command line: ``run``, ``specs``, ``reproduce``, ``render``, ``tune``, ``robustness``.
 
-Every error is one line on stderr and exit code 2, with no traceback; outputs are written atomically.
+Every error is one line on stderr and exit code 2, with no traceback (``--debug`` prints it too); outputs are
+written atomically. ``mmpc run`` reports a task that is not done (``metrics.done``) on stderr, ``mmpc: warning:
+task not done: <reason>``, and still exits 0 (the run itself worked); ``--strict`` makes it exit 1. Ctrl-C
+exits 130 and a closed pipe 141, quietly.
 """
 
 from __future__ import annotations
@@ -8,11 +11,12 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import traceback
 from pathlib import Path
 from typing import Any, Literal, NoReturn
 
 from mmpc.app.jsonio import dumps
-from mmpc.errors import MmpcError
+from mmpc.errors import MmpcError, one_line
 
 
 class _Parser(argparse.ArgumentParser):
@@ -106,12 +110,18 @@ def cmd_run(args: argparse.Namespace) -> int:
     if export is not None and not args.json:
         path = Path(args.html)
         print(f"html        {path} ({export.size_bytes / 1e6:.2f} MB, {export.n_frames} frames)")
+    summary = result.summary
     if args.json:
-        print(dumps(result.summary))
+        print(dumps(summary))
     else:
-        print_summary(result.summary)
+        print_summary(summary)
         for path in written:
             print(f"wrote       {path}")
+    done = summary["metrics"].get("done", True)
+    if not done:
+        sys.stdout.flush()
+        sys.stderr.write(f"mmpc: warning: task not done: {summary['metrics'].get('done_reason')}\n")
+        return 1 if args.strict else 0
     return 0
 
 
@@ -171,6 +181,10 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     return run_robustness(args)
 
 
+def _debug(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--debug", action="store_true", help="print the full traceback of an error too")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="mmpc", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -196,6 +210,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="animation camera: follow the robot, fixed, or auto (follow mobile robots)",
     )
     run.add_argument("--progress", action="store_true", help="show a progress bar")
+    run.add_argument("--strict", action="store_true", help="exit 1 when the task is not done (metrics.done)")
+    _debug(run)
     run.set_defaults(func=cmd_run)
 
     specs = sub.add_parser("specs", help="list the shipped specs (run one by its name: mmpc run thesis_2dof_mpc)")
@@ -230,6 +246,12 @@ def build_parser() -> argparse.ArgumentParser:
     tune.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT", help="a Dask cluster")
     tune.add_argument("--plots", metavar="DIR")
     tune.add_argument("--json", action="store_true")
+    tune.add_argument(
+        "--checkpoint",
+        metavar="FILE",
+        help="COPSO: save the swarm after each iteration and resume from FILE if it exists (same result)",
+    )
+    _debug(tune)
     tune.set_defaults(func=cmd_tune)
 
     rob = sub.add_parser("robustness", help="Monte-Carlo robustness study of a spec")
@@ -240,6 +262,10 @@ def build_parser() -> argparse.ArgumentParser:
     rob.add_argument("--sample", type=int, default=None, metavar="I", help="replay sample I alone")
     rob.add_argument("--jobs", type=int, default=-1, help="joblib workers (default: all cores)")
     rob.add_argument("--json", action="store_true")
+    rob.add_argument(
+        "--checkpoint", metavar="FILE", help="keep the finished samples in FILE and resume from it if it exists"
+    )
+    _debug(rob)
     rob.set_defaults(func=cmd_robustness)
     return p
 
@@ -249,7 +275,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except MmpcError as exc:
-        sys.stderr.write(f"mmpc: error: {exc}\n")
+        if getattr(args, "debug", False):
+            traceback.print_exception(exc, file=sys.stderr)
+        # a library's message (Pinocchio's URDF errors, a TOML decoder) folded into the one line
+        sys.stderr.write(f"mmpc: error: {type(exc).__name__ + ': ' if _named(exc) else ''}{one_line(exc)}\n")
         return 2
     except KeyboardInterrupt:
         sys.stderr.write("mmpc: interrupted\n")
@@ -259,6 +288,13 @@ def main(argv: list[str] | None = None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 141
+
+
+def _named(exc: MmpcError) -> bool:
+    """Errors from a researcher's own code carry their type in the line (``ControllerError: ...``)."""
+    from mmpc.errors import ControllerError
+
+    return isinstance(exc, ControllerError)
 
 
 if __name__ == "__main__":

@@ -11,7 +11,7 @@ from typing import Any
 from mmpc.robot import Robot
 from mmpc.sim import Recording
 
-__all__ = ["BaseMetrics", "Metrics", "MobileManipulatorMetrics", "RunResult", "StepMetrics"]
+__all__ = ["BaseMetrics", "Completion", "Metrics", "MobileManipulatorMetrics", "RunResult", "StepMetrics"]
 
 
 @dataclass(frozen=True)
@@ -19,7 +19,7 @@ class StepMetrics:
     """:func:`mmpc.metrics.step_metrics`, typed (per output: lists; ``tracking_rms`` None without a reference)."""
 
     settling_time: list[float | None]
-    overshoot: list[float]
+    overshoot: list[float | None]
     overshoot_abs: list[float]
     tau_min: list[float]
     tau_max: list[float]
@@ -29,6 +29,8 @@ class StepMetrics:
     band: float
     band_mode: str
     tracking_rms: list[float] | None = None
+    overshoot_note: str | None = None  # why an overshoot is None (a negligible step), mmpc.metrics
+    settling_note: str | None = None
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> StepMetrics:
@@ -45,6 +47,8 @@ class StepMetrics:
             band=d["band"],
             band_mode=d["band_mode"],
             tracking_rms=d.get("tracking_rms"),
+            overshoot_note=d.get("overshoot_note"),
+            settling_note=d.get("settling_note"),
         )
 
     def as_dict(self) -> dict[str, Any]:
@@ -96,6 +100,18 @@ def _with_step(m: BaseMetrics | MobileManipulatorMetrics) -> dict[str, Any]:
     return out
 
 
+@dataclass(frozen=True)
+class Completion:
+    """Whether the task was done at the end of the run (``metrics.done``) and, when not, why
+    (``metrics.done_reason``): each task kind's runner states its criterion."""
+
+    done: bool
+    reason: str | None = None
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"done": self.done, "done_reason": None if self.done else self.reason}
+
+
 #: The metrics of a run, one dataclass per task kind.
 Metrics = StepMetrics | BaseMetrics | MobileManipulatorMetrics
 
@@ -105,7 +121,8 @@ class RunResult:
     """A run: its recording, the robot it ran on, typed metrics, and the parts of the summary.
 
     ``summary`` is the JSON-ready dict ``mmpc run --json`` prints (``head``, then ``metrics``, then ``tail``);
-    ``extras`` the plot and render inputs (plans, markers, ...).
+    ``extras`` the plot and render inputs (plans, markers, ...); ``completion`` adds ``done`` and
+    ``done_reason`` to the metrics.
     """
 
     recording: Recording
@@ -114,10 +131,14 @@ class RunResult:
     head: Mapping[str, Any]
     tail: Mapping[str, Any]
     extras: dict[str, Any] = field(default_factory=dict)
+    completion: Completion | None = None
 
     @property
     def summary(self) -> dict[str, Any]:
-        return {**self.head, "metrics": self.metrics.as_dict(), **self.tail}
+        metrics = self.metrics.as_dict()
+        if self.completion is not None:
+            metrics.update(self.completion.as_dict())
+        return {**self.head, "metrics": metrics, **self.tail}
 
     def as_dict(self) -> dict[str, Any]:
         return self.summary

@@ -17,13 +17,21 @@ The controllers keep the nominal model (computed torque uses the URDF as written
 ``sim.delay_steps``, when the spec sets them, replace the study's defaults (``--set sim.delay_steps=0`` studies
 the model error without the delay). Sample i depends only on (seed, i): it replays alone
 (:func:`robustness_sample`), and results depend neither on the number of samples nor on the number of processes.
+
+``--checkpoint FILE`` (``run_study(..., checkpoint=FILE)``) keeps every finished sample in FILE (rewritten
+atomically after each one) and, when FILE exists, runs only the samples it lacks: an interrupted study resumes
+and ends with the same numbers as an uninterrupted one. FILE is a pickle of this spec's samples (the spec's
+sections, the seed and the study's configuration must match, else it is refused): load only files you wrote.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
+import pickle
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -43,7 +51,7 @@ from mmpc.app.robustness_samples import (
 )
 from mmpc.app.spec import Spec
 from mmpc.app.tasks.joint import build_controller, joint_metrics, simulate_joint
-from mmpc.errors import DivergenceError, ParameterError
+from mmpc.errors import DivergenceError, MmpcError, ParameterError
 from mmpc.metrics import BandMode
 from mmpc.sim import SimSettings
 from mmpc.tune.parallel import check_jobs
@@ -145,10 +153,46 @@ class Study:
     results: tuple[SampleResult, ...]
 
 
+_CHECKPOINT_FORMAT = "mmpc-robustness-checkpoint/1"
+
+
+def _study_key(spec: Spec, seed: int, config: StudyConfig) -> str:
+    """What a checkpoint's samples depend on: the spec's sections, the seed, the perturbations."""
+    return json.dumps([spec.sections, seed, dataclasses.asdict(config)], sort_keys=True, default=str)
+
+
+def _load_samples(path: Path, key: str) -> dict[int, SampleResult]:
+    try:
+        with path.open("rb") as fh:
+            data = pickle.load(fh)
+    except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError, ValueError) as exc:
+        raise MmpcError(f"{path}: not a robustness checkpoint ({type(exc).__name__}: {exc})") from None
+    if not isinstance(data, dict) or data.get("format") != _CHECKPOINT_FORMAT:
+        raise MmpcError(f"{path}: not a robustness checkpoint (no {_CHECKPOINT_FORMAT} header)")
+    if data.get("key") != key:
+        raise MmpcError(
+            f"{path}: a checkpoint of another study (spec, seed or perturbations differ); delete it or choose another"
+        )
+    return dict(data["results"])
+
+
+def _save_samples(path: Path, key: str, done: dict[int, SampleResult]) -> None:
+    from mmpc.atomic import write_atomically
+
+    data = {"format": _CHECKPOINT_FORMAT, "key": key, "results": done}
+    write_atomically(path, lambda fh: pickle.dump(data, fh, protocol=pickle.HIGHEST_PROTOCOL), "the checkpoint")
+
+
 def run_study(
-    spec: Spec, samples: int, seed: int = 0, config: StudyConfig | None = None, jobs: int | None = None
+    spec: Spec,
+    samples: int,
+    seed: int = 0,
+    config: StudyConfig | None = None,
+    jobs: int | None = None,
+    checkpoint: str | Path | None = None,
 ) -> Study:
-    """Samples 0 .. samples − 1 over ``jobs`` joblib processes (default: all cores when samples >= 4)."""
+    """Samples 0 .. samples − 1 over ``jobs`` joblib processes (default: all cores when samples >= 4);
+    ``checkpoint``: a file keeping the finished samples, resumed from when it exists (module docstring)."""
     if isinstance(samples, bool) or not (isinstance(samples, int) and samples >= 1):
         raise ParameterError(f"--samples = {samples!r} must be an integer >= 1")
     draw_perturbation(seed, 0, 1)  # checks the seed before anything runs
@@ -156,12 +200,22 @@ def run_study(
     t = sample_task(spec, config)
     nominal = [_nominal(c, t) for c in t.candidates]  # also builds every comparable once
     jobs = (-1 if samples >= 4 else 1) if jobs is None else check_jobs(jobs)
-    if jobs == 1:
-        results = [robustness_sample(spec, seed, i, config) for i in range(samples)]
+    path = None if checkpoint is None else Path(checkpoint)
+    key = _study_key(spec, seed, config)
+    done = _load_samples(path, key) if path is not None and path.exists() else {}
+    todo = [i for i in range(samples) if i not in done]
+    if jobs == 1 or len(todo) <= 1:
+        finished = (robustness_sample(spec, seed, i, config) for i in todo)
     else:
         from joblib import Parallel, delayed
 
-        results = Parallel(n_jobs=jobs)(delayed(robustness_sample)(spec, seed, i, config) for i in range(samples))
+        parallel = Parallel(n_jobs=jobs, return_as="generator")  # in order, each as soon as it is there
+        finished = parallel(delayed(robustness_sample)(spec, seed, i, config) for i in todo)
+    for i, r in zip(todo, finished, strict=True):
+        done[i] = r
+        if path is not None:
+            _save_samples(path, key, done)
+    results = [done[i] for i in range(samples)]
     rows = tuple(_summarise(c, [r.outcomes[j] for r in results], nominal[j]) for j, c in enumerate(t.candidates))
     jt = t.task
     return Study(

@@ -61,7 +61,12 @@ def run_robustness(args: argparse.Namespace) -> int:
     spec = load_spec(args.spec, args.set)
     index = getattr(args, "sample", None)
     if index is None:
-        study = run_study(spec, args.samples, args.seed, jobs=getattr(args, "jobs", None))
+        checkpoint = getattr(args, "checkpoint", None)
+        if checkpoint is not None:
+            from mmpc.atomic import check_writable
+
+            check_writable(checkpoint, "file", "the checkpoint")
+        study = run_study(spec, args.samples, args.seed, jobs=getattr(args, "jobs", None), checkpoint=checkpoint)
         print(json.dumps(study_json(study), allow_nan=False) if args.json else format_table(study))
         return 0
     r = robustness_sample(spec, args.seed, index)

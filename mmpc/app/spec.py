@@ -189,6 +189,10 @@ def _controller_section(path: Path, section: str, table: dict[str, Any]) -> Cont
     where = f"{path}: [{section}]"
     kind = table["kind"]
     registration = controller_kind(kind, where)
+    readers = section_keys(section)["params"].kinds or ()
+    if "params" in table and registration.name not in readers:
+        only = " and ".join(f"'{r}'" for r in readers)
+        raise SpecError(f"{where} params: read by {only} only; kind '{kind}' has no parameters table")
     if registration.name == CUSTOM:
         config: Any = registration.config(target=kind, params=table.get("params"))
     else:

@@ -175,7 +175,10 @@ def _staged_plots(directory: str, write: Callable[[Path], list[Path]]) -> list[s
 def _pso(args: argparse.Namespace, problem: TuningProblem, evaluator: Evaluator, progress: bool) -> dict[str, Any]:
     settings = PSOSettings(particles=args.particles, iterations=args.iterations)
     constraints = ArmConstraints(args.tau_max, args.settling_max)
-    res = tune_gains(problem, evaluator, _bounds(args), constraints, settings, args.seed, progress=progress)
+    checkpoint = getattr(args, "checkpoint", None)
+    res = tune_gains(
+        problem, evaluator, _bounds(args), constraints, settings, args.seed, progress=progress, checkpoint=checkpoint
+    )
     m = res.metrics
     out: dict[str, Any] = {
         "method": "pso",
@@ -242,6 +245,12 @@ def run_tune(args: argparse.Namespace) -> int:
 
     spec = load_spec(args.spec, args.set)
     ArmConstraints(args.tau_max, args.settling_max)  # the same checks for the sweep as for COPSO
+    if getattr(args, "checkpoint", None) is not None:
+        if args.method != "pso":
+            raise ParameterError("--checkpoint: only --method pso has a state to resume (the sweep is one batch)")
+        from mmpc.atomic import check_writable
+
+        check_writable(args.checkpoint, "file", "the COPSO checkpoint")
     if spec.task_kind == "base":
         return _run_base_sweep(args, spec)
     problem = problem_from_spec(spec)

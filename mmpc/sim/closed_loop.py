@@ -6,6 +6,12 @@ the controller its own :class:`~mmpc.robot.Robot`). A state that becomes NaN/inf
 ``max_speed`` stops the run with :class:`~mmpc.errors.DivergenceError`, which carries the recording up to
 that point.
 
+The controller boundary is guarded (:class:`_Guard`): the first output is checked for its shape (nu,), a real
+numeric dtype and finiteness, every later one for its shape and finiteness (a dot product per control period);
+a bad output, or an exception raised inside the controller (other than an :class:`~mmpc.errors.MmpcError`),
+stops the run with one :class:`~mmpc.errors.ControllerError` line naming the controller's class, t and the
+problem (the exception is chained as ``__cause__``). The fused loops run built-in controllers and skip it.
+
 The common case, a plant offering :class:`~mmpc.sim.capabilities.FusedPlant` dynamics (an
 :class:`~mmpc.sim.plant.ArmPlant`) driven by a controller offering
 :class:`~mmpc.sim.capabilities.FusedController` terms (a :class:`~mmpc.control.computed_torque.ComputedTorque`
@@ -27,7 +33,7 @@ import numpy as np
 import pinocchio as pin
 
 from mmpc.control.protocol import Controller
-from mmpc.errors import DivergenceError, ParameterError
+from mmpc.errors import ControllerError, DivergenceError, MmpcError, ParameterError
 from mmpc.robot import Robot
 from mmpc.sim.buffers import Progress, RecordBuffers, divergence_message
 from mmpc.sim.capabilities import FusedPlant
@@ -61,11 +67,75 @@ def _check_state(name: str, x: np.ndarray, size: int) -> np.ndarray:
     return x
 
 
+def _at(t: float) -> str:
+    return f"at t = {t:.6g} s"
+
+
+class _Guard:
+    """The controller boundary: every call's exceptions and output, checked (module docstring)."""
+
+    def __init__(self, controller: Controller, nu: int) -> None:
+        self.name = type(controller).__name__
+        self.shape = (nu,)
+        self.checked = False  # the first output was checked in full
+
+    def raised(self, t: float, exc: Exception, where: str = "") -> ControllerError:
+        text = " ".join(str(exc).split())
+        error = ControllerError(
+            f"{self.name}{where} raised {type(exc).__name__} {_at(t)}" + (f": {text}" if text else "")
+        )
+        error.__cause__ = exc
+        return error
+
+    def problem(self, t: float, raw: object) -> ControllerError:
+        """What is wrong with the output ``raw`` returned at ``t``."""
+        name = self.name
+        if raw is None:
+            return ControllerError(f"{name} returned None {_at(t)}, expected a torque of shape {self.shape}")
+        try:
+            tau = np.asarray(raw)
+        except Exception:  # an object numpy cannot read as an array
+            return ControllerError(f"{name} returned a {type(raw).__name__} {_at(t)}, expected an array")
+        if tau.dtype.kind not in "iuf":
+            return ControllerError(
+                f"{name} returned {tau.dtype} values {_at(t)}, expected real numbers (floats of shape {self.shape})"
+            )
+        if tau.shape != self.shape:
+            return ControllerError(f"{name} returned shape {tau.shape} {_at(t)}, expected {self.shape}")
+        j = int(np.flatnonzero(~np.isfinite(tau))[0])
+        what = "NaN" if np.isnan(tau[j]) else "inf"
+        return ControllerError(f"{name} returned {what} {_at(t)} (tau[{j}])")
+
+    def __call__(self, t: float, controller: Controller, q: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """The controller's torque at ``t``, checked."""
+        try:
+            raw = controller(t, q, w)
+        except MmpcError:
+            raise
+        except Exception as exc:
+            raise self.raised(t, exc) from exc
+        if not self.checked:
+            tau = np.asarray(raw) if raw is not None else None
+            if tau is None or tau.dtype.kind not in "iuf" or tau.shape != self.shape or not np.isfinite(tau).all():
+                raise self.problem(t, raw)
+            self.checked = True
+            return np.asarray(tau, dtype=float)
+        try:
+            tau = np.asarray(raw, dtype=float)
+        except (TypeError, ValueError):
+            raise self.problem(t, raw) from None
+        # tau·tau < inf: every entry finite (NaN compares False); an overflow of finite values is re-checked
+        if tau.shape != self.shape or not (tau.dot(tau) < math.inf or np.isfinite(tau).all()):
+            raise self.problem(t, raw)
+        return tau
+
+
 class _Command:
     """The torque a controller call puts on the plant: measured q (encoder noise), saturation, delay."""
 
     def __init__(self, controller: Controller, plant: Plant, settings: SimSettings) -> None:
         self.controller, self.nu, self.nv = controller, plant.nu, plant.robot.nv
+        self.guard = _Guard(controller, plant.nu)
         self.integrate = plant.robot.integrate
         lim = settings.tau_limit
         self.lim = None if lim is None else np.broadcast_to(np.asarray(lim, float), (plant.nu,))
@@ -82,7 +152,7 @@ class _Command:
         return q if self.rng is None else self.integrate(q, self.rng.normal(0.0, self.noise_std, self.nv))
 
     def __call__(self, t: float, q: np.ndarray, w: np.ndarray) -> np.ndarray:
-        cmd = np.asarray(self.controller(t, self.measure(q), w), dtype=float)
+        cmd = self.guard(t, self.controller, self.measure(q), w)
         if self.lim is not None and self.neg_lim is not None:
             cmd = np.minimum(np.maximum(cmd, self.neg_lim), self.lim)
         if self.delay:
@@ -119,6 +189,7 @@ def simulate(
     Raises:
         ParameterError: bad initial state, or an integrator name not in :data:`mmpc.sim.INTEGRATORS`.
         DivergenceError: the state became NaN/inf or |w| > max_speed; ``.recording`` has the samples so far.
+        ControllerError: the controller raised, or returned a torque of the wrong shape or type, None or NaN/inf.
     """
     integ = integrator(settings.integrator)
     robot = plant.robot
@@ -136,7 +207,12 @@ def simulate(
         from tqdm import tqdm
 
         bar = tqdm(total=n_steps, unit="step", unit_scale=True, desc="simulate", leave=False)
-    controller.reset(0.0, command.measure(q), w)
+    try:
+        controller.reset(0.0, command.measure(q), w)
+    except MmpcError:
+        raise
+    except Exception as exc:
+        raise command.guard.raised(0.0, exc, ".reset") from exc
     fused = FusedArm.create(plant, controller, settings)
     t_end = n_steps * settings.dt
     try:
@@ -196,7 +272,7 @@ def _general(
         native_step = plant.native_step
     rk4 = kernel_stages == 4
     call = controller if command.plain else None
-    asarray = np.asarray
+    guard = command.guard
     rec_q, rec_w, rec_a, rec_tau = buf.q, buf.w, buf.a, buf.tau
     outputs = buf.controller_row if buf.widths != (0, 0, 0, 0) or hasattr(controller, "phase") else None
     max_speed = settings.max_speed
@@ -207,7 +283,7 @@ def _general(
     k = 0
     for i in range(n_steps):
         if i % every == 0:
-            tau = command(i * dt, q, w) if call is None else asarray(call(i * dt, q, w), dtype=float)
+            tau = command(i * dt, q, w) if call is None else guard(i * dt, call, q, w)
         if native_step is None:
             q_next, w_next, dw = step(q, w, tau, dt, rates, integrate, tangent)
         else:

@@ -10,7 +10,7 @@ import numpy as np
 from mmpc.errors import ParameterError
 from mmpc.sim.integrators import integrator
 
-__all__ = ["MAX_STEPS", "SimSettings"]
+__all__ = ["MAX_STEPS", "MIN_STEPS", "SimSettings"]
 
 
 def _positive(name: str, value: float) -> None:
@@ -20,6 +20,9 @@ def _positive(name: str, value: float) -> None:
 
 #: Most integration steps one run may take (the recording is preallocated).
 MAX_STEPS = 1e9
+#: Fewest integration steps one run may take: fewer is a setting mistake (a step as long as the task), whose
+#: metrics would describe the integrator, not the closed loop.
+MIN_STEPS = 10
 
 
 @dataclass(frozen=True)
@@ -30,6 +33,10 @@ class SimSettings:
         dt: integration step [s].
         duration: simulated time [s]; the run takes round(duration / dt) steps, so it ends within dt/2 of it
             (the recording's last time says where).
+
+    Timing is checked as a whole: dt <= control_period <= duration, at least :data:`MIN_STEPS` (10) steps,
+    and an actuation delay (delay_steps x control_period) shorter than the duration; else ParameterError
+    (a SpecError naming the spec file from a spec) saying which settings and why.
         integrator: a name of :data:`mmpc.sim.INTEGRATORS` (``"rk4"``, ``"semi_implicit_euler"``).
         control_period: controller period [s], a multiple of ``dt`` (default: ``dt``).
         tau_limit: symmetric actuation limit [N m], scalar or per actuator; ``None``: no saturation.
@@ -80,6 +87,29 @@ class SimSettings:
             )
         if not isinstance(self.record_every, int) or self.record_every < 1:
             raise ParameterError(f"sim.record_every = {self.record_every!r} must be an integer >= 1")
+        self._check_timing()
+
+    def _check_timing(self) -> None:
+        """dt <= control period <= duration, at least MIN_STEPS steps, a delay shorter than the run."""
+        d = f"the duration ({self.duration:g} s)"
+        if self.dt > self.duration:
+            raise ParameterError(f"sim.dt = {self.dt:g} s is longer than {d}: the run would take no step")
+        if self.n_steps < MIN_STEPS:
+            raise ParameterError(
+                f"sim.dt = {self.dt:g} s gives {self.n_steps} step(s) in {d}; a run needs at least {MIN_STEPS} "
+                "(lower sim.dt or lengthen the duration)"
+            )
+        period = self.dt * self.control_every
+        if self.control_period is not None and self.control_period > self.duration:
+            raise ParameterError(
+                f"sim.control_period = {self.control_period:g} s is longer than {d}: the controller would act "
+                "once, at t = 0"
+            )
+        if self.delay_steps and self.delay_steps * period >= self.duration:
+            raise ParameterError(
+                f"sim.delay_steps = {self.delay_steps} control period(s) of {period:g} s "
+                f"({self.delay_steps * period:g} s) is not shorter than {d}: no torque would reach the plant"
+            )
 
     @property
     def n_steps(self) -> int:

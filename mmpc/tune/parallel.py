@@ -12,7 +12,8 @@ Evaluators (all callables ``evaluator(kp, kd) -> BatchMetrics`` on (B, n) gains)
 * :class:`SerialEvaluator`: one batch in this process;
 * :class:`JoblibEvaluator`: the B candidates split into contiguous chunks, one batch per chunk, over joblib's
   loky worker processes (default: all cores);
-* :class:`DaskEvaluator`: the same chunks sent to an existing ``distributed`` scheduler (``tcp://HOST:PORT``).
+* :class:`DaskEvaluator`: the same chunks sent to an existing ``distributed`` scheduler (``tcp://HOST:PORT``);
+  an unreachable address fails after :data:`SCHEDULER_TIMEOUT` (10 s) with one line.
 
 Each candidate's arithmetic is independent of the rest of its batch, so the three give bit-identical metrics.
 """
@@ -105,6 +106,9 @@ class TuningProblem:
     def n(self) -> int:
         return int(np.asarray(self.q0).size)
 
+
+#: Seconds a :class:`DaskEvaluator` waits for its scheduler before it fails with one line.
+SCHEDULER_TIMEOUT = 10.0
 
 #: Per-process robot cache: (RobotSource, PlantChange) -> (controller robot, plant robot or None).
 _ROBOTS: dict[tuple[RobotSource, PlantChange], tuple[Robot, Robot | None]] = {}
@@ -237,9 +241,11 @@ class DaskEvaluator:
         self._own = not isinstance(address, Client)
         if self._own:
             try:
-                self.client = Client(address, timeout="10s")
+                self.client = Client(address, timeout=f"{SCHEDULER_TIMEOUT:g}s")
             except (OSError, TimeoutError, ValueError) as exc:
-                raise MmpcError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
+                raise MmpcError(
+                    f"cannot reach the Dask scheduler at {address} within {SCHEDULER_TIMEOUT:g} s: {exc}"
+                ) from None
         else:
             self.client = address
         threads = sum(self.client.nthreads().values())

@@ -29,15 +29,23 @@ batched loop, which mmpc does not have yet.
 
 Randomness: one ``numpy.random.default_rng(SeedSequence(seed))`` in the calling process draws everything;
 evaluations are deterministic, so serial, joblib and Dask runs give bit-identical results.
+
+Checkpoints (``copso(..., checkpoint=FILE)``, ``mmpc tune --method pso --checkpoint FILE``): after each
+iteration the swarm (positions, velocities, personal bests, the history so far) and the generator's state are
+written to FILE atomically (an ``.npz``; a reader sees the previous iteration's file or this one's). A run given
+an existing FILE resumes after its last iteration and ends bit for bit as the uninterrupted run with the same
+seed; a FILE of another problem, seed, box or swarm is refused. The file is kept at the end (resuming a
+finished run returns its result).
 """
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -142,6 +150,40 @@ def _box(lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
+_SWARM = ("x", "v", "p_x", "p_f", "p_g", "best_f", "best_g", "feasible")
+
+
+def _fingerprint(lo: np.ndarray, hi: np.ndarray, settings: PSOSettings, seed: int, key: str) -> dict[str, Any]:
+    """What a checkpoint must match to be resumed (JSON-comparable)."""
+    return {"settings": asdict(settings), "seed": seed, "lower": lo.tolist(), "upper": hi.tolist(), "problem": key}
+
+
+def _save(path: Path, k: int, state: dict[str, np.ndarray], rng: np.random.Generator, fp: dict[str, Any]) -> None:
+    from mmpc.atomic import write_atomically
+
+    meta = json.dumps({"format": "mmpc-copso-checkpoint/1", "iteration": k, "rng": rng.bit_generator.state, **fp})
+    savez: Any = np.savez  # (its keyword arrays are not typed apart from its options)
+    write_atomically(path, lambda fh: savez(fh, meta=np.array(meta), **state), "the COPSO checkpoint")
+
+
+def _load(path: Path, fp: dict[str, Any]) -> tuple[int, dict[str, np.ndarray], dict[str, Any]]:
+    """(last iteration done, swarm arrays, generator state) of a checkpoint that matches ``fp``."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            meta = json.loads(str(z["meta"]))
+            state = {name: z[name] for name in _SWARM}
+    except (OSError, ValueError, KeyError, json.JSONDecodeError) as exc:
+        raise MmpcError(f"{path}: not a COPSO checkpoint ({' '.join(str(exc).split())})") from None
+    if not isinstance(meta, dict) or meta.get("format") != "mmpc-copso-checkpoint/1":
+        raise MmpcError(f"{path}: not a COPSO checkpoint (no mmpc-copso-checkpoint/1 header)")
+    differ = [name for name in fp if meta.get(name) != fp[name]]
+    if differ:
+        raise MmpcError(
+            f"{path}: a checkpoint of another run (its {', '.join(differ)} differ); delete it or choose another file"
+        )
+    return int(meta["iteration"]), state, meta["rng"]
+
+
 def copso(
     evaluate: Callable[[np.ndarray], Evaluation],
     lower: np.ndarray,
@@ -151,6 +193,8 @@ def copso(
     *,
     progress: bool = False,
     callback: Callable[[int, np.ndarray, Evaluation], None] | None = None,
+    checkpoint: str | Path | None = None,
+    checkpoint_key: str = "",
 ) -> PSOResult:
     """Minimise ``evaluate`` over the box by a constrained PSO (eq. 4.7–4.8 + Deb's rules).
 
@@ -161,6 +205,8 @@ def copso(
         seed: seeds ``numpy.random.SeedSequence``; the same seed gives the same result.
         progress: show a tqdm bar with the best fitness.
         callback: called after each evaluation with (iteration, positions, evaluation).
+        checkpoint: a file saving the swarm after each iteration, resumed from when it exists (module docstring).
+        checkpoint_key: what else the checkpoint must match to be resumed (the problem, as text).
 
     Returns:
         :class:`PSOResult`.
@@ -173,11 +219,21 @@ def copso(
     x = lo + rng.random((n, d)) * span
     v = (2.0 * rng.random((n, d)) - 1.0) * v_max
     best_f, best_g, feasible = (np.empty(settings.iterations) for _ in range(3))
+    path = None if checkpoint is None else Path(checkpoint)
+    fp = _fingerprint(lo, hi, settings, seed, checkpoint_key)
+    start = 0  # the first iteration to run
+    if path is not None and path.exists():
+        last, state, rng_state = _load(path, fp)
+        x, v, p_x, p_f, p_g = (state[name].copy() for name in ("x", "v", "p_x", "p_f", "p_g"))
+        best_f[:], best_g[:], feasible[:] = state["best_f"], state["best_g"], state["feasible"]
+        rng.bit_generator.state = rng_state
+        g = _best(p_f, p_g)
+        start = last + 1
     bar = None
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=settings.iterations, desc="COPSO", unit="it", leave=False)
+        bar = tqdm(total=settings.iterations, initial=start, desc="COPSO", unit="it", leave=False)
 
     def run(k: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         ev = evaluate(x)
@@ -194,13 +250,17 @@ def copso(
         if bar is not None:
             bar.set_postfix(best=f"{p_f[g]:.5g}", violation=f"{p_g[g]:.3g}", refresh=False)
             bar.update(1)
+        if path is not None:
+            arrays = (x, v, p_x, p_f, p_g, best_f, best_g, feasible)
+            _save(path, k, dict(zip(_SWARM, arrays, strict=True)), rng, fp)
 
     try:
-        f, viol = run(0, x)
-        p_x, p_f, p_g = x.copy(), f, viol
-        g = _best(p_f, p_g)
-        log(0, viol)
-        for k in range(1, settings.iterations):
+        if start == 0:
+            f, viol = run(0, x)
+            p_x, p_f, p_g = x.copy(), f, viol
+            g = _best(p_f, p_g)
+            log(0, viol)
+        for k in range(max(start, 1), settings.iterations):
             r1, r2 = rng.random((n, d)), rng.random((n, d))
             v = settings.inertia(k - 1) * v + settings.c1 * r1 * (p_x - x) + settings.c2 * r2 * (p_x[g] - x)
             np.clip(v, -v_max, v_max, out=v)
@@ -324,8 +384,12 @@ def tune_gains(
     *,
     per_joint: bool = True,
     progress: bool = False,
+    checkpoint: str | Path | None = None,
 ) -> GainTuning:
-    """COPSO over (kp, kd) of every joint (``per_joint``) or one pair for all, on the problem's closed loop."""
+    """COPSO over (kp, kd) of every joint (``per_joint``) or one pair for all, on the problem's closed loop.
+
+    ``checkpoint``: a file to save the swarm to after each iteration and resume from (:func:`copso`).
+    """
     if problem.cost not in COSTS:
         raise ParameterError(f"cost = {problem.cost!r} is not one of {COSTS}")
     n = problem.n
@@ -343,7 +407,10 @@ def tune_gains(
         kp, kd = gains(x)
         return arm_evaluation(evaluator(kp, kd), kp, kd, problem, constraints)
 
-    result = copso(evaluate, lower, upper, settings, seed, progress=progress)
+    p = problem
+    key = repr((p.source, np.asarray(p.q0).tolist(), p.goal.tolist(), p.settings, p.plant, p.band, p.band_mode))
+    key += repr((p.cost, constraints, per_joint))
+    result = copso(evaluate, lower, upper, settings, seed, progress=progress, checkpoint=checkpoint, checkpoint_key=key)
     kp, kd = gains(result.x[None, :])
     best = evaluator(kp, kd)
     horizons: list[Horizon | None] = []

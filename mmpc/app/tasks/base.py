@@ -38,7 +38,7 @@ import pinocchio as pin
 from mmpc import metrics
 from mmpc.app.build import build_plant_robot, build_robot, metadata
 from mmpc.app.registry import TASKS, BaseController, BuiltController, TaskKind
-from mmpc.app.results import BaseMetrics, RunResult, StepMetrics
+from mmpc.app.results import BaseMetrics, Completion, RunResult, StepMetrics
 from mmpc.app.schema import NUM, VEC, Field, finite_vector, finite_vector_or_number, key
 from mmpc.app.spec import ControllerSection, Spec, vector
 from mmpc.app.tasks import keys as k
@@ -55,6 +55,7 @@ __all__ = [
     "THESIS_TAU_LIMIT",
     "BaseTask",
     "BaseTaskConfig",
+    "base_completion",
     "base_metrics",
     "base_task",
     "build_base_controller",
@@ -253,6 +254,24 @@ def base_metrics(
     )
 
 
+def base_completion(task: BaseTask, rec: Recording) -> Completion:
+    """Done: the reference has finished by the end of the run and C ends within the settling band of p_goal."""
+    from mmpc.app.tasks.joint import band_text
+
+    t_end, ref_end = float(rec.t[-1]), float(task.reference.duration)
+    if t_end < ref_end - 0.5 * task.settings.dt:
+        return Completion(False, f"the reference ends at t = {ref_end:g} s, after the run (t = {t_end:g} s)")
+    inside = metrics.within_band_at_end(rec.y, task.p_goal, task.band, task.band_mode)
+    if all(inside):
+        return Completion(True)
+    err = task.p_goal - rec.y[-1]
+    return Completion(
+        False,
+        f"C is not within the band ({band_text(task.band, task.band_mode, 'm')}) of p_goal at t = {t_end:g} s "
+        f"(error {np.round(err, 6).tolist()} m)",
+    )
+
+
 def _wheel_limit(settings: SimSettings) -> float:
     if settings.tau_limit is None:
         return THESIS_TAU_LIMIT
@@ -326,7 +345,7 @@ def run_base(spec: Spec, progress: bool = False) -> RunResult:
         "tau_limit": limit,
         "offset": np.array(offset),
     }
-    return RunResult(rec, task.robot, m, head, tail, extras)
+    return RunResult(rec, task.robot, m, head, tail, extras, base_completion(task, rec))
 
 
 TASKS.register(TaskKind("base", BaseTaskConfig, "a differential-drive base tracks a path of C", run_base))

@@ -18,7 +18,7 @@ import numpy as np
 from mmpc import metrics
 from mmpc.app.build import build_plant_robot, build_robot, metadata
 from mmpc.app.registry import TASKS, BuiltController, TaskKind
-from mmpc.app.results import RunResult, StepMetrics
+from mmpc.app.results import Completion, RunResult, StepMetrics
 from mmpc.app.schema import VEC, Field, finite_vector, key
 from mmpc.app.spec import ControllerSection, Spec, vector
 from mmpc.app.tasks import keys as k
@@ -31,7 +31,9 @@ from mmpc.sim import ArmPlant, Recording, SimSettings, simulate
 __all__ = [
     "JointTask",
     "JointTaskConfig",
+    "band_text",
     "build_controller",
+    "joint_completion",
     "joint_metrics",
     "joint_reference",
     "joint_task",
@@ -162,13 +164,32 @@ def joint_metrics(task: JointTask, rec: Recording) -> StepMetrics:
     return StepMetrics.from_dict(m)
 
 
+def band_text(band: float, band_mode: BandMode, unit: str) -> str:
+    return f"{100 * band:g} % of the step" if band_mode == "relative" else f"{band:g} {unit}"
+
+
+def joint_completion(task: JointTask, rec: Recording) -> Completion:
+    """Done: every joint ends within the settling band of q_goal (``[metrics]``)."""
+    inside = metrics.within_band_at_end(rec.q, task.q_goal, task.band, task.band_mode)
+    if all(inside):
+        return Completion(True)
+    out = [j for j, ok in enumerate(inside) if not ok]
+    err = (task.q_goal - rec.q[-1])[out]
+    return Completion(
+        False,
+        f"joint(s) {out} not within the band ({band_text(task.band, task.band_mode, 'rad')}) of q_goal at "
+        f"t = {rec.t[-1]:g} s (error {np.round(err, 6).tolist()} rad)",
+    )
+
+
 def run_joint(spec: Spec, progress: bool = False) -> RunResult:
     task = joint_task(spec)
     built = build_controller(task)
     rec = simulate_joint(task, built.controller, progress)
     head = {"robot": rec.metadata["robot"], "controller": built.report.as_dict()}
     tail = {"task": {"kind": "joint", "q0": task.q0.tolist(), "q_goal": task.q_goal.tolist()}}
-    return RunResult(rec, task.robot, joint_metrics(task, rec), head, tail, {"q_goal": task.q_goal})
+    m = joint_metrics(task, rec)
+    return RunResult(rec, task.robot, m, head, tail, {"q_goal": task.q_goal}, joint_completion(task, rec))
 
 
 TASKS.register(TaskKind("joint", JointTaskConfig, "an arm from q0 to q_goal", run_joint))

@@ -23,7 +23,7 @@ import pinocchio as pin
 from mmpc import metrics
 from mmpc.app.build import build_robot, build_settings, metadata
 from mmpc.app.registry import TASKS, LawReport, TaskKind, law_of
-from mmpc.app.results import MobileManipulatorMetrics, RunResult, StepMetrics
+from mmpc.app.results import Completion, MobileManipulatorMetrics, RunResult, StepMetrics
 from mmpc.app.schema import NUM, VEC, Field, finite_vector, key, nonneg, one_of, positive
 from mmpc.app.spec import Spec, vector
 from mmpc.app.tasks import keys as k
@@ -129,6 +129,7 @@ def build_plan(spec: Spec, robot: Robot, plant: MobileBase, arm_names: list[str]
     )
     q0 = robot.neutral()
     plant_q = [robot.model.idx_qs[robot.model.getJointId(j)] for j in arm_names]
+    _check_ik_keys(spec, kind)
     if kind == "analytic":
         q0_arm = _require(spec, "q0_arm", n_arm)
         wrist = tuple(vector(spec, "task", "q_wrist", 3, list(task.q_wrist))) if task.q_wrist else THESIS_WRIST_GOAL
@@ -139,6 +140,9 @@ def build_plan(spec: Spec, robot: Robot, plant: MobileBase, arm_names: list[str]
         joints = list(task.arm_joints or [])
         if not joints:
             raise spec.error("task", "arm_joints", "missing (ik = 'dls' needs the names of the joints it moves)")
+        repeated = sorted({j for j in joints if joints.count(j) > 1})
+        if repeated:
+            raise spec.error("task", "arm_joints", f"{repeated} given more than once")
         unknown = [j for j in joints if j not in arm_names]
         if unknown:
             raise spec.error("task", "arm_joints", f"{unknown} are not controlled joints of {robot.name}")
@@ -150,6 +154,20 @@ def build_plan(spec: Spec, robot: Robot, plant: MobileBase, arm_names: list[str]
         plan = plan_two_phase(a, n, q0_arm, arm_ik=_EmbeddedIK(dls, positions, template), **common)
     q0[:3] = (*plan.base_start, plan.standoff.alpha)
     return plan, q0
+
+
+#: The [task] keys each IK reads (given to the other, they would have no effect).
+_IK_KEYS = {"analytic": ("elbow", "q_wrist"), "dls": ("arm_joints",)}
+
+
+def _check_ik_keys(spec: Spec, kind: str) -> None:
+    given = spec.section("task")
+    for ik, names in _IK_KEYS.items():
+        for name in names:
+            if ik != kind and name in given:
+                raise spec.error(
+                    "task", name, f"applies to ik = '{ik}', not to ik = '{kind}' (it would have no effect)"
+                )
 
 
 def _check_analytic_ik(spec: Spec, robot: Robot, plan: Plan, plant_q: list[int], arm_names: list[str]) -> None:
@@ -227,7 +245,18 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> RunResult:
     rec = simulate(plant, ctrl, q0, np.zeros(plant.n_eta), settings, metadata=meta, progress=progress)
     m, head, tail = _summary(spec, robot, plan, ctrl, rec, base_report, arm_report)
     extras = {"plan": plan, "target": plan.target, "standoff": plan.standoff.point}
-    return RunResult(rec, robot, m, head, tail, extras)
+    return RunResult(rec, robot, m, head, tail, extras, _completion(m, float(rec.t[-1])))
+
+
+def _completion(m: MobileManipulatorMetrics, t_end: float) -> Completion:
+    """Done: the end effector ends within ``ee_tolerance`` of N (``task_time`` is then defined)."""
+    if m.task_time is not None:
+        return Completion(True)
+    return Completion(
+        False,
+        f"the end effector is {m.ee_final_error:.4g} m from the target N at t = {t_end:g} s "
+        f"(tolerance {m.ee_tolerance:g} m)",
+    )
 
 
 def _offset(spec: Spec) -> list[float]:

@@ -4,6 +4,7 @@ one :class:`Case` per user mistake made on the command line."""
 import contextlib
 import dataclasses
 import io
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,6 +23,7 @@ PID = "controllers/thesis_2dof_pid.toml"
 DDMR = "controllers/thesis_ddmr_mpc.toml"
 DDMR_RUCKIG = "controllers/ddmr_ruckig.toml"
 MMR = "controllers/thesis_mmr_6dof.toml"
+TIAGO = "controllers/tiago_mmr.toml"
 
 ARM = "[robot]\nurdf = '{urdf}'\n[task]\nduration = 1.0\nq0 = [0.0, 0.0]\nq_goal = [1.0, 1.0]\n"
 PD = "[controller]\nkind = 'fl-pd'\nkp = 1.0\nkd = 1.0\n"
@@ -43,7 +45,35 @@ SPECS = {
     "huge_int.toml": ARM.format(urdf="urdf/planar_2dof.urdf") + PD + "[sim]\ndt = 1" + "0" * 400 + "\n",
     "not_predictive.toml": ARM.format(urdf="urdf/planar_2dof.urdf")
     + "[controller]\nkind = 'fl-mpc'\ncost = 'velocity'\nkp = 16.0\nkd = 2.0\n",
+    **{
+        f"faulty_{mode}.toml": ARM.format(urdf="urdf/planar_2dof.urdf")
+        + f"[controller]\nkind = 'mmpc_faulty_ctrl:Faulty'\n[controller.params]\nmode = '{mode}'\n"
+        for mode in ("shape", "none", "nan", "raise")
+    },
 }
+#: A researcher's controller that goes wrong as its ``mode`` says (tests/test_reliability.py has more modes).
+FAULTY = """import numpy as np
+
+
+class Faulty:
+    def __init__(self, robot, reference, mode):
+        self.mode, self.calls = mode, 0
+
+    def reset(self, t0, q, w):
+        pass
+
+    def __call__(self, t, q, v):
+        self.calls += 1
+        if self.mode == "shape":
+            return np.zeros(3)
+        if self.mode == "none":
+            return None
+        if self.mode == "nan" and t >= 0.25:
+            return np.array([0.0, np.nan])
+        if self.mode == "raise" and self.calls == 11:
+            raise ValueError("gain schedule has no entry for t = 0.01")
+        return -v
+"""
 _URDF_EDITS = {
     "malformed.urdf": ("</robot>", ""),
     "missing_link.urdf": ('<child link="link2"/>', '<child link="link9"/>'),
@@ -60,6 +90,9 @@ def build_workspace(ws: Path) -> None:
     (ws / "model.sdf.urdf").write_text('<?xml version="1.0"?>\n<sdf version="1.6"><model name="arm"/></sdf>\n')
     for name, text in SPECS.items():
         (ws / name).write_text(text)
+    (ws / "mmpc_faulty_ctrl.py").write_text(FAULTY)
+    if str(ws) not in sys.path:
+        sys.path.insert(0, str(ws))  # `kind = "mmpc_faulty_ctrl:Faulty"` imports it
     from mmpc.sim import load
 
     run = ws / "run.npz"
@@ -455,6 +488,93 @@ CASES = [
         f"robustness {DDMR} --samples 1",
         errors.SpecError,
         "joint (arm) tasks only",
+    ),
+    # timing checked as a whole (issue 22)
+    c(
+        "timing-dt-duration",
+        "a step longer than the task",
+        f"run {T2} --set sim.dt=2.0 --set task.duration=1.0",
+        errors.SpecError,
+        "sim.dt = 2 s is longer than the duration (1 s)",
+    ),
+    c(
+        "timing-min-steps",
+        "fewer than 10 steps",
+        f"run {T2} --set sim.dt=5.0",
+        errors.SpecError,
+        "a run needs at least 10",
+    ),
+    c(
+        "timing-control-period",
+        "a control period longer than the task",
+        f"run {T2} --set sim.control_period=2.0 --set task.duration=1.0",
+        errors.SpecError,
+        "sim.control_period = 2 s is longer than the duration (1 s)",
+    ),
+    c(
+        "timing-delay",
+        "an actuation delay as long as the task",
+        f"run {T2} --set sim.control_period=0.5 --set sim.delay_steps=2 --set task.duration=1.0",
+        errors.SpecError,
+        "is not shorter than the duration (1 s): no torque would reach the plant",
+    ),
+    # keys with no effect
+    c(
+        "key-ik-dls-only",
+        "arm_joints with the analytic IK",
+        f"run {MMR} --set task.arm_joints=['joint1']",
+        errors.SpecError,
+        "[task] arm_joints: applies to ik = 'dls', not to ik = 'analytic'",
+    ),
+    c(
+        "key-ik-analytic-only",
+        "elbow with the DLS IK",
+        f"run {TIAGO} --set task.elbow='up'",
+        errors.SpecError,
+        "[task] elbow: applies to ik = 'analytic', not to ik = 'dls'",
+    ),
+    c(
+        "key-arm-joints-twice",
+        "a joint twice in arm_joints",
+        f"run {TIAGO} --set task.arm_joints=['arm_1_joint','arm_1_joint']",
+        errors.SpecError,
+        "['arm_1_joint'] given more than once",
+    ),
+    c(
+        "key-params-builtin",
+        "params on a built-in controller without parameters",
+        f"run {T2} --set controller.params={{{{gain=1.0}}}}",
+        errors.SpecError,
+        "[controller] params: read by 'fl-cmpc' and 'custom' only",
+    ),
+    # the controller boundary
+    c(
+        "ctrl-shape",
+        "a custom controller returning the wrong size",
+        "run {tmp}/faulty_shape.toml",
+        errors.ControllerError,
+        "Faulty returned shape (3,) at t = 0 s, expected (2,)",
+    ),
+    c(
+        "ctrl-none",
+        "a custom controller returning None",
+        "run {tmp}/faulty_none.toml",
+        errors.ControllerError,
+        "Faulty returned None at t = 0 s",
+    ),
+    c(
+        "ctrl-nan",
+        "a custom controller returning NaN",
+        "run {tmp}/faulty_nan.toml",
+        errors.ControllerError,
+        "Faulty returned NaN at t = 0.25 s (tau[1])",
+    ),
+    c(
+        "ctrl-raises",
+        "a custom controller that raises",
+        "run {tmp}/faulty_raise.toml",
+        errors.ControllerError,
+        "Faulty raised ValueError at t = 0.01 s: gain schedule has no entry",
     ),
 ]
 BY_ID = {case.id: case for case in CASES}

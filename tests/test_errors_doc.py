@@ -25,6 +25,7 @@ import pytest
 from error_cases import BY_ID, CASES, ROOT, SENTINEL, Case, build_workspace
 from error_cases_api import API_CASES, ApiCase
 
+from mmpc import errors
 from mmpc.app.cli import build_parser, main
 from mmpc.errors import MmpcError
 
@@ -159,7 +160,9 @@ def test_cli_case(case: Case, ws: Path, capsys: pytest.CaptureFixture[str], in_r
     assert obs.outputs_ok, "an output file was created or changed"
     exc = api_error(lambda: api_call(case, ws))
     assert type(exc) is case.error, f"{type(exc).__name__}: {exc}"
-    assert normalise(str(exc), ws) == message
+    # a fault in a researcher's controller names its type in the line (ControllerError: ...)
+    named = f"{type(exc).__name__}: " if isinstance(exc, errors.ControllerError) else ""
+    assert named + normalise(str(exc), ws) == message
 
 
 @pytest.mark.parametrize("case", API_CASES, ids=lambda k: k.id)

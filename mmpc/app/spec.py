@@ -189,10 +189,6 @@ def _controller_section(path: Path, section: str, table: dict[str, Any]) -> Cont
     where = f"{path}: [{section}]"
     kind = table["kind"]
     registration = controller_kind(kind, where)
-    readers = section_keys(section)["params"].kinds or ()
-    if "params" in table and registration.name not in readers:
-        only = " and ".join(f"'{r}'" for r in readers)
-        raise SpecError(f"{where} params: read by {only} only; kind '{kind}' has no parameters table")
     if registration.name == CUSTOM:
         config: Any = registration.config(target=kind, params=table.get("params"))
     else:
@@ -292,7 +288,20 @@ def load_spec(path: str | Path, overrides: list[str] | None = None) -> Spec:
             raise SpecError(f"--set {text!r}: [{section}] unknown key '{key}' (known: {', '.join(SCHEMA[section])})")
         data.setdefault(section, {})[key] = value
         overridden.add((section, key))
-    return dataclasses.replace(validate(path, data), overridden=frozenset(overridden))
+    spec = dataclasses.replace(validate(path, data), overridden=frozenset(overridden))
+    for section in ("controller", "base_controller"):
+        if not spec.is_overridden(section, "kind"):  # --set controller.kind=... compares laws on one spec
+            _check_params(spec, section)
+    return spec
+
+
+def _check_params(spec: Spec, section: str) -> None:
+    """``params`` given to a kind that reads none (written in the file with that kind) would have no effect."""
+    c = getattr(spec, section)
+    readers = section_keys(section)["params"].kinds or ()
+    if c is not None and "params" in spec.section(section) and c.registration.name not in readers:
+        only = " and ".join(f"'{r}'" for r in readers)
+        raise spec.error(section, "params", f"read by {only} only; kind '{c.kind}' has no parameters table")
 
 
 def vector(spec: Spec, section: str, key: str, n: int, value: float | Sequence[float] | None) -> list[float]:

@@ -45,7 +45,8 @@ def _tree(root: Path) -> dict[str, bytes | None]:
 
 def _one_line_error(capsys: pytest.CaptureFixture[str], path: str) -> str:
     captured = capsys.readouterr()
-    err = captured.err
+    # a run's warnings (the model's inertias, URDF effort limits) may come first, one line each
+    err = "".join(line for line in captured.err.splitlines(keepends=True) if not line.startswith("mmpc: warning: "))
     assert captured.out == ""
     assert err.startswith("mmpc: error: ") and err.endswith("\n") and err.count("\n") == 1, err
     assert "Traceback" not in err and path in err, err

@@ -84,15 +84,15 @@ def test_timing_at_the_limits_runs(capsys):
 def test_joint_task_done_and_not_done(capsys):
     code, out, err = cli(capsys, "run", T2, "--json", "--set", "task.duration=2.0")
     m = json.loads(out)["metrics"]
-    assert code == 0 and err == "" and m["done"] is True and m["done_reason"] is None
+    assert code == 0 and "task not done" not in err and m["done"] is True and m["done_reason"] is None
     code, out, err = cli(capsys, "run", T2, "--json", "--set", "task.duration=0.2")
     m = json.loads(out)["metrics"]
     assert (
         code == 0 and m["done"] is False and "joint(s) [0, 1] not within the band (5 % of the step)" in m["done_reason"]
     )
-    assert err == f"mmpc: warning: task not done: {m['done_reason']}\n"
+    assert f"mmpc: warning: task not done: {m['done_reason']}\n" in err
     code, out, err = cli(capsys, "run", T2, "--strict", "--set", "task.duration=0.2")
-    assert code == 1 and err.startswith("mmpc: warning: task not done: joint(s) [0, 1]") and "robot" in out
+    assert code == 1 and "mmpc: warning: task not done: joint(s) [0, 1]" in err and "robot" in out
 
 
 def test_base_task_not_done_before_its_reference_ends(capsys):

@@ -125,10 +125,12 @@ def test_mutated_specs_run_or_fail_with_one_line(workspace: Path) -> None:
         assert "Traceback" not in stderr, what
         if code == 0:
             assert json.loads(out.getvalue())["metrics"]["done"] in (True, False), what
-            assert stderr == "" or (stderr.startswith("mmpc: warning: task not done: ") and stderr.count("\n") == 1)
+            # warnings only, one line each (task not done, the model's inertias, URDF effort limits)
+            assert all(line.startswith("mmpc: warning: ") for line in stderr.splitlines()), (what, stderr)
         else:
             assert code == 2 and out.getvalue() == "", what
-            assert stderr.startswith("mmpc: error: ") and stderr.count("\n") == 1, (what, stderr)
+            errors = [line for line in stderr.splitlines() if not line.startswith("mmpc: warning: ")]
+            assert len(errors) == 1 and errors[0].startswith("mmpc: error: ") and stderr.endswith("\n"), (what, stderr)
         outcomes[str(code)] = outcomes.get(str(code), 0) + 1
 
     check()

@@ -195,6 +195,49 @@ def test_dask_equals_serial_bit_for_bit(tiny_problem):
     assert set(loaded.values()) == {1}
 
 
+def test_dask_worker_death_is_retried_and_equals_serial(tiny_problem, tmp_path):
+    """A worker dies while it runs a chunk: the nanny restarts it, the scheduler runs the chunk again, and the
+    tuning equals the serial one bit for bit (issue 22, item 7)."""
+    distributed = pytest.importorskip("distributed")
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    from mmpc.tune import DaskEvaluator
+
+    class DieOnce(WorkerPlugin):
+        """The first worker to start a chunk kills its own process (os._exit), once for the whole cluster (an
+        O_EXCL marker file), as a crashed or pre-empted machine would."""
+
+        def __init__(self, marker: str) -> None:
+            self.marker = marker
+
+        def transition(self, key, start, finish, **kwargs) -> None:
+            import os
+
+            if finish == "executing" and "evaluate_chunk" in str(key):
+                try:
+                    os.close(os.open(self.marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+                except FileExistsError:
+                    return
+                os._exit(1)
+
+    serial = tiny_tuning(tiny_problem, SerialEvaluator(tiny_problem))
+    marker = tmp_path / "died"
+    with (
+        distributed.LocalCluster(
+            n_workers=2, processes=True, threads_per_worker=1, host="127.0.0.1", dashboard_address=None
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
+        client.register_plugin(DieOnce(str(marker)))
+        ev = DaskEvaluator(tiny_problem, cluster.scheduler_address)
+        try:
+            on_dask = tiny_tuning(tiny_problem, ev)
+        finally:
+            ev.close()
+    assert marker.exists(), "no worker died: the test did not exercise the retry"
+    assert np.array_equal(serial.kp, on_dask.kp) and np.array_equal(serial.pso.best_fitness, on_dask.pso.best_fitness)
+
+
 def test_robot_is_cached_per_process(tiny_problem):
     assert parallel.robot_for(tiny_problem)[0] is parallel.robot_for(tiny_problem)[0]
 

@@ -23,7 +23,8 @@ _SENTENCE_END = re.compile(r"(?<!\beq)(?<!\bsect)(?<!\bFig)(?<!\bref)(?<!\be\.g)
 
 def _data(name: str) -> Path:
     root = resources.files("mmpc.app") / "data" / name
-    return Path(str(root))
+    # resolved: in the repository the links lead to controllers/ and urdf/, the paths users know and messages name
+    return Path(str(root)).resolve()
 
 
 def specs_dir() -> Path:

@@ -16,6 +16,7 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
@@ -31,6 +32,9 @@ from mmpc.robot_build import (
 )
 from mmpc.urdf_check import check_urdf
 from mmpc.validate import require
+
+if TYPE_CHECKING:
+    from mmpc.compose import Composition
 
 #: Root joints ``load_robot`` can add. ``"planar"`` is x, y, yaw as three scalar joints (prismatic x,
 #: prismatic y, revolute z, named root_x, root_y, root_yaw), so that q = [x, y, theta, ...] and
@@ -53,6 +57,9 @@ class RobotSource:
     #: ("lock", joint names, q_ref) — :meth:`Robot.with_payload`, :meth:`Robot.with_scaled_inertias`,
     #: :meth:`Robot.locked`; :func:`reload_robot` replays them.
     changes: tuple[tuple, ...] = ()
+    #: A mobile manipulator composed from an arm and a base (:func:`mmpc.compose.compose_mobile_manipulator`):
+    #: its recipe, which :func:`reload_robot` replays (``source`` is then a description, not a file).
+    composition: Composition | None = None
 
     def changed(self, *change: object) -> RobotSource:
         return replace(self, changes=(*self.changes, tuple(change)))
@@ -340,14 +347,21 @@ def load_robot(
 
 def reload_robot(source: RobotSource, *, load_visuals: bool = False) -> Robot:
     """Rebuild a robot from its :class:`RobotSource` (e.g. in a worker process), its changes replayed."""
-    robot = load_robot(
-        source.source,
-        source.root_joint,
-        source.ee_frame,
-        load_visuals=load_visuals,
-        gravity=source.gravity,
-        package_dirs=source.package_dirs,
-    )
+    if source.composition is not None:
+        from mmpc.compose import reload_composition  # mmpc.compose builds on this module
+
+        robot = reload_composition(
+            source.composition, source.ee_frame, load_visuals=load_visuals, gravity=source.gravity
+        )
+    else:
+        robot = load_robot(
+            source.source,
+            source.root_joint,
+            source.ee_frame,
+            load_visuals=load_visuals,
+            gravity=source.gravity,
+            package_dirs=source.package_dirs,
+        )
     for kind, *args in source.changes:
         if kind == "payload":
             robot = robot.with_payload(*args)

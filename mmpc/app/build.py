@@ -17,6 +17,8 @@ import pinocchio as pin
 
 from mmpc import __version__
 from mmpc.app.spec import Spec, vector
+from mmpc.compose import BASE_URDF_KINDS, DEFAULT_MOUNT_XYZ, compose_mobile_manipulator
+from mmpc.errors import MmpcError, SpecError
 from mmpc.robot import Robot, load_robot
 from mmpc.sim import SimSettings
 
@@ -28,17 +30,57 @@ __all__ = [
     "build_settings",
     "effort_excess",
     "metadata",
+    "wheel_joint_names",
     "versions",
 ]
 
 
 def build_robot(spec: Spec, *, load_visuals: bool = False) -> Robot:
-    """The robot of ``[robot]`` (a URDF path is relative to the spec file)."""
+    """The robot of ``[robot]`` (a URDF path is relative to the spec file; ``arm``: a composed robot)."""
     r = spec.robot
+    if r.arm is not None:
+        return _composed_robot(spec, load_visuals)
     # an absolute path: recordings name the robot they were made with, to be rendered from anywhere
     source = str(spec.resolve(r.urdf).resolve()) if r.urdf is not None else str(r.name)
     dirs = [str(spec.resolve(d).resolve()) for d in r.package_dirs or ()]
     return load_robot(source, r.root_joint, r.ee_frame, load_visuals=load_visuals, gravity=r.gravity, package_dirs=dirs)
+
+
+def _spec_source(spec: Spec, text: str) -> str:
+    """A name, or a path relative to the spec made absolute (a URDF, or a file that exists beside the spec)."""
+    p = spec.resolve(text)
+    return str(p.resolve()) if text.lower().endswith((".urdf", ".xml")) or p.exists() else text
+
+
+def _composed_robot(spec: Spec, load_visuals: bool) -> Robot:
+    r = spec.robot
+    assert r.arm is not None
+    base = r.base or "diff_drive"
+    if base not in BASE_URDF_KINDS:
+        base = _spec_source(spec, base)
+    if r.base_params and base not in BASE_URDF_KINDS:
+        raise spec.error("robot", "base_params", f"applies to a base kind ({', '.join(BASE_URDF_KINDS)}), not to a URDF")
+    dirs = [str(spec.resolve(d).resolve()) for d in r.package_dirs or ()]
+    try:
+        return compose_mobile_manipulator(
+            _spec_source(spec, r.arm),
+            base,
+            list(r.mount_xyz or DEFAULT_MOUNT_XYZ),
+            list(r.mount_rpy or (0.0, 0.0, 0.0)),
+            base_params=dict(r.base_params or {}),
+            ee_frame=r.ee_frame,
+            load_visuals=load_visuals,
+            gravity=r.gravity,
+            package_dirs=dirs,
+        )
+    except MmpcError as exc:
+        raise SpecError(f"{spec.where('robot')}: {exc}") from None
+
+
+def wheel_joint_names(spec: Spec) -> dict[str, str]:
+    """``[robot] wheel_joints`` as the ``right_wheel``/``left_wheel`` arguments of a differential drive."""
+    names = spec.robot.wheel_joints
+    return {} if not names else {"right_wheel": str(names[0]), "left_wheel": str(names[1])}
 
 
 def build_plant_robot(spec: Spec, robot: Robot) -> Robot:
@@ -135,6 +177,7 @@ def metadata(spec: Spec, robot: Robot) -> dict[str, Any]:
             "name": robot.name,
             "ee_frame": robot.source.ee_frame,
             "package_dirs": list(robot.source.package_dirs),
+            **({} if robot.source.composition is None else {"composition": robot.source.composition.as_dict()}),
         },
         "spec": {"path": str(spec.path), "sections": spec.sections},
         "versions": versions(),

@@ -7,7 +7,18 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from mmpc.app.schema import NUM, NUM_OR_VEC, VEC, Field, fields_of, key, nonneg, one_of, positive
+from mmpc.app.schema import (
+    NUM,
+    NUM_OR_VEC,
+    VEC,
+    Field,
+    fields_of,
+    finite_vector,
+    key,
+    nonneg,
+    one_of,
+    positive,
+)
 from mmpc.errors import MmpcError, SpecError
 from mmpc.metrics import BandMode
 from mmpc.sim import SimSettings
@@ -19,8 +30,45 @@ __all__ = ["MetricsConfig", "PlantConfig", "RobotConfig", "SimConfig"]
 class RobotConfig:
     """``[robot]``: where the model comes from."""
 
-    urdf: str | None = key(Field((str,), "URDF path, relative to the spec file (or `name`)"))
-    name: str | None = key(Field((str,), "example-robot-data name: `ur5`, `panda`, `tiago_no_hand`, ... (or `urdf`)"))
+    urdf: str | None = key(Field((str,), "URDF path, relative to the spec file (or `name`, or `arm`)"))
+    name: str | None = key(
+        Field((str,), "example-robot-data name: `ur5`, `panda`, `tiago_no_hand`, ... (or `urdf`, or `arm`)")
+    )
+    arm: str | None = key(
+        Field(
+            (str,),
+            "compose a mobile manipulator: the arm, an example-robot-data name or a URDF path relative to the spec "
+            "(or `urdf`, or `name`); on `base` at `mount_xyz`/`mount_rpy`, with the planar root (mmpc.compose)",
+        )
+    )
+    base: str | None = key(
+        Field(
+            (str,),
+            "with `arm`: a base kind (`diff_drive`, the default) or a base URDF path relative to the spec",
+        )
+    )
+    mount_xyz: Any = key(
+        Field(VEC, "with `arm`: the arm's root in the base frame [m] (default [0, 0, 0.35])", check=finite_vector)
+    )
+    mount_rpy: Any = key(
+        Field(VEC, "with `arm`: the arm's roll, pitch, yaw in the base frame [rad] (default 0)", check=finite_vector)
+    )
+    base_params: Any = key(
+        Field(
+            (dict,),
+            "with `arm` and a base kind: its dimensions [m] and masses [kg] (`diff_drive`: wheel_radius 0.15, "
+            "half_track 0.3, wheel_width 0.05, wheel_mass 1, chassis_size [0.6, 0.45, 0.2], chassis_height 0.25, "
+            "chassis_mass 20, wheel_effort 150, wheel_velocity 50)",
+        )
+    )
+    wheel_joints: Any = key(
+        Field(
+            VEC,
+            "the driving-wheel joints [right, left] of a differential drive (default "
+            "[`wheel_right_joint`, `wheel_left_joint`])",
+            names=True,
+        )
+    )
     root_joint: str | None = key(Field((str,), "`planar` for a mobile base (x, y, yaw), `planar_se2`, `freeflyer`"))
     ee_frame: str | None = key(
         Field(

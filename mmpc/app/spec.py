@@ -237,8 +237,7 @@ def validate(path: Path, data: dict[str, Any]) -> Spec:
     task_kind = sections["task"].get("kind", DEFAULT_TASK)
     _check_kind_keys(path, "task", sections["task"], task_kind)
     robot = sections["robot"]
-    if ("urdf" in robot) == ("name" in robot):
-        raise SpecError(f"{path}: [robot] needs exactly one of 'urdf' or 'name'")
+    _check_robot_keys(path, robot)
     controllers = {
         name: _controller_section(path, name, sections[name])
         for name in ("controller", "base_controller")
@@ -258,6 +257,29 @@ def validate(path: Path, data: dict[str, Any]) -> Spec:
         plant=parse(PlantConfig, sections.get("plant", {})),
         base_controller=controllers.get("base_controller"),
     )
+
+
+#: [robot] keys read only when composing (``arm``), and those a composition sets itself
+_COMPOSE_ONLY = ("base", "mount_xyz", "mount_rpy", "base_params")
+_NOT_WITH_ARM = ("root_joint",)
+
+
+def _check_robot_keys(path: Path, robot: dict[str, Any]) -> None:
+    """Exactly one source (``urdf``, ``name`` or ``arm``); the composition keys only with ``arm``."""
+    given = [k for k in ("urdf", "name", "arm") if k in robot]
+    if len(given) != 1:
+        shown = f" (got {' and '.join(given)})" if given else ""
+        raise SpecError(f"{path}: [robot] needs exactly one of 'urdf', 'name' or 'arm'{shown}")
+    composing = "arm" in robot
+    for name in _COMPOSE_ONLY if not composing else _NOT_WITH_ARM:
+        if name in robot:
+            why = "applies to a composed robot (with 'arm')" if not composing else "is set by the composition (planar)"
+            raise SpecError(f"{path}: [robot] {name} {why}; it would have no effect")
+    for name in ("mount_xyz", "mount_rpy"):
+        if name in robot and len(robot[name]) != 3:
+            raise SpecError(f"{path}: [robot] {name}: has {len(robot[name])} values, expected 3")
+    if "wheel_joints" in robot and len(robot["wheel_joints"]) != 2:
+        raise SpecError(f"{path}: [robot] wheel_joints: has {len(robot['wheel_joints'])} names, expected 2 [right, left]")
 
 
 def _check_kind_keys(path: Path, section: str, table: dict[str, Any], kind: str) -> None:

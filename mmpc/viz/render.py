@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from mmpc.compose import Composition, reload_composition
 from mmpc.errors import MmpcError, RecordingError
 from mmpc.robot import Robot, load_robot
 from mmpc.sim.recording import Recording, load
@@ -39,9 +40,13 @@ def robot_of(rec: Recording, where: str) -> Robot:
     if not meta or "source" not in meta:
         raise RecordingError(f"{where}: the recording does not say which robot it was made with")
     try:
-        robot = load_robot(
-            meta["source"], meta.get("root_joint"), meta.get("ee_frame"), package_dirs=meta.get("package_dirs", ())
-        )
+        if meta.get("composition"):  # a composed mobile manipulator: its recipe (mmpc.compose)
+            composition = Composition.from_dict(meta["composition"])
+            robot = reload_composition(composition, meta.get("ee_frame") or "", load_visuals=True)
+        else:
+            robot = load_robot(
+                meta["source"], meta.get("root_joint"), meta.get("ee_frame"), package_dirs=meta.get("package_dirs", ())
+            )
     except MmpcError as exc:
         raise RecordingError(f"{where}: cannot load its robot ({exc})") from None
     check_matches(rec, robot, where)
@@ -73,7 +78,10 @@ def render_result(result: RunResult, html: Path, fps: float = 30.0, camera: str 
     """``mmpc run SPEC --html OUT.html``: the run's robot reloaded with its visuals."""
     rec = result.recording
     src = result.robot.source
-    robot = load_robot(src.source, src.root_joint, src.ee_frame, package_dirs=src.package_dirs)
+    if src.composition is not None:
+        robot = reload_composition(src.composition, src.ee_frame, load_visuals=True)
+    else:
+        robot = load_robot(src.source, src.root_joint, src.ee_frame, package_dirs=src.package_dirs)
     check_matches(rec, robot, "run")
     markers, paths = scene_overlays(rec, robot)
     return export_html(

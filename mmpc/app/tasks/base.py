@@ -37,7 +37,14 @@ import numpy as np
 import pinocchio as pin
 
 from mmpc import metrics
-from mmpc.app.build import build_plant_robot, build_robot, build_settings, effort_excess, metadata
+from mmpc.app.build import (
+    build_plant_robot,
+    build_robot,
+    build_settings,
+    effort_excess,
+    metadata,
+    wheel_joint_names,
+)
 from mmpc.app.registry import TASKS, BaseController, BuiltController, TaskKind
 from mmpc.app.results import BaseMetrics, Completion, RunResult, StepMetrics
 from mmpc.app.schema import NUM, VEC, Field, finite_vector, finite_vector_or_number, key
@@ -172,9 +179,9 @@ def base_reference(spec: Spec, p_start: np.ndarray, p_goal: np.ndarray) -> Refer
 def base_task(spec: Spec) -> BaseTask:
     """The :class:`BaseTask` of a ``kind = "base"`` spec."""
     robot = build_robot(spec, load_visuals=True)  # R is the radius of the wheels' cylinder visuals
-    radius = spec.robot.wheel_radius
-    base = DiffDriveModel(robot, radius)
-    plant = DiffDriveModel(build_plant_robot(spec, robot), radius)
+    radius, wheels = spec.robot.wheel_radius, wheel_joint_names(spec)
+    base = DiffDriveModel(robot, radius, **wheels)
+    plant = DiffDriveModel(build_plant_robot(spec, robot), radius, **wheels)
     c: BaseTaskConfig = spec.task
     p_start, p_goal = _point(spec, "p_start", c.p_start), _point(spec, "p_goal", c.p_goal)
     delta = p_goal - p_start

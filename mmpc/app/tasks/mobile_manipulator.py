@@ -22,7 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 from mmpc import metrics
-from mmpc.app.build import build_plant_robot, build_robot, build_settings, metadata
+from mmpc.app.build import build_plant_robot, build_robot, build_settings, metadata, wheel_joint_names
 from mmpc.app.registry import TASKS, LawReport, TaskKind, law_of
 from mmpc.app.results import Completion, MobileManipulatorMetrics, RunResult, StepMetrics
 from mmpc.app.schema import NUM, VEC, Field, finite_vector, key, nonneg, one_of, positive
@@ -30,6 +30,7 @@ from mmpc.app.spec import Spec, vector
 from mmpc.app.tasks import keys as k
 from mmpc.app.tasks.base import actuated_v, with_effort_excess
 from mmpc.base import DiffDriveModel, MobileBase
+from mmpc.compose import arm_reach
 from mmpc.control.base_tracking import IOTracking
 from mmpc.control.io_linearization import IOLinearization
 from mmpc.control.mobile_manipulator import MobileManipulatorController
@@ -68,9 +69,20 @@ class MobileManipulatorConfig:
         Field((str,), _MM + "`analytic` (thesis arm) or `dls` (any URDF arm)", check=one_of("analytic", "dls")),
         "analytic",
     )
-    arm_joints: Any = key(Field(VEC, _MM + "names of the arm joints to control (default: all)", names=True))
+    arm_joints: Any = key(
+        Field(
+            VEC,
+            _MM + "names of the arm joints the IK moves (ik = 'dls'; default for a composed robot: the arm's)",
+            names=True,
+        )
+    )
     standoff_radius: float | None = key(
-        Field(NUM, _MM + "distance R of M from N's ground point [m] (default (L2 + L3)/2, eq. 4.13)", check=positive)
+        Field(
+            NUM,
+            _MM + "distance R of M from N's ground point [m] (default: analytic (L2 + L3)/2, eq. 4.13; dls half "
+            "the arm's reach, the chain length from the first of arm_joints to the end effector)",
+            check=positive,
+        )
     )
     position_tolerance: float = key(Field(NUM, "switch: base position tolerance [m]", check=positive), 0.01)
     speed_tolerance: float = key(Field(NUM, "switch: base speed tolerance [m/s]", check=positive), 0.01)
@@ -129,6 +141,7 @@ def build_plan(spec: Spec, robot: Robot, plant: MobileBase, arm_names: list[str]
         base_switch=switch,
         radius=task.standoff_radius,
     )
+    joints = _arm_joints(spec, robot)
     q0 = robot.neutral()
     plant_q = [robot.model.idx_qs[robot.model.getJointId(j)] for j in arm_names]
     _check_ik_keys(spec, kind)
@@ -139,7 +152,8 @@ def build_plan(spec: Spec, robot: Robot, plant: MobileBase, arm_names: list[str]
         _check_analytic_ik(spec, robot, plan, plant_q, arm_names)
         q0[plant_q] = q0_arm
     else:
-        joints = list(task.arm_joints or [])
+        if task.standoff_radius is None and joints:
+            common["radius"] = 0.5 * arm_reach(robot, joints[0])
         if not joints:
             raise spec.error("task", "arm_joints", "missing (ik = 'dls' needs the names of the joints it moves)")
         repeated = sorted({j for j in joints if joints.count(j) > 1})
@@ -156,6 +170,15 @@ def build_plan(spec: Spec, robot: Robot, plant: MobileBase, arm_names: list[str]
         plan = plan_two_phase(a, n, q0_arm, arm_ik=_EmbeddedIK(dls, positions, template), **common)
     q0[:3] = (*plan.base_start, plan.standoff.alpha)
     return plan, q0
+
+
+def _arm_joints(spec: Spec, robot: Robot) -> list[str]:
+    """``arm_joints``, by default the arm's joints of a composed robot (none otherwise)."""
+    given = spec.task.arm_joints
+    if given:
+        return list(given)
+    c = robot.source.composition
+    return [] if c is None or spec.task.ik != "dls" else list(c.arm_joints)
 
 
 #: The [task] keys each IK reads (given to the other, they would have no effect).
@@ -197,14 +220,18 @@ def _check_analytic_ik(spec: Spec, robot: Robot, plan: Plan, plant_q: list[int],
 def _base_controller_model(
     spec: Spec, robot: Robot, q0: np.ndarray, arm_names: list[str], coupled: bool, wheel_radius: float | None
 ) -> DiffDriveModel:
+    wheels = wheel_joint_names(spec)
     if coupled:
-        return DiffDriveModel(robot.copy(), wheel_radius)
+        return DiffDriveModel(robot.copy(), wheel_radius, **wheels)
     urdf = spec.base_controller.model_urdf if spec.base_controller else None
     if urdf is not None:
         bare = load_robot(spec.resolve(urdf), "planar")
     else:
+        # the locked model has no visuals: the wheel radius is the whole robot's (read from its visuals)
         bare = robot.locked(arm_names, q0)
-    return DiffDriveModel(bare, wheel_radius)
+        if wheel_radius is None:
+            wheel_radius = DiffDriveModel(robot, None, **wheels).geometry.wheel_radius
+    return DiffDriveModel(bare, wheel_radius, **wheels)
 
 
 def run_mobile_manipulator(spec: Spec, progress: bool = False) -> RunResult:
@@ -212,10 +239,11 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> RunResult:
     if robot.source.root_joint != "planar":
         raise spec.error("robot", "root_joint", "a mobile manipulator needs root_joint = 'planar'")
     wheel_radius = spec.robot.wheel_radius
+    wheels = wheel_joint_names(spec)
     try:
-        plant = DiffDriveModel(robot, wheel_radius)  # the nominal model: indices, plan, controllers
+        plant = DiffDriveModel(robot, wheel_radius, **wheels)  # the nominal model: indices, plan, controllers
         plant_robot = build_plant_robot(spec, robot)
-        true_plant = plant if plant_robot is robot else DiffDriveModel(plant_robot, wheel_radius)  # simulated
+        true_plant = plant if plant_robot is robot else DiffDriveModel(plant_robot, wheel_radius, **wheels)
     except MmpcError as exc:
         raise SpecError(f"{spec.where('robot')}: {exc}") from None
     model = robot.model

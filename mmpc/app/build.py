@@ -30,8 +30,8 @@ __all__ = [
     "build_settings",
     "effort_excess",
     "metadata",
-    "wheel_joint_names",
     "versions",
+    "wheel_joint_names",
 ]
 
 
@@ -59,7 +59,9 @@ def _composed_robot(spec: Spec, load_visuals: bool) -> Robot:
     if base not in BASE_URDF_KINDS:
         base = _spec_source(spec, base)
     if r.base_params and base not in BASE_URDF_KINDS:
-        raise spec.error("robot", "base_params", f"applies to a base kind ({', '.join(BASE_URDF_KINDS)}), not to a URDF")
+        raise spec.error(
+            "robot", "base_params", f"applies to a base kind ({', '.join(BASE_URDF_KINDS)}), not to a URDF"
+        )
     dirs = [str(spec.resolve(d).resolve()) for d in r.package_dirs or ()]
     try:
         return compose_mobile_manipulator(

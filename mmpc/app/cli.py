@@ -100,7 +100,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         if args.record:
             staged.append(result.recording.save(out.file(args.record, RECORDING)))
         if args.plots:
-            from mmpc.viz.figures import write_figures
+            from mmpc.viz.figures import figure_notes, write_figures
+
+            for note in figure_notes(result):
+                sys.stderr.write(f"mmpc: note: --plots: {note}\n")
 
             staged.extend(write_figures(result, out.directory(args.plots, PLOTS)))
         if args.html:

@@ -279,7 +279,9 @@ def _check_robot_keys(path: Path, robot: dict[str, Any]) -> None:
         if name in robot and len(robot[name]) != 3:
             raise SpecError(f"{path}: [robot] {name}: has {len(robot[name])} values, expected 3")
     if "wheel_joints" in robot and len(robot["wheel_joints"]) != 2:
-        raise SpecError(f"{path}: [robot] wheel_joints: has {len(robot['wheel_joints'])} names, expected 2 [right, left]")
+        raise SpecError(
+            f"{path}: [robot] wheel_joints: has {len(robot['wheel_joints'])} names, expected 2 [right, left]"
+        )
 
 
 def _check_kind_keys(path: Path, section: str, table: dict[str, Any], kind: str) -> None:

@@ -283,9 +283,26 @@ def _joint_set(runs: Sequence[Run], numbers: Numbers, goal: np.ndarray | None) -
     return figs
 
 
+def _joint_layout(result: RunResult) -> bool:
+    """Whether the controller recorded y and y_ref per joint (the joint set's layout)."""
+    rec = result.recording
+    return rec.y.shape[1] == rec.q.shape[1] and rec.y.shape[1] > 0 and rec.y_ref.shape == rec.y.shape
+
+
 @register_figures("joint")
 def joint_figures(result: RunResult) -> dict[str, Figure]:
-    """Chapter 2 (and 4.8-4.19): ee path, joint angles vs desired, errors, synthetic controls, torques."""
+    """Chapter 2 (and 4.8-4.19): ee path, joint angles vs desired, errors, synthetic controls, torques.
+
+    A controller that records no per-joint y/y_ref (a custom one: none, or a task-space y) gets the end-effector
+    path, the joint angles from the state, what it records (generic set) and the torques (:func:`figure_notes`).
+    """
+    if not _joint_layout(result):
+        rec = result.recording
+        run = [Run("run", result, None)]
+        figs = {"ee_path": ee_path_figure(run, "end-effector path", None)}
+        names = [f"q{i + 1}" for i in range(rec.q.shape[1])]
+        figs["joint_angles"] = time_figure(run, lambda r: r.q, names, RAD, [("joint angles", range(len(names)))])
+        return {**figs, **generic_figures(result)}
     numbers = JOINT_NUMBERS.get(result.recording.y.shape[1], _NONE)
     goal = result.extras.get("q_goal")
     return _joint_set([Run("run", result, None)], numbers, None if goal is None else np.asarray(goal))
@@ -448,6 +465,24 @@ def mobile_manipulator_figures(result: RunResult) -> dict[str, Figure]:
     figs["wheel_torques"] = time_figure(run, lambda r: r.tau[:, :2], ["τ_R", "τ_L"], NM, panels)
     figs["ee_path"] = ee
     return figs
+
+
+def figure_notes(result: RunResult) -> list[str]:
+    """What the figure set of ``result`` skips because the controller does not record it (one line each)."""
+    rec = result.recording
+    kind = result.summary.get("task", {}).get("kind", "generic")
+    notes = []
+    if kind == "joint" and not _joint_layout(result):
+        what = "no y/y_ref" if not rec.y.shape[1] else f"a {rec.y.shape[1]}-output y (not one per joint)"
+        notes.append(f"the controller records {what}: joint references and errors not drawn (joint angles from q)")
+    elif not rec.y.shape[1]:
+        notes.append("the controller records no y/y_ref: outputs and tracking errors not drawn")
+    elif rec.y_ref.shape != rec.y.shape:
+        notes.append("the controller records no y_ref matching y: references and tracking errors not drawn")
+    custom = ":" in str(result.summary.get("controller", {}).get("kind", ""))
+    if custom and not rec.a_cmd.shape[1]:
+        notes.append("the controller records no a_cmd: synthetic controls not drawn")
+    return notes
 
 
 # --- writing -------------------------------------------------------------------------------------------

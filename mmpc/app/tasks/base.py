@@ -71,6 +71,7 @@ __all__ = [
     "initial_state",
     "run_base",
     "with_effort_excess",
+    "with_state_outputs",
 ]
 
 #: Wheel torque limit of the thesis's tuning, |tau_i| <= 150 N m (eq. 3.47).
@@ -317,9 +318,28 @@ def build_base_controller(task: BaseTask, section: ControllerSection | None = No
     return builder(task, section.config)
 
 
+def controller_io(task: BaseTask, controller: Any) -> IOLinearization:
+    """The controller's I/O linearization (``io``), or the task's at ``[controller] offset`` (a custom controller
+    without one)."""
+    io = getattr(controller, "io", None)
+    return io if isinstance(io, IOLinearization) else task.io_linearization()
+
+
+def with_state_outputs(rec: Recording, io: IOLinearization, reference: Reference, extra: Any = None) -> Recording:
+    """``rec`` with y = C (from the state, through ``io``) and y_ref = C's reference when the controller recorded
+    neither (a custom controller): the task's metrics are C's. ``extra``: (y columns, y_ref columns) appended."""
+    if rec.y.shape[1] and rec.y_ref.shape == rec.y.shape:
+        return rec
+    y = np.array([io.output(q) for q in rec.q]).reshape(len(rec), 2)
+    y_ref = np.asarray(reference.sample_many(rec.t).pos, dtype=float).reshape(len(rec), 2)
+    if extra is not None:
+        y, y_ref = np.column_stack([y, extra[0]]), np.column_stack([y_ref, extra[1]])
+    return dataclasses.replace(rec, y=y, y_ref=y_ref)
+
+
 def simulate_base(task: BaseTask, controller: Any, progress: bool = False) -> Recording:
     """The closed loop of a base task: at rest, heading theta0, C at p_start."""
-    q0, eta0 = initial_state(controller.io, task.p_start, task.theta0)
+    q0, eta0 = initial_state(controller_io(task, controller), task.p_start, task.theta0)
     meta = {**metadata(task.spec, task.robot), "outputs": ["x_c", "y_c"], "output_units": ["m", "m"]}
     return simulate(task.plant, controller, q0, eta0, task.settings, metadata=meta, progress=progress)
 
@@ -335,11 +355,12 @@ def run_base(spec: Spec, progress: bool = False) -> RunResult:
     task = base_task(spec)
     built = build_base_controller(task)
     controller, report = built.controller, built.report
-    rec = simulate_base(task, controller, progress)
+    rec = with_state_outputs(simulate_base(task, controller, progress), controller_io(task, controller), task.reference)
     limit = _wheel_limit(task.settings)
     m = base_metrics(rec, task.plant, task.p_goal, limit, task.band, task.band_mode, task.reference.duration)
     m = with_effort_excess(m, task.robot, task.plant, rec.tau)
-    offset = [controller.io.x_ca, controller.io.y_ca]
+    io = controller_io(task, controller)
+    offset = [io.x_ca, io.y_ca]
     head = {"robot": rec.metadata["robot"], "controller": {**report.as_dict(), "offset": offset}}
     tail = {
         "task": {

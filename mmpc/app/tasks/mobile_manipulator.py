@@ -23,12 +23,13 @@ import pinocchio as pin
 
 from mmpc import metrics
 from mmpc.app.build import build_plant_robot, build_robot, build_settings, metadata, wheel_joint_names
-from mmpc.app.registry import TASKS, LawReport, TaskKind, law_of
+from mmpc.app.controllers.custom import import_controller
+from mmpc.app.registry import CUSTOM, TASKS, LawReport, TaskKind, law_of
 from mmpc.app.results import Completion, MobileManipulatorMetrics, RunResult, StepMetrics
 from mmpc.app.schema import NUM, VEC, Field, finite_vector, key, nonneg, one_of, positive
 from mmpc.app.spec import Spec, vector
 from mmpc.app.tasks import keys as k
-from mmpc.app.tasks.base import actuated_v, with_effort_excess
+from mmpc.app.tasks.base import actuated_v, with_effort_excess, with_state_outputs
 from mmpc.base import DiffDriveModel, MobileBase
 from mmpc.compose import arm_reach
 from mmpc.control.base_tracking import IOTracking
@@ -253,6 +254,13 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> RunResult:
         plan, q0 = build_plan(spec, robot, plant, arm_names)
     except (PlanningError, ParameterError) as exc:
         raise type(exc)(f"{spec.where('task')}: {exc}") from None
+    settings = build_settings(spec, plant.nu, robot, actuated_v(plant))
+    meta = metadata(spec, robot)
+    meta["scene"] = _scene(plan)
+    meta["outputs"] = ["x_c", "y_c", *arm_names]
+    meta["output_units"] = ["m", "m"] + ["rad"] * len(arm_names)
+    if spec.controller.registration.name == CUSTOM:
+        return _run_custom(spec, robot, plant, true_plant, plan, q0, arm_names, settings, meta, progress)
     if spec.base_controller is None:
         raise SpecError(f"{spec.path}: missing section [base_controller] (the base's law of a mobile manipulator)")
     coupled = spec.controller.model == "coupled"
@@ -269,13 +277,48 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> RunResult:
     if not coupled:
         arm_robot = robot.locked(["root_x", "root_y", "root_yaw", *(model.names[j] for j in _wheel_joints(plant))], q0)
     ctrl = MobileManipulatorController(plant, base, arm_law, plan, q0, arm_robot, spec.task.mode)
-    settings = build_settings(spec, plant.nu, robot, actuated_v(plant))
-    meta = metadata(spec, robot)
-    meta["scene"] = _scene(plan)
-    meta["outputs"] = ["x_c", "y_c", *arm_names]
-    meta["output_units"] = ["m", "m"] + ["rad"] * len(arm_names)
     rec = simulate(true_plant, ctrl, q0, np.zeros(plant.n_eta), settings, metadata=meta, progress=progress)
     m, head, tail = _summary(spec, robot, plan, ctrl, rec, base_report, arm_report)
+    m = with_effort_excess(m, robot, plant, rec.tau)
+    extras = {"plan": plan, "target": plan.target, "standoff": plan.standoff.point}
+    return RunResult(rec, robot, m, head, tail, extras, _completion(m, float(rec.t[-1])))
+
+
+def _run_custom(
+    spec: Spec,
+    robot: Robot,
+    plant: DiffDriveModel,
+    true_plant: DiffDriveModel,
+    plan: Plan,
+    q0: np.ndarray,
+    arm_names: list[str],
+    settings: Any,
+    meta: dict[str, Any],
+    progress: bool,
+) -> RunResult:
+    """``[controller] kind = "package.module:Class"``: the whole controller (mmpc.app.controllers.custom)."""
+    if spec.base_controller is not None:
+        raise spec.error("base_controller", None, "not read with a custom [controller] (it drives the whole robot)")
+    c = spec.controller.config
+    ctrl = import_controller(
+        c.target,
+        dict(c.params or {}),
+        spec.where("controller"),
+        spec.path.parent,
+        robot=robot,
+        plant=plant,
+        plan=plan,
+        q0=q0,
+        arm_joints=list(arm_names),
+    )
+    rec = simulate(true_plant, ctrl, q0, np.zeros(plant.n_eta), settings, metadata=meta, progress=progress)
+    io = IOLinearization(plant, *_offset(spec))  # C where the plan put it (the default offset)
+    arm_q = [robot.model.idx_qs[robot.model.getJointId(j)] for j in arm_names]
+    nominal = plan.q_arm_goal if len(plan.q_arm_goal) == len(arm_q) else q0[arm_q]
+    goal = np.broadcast_to(nominal, (len(rec), len(arm_q)))
+    rec = with_state_outputs(rec, io, plan.phases[0].reference, (rec.q[:, arm_q], goal))
+    report = LawReport(c.target, None, None, None, None)
+    m, head, tail = _summary(spec, robot, plan, ctrl, rec, report, report)
     m = with_effort_excess(m, robot, plant, rec.tau)
     extras = {"plan": plan, "target": plan.target, "standoff": plan.standoff.point}
     return RunResult(rec, robot, m, head, tail, extras, _completion(m, float(rec.t[-1])))
@@ -314,14 +357,16 @@ def _summary(
     spec: Spec,
     robot: Robot,
     plan: Plan,
-    ctrl: MobileManipulatorController,
+    ctrl: Any,
     rec,
     base_report: LawReport,
     arm_report: LawReport,
 ) -> tuple[MobileManipulatorMetrics, dict[str, Any], dict[str, Any]]:
     band, band_mode = spec.metrics.band, spec.metrics.band_mode
     base_ref = plan.phases[0].reference
-    goal = np.concatenate([base_ref.sample(base_ref.duration + 1.0).pos, ctrl.arm_goal])
+    arm_goal = np.asarray(getattr(ctrl, "arm_goal", rec.y_ref[-1, 2:]), dtype=float)
+    switch_pose = getattr(ctrl, "switch_pose", None)
+    goal = np.concatenate([base_ref.sample(base_ref.duration + 1.0).pos, arm_goal])
     step = StepMetrics.from_dict(metrics.step_metrics(rec.t, rec.y, goal, rec.tau, band, band_mode))
     ee_end = robot.ee_position(rec.q[-1])
     phase0 = rec.phase == 0
@@ -337,22 +382,22 @@ def _summary(
         wheel_max_abs_tau=float(np.abs(rec.tau[:, :2]).max()),
         arm_max_abs_tau=float(np.abs(rec.tau[:, 2:]).max()) if rec.tau.shape[1] > 2 else 0.0,
         ee_tolerance=EE_TOLERANCE,
-        switch_time=ctrl.switch_time,
+        switch_time=getattr(ctrl, "switch_time", None),
         task_time=task_time,
     )
     head = {
         "robot": rec.metadata["robot"],
-        "controller": {**arm_report.as_dict(), "model": "coupled" if ctrl.coupled else "decoupled"},
+        "controller": {**arm_report.as_dict(), "model": "coupled" if getattr(ctrl, "coupled", False) else "decoupled"},
         "base_controller": base_report.as_dict(),
         "plan": {
             "standoff": plan.standoff.point.tolist(),
             "alpha": plan.standoff.alpha,
             "target": plan.target.tolist(),
             "q_arm_goal_nominal": plan.q_arm_goal.tolist(),
-            "q_arm_goal": ctrl.arm_goal.tolist(),
-            "switch_pose": None if ctrl.switch_pose is None else ctrl.switch_pose.tolist(),
+            "q_arm_goal": arm_goal.tolist(),
+            "switch_pose": None if switch_pose is None else np.asarray(switch_pose).tolist(),
             "phases": rec.phase_intervals(),
-            "mode": ctrl.mode,
+            "mode": getattr(ctrl, "mode", spec.task.mode),
         },
     }
     return m, head, {"task": {"kind": "mobile_manipulator"}}

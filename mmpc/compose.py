@@ -88,7 +88,9 @@ class DiffDriveBaseParams:
         require(
             not unknown, RobotLoadError, f"diff_drive base: unknown parameter(s) {unknown} (known: {', '.join(known)})"
         )
-        given = {k: tuple(float(x) for x in v) if isinstance(v, list | tuple) else v for k, v in params.items()}
+        given: dict[str, Any] = {
+            k: tuple(float(x) for x in v) if isinstance(v, list | tuple) else v for k, v in params.items()
+        }
         return cls(**given)
 
 

@@ -23,7 +23,6 @@ import pinocchio as pin
 
 from mmpc import metrics
 from mmpc.app.build import build_plant_robot, build_robot, build_settings, metadata, wheel_joint_names
-from mmpc.app.controllers.custom import import_controller
 from mmpc.app.registry import CUSTOM, TASKS, LawReport, TaskKind, law_of
 from mmpc.app.results import Completion, MobileManipulatorMetrics, RunResult, StepMetrics
 from mmpc.app.schema import NUM, VEC, Field, finite_vector, key, nonneg, one_of, positive
@@ -299,6 +298,9 @@ def _run_custom(
     """``[controller] kind = "package.module:Class"``: the whole controller (mmpc.app.controllers.custom)."""
     if spec.base_controller is not None:
         raise spec.error("base_controller", None, "not read with a custom [controller] (it drives the whole robot)")
+    # imported here: importing a kind's module registers it, and the registries' order is the docs' order
+    from mmpc.app.controllers.custom import import_controller
+
     c = spec.controller.config
     ctrl = import_controller(
         c.target,

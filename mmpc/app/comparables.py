@@ -8,9 +8,11 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from mmpc.app.controllers.robust import DOB_KIND, MPCI_KIND, thesis_gains
 from mmpc.app.registry import controller_kind, law_of
 from mmpc.app.resources import specs_dir
 from mmpc.app.spec import ControllerSection, Spec, load_spec
+from mmpc.control.gains import horizon_from_gains
 from mmpc.robot import Robot
 
 __all__ = ["PID_SPEC", "THESIS_OMEGA0", "THESIS_ZETA", "Candidate", "bandwidth", "comparables"]
@@ -57,7 +59,10 @@ def comparables(spec: Spec, robot: Robot) -> list[Candidate]:
       kd² >= 2 kp, ``effort`` when every kd² <= 2 kp; eq. 4.11), i.e. the same closed loop;
     * ``fl-lq``: the thesis's LQ (q_pos = 1, q_vel = 0, hence ζ = 1/√2) with r per joint such that its
       -3 dB bandwidth equals that of the spec's loop (r = 1/ω_bw⁴);
-    * ``pid``: the gains of controllers/thesis_2dof_pid.toml, on the thesis's 2-DOF arm only.
+    * ``pid``: the gains of controllers/thesis_2dof_pid.toml, on the thesis's 2-DOF arm only;
+    * for an ``fl-dob`` or ``fl-mpci`` spec, the FL comparables use the thesis's law it builds on (fl-dob's
+      outer law; fl-mpci's h, rho with sigma = 0), and the other of the two kinds is added on that same law
+      with its default observer_gain / sigma, integral_band.
 
     When the spec's law is no PD on the double integrators (pid, custom), the FL comparables' loop is
     ω0 = 4 rad/s, ζ = 1/√2 (thesis section 2.3.3).
@@ -69,6 +74,9 @@ def comparables(spec: Spec, robot: Robot) -> list[Candidate]:
     if kind in (*_PD_KINDS, "fl-cmpc"):  # the constrained MPC's gains are those of its unconstrained law
         law, _ = law_of(kind, own.config, n, spec.where("controller"))
         kp, kd, source = law.kp.tolist(), law.kd.tolist(), "the spec's loop"
+    elif kind in (MPCI_KIND, DOB_KIND):  # the thesis's law they build on (fl-mpci: its h, rho with sigma = 0)
+        kp, kd = thesis_gains(kind, own.config, n, spec.where("controller"))
+        source = "the spec's thesis law"
     else:
         kp, kd = [THESIS_OMEGA0**2] * n, [2.0 * THESIS_ZETA * THESIS_OMEGA0] * n
         source = "omega0 = 4, zeta = 1/sqrt(2) (thesis 2.3.3)"
@@ -83,6 +91,14 @@ def comparables(spec: Spec, robot: Robot) -> list[Candidate]:
         r = tuple(bandwidth(a, b) ** -4 for a, b in zip(kp, kd, strict=True))
         how = f"q_pos = 1, q_vel = 0, r = 1/w_bw^4: the -3 dB bandwidth w_bw of {source}"
         out.append(Candidate("fl-lq", "fl-lq", _section(spec, "fl-lq", r=r, q_pos=1.0, q_vel=0.0), how))
+    if kind == DOB_KIND:
+        hz = [horizon_from_gains(a, b, "velocity") for a, b in zip(kp, kd, strict=True)]
+        how = "h, rho of the spec's law, default sigma and integral_band"
+        mpci = _section(spec, MPCI_KIND, h=tuple(x.h for x in hz), rho=tuple(x.rho for x in hz))
+        out.append(Candidate(MPCI_KIND, MPCI_KIND, mpci, how))
+    elif kind == MPCI_KIND:
+        dob = _section(spec, DOB_KIND, cost="velocity", kp=tuple(kp), kd=tuple(kd))
+        out.append(Candidate(DOB_KIND, DOB_KIND, dob, "the spec's thesis law, default observer_gain"))
     if kind != "pid" and robot.name == "planar_2dof" and n == 2 and PID_SPEC.is_file():
         pid = load_spec(PID_SPEC).controller
         out.append(Candidate("pid", "pid", pid, "gains of controllers/thesis_2dof_pid.toml"))

@@ -21,8 +21,17 @@ from mmpc.control.gains import (
     lq_gains,
     natural_from_gains,
 )
+from mmpc.control.integral import (
+    IntegralComputedTorque,
+    IntegralGains,
+    PIDLaw,
+    integral_gains_from_horizon,
+    integral_predictive_law,
+    is_hurwitz_pid,
+)
 from mmpc.control.laws import PDGains, PDLaw, per_output
 from mmpc.control.lq import lq_law
+from mmpc.control.observer import DisturbanceObserverComputedTorque, MomentumObserver
 from mmpc.control.pid import PID
 from mmpc.control.predictive import horizons_from_natural, predictive_law
 from mmpc.control.protocol import Controller
@@ -49,13 +58,18 @@ __all__ = [
     "ComputedTorque",
     "ConstrainedMPC",
     "Controller",
+    "DisturbanceObserverComputedTorque",
     "Gains",
     "Horizon",
     "IOLinearization",
     "IOTracking",
+    "IntegralComputedTorque",
+    "IntegralGains",
     "MobileManipulatorController",
+    "MomentumObserver",
     "PDGains",
     "PDLaw",
+    "PIDLaw",
     "SecondOrder",
     "SetpointPD",
     "gains_from_horizon",
@@ -63,6 +77,9 @@ __all__ = [
     "horizon_from_gains",
     "horizon_from_natural",
     "horizons_from_natural",
+    "integral_gains_from_horizon",
+    "integral_predictive_law",
+    "is_hurwitz_pid",
     "lq_gains",
     "lq_law",
     "natural_from_gains",

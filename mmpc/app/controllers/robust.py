@@ -33,9 +33,7 @@ __all__ = ["DOB_KIND", "MPCI_KIND", "DobConfig", "IntegralConfig", "build_dob", 
 MPCI_KIND, DOB_KIND = "fl-mpci", "fl-dob"
 
 SIGMA = Field(NUM_OR_VEC, "fl-mpci: weight of (∫e)² in the cost [1/s²] (0: the thesis's law)", check=nonneg)
-INTEGRAL_BAND = Field(
-    NUM_OR_VEC, "fl-mpci: |e| [rad] beyond which the integral is frozen (conditional integration)", check=positive
-)
+INTEGRAL_BAND = Field(NUM_OR_VEC, "fl-mpci: error magnitude [rad] beyond which the integral is frozen", check=positive)
 OBSERVER_GAIN = Field(NUM_OR_VEC, "fl-dob: momentum-observer bandwidth K [1/s] per joint", check=positive)
 
 
@@ -47,8 +45,8 @@ class IntegralConfig:
     zeta: Any = key(k.ZETA)
     h: Any = key(k.H)
     rho: Any = key(k.RHO)
-    sigma: Any = key(SIGMA, 10.0)
-    integral_band: Any = key(INTEGRAL_BAND, 0.3)
+    sigma: Any = key(SIGMA, 3.0)
+    integral_band: Any = key(INTEGRAL_BAND, 0.6)
 
     def check(self, where: str) -> None:
         """At load time: one pair, complete."""

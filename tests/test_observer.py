@@ -1,0 +1,133 @@
+"""The generalized-momentum observer (mmpc.control.observer): its discrete first-order response against the exact
+recursion, its sign and limit against Pinocchio's RNEA on the plant's and the controller's models, the rejection
+of a payload, the fl-dob / fl-mpci kinds from a spec and in the robustness study."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from mmpc.app.resources import shipped_spec, shipped_urdf
+from mmpc.app.robustness import run_study
+from mmpc.app.spec import load_spec
+from mmpc.app.tasks.joint import build_controller, joint_task
+from mmpc.control import ComputedTorque, predictive_law
+from mmpc.control.observer import DisturbanceObserverComputedTorque, MomentumObserver
+from mmpc.errors import ParameterError
+from mmpc.plan import JointSetpoint
+from mmpc.robot import Robot, load_robot
+from mmpc.sim import ArmPlant, SimSettings, simulate
+
+H, RHO = 0.1961, 0.0312
+
+
+def _planar() -> Robot:
+    return load_robot(str(shipped_urdf("planar_2dof")), load_visuals=False)
+
+
+def test_first_order_recursion_at_rest() -> None:
+    robot = _planar()
+    q, v, u = np.array([0.4, -1.1]), np.zeros(2), np.array([3.0, -2.0])
+    gain, period = np.array([5.0, 40.0]), 1e-3
+    obs = MomentumObserver(robot, gain)
+    obs.reset(0.0, q, v)
+    d = pin.computeGeneralizedGravity(robot.model, robot.model.createData(), q) - u  # τ_d with ṗ = 0
+    for k in range(1, 201):
+        obs.applied(u)
+        r = obs.update(k * period, q, v)
+        assert r == pytest.approx((1.0 - (1.0 - gain * period) ** k) * d, rel=1e-9, abs=1e-12)
+    with pytest.raises(ParameterError):
+        MomentumObserver(robot, 0.0)
+
+
+class _Logged:
+    """The controller, logging (t, r) at every call."""
+
+    def __init__(self, inner: DisturbanceObserverComputedTorque) -> None:
+        self.inner, self.log = inner, []  # type: list[tuple[float, np.ndarray]]
+
+    def reset(self, t0: float, q: np.ndarray, w: np.ndarray) -> None:
+        self.inner.reset(t0, q, w)
+
+    def __call__(self, t: float, q: np.ndarray, w: np.ndarray) -> np.ndarray:
+        tau = self.inner(t, q, w)
+        self.log.append((t, self.inner.disturbance.copy()))
+        return tau
+
+
+def test_payload_is_estimated_with_bandwidth_k_and_rejected() -> None:
+    robot = _planar()
+    plant = robot.with_payload(0.7)
+    goal = np.array([-0.3, 0.8])
+    gain = 4.0
+    ctrl = _Logged(
+        DisturbanceObserverComputedTorque(robot, predictive_law(H, RHO, "velocity", 2), JointSetpoint(goal, nv=2), gain)
+    )
+    rec = simulate(ArmPlant(plant), ctrl, goal, np.zeros(2), SimSettings(dt=1e-3, duration=10.0))
+    # the oracle, in this module's sign convention: τ_d = RNEA_controller − RNEA_plant at rest
+    dc, dp = robot.model.createData(), plant.model.createData()
+    zero = np.zeros(2)
+    d = pin.rnea(robot.model, dc, goal, zero, zero) - pin.rnea(plant.model, dp, goal, zero, zero)
+    assert np.abs(d).max() > 1.0
+    r = np.array([x[1] for x in ctrl.log])
+    assert r[-1] == pytest.approx(d, rel=1e-4)
+    assert np.abs(rec.q[-1] - goal).max() < 1e-5
+    # the thesis law alone keeps the error M⁻¹ (g_plant − g_model) / kp (fixed point), over 1e-2 rad here
+    pd = simulate(
+        ArmPlant(plant),
+        ComputedTorque(robot, predictive_law(H, RHO, "velocity", 2), JointSetpoint(goal, nv=2)),
+        goal,
+        zero,
+        SimSettings(dt=1e-3, duration=6.0),
+    )
+    kp = float(predictive_law(H, RHO, "velocity", 2).kp[0])
+    e = np.zeros(2)
+    for _ in range(50):
+        qe = goal - e
+        e = np.linalg.solve(robot.mass_matrix(qe), plant.gravity(qe) - robot.gravity(qe)) / kp
+    assert np.abs(e).max() > 0.01
+    assert goal - pd.q[-1] == pytest.approx(e, rel=1e-3, abs=1e-6)
+
+
+def test_observer_is_a_first_order_filter_of_the_model_error_on_a_moving_arm() -> None:
+    """On a moving arm with scaled inertias and a payload, r is τ_d(t) = RNEA_model − RNEA_plant (at the recorded
+    q, v and the plant's acceleration) through ṙ = K (τ_d − r)."""
+    robot = _planar()
+    plant = robot.with_scaled_inertias(np.array([1.2, 0.85])).with_payload(0.3)
+    gain, dt = 10.0, 1e-3
+    law = predictive_law(H, RHO, "velocity", 2)
+    ctrl = _Logged(DisturbanceObserverComputedTorque(robot, law, JointSetpoint(np.array([0.5, 0.5]), nv=2), gain))
+    rec = simulate(ArmPlant(plant), ctrl, np.zeros(2), np.zeros(2), SimSettings(dt=dt, duration=1.5))
+    dc, dp = robot.model.createData(), plant.model.createData()
+    a = np.gradient(rec.w, dt, axis=0)
+    d = np.array(
+        [
+            pin.rnea(robot.model, dc, q, v, x) - pin.rnea(plant.model, dp, q, v, x)
+            for q, v, x in zip(rec.q, rec.w, a, strict=True)
+        ]
+    )
+    r_oracle = np.zeros(2)
+    for k in range(1, 1200):
+        r_oracle = r_oracle + gain * dt * (0.5 * (d[k - 1] + d[k]) - r_oracle)
+        if k % 100 == 0:
+            assert ctrl.log[k][0] == pytest.approx(rec.t[k])
+            assert ctrl.log[k][1] == pytest.approx(r_oracle, rel=0.03, abs=0.02 * np.abs(d).max())
+    assert np.abs(d[:1200]).max() > 1.0
+
+
+def test_kinds_from_the_spec_and_the_study() -> None:
+    spec = load_spec(shipped_spec("thesis_2dof_robust"))
+    assert spec.controller.kind == "fl-dob"
+    built = build_controller(joint_task(spec))
+    assert isinstance(built.controller, DisturbanceObserverComputedTorque)
+    assert built.controller.observer.gain.tolist() == [5.0, 5.0]
+    assert built.report.kp == pytest.approx([12.25, 12.25], rel=1e-3)
+    short = load_spec(shipped_spec("thesis_2dof_robust"), ["task.duration=3.0"])
+    study = run_study(short, 3, seed=0, jobs=1)
+    labels = [c.label for c in study.controllers]
+    assert labels[:2] == ["fl-dob (spec)", "fl-mpc"] and "fl-mpci" in labels
+    rows = {c.label: c for c in study.controllers}
+    # the same thesis loop: identical nominal runs but for the observer's noise-free r ≈ 0
+    assert rows["fl-dob (spec)"].kp == rows["fl-mpc"].kp
+    assert rows["fl-dob (spec)"].final_error_worst < 0.03 < 0.1 < rows["fl-mpc"].final_error_median

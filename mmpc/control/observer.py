@@ -17,12 +17,14 @@ with the values of the previous call (τ_prev: the torque that call commanded, i
 when there is no actuation delay); then r_k − r_{k−1} = K (p_k − p_{k−1} − T(τ_prev + Cᵀv − g)) − K T r_{k−1}, so
 r follows r_k = (1 − K T) r_{k−1} + K T τ_d for a constant τ_d: stable for K T < 2, monotone for K T < 1.
 
-Bandwidth K against noise: r is K times (p − ∫ ...), and p = M(q) v carries the velocity's noise. A velocity
-noise of standard deviation σ_v [rad/s] white at the period T passes the low-pass with a variance of about
-σ_v² M² K T/2 ... (K T ≪ 1), i.e. the estimate's noise grows as √K, and differentiated encoder noise
-σ_v ≈ √2 σ_q / T makes it σ_r ≈ M σ_q √(K/T); the compensated torque carries that noise. A large K rejects the
-disturbance faster (time constant 1/K) but amplifies sensor noise into the torque and, with an actuation
-delay d, loses phase (keep K d ≪ 1). K of a few times the outer loop's ω0 is the usual compromise.
+Bandwidth K against noise: r is a low-pass of bandwidth K of everything p = M(q) v does not explain, so the
+velocity's noise passes into r, and from r into the torque, in proportion to K: p enters r through
+K s/(s + K), whose gain is K above the bandwidth, so a white velocity noise of standard deviation σ_v [rad/s]
+gives r a standard deviation of about K m σ_v (m: the joint's inertia [kg m²]), and a velocity differentiated
+from encoders of noise σ_q (σ_v ≈ √2 σ_q / T at the period T) about √2 K m σ_q / T. A large K rejects a disturbance faster (time constant 1/K) but amplifies sensor noise into the torque
+and, with an actuation delay d, loses phase (keep K d ≪ 1). K of about the outer loop's ω0 is the compromise
+the shipped spec takes (K = 5 /s for ω0 = 3.5 rad/s: K = 20 /s already breaks the 100 N m limit on 30 % of the
+robustness study's samples, since r then follows the inertial part of the model error during the move).
 """
 
 from __future__ import annotations

@@ -8,7 +8,6 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from mmpc.app.controllers.robust import DOB_KIND, MPCI_KIND, thesis_gains
 from mmpc.app.registry import controller_kind, law_of
 from mmpc.app.resources import specs_dir
 from mmpc.app.spec import ControllerSection, Spec, load_spec
@@ -67,6 +66,9 @@ def comparables(spec: Spec, robot: Robot) -> list[Candidate]:
     When the spec's law is no PD on the double integrators (pid, custom), the FL comparables' loop is
     ω0 = 4 rad/s, ζ = 1/√2 (thesis section 2.3.3).
     """
+    # imported here: importing the module registers its kinds, which must come in mmpc.app.kinds's order
+    from mmpc.app.controllers.robust import DOB_KIND, MPCI_KIND, thesis_gains
+
     own = spec.controller
     kind = own.kind
     out = [Candidate(f"{kind} (spec)", kind, own, "the spec's controller")]

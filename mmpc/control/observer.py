@@ -21,10 +21,11 @@ Bandwidth K against noise: r is a low-pass of bandwidth K of everything p = M(q)
 velocity's noise passes into r, and from r into the torque, in proportion to K: p enters r through
 K s/(s + K), whose gain is K above the bandwidth, so a white velocity noise of standard deviation σ_v [rad/s]
 gives r a standard deviation of about K m σ_v (m: the joint's inertia [kg m²]), and a velocity differentiated
-from encoders of noise σ_q (σ_v ≈ √2 σ_q / T at the period T) about √2 K m σ_q / T. A large K rejects a disturbance faster (time constant 1/K) but amplifies sensor noise into the torque
-and, with an actuation delay d, loses phase (keep K d ≪ 1). K of about the outer loop's ω0 is the compromise
-the shipped spec takes (K = 5 /s for ω0 = 3.5 rad/s: K = 20 /s already breaks the 100 N m limit on 30 % of the
-robustness study's samples, since r then follows the inertial part of the model error during the move).
+from encoders of noise σ_q (σ_v ≈ √2 σ_q / T at the period T) about √2 K m σ_q / T. A large K rejects a
+disturbance faster (time constant 1/K) but amplifies sensor noise into the torque and, with an actuation delay d,
+loses phase (keep K d ≪ 1). K of about the outer loop's ω0 is the compromise the shipped spec takes (K = 5 /s for
+ω0 = 3.5 rad/s: K = 20 /s already breaks the 100 N m limit on 3 of 10 robustness samples, since r then follows the
+inertial part of the model error during the move).
 """
 
 from __future__ import annotations

@@ -10,14 +10,17 @@ $(BIN)/python:
 	$(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
-$(STAMP): $(BIN)/python pyproject.toml
+# pip install -e builds the native kernel too (scikit-build-core runs CMakeLists.txt, ~30 s): again when its
+# sources change.
+$(STAMP): $(BIN)/python pyproject.toml CMakeLists.txt $(wildcard mmpc/native/*.cpp mmpc/native/*.hpp)
 	$(BIN)/python -m pip install --quiet -e '.[dev,dask,docs]'
 	touch $(STAMP)
 
 venv: $(STAMP)
 
-# The C++ closed loop on Pinocchio's compiled rnea/aba (mmpc/native): ~25 s once, cached by a key of its
-# source, the pin version and the compiler. Without a compiler mmpc runs its Python loop.
+# The C++ closed loop on Pinocchio's compiled rnea/aba (mmpc/native): the install above built it; this reports
+# it, or builds it at run time (python -m mmpc.native.build, cached by a key of its sources, the pin version and
+# the compiler) when the install could not. Without a compiler mmpc runs its Python loop.
 native: $(STAMP)
 	@$(BIN)/python -m mmpc.native.build || echo "make: native kernel not built; mmpc runs its Python loop"
 
@@ -45,4 +48,4 @@ test: native
 	MMPC_NATIVE=0 $(BIN)/python -m pytest -q -m native
 
 clean:
-	rm -rf $(VENV) out site .pytest_cache .ruff_cache mmpc/native/_build
+	rm -rf $(VENV) out site build .pytest_cache .ruff_cache mmpc/native/_build

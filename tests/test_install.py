@@ -1,12 +1,13 @@
-"""A non-editable install of mmpc works from any folder: the wheel carries the shipped specs, the URDFs and the
-native kernel's sources.
+"""A non-editable install of mmpc works from any folder: the wheel carries the shipped specs, the URDFs, the
+native kernel built by the build backend (CMakeLists.txt) and its sources.
 
-The module builds the wheel once from a copy of the work tree (``pip wheel --no-deps --no-build-isolation``:
-offline, with the environment's setuptools, so the repository's own ``build/`` is not used nor written),
-installs it with ``pip install --no-deps --target SITE`` and runs ``python -m mmpc.app.cli`` with
-``PYTHONPATH=SITE`` from an empty folder, with ``HOME`` in a temporary folder (the kernel's per-user cache).
-Every run checks that the ``mmpc`` it imported is the installed one, not the repository. ~45 s, most of it
-the kernel's compilation and ``reproduce chapter2``.
+The module builds the wheel once from a copy of the work tree (``pip wheel --no-deps``; with
+``--no-build-isolation`` when the environment has scikit-build-core and CMake, as the dev extra installs them:
+offline, against the environment's pin; otherwise in an isolated build environment from PyPI), installs it
+with ``pip install --no-deps --target SITE`` and runs ``python -m mmpc.app.cli`` with ``PYTHONPATH=SITE`` from
+an empty folder, with ``HOME`` in a temporary folder (the kernel's per-user cache). Every run checks that the
+``mmpc`` it imported is the installed one, not the repository. ~90 s, most of it the kernel's compilation and
+``reproduce chapter2``.
 """
 
 from __future__ import annotations
@@ -39,12 +40,13 @@ class Installed(NamedTuple):
     env: dict[str, str]
 
 
-def _setuptools_ok() -> bool:
+def _offline_backend() -> bool:
+    """scikit-build-core and a CMake in this environment: the wheel builds without build isolation."""
     try:
-        major = int(metadata.version("setuptools").split(".")[0])
-    except (metadata.PackageNotFoundError, ValueError):
+        metadata.version("scikit-build-core")
+    except metadata.PackageNotFoundError:
         return False
-    return major >= 77  # pyproject's license = "BSD-3-Clause" (PEP 639) needs setuptools 77
+    return shutil.which("cmake", path=str(Path(sys.executable).parent)) is not None or shutil.which("cmake") is not None
 
 
 def _check(cmd: list[str], cwd: Path, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
@@ -55,13 +57,12 @@ def _check(cmd: list[str], cwd: Path, env: dict[str, str] | None = None) -> subp
 
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory: pytest.TempPathFactory) -> Installed:
-    if not _setuptools_ok():
-        pytest.skip("building the wheel offline needs setuptools>=77 (pip install -e '.[dev]' installs it)")
     tmp = tmp_path_factory.mktemp("install")
     src, wheels, site, home, cwd = (tmp / d for d in ("src", "wheels", "site", "home", "cwd"))
     shutil.copytree(ROOT, src, symlinks=True, ignore=SKIP)  # the data links stay links, as in a clone
     pip = [sys.executable, "-m", "pip", "--disable-pip-version-check", "--no-input", "-q"]
-    _check([*pip, "wheel", "--no-deps", "--no-build-isolation", "-w", str(wheels), str(src)], cwd=tmp)
+    isolation = ["--no-build-isolation"] if _offline_backend() else []
+    _check([*pip, "wheel", "--no-deps", *isolation, "-w", str(wheels), str(src)], cwd=tmp)
     (wheel,) = wheels.glob("mmpc-*.whl")
     _check([*pip, "install", "--no-deps", "--no-compile", "--target", str(site), str(wheel)], cwd=tmp)
     home.mkdir()
@@ -119,29 +120,40 @@ def test_reproduce_chapter2(installed: Installed) -> None:
     assert h["thesis"] == 1.41 and h["mmpc"] == pytest.approx(2**0.5, rel=1e-12)
 
 
+def test_the_wheel_carries_the_kernel_and_loads_it_without_a_compiler(installed: Installed) -> None:
+    """The build backend compiled the kernel into the wheel: with no C++ compiler on PATH the installed package
+    loads it (nothing is compiled at run time), and ``python -m mmpc.native.build`` reports it."""
+    kernel = installed.site / "mmpc" / "native" / "libmmpc_kernel.so"
+    assert kernel.is_file()
+    bare = installed._replace(env=installed.env | {"PATH": str(installed.cwd / "no-bin")})
+    code = "import shutil; from mmpc import native; print([shutil.which(c) for c in ('c++', 'g++', 'cc')]); "
+    run = python(bare, code + "print(native.status())")
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.splitlines() == ["[None, None, None]", f"loaded from {kernel} (the package's build)"]
+    build = subprocess.run(
+        [sys.executable, "-m", "mmpc.native.build"], capture_output=True, text=True, cwd=bare.cwd, env=bare.env
+    )
+    assert build.returncode == 0 and build.stdout.strip() == f"mmpc native kernel: {kernel} (the package's build)"
+
+
 def test_native_kernel_builds_from_the_installed_sources(installed: Installed) -> None:
-    """The package's own ``_build`` cannot be made (a file in its way, as in a read-only site-packages): the
-    kernel goes to the per-user cache. Without a compiler the build fails in one line and mmpc says so."""
+    """The run-time build still works from the installed sources (``--force``: the package's build is there).
+    The package's own ``_build`` cannot be made (a file in its way, as in a read-only site-packages): the
+    kernel goes to the per-user cache. Without a compiler the build fails in one line."""
     (installed.site / "mmpc" / "native" / "_build").write_text("in the way")
     build = subprocess.run(
-        [sys.executable, "-m", "mmpc.native.build"],
+        [sys.executable, "-m", "mmpc.native.build", "--force"],
         capture_output=True,
         text=True,
         cwd=installed.cwd,
         env=installed.env,
     )
-    status = python(installed, "from mmpc import native; print(native.status())")
-    assert status.returncode == 0, status.stderr
-    line = status.stdout.strip()
-    assert "\n" not in line
     try:
         build_module.compiler()
-    except build_module.BuildError:  # no compiler here: the fallback
+    except build_module.BuildError:  # no compiler here
         assert build.returncode == 1 and build.stderr.startswith("mmpc.native.build: "), build.stderr
-        assert line.startswith("unavailable: "), line
         return
     assert build.returncode == 0, build.stderr
     cache = Path(installed.env["HOME"]) / ".cache" / "mmpc" / "native"
     (kernel,) = cache.glob("kernel-*.so")
     assert build.stdout.strip() == f"mmpc native kernel: {kernel}"
-    assert line == f"loaded from {kernel}"

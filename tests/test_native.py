@@ -7,6 +7,7 @@ its arithmetic operation for operation: equal bit for bit as well).
 
 from __future__ import annotations
 
+import ctypes
 import shutil
 from pathlib import Path
 
@@ -275,10 +276,12 @@ def test_the_switch_and_the_status(ur5, monkeypatch):
 
 def test_build_is_cached_by_key_and_reports_a_missing_compiler(monkeypatch, capsys):
     path = build.build()
-    assert path == native.kernel_path() and path.name == f"kernel-{build.key()}.so"
+    assert path.name == f"kernel-{build.key()}.so"
+    package, _ = native.installed()  # the loader prefers the package's build (pip install) to the run-time one
+    assert native.kernel_path() == (package or path)
     assert build.build() == path  # cached: no second compile
     monkeypatch.setenv("CXX", "/nonexistent/c++")
-    assert build.main([]) == 1
+    assert build.main(["--force"]) == 1
     err = capsys.readouterr().err.strip()
     assert err.startswith("mmpc.native.build: /nonexistent/c++ --version failed") and "\n" not in err
 
@@ -413,3 +416,31 @@ def test_batch_setpoint_in_the_kernel_equals_the_python_batch_bit_for_bit(urdf, 
             assert np.array_equal(x, y, equal_nan=True), field.name
         else:
             assert x == y or (x is None and y is None), field.name
+
+
+def test_the_loader_checks_the_layout_the_pinocchio_and_the_sources(monkeypatch):
+    """The loaded library agrees with the loader on the ABI, the argument-struct sizes, the Pinocchio it was
+    compiled against and (the package's build) its sources; a difference in any of them rejects it."""
+    lib = native.library()
+    assert native._layout_mismatch(lib) is None
+    monkeypatch.setattr(native, "ABI_VERSION", native.ABI_VERSION + 1)
+    assert native._layout_mismatch(lib).startswith("ABI ")
+    monkeypatch.undo()
+    monkeypatch.setattr(native, "BatchArgs", type("BatchArgs", (ctypes.Structure,), {"_fields_": []}))
+    assert native._layout_mismatch(lib).startswith("argument struct sizes ")
+    monkeypatch.undo()
+    monkeypatch.setattr(pin, "__version__", "4.1.999")
+    assert native._layout_mismatch(lib).startswith("built against Pinocchio ")
+    monkeypatch.undo()
+    lib.mmpc_source_hash.restype = ctypes.c_char_p
+    if lib.mmpc_source_hash():  # the package's build records its sources' hash (the run-time build: its file name)
+        assert lib.mmpc_source_hash().decode() == build.source_hash()
+        monkeypatch.setattr(build, "source_hash", lambda: "0" * 16)
+        assert "other kernel sources" in native._layout_mismatch(lib)
+
+
+def test_the_status_says_which_build_is_loaded():
+    package, why = native.installed()
+    assert (package is None) == bool(why)
+    kind = "the package's build" if package is not None else "run-time build"
+    assert native.status() == f"loaded from {native.kernel_path()} ({kind})"

@@ -5,8 +5,11 @@ otherwise runs in Python (an arm, computed torque with a PD law on a set point; 
 delay only here); the results are those of the general Python loop, bit for bit (tests/test_native.py). Its
 step runs RNEA and ABA with one shared forward sweep when the controller's model is the plant's (shared_pass.hpp).
 :class:`mmpc.base.DiffDriveModel` uses it for its reduced dynamics (M̄, V̄: one CRBA, one RNEA and the
-products with S in one call) and for its whole integration step (:class:`BaseStep`). Build it with
-``python -m mmpc.native.build`` (``make`` does); ``MMPC_NATIVE=0`` in the environment switches it off.
+products with S in one call) and for its whole integration step (:class:`BaseStep`). ``pip install``
+builds it (CMakeLists.txt, installed as ``mmpc/native/libmmpc_kernel.so``); a work tree without an install
+builds it at run time with ``python -m mmpc.native.build``. The package's build is used first, the run-time
+build otherwise; either is used only when its ABI, argument-struct sizes, Pinocchio version and (for the
+package's build) sources match this module's (``mmpc_layout``). ``MMPC_NATIVE=0`` switches it off.
 
 :class:`NativeRobot` copies a ``pin.Model`` into the kernel (revolute and prismatic joints about one axis,
 nv = 1 each; continuous ones with nq = 2) and checks the copy against ``pin.rnea``, ``pin.aba`` and
@@ -102,23 +105,104 @@ def enabled() -> bool:
     return os.environ.get("MMPC_NATIVE", "1") != "0"
 
 
-@cache
-def _load() -> tuple[ctypes.CDLL | None, str]:
+#: The library the build backend installs into the package (CMakeLists.txt), and the file it installs instead
+#: when it does not build the kernel (its one line says why).
+LIBRARY = "libmmpc_kernel.so"
+SKIPPED = "kernel-skipped.txt"
+
+
+def _package_dirs() -> list[Path]:
+    """Where the package's own build may be: next to this file, then ``mmpc/native`` in every ``sys.path`` entry
+    (an editable install keeps its compiled files in site-packages, its sources in the work tree)."""
+    import sys
+
+    here = Path(__file__).resolve().parent
+    dirs = [here]
+    for entry in sys.path:
+        d = Path(entry or ".").resolve() / "mmpc" / "native"
+        if d not in dirs:
+            dirs.append(d)
+    return dirs
+
+
+def _layout_mismatch(lib: ctypes.CDLL) -> str | None:
+    """Why the library's ABI, struct sizes, Pinocchio or sources differ from this module's, or ``None``."""
     from mmpc.native import build
 
+    if not hasattr(lib, "mmpc_layout"):
+        return "no mmpc_layout (an older kernel)"
+    lib.mmpc_layout.restype = ctypes.c_int
+    lib.mmpc_layout.argtypes = [ctypes.c_void_p, ctypes.c_int]
+    out = (ctypes.c_int64 * 7)()
+    if lib.mmpc_layout(out, 7) < 7:
+        return "mmpc_layout reports too few values"
+    abi, fused, batch, base, *built = list(out)
+    if abi != ABI_VERSION:
+        return f"ABI {abi} != {ABI_VERSION}"
+    want = (ctypes.sizeof(FusedArgs), ctypes.sizeof(BatchArgs), ctypes.sizeof(BaseStepArgs))
+    if (fused, batch, base) != want:
+        return f"argument struct sizes {(fused, batch, base)} != the loader's {want}"
+    running = tuple(int(x) for x in pin.__version__.split(".")[:3])
+    if tuple(built) != running:
+        return f"built against Pinocchio {'.'.join(map(str, built))}, running {pin.__version__}"
+    lib.mmpc_source_hash.restype = ctypes.c_char_p
+    got = (lib.mmpc_source_hash() or b"").decode()
+    if got and got != build.source_hash():
+        return "built from other kernel sources than these (pip install -e . again, or python -m mmpc.native.build)"
+    return None
+
+
+def installed() -> tuple[Path | None, str]:
+    """The package's own build of the kernel if it is present and matches (path, ""), else (None, why not)."""
+    for d in _package_dirs():
+        path = d / LIBRARY
+        if path.is_file():
+            try:
+                lib = ctypes.CDLL(str(path))
+            except OSError as exc:
+                return None, f"{path}: {exc}"
+            why = _layout_mismatch(lib)
+            return (None, f"{path}: {why}") if why else (path, "")
+        skipped = d / SKIPPED
+        if skipped.is_file():
+            return None, f"the package was installed without it ({skipped.read_text().strip()})"
+    return None, "the package has no build of it (pip install .)"
+
+
+@cache
+def _load() -> tuple[ctypes.CDLL | None, str]:
+    """The kernel: the package's build (``pip install``) first, else the run-time build cache of
+    :mod:`mmpc.native.build`; with where it was loaded from and why, or why neither was."""
+    from mmpc.native import build
+
+    package, why_not_package = installed()
+    if package is not None:
+        return _declare(ctypes.CDLL(str(package))), f"{package} (the package's build)"
+    if "has no build" in why_not_package:  # a work tree run without an install: the run-time build is the way
+        log.debug("native kernel: %s; trying the run-time build", why_not_package)
+    else:  # there is one, and it is not used: say so
+        log.info("native kernel: the package's build not used: %s; trying the run-time build", why_not_package)
     try:
+        if not build.verified(pin.__version__):
+            return None, f"Pinocchio {pin.__version__}: shared_pass.hpp is verified on 4.1.x only"
         k = build.key()
     except build.BuildError as exc:
-        return None, str(exc)
+        return None, f"{why_not_package}; run-time build: {exc}"
     path = next((p for p in build.candidates(k) if p.is_file()), None)
     if path is None:
-        return None, "not built (python -m mmpc.native.build)"
+        return None, f"{why_not_package}; run-time build: not built (python -m mmpc.native.build)"
     try:
         lib = ctypes.CDLL(str(path))
     except OSError as exc:
         return None, f"{path}: {exc}"
-    if lib.mmpc_abi_version() != ABI_VERSION:
-        return None, f"{path}: ABI {lib.mmpc_abi_version()} != {ABI_VERSION} (rebuild)"
+    why = _layout_mismatch(lib)
+    if why:
+        return None, f"{path}: {why} (python -m mmpc.native.build --force)"
+    return _declare(lib), f"{path} (run-time build)"
+
+
+def _declare(lib: ctypes.CDLL) -> ctypes.CDLL:
+    """Set the argument and result types of the kernel's functions."""
     lib.mmpc_robot_new.restype = ctypes.c_void_p
     lib.mmpc_robot_new.argtypes = [ctypes.c_int, _P, _P, _P, _P, _P, _P, _P]
     lib.mmpc_robot_clone.restype = ctypes.c_void_p
@@ -138,7 +222,7 @@ def _load() -> tuple[ctypes.CDLL | None, str]:
     lib.mmpc_base_step.restype = ctypes.c_int
     lib.mmpc_base_step.argtypes = [ctypes.POINTER(BaseStepArgs)]
     lib.mmpc_floor_shared.argtypes = [ctypes.c_void_p, ctypes.c_int64, ctypes.c_int32, _P, _P, _P, _P]
-    return lib, str(path)
+    return lib
 
 
 def library() -> ctypes.CDLL | None:
@@ -473,4 +557,4 @@ def _why_not_copied(model: pin.Model) -> str:
 def kernel_path() -> Path | None:
     """The loaded shared object's path (``None`` when not loaded)."""
     lib, where = _load()
-    return Path(where) if lib is not None else None
+    return Path(where.rsplit(" (", 1)[0]) if lib is not None else None

@@ -1,6 +1,10 @@
-"""Compile the native kernel (kernel.cpp) against the Pinocchio of the installed ``pin`` wheel.
+"""Compile the native kernel (kernel.cpp) at run time against the Pinocchio of the installed ``pin`` wheel.
 
-``python -m mmpc.native.build`` (``make`` runs it after installing): one ``c++`` call, ~25 s. The kernel links
+``pip install`` builds the kernel through the package's build backend (CMakeLists.txt; the loader uses that
+library first). This module is the run-time build for a tree used without an install (``PYTHONPATH``), an
+editable install whose kernel sources changed since, or a ``pin`` other than the one the wheel was built
+against: ``python -m mmpc.native.build``, one ``c++`` call, ~25 s. With the package's library loaded it
+reports it and compiles nothing (``--force`` compiles anyway). The kernel links
 ``libpinocchio_default`` (the library behind ``pin``'s bindings) and its compiled ``rnea``/``aba``; Eigen's
 headers come from ``cmeel-eigen``. The shared object is cached under a key of the source, the ``pin`` version
 and its location, and the compiler, in ``mmpc/native/_build`` (or ``~/.cache/mmpc/native`` when the package is
@@ -42,8 +46,23 @@ DEFINES = (
 FLAGS = ("-O2", "-ffp-contract=off", "-std=c++17", "-fPIC", "-shared")
 
 
+#: The Pinocchio versions shared_pass.hpp was verified on (restating 4.1's rnea/aba steps); CMakeLists.txt too.
+VERIFIED = ((4, 1),)
+
+
 class BuildError(RuntimeError):
     """The kernel could not be compiled (no compiler, headers or library; or the compiler failed)."""
+
+
+def source_hash() -> str:
+    """The hash of the kernel's sources, as CMakeLists.txt computes it into the library (``mmpc_source_hash``)."""
+    joined = "".join(hashlib.sha256(p.read_bytes()).hexdigest() + "\n" for p in (SOURCE, *HEADERS))
+    return hashlib.sha256(joined.encode()).hexdigest()[:16]
+
+
+def verified(version: str) -> bool:
+    """Whether shared_pass.hpp was verified on this Pinocchio version (``"4.1.0"``)."""
+    return tuple(int(x) for x in version.split(".")[:2]) in VERIFIED
 
 
 def prefix() -> Path:
@@ -116,6 +135,10 @@ def command(out: Path, cxx: str) -> list[str]:
 
 def build(force: bool = False) -> Path:
     """Compile the kernel unless a build of the same key exists; return the shared object's path."""
+    import pinocchio
+
+    if not verified(pinocchio.__version__):
+        raise BuildError(f"Pinocchio {pinocchio.__version__}: shared_pass.hpp is verified on 4.1.x only")
     cxx = compiler()
     k = key(cxx)
     if not force:
@@ -148,6 +171,13 @@ def build(force: bool = False) -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
+    if "--force" not in args:
+        from mmpc import native
+
+        path, _ = native.installed()
+        if path is not None:
+            print(f"mmpc native kernel: {path} (the package's build)")
+            return 0
     try:
         path = build(force="--force" in args)
     except BuildError as exc:

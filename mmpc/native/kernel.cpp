@@ -13,7 +13,8 @@
 // body inertia at the joint frame, the armature and the gravity. Python checks the copy against pin.rnea /
 // pin.aba before using it.
 //
-// A C ABI (ctypes), no Python headers: build with `python -m mmpc.native.build`.
+// A C ABI (ctypes), no Python headers: built by the package's build backend (CMakeLists.txt: `pip install .`),
+// or at run time by `python -m mmpc.native.build`. mmpc_layout reports what the loader checks before using it.
 
 #include "base_step.hpp"
 #include "batch.hpp"
@@ -358,6 +359,37 @@ void mmpc_floor_shared(
     for (int32_t j = 1; j < stages; ++j)
       Map(out + i * n, n) = aba_lean(P, q, v, tau);
   }
+}
+
+// What mmpc/native/__init__.py checks before it uses this library (a mismatch: the library is not used): the ABI
+// version, the sizes of the argument structs it mirrors in ctypes, and the Pinocchio the library was compiled
+// against (the headers it inlined must be those of the libpinocchio_default it links at run time).
+// Writes min(n, 7) values; returns how many it has.
+int mmpc_layout(int64_t * out, int n)
+{
+  const int64_t values[] = {
+    mmpc_abi_version(),
+    static_cast<int64_t>(sizeof(FusedArgs)),
+    static_cast<int64_t>(sizeof(mmpc::BatchArgs)),
+    static_cast<int64_t>(sizeof(mmpc::BaseStepArgs)),
+    PINOCCHIO_MAJOR_VERSION,
+    PINOCCHIO_MINOR_VERSION,
+    PINOCCHIO_PATCH_VERSION,
+  };
+  const int total = static_cast<int>(sizeof(values) / sizeof(values[0]));
+  for (int i = 0; i < n && i < total; ++i)
+    out[i] = values[i];
+  return total;
+}
+
+#ifndef MMPC_SOURCE_HASH
+#define MMPC_SOURCE_HASH "" // the run-time build (build.py) names its file by a key of the sources instead
+#endif
+
+// The hash of the sources this library was built from (CMakeLists.txt), "" for the run-time build.
+const char * mmpc_source_hash()
+{
+  return MMPC_SOURCE_HASH;
 }
 
 } // extern "C"

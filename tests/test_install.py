@@ -72,13 +72,35 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> Installed:
     return Installed(site, cwd, env)
 
 
+#: Run first in every subprocess of the installed package: drop the editable install's import hooks (the venv's
+#: ``pip install -e .`` maps ``import mmpc`` to the repository ahead of PYTHONPATH), so the wheel in SITE is what
+#: runs — as on a machine where only the wheel is installed.
+_NO_EDITABLE = (
+    "import sys; sys.meta_path[:] = [f for f in sys.meta_path "
+    "if 'editable' not in (getattr(f, '__module__', None) or type(f).__module__).lower()]; "
+)
+
+
+def installed_python(*args: str) -> list[str]:
+    """``python`` with the editable hooks dropped, then ``-m MODULE ARGS`` or ``-c CODE`` as ``args`` say."""
+    if args[0] == "-m":
+        return [
+            sys.executable,
+            "-c",
+            _NO_EDITABLE + f"import runpy; sys.argv = {[args[1], *args[2:]]!r}; "
+            f"runpy.run_module({args[1]!r}, run_name='__main__', alter_sys=True)",
+        ]
+    assert args[0] == "-c"
+    return [sys.executable, "-c", _NO_EDITABLE + args[1]]
+
+
 def mmpc(inst: Installed, *args: str) -> str:
     """``python -m mmpc.app.cli ARGS`` of the installed package, from the empty folder; its stdout."""
-    return _check([sys.executable, "-m", "mmpc.app.cli", *args], cwd=inst.cwd, env=inst.env).stdout
+    return _check(installed_python("-m", "mmpc.app.cli", *args), cwd=inst.cwd, env=inst.env).stdout
 
 
 def python(inst: Installed, code: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=inst.cwd, env=inst.env)
+    return subprocess.run(installed_python("-c", code), capture_output=True, text=True, cwd=inst.cwd, env=inst.env)
 
 
 def test_the_installed_package_is_what_runs(installed: Installed) -> None:
@@ -131,7 +153,7 @@ def test_the_wheel_carries_the_kernel_and_loads_it_without_a_compiler(installed:
     assert run.returncode == 0, run.stderr
     assert run.stdout.splitlines() == ["[None, None, None]", f"loaded from {kernel} (the package's build)"]
     build = subprocess.run(
-        [sys.executable, "-m", "mmpc.native.build"], capture_output=True, text=True, cwd=bare.cwd, env=bare.env
+        installed_python("-m", "mmpc.native.build"), capture_output=True, text=True, cwd=bare.cwd, env=bare.env
     )
     assert build.returncode == 0 and build.stdout.strip() == f"mmpc native kernel: {kernel} (the package's build)"
 
@@ -142,7 +164,7 @@ def test_native_kernel_builds_from_the_installed_sources(installed: Installed) -
     kernel goes to the per-user cache. Without a compiler the build fails in one line."""
     (installed.site / "mmpc" / "native" / "_build").write_text("in the way")
     build = subprocess.run(
-        [sys.executable, "-m", "mmpc.native.build", "--force"],
+        installed_python("-m", "mmpc.native.build", "--force"),
         capture_output=True,
         text=True,
         cwd=installed.cwd,

@@ -22,14 +22,15 @@ import numpy as np
 import pinocchio as pin
 
 from mmpc import metrics
-from mmpc.app.build import build_plant_robot, build_robot, build_settings, metadata
-from mmpc.app.registry import TASKS, LawReport, TaskKind, law_of
+from mmpc.app.build import build_plant_robot, build_robot, build_settings, metadata, wheel_joint_names
+from mmpc.app.registry import CUSTOM, TASKS, LawReport, TaskKind, law_of
 from mmpc.app.results import Completion, MobileManipulatorMetrics, RunResult, StepMetrics
 from mmpc.app.schema import NUM, VEC, Field, finite_vector, key, nonneg, one_of, positive
 from mmpc.app.spec import Spec, vector
 from mmpc.app.tasks import keys as k
-from mmpc.app.tasks.base import actuated_v, with_effort_excess
+from mmpc.app.tasks.base import actuated_v, with_effort_excess, with_state_outputs
 from mmpc.base import DiffDriveModel, MobileBase
+from mmpc.compose import arm_reach
 from mmpc.control.base_tracking import IOTracking
 from mmpc.control.io_linearization import IOLinearization
 from mmpc.control.mobile_manipulator import MobileManipulatorController
@@ -68,9 +69,20 @@ class MobileManipulatorConfig:
         Field((str,), _MM + "`analytic` (thesis arm) or `dls` (any URDF arm)", check=one_of("analytic", "dls")),
         "analytic",
     )
-    arm_joints: Any = key(Field(VEC, _MM + "names of the arm joints to control (default: all)", names=True))
+    arm_joints: Any = key(
+        Field(
+            VEC,
+            _MM + "names of the arm joints the IK moves (ik = 'dls'; default for a composed robot: the arm's)",
+            names=True,
+        )
+    )
     standoff_radius: float | None = key(
-        Field(NUM, _MM + "distance R of M from N's ground point [m] (default (L2 + L3)/2, eq. 4.13)", check=positive)
+        Field(
+            NUM,
+            _MM + "distance R of M from N's ground point [m] (default: analytic (L2 + L3)/2, eq. 4.13; dls half "
+            "the arm's reach, the chain length from the first of arm_joints to the end effector)",
+            check=positive,
+        )
     )
     position_tolerance: float = key(Field(NUM, "switch: base position tolerance [m]", check=positive), 0.01)
     speed_tolerance: float = key(Field(NUM, "switch: base speed tolerance [m/s]", check=positive), 0.01)
@@ -129,6 +141,7 @@ def build_plan(spec: Spec, robot: Robot, plant: MobileBase, arm_names: list[str]
         base_switch=switch,
         radius=task.standoff_radius,
     )
+    joints = _arm_joints(spec, robot)
     q0 = robot.neutral()
     plant_q = [robot.model.idx_qs[robot.model.getJointId(j)] for j in arm_names]
     _check_ik_keys(spec, kind)
@@ -139,7 +152,8 @@ def build_plan(spec: Spec, robot: Robot, plant: MobileBase, arm_names: list[str]
         _check_analytic_ik(spec, robot, plan, plant_q, arm_names)
         q0[plant_q] = q0_arm
     else:
-        joints = list(task.arm_joints or [])
+        if task.standoff_radius is None and joints:
+            common["radius"] = 0.5 * arm_reach(robot, joints[0])
         if not joints:
             raise spec.error("task", "arm_joints", "missing (ik = 'dls' needs the names of the joints it moves)")
         repeated = sorted({j for j in joints if joints.count(j) > 1})
@@ -156,6 +170,15 @@ def build_plan(spec: Spec, robot: Robot, plant: MobileBase, arm_names: list[str]
         plan = plan_two_phase(a, n, q0_arm, arm_ik=_EmbeddedIK(dls, positions, template), **common)
     q0[:3] = (*plan.base_start, plan.standoff.alpha)
     return plan, q0
+
+
+def _arm_joints(spec: Spec, robot: Robot) -> list[str]:
+    """``arm_joints``, by default the arm's joints of a composed robot (none otherwise)."""
+    given = spec.task.arm_joints
+    if given:
+        return list(given)
+    c = robot.source.composition
+    return [] if c is None or spec.task.ik != "dls" else list(c.arm_joints)
 
 
 #: The [task] keys each IK reads (given to the other, they would have no effect).
@@ -197,14 +220,18 @@ def _check_analytic_ik(spec: Spec, robot: Robot, plan: Plan, plant_q: list[int],
 def _base_controller_model(
     spec: Spec, robot: Robot, q0: np.ndarray, arm_names: list[str], coupled: bool, wheel_radius: float | None
 ) -> DiffDriveModel:
+    wheels = wheel_joint_names(spec)
     if coupled:
-        return DiffDriveModel(robot.copy(), wheel_radius)
+        return DiffDriveModel(robot.copy(), wheel_radius, **wheels)
     urdf = spec.base_controller.model_urdf if spec.base_controller else None
     if urdf is not None:
         bare = load_robot(spec.resolve(urdf), "planar")
     else:
+        # the locked model has no visuals: the wheel radius is the whole robot's (read from its visuals)
         bare = robot.locked(arm_names, q0)
-    return DiffDriveModel(bare, wheel_radius)
+        if wheel_radius is None:
+            wheel_radius = DiffDriveModel(robot, None, **wheels).geometry.wheel_radius
+    return DiffDriveModel(bare, wheel_radius, **wheels)
 
 
 def run_mobile_manipulator(spec: Spec, progress: bool = False) -> RunResult:
@@ -212,10 +239,11 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> RunResult:
     if robot.source.root_joint != "planar":
         raise spec.error("robot", "root_joint", "a mobile manipulator needs root_joint = 'planar'")
     wheel_radius = spec.robot.wheel_radius
+    wheels = wheel_joint_names(spec)
     try:
-        plant = DiffDriveModel(robot, wheel_radius)  # the nominal model: indices, plan, controllers
+        plant = DiffDriveModel(robot, wheel_radius, **wheels)  # the nominal model: indices, plan, controllers
         plant_robot = build_plant_robot(spec, robot)
-        true_plant = plant if plant_robot is robot else DiffDriveModel(plant_robot, wheel_radius)  # simulated
+        true_plant = plant if plant_robot is robot else DiffDriveModel(plant_robot, wheel_radius, **wheels)
     except MmpcError as exc:
         raise SpecError(f"{spec.where('robot')}: {exc}") from None
     model = robot.model
@@ -225,6 +253,13 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> RunResult:
         plan, q0 = build_plan(spec, robot, plant, arm_names)
     except (PlanningError, ParameterError) as exc:
         raise type(exc)(f"{spec.where('task')}: {exc}") from None
+    settings = build_settings(spec, plant.nu, robot, actuated_v(plant))
+    meta = metadata(spec, robot)
+    meta["scene"] = _scene(plan)
+    meta["outputs"] = ["x_c", "y_c", *arm_names]
+    meta["output_units"] = ["m", "m"] + ["rad"] * len(arm_names)
+    if spec.controller.registration.name == CUSTOM:
+        return _run_custom(spec, robot, plant, true_plant, plan, q0, arm_names, settings, meta, progress)
     if spec.base_controller is None:
         raise SpecError(f"{spec.path}: missing section [base_controller] (the base's law of a mobile manipulator)")
     coupled = spec.controller.model == "coupled"
@@ -241,13 +276,51 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> RunResult:
     if not coupled:
         arm_robot = robot.locked(["root_x", "root_y", "root_yaw", *(model.names[j] for j in _wheel_joints(plant))], q0)
     ctrl = MobileManipulatorController(plant, base, arm_law, plan, q0, arm_robot, spec.task.mode)
-    settings = build_settings(spec, plant.nu, robot, actuated_v(plant))
-    meta = metadata(spec, robot)
-    meta["scene"] = _scene(plan)
-    meta["outputs"] = ["x_c", "y_c", *arm_names]
-    meta["output_units"] = ["m", "m"] + ["rad"] * len(arm_names)
     rec = simulate(true_plant, ctrl, q0, np.zeros(plant.n_eta), settings, metadata=meta, progress=progress)
     m, head, tail = _summary(spec, robot, plan, ctrl, rec, base_report, arm_report)
+    m = with_effort_excess(m, robot, plant, rec.tau)
+    extras = {"plan": plan, "target": plan.target, "standoff": plan.standoff.point}
+    return RunResult(rec, robot, m, head, tail, extras, _completion(m, float(rec.t[-1])))
+
+
+def _run_custom(
+    spec: Spec,
+    robot: Robot,
+    plant: DiffDriveModel,
+    true_plant: DiffDriveModel,
+    plan: Plan,
+    q0: np.ndarray,
+    arm_names: list[str],
+    settings: Any,
+    meta: dict[str, Any],
+    progress: bool,
+) -> RunResult:
+    """``[controller] kind = "package.module:Class"``: the whole controller (mmpc.app.controllers.custom)."""
+    if spec.base_controller is not None:
+        raise spec.error("base_controller", None, "not read with a custom [controller] (it drives the whole robot)")
+    # imported here: importing a kind's module registers it, and the registries' order is the docs' order
+    from mmpc.app.controllers.custom import import_controller
+
+    c = spec.controller.config
+    ctrl = import_controller(
+        c.target,
+        dict(c.params or {}),
+        spec.where("controller"),
+        spec.path.parent,
+        robot=robot,
+        plant=plant,
+        plan=plan,
+        q0=q0,
+        arm_joints=list(arm_names),
+    )
+    rec = simulate(true_plant, ctrl, q0, np.zeros(plant.n_eta), settings, metadata=meta, progress=progress)
+    io = IOLinearization(plant, *_offset(spec))  # C where the plan put it (the default offset)
+    arm_q = [robot.model.idx_qs[robot.model.getJointId(j)] for j in arm_names]
+    nominal = plan.q_arm_goal if len(plan.q_arm_goal) == len(arm_q) else q0[arm_q]
+    goal = np.broadcast_to(nominal, (len(rec), len(arm_q)))
+    rec = with_state_outputs(rec, io, plan.phases[0].reference, (rec.q[:, arm_q], goal))
+    report = LawReport(c.target, None, None, None, None)
+    m, head, tail = _summary(spec, robot, plan, ctrl, rec, report, report)
     m = with_effort_excess(m, robot, plant, rec.tau)
     extras = {"plan": plan, "target": plan.target, "standoff": plan.standoff.point}
     return RunResult(rec, robot, m, head, tail, extras, _completion(m, float(rec.t[-1])))
@@ -286,14 +359,16 @@ def _summary(
     spec: Spec,
     robot: Robot,
     plan: Plan,
-    ctrl: MobileManipulatorController,
+    ctrl: Any,
     rec,
     base_report: LawReport,
     arm_report: LawReport,
 ) -> tuple[MobileManipulatorMetrics, dict[str, Any], dict[str, Any]]:
     band, band_mode = spec.metrics.band, spec.metrics.band_mode
     base_ref = plan.phases[0].reference
-    goal = np.concatenate([base_ref.sample(base_ref.duration + 1.0).pos, ctrl.arm_goal])
+    arm_goal = np.asarray(getattr(ctrl, "arm_goal", rec.y_ref[-1, 2:]), dtype=float)
+    switch_pose = getattr(ctrl, "switch_pose", None)
+    goal = np.concatenate([base_ref.sample(base_ref.duration + 1.0).pos, arm_goal])
     step = StepMetrics.from_dict(metrics.step_metrics(rec.t, rec.y, goal, rec.tau, band, band_mode))
     ee_end = robot.ee_position(rec.q[-1])
     phase0 = rec.phase == 0
@@ -309,22 +384,22 @@ def _summary(
         wheel_max_abs_tau=float(np.abs(rec.tau[:, :2]).max()),
         arm_max_abs_tau=float(np.abs(rec.tau[:, 2:]).max()) if rec.tau.shape[1] > 2 else 0.0,
         ee_tolerance=EE_TOLERANCE,
-        switch_time=ctrl.switch_time,
+        switch_time=getattr(ctrl, "switch_time", None),
         task_time=task_time,
     )
     head = {
         "robot": rec.metadata["robot"],
-        "controller": {**arm_report.as_dict(), "model": "coupled" if ctrl.coupled else "decoupled"},
+        "controller": {**arm_report.as_dict(), "model": "coupled" if getattr(ctrl, "coupled", False) else "decoupled"},
         "base_controller": base_report.as_dict(),
         "plan": {
             "standoff": plan.standoff.point.tolist(),
             "alpha": plan.standoff.alpha,
             "target": plan.target.tolist(),
             "q_arm_goal_nominal": plan.q_arm_goal.tolist(),
-            "q_arm_goal": ctrl.arm_goal.tolist(),
-            "switch_pose": None if ctrl.switch_pose is None else ctrl.switch_pose.tolist(),
+            "q_arm_goal": arm_goal.tolist(),
+            "switch_pose": None if switch_pose is None else np.asarray(switch_pose).tolist(),
             "phases": rec.phase_intervals(),
-            "mode": ctrl.mode,
+            "mode": getattr(ctrl, "mode", spec.task.mode),
         },
     }
     return m, head, {"task": {"kind": "mobile_manipulator"}}

@@ -79,8 +79,8 @@ class BuiltController(Generic[C]):
     report: LawReport
 
 
-#: (JointTask, config) -> the controller. Any: the library's arm controllers name their third argument ``v``, so
-#: they do not match :class:`~mmpc.control.protocol.Controller` (``w``) structurally.
+#: (JointTask, config) -> the controller (any object with ``reset`` and ``__call__``: a researcher's class need not
+#: declare the :class:`~mmpc.control.Controller` protocol, so the builder's result stays ``Any``).
 Builder = Callable[[Any, Any], BuiltController[Any]]
 #: (BaseTask, config) -> the controller
 BaseBuilder = Callable[[Any, Any], BuiltController[BaseController]]

@@ -250,3 +250,15 @@ def test_a_closed_pipe_exits_quietly(tmp_path):
     proc = subprocess.run(["bash", "-c", script], capture_output=True, text=True, cwd=tmp_path)
     assert proc.stderr == ""
     assert proc.stdout.strip() == "141"
+
+
+def test_the_doc_generators_write_where_they_are_told(tmp_path):
+    """`python -m mmpc.app.spec OUT` / `python -m mmpc.app.cli_doc OUT`: no path derived from the package's location
+    (an installed wheel has no docs/); the default is docs/ of the working folder."""
+    from mmpc.app.cli_doc import main as write_cli_doc
+    from mmpc.app.spec import write_specs_doc
+
+    write_specs_doc([str(tmp_path / "specs.md")])
+    write_cli_doc([str(tmp_path / "cli.md")])
+    assert (tmp_path / "specs.md").read_text() == (ROOT / "docs" / "specs.md").read_text()
+    assert (tmp_path / "cli.md").read_text() == (ROOT / "docs" / "cli.md").read_text()

@@ -11,6 +11,7 @@ import os
 from pathlib import Path
 
 from mmpc.app.cli import build_parser
+from mmpc.atomic import write_atomically
 
 HEADER = """# The mmpc command
 
@@ -51,9 +52,15 @@ def _markdown(parser: argparse.ArgumentParser) -> str:
     return "\n".join(out)
 
 
-def main() -> None:
-    path = Path(__file__).resolve().parents[2] / "docs" / "cli.md"
-    path.write_text(cli_markdown())
+def main(argv: list[str] | None = None) -> None:
+    """``python -m mmpc.app.cli_doc [OUT]``: write the reference (default ``docs/cli.md`` of the working folder,
+    i.e. run from the repository; an installed package has no docs/ of its own)."""
+    import sys
+
+    args = sys.argv[1:] if argv is None else argv
+    path = Path(args[0] if args else "docs/cli.md")
+    text = cli_markdown().encode()
+    write_atomically(path, lambda fh: fh.write(text), "the CLI reference")
     print(f"wrote {path}")
 
 

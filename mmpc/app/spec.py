@@ -22,6 +22,7 @@ from mmpc.app.resources import find_spec
 from mmpc.app.schema import Field, check_value, fields_of, one_of, parse
 from mmpc.app.schema import type_name as _type_name
 from mmpc.app.sections import MetricsConfig, PlantConfig, RobotConfig, SimConfig
+from mmpc.atomic import write_atomically
 from mmpc.errors import SpecError
 from mmpc.sim import SimSettings
 
@@ -383,7 +384,18 @@ compare laws on one spec.
 """
 
 
-if __name__ == "__main__":
-    out = Path(__file__).resolve().parents[2] / "docs" / "specs.md"  # run from the repository
-    out.write_text(SPECS_DOC_HEADER + schema_markdown())
+def write_specs_doc(argv: list[str] | None = None) -> Path:
+    """``python -m mmpc.app.spec [OUT]``: write the reference (default ``docs/specs.md`` of the working folder,
+    i.e. run from the repository; an installed package has no docs/ of its own)."""
+    import sys
+
+    args = sys.argv[1:] if argv is None else argv
+    out = Path(args[0] if args else "docs/specs.md")
+    text = (SPECS_DOC_HEADER + schema_markdown()).encode()
+    write_atomically(out, lambda fh: fh.write(text), "the spec reference")
     print(f"wrote {out}")
+    return out
+
+
+if __name__ == "__main__":
+    write_specs_doc()

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import pytest
 
-from mmpc import native
+from mmpc.native import loader
 
 #: Modules whose tests run mmpc in a subprocess (the kernel's use there is not seen from here).
 NATIVE_MODULES = {"test_cli.py", "test_examples.py", "test_readme_commands.py", "test_errors_doc.py", "test_html.py"}
@@ -22,7 +22,7 @@ _current: list[str] = []
 
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line("markers", "native: its code path differs without the kernel (MMPC_NATIVE=0 run)")
-    real = native.library
+    real = loader.library
 
     def library():  # type: ignore[no-untyped-def]
         lib = real()
@@ -30,7 +30,7 @@ def pytest_configure(config: pytest.Config) -> None:
             _used.add(_current[0])
         return lib
 
-    native.library = library  # type: ignore[assignment]
+    loader.library = library  # type: ignore[assignment]  # the copies (mmpc.native.copy) call it through the module
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
@@ -54,5 +54,5 @@ def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
     whole = config.args_source == pytest.Config.ArgsSource.TESTPATHS
     whole = whole and not config.option.markexpr and not config.option.keyword
     cache = getattr(config, "cache", None)
-    if native.enabled() and whole and _used and cache is not None:
+    if loader.enabled() and whole and _used and cache is not None:
         cache.set(CACHE_KEY, sorted(_used | set(cache.get(CACHE_KEY, []))))

@@ -22,9 +22,7 @@ PACKAGES = sorted(p.parent for p in PKG.rglob("__init__.py"))
 
 #: (a) Packages that have no ``__all__`` yet, owned by other work in progress: their owners add one. A package
 #: listed here that has an ``__all__`` fails the test, so the list only shrinks.
-NO_ALL_YET = {
-    "mmpc.native",
-}
+NO_ALL_YET: set[str] = set()
 
 #: (c) Modules that still import a private name from another module (see the test's message for what each
 #: imports), owned by other work in progress; emptied once that work is merged. A module listed here that no

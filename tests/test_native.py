@@ -19,7 +19,7 @@ from mmpc import load_robot, native
 from mmpc.control.computed_torque import ComputedTorque
 from mmpc.control.laws import PDLaw
 from mmpc.errors import DivergenceError
-from mmpc.native import build
+from mmpc.native import build, loader
 from mmpc.plan import JointSetpoint
 from mmpc.sim import ArmPlant, SimSettings, simulate
 from mmpc.sim.fused_loop import FusedArm
@@ -422,21 +422,21 @@ def test_the_loader_checks_the_layout_the_pinocchio_and_the_sources(monkeypatch)
     """The loaded library agrees with the loader on the ABI, the argument-struct sizes, the Pinocchio it was
     compiled against and (the package's build) its sources; a difference in any of them rejects it."""
     lib = native.library()
-    assert native._layout_mismatch(lib) is None
-    monkeypatch.setattr(native, "ABI_VERSION", native.ABI_VERSION + 1)
-    assert native._layout_mismatch(lib).startswith("ABI ")
+    assert loader.layout_mismatch(lib) is None
+    monkeypatch.setattr(loader, "ABI_VERSION", loader.ABI_VERSION + 1)
+    assert loader.layout_mismatch(lib).startswith("ABI ")
     monkeypatch.undo()
-    monkeypatch.setattr(native, "BatchArgs", type("BatchArgs", (ctypes.Structure,), {"_fields_": []}))
-    assert native._layout_mismatch(lib).startswith("argument struct sizes ")
+    monkeypatch.setattr(loader, "BatchArgs", type("BatchArgs", (ctypes.Structure,), {"_fields_": []}))
+    assert loader.layout_mismatch(lib).startswith("argument struct sizes ")
     monkeypatch.undo()
     monkeypatch.setattr(pin, "__version__", "4.1.999")
-    assert native._layout_mismatch(lib).startswith("built against Pinocchio ")
+    assert loader.layout_mismatch(lib).startswith("built against Pinocchio ")
     monkeypatch.undo()
     lib.mmpc_source_hash.restype = ctypes.c_char_p
     if lib.mmpc_source_hash():  # the package's build records its sources' hash (the run-time build: its file name)
         assert lib.mmpc_source_hash().decode() == build.source_hash()
         monkeypatch.setattr(build, "source_hash", lambda: "0" * 16)
-        assert "other kernel sources" in native._layout_mismatch(lib)
+        assert "other kernel sources" in loader.layout_mismatch(lib)
 
 
 def test_the_status_says_which_build_is_loaded():

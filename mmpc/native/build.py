@@ -160,9 +160,9 @@ def build(force: bool = False) -> Path:
                 for old in path.parent.glob("kernel-*.so"):  # drop the builds of older sources
                     if old != path:
                         old.unlink(missing_ok=True)
-            from mmpc import native
+            from mmpc.native import loader
 
-            native._load.cache_clear()  # this process may have looked for the kernel before it existed
+            loader.load.cache_clear()  # this process may have looked for the kernel before it existed
             return path
         except OSError as exc:  # read-only package directory: try the next place
             last = exc

@@ -1,0 +1,101 @@
+"""The kernel's C ABI as ctypes sees it: its version, the argument structs (mirrored from kernel.cpp, their sizes
+checked against the library's ``mmpc_layout`` by :func:`mmpc.native.loader.layout_mismatch`) and array addresses."""
+
+from __future__ import annotations
+
+import ctypes
+
+import numpy as np
+
+__all__ = ["ABI_VERSION", "ADDR", "BaseStepArgs", "BatchArgs", "FusedArgs", "ptr"]
+
+ABI_VERSION = 7
+
+ADDR = ctypes.c_void_p  # float64 arrays pass as addresses (ndarray.ctypes.data: ~20x cheaper than data_as)
+
+
+class FusedArgs(ctypes.Structure):
+    """The arguments of ``mmpc_fused_run`` (kernel.cpp); arrays are float64, nv long (rec_*: rows of nv)."""
+
+    _fields_ = [
+        ("ctrl", ctypes.c_void_p),
+        ("plant", ctypes.c_void_p),
+        ("i0", ctypes.c_int64),
+        ("n_steps", ctypes.c_int64),
+        ("k", ctypes.c_int64),
+        ("bad", ctypes.c_int64),
+        ("stages", ctypes.c_int32),
+        ("every", ctypes.c_int32),
+        ("rec_every", ctypes.c_int32),
+        ("pad", ctypes.c_int32),
+        ("dt", ctypes.c_double),
+        ("max_speed", ctypes.c_double),
+        *((name, ADDR) for name in ("kp", "kd", "q_goal", "lim", "q", "v", "tau", "a_cmd", "y")),
+        *((f"rec_{name}", ADDR) for name in ("t", "q", "w", "a", "tau", "y", "a_cmd")),
+        ("noise", ADDR),
+        ("cmds", ADDR),
+        ("delay", ctypes.c_int32),
+        ("pad2", ctypes.c_int32),
+    ]
+
+
+def ptr(x: np.ndarray | None) -> int | None:
+    """The address of the data of a C-contiguous float64 array (``None``: NULL)."""
+    if x is None:
+        return None
+    if x.dtype != np.float64 or not x.flags.c_contiguous:
+        raise ValueError("the native kernel needs C-contiguous float64 arrays")
+    return x.ctypes.data
+
+
+class BatchArgs(ctypes.Structure):
+    """The arguments of ``mmpc_batch_setpoint`` (batch.hpp): (B, n) float64 arrays, C-ordered."""
+
+    _fields_ = [
+        ("robot", ctypes.c_void_p),
+        ("batch", ctypes.c_int64),
+        ("n_steps", ctypes.c_int64),
+        ("stages", ctypes.c_int32),
+        ("block", ctypes.c_int32),
+        ("dt", ctypes.c_double),
+        ("max_speed", ctypes.c_double),
+        *(
+            (name, ADDR)
+            for name in (
+                "q",
+                "v",
+                "kp",
+                "kd",
+                "goal",
+                "tol",
+                "ndir",
+                "sum_e2",
+                "sum_ed2",
+                "last_out",
+                "beyond",
+                "tau_min",
+                "tau_max",
+                "power_sum",
+                "p_first",
+                "p_last",
+                "diverged",
+                "t_div",
+            )
+        ),
+    ]
+
+
+class BaseStepArgs(ctypes.Structure):
+    """The arguments of ``mmpc_base_step`` (kernel.cpp)."""
+
+    _fields_ = [
+        ("robot", ctypes.c_void_p),
+        ("S", ADDR),
+        ("u", ADDR),
+        ("m", ctypes.c_int32),
+        ("yaw_q", ctypes.c_int32),
+        ("stages", ctypes.c_int32),
+        ("pad", ctypes.c_int32),
+        ("dt", ctypes.c_double),
+        *((name, ADDR) for name in ("q", "eta", "tau", "q_next", "eta_next", "deta")),
+    ]

@@ -13,7 +13,7 @@ $(BIN)/python:
 # pip install -e builds the native kernel too (scikit-build-core runs CMakeLists.txt, ~30 s): again when its
 # sources change.
 $(STAMP): $(BIN)/python pyproject.toml CMakeLists.txt $(wildcard mmpc/native/*.cpp mmpc/native/*.hpp)
-	$(BIN)/python -m pip install --quiet -e '.[dev,dask,docs]'
+	$(BIN)/python -m pip install --quiet -e '.[dev,dask,docs,plan,mujoco,trajopt]'
 	touch $(STAMP)
 
 venv: $(STAMP)

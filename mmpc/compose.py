@@ -14,7 +14,10 @@ Built-in base kinds (:data:`BASE_URDF_KINDS`): ``"diff_drive"``, a differential-
 :class:`DiffDriveBaseParams` (a chassis box on two driving wheels with cylinder visuals, joints
 ``wheel_right_joint`` / ``wheel_left_joint``, two massless casters drawn), in the convention of
 ``urdf/ddmr.urdf``: the base frame ``base_link`` at the axle midpoint A on the ground, x forward, the right wheel
-at y = −half_track, both wheels turning about +y.
+at y = −half_track, both wheels turning about +y; ``"omni"``, a four-wheel mecanum base from
+:class:`OmniBaseParams` (joints ``wheel_front_left_joint``, ``wheel_front_right_joint``, ``wheel_rear_left_joint``,
+``wheel_rear_right_joint``, all about +y, 45° rollers: :class:`mmpc.base.OmniBase`), its base frame at the chassis
+centre on the ground.
 """
 
 from __future__ import annotations
@@ -41,10 +44,12 @@ __all__ = [
     "DEFAULT_MOUNT_XYZ",
     "Composition",
     "DiffDriveBaseParams",
+    "OmniBaseParams",
     "arm_reach",
     "base_robot",
     "compose_mobile_manipulator",
     "diff_drive_base_urdf",
+    "omni_base_urdf",
     "reload_composition",
 ]
 
@@ -92,6 +97,85 @@ class DiffDriveBaseParams:
             k: tuple(float(x) for x in v) if isinstance(v, list | tuple) else v for k, v in params.items()
         }
         return cls(**given)
+
+
+def _check_params(kind: str, p: Any, triples: tuple[str, ...]) -> None:
+    for f in fields(p):
+        value = getattr(p, f.name)
+        values = value if isinstance(value, tuple) else (value,)
+        ok = len(values) == (3 if f.name in triples else 1) and all(
+            isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) and x > 0 for x in values
+        )
+        require(ok, RobotLoadError, f"{kind} base: {f.name} = {value!r} must be positive finite number(s)")
+
+
+@dataclass(frozen=True)
+class OmniBaseParams:
+    """Dimensions [m] and masses [kg] of the built-in ``"omni"`` base (``[robot.base_params]``).
+
+    The defaults are a mecanum platform able to carry a 20 kg arm: four wheels of R = 0.1 m with 45° rollers at
+    (±half_wheelbase, ±half_track) = (±0.25, ±0.25) m from the base frame origin (the chassis centre, on the
+    ground), a 0.7 x 0.5 x 0.2 m chassis of 30 kg, its top at ``chassis_height + chassis_size[2] / 2`` = 0.35 m
+    (the default mount height). The rollers are massless (their spin is free and not modelled).
+    """
+
+    wheel_radius: float = 0.1  # R [m]
+    half_wheelbase: float = 0.25  # l_x [m], base origin to the front (and rear) axle
+    half_track: float = 0.25  # l_y [m], base origin to each wheel's mid-plane
+    wheel_width: float = 0.06  # [m]
+    wheel_mass: float = 1.5  # [kg], each (a solid disc about its axle)
+    chassis_size: tuple[float, float, float] = (0.7, 0.5, 0.2)  # [m] x, y, z of the box
+    chassis_height: float = 0.25  # [m] height of the chassis centre above the ground
+    chassis_mass: float = 30.0  # [kg] (a solid box)
+    wheel_effort: float = 100.0  # [N m] wheel torque limit
+    wheel_velocity: float = 50.0  # [rad/s] wheel speed limit
+
+    def __post_init__(self) -> None:
+        _check_params("omni", self, ("chassis_size",))
+
+    @classmethod
+    def from_mapping(cls, params: Mapping[str, Any]) -> OmniBaseParams:
+        """The parameters of ``params`` (unknown names are an error listing the known ones)."""
+        known = [f.name for f in fields(cls)]
+        unknown = sorted(set(params) - set(known))
+        require(not unknown, RobotLoadError, f"omni base: unknown parameter(s) {unknown} (known: {', '.join(known)})")
+        given: dict[str, Any] = {
+            k: tuple(float(x) for x in v) if isinstance(v, list | tuple) else v for k, v in params.items()
+        }
+        return cls(**given)
+
+
+def omni_base_urdf(p: OmniBaseParams | None = None) -> str:
+    """The URDF text of the built-in ``"omni"`` base (module docstring)."""
+    p = OmniBaseParams() if p is None else p
+    R, lx, ly, w, mw = p.wheel_radius, p.half_wheelbase, p.half_track, p.wheel_width, p.wheel_mass
+    sx, sy, sz = p.chassis_size
+    i_axle, i_diam = mw * R * R / 2, mw * (3 * R * R + w * w) / 12
+    wheel_inertia = f'<inertia ixx="{i_diam:.12g}" iyy="{i_axle:.12g}" izz="{i_diam:.12g}" ixy="0" ixz="0" iyz="0"/>'
+
+    def wheel(name: str, x: float, y: float) -> str:
+        return (
+            f'<joint name="wheel_{name}_joint" type="continuous"><parent link="chassis"/>'
+            f'<child link="wheel_{name}"/><origin xyz="{x:.12g} {y:.12g} {R:.12g}"/><axis xyz="0 1 0"/>'
+            f'<limit effort="{p.wheel_effort:.12g}" velocity="{p.wheel_velocity:.12g}"/></joint>'
+            f'<link name="wheel_{name}"><inertial><origin xyz="0 0 0"/><mass value="{mw:.12g}"/>{wheel_inertia}'
+            f'</inertial><visual><origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/><geometry>'
+            f'<cylinder radius="{R:.12g}" length="{w:.12g}"/></geometry><material name="black"/></visual></link>'
+        )
+
+    wheels = (("front_left", lx, ly), ("front_right", lx, -ly), ("rear_left", -lx, ly), ("rear_right", -lx, -ly))
+    return (
+        '<?xml version="1.0"?>\n<robot name="omni">'
+        '<material name="body"><color rgba="0.8 0.85 0.9 1"/></material>'
+        '<material name="black"><color rgba="0.1 0.1 0.1 1"/></material>'
+        '<link name="base_link"/>'
+        '<joint name="chassis_joint" type="fixed"><parent link="base_link"/><child link="chassis"/>'
+        '<origin xyz="0 0 0"/></joint>'
+        f'<link name="chassis"><inertial><origin xyz="0 0 {p.chassis_height:.12g}"/>'
+        f'<mass value="{p.chassis_mass:.12g}"/>{_box_inertia(p.chassis_mass, sx, sy, sz)}</inertial>'
+        f'<visual><origin xyz="0 0 {p.chassis_height:.12g}"/><geometry><box size="{sx:.12g} {sy:.12g} {sz:.12g}"/>'
+        '</geometry><material name="body"/></visual></link>' + "".join(wheel(*w_) for w_ in wheels) + "</robot>\n"
+    )
 
 
 #: Default arm mount in the base frame [m]: on top of the default chassis.
@@ -142,8 +226,9 @@ def diff_drive_base_urdf(p: DiffDriveBaseParams | None = None) -> str:
 
 
 #: Built-in base kinds: name -> (parameters class, URDF generator).
-BASE_URDF_KINDS: dict[str, tuple[type[DiffDriveBaseParams], Any]] = {
+BASE_URDF_KINDS: dict[str, tuple[Any, Any]] = {
     "diff_drive": (DiffDriveBaseParams, diff_drive_base_urdf),
+    "omni": (OmniBaseParams, omni_base_urdf),
 }
 
 
@@ -284,11 +369,12 @@ def compose_mobile_manipulator(
 
     Args:
         arm: a fixed-base :class:`Robot`, or an example-robot-data name or URDF path (loaded here).
-        base: a built-in base kind (``"diff_drive"``), a base URDF path, or a base :class:`Robot` loaded with
+        base: a built-in base kind (``"diff_drive"``, ``"omni"``), a base URDF path, or a base :class:`Robot` loaded with
             ``root_joint="planar"``.
         mount_xyz: the arm's root in the base frame [m] (default on top of the default chassis).
         mount_rpy: its roll, pitch, yaw [rad].
-        base_params: parameters of a built-in base kind (:class:`DiffDriveBaseParams` for ``"diff_drive"``).
+        base_params: parameters of a built-in base kind (:class:`DiffDriveBaseParams` for ``"diff_drive"``,
+            :class:`OmniBaseParams` for ``"omni"``).
         ee_frame: the arm's end-effector frame (default: the arm's, as :func:`~mmpc.robot.load_robot` finds it).
         load_visuals: build the visual geometry (rendering, the wheel radius from the wheels' cylinders).
         gravity: gravity magnitude [m/s²] along −z (default 9.81).

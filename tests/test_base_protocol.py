@@ -112,8 +112,8 @@ def test_both_kinds_implement_the_protocol(robot):
 
 def test_registry_builds_known_kinds_and_names_them_when_unknown(robot, monkeypatch):
     assert isinstance(make_base("diff_drive", robot, wheel_radius=0.15), DiffDriveModel)
-    with pytest.raises(ParameterError, match=r"unknown base kind 'omni': known kinds are diff_drive") as exc:
-        make_base("omni", robot)
+    with pytest.raises(ParameterError, match=r"unknown base kind 'tracked': known kinds are diff_drive, omni") as exc:
+        make_base("tracked", robot)
     assert "\n" not in str(exc.value)
     monkeypatch.setitem(BASE_KINDS, "holonomic_test", HolonomicBase)
     assert isinstance(make_base("holonomic_test", robot), HolonomicBase)

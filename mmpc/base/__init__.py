@@ -5,11 +5,14 @@
   :class:`BaseRates`;
 * :mod:`mmpc.base.diff_drive`: :class:`DiffDriveModel` (thesis ch. 3), with the geometry read from the
   model by :mod:`mmpc.base.diff_drive_geometry` (:class:`DiffDriveGeometry`);
+* :mod:`mmpc.base.omni`: :class:`OmniBase`, four mecanum wheels (x, y and yaw independent), its geometry
+  :class:`OmniGeometry`;
 * :mod:`mmpc.base.registry`: :data:`BASE_KINDS`, :func:`register_base_kind`, :func:`make_base`.
 """
 
 from mmpc.base.diff_drive import DiffDriveModel, RollingResiduals, UnicycleVelocity
 from mmpc.base.diff_drive_geometry import DiffDriveGeometry
+from mmpc.base.omni import OMNI_WHEEL_JOINTS, OmniBase, OmniGeometry
 from mmpc.base.protocol import BaseRates, MobileBase, PointOutput, ReducedDynamics
 from mmpc.base.registry import BASE_KINDS, make_base, register_base_kind
 
@@ -19,6 +22,9 @@ __all__ = [
     "DiffDriveGeometry",
     "DiffDriveModel",
     "MobileBase",
+    "OMNI_WHEEL_JOINTS",
+    "OmniBase",
+    "OmniGeometry",
     "PointOutput",
     "ReducedDynamics",
     "RollingResiduals",

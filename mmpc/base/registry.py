@@ -10,6 +10,7 @@ from collections.abc import Callable
 from typing import Any
 
 from mmpc.base.diff_drive import DiffDriveModel
+from mmpc.base.omni import OmniBase
 from mmpc.base.protocol import MobileBase
 from mmpc.errors import ParameterError
 from mmpc.robot import Robot
@@ -17,7 +18,7 @@ from mmpc.robot import Robot
 __all__ = ["BASE_KINDS", "make_base", "register_base_kind"]
 
 #: Base kind name -> the class (a callable ``cls(robot, **params)`` returning a :class:`MobileBase`).
-BASE_KINDS: dict[str, Callable[..., MobileBase]] = {"diff_drive": DiffDriveModel}
+BASE_KINDS: dict[str, Callable[..., MobileBase]] = {"diff_drive": DiffDriveModel, "omni": OmniBase}
 
 
 def register_base_kind(name: str, cls: Callable[..., MobileBase]) -> None:
@@ -38,10 +39,10 @@ def make_base(kind: str, robot: Robot, **params: Any) -> MobileBase:
     """The base of kind ``kind`` for ``robot``: ``BASE_KINDS[kind](robot, **params)``.
 
     Args:
-        kind: a key of :data:`BASE_KINDS` (``"diff_drive"``).
+        kind: a key of :data:`BASE_KINDS` (``"diff_drive"``, ``"omni"``).
         robot: the robot, loaded with ``root_joint="planar"``.
         **params: the kind's constructor parameters (``wheel_radius``, ``right_wheel``, ``left_wheel`` for
-            ``"diff_drive"``).
+            ``"diff_drive"``; ``wheel_radius``, ``wheel_joints``, ``roller_angle`` for ``"omni"``).
 
     Raises:
         ParameterError: an unknown kind (the message names the known ones), or the kind's own errors.

@@ -369,8 +369,8 @@ def compose_mobile_manipulator(
 
     Args:
         arm: a fixed-base :class:`Robot`, or an example-robot-data name or URDF path (loaded here).
-        base: a built-in base kind (``"diff_drive"``, ``"omni"``), a base URDF path, or a base :class:`Robot` loaded with
-            ``root_joint="planar"``.
+        base: a built-in base kind (``"diff_drive"``, ``"omni"``), a base URDF path, or a base :class:`Robot`
+            loaded with ``root_joint="planar"``.
         mount_xyz: the arm's root in the base frame [m] (default on top of the default chassis).
         mount_rpy: its roll, pitch, yaw [rad].
         base_params: parameters of a built-in base kind (:class:`DiffDriveBaseParams` for ``"diff_drive"``,

@@ -18,11 +18,11 @@ from mmpc.base.registry import BASE_KINDS, make_base, register_base_kind
 
 __all__ = [
     "BASE_KINDS",
+    "OMNI_WHEEL_JOINTS",
     "BaseRates",
     "DiffDriveGeometry",
     "DiffDriveModel",
     "MobileBase",
-    "OMNI_WHEEL_JOINTS",
     "OmniBase",
     "OmniGeometry",
     "PointOutput",

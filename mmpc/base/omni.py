@@ -21,7 +21,8 @@ and the four wheel angles) leave three degrees of freedom: the base moves in x, 
 Reduced velocity. eta = [u, w, r, other joints...]: the base frame's velocity in its own frame (n_drive = 3),
 then every other joint (an arm) in Pinocchio's v order. So v = S(q) eta with::
 
-    S = [[Rot(theta) (2 x 2), 0, 0], [0 0 1, 0], [W (4 x 3), 0], [0, I]],    W_i = (s_i / R) [1, kappa_i, kappa_i x_i - y_i]
+    S = [[Rot(theta) (2 x 2), 0, 0], [0 0 1, 0], [W (4 x 3), 0], [0, I]]
+    W_i = (s_i / R) [1, kappa_i, kappa_i x_i - y_i]
 
 (rows in v order; only the x, y rows depend on q). Ṡ eta has the same two non-zero entries as the differential
 drive's, (-thetadot ydot, thetadot xdot), so the reduced dynamics and the integration step run in the same

@@ -44,7 +44,7 @@ class RobotConfig:
     base: str | None = key(
         Field(
             (str,),
-            "with `arm`: a base kind (`diff_drive`, the default) or a base URDF path relative to the spec",
+            "with `arm`: a base kind (`diff_drive`, the default, or `omni`) or a base URDF path relative to the spec",
         )
     )
     mount_xyz: Any = key(
@@ -58,14 +58,17 @@ class RobotConfig:
             (dict,),
             "with `arm` and a base kind: its dimensions [m] and masses [kg] (`diff_drive`: wheel_radius 0.15, "
             "half_track 0.3, wheel_width 0.05, wheel_mass 1, chassis_size [0.6, 0.45, 0.2], chassis_height 0.25, "
-            "chassis_mass 20, wheel_effort 150, wheel_velocity 50)",
+            "chassis_mass 20, wheel_effort 150, wheel_velocity 50; `omni`: wheel_radius 0.1, half_wheelbase 0.25, "
+            "half_track 0.25, wheel_width 0.06, wheel_mass 1.5, chassis_size [0.7, 0.5, 0.2], chassis_height 0.25, "
+            "chassis_mass 30, wheel_effort 100, wheel_velocity 50)",
         )
     )
     wheel_joints: Any = key(
         Field(
             VEC,
             "the driving-wheel joints [right, left] of a differential drive (default "
-            "[`wheel_right_joint`, `wheel_left_joint`])",
+            "[`wheel_right_joint`, `wheel_left_joint`]), or four [front left, front right, rear left, rear right] "
+            "of an omni base (default `wheel_front_left_joint`, ...)",
             names=True,
         )
     )

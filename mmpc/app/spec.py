@@ -279,10 +279,13 @@ def _check_robot_keys(path: Path, robot: dict[str, Any]) -> None:
     for name in ("mount_xyz", "mount_rpy"):
         if name in robot and len(robot[name]) != 3:
             raise SpecError(f"{path}: [robot] {name}: has {len(robot[name])} values, expected 3")
-    if "wheel_joints" in robot and len(robot["wheel_joints"]) != 2:
+    if "wheel_joints" in robot and len(robot["wheel_joints"]) not in (2, 4):
         raise SpecError(
-            f"{path}: [robot] wheel_joints: has {len(robot['wheel_joints'])} names, expected 2 [right, left]"
+            f"{path}: [robot] wheel_joints: has {len(robot['wheel_joints'])} names, expected 2 [right, left] (a "
+            "differential drive) or 4 [front left, front right, rear left, rear right] (an omni base)"
         )
+    if robot.get("base") == "omni" and "wheel_joints" in robot and len(robot["wheel_joints"]) != 4:
+        raise SpecError(f"{path}: [robot] wheel_joints: base 'omni' has 4 wheels, got {len(robot['wheel_joints'])}")
 
 
 def _check_kind_keys(path: Path, section: str, table: dict[str, Any], kind: str) -> None:

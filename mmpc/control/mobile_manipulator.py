@@ -93,6 +93,7 @@ class MobileManipulatorController:
         self.arm_robot = arm_robot
         self.coupled = arm_robot is None
         self.n_drive = nd = plant.n_drive
+        self.n_base_tau = plant.nu - self.n_arm  # the base's actuators (2 wheels; 4 on an omni base)
         if arm_robot is not None:
             if arm_robot.nv != self.n_arm or arm_robot.joint_names != self.arm_names:
                 raise ParameterError(f"the arm model's joints {arm_robot.joint_names} are not {self.arm_names}")
@@ -146,6 +147,9 @@ class MobileManipulatorController:
                 self.phase = 1
                 self.switch_time = t
                 self.switch_pose = self.plant.planar_pose(q)
+                hold = getattr(self.base, "hold_heading", None)  # a pose tracker keeps the IK's heading from now on
+                if hold is not None:
+                    hold(float(self.switch_pose[2]))
                 # the arm phase's reference, re-planned from the base's actual pose (eq. 4.19-4.20)
                 arm = self.plan.phases[1]
                 ref = arm.replan(self.switch_pose) if arm.replan is not None else arm.reference
@@ -165,9 +169,10 @@ class MobileManipulatorController:
         if self.arm_robot is None:
             tau = self.base.wheel_torques(t, qb, eb, a_arm)
         else:
-            tau = np.empty(nd + self.n_arm)
-            tau[:nd] = self.base.wheel_torques(t, qb, eb)
-            tau[nd:] = pin.rnea(self.arm_robot.model, self._arm_data, q_arm, v_arm, a_arm)
+            nb = self.n_base_tau
+            tau = np.empty(nb + self.n_arm)
+            tau[:nb] = self.base.wheel_torques(t, qb, eb)
+            tau[nb:] = pin.rnea(self.arm_robot.model, self._arm_data, q_arm, v_arm, a_arm)
         b = self.base
         self.y[:2], self.y_ref[:2], self.v_ref[:2], self.a_cmd[:2] = b.y, b.y_ref, b.v_ref, b.a_cmd
         self.y[2:], self.y_ref[2:], self.v_ref[2:], self.a_cmd[2:] = q_arm, self.arm_goal, 0.0, a_arm

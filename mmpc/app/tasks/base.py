@@ -205,8 +205,10 @@ def base_task(spec: Spec) -> BaseTask:
 
 
 def actuated_v(base: MobileBase) -> list[int]:
-    """The velocity index of each actuator of ``base``, in tau's order (the drive, then the other joints)."""
-    return [*base.drive_v_index, *base.other_v_index]
+    """The velocity index of each actuator of ``base``, in tau's order: its ``actuated_v_index`` when it has one
+    (the omni base's four wheels, then the other joints), else the drive, then the other joints."""
+    given = getattr(base, "actuated_v_index", None)
+    return list(given) if given is not None else [*base.drive_v_index, *base.other_v_index]
 
 
 def with_effort_excess(m: Any, robot: Robot, base: MobileBase, tau: np.ndarray) -> Any:

@@ -22,21 +22,21 @@ import numpy as np
 import pinocchio as pin
 
 from mmpc import metrics
-from mmpc.app.build import build_plant_robot, build_robot, build_settings, metadata, wheel_joint_names
+from mmpc.app.build import build_plant_robot, build_robot, build_settings, metadata
 from mmpc.app.registry import CUSTOM, TASKS, LawReport, TaskKind, law_of
 from mmpc.app.results import Completion, MobileManipulatorMetrics, RunResult, StepMetrics
 from mmpc.app.schema import NUM, VEC, Field, finite_vector, key, nonneg, one_of, positive
 from mmpc.app.spec import Spec, vector
 from mmpc.app.tasks import keys as k
 from mmpc.app.tasks.base import actuated_v, with_effort_excess, with_state_outputs
-from mmpc.base import DiffDriveModel, MobileBase
+from mmpc.app.tasks.mm_bases import DEFAULT_OFFSETS, base_kind, controller_base_model, make_tracker, mobile_base
+from mmpc.base import MobileBase
 from mmpc.compose import arm_reach
-from mmpc.control.base_tracking import IOTracking
 from mmpc.control.io_linearization import IOLinearization
 from mmpc.control.mobile_manipulator import MobileManipulatorController
 from mmpc.errors import MmpcError, ParameterError, PlanningError, SpecError
 from mmpc.plan.two_phase import THESIS_WRIST_GOAL, DlsArmIK, PathLimits, Plan, SwitchCondition, plan_two_phase
-from mmpc.robot import Robot, load_robot
+from mmpc.robot import Robot
 from mmpc.sim import simulate
 
 __all__ = ["EE_TOLERANCE", "MobileManipulatorConfig", "build_plan", "run_mobile_manipulator"]
@@ -93,7 +93,7 @@ class MobileManipulatorConfig:
 EE_TOLERANCE = 0.01
 #: Default offset of the tracked point C from the axle midpoint A, in the base frame [m] (eq. 3.30): C must
 #: be off the wheel axis for the decoupling matrix to be invertible.
-DEFAULT_OFFSET = (0.3, 0.0)
+DEFAULT_OFFSET = DEFAULT_OFFSETS["diff_drive"]
 
 
 def _require(spec: Spec, name: str, n: int) -> np.ndarray:
@@ -217,37 +217,18 @@ def _check_analytic_ik(spec: Spec, robot: Robot, plan: Plan, plant_q: list[int],
         )
 
 
-def _base_controller_model(
-    spec: Spec, robot: Robot, q0: np.ndarray, arm_names: list[str], coupled: bool, wheel_radius: float | None
-) -> DiffDriveModel:
-    wheels = wheel_joint_names(spec)
-    if coupled:
-        return DiffDriveModel(robot.copy(), wheel_radius, **wheels)
-    urdf = spec.base_controller.model_urdf if spec.base_controller else None
-    if urdf is not None:
-        bare = load_robot(spec.resolve(urdf), "planar")
-    else:
-        # the locked model has no visuals: the wheel radius is the whole robot's (read from its visuals)
-        bare = robot.locked(arm_names, q0)
-        if wheel_radius is None:
-            wheel_radius = DiffDriveModel(robot, None, **wheels).geometry.wheel_radius
-    return DiffDriveModel(bare, wheel_radius, **wheels)
-
-
 def run_mobile_manipulator(spec: Spec, progress: bool = False) -> RunResult:
     robot = build_robot(spec, load_visuals=True)  # the wheel radius is read from the wheels' visuals
     if robot.source.root_joint != "planar":
         raise spec.error("robot", "root_joint", "a mobile manipulator needs root_joint = 'planar'")
-    wheel_radius = spec.robot.wheel_radius
-    wheels = wheel_joint_names(spec)
     try:
-        plant = DiffDriveModel(robot, wheel_radius, **wheels)  # the nominal model: indices, plan, controllers
+        plant = mobile_base(spec, robot)  # the nominal model (the spec's base kind): indices, plan, controllers
         plant_robot = build_plant_robot(spec, robot)
-        true_plant = plant if plant_robot is robot else DiffDriveModel(plant_robot, wheel_radius, **wheels)
+        true_plant = plant if plant_robot is robot else mobile_base(spec, plant_robot)
     except MmpcError as exc:
         raise SpecError(f"{spec.where('robot')}: {exc}") from None
     model = robot.model
-    others = plant.geometry.other_v_index
+    others = plant.other_v_index
     arm_names = [model.names[j] for j in range(4, model.njoints) if model.idx_vs[j] in others]
     try:
         plan, q0 = build_plan(spec, robot, plant, arm_names)
@@ -268,10 +249,10 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> RunResult:
     arm_law, arm_report = law_of(c.kind, c.config, len(arm_names), spec.where("controller"))
     offset = _offset(spec)
     try:
-        io = IOLinearization(_base_controller_model(spec, robot, q0, arm_names, coupled, wheel_radius), *offset)
+        io = IOLinearization(controller_base_model(spec, robot, q0, arm_names, coupled), *offset)
     except MmpcError as exc:
         raise type(exc)(f"{spec.where('base_controller', 'offset')}: {exc}") from None
-    base = IOTracking(io, base_law, plan.phases[0].reference)
+    base = make_tracker(spec, io, base_law, plan.phases[0].reference, float(plan.nominal_base_pose[2]))
     arm_robot = None
     if not coupled:
         arm_robot = robot.locked(["root_x", "root_y", "root_yaw", *(model.names[j] for j in _wheel_joints(plant))], q0)
@@ -286,8 +267,8 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> RunResult:
 def _run_custom(
     spec: Spec,
     robot: Robot,
-    plant: DiffDriveModel,
-    true_plant: DiffDriveModel,
+    plant: MobileBase,
+    true_plant: MobileBase,
     plan: Plan,
     q0: np.ndarray,
     arm_names: list[str],
@@ -339,10 +320,10 @@ def _completion(m: MobileManipulatorMetrics, t_end: float) -> Completion:
 
 def _offset(spec: Spec) -> list[float]:
     given = spec.base_controller.offset if spec.base_controller else None
-    return list(DEFAULT_OFFSET) if given is None else list(given)
+    return list(DEFAULT_OFFSETS[base_kind(spec)]) if given is None else list(given)
 
 
-def _wheel_joints(plant: DiffDriveModel) -> list[int]:
+def _wheel_joints(plant: Any) -> list[int]:
     model = plant.model
     return [j for j in range(1, model.njoints) if model.idx_vs[j] in plant.geometry.wheel_v_index]
 
@@ -372,6 +353,7 @@ def _summary(
     step = StepMetrics.from_dict(metrics.step_metrics(rec.t, rec.y, goal, rec.tau, band, band_mode))
     ee_end = robot.ee_position(rec.q[-1])
     phase0 = rec.phase == 0
+    nb = rec.tau.shape[1] - (rec.y.shape[1] - 2)  # the base's actuators: 2 wheels, 4 on an omni base
     # task time: from then on the end effector stays within EE_TOLERANCE of N (both modes compare on it)
     ee = metrics.ee_path(robot, rec.q)
     far = np.flatnonzero(np.linalg.norm(ee - plan.target, axis=1) > EE_TOLERANCE)
@@ -381,8 +363,8 @@ def _summary(
         ee_final_error=float(np.linalg.norm(ee_end - plan.target)),
         base_final_error=float(np.linalg.norm(rec.q[-1, :2] - plan.standoff.point)),
         base_tracking_rms=metrics.tracking_rms(rec.y[phase0, :2], rec.y_ref[phase0, :2]),
-        wheel_max_abs_tau=float(np.abs(rec.tau[:, :2]).max()),
-        arm_max_abs_tau=float(np.abs(rec.tau[:, 2:]).max()) if rec.tau.shape[1] > 2 else 0.0,
+        wheel_max_abs_tau=float(np.abs(rec.tau[:, :nb]).max()),
+        arm_max_abs_tau=float(np.abs(rec.tau[:, nb:]).max()) if rec.tau.shape[1] > nb else 0.0,
         ee_tolerance=EE_TOLERANCE,
         switch_time=getattr(ctrl, "switch_time", None),
         task_time=task_time,

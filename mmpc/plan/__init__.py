@@ -3,6 +3,7 @@
 Nothing here imports a controller or a simulator; a :class:`Plan` is data the simulator runs.
 """
 
+from mmpc.plan.configuration import CoordinateReference, configuration, one_dof_joints, unwrapped_coordinates
 from mmpc.plan.ik import IKResult, dls_ik, thesis_arm_fk, thesis_arm_ik
 from mmpc.plan.standoff import Standoff, standoff_point, standoff_point_as_printed
 from mmpc.plan.trajectory import (
@@ -35,6 +36,7 @@ __all__ = [
     "THESIS_WRIST_GOAL",
     "ArmIK",
     "ClampedReference",
+    "CoordinateReference",
     "DlsArmIK",
     "IKResult",
     "JointSetpoint",
@@ -49,11 +51,14 @@ __all__ = [
     "StraightLine",
     "SwitchCondition",
     "ThesisArmIK",
+    "configuration",
     "dls_ik",
+    "one_dof_joints",
     "plan_two_phase",
     "standoff_point",
     "standoff_point_as_printed",
     "target_in_arm_frame",
     "thesis_arm_fk",
     "thesis_arm_ik",
+    "unwrapped_coordinates",
 ]

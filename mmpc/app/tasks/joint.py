@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from mmpc import metrics
 from mmpc.app.build import build_plant_robot, build_robot, build_settings, effort_excess, metadata
@@ -23,8 +24,10 @@ from mmpc.app.schema import VEC, Field, finite_vector, key
 from mmpc.app.spec import ControllerSection, Spec, vector
 from mmpc.app.tasks import keys as k
 from mmpc.app.tasks.references import reference_for
-from mmpc.errors import SpecError
+from mmpc.errors import ParameterError, SpecError
 from mmpc.metrics import BandMode
+from mmpc.plan.configuration import CoordinateReference, configuration, one_dof_joints, unwrapped_coordinates
+from mmpc.plan.trajectory import JointSetpoint
 from mmpc.robot import Robot
 from mmpc.sim import ArmPlant, Recording, SimSettings, simulate
 
@@ -49,13 +52,21 @@ class JointTaskConfig:
 
     duration: float = key(k.DURATION)
     q0: tuple[float, ...] | None = key(
-        Field(VEC, "joint task: initial configuration (nq values) [rad]", check=finite_vector)
+        Field(
+            VEC,
+            "joint task: initial joint coordinates, one per joint (nv values; a continuous joint's angle) [rad]",
+            check=finite_vector,
+        )
     )
     v0: tuple[float, ...] | None = key(
         Field(VEC, "joint task: initial velocity (nv values) [rad/s]", check=finite_vector)
     )
     q_goal: tuple[float, ...] | None = key(
-        Field(VEC, "joint task: goal configuration (nq values) [rad]", check=finite_vector)
+        Field(
+            VEC,
+            "joint task: goal joint coordinates, one per joint (nv values; a continuous joint's angle) [rad]",
+            check=finite_vector,
+        )
     )
     reference: str = key(k.REFERENCE, "step")
     v_max: Any = key(k.V_MAX)
@@ -77,6 +88,10 @@ class JointTask:
     plant_robot: Robot
     band: float
     band_mode: BandMode
+    #: (q0's coordinates, the goal's as the reference reaches it) when nq != nv (continuous joints: q0 and q_goal
+    #: are then the configurations integrate(neutral, coordinates); a step's goal is reached the short way, so
+    #: its coordinates are q0's + difference(q0, q_goal)); None when q is the coordinates
+    coordinates: tuple[np.ndarray, np.ndarray] | None = None
 
     def where(self, section: str) -> str:
         return self.spec.where(section)
@@ -85,18 +100,28 @@ class JointTask:
     def n(self) -> int:
         return self.robot.nv
 
+    def joint_coordinates(self, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(coordinates along the configurations ``qs``, the goal's): q itself when nq == nv, else unwrapped
+        from q0's coordinates (mmpc.plan.configuration)."""
+        if self.coordinates is None:
+            return qs, self.q_goal
+        return unwrapped_coordinates(self.robot.model, qs, self.coordinates[0]), self.coordinates[1]
+
 
 def _joint_vector(spec: Spec, name: str, value: Any, robot: Robot) -> np.ndarray:
     if value is None:
         raise spec.error("task", name, "missing (a joint task needs q0 and q_goal)")
     v = np.asarray(vector(spec, "task", name, robot.nv, list(value)))
-    lo, hi = robot.model.lowerPositionLimit, robot.model.upperPositionLimit
-    bad = np.flatnonzero((v < lo - 1e-12) | (v > hi + 1e-12))
-    if bad.size:
-        j = int(bad[0])
-        raise spec.error(
-            "task", name, f"value {v[j]:.6g} of joint {j} is outside its limits [{lo[j]:.6g}, {hi[j]:.6g}]"
-        )
+    model = robot.model
+    lo, hi = model.lowerPositionLimit, model.upperPositionLimit
+    for jid in range(1, model.njoints):
+        if model.joints[jid].nq != 1:
+            continue  # a continuous joint: no limits on its angle
+        j, iq = int(model.idx_vs[jid]), int(model.idx_qs[jid])
+        if v[j] < lo[iq] - 1e-12 or v[j] > hi[iq] + 1e-12:
+            raise spec.error(
+                "task", name, f"value {v[j]:.6g} of joint {j} is outside its limits [{lo[iq]:.6g}, {hi[iq]:.6g}]"
+            )
     return v
 
 
@@ -115,13 +140,29 @@ def joint_task(spec: Spec, robot: Robot | None = None, what: str = "a joint task
         raise spec.error("task", "kind", f"'{spec.task_kind}' is not a joint task")
     robot = build_robot(spec) if robot is None else robot
     n = robot.nv
-    if robot.nq != n:
-        raise spec.error("robot", None, f"{what} needs nq == nv (this robot has nq={robot.nq}, nv={n})")
+    euclidean = robot.nq == n
+    if not euclidean:
+        try:
+            one_dof_joints(robot.model)
+        except ParameterError as exc:
+            raise spec.error("robot", None, f"{what} (nq={robot.nq}, nv={n}): {exc}") from None
     c: JointTaskConfig = spec.task
     q0 = _joint_vector(spec, "q0", c.q0, robot)
     q_goal = _joint_vector(spec, "q_goal", c.q_goal, robot)
     v0 = np.zeros(n) if c.v0 is None else np.asarray(vector(spec, "task", "v0", n, list(c.v0)))
     reference = joint_reference(spec, q0, q_goal)
+    coordinates = None
+    if not euclidean:  # continuous joints: configurations and references through pin.integrate
+        th0 = q0
+        q0, q_goal = configuration(robot.model, q0), configuration(robot.model, q_goal)
+        constant = getattr(reference, "constant_goal", None)
+        if constant is not None and constant() is not None:
+            # a set point is a configuration: reached the short way (the error is difference(q, q_goal))
+            reference = JointSetpoint(q_goal, nv=n)
+            coordinates = (th0, th0 + pin.difference(robot.model, q0, q_goal))
+        else:  # a profile on the coordinates (ruckig) is followed as planned, across ±pi if need be
+            coordinates = (th0, np.asarray(reference.sample(reference.duration + 1.0).pos, dtype=float))
+            reference = CoordinateReference(robot.model, reference)
     settings = build_settings(spec, n, robot)
     return JointTask(
         spec,
@@ -134,6 +175,7 @@ def joint_task(spec: Spec, robot: Robot | None = None, what: str = "a joint task
         build_plant_robot(spec, robot),
         spec.metrics.band,
         spec.metrics.band_mode,
+        coordinates,
     )
 
 
@@ -160,8 +202,9 @@ def simulate_joint(task: JointTask, controller: Any, progress: bool = False) -> 
 def joint_metrics(task: JointTask, rec: Recording) -> StepMetrics:
     """The step metrics of a joint-task run towards q_goal (``tracking_rms`` when the reference is per joint;
     ``exceeds_effort_limits`` against the URDF's effort limits)."""
-    y_ref = rec.y_ref if rec.y_ref.shape[1] == task.n else None
-    m = metrics.step_metrics(rec.t, rec.q, task.q_goal, rec.tau, task.band, task.band_mode, y_ref=y_ref)
+    y_ref = rec.y_ref if rec.y_ref.shape[1] == task.n and task.coordinates is None else None
+    coords, goal = task.joint_coordinates(rec.q)
+    m = metrics.step_metrics(rec.t, coords, goal, rec.tau, task.band, task.band_mode, y_ref=y_ref)
     excess = effort_excess(task.robot, range(task.robot.nv), rec.tau)
     return dataclasses.replace(StepMetrics.from_dict(m), exceeds_effort_limits=excess)
 
@@ -172,11 +215,12 @@ def band_text(band: float, band_mode: BandMode, unit: str) -> str:
 
 def joint_completion(task: JointTask, rec: Recording) -> Completion:
     """Done: every joint ends within the settling band of q_goal (``[metrics]``)."""
-    inside = metrics.within_band_at_end(rec.q, task.q_goal, task.band, task.band_mode)
+    coords, goal = task.joint_coordinates(rec.q)
+    inside = metrics.within_band_at_end(coords, goal, task.band, task.band_mode)
     if all(inside):
         return Completion(True)
     out = [j for j, ok in enumerate(inside) if not ok]
-    err = (task.q_goal - rec.q[-1])[out]
+    err = (goal - coords[-1])[out]
     return Completion(
         False,
         f"joint(s) {out} not within the band ({band_text(task.band, task.band_mode, 'rad')}) of q_goal at "
@@ -189,7 +233,8 @@ def run_joint(spec: Spec, progress: bool = False) -> RunResult:
     built = build_controller(task)
     rec = simulate_joint(task, built.controller, progress)
     head = {"robot": rec.metadata["robot"], "controller": built.report.as_dict()}
-    tail = {"task": {"kind": "joint", "q0": task.q0.tolist(), "q_goal": task.q_goal.tolist()}}
+    q0, q_goal = (task.q0, task.q_goal) if task.coordinates is None else task.coordinates
+    tail = {"task": {"kind": "joint", "q0": q0.tolist(), "q_goal": q_goal.tolist()}}
     m = joint_metrics(task, rec)
     return RunResult(rec, task.robot, m, head, tail, {"q_goal": task.q_goal}, joint_completion(task, rec))
 

@@ -92,7 +92,7 @@ def test_coordinate_reference_velocity_is_the_derivative_of_its_configuration():
 def test_only_one_dof_joints_have_coordinates():
     model = pin.Model()
     model.addJoint(0, pin.JointModelSpherical(), pin.SE3.Identity(), "ball")
-    with pytest.raises(ParameterError, match="joint 'ball'.*nv = 3"):
+    with pytest.raises(ParameterError, match=r"joint 'ball'.*nv = 3"):
         one_dof_joints(model)
     with pytest.raises(ParameterError, match="2 joint coordinates given"):
         configuration(pin.buildSampleModelManipulator(), [0.0, 1.0])

@@ -131,14 +131,25 @@ class PoseTracking(IOTracking):
         θ̈ = a_θ, and ``joint_acc`` (default: the hold PD) to the other joints."""
         a_cmd = self.command(t, q, eta)
         a_th = self._heading_command(t, q, eta)
-        base, io, nd = self.io.base, self.io, self.n_drive
-        rhs = np.empty(3)
-        rhs[:2] = a_cmd - io.decoupling_drift(q, eta)
-        rhs[2] = a_th - float(base.planar_drift(q, eta)[2])
-        u = np.zeros(base.n_eta)
-        u[:nd] = np.linalg.solve(self._pose_matrix(q), rhs)
         if joint_acc is None and self.n_other:
             joint_acc = self.hold_acceleration(q, eta)
+        return self.pose_torques(q, eta, np.array([a_cmd[0], a_cmd[1], a_th]), joint_acc)
+
+    def heading_sample(self, t: float) -> tuple[float, float, float]:
+        """The heading reference at t [s]: (theta [rad], its rate [rad/s], its acceleration [rad/s²])."""
+        return self._heading_ref(t)
+
+    def pose_torques(
+        self, q: np.ndarray, eta: np.ndarray, a_pose: np.ndarray, joint_acc: np.ndarray | None = None
+    ) -> np.ndarray:
+        """tau [N m] giving (ẍ_c, ÿ_c, θ̈) = ``a_pose`` [m/s², m/s², rad/s²] and ``joint_acc`` (default 0) to the
+        other joints: u = [Γ; J_θ]⁻¹ (a_pose − drift), tau = the base's ``inverse_dynamics`` (affine in a_pose)."""
+        base, io, nd = self.io.base, self.io, self.n_drive
+        rhs = np.empty(3)
+        rhs[:2] = np.asarray(a_pose[:2], dtype=float) - io.decoupling_drift(q, eta)
+        rhs[2] = float(a_pose[2]) - float(base.planar_drift(q, eta)[2])
+        u = np.zeros(base.n_eta)
+        u[:nd] = np.linalg.solve(self._pose_matrix(q), rhs)
         if joint_acc is not None:
             u[nd:] = joint_acc
         return base.inverse_dynamics(q, eta, u)

@@ -131,10 +131,11 @@ def build_arm(task: Any, c: CmpcConfig) -> BuiltController[Any]:
 
 def _wheel_torque_limit(task: Any) -> np.ndarray:
     base = task.base
+    nw = len(base.wheel_v_index)
     if task.settings.tau_limit is not None:
-        return np.asarray(k.vector(task.where("sim"), "tau_limit", task.settings.tau_limit, base.nu), float)[:2]
+        return np.asarray(k.vector(task.where("sim"), "tau_limit", task.settings.tau_limit, base.nu), float)[:nw]
     effort = base.model.effortLimit[list(base.wheel_v_index)]
-    return effort.copy() if np.all(np.isfinite(effort) & (effort > 0)) else np.full(2, THESIS_TAU_LIMIT)
+    return effort.copy() if np.all(np.isfinite(effort) & (effort > 0)) else np.full(nw, THESIS_TAU_LIMIT)
 
 
 def build_base(task: Any, c: CmpcConfig) -> BuiltController[BaseController]:
@@ -143,6 +144,8 @@ def build_base(task: Any, c: CmpcConfig) -> BuiltController[BaseController]:
     io = task.io_linearization()
     params: BaseParams = parse_params(BaseParams, c.params, where, "fl-cmpc base")
     law, _ = law_of("fl-cmpc", c, 2, where)
+    if io.base.n_drive == 3:  # a holonomic base (omni): the full pose in the prediction
+        return _build_pose(task, io, params, law, c, where)
     with k.as_spec_error(where):
         ctrl = BaseConstrainedMPC(
             io,
@@ -157,6 +160,29 @@ def build_base(task: Any, c: CmpcConfig) -> BuiltController[BaseController]:
             solver=str(params.solver),
         )
     return BuiltController(ctrl, cmpc_report(*ctrl.gains))
+
+
+def _build_pose(task: Any, io: Any, params: BaseParams, law: Any, c: CmpcConfig, where: str) -> BuiltController[Any]:
+    """fl-cmpc on an omni base: :class:`~mmpc.control.pose_constrained.PoseConstrainedMPC` on (x_c, y_c, theta)."""
+    from mmpc.control.pose_constrained import PoseConstrainedMPC
+    from mmpc.control.pose_tracking import PoseTracking
+
+    if params.wheel_speed_max is not None:
+        raise SpecError(f"{where} params.wheel_speed_max: not available on an omni base (wheel torques only)")
+    with k.as_spec_error(where):
+        pose = PoseTracking(io, law, task.reference)
+        ctrl = PoseConstrainedMPC(
+            pose,
+            law.kp,
+            law.kd,
+            c.horizon_steps,
+            float(params.step_period),
+            _wheel_torque_limit(task),
+            blocks=None if params.blocks is None else list(params.blocks),
+            solver=str(params.solver),
+        )
+    kp, kd = ctrl.gains
+    return BuiltController(ctrl, cmpc_report(kp[:2], kd[:2]))
 
 
 def cmpc_report(kp: np.ndarray, kd: np.ndarray) -> LawReport:

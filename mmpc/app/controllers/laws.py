@@ -156,9 +156,12 @@ def base_builder(kind: str) -> BaseBuilder:
 
     def build(task: Any, config: Any) -> BuiltController[BaseController]:
         from mmpc.control.base_tracking import IOTracking
+        from mmpc.control.pose_tracking import PoseTracking
 
         io = task.io_linearization()
         law, report = law_of(kind, config, 2, task.where("controller"))
+        if io.base.n_drive == 3:  # a holonomic base (omni): C and the heading (held at theta0)
+            return BuiltController(PoseTracking(io, law, task.reference), report)
         return BuiltController(IOTracking(io, law, task.reference), report)
 
     return build

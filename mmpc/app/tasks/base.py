@@ -22,7 +22,13 @@ Metrics (``mmpc run --json``): those of :func:`mmpc.metrics.step_metrics` for y 
 * ``tau_limit`` [N m]: ``sim.tau_limit`` if set (it then saturates the torques), else the thesis's 150 N m
   (eq. 3.47), reported only; ``time_at_tau_limit`` per wheel (fraction of the samples with |tau| at or above
   it) and ``within_tau_limit``;
-* ``max_lateral_slip`` [m/s]: max |lateral velocity of A| (eq. 3.3), round-off on the constrained plant.
+* ``max_lateral_slip`` [m/s]: max |lateral velocity of A| (eq. 3.3), round-off on the constrained plant (on an
+  omni base, max |slip along a roller axis|, its constraints).
+
+On an omni base (``[robot] base = "omni"`` or four ``wheel_joints``: :class:`~mmpc.base.OmniBase`) the offset
+of C defaults to 0 (the base origin), the controllers hold the heading at theta0 as well
+(:class:`~mmpc.control.pose_tracking.PoseTracking`, ``fl-cmpc``: :class:`~mmpc.control.pose_constrained.PoseConstrainedMPC`),
+and the wheel torques are the four wheels'.
 """
 
 # ruff: noqa: RUF009  (schema.key() returns a dataclasses.field carrying the spec key)
@@ -43,7 +49,6 @@ from mmpc.app.build import (
     build_settings,
     effort_excess,
     metadata,
-    wheel_joint_names,
 )
 from mmpc.app.registry import TASKS, BaseController, BuiltController, TaskKind
 from mmpc.app.results import BaseMetrics, Completion, RunResult, StepMetrics
@@ -51,7 +56,7 @@ from mmpc.app.schema import NUM, VEC, Field, finite_vector, finite_vector_or_num
 from mmpc.app.spec import ControllerSection, Spec, vector
 from mmpc.app.tasks import keys as k
 from mmpc.app.tasks.references import reference_for
-from mmpc.base import DiffDriveModel, MobileBase
+from mmpc.base import DiffDriveModel, MobileBase, OmniBase
 from mmpc.control.io_linearization import IOLinearization
 from mmpc.errors import MmpcError, SingularityError, SpecError
 from mmpc.metrics import BandMode
@@ -69,6 +74,7 @@ __all__ = [
     "base_task",
     "build_base_controller",
     "initial_state",
+    "n_wheels",
     "run_base",
     "with_effort_excess",
     "with_state_outputs",
@@ -106,8 +112,8 @@ class BaseTask:
 
     spec: Spec
     robot: Robot
-    base: DiffDriveModel
-    plant: DiffDriveModel
+    base: DiffDriveModel | OmniBase
+    plant: DiffDriveModel | OmniBase
     p_start: np.ndarray
     p_goal: np.ndarray
     theta0: float
@@ -127,6 +133,8 @@ class BaseTask:
             SpecError: the offset is missing or not two numbers.
             SingularityError: C on the wheel axis (x_c^a = 0), naming the key.
         """
+        if self.offset is None and self.base.n_drive == 3:  # holonomic: C at the base origin needs no offset
+            return IOLinearization(self.base, 0.0, 0.0)
         if self.offset is None:
             raise self.spec.error(
                 "controller", "offset", "missing (point C [x_c^a, y_c^a] in the base frame, m; eq. 3.30)"
@@ -138,7 +146,7 @@ class BaseTask:
             raise SingularityError(f"{self.spec.where('controller', 'offset')}: {exc}") from None
 
     @classmethod
-    def for_controller(cls, spec: Spec, base: DiffDriveModel, reference: Reference) -> BaseTask:
+    def for_controller(cls, spec: Spec, base: DiffDriveModel | OmniBase, reference: Reference) -> BaseTask:
         """The part of a base task a controller builder reads, for a given model and reference."""
         z = np.zeros(2)
         return cls(
@@ -180,9 +188,10 @@ def base_reference(spec: Spec, p_start: np.ndarray, p_goal: np.ndarray) -> Refer
 def base_task(spec: Spec) -> BaseTask:
     """The :class:`BaseTask` of a ``kind = "base"`` spec."""
     robot = build_robot(spec, load_visuals=True)  # R is the radius of the wheels' cylinder visuals
-    radius, wheels = spec.robot.wheel_radius, wheel_joint_names(spec)
-    base = DiffDriveModel(robot, radius, **wheels)
-    plant = DiffDriveModel(build_plant_robot(spec, robot), radius, **wheels)
+    from mmpc.app.tasks.mm_bases import mobile_base  # the spec's base kind
+
+    base: DiffDriveModel | OmniBase = mobile_base(spec, robot)  # type: ignore[assignment]
+    plant: DiffDriveModel | OmniBase = mobile_base(spec, build_plant_robot(spec, robot))  # type: ignore[assignment]
     c: BaseTaskConfig = spec.task
     p_start, p_goal = _point(spec, "p_start", c.p_start), _point(spec, "p_goal", c.p_goal)
     delta = p_goal - p_start
@@ -240,7 +249,7 @@ def _tracking_settling(t: np.ndarray, err: np.ndarray, band: float, band_mode: B
 
 def base_metrics(
     rec: Recording,
-    plant: DiffDriveModel,
+    plant: DiffDriveModel | OmniBase,
     p_goal: np.ndarray,
     tau_limit: float,
     band: float = 0.05,
@@ -258,14 +267,19 @@ def base_metrics(
         travel_time: the reference's duration [s]; the tracking settling time is measured before it (0: the
             whole run).
     """
-    wheels = rec.tau[:, :2]
+    wheels = rec.tau[:, : n_wheels(plant)]
     step = StepMetrics.from_dict(metrics.step_metrics(rec.t, rec.y, p_goal, wheels, band, band_mode, y_ref=rec.y_ref))
     err = rec.y_ref - rec.y
     moving = rec.t < travel_time
     if moving.sum() < 2:
         moving = np.ones(rec.t.size, dtype=bool)
     at_limit = np.abs(wheels) >= tau_limit * (1.0 - 1e-9)
-    slip = [plant.lateral_slip_velocity(q, plant.velocity(q, w)) for q, w in zip(rec.q, rec.w, strict=True)]
+    lateral = getattr(plant, "lateral_slip_velocity", None)  # a differential drive; else the omni's rollers
+
+    def slip_of(q: np.ndarray, v: np.ndarray) -> float:
+        return float(lateral(q, v)) if lateral is not None else float(np.abs(plant.roller_residuals(q, v)).max())  # type: ignore[union-attr]
+
+    slip = [slip_of(q, plant.velocity(q, w)) for q, w in zip(rec.q, rec.w, strict=True)]
     return BaseMetrics(
         step,
         max_tracking_error=np.abs(err).max(axis=0).tolist(),
@@ -296,11 +310,16 @@ def base_completion(task: BaseTask, rec: Recording) -> Completion:
     )
 
 
-def _wheel_limit(settings: SimSettings) -> float:
+def n_wheels(base: MobileBase) -> int:
+    """The number of wheel torques at the head of tau: the actuators that are not the other joints."""
+    return base.nu - (base.n_eta - base.n_drive)
+
+
+def _wheel_limit(settings: SimSettings, wheels: int = 2) -> float:
     if settings.tau_limit is None:
         return THESIS_TAU_LIMIT
     lim = np.atleast_1d(np.asarray(settings.tau_limit, dtype=float))
-    return float(lim[:2].min())
+    return float(lim[:wheels].min())
 
 
 def _base_kinds() -> str:
@@ -358,7 +377,7 @@ def run_base(spec: Spec, progress: bool = False) -> RunResult:
     built = build_base_controller(task)
     controller, report = built.controller, built.report
     rec = with_state_outputs(simulate_base(task, controller, progress), controller_io(task, controller), task.reference)
-    limit = _wheel_limit(task.settings)
+    limit = _wheel_limit(task.settings, n_wheels(task.plant))
     m = base_metrics(rec, task.plant, task.p_goal, limit, task.band, task.band_mode, task.reference.duration)
     m = with_effort_excess(m, task.robot, task.plant, rec.tau)
     io = controller_io(task, controller)
@@ -383,9 +402,11 @@ def run_base(spec: Spec, progress: bool = False) -> RunResult:
         "path": rec.y,
         "path_ref": rec.y_ref,
         "tracking_error": rec.y_ref - rec.y,
-        "axle_path": np.array([base.axle_midpoint(q) for q in rec.q]),
+        "axle_path": np.array([base.axle_midpoint(q) for q in rec.q])  # the omni base's origin O
+        if hasattr(base, "axle_midpoint")
+        else rec.q[:, :2].copy(),
         "heading": rec.q[:, base.geometry.yaw_q_index].copy(),
-        "wheel_tau": rec.tau[:, :2].copy(),
+        "wheel_tau": rec.tau[:, : n_wheels(base)].copy(),
         "a_cmd": rec.a_cmd,
         "tau_limit": limit,
         "offset": np.array(offset),
@@ -393,4 +414,6 @@ def run_base(spec: Spec, progress: bool = False) -> RunResult:
     return RunResult(rec, task.robot, m, head, tail, extras, base_completion(task, rec))
 
 
-TASKS.register(TaskKind("base", BaseTaskConfig, "a differential-drive base tracks a path of C", run_base))
+TASKS.register(
+    TaskKind("base", BaseTaskConfig, "a mobile base (differential drive or omni) tracks a path of C", run_base)
+)

@@ -27,8 +27,8 @@ Metrics (``mmpc run --json``): those of :func:`mmpc.metrics.step_metrics` for y 
 
 On an omni base (``[robot] base = "omni"`` or four ``wheel_joints``: :class:`~mmpc.base.OmniBase`) the offset
 of C defaults to 0 (the base origin), the controllers hold the heading at theta0 as well
-(:class:`~mmpc.control.pose_tracking.PoseTracking`, ``fl-cmpc``: :class:`~mmpc.control.pose_constrained.PoseConstrainedMPC`),
-and the wheel torques are the four wheels'.
+(:class:`~mmpc.control.pose_tracking.PoseTracking`; ``fl-cmpc``:
+:class:`~mmpc.control.pose_constrained.PoseConstrainedMPC`), and the wheel torques are the four wheels'.
 """
 
 # ruff: noqa: RUF009  (schema.key() returns a dataclasses.field carrying the spec key)

@@ -210,3 +210,21 @@ def test_bad_geometry_is_an_error(bare):
     with pytest.raises(RobotLoadError, match="unknown parameter"):
         base_robot("omni", {"wheel_diameter": 0.2})
     assert OmniBase(base_robot("omni", {"wheel_radius": 0.07})).geometry.wheel_radius == 0.07
+
+
+def test_native_step_equals_the_python_rk4_step(mm, monkeypatch):
+    """The kernel's mmpc_base_step with the generalised force B̄ tau equals the Python RK4 on rates()."""
+    if not mm.has_native_step:
+        pytest.skip("the native kernel is not built")
+    from mmpc.sim.integrators import rk4_step_rate
+
+    rng = np.random.default_rng(5)
+    q, eta, tau = mm.robot.random_configuration(rng), rng.normal(size=mm.n_eta), rng.normal(0.0, 5.0, mm.nu)
+    qn, en, deta = mm.native_step(q, eta, tau, 1e-3, True)
+    monkeypatch.setattr(mm, "_native", None)
+    np.testing.assert_allclose(deta, mm.rates(q, eta, tau).deta, rtol=1e-12, atol=1e-12)
+    q_py, e_py, _ = rk4_step_rate(
+        q, eta, 1e-3, lambda qq, ww: tuple(mm.rates(qq, ww, tau)), lambda qq, dv: pin.integrate(mm.model, qq, dv)
+    )
+    np.testing.assert_allclose(qn, q_py, atol=1e-13)
+    np.testing.assert_allclose(en, e_py, atol=1e-12)

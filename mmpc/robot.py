@@ -231,7 +231,8 @@ class Robot:
         """A copy with ``joints`` locked at their value in ``q_ref`` (Pinocchio's reduced model).
 
         Used for the decoupled models of a mobile manipulator (thesis chapter 4): the arm on a locked base,
-        or the base carrying a frozen arm.
+        or the base carrying a frozen arm, and for ``[robot] lock_joints`` (casters, suspensions, fingers). The
+        visual model, when there is one, is reduced with it.
         """
         ids = []
         for name in joints:
@@ -239,10 +240,14 @@ class Robot:
                 raise RobotLoadError(f"{self.source.source}: joint '{name}' does not exist")
             ids.append(self.model.getJointId(name))
         q_ref = np.asarray(q_ref, dtype=float)
-        reduced = pin.buildReducedModel(self.model, ids, q_ref)
+        visual = None
+        if self.visual_model is None:
+            reduced = pin.buildReducedModel(self.model, ids, q_ref)
+        else:  # the visuals follow (a render of a robot with locked joints)
+            reduced, visual = pin.buildReducedModel(self.model, self.visual_model, ids, q_ref)
         reduced.name = self.model.name
         src = self.source.changed("lock", tuple(joints), tuple(float(x) for x in q_ref))
-        return Robot(reduced, None, src, self.inertia_warnings)
+        return Robot(reduced, visual, src, self.inertia_warnings)
 
     def copy(self) -> Robot:
         """An independent Robot (own model and data), for mismatch studies or threads."""

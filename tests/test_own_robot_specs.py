@@ -53,3 +53,22 @@ def test_omni_base_holds_its_heading_while_it_translates():
     dd = load_spec(ROOT / "ur5_diff_drive.toml", SHORT)
     assert isinstance(mobile_base(dd, run_spec(dd).robot), DiffDriveModel)
     assert PoseTracking.__mro__[1].__name__ == "IOTracking" and make_tracker is not None
+
+
+def test_tiago_dual_with_locked_casters_suspensions_and_fingers():
+    """[robot] lock_joints (patterns) reduce TIAGo dual to its wheels, torso, two arms and head; the right arm
+    reaches N after the base phase (short version: N 2.2 m away)."""
+    spec = load_spec(ROOT / "tiago_dual_mmr.toml", ["task.target=[2.0, 1.2, 0.8]", "task.duration=8.0"])
+    res = run_spec(spec)
+    names = res.robot.joint_names
+    assert not any(n.startswith(("caster_", "suspension_", "hand_")) for n in names)
+    assert {"arm_left_1_joint", "arm_right_7_joint", "torso_lift_joint", "head_2_joint"} <= set(names)
+    assert res.robot.visual_model is not None  # the visuals follow the reduction (renders)
+    assert res.completion is not None and res.completion.done and res.metrics.ee_final_error < 5e-3
+
+
+def test_lock_joints_pattern_must_match(tmp_path):
+    from mmpc.errors import SpecError
+
+    with pytest.raises(SpecError, match=r"lock_joints.*'gripper_\*' matches no joint of tiago_dual"):
+        run_spec(load_spec(ROOT / "tiago_dual_mmr.toml", ['robot.lock_joints=["caster_*", "gripper_*"]']))

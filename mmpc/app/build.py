@@ -39,11 +39,31 @@ def build_robot(spec: Spec, *, load_visuals: bool = False) -> Robot:
     """The robot of ``[robot]`` (a URDF path is relative to the spec file; ``arm``: a composed robot)."""
     r = spec.robot
     if r.arm is not None:
-        return _composed_robot(spec, load_visuals)
+        return _locked(spec, _composed_robot(spec, load_visuals))
     # an absolute path: recordings name the robot they were made with, to be rendered from anywhere
     source = str(spec.resolve(r.urdf).resolve()) if r.urdf is not None else str(r.name)
     dirs = [str(spec.resolve(d).resolve()) for d in r.package_dirs or ()]
-    return load_robot(source, r.root_joint, r.ee_frame, load_visuals=load_visuals, gravity=r.gravity, package_dirs=dirs)
+    robot = load_robot(
+        source, r.root_joint, r.ee_frame, load_visuals=load_visuals, gravity=r.gravity, package_dirs=dirs
+    )
+    return _locked(spec, robot)
+
+
+def _locked(spec: Spec, robot: Robot) -> Robot:
+    """``robot`` with ``[robot] lock_joints`` (names or fnmatch patterns) locked at the neutral configuration."""
+    patterns = spec.robot.lock_joints
+    if not patterns:
+        return robot
+    import fnmatch
+
+    names = [n for n in robot.model.names[1:] if n not in ("root_x", "root_y", "root_yaw")]
+    chosen: list[str] = []
+    for p in patterns:
+        hit = [n for n in names if fnmatch.fnmatchcase(n, str(p))]
+        if not hit:
+            raise spec.error("robot", "lock_joints", f"'{p}' matches no joint of {robot.name}")
+        chosen.extend(n for n in hit if n not in chosen)
+    return robot.locked(chosen, robot.neutral())
 
 
 def _spec_source(spec: Spec, text: str) -> str:

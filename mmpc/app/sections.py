@@ -94,6 +94,14 @@ class RobotConfig:
     wheel_radius: float | None = key(
         Field(NUM, "driving-wheel radius [m] when the URDF has no cylinder wheel visual (TIAGo)", check=positive)
     )
+    lock_joints: Any = key(
+        Field(
+            VEC,
+            "joints locked at their neutral position (Pinocchio's reduced model), by name or pattern (`hand_*`): "
+            "casters, suspensions, fingers; each entry must match a joint",
+            names=True,
+        )
+    )
 
 
 def _tau_limit(v: Any) -> str | None:

@@ -14,7 +14,7 @@ import pytest
 from mmpc.app.experiment import run_spec
 from mmpc.app.spec import load_spec
 from mmpc.errors import ParameterError
-from mmpc.plan import CoordinateReference, RuckigProfile, configuration, one_dof_joints, unwrapped_coordinates
+from mmpc.plan import CoordinateReference, RuckigProfile, joint_configuration, one_dof_joints, unwrapped_coordinates
 
 SPEC = """
 [robot]
@@ -53,7 +53,7 @@ def test_step_reaches_the_goal_configuration_the_short_way(spec_path):
     model, rec = res.robot.model, res.recording
     assert res.robot.nq == 9 and res.robot.nv == 6
     assert res.completion is not None and res.completion.done
-    q_goal = configuration(model, [4.0, 2.8, 3.6, 0.5, 3.4, -3.5])
+    q_goal = joint_configuration(model, [4.0, 2.8, 3.6, 0.5, 3.4, -3.5])
     assert np.abs(pin.difference(model, rec.q[-1], q_goal)).max() < 1e-4
     for j in _continuous(model):  # (cos, sin) stays on the unit circle
         iq = model.idx_qs[j]
@@ -95,4 +95,4 @@ def test_only_one_dof_joints_have_coordinates():
     with pytest.raises(ParameterError, match=r"joint 'ball'.*nv = 3"):
         one_dof_joints(model)
     with pytest.raises(ParameterError, match="2 joint coordinates given"):
-        configuration(pin.buildSampleModelManipulator(), [0.0, 1.0])
+        joint_configuration(pin.buildSampleModelManipulator(), [0.0, 1.0])

@@ -42,6 +42,8 @@ if TYPE_CHECKING:
     from mmpc.control.constrained import ConstrainedMPC
     from mmpc.control.io_linearization import IOLinearization
     from mmpc.control.mobile_manipulator import MobileManipulatorController
+    from mmpc.control.pose_constrained import PoseConstrainedMPC
+    from mmpc.control.pose_tracking import PoseTracking
 
 #: Names imported on first use, and their modules.
 _LAZY = {
@@ -50,6 +52,8 @@ _LAZY = {
     "IOLinearization": "mmpc.control.io_linearization",
     "IOTracking": "mmpc.control.base_tracking",
     "MobileManipulatorController": "mmpc.control.mobile_manipulator",
+    "PoseConstrainedMPC": "mmpc.control.pose_constrained",
+    "PoseTracking": "mmpc.control.pose_tracking",
 }
 
 __all__ = [
@@ -70,6 +74,8 @@ __all__ = [
     "PDGains",
     "PDLaw",
     "PIDLaw",
+    "PoseConstrainedMPC",
+    "PoseTracking",
     "SecondOrder",
     "SetpointPD",
     "gains_from_horizon",

@@ -3,7 +3,7 @@
 Nothing here imports a controller or a simulator; a :class:`Plan` is data the simulator runs.
 """
 
-from mmpc.plan.configuration import CoordinateReference, configuration, one_dof_joints, unwrapped_coordinates
+from mmpc.plan.configuration import CoordinateReference, joint_configuration, one_dof_joints, unwrapped_coordinates
 from mmpc.plan.ik import IKResult, dls_ik, thesis_arm_fk, thesis_arm_ik
 from mmpc.plan.standoff import Standoff, standoff_point, standoff_point_as_printed
 from mmpc.plan.trajectory import (
@@ -51,8 +51,8 @@ __all__ = [
     "StraightLine",
     "SwitchCondition",
     "ThesisArmIK",
-    "configuration",
     "dls_ik",
+    "joint_configuration",
     "one_dof_joints",
     "plan_two_phase",
     "standoff_point",

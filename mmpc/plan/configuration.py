@@ -23,7 +23,7 @@ import pinocchio as pin
 from mmpc.errors import ParameterError
 from mmpc.plan.trajectory import Reference, Sample
 
-__all__ = ["CoordinateReference", "configuration", "one_dof_joints", "unwrapped_coordinates"]
+__all__ = ["CoordinateReference", "joint_configuration", "one_dof_joints", "unwrapped_coordinates"]
 
 
 def one_dof_joints(model: pin.Model) -> None:
@@ -40,7 +40,7 @@ def one_dof_joints(model: pin.Model) -> None:
             )
 
 
-def configuration(model: pin.Model, coordinates: npt.ArrayLike) -> np.ndarray:
+def joint_configuration(model: pin.Model, coordinates: npt.ArrayLike) -> np.ndarray:
     """q = integrate(neutral, theta) (nq,) from the nv joint coordinates theta [rad or m]."""
     theta = np.asarray(coordinates, dtype=float).reshape(-1)
     if theta.size != model.nv:

@@ -26,7 +26,7 @@ from mmpc.app.tasks import keys as k
 from mmpc.app.tasks.references import reference_for
 from mmpc.errors import ParameterError, SpecError
 from mmpc.metrics import BandMode
-from mmpc.plan.configuration import CoordinateReference, configuration, one_dof_joints, unwrapped_coordinates
+from mmpc.plan.configuration import CoordinateReference, joint_configuration, one_dof_joints, unwrapped_coordinates
 from mmpc.plan.trajectory import JointSetpoint
 from mmpc.robot import Robot
 from mmpc.sim import ArmPlant, Recording, SimSettings, simulate
@@ -154,7 +154,7 @@ def joint_task(spec: Spec, robot: Robot | None = None, what: str = "a joint task
     coordinates = None
     if not euclidean:  # continuous joints: configurations and references through pin.integrate
         th0 = q0
-        q0, q_goal = configuration(robot.model, q0), configuration(robot.model, q_goal)
+        q0, q_goal = joint_configuration(robot.model, q0), joint_configuration(robot.model, q_goal)
         constant = getattr(reference, "constant_goal", None)
         if constant is not None and constant() is not None:
             # a set point is a configuration: reached the short way (the error is difference(q, q_goal))

@@ -228,3 +228,29 @@ def test_native_step_equals_the_python_rk4_step(mm, monkeypatch):
     )
     np.testing.assert_allclose(qn, q_py, atol=1e-13)
     np.testing.assert_allclose(en, e_py, atol=1e-12)
+
+
+def test_omni_base_urdf_path_equals_the_kind_and_reloads(tmp_path):
+    """The built-in kind with base_params, its URDF given as a base path (four wheel_joints in a spec), and the
+    composition reloaded from its source: the same dynamics."""
+    from mmpc.app.spec import load_spec
+    from mmpc.app.tasks.mm_bases import base_kind, mobile_base
+    from mmpc.compose import OmniBaseParams, omni_base_urdf
+    from mmpc.robot import reload_robot
+
+    (tmp_path / "omni.urdf").write_text(omni_base_urdf(OmniBaseParams(chassis_mass=12.0, wheel_radius=0.08)))
+    by_kind = compose_mobile_manipulator("panda", "omni", base_params={"chassis_mass": 12.0, "wheel_radius": 0.08})
+    by_path = compose_mobile_manipulator("panda", tmp_path / "omni.urdf")
+    again = reload_robot(by_kind.source)
+    q = by_kind.random_configuration(np.random.default_rng(0))
+    for other in (by_path, again):
+        np.testing.assert_allclose(other.mass_matrix(q), by_kind.mass_matrix(q), atol=1e-12)
+    assert OmniBase(by_path).geometry.wheel_radius == 0.08  # read from the wheels' cylinder visuals
+    names = '["wheel_front_left_joint", "wheel_front_right_joint", "wheel_rear_left_joint", "wheel_rear_right_joint"]'
+    (tmp_path / "spec.toml").write_text(
+        f'[robot]\narm = "panda"\nbase = "omni.urdf"\nwheel_joints = {names}\n\n[task]\nkind = "base"\n'
+        'p_start = [0.0, 0.0]\np_goal = [1.0, 0.0]\nreference = "step"\nduration = 1.0\n\n'
+        '[controller]\nkind = "fl-pd"\nkp = 4.0\nkd = 4.0\n'
+    )
+    spec = load_spec(tmp_path / "spec.toml")
+    assert base_kind(spec) == "omni" and isinstance(mobile_base(spec, by_path), OmniBase)

@@ -239,7 +239,9 @@ def test_omni_base_urdf_path_equals_the_kind_and_reloads(tmp_path):
     from mmpc.robot import reload_robot
 
     (tmp_path / "omni.urdf").write_text(omni_base_urdf(OmniBaseParams(chassis_mass=12.0, wheel_radius=0.08)))
-    by_kind = compose_mobile_manipulator("panda", "omni", base_params={"chassis_mass": 12.0, "wheel_radius": 0.08})
+    by_kind = compose_mobile_manipulator(
+        "panda", "omni", base_params={"chassis_mass": 12.0, "wheel_radius": 0.08}, load_visuals=False
+    )
     by_path = compose_mobile_manipulator("panda", tmp_path / "omni.urdf")
     again = reload_robot(by_kind.source)
     q = by_kind.random_configuration(np.random.default_rng(0))

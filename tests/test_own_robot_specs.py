@@ -72,3 +72,48 @@ def test_lock_joints_pattern_must_match(tmp_path):
 
     with pytest.raises(SpecError, match=r"lock_joints.*'gripper_\*' matches no joint of tiago_dual"):
         run_spec(load_spec(ROOT / "tiago_dual_mmr.toml", ['robot.lock_joints=["caster_*", "gripper_*"]']))
+
+
+def test_an_omni_run_records_and_renders(tmp_path):
+    """mmpc run --record on a composed omni robot, then mmpc render: the recording rebuilds the composition
+    (base kind and parameters) and the page shows the four wheels."""
+    from mmpc.app.cli import main
+
+    rec, html = tmp_path / "run.npz", tmp_path / "run.html"
+    spec = str(ROOT / "ur5_omni.toml")
+    assert (
+        main(
+            [
+                "run",
+                spec,
+                "--set",
+                "task.duration=0.5",
+                "--set",
+                "robot.base_params={wheel_radius = 0.09}",
+                "--record",
+                str(rec),
+            ]
+        )
+        == 0
+    )
+    assert main(["render", str(rec), "--html", str(html), "--fps", "10"]) == 0
+    from mmpc.compose import Composition
+    from mmpc.sim.recording import load
+
+    meta = load(rec).metadata["robot"]
+    c = Composition.from_dict(meta["composition"])
+    assert c.base == "omni" and dict(c.base_params) == {"wheel_radius": 0.09} and html.stat().st_size > 1e6
+
+
+def test_a_run_with_locked_joints_renders(tmp_path):
+    """The recording says which joints were locked, and the renderer locks them again (nq matches); the
+    page itself is the same code as any other run's (test_html.py)."""
+    from mmpc.app.cli import main
+    from mmpc.sim.recording import load
+    from mmpc.viz.render import robot_of
+
+    rec = tmp_path / "run.npz"
+    assert main(["run", str(ROOT / "tiago_dual_mmr.toml"), "--set", "task.duration=0.2", "--record", str(rec)]) == 0
+    recording = load(rec)
+    robot = robot_of(recording, str(rec))
+    assert robot.nq == recording.q.shape[1] == 24 and robot.visual_model is not None

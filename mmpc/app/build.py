@@ -188,6 +188,11 @@ def versions() -> dict[str, str]:
     }
 
 
+def _locks(robot: Robot) -> list[dict[str, Any]]:
+    """The joints locked in ``robot`` (``[robot] lock_joints``), for a render to lock them again."""
+    return [{"joints": list(c[1]), "q": list(c[2])} for c in robot.source.changes if c[0] == "lock"]
+
+
 def metadata(spec: Spec, robot: Robot) -> dict[str, Any]:
     """What a recording says about its run: the robot, the spec, the versions."""
     return {
@@ -200,6 +205,7 @@ def metadata(spec: Spec, robot: Robot) -> dict[str, Any]:
             "ee_frame": robot.source.ee_frame,
             "package_dirs": list(robot.source.package_dirs),
             **({} if robot.source.composition is None else {"composition": robot.source.composition.as_dict()}),
+            **({"locked": locks} if (locks := _locks(robot)) else {}),
         },
         "spec": {"path": str(spec.path), "sections": spec.sections},
         "versions": versions(),

@@ -47,6 +47,8 @@ def robot_of(rec: Recording, where: str) -> Robot:
             robot = load_robot(
                 meta["source"], meta.get("root_joint"), meta.get("ee_frame"), package_dirs=meta.get("package_dirs", ())
             )
+        for lock in meta.get("locked", ()):  # joints locked for the run ([robot] lock_joints)
+            robot = robot.locked(list(lock["joints"]), np.asarray(lock["q"], dtype=float))
     except MmpcError as exc:
         raise RecordingError(f"{where}: cannot load its robot ({exc})") from None
     check_matches(rec, robot, where)
@@ -82,6 +84,9 @@ def render_result(result: RunResult, html: Path, fps: float = 30.0, camera: str 
         robot = reload_composition(src.composition, src.ee_frame, load_visuals=True)
     else:
         robot = load_robot(src.source, src.root_joint, src.ee_frame, package_dirs=src.package_dirs)
+        for kind, *args in src.changes:  # joints locked for the run ([robot] lock_joints)
+            if kind == "lock":
+                robot = robot.locked(list(args[0]), np.asarray(args[1], dtype=float))
     check_matches(rec, robot, "run")
     markers, paths = scene_overlays(rec, robot)
     return export_html(

@@ -533,6 +533,20 @@ CASES = [
         "['arm_1_joint'] given more than once",
     ),
     c(
+        "lock-joints-no-match",
+        "a lock_joints pattern that matches no joint",
+        "run controllers/tiago_dual_mmr.toml --set robot.lock_joints=['gripper_*']",
+        errors.SpecError,
+        "[robot] lock_joints: 'gripper_*' matches no joint of tiago_dual",
+    ),
+    c(
+        "omni-wheel-count",
+        "an omni base with two wheel joints",
+        "run controllers/ur5_omni.toml --set robot.wheel_joints=['a','b']",
+        errors.SpecError,
+        "[robot] wheel_joints: base 'omni' has 4 wheels, got 2",
+    ),
+    c(
         "key-params-builtin",
         "params on a built-in controller without parameters",
         f"run {T2} --set controller.params={{{{gain=1.0}}}}",

@@ -120,3 +120,22 @@ def test_base_task_on_the_omni_base_keeps_its_wheel_limits(tmp_path):
     assert cmpc.metrics.max_lateral_slip < 1e-12  # the roller constraints
     dev = {name: np.abs(r.recording.q[:, 2] - 0.5).max() for name, r in (("cmpc", cmpc), ("clipped", clipped))}
     assert dev["cmpc"] < 0.5 * dev["clipped"]  # clipping breaks the linearization: the heading wanders
+
+
+def test_wheel_speed_limits_hold(tmp_path):
+    """params.wheel_speed_max on the omni base: the four wheel rates stay within it (the map to the wheel rates
+    held at the current heading over the horizon: to 1e-6 relative), where the free run exceeds it."""
+    from mmpc.app.tasks.mm_bases import mobile_base
+
+    path = tmp_path / "omni_base.toml"
+    path.write_text(SPEC)
+    common = ["task.duration=1.0", "sim.tau_limit=[30.0, 30.0, 30.0, 30.0, 150.0, 150.0, 150.0, 28.0, 28.0, 28.0]"]
+    peaks = []
+    for extra in ([], ["controller.params={step_period = 0.02, wheel_speed_max = 6.0}"]):
+        spec = load_spec(path, [*common, *extra])
+        res = run_spec(spec)
+        base = mobile_base(spec, res.robot)
+        wheels = list(base.wheel_v_index)
+        rates = np.array([base.velocity(q, w)[wheels] for q, w in zip(res.recording.q, res.recording.w, strict=True)])
+        peaks.append(float(np.abs(rates).max()))
+    assert peaks[0] > 8.0 and peaks[1] <= 6.0 * (1.0 + 1e-6)

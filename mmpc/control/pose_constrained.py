@@ -11,8 +11,10 @@ constrained MPCs), with the four wheel torques as the constraints. The torques a
     τ = A(q)\, a + b(q, η), \qquad A e_i = τ(e_i) - b, \quad b = τ(a = 0)
 
 (four RNEA calls: :meth:`PoseTracking.pose_torques`), held over the horizon, so each block adds the rows
-−τ_max ≤ A_w a_b + b_w ≤ τ_max (the wheel rows of A and b). The wheel torques are the least-norm distribution of
-the planar drive force f (τ_w = B̄_w⁺ f, f affine in a with an invertible map), so a with f = 0 gives τ_w = 0:
+−τ_max ≤ A_w a_b + b_w ≤ τ_max (the wheel rows of A and b). Optional wheel-speed limits at the block ends hold
+the map from the predicted (ẋ_c, ẏ_c, θ̇) to the wheel rates, φ̇ = W [Rot(θ)ᵀ (ẏ_c − θ̇ J Rot(θ) p); θ̇] (W the
+base's wheel matrix, p = C − O), at the current heading; an infeasible speed row falls back to the torque QP.
+The wheel torques are the least-norm distribution of the planar drive force f (τ_w = B̄_w⁺ f, f affine in a with an invertible map), so a with f = 0 gives τ_w = 0:
 the torque QP is always feasible, as the differential drive's. Only a₀ is applied; the clip after it is a
 safety net (``tau_unclipped``, ``stats.tau_excess``). Without a binding limit the law is the discrete LQ law of
 the given gains at Δ on each of the three outputs.
@@ -72,6 +74,8 @@ class PoseConstrainedMPC:
         tau_max: wheel torque limits [N m], scalar or one per wheel.
         blocks: input block sizes summing to N (default :func:`~mmpc.control.condensing.default_blocks`).
         solver: ``"proxsuite"`` or ``"osqp"``.
+        wheel_speed_max: wheel-speed limits [rad/s], scalar or one per wheel; None: not constrained (the base must
+            then offer ``geometry.wheel_matrix()``, as :class:`mmpc.base.OmniBase` does).
         warm_start: start the solver from the previous plan shifted by one step.
 
     Raises:
@@ -89,6 +93,7 @@ class PoseConstrainedMPC:
         blocks: tuple[int, ...] | list[int] | None = None,
         solver: str = "proxsuite",
         warm_start: bool = True,
+        wheel_speed_max: float | np.ndarray | None = None,
     ) -> None:
         if isinstance(horizon_steps, bool) or not isinstance(horizon_steps, int | np.integer) or horizon_steps <= 0:
             raise ParameterError(f"horizon_steps = {horizon_steps!r} must be an integer > 0")
@@ -107,6 +112,16 @@ class PoseConstrainedMPC:
         if lim.size != nw or not np.all(np.isfinite(lim)) or np.any(lim <= 0):
             raise ParameterError(f"tau_max = {np.asarray(tau_max).tolist()} must be 1 or {nw} finite values > 0 [N m]")
         self.tau_max = lim
+        self.wheel_speed_max = None
+        if wheel_speed_max is not None:
+            sp = np.atleast_1d(np.asarray(wheel_speed_max, dtype=float)).reshape(-1)
+            sp = np.full(nw, sp[0]) if sp.size == 1 else sp
+            if sp.size != nw or not np.all(np.isfinite(sp)) or np.any(sp <= 0):
+                raise ParameterError(
+                    f"wheel_speed_max = {np.asarray(wheel_speed_max).tolist()} must be 1 or {nw} finite values > 0"
+                )
+            self.wheel_speed_max = sp
+            self._W = np.asarray(base.geometry.wheel_matrix(), dtype=float)
         law = PDLaw.create(_three("kp", kp), _three("kd", kd), 3)
         self.pose, self.io, self.reference = pose, pose.io, pose.reference
         self.N, self.dt, self.blocks, self.warm_start = N, float(step_period), sizes, bool(warm_start)
@@ -118,6 +133,11 @@ class PoseConstrainedMPC:
         self._lo, self._hi = np.zeros(nb * nw), np.zeros(nb * nw)
         self._bb = np.arange(nb)
         self._qp = make_solver(solver, c.H, np.kron(np.eye(nb), np.ones((nw, 3))) > 0, eps_abs=EPS_ABS, shortcut=False)
+        self._qp_full = None
+        if self.wheel_speed_max is not None:
+            self._Pv_end = c.Pv[c.ends - 1]  # (nb, nb) velocity at block ends per unit block input [s]
+            pattern = np.vstack([np.kron(np.eye(nb), np.ones((nw, 3))), np.kron(self._Pv_end != 0, np.ones((nw, 3)))])
+            self._qp_full = make_solver(solver, c.H, pattern > 0, eps_abs=EPS_ABS, shortcut=False)
         self._times = self.dt * np.arange(N + 1)
         self._E = np.empty((2 * N, 3))
         self._block_of = np.searchsorted(c.ends, np.arange(N), side="right")
@@ -143,6 +163,33 @@ class PoseConstrainedMPC:
             np.column_stack([ref.vel, h[:, 1]]),
             np.column_stack([ref.acc, h[:, 2]]),
         )
+
+    def _speed_rows(self, q: np.ndarray, eta: np.ndarray, yd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Wheel-speed rows (normalised) at the block ends: phidot = Ω (ẏ_c, θ̇), Ω at the current heading."""
+        assert self.wheel_speed_max is not None
+        th = self.io.base.heading(q)
+        c, s = math.cos(th), math.sin(th)
+        rot_t = np.array([[c, s], [-s, c]])
+        rx, ry = self._c_from_o(th)
+        # body velocity of O: Rotᵀ (ẏ_c − θ̇ J (C − O)_world), r = θ̇
+        omega = np.zeros((3, 3))
+        omega[:2, :2] = rot_t
+        omega[:2, 2] = rot_t @ np.array([ry, -rx])
+        omega[2, 2] = 1.0
+        big = self._W @ omega  # (nw, 3): wheel rates per unit (ẋ_c, ẏ_c, θ̇)
+        nb, nw = self._nb, self.n_wheels
+        rows = np.einsum("bc,wj->bwcj", self._Pv_end, big).reshape(nb * nw, nb * 3)
+        scale = 1.0 / np.maximum(np.linalg.norm(rows, axis=1), 1e-300)
+        w0 = np.tile(big @ yd, nb)
+        w_max = np.tile(self.wheel_speed_max, nb)
+        return rows * scale[:, None], (-w_max - w0) * scale, (w_max - w0) * scale
+
+    def _c_from_o(self, th: float) -> tuple[float, float]:
+        """C − O in the world at heading ``th`` [m]."""
+        c, s = math.cos(th), math.sin(th)
+        xr, yr = self.io.base.reference_point
+        px, py = xr + self.io.x_ca, yr + self.io.y_ca
+        return c * px - s * py, s * px + c * py
 
     def reset(self, t0: float, q: np.ndarray, w: np.ndarray) -> None:
         """Forget the previous plan and the statistics; the pose tracker remembers the posture to hold."""
@@ -171,20 +218,35 @@ class PoseConstrainedMPC:
         self._C4[self._bb, :, self._bb, :] = A[:nw]
         self._lo.reshape(self._nb, nw)[:] = -self.tau_max - b[:nw] + _BACKOFF
         self._hi.reshape(self._nb, nw)[:] = self.tau_max - b[:nw] - _BACKOFF
+        speed = None if self.wheel_speed_max is None else self._speed_rows(q, eta, yd)
+        C, lo, hi = self._C, self._lo, self._hi
+        if speed is not None:
+            C, lo, hi = np.vstack([C, speed[0]]), np.concatenate([lo, speed[1]]), np.concatenate([hi, speed[2]])
         x = self._qp.unconstrained(g)
-        cx = self._C @ x
-        if np.all(cx >= self._lo - EPS_ABS) and np.all(cx <= self._hi + EPS_ABS):
+        cx = C @ x
+        x0 = None
+        if self.warm_start and self._prev is not None:
+            x0 = self._prev.reshape(self._nb, 3)[self._block_of][self._shift].ravel()
+        if np.all(cx >= lo - EPS_ABS) and np.all(cx <= hi + EPS_ABS):
             self.stats.unconstrained += 1
             sol = QPSolution(x, np.zeros(0), 0, "unconstrained", 0.0)
         else:
-            x0 = None
-            if self.warm_start and self._prev is not None:
-                x0 = self._prev.reshape(self._nb, 3)[self._block_of][self._shift].ravel()
             sol = self._qp.solve(g, self._C, self._lo, self._hi, x0, None)
-            self.stats.torque_qp += 1
             self.stats.iterations += sol.iterations
             if not sol.ok:
                 self.stats.fallbacks += 1
+            ct = C @ sol.x
+            if speed is None or (np.all(ct >= lo - EPS_ABS) and np.all(ct <= hi + EPS_ABS)):
+                self.stats.torque_qp += 1
+            else:
+                assert self._qp_full is not None
+                full = self._qp_full.solve(g, C, lo, hi, x0, None)
+                self.stats.iterations += full.iterations
+                self.stats.full_qp += 1
+                if full.ok:
+                    sol = full
+                else:  # infeasible speed rows: the torque QP's plan
+                    self.stats.fallbacks += 1
         self.stats.steps += 1
         self.last, self._prev = sol, sol.x
         a0 = sol.x[:3]

@@ -167,8 +167,6 @@ def _build_pose(task: Any, io: Any, params: BaseParams, law: Any, c: CmpcConfig,
     from mmpc.control.pose_constrained import PoseConstrainedMPC
     from mmpc.control.pose_tracking import PoseTracking
 
-    if params.wheel_speed_max is not None:
-        raise SpecError(f"{where} params.wheel_speed_max: not available on an omni base (wheel torques only)")
     with k.as_spec_error(where):
         pose = PoseTracking(io, law, task.reference)
         ctrl = PoseConstrainedMPC(
@@ -180,6 +178,7 @@ def _build_pose(task: Any, io: Any, params: BaseParams, law: Any, c: CmpcConfig,
             _wheel_torque_limit(task),
             blocks=None if params.blocks is None else list(params.blocks),
             solver=str(params.solver),
+            wheel_speed_max=params.wheel_speed_max,
         )
     kp, kd = ctrl.gains
     return BuiltController(ctrl, cmpc_report(kp[:2], kd[:2]))

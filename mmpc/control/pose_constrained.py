@@ -14,10 +14,10 @@ constrained MPCs), with the four wheel torques as the constraints. The torques a
 −τ_max ≤ A_w a_b + b_w ≤ τ_max (the wheel rows of A and b). Optional wheel-speed limits at the block ends hold
 the map from the predicted (ẋ_c, ẏ_c, θ̇) to the wheel rates, φ̇ = W [Rot(θ)ᵀ (ẏ_c − θ̇ J Rot(θ) p); θ̇] (W the
 base's wheel matrix, p = C − O), at the current heading; an infeasible speed row falls back to the torque QP.
-The wheel torques are the least-norm distribution of the planar drive force f (τ_w = B̄_w⁺ f, f affine in a with an invertible map), so a with f = 0 gives τ_w = 0:
-the torque QP is always feasible, as the differential drive's. Only a₀ is applied; the clip after it is a
-safety net (``tau_unclipped``, ``stats.tau_excess``). Without a binding limit the law is the discrete LQ law of
-the given gains at Δ on each of the three outputs.
+The wheel torques are the least-norm distribution of the planar drive force f (τ_w = B̄_w⁺ f, f affine in a with an
+invertible map), so a with f = 0 gives τ_w = 0: the torque QP is always feasible, as the differential drive's. Only
+a₀ is applied; the clip after it is a safety net (``tau_unclipped``, ``stats.tau_excess``). Without a binding limit
+the law is the discrete LQ law of the given gains at Δ on each of the three outputs.
 
 The other joints (an arm) are held by PoseTracking's PD; their acceleration is fixed in the map.
 """

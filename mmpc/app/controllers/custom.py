@@ -3,9 +3,10 @@ with ``[controller.params]``. What the constructor receives, per task kind:
 
 * joint task: ``robot`` (the :class:`~mmpc.robot.Robot`), ``reference`` (the joint reference: ``sample(t)``);
 * base task: ``robot``, ``base`` (the controller's :class:`~mmpc.base.MobileBase`, a
-  :class:`~mmpc.base.DiffDriveModel`, or an :class:`~mmpc.base.OmniBase` on an omni base), ``reference`` (C's reference), ``offset`` (``[controller] offset``, C in
-  the base frame [m], or None). The run starts with C at p_start: through the controller's ``io`` (an
-  :class:`~mmpc.control.io_linearization.IOLinearization`) if it has one, else through ``offset`` (then required);
+  :class:`~mmpc.base.DiffDriveModel`, or an :class:`~mmpc.base.OmniBase` on an omni base), ``reference`` (C's
+  reference), ``offset`` (``[controller] offset``, C in the base frame [m], or None). The run starts with C at
+  p_start: through the controller's ``io`` (an :class:`~mmpc.control.io_linearization.IOLinearization`) if it has
+  one, else through ``offset`` (then required);
 * mobile-manipulator task (the whole controller: ``[base_controller]`` is then not read): ``robot``, ``plant``
   (the coupled :class:`~mmpc.base.DiffDriveModel` of the whole robot, or its :class:`~mmpc.base.OmniBase`: its
   ``eta`` is the controller's ``w``; the torques are ``plant.nu`` values, wheels first: two, or four on an omni

@@ -50,8 +50,10 @@ def test_omni_base_holds_its_heading_while_it_translates():
     theta = res.recording.q[:, 2]
     assert np.ptp(res.recording.q[:, 0]) > 1.0 and np.abs(theta - alpha).max() < 1e-4
     assert isinstance(mobile_base(spec, res.robot), OmniBase)
+    from mmpc.app.build import build_robot
+
     dd = load_spec(ROOT / "ur5_diff_drive.toml", SHORT)
-    assert isinstance(mobile_base(dd, run_spec(dd).robot), DiffDriveModel)
+    assert isinstance(mobile_base(dd, build_robot(dd, load_visuals=True)), DiffDriveModel)
     assert PoseTracking.__mro__[1].__name__ == "IOTracking" and make_tracker is not None
 
 

@@ -15,7 +15,8 @@ these assumptions (checked at construction where they can be):
   ∂y/∂(x, y, theta) = [I₂, J Rot(theta) p] with p = C − O in the base frame;
 * the other joints do not move the base frame (their columns of ``planar_jacobian`` are zero), so Γ has
   the n_drive drive columns only;
-* B̄ is the identity (tau ordered like eta), as ``inverse_dynamics`` gives the torques;
+* the torques are the base's ``inverse_dynamics`` (B̄ = I for a differential drive, tau ordered like eta; the
+  least-norm wheel torques of :class:`mmpc.base.OmniBase`, whose nu is n_eta + 1);
 * a base kind may offer the four maps in closed form (``point_output(x_ca, y_ca)``, a
   :class:`mmpc.base.PointOutput`): the differential drive does (:mod:`mmpc.base.diff_drive_output`, the
   arithmetic of the thesis reproduction), and the generic form is tested against it;

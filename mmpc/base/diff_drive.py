@@ -44,7 +44,7 @@ from mmpc.base.diff_drive_geometry import read_diff_drive_geometry
 from mmpc.base.diff_drive_output import DiffDrivePointOutput
 from mmpc.base.protocol import BaseRates, ReducedDynamics
 from mmpc.errors import SingularityError
-from mmpc.native import NativeRobot
+from mmpc.native import BaseStep, NativeRobot
 from mmpc.robot import Robot
 
 __all__ = ["DiffDriveModel", "RollingResiduals", "UnicycleVelocity"]
@@ -318,6 +318,14 @@ class DiffDriveModel:
         """True when :meth:`native_step` runs: the native kernel is built and copied this model, and :meth:`rates`
         is this class's (a subclass that changes the rates, with friction say, integrates them in Python)."""
         return self._step is not None and type(self).rates is DiffDriveModel.rates
+
+    def native_base_step(self) -> BaseStep | None:
+        """The kernel's step of this plant (:class:`mmpc.sim.native_general.NativeBasePlant`), for the general loop
+        to run it with the recording in one call per step; ``None`` unless :attr:`has_native_step` and
+        :meth:`native_step` is this class's."""
+        if not self.has_native_step or type(self).native_step is not DiffDriveModel.native_step:
+            return None
+        return self._step
 
     def native_step(
         self, q: np.ndarray, eta: np.ndarray, tau: np.ndarray, dt: float, rk4: bool

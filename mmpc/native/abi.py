@@ -7,9 +7,9 @@ import ctypes
 
 import numpy as np
 
-__all__ = ["ABI_VERSION", "ADDR", "BaseStepArgs", "BatchArgs", "FusedArgs", "ptr"]
+__all__ = ["ABI_VERSION", "ADDR", "BaseStepArgs", "BatchArgs", "FusedArgs", "PlantStepArgs", "ptr"]
 
-ABI_VERSION = 7
+ABI_VERSION = 8
 
 ADDR = ctypes.c_void_p  # float64 arrays pass as addresses (ndarray.ctypes.data: ~20x cheaper than data_as)
 
@@ -98,4 +98,26 @@ class BaseStepArgs(ctypes.Structure):
         ("pad", ctypes.c_int32),
         ("dt", ctypes.c_double),
         *((name, ADDR) for name in ("q", "eta", "tau", "q_next", "eta_next", "deta")),
+    ]
+
+
+class PlantStepArgs(ctypes.Structure):
+    """The arguments of ``mmpc_plant_step`` (plant_step.hpp): the general loop's step after the controller's call."""
+
+    _fields_ = [
+        ("robot", ctypes.c_void_p),
+        ("S", ADDR),
+        ("u", ADDR),
+        ("m", ctypes.c_int32),
+        ("yaw_q", ctypes.c_int32),
+        ("stages", ctypes.c_int32),
+        ("rec_every", ctypes.c_int32),
+        ("dt", ctypes.c_double),
+        ("max_speed", ctypes.c_double),
+        ("Q", ADDR),
+        ("W", ADDR),
+        ("r", ctypes.c_int64),
+        ("i", ctypes.c_int64),
+        ("k", ctypes.c_int64),
+        *((name, ADDR) for name in ("tau", "rec_q", "rec_w", "rec_a", "rec_tau")),
     ]

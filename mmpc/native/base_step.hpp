@@ -68,24 +68,26 @@ namespace mmpc
     double * deta; // etadot at the start of the step (the recorded acceleration)
   };
 
-  inline int base_step(BaseStepArgs * a)
+  // The body of base_step(): one step from (q, eta) under tau into (q_next, eta_next), etadot at q into deta.
+  // S, u, m, yaw_q, stages, dt as in BaseStepArgs. Returns 0, or 1 when M_bar is not positive definite.
+  inline int base_step_core(
+    Robot & r, double * S_buf, const double * u, int m, int yaw_q, int stages, double dt, const double * q_in,
+    const double * eta_in, const double * tau_in, double * q_out, double * eta_out, double * deta_out)
   {
-    Robot & r = *static_cast<Robot *>(a->robot);
-    const int nq = r.model.nq, nv = r.model.nv, m = a->m;
-    const double dt = a->dt;
+    const int nq = r.model.nq, nv = r.model.nv;
     using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-    const Eigen::Map<const RowMat> S(a->S, nv, m);
-    const VectorXd q = CMap(a->q, nq), w = CMap(a->eta, m), tau = CMap(a->tau, m);
+    const Eigen::Map<const RowMat> S(S_buf, nv, m);
+    const VectorXd q = CMap(q_in, nq), w = CMap(eta_in, m), tau = CMap(tau_in, m);
     RowMat Mb(m, m);
     VectorXd Vb(m), dq1(nv), dq2(nv), dq3(nv), dq4(nv), dw1(m), dw2(m), dw3(m), dw4(m), qs(nq), qn(nq), wn(m);
     Eigen::LLT<Eigen::MatrixXd> llt(m);
     auto rates = [&](const VectorXd & qq, const VectorXd & ww, VectorXd & dq, VectorXd & dw) {
-      const double th = qq[a->yaw_q], c = std::cos(th), sn = std::sin(th);
-      a->S[0] = c * a->u[0] - sn * a->u[1];
-      a->S[m] = sn * a->u[0] + c * a->u[1];
-      a->S[1] = c * a->u[2] - sn * a->u[3];
-      a->S[m + 1] = sn * a->u[2] + c * a->u[3];
-      reduced_terms(r, qq, a->S, m, ww, dq, Mb, Vb);
+      const double th = qq[yaw_q], c = std::cos(th), sn = std::sin(th);
+      S_buf[0] = c * u[0] - sn * u[1];
+      S_buf[m] = sn * u[0] + c * u[1];
+      S_buf[1] = c * u[2] - sn * u[3];
+      S_buf[m + 1] = sn * u[2] + c * u[3];
+      reduced_terms(r, qq, S_buf, m, ww, dq, Mb, Vb);
       llt.compute(Mb);
       if (llt.info() != Eigen::Success)
         return false;
@@ -98,7 +100,7 @@ namespace mmpc
     };
     if (!rates(q, w, dq1, dw1))
       return 1;
-    if (a->stages == 1)
+    if (stages == 1)
     { // semi_implicit_euler_step_rate with tangent = S(q) w+ (S is still filled at q)
       wn = w + dt * dw1;
       integrate(VectorXd(dt * (S * wn)), qn);
@@ -118,10 +120,17 @@ namespace mmpc
       integrate(VectorXd(s * (((dq1 + 2.0 * dq2) + 2.0 * dq3) + dq4)), qn);
       wn = w + s * (((dw1 + 2.0 * dw2) + 2.0 * dw3) + dw4);
     }
-    Map(a->q_next, nq) = qn;
-    Map(a->eta_next, m) = wn;
-    Map(a->deta, m) = dw1;
+    Map(q_out, nq) = qn;
+    Map(eta_out, m) = wn;
+    Map(deta_out, m) = dw1;
     return 0;
+  }
+
+  inline int base_step(BaseStepArgs * a)
+  {
+    Robot & r = *static_cast<Robot *>(a->robot);
+    return base_step_core(
+      r, a->S, a->u, a->m, a->yaw_q, a->stages, a->dt, a->q, a->eta, a->tau, a->q_next, a->eta_next, a->deta);
   }
 } // namespace mmpc
 

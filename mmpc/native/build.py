@@ -25,7 +25,8 @@ from pathlib import Path
 
 SOURCE = Path(__file__).with_name("kernel.cpp")
 #: included by SOURCE
-HEADERS = tuple(Path(__file__).with_name(f) for f in ("robot.hpp", "shared_pass.hpp", "base_step.hpp", "batch.hpp"))
+HEADERS = tuple(Path(__file__).with_name(f) for f in ("robot.hpp", "shared_pass.hpp", "base_step.hpp", "batch.hpp", "plant_step.hpp")
+)
 
 #: The compile definitions ``pinocchioConfig.cmake`` exports (INTERFACE_COMPILE_DEFINITIONS of pinocchio::
 #: pinocchio_default): the Boost.MPL limits its 25-type joint variant needs, and the switch that turns the

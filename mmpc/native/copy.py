@@ -210,7 +210,7 @@ class BaseStep:
         if S.dtype != np.float64 or not S.flags.c_contiguous or S.shape[0] != robot.nv:
             raise ValueError("S must be a C-contiguous float64 nv x n_eta array")
         m = S.shape[1]
-        self.robot, self.S = robot, S
+        self.robot, self.S, self.yaw_q = robot, S, yaw_q
         self.u = np.array(u, dtype=float).reshape(4)
         self.q, self.eta, self.tau = np.empty(robot.nq), np.empty(m), np.empty(m)
         self.q_next, self.eta_next, self.deta = np.empty(robot.nq), np.empty(m), np.empty(m)

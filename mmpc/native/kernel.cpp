@@ -18,6 +18,7 @@
 
 #include "base_step.hpp"
 #include "batch.hpp"
+#include "plant_step.hpp"
 #include "robot.hpp"
 
 #include <cmath>
@@ -64,7 +65,7 @@ extern "C" {
 // Bumped whenever a signature or the FusedArgs layout changes (checked by the Python loader).
 int mmpc_abi_version()
 {
-  return 7;
+  return 8;
 }
 
 // njoints bodies after the universe; per joint: parent index, kind (0-2 RX RY RZ, 3 revolute about axis,
@@ -364,7 +365,7 @@ void mmpc_floor_shared(
 // What mmpc/native/__init__.py checks before it uses this library (a mismatch: the library is not used): the ABI
 // version, the sizes of the argument structs it mirrors in ctypes, and the Pinocchio the library was compiled
 // against (the headers it inlined must be those of the libpinocchio_default it links at run time).
-// Writes min(n, 7) values; returns how many it has.
+// Writes min(n, 8) values; returns how many it has.
 int mmpc_layout(int64_t * out, int n)
 {
   const int64_t values[] = {
@@ -372,6 +373,7 @@ int mmpc_layout(int64_t * out, int n)
     static_cast<int64_t>(sizeof(FusedArgs)),
     static_cast<int64_t>(sizeof(mmpc::BatchArgs)),
     static_cast<int64_t>(sizeof(mmpc::BaseStepArgs)),
+    static_cast<int64_t>(sizeof(mmpc::PlantStepArgs)),
     PINOCCHIO_MAJOR_VERSION,
     PINOCCHIO_MINOR_VERSION,
     PINOCCHIO_PATCH_VERSION,

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pinocchio as pin
 
-from mmpc.native.abi import ABI_VERSION, ADDR, BaseStepArgs, BatchArgs, FusedArgs
+from mmpc.native.abi import ABI_VERSION, ADDR, BaseStepArgs, BatchArgs, FusedArgs, PlantStepArgs
 
 __all__ = [
     "LIBRARY",
@@ -72,15 +72,15 @@ def layout_mismatch(lib: ctypes.CDLL) -> str | None:
         return "no mmpc_layout (an older kernel)"
     lib.mmpc_layout.restype = ctypes.c_int
     lib.mmpc_layout.argtypes = [ctypes.c_void_p, ctypes.c_int]
-    out = (ctypes.c_int64 * 7)()
-    if lib.mmpc_layout(out, 7) < 7:
+    out = (ctypes.c_int64 * 8)()
+    if lib.mmpc_layout(out, 8) < 8:
         return "mmpc_layout reports too few values"
-    abi, fused, batch, base, *built = list(out)
+    abi, fused, batch, base, step, *built = list(out)
     if abi != ABI_VERSION:
         return f"ABI {abi} != {ABI_VERSION}"
-    want = (ctypes.sizeof(FusedArgs), ctypes.sizeof(BatchArgs), ctypes.sizeof(BaseStepArgs))
-    if (fused, batch, base) != want:
-        return f"argument struct sizes {(fused, batch, base)} != the loader's {want}"
+    want = tuple(ctypes.sizeof(s) for s in (FusedArgs, BatchArgs, BaseStepArgs, PlantStepArgs))
+    if (fused, batch, base, step) != want:
+        return f"argument struct sizes {(fused, batch, base, step)} != the loader's {want}"
     running = tuple(int(x) for x in pin.__version__.split(".")[:3])
     if tuple(built) != running:
         return f"built against Pinocchio {'.'.join(map(str, built))}, running {pin.__version__}"
@@ -160,6 +160,8 @@ def _declare(lib: ctypes.CDLL) -> ctypes.CDLL:
     lib.mmpc_batch_setpoint.argtypes = [ctypes.POINTER(BatchArgs)]
     lib.mmpc_base_step.restype = ctypes.c_int
     lib.mmpc_base_step.argtypes = [ctypes.POINTER(BaseStepArgs)]
+    lib.mmpc_plant_step.restype = ctypes.c_int
+    lib.mmpc_plant_step.argtypes = [ctypes.POINTER(PlantStepArgs)]
     lib.mmpc_floor_shared.argtypes = [ctypes.c_void_p, ctypes.c_int64, ctypes.c_int32, ADDR, ADDR, ADDR, ADDR]
     return lib
 

@@ -29,6 +29,11 @@ and median of the repetitions; ratios are the median over repetitions of the rat
   ``rneaInParallel`` + one ``abaInParallel`` per step), per robot-step.
 * capability: a subclass of ``ComputedTorque`` that overrides nothing, through ``simulate``, against the built-in
   (it keeps the fast path: target <= 1.2 x).
+* trivial controller: a Python PD law in joint space (tau = kp (q_goal − q) − kd v, three numpy operations, no
+  dynamics) through ``simulate``'s general loop (the plant's step in the kernel, mmpc.sim.native_general), the same
+  through the Python general loop (the kernel's step refused: what the general loop cost before), its calls and the
+  plant's rates alone, and its calls alone; against the fused loop (the built-in law, ``mmpc simulate``). The
+  difference to "calls + plant rates alone" is what the general loop adds per step (target <= 2 us on UR5).
 * own controller: a researcher's Python controller (the README's, with the task's gains) through ``simulate``'s
   general loop, against the same controller calls and plant rates alone on the run's states: the difference is
   what the general loop adds per step (integrator arithmetic, ``integrate``, recording, divergence test).
@@ -68,6 +73,10 @@ BATCH_FLOOR = "batch floor"
 SUBCLASS = "mmpc simulate, ComputedTorque subclass"
 OWN = "own Python controller, simulate"
 OWN_FLOOR = "own controller calls + plant rates alone"
+TRIVIAL = "trivial Python controller, simulate"
+TRIVIAL_PY = "trivial controller, Python general loop"
+TRIVIAL_FLOOR = "trivial controller calls + plant rates alone"
+TRIVIAL_CALLS = "trivial controller calls alone"
 Runner = Callable[[], Result]
 
 
@@ -88,6 +97,19 @@ class OwnController:
         ref = self.reference.sample(t)
         a_cmd = ref.acc + self.kp * (ref.pos - q) + self.kd * (ref.vel - v)
         return self.robot.inverse_dynamics(q, v, a_cmd)  # type: ignore[attr-defined]
+
+
+class TrivialPD:
+    """The trivial Python controller: a joint-space PD, no dynamics (three numpy operations)."""
+
+    def __init__(self, goal: np.ndarray, kp: np.ndarray, kd: np.ndarray) -> None:
+        self.goal, self.kp, self.kd = goal, kp, kd
+
+    def reset(self, t0: float, q: np.ndarray, w: np.ndarray) -> None:
+        pass
+
+    def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return self.kp * (self.goal - q) - self.kd * v
 
 
 class Loop:
@@ -158,6 +180,54 @@ class Loop:
             return rec.q[check], rec.q[-1]
 
         return {OWN: through_simulate, OWN_FLOOR: alone}
+
+    def trivial(self) -> dict[str, Runner]:
+        """The trivial controller through ``simulate`` (the plant's step in the kernel, and the Python general loop),
+        its calls + the plant's rates alone on the states of that run, and its calls alone."""
+        try:
+            from mmpc.sim.native_general import NativePlantStep
+        except ImportError:  # a checkout before it (to bench against): the general loop is Python's
+            NativePlantStep = None
+
+        tk, check = self.tk, self.check
+        settings = SimSettings(dt=DT, duration=self.steps * DT, integrator="semi_implicit_euler")
+
+        def controller() -> TrivialPD:
+            return TrivialPD(tk.q_goal, self.kp, self.kd)
+
+        plant = ArmPlant(tk.robot)
+        if loop_kind(plant, controller(), settings) != "general":
+            raise RuntimeError("the trivial controller should run in the general loop")
+        rec = simulate(plant, controller(), tk.q0, np.zeros(self.n), settings)
+        states = list(zip(range(self.steps), list(rec.q[:-1]), list(rec.w[:-1]), strict=True))
+
+        def through_simulate() -> Result:
+            r = simulate(ArmPlant(tk.robot), controller(), tk.q0, np.zeros(self.n), settings)
+            return r.q[check].copy(), r.q[-1].copy()
+
+        def python_general() -> Result:
+            if NativePlantStep is None:
+                return through_simulate()
+            create = NativePlantStep.create
+            NativePlantStep.create = classmethod(lambda cls, plant, stages: None)  # type: ignore[method-assign,assignment]
+            try:
+                return through_simulate()
+            finally:
+                NativePlantStep.create = create  # type: ignore[method-assign]
+
+        def alone() -> Result:
+            ctrl, rates = controller(), plant.rates
+            for i, q, w in states:
+                rates(q, w, ctrl(i * DT, q, w))
+            return rec.q[check], rec.q[-1]
+
+        def calls() -> Result:
+            ctrl = controller()
+            for i, q, w in states:
+                ctrl(i * DT, q, w)
+            return rec.q[check], rec.q[-1]
+
+        return {TRIVIAL: through_simulate, TRIVIAL_PY: python_general, TRIVIAL_FLOOR: alone, TRIVIAL_CALLS: calls}
 
     def floor(self, stages: int) -> Runner:
         """The Pinocchio calls of mmpc's run, on its recorded states, and nothing else (RK4: 3 more ``aba`` and
@@ -466,6 +536,7 @@ def main(argv: list[str] | None = None) -> int:
         notes.append(f"native kernel {native.status()}: mmpc runs its Python loop")
     runners |= {FLOOR: loop.floor(1), FLOOR_RK4: loop.floor(4), "hand-written loop (numpy glue)": loop.hand()}
     runners |= loop.own()
+    runners |= loop.trivial()
     runners |= optional("MuJoCo", loop.mujoco, notes)
     runners |= optional("Drake", loop.drake, notes)
     batch = optional("batch (mmpc.sim.batch)", lambda: loop.batch(args.batch), notes)
@@ -490,6 +561,8 @@ def floor_of(name: str, timing: dict[str, Timing]) -> str:
         return BATCH_FLOOR
     if name.startswith("own"):
         return OWN_FLOOR
+    if name.startswith("trivial"):
+        return TRIVIAL_FLOOR
     rk4 = "RK4" in name
     python = name.startswith((MMPC_PY, "floor:", "floor RK4", "hand")) or FLOOR_CPP not in timing
     if python:
@@ -561,12 +634,29 @@ def summarize(
         f"the general loop adds {statistics.median(overhead):.2f} us per step (median over repetitions) around the "
         f"own controller's {median[OWN_FLOOR]:.2f} us of controller calls and plant rates"
     )
+    trivial = [
+        (a - b) / loop.steps * 1e6 for a, b in zip(timing[TRIVIAL].runs, timing[TRIVIAL_FLOOR].runs, strict=True)
+    ]
+    trivial_py = [
+        (a - b) / loop.steps * 1e6 for a, b in zip(timing[TRIVIAL_PY].runs, timing[TRIVIAL_FLOOR].runs, strict=True)
+    ]
+    x_trivial = ratio(TRIVIAL, MMPC)
+    notes.append(
+        f"the general loop adds {statistics.median(trivial):.2f} us per step (median over repetitions; "
+        f"{statistics.median(trivial_py):.2f} us with the Python general loop) to the trivial controller's "
+        f"{median[TRIVIAL_FLOOR]:.2f} us of calls and plant rates ({median[TRIVIAL_CALLS]:.2f} us of calls alone); "
+        f"the trivial controller through simulate costs {x_trivial:.2f} x the fused loop"
+    )
     targets = {
         f"mmpc <= 1.3 x floor ({floor_of(MMPC, timing)})": {"ratio": x_floor, "met": x_floor <= 1.3},
         "mmpc >= 1.8 x faster than MuJoCo": {"ratio": x_mj, "met": None if x_mj is None else x_mj >= 1.8},
         "mmpc >= 7 x faster than Drake": {"ratio": x_dr, "met": None if x_dr is None else x_dr >= 7.0},
         "batch <= 1.2 x batch floor": {"ratio": x_batch, "met": None if x_batch is None else x_batch <= 1.2},
         "ComputedTorque subclass <= 1.2 x built-in": {"ratio": x_subclass, "met": x_subclass <= 1.2},
+        "general loop adds <= 2 us/step to a trivial controller": {
+            "ratio": statistics.median(trivial),
+            "met": statistics.median(trivial) <= 2.0,
+        },
     }
     return {
         "robot": args.robot,
@@ -595,6 +685,12 @@ def summarize(
         "own_us": per_step[OWN],
         "own_floor_us": per_step[OWN_FLOOR],
         "general_loop_overhead_us": statistics.median(overhead),
+        "trivial_us": per_step[TRIVIAL],
+        "trivial_python_us": per_step[TRIVIAL_PY],
+        "trivial_floor_us": per_step[TRIVIAL_FLOOR],
+        "trivial_calls_us": per_step[TRIVIAL_CALLS],
+        "trivial_overhead_us": statistics.median(trivial),
+        "trivial_python_overhead_us": statistics.median(trivial_py),
         "targets": targets,
         "rows": rows,
         "notes": notes,

@@ -362,6 +362,24 @@ void mmpc_floor_shared(
   }
 }
 
+// The floor of a base's step (bench/mobile.py): at each given state, `reps` times crba + rnea on the whole model
+// (the reduced dynamics' Pinocchio calls: RK4 evaluates them 4 times a step), nothing else.
+void mmpc_floor_crba_rnea(
+  void * robot, int64_t n_steps, int32_t reps, const double * qs, const double * vs, const double * as, double * out)
+{
+  Robot & P = *static_cast<Robot *>(robot);
+  const int nq = P.model.nq, n = P.model.nv;
+  for (int64_t i = 0; i < n_steps; ++i)
+  {
+    const CMap q(qs + i * nq, nq), v(vs + i * n, n), a(as + i * n, n);
+    for (int32_t j = 0; j < reps; ++j)
+    {
+      out[i] = crba(P, q)(0, 0);
+      Map(out + n_steps, n) = rnea(P, q, v, a);
+    }
+  }
+}
+
 // What mmpc/native/__init__.py checks before it uses this library (a mismatch: the library is not used): the ABI
 // version, the sizes of the argument structs it mirrors in ctypes, and the Pinocchio the library was compiled
 // against (the headers it inlined must be those of the libpinocchio_default it links at run time).

@@ -161,6 +161,7 @@ def _declare(lib: ctypes.CDLL) -> ctypes.CDLL:
     lib.mmpc_base_step.restype = ctypes.c_int
     lib.mmpc_base_step.argtypes = [ctypes.POINTER(BaseStepArgs)]
     lib.mmpc_plant_step.restype = ctypes.c_int
+    lib.mmpc_floor_crba_rnea.argtypes = [ctypes.c_void_p, ctypes.c_int64, ctypes.c_int32, ADDR, ADDR, ADDR, ADDR]
     lib.mmpc_plant_step.argtypes = [ctypes.POINTER(PlantStepArgs)]
     lib.mmpc_floor_shared.argtypes = [ctypes.c_void_p, ctypes.c_int64, ctypes.c_int32, ADDR, ADDR, ADDR, ADDR]
     return lib

@@ -246,16 +246,16 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{'contender':44s} {'us/step':>8s} {'median':>8s} {'/C++ fl':>8s} {'/Py fl':>7s} {'/mmpc':>6s}")
         for name, r in t["rows"].items():
             xc = "-" if r["x_floor_cpp"] is None else f"{r['x_floor_cpp']:.2f}"
-            print(
-                f"{name:44s} {r['us']:8.2f} {r['median_us']:8.2f} {xc:>8s} {r['x_floor_python']:7.2f} {r['x_mmpc']:6.2f}"
-            )
+            times = f"{r['us']:8.2f} {r['median_us']:8.2f}"
+            print(f"{name:44s} {times} {xc:>8s} {r['x_floor_python']:7.2f} {r['x_mmpc']:6.2f}")
     for note in report.get("notes", []):
         print("note:", note)
     if "study" in report:
         s = report["study"]
         print(
-            f"\nMonte-Carlo study of {SPECS['mobile manipulator']}: {s['samples']} samples in {s['cpu_s']:.1f} s of CPU "
-            f"({s['per_sample_s']:.1f} s per sample); the default 50 samples on 2 cores: ~{s['estimate_50_on_2_cores_s']:.0f} s"
+            f"\nMonte-Carlo study of {SPECS['mobile manipulator']}: {s['samples']} samples in {s['cpu_s']:.1f} s of "
+            f"CPU ({s['per_sample_s']:.1f} s per sample); the default 50 samples on 2 cores: "
+            f"~{s['estimate_50_on_2_cores_s']:.0f} s"
         )
     return 0
 

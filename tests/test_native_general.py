@@ -14,8 +14,8 @@ import pinocchio as pin
 import pytest
 
 from mmpc import Robot, load_robot, native
-from mmpc.robot import RobotSource
 from mmpc.errors import ControllerError, DivergenceError
+from mmpc.robot import RobotSource
 from mmpc.sim import ArmPlant, SimSettings, simulate
 from mmpc.sim.native_general import NativePlantStep
 

@@ -143,7 +143,7 @@ class NativePlantStep:
                             raise
                         except Exception as exc:
                             raise guard.raised(t_c, exc) from exc
-                        if raw.__class__ is ndarray and raw.shape == shape and raw.dtype is f64:  # type: ignore[attr-defined]
+                        if raw.__class__ is ndarray and raw.shape == shape and raw.dtype is f64:
                             tb[:] = raw
                         else:
                             tb[:] = self._later(guard, t_c, raw)

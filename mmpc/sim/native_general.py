@@ -51,8 +51,8 @@ class NativeBasePlant(Protocol):
 class NativePlantStep:
     """The kernel's step of one plant for the general loop. Build it with :meth:`create`."""
 
-    def __init__(self, plant: Any, robot: NativeRobot, base: BaseStep | None, nw: int) -> None:
-        self.plant, self.robot, self.base, self.nw = plant, robot, base, nw
+    def __init__(self, plant: Any, robot: NativeRobot, base: BaseStep | None, nw: int, stages: int) -> None:
+        self.plant, self.robot, self.base, self.nw, self.stages = plant, robot, base, nw, stages
         self.nq = robot.nq
 
     @classmethod
@@ -70,12 +70,12 @@ class NativePlantStep:
             if dynamics.model is not robot.model:
                 return None
             native = NativeRobot.create(dynamics.model)
-            return None if native is None else cls(plant, native, None, native.nv)
+            return None if native is None else cls(plant, native, None, native.nv, stages)
         if isinstance(plant, NativeBasePlant):
             step = plant.native_base_step()
             if step is None:
                 return None
-            return cls(plant, step.robot, step, int(step.S.shape[1]))
+            return cls(plant, step.robot, step, int(step.S.shape[1]), stages)
         return None
 
     def run(
@@ -98,7 +98,7 @@ class NativePlantStep:
         args = PlantStepArgs(
             robot=self.robot.handle,
             m=nw,
-            stages=4 if settings.integrator == "rk4" else 1,
+            stages=self.stages,
             rec_every=rec_every,
             dt=dt,
             max_speed=max_speed,

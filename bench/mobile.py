@@ -17,8 +17,8 @@ CPU time, µs per step, ratios paired by repetition:
   slide joints and a hinge) stepping freely under zero torque with its RK4 (no contacts, hence no rolling
   constraint: 11 free velocities instead of 8): what a general engine's step of this robot costs.
 
-``--study N``: the cost of a Monte-Carlo robustness study of the thesis mobile-manipulator task (``mmpc robustness``,
-its default perturbations), N samples on one core, and the estimate for the default 50 samples on 2 cores.
+``--study N``: the cost of a Monte-Carlo study of the thesis mobile-manipulator task: N whole runs of the 70 s task
+on one core, and the estimate for a study of 50 samples on 2 cores.
 """
 
 from __future__ import annotations
@@ -189,11 +189,15 @@ def mujoco_free(urdf: Path, steps: int, dt: float) -> Runner:
 
 
 def study_cost(samples: int) -> dict[str, float]:
-    from mmpc.app.robustness import run_study
+    """CPU time of ``samples`` whole runs of the thesis mobile-manipulator task (``mmpc run``'s work: set-up, the
+    70 s simulation, the metrics): what each sample of a Monte-Carlo study costs (``mmpc robustness`` takes arm
+    tasks only so far; a perturbed run costs what a nominal one does)."""
+    from mmpc.app.experiment import run_spec
 
     spec = load_spec(ROOT / SPECS["mobile manipulator"])
     t0 = time.process_time()
-    run_study(spec, samples, 0, jobs=1)
+    for _ in range(samples):
+        run_spec(spec)
     cpu = time.process_time() - t0
     return {
         "samples": samples,
@@ -253,8 +257,8 @@ def main(argv: list[str] | None = None) -> int:
     if "study" in report:
         s = report["study"]
         print(
-            f"\nMonte-Carlo study of {SPECS['mobile manipulator']}: {s['samples']} samples in {s['cpu_s']:.1f} s of "
-            f"CPU ({s['per_sample_s']:.1f} s per sample); the default 50 samples on 2 cores: "
+            f"\nMonte-Carlo study of {SPECS['mobile manipulator']}: {s['samples']} whole runs in {s['cpu_s']:.1f} s of "
+            f"CPU ({s['per_sample_s']:.1f} s per sample); 50 samples on 2 cores: "
             f"~{s['estimate_50_on_2_cores_s']:.0f} s"
         )
     return 0

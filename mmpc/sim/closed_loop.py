@@ -19,7 +19,9 @@ PD law on a set point, or a subclass that keeps the capability), runs in a fused
 (:mod:`mmpc.sim.fused_loop`): in C++ when the native kernel is built (:mod:`mmpc.native`,
 :mod:`mmpc.sim.native_loop`), equal to the general loop bit for bit, with encoder noise and delay too; otherwise
 in Python without noise or delay, the same arithmetic up to round-off (docs/performance.md).
-:func:`mmpc.sim.loop_kind` says which loop a run takes.
+:func:`mmpc.sim.loop_kind` says which loop a run takes. In the general loop, a plant that offers its dynamics to the
+kernel (an ArmPlant, a DiffDriveModel) has its step, the recording row and the divergence test run there in one
+call per step (:mod:`mmpc.sim.native_general`), bit for bit the Python loop's numbers.
 """
 
 from __future__ import annotations

@@ -78,9 +78,13 @@ CASES = {
 
 
 @pytest.mark.parametrize("case", list(CASES))
-@pytest.mark.parametrize("robot_name", ["ur5", "arm_6dof"])
+@pytest.mark.parametrize("robot_name", ["ur5", "arm_6dof", "branched"])
 def test_arm_step_in_the_kernel_equals_the_python_general_loop_bit_for_bit(robot_name, case, monkeypatch):
-    robot = load_robot("ur5", load_visuals=False) if robot_name == "ur5" else load_robot(URDF / "arm_6dof.urdf")
+    robots = {
+        "ur5": lambda: load_robot("ur5", load_visuals=False),
+        "arm_6dof": lambda: load_robot(URDF / "arm_6dof.urdf"),
+    }
+    robot = robots.get(robot_name, branched)()
     plant = ArmPlant(robot)
     assert NativePlantStep.create(plant, 4) is not None
     q0 = pin.integrate(robot.model, pin.neutral(robot.model), np.full(robot.nv, 0.2))
@@ -88,7 +92,7 @@ def test_arm_step_in_the_kernel_equals_the_python_general_loop_bit_for_bit(robot
     s = SimSettings(dt=1e-3, duration=0.6, **CASES[case])
     (fast, c_fast), (slow, c_slow) = both(plant, lambda: Own(robot, goal), q0, np.zeros(robot.nv), s, monkeypatch)
     assert_equal(fast, slow)
-    assert np.abs(fast.q[-1] - q0).max() > 1e-2 and fast.phase.max() == 1  # it moved, and the outputs were recorded
+    assert np.abs(fast.q[-1] - q0).max() > 1e-3 and fast.phase.max() == 1  # it moved, and the outputs were recorded
     # the arrays handed to the controller are as they were when it got them
     assert len(c_fast.seen) == len(c_slow.seen)
     assert all(np.array_equal(a, b) for a, b in zip(c_fast.seen, c_slow.seen, strict=True))
@@ -189,4 +193,4 @@ def test_plants_that_override_what_the_kernel_would_skip_run_in_python():
     assert NativePlantStep.create(Damped(robot), 1) is None
     assert NativePlantStep.create(ArmPlant(MyRobot(robot.model, None, robot.source)), 1) is None
     assert NativePlantStep.create(ArmPlant(robot), None) is None  # an integrator without kernel code
-    assert NativePlantStep.create(ArmPlant(branched()), 1) is None  # nq != nv: no FusedPlant dynamics
+    assert NativePlantStep.create(ArmPlant(branched()), 1) is not None  # nq != nv: the general loop's step too

@@ -3,8 +3,7 @@
 :func:`mmpc.sim.simulate` runs a controller that offers no fused form (a researcher's own, a base's or a mobile
 manipulator's) in its general loop: per step the controller's call (at control instants), the plant's integration
 step, the recording row and the divergence test. When the plant offers its dynamics to the kernel — an arm's
-:class:`~mmpc.sim.capabilities.FusedPlant` dynamics (:class:`~mmpc.sim.ArmPlant`, whose robot keeps
-``Robot.integrate``), or a base's :class:`NativeBasePlant` step (:class:`mmpc.base.DiffDriveModel`) — everything
+:class:`NativeArmPlant` dynamics (:class:`~mmpc.sim.ArmPlant`, any nq, whose robot keeps ``Robot.integrate``), or a base's :class:`NativeBasePlant` step (:class:`mmpc.base.DiffDriveModel`) — everything
 after the controller's call is one kernel call (mmpc/native/plant_step.hpp, ``mmpc_plant_step``): the integrator of
 :mod:`mmpc.sim.integrators` in its order on Pinocchio's ABA (or the base's step of
 :meth:`~mmpc.base.DiffDriveModel.native_step`), the rows of the recording and the divergence test. The recording
@@ -27,16 +26,25 @@ from mmpc.errors import DivergenceError, MmpcError
 from mmpc.native import BaseStep, NativeRobot, PlantStepArgs, ptr
 from mmpc.robot import Robot
 from mmpc.sim.buffers import Progress, RecordBuffers, divergence_message
-from mmpc.sim.capabilities import FusedPlant
+from mmpc.sim.plant import ArmDynamics
 from mmpc.sim.settings import SimSettings
 
 if TYPE_CHECKING:
     from mmpc.control.protocol import Controller
 
-__all__ = ["CHUNK", "NativeBasePlant", "NativePlantStep"]
+__all__ = ["CHUNK", "NativeArmPlant", "NativeBasePlant", "NativePlantStep"]
 
 #: Steps per state array when not every step is recorded (the states then live outside the recording).
 CHUNK = 4096
+
+
+@runtime_checkable
+class NativeArmPlant(Protocol):
+    """An arm plant whose rates are q̈ = ABA(q, v, tau), w = v, for any nq (:class:`~mmpc.sim.ArmPlant`)."""
+
+    def arm_dynamics(self) -> ArmDynamics | None:
+        """The plant as plain terms, or ``None`` when its own Python rates must run."""
+        ...
 
 
 @runtime_checkable
@@ -62,8 +70,8 @@ class NativePlantStep:
         ``rates`` or ``tangent``, a robot whose ``integrate`` is overridden, a base whose rates are overridden)."""
         if stages not in (1, 4):
             return None
-        if isinstance(plant, FusedPlant):
-            dynamics = plant.fused_dynamics()
+        if isinstance(plant, NativeArmPlant):
+            dynamics = plant.arm_dynamics()
             robot = getattr(plant, "robot", None)
             if dynamics is None or not isinstance(robot, Robot) or type(robot).integrate is not Robot.integrate:
                 return None

@@ -61,8 +61,16 @@ class ArmPlant:
         """The plant as :class:`ArmDynamics`, the capability a fused loop runs on, when nq == nv; ``None`` otherwise,
         and in a subclass that overrides ``rates`` or ``tangent`` (a fused loop would not call them): override
         ``fused_dynamics`` too to keep the fast path."""
+        if self.robot.nq != self.nw:
+            return None
+        return self.arm_dynamics()
+
+    def arm_dynamics(self) -> ArmDynamics | None:
+        """The plant as :class:`ArmDynamics` for any nq (continuous joints too), the capability the general loop's
+        kernel step runs on (:mod:`mmpc.sim.native_general`); ``None`` in a subclass that overrides ``rates`` or
+        ``tangent``."""
         cls = type(self)
-        if cls.rates is not ArmPlant.rates or cls.tangent is not ArmPlant.tangent or self.robot.nq != self.nw:
+        if cls.rates is not ArmPlant.rates or cls.tangent is not ArmPlant.tangent:
             return None
         return ArmDynamics(self._model, self._data)
 

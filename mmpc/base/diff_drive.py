@@ -319,6 +319,19 @@ class DiffDriveModel:
         is this class's (a subclass that changes the rates, with friction say, integrates them in Python)."""
         return self._step is not None and type(self).rates is DiffDriveModel.rates
 
+    def tracking_geometry(self) -> tuple[BaseStep, tuple[float, ...]] | None:
+        """The kernel's step of this model and the constants of its closed-form point output (``unicycle_velocity``,
+        ``wheel_rates``: v_of, w, signs, R, L), for a kernel running an I/O-linearizing controller on it
+        (mmpc.sim.native_base); ``None`` without the kernel, or in a subclass overriding a method that kernel
+        replaces."""
+        cls = type(self)
+        names = ("unicycle_velocity", "wheel_rates", "inverse_dynamics", "planar_pose", "point_output", "_fill_S")
+        if self._step is None or any(getattr(cls, n) is not getattr(DiffDriveModel, n) for n in names):
+            return None
+        R, L = self.geometry.wheel_radius, self.geometry.half_track
+        sr, sl = self.geometry.wheel_signs
+        return self._step, (*self._v_of, *self._w, float(sr), float(sl), float(R), float(L))
+
     def native_base_step(self) -> BaseStep | None:
         """The kernel's step of this plant (:class:`mmpc.sim.native_general.NativeBasePlant`), for the general loop
         to run it with the recording in one call per step; ``None`` unless :attr:`has_native_step` and

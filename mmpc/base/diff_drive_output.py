@@ -33,6 +33,15 @@ class DiffDrivePointOutput:
         self.y_ca = float(y_ca)
         self._yaw_q = base.geometry.yaw_q_index
 
+    def kernel_terms(self) -> tuple[float, float] | None:
+        """(x_c^a, y_c^a) for a kernel evaluating these maps as written here (mmpc.sim.native_base); ``None`` in a
+        subclass that overrides one of them."""
+        cls = type(self)
+        names = ("_body", "_cs", "output_velocity", "decoupling_drift", "wheel_inputs")
+        if any(getattr(cls, n) is not getattr(DiffDrivePointOutput, n) for n in names):
+            return None
+        return self.x_ca, self.y_ca
+
     def _body(self, eta: np.ndarray) -> tuple[float, float, float]:
         """Body-frame velocity of C [m/s] and thetadot [rad/s]."""
         fwd, thd = self.base.unicycle_velocity(eta)

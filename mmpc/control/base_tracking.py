@@ -23,6 +23,8 @@ the posture seen at :meth:`reset` with a PD) and returns the torques of the whol
 
 from __future__ import annotations
 
+from typing import Any, NamedTuple
+
 import numpy as np
 import pinocchio as pin
 
@@ -32,7 +34,19 @@ from mmpc.control.laws import PDLaw
 from mmpc.errors import ParameterError
 from mmpc.plan.trajectory import Reference
 
-__all__ = ["IOTracking"]
+__all__ = ["IOTracking", "TrackingTerms"]
+
+
+class TrackingTerms(NamedTuple):
+    """:class:`IOTracking` as plain terms (:meth:`IOTracking.tracking_terms`)."""
+
+    base: Any  # the controller's model of the base (a DiffDriveModel)
+    point: tuple[float, float, float, float]  # x_c^a, y_c^a, and C from the base frame's origin (x, y) [m]
+    kp: np.ndarray
+    kd: np.ndarray
+    ff: np.ndarray
+    line: tuple[np.ndarray, np.ndarray, float, bool]  # start, goal, duration, quintic
+    feedforward: bool
 
 
 class IOTracking:
@@ -138,3 +152,35 @@ class IOTracking:
 
     def __call__(self, t: float, q: np.ndarray, w: np.ndarray) -> np.ndarray:
         return self.wheel_torques(t, q, w)
+
+    def tracking_terms(self) -> TrackingTerms | None:
+        """The controller as plain terms for a kernel that runs it (mmpc.sim.native_base): a bare base (no other
+        joints), the closed-form point output of a differential drive, a PD law, a straight-line reference;
+        ``None`` otherwise, and in a subclass (of this class, of the linearization, the law or the reference) that
+        overrides a method the kernel replaces."""
+        cls, io = type(self), self.io
+        names = ("__call__", "command", "wheel_torques", "hold_acceleration")
+        if any(getattr(cls, n) is not getattr(IOTracking, n) for n in names) or self.n_other:
+            return None
+        io_names = ("output", "output_velocity", "wheel_inputs", "wheel_torques", "decoupling_matrix")
+        if any(getattr(type(io), n) is not getattr(IOLinearization, n) for n in io_names):
+            return None
+        closed = getattr(io.base, "point_output", None)
+        point = closed(io.x_ca, io.y_ca) if callable(closed) else None
+        if point is None or getattr(point, "kernel_terms", None) is None:
+            return None
+        line = getattr(self.reference, "line_terms", None)
+        line_terms = line() if callable(line) else None
+        gains = self.law.pd_gains()
+        if line_terms is None or gains is None or point.kernel_terms() is None:
+            return None
+        p = io.base.reference_point
+        return TrackingTerms(
+            io.base,
+            (io.x_ca, io.y_ca, p[0] + io.x_ca, p[1] + io.y_ca),
+            self.law.kp,
+            self.law.kd,
+            self.law.ff,
+            line_terms,
+            self.feedforward,
+        )

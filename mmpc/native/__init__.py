@@ -21,7 +21,7 @@ when ``MMPC_NATIVE=0`` switched it off or a model has a joint it does not copy. 
 them on stderr (``--quiet`` silences them); ``mmpc doctor`` prints :func:`status`.
 """
 
-from mmpc.native.abi import ABI_VERSION, BaseStepArgs, BatchArgs, FusedArgs, PlantStepArgs, ptr
+from mmpc.native.abi import ABI_VERSION, BaseStepArgs, BaseTrackArgs, BatchArgs, FusedArgs, PlantStepArgs, ptr
 from mmpc.native.copy import BaseStep, NativeRobot, ReducedTerms
 from mmpc.native.loader import LIBRARY, SKIPPED, enabled, installed, kernel_path, library, status
 
@@ -31,6 +31,7 @@ __all__ = [
     "SKIPPED",
     "BaseStep",
     "BaseStepArgs",
+    "BaseTrackArgs",
     "BatchArgs",
     "FusedArgs",
     "NativeRobot",

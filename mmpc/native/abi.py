@@ -7,7 +7,7 @@ import ctypes
 
 import numpy as np
 
-__all__ = ["ABI_VERSION", "ADDR", "BaseStepArgs", "BatchArgs", "FusedArgs", "PlantStepArgs", "ptr"]
+__all__ = ["ABI_VERSION", "ADDR", "BaseStepArgs", "BaseTrackArgs", "BatchArgs", "FusedArgs", "PlantStepArgs", "ptr"]
 
 ABI_VERSION = 8
 
@@ -120,4 +120,28 @@ class PlantStepArgs(ctypes.Structure):
         ("i", ctypes.c_int64),
         ("k", ctypes.c_int64),
         *((name, ADDR) for name in ("tau", "rec_q", "rec_w", "rec_a", "rec_tau")),
+    ]
+
+
+class BaseTrackArgs(ctypes.Structure):
+    """The arguments of ``mmpc_base_track_run`` (base_track.hpp): a base's I/O-linearizing tracking loop."""
+
+    _fields_ = [
+        ("plant", ctypes.c_void_p),
+        ("S", ADDR),
+        ("u", ADDR),
+        *((name, ctypes.c_int32) for name in ("m", "yaw_q", "stages", "rec_every", "every", "feedforward")),
+        *((name, ctypes.c_int32) for name in ("quintic", "c_yaw_q")),
+        ("ctrl", ctypes.c_void_p),
+        ("cS", ADDR),
+        ("cu", ADDR),
+        *((name, ADDR) for name in ("geo", "kp", "kd", "ff", "ref")),
+        ("gemv", ctypes.c_void_p),
+        ("dt", ctypes.c_double),
+        ("max_speed", ctypes.c_double),
+        *((name, ctypes.c_int64) for name in ("i0", "n_steps", "k", "bad")),
+        ("status", ctypes.c_int32),
+        ("pad", ctypes.c_int32),
+        *((name, ADDR) for name in ("q", "eta", "tau", "y", "y_ref", "v_ref", "a_cmd")),
+        *((f"rec_{name}", ADDR) for name in ("t", "q", "w", "a", "tau", "y", "y_ref", "v_ref", "a_cmd")),
     ]

@@ -163,6 +163,14 @@ class StraightLine(ClampedReference):
         dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / T**2
         return Sample(self._start + s * delta, ds * delta, dds * delta)
 
+    def line_terms(self) -> tuple[np.ndarray, np.ndarray, float, bool] | None:
+        """(start, goal, duration, quintic) for a kernel that evaluates :meth:`sample` as written here (a fast path's
+        capability, mmpc.sim.native_base); ``None`` in a subclass that overrides ``sample`` or ``_at``."""
+        cls = type(self)
+        if cls.sample is not ClampedReference.sample or cls._at is not StraightLine._at or self.dim != 2:
+            return None
+        return self._start.copy(), self._goal.copy(), self._duration, self.profile == "quintic"
+
     def _inside(self, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         T = self._duration
         tau = ts / T

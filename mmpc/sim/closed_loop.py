@@ -41,7 +41,7 @@ from mmpc.sim.buffers import Progress, RecordBuffers, divergence_message
 from mmpc.sim.capabilities import FusedPlant
 from mmpc.sim.fused_loop import FusedArm
 from mmpc.sim.integrators import Integrate, Tangent, integrator
-from mmpc.sim.native_general import NativePlantStep
+from mmpc.sim.native_base import kernel_loop
 from mmpc.sim.plant import Plant
 from mmpc.sim.recording import Recording
 from mmpc.sim.settings import SimSettings
@@ -280,9 +280,9 @@ def _general(
     Returns (samples recorded, q, w at the end, the torque held over the last step). The recorded times are
     written once at the end (``i * dt``, the same numbers).
     """
-    stepper = NativePlantStep.create(plant, kernel_stages)  # the plant's step in the kernel (same numbers)
-    if stepper is not None:
-        return stepper.run(controller, command, q, w, settings, recording, bar)
+    in_kernel = kernel_loop(plant, controller, command, kernel_stages)  # the same numbers, in the native kernel
+    if in_kernel is not None:
+        return in_kernel(q, w, settings, recording, bar)
     buf, phase_names, meta = recording
     n_steps, dt, every, rec_every = settings.n_steps, settings.dt, settings.control_every, settings.record_every
     step = integrator(settings.integrator).step_rate

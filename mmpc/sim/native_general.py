@@ -3,8 +3,9 @@
 :func:`mmpc.sim.simulate` runs a controller that offers no fused form (a researcher's own, a base's or a mobile
 manipulator's) in its general loop: per step the controller's call (at control instants), the plant's integration
 step, the recording row and the divergence test. When the plant offers its dynamics to the kernel — an arm's
-:class:`NativeArmPlant` dynamics (:class:`~mmpc.sim.ArmPlant`, any nq, whose robot keeps ``Robot.integrate``), or a base's :class:`NativeBasePlant` step (:class:`mmpc.base.DiffDriveModel`) — everything
-after the controller's call is one kernel call (mmpc/native/plant_step.hpp, ``mmpc_plant_step``): the integrator of
+:class:`NativeArmPlant` dynamics (:class:`~mmpc.sim.ArmPlant`, any nq, whose robot keeps ``Robot.integrate``),
+or a base's :class:`NativeBasePlant` step (:class:`mmpc.base.DiffDriveModel`) — everything after the controller's
+call is one kernel call (mmpc/native/plant_step.hpp, ``mmpc_plant_step``): the integrator of
 :mod:`mmpc.sim.integrators` in its order on Pinocchio's ABA (or the base's step of
 :meth:`~mmpc.base.DiffDriveModel.native_step`), the rows of the recording and the divergence test. The recording
 equals the Python general loop's bit for bit (tests/test_native_general.py).

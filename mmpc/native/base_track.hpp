@@ -1,0 +1,230 @@
+// The base's tracking loop in C++ (mmpc.sim.native_base): the I/O linearization of a differential drive about a
+// point C in closed form (mmpc.base.diff_drive_output), an outer PD/predictive law on C's straight-line reference
+// (mmpc.control.base_tracking.IOTracking, mmpc.plan.StraightLine), the torques by one RNEA (DiffDriveModel.
+// inverse_dynamics), the plant's step (base_step_core), the recording and the divergence test. Every operation is
+// the Python one in its order; the products with S go through the BLAS numpy itself calls (its cblas_dgemv,
+// handed over as a function pointer), so the numbers are the Python loop's bit for bit. Included once, by kernel.cpp.
+
+#pragma once
+
+#include "base_step.hpp"
+#include "robot.hpp"
+
+#include <cmath>
+#include <cstdint>
+
+namespace mmpc
+{
+  // cblas_dgemv with 64-bit integers (numpy's scipy_openblas64_: scipy_cblas_dgemv64_)
+  using Gemv = void (*)(int, int, int64_t, int64_t, double, const double *, int64_t, const double *, int64_t, double,
+    double *, int64_t);
+
+  struct BaseTrackArgs
+  {
+    void * plant;     // the plant's copy
+    double * S;       // the plant's S buffer (BaseStepArgs.S)
+    const double * u; // the plant's u
+    int32_t m;        // n_eta (= 2: a bare base)
+    int32_t yaw_q;
+    int32_t stages;
+    int32_t rec_every;
+    int32_t every; // control every `every` steps
+    int32_t feedforward;
+    int32_t quintic; // the reference's profile: 0 linear, 1 quintic
+    int32_t c_yaw_q; // the controller model's yaw index in q
+    void * ctrl;     // the controller's model (its DiffDriveModel's robot)
+    double * cS;     // the controller's S buffer (nv_c x m, constant entries set; rows 0-1 written here)
+    const double * cu;
+    // v_of0, v_of1, w0, w1 (unicycle_velocity), x_ca, y_ca, px, py (C from O), sr, sl, R, L (wheel_rates)
+    const double * geo;
+    const double * kp;  // 2
+    const double * kd;  // 2
+    const double * ff;  // 2
+    const double * ref; // start (2), goal (2), duration
+    void * gemv;
+    double dt;
+    double max_speed;
+    int64_t i0;
+    int64_t n_steps;
+    int64_t k;   // in/out: next recording row
+    int64_t bad; // out: -1, or the step whose next state diverged
+    int32_t status; // out: 0; 2 M_bar not positive definite; 3 a torque not finite (at step `bad`)
+    int32_t pad;
+    double * q;   // in/out
+    double * eta; // in/out
+    double * tau; // in/out: held torque
+    double * y;   // in/out: the controller's outputs (2 each)
+    double * y_ref;
+    double * v_ref;
+    double * a_cmd;
+    double * rec_t;
+    double * rec_q;
+    double * rec_w;
+    double * rec_a;
+    double * rec_tau;
+    double * rec_y;
+    double * rec_y_ref;
+    double * rec_v_ref;
+    double * rec_a_cmd;
+  };
+
+  // One call of IOTracking at t: the outputs into a->y .. a->a_cmd, the torques into tau (m).
+  inline void base_track_control(BaseTrackArgs * a, Robot & C, double t, const double * q, const double * eta,
+    double * tau)
+  {
+    const double * g = a->geo;
+    const double * r = a->ref;
+    const Gemv gemv = reinterpret_cast<Gemv>(a->gemv);
+    const int m = a->m, nvc = C.model.nv;
+    // reference.sample(t) (ClampedReference.sample, StraightLine._at)
+    double pos[2], vel[2], acc[2];
+    const double T = r[4];
+    if (t < 0.0 || t > T)
+    {
+      for (int j = 0; j < 2; ++j)
+      {
+        pos[j] = t < 0.0 ? r[j] : r[2 + j];
+        vel[j] = 0.0;
+        acc[j] = 0.0;
+      }
+    }
+    else
+    {
+      const double tau_ = t / T;
+      if (!a->quintic)
+        for (int j = 0; j < 2; ++j)
+        {
+          const double delta = r[2 + j] - r[j];
+          pos[j] = r[j] + tau_ * delta;
+          vel[j] = delta / T;
+          acc[j] = 0.0;
+        }
+      else
+      {
+        const double s = std::pow(tau_, 3.0) * (10.0 - 15.0 * tau_ + 6.0 * std::pow(tau_, 2.0));
+        const double ds = 30.0 * std::pow(tau_, 2.0) * std::pow(1.0 - tau_, 2.0) / T;
+        const double dds = 60.0 * tau_ * (1.0 - tau_) * (1.0 - 2.0 * tau_) / std::pow(T, 2.0);
+        for (int j = 0; j < 2; ++j)
+        {
+          const double delta = r[2 + j] - r[j];
+          pos[j] = r[j] + s * delta;
+          vel[j] = ds * delta;
+          acc[j] = dds * delta;
+        }
+      }
+    }
+    const double th = q[a->c_yaw_q], c = std::cos(th), sn = std::sin(th);
+    // io.output(q): C in the world
+    const double rx = c * g[6] - sn * g[7], ry = sn * g[6] + c * g[7];
+    a->y[0] = q[0] + rx;
+    a->y[1] = q[1] + ry;
+    a->y_ref[0] = pos[0];
+    a->y_ref[1] = pos[1];
+    a->v_ref[0] = vel[0];
+    a->v_ref[1] = vel[1];
+    // io.output_velocity (DiffDrivePointOutput._body, unicycle_velocity)
+    const double er = eta[0], el = eta[1];
+    const double fwd = g[0] * er + g[1] * el, thd = g[2] * er + g[3] * el;
+    const double bx = fwd - thd * g[5], by = thd * g[4];
+    const double yd0 = c * bx - sn * by, yd1 = sn * bx + c * by;
+    // the law: np.add(kp e + kd e_dot, ff a_ref)
+    for (int j = 0; j < 2; ++j)
+    {
+      const double e = pos[j] - a->y[j];
+      const double ed = a->feedforward ? vel[j] - (j ? yd1 : yd0) : -(j ? yd1 : yd0);
+      const double aref = a->feedforward ? acc[j] : 0.0;
+      a->a_cmd[j] = (a->kp[j] * e + a->kd[j] * ed) + a->ff[j] * aref;
+    }
+    // wheel_inputs (DiffDrivePointOutput.wheel_inputs, DiffDriveModel.wheel_rates)
+    const double wx = a->a_cmd[0] + thd * (sn * bx + c * by);
+    const double wy = a->a_cmd[1] - thd * (c * bx - sn * by);
+    const double qx = c * wx + sn * wy, qy = -sn * wx + c * wy;
+    const double thdd = qy / g[4];
+    const double fw = qx + g[5] * thdd;
+    VectorXd u = VectorXd::Zero(m);
+    u[0] = g[8] * (fw + g[11] * thdd) / g[10];
+    u[1] = g[9] * (fw - g[11] * thdd) / g[10];
+    // inverse_dynamics: S filled at q, v = S eta, acc = S u (+ Sdot eta), tau = S^T RNEA(q, v, acc)
+    const double * cu = a->cu;
+    double * S = a->cS;
+    S[0] = c * cu[0] - sn * cu[1];
+    S[m] = sn * cu[0] + c * cu[1];
+    S[1] = c * cu[2] - sn * cu[3];
+    S[m + 1] = sn * cu[2] + c * cu[3];
+    VectorXd v(nvc), ac(nvc);
+    gemv(101, 111, nvc, m, 1.0, S, m, eta, 1, 0.0, v.data(), 1);
+    gemv(101, 111, nvc, m, 1.0, S, m, u.data(), 1, 0.0, ac.data(), 1);
+    ac[0] -= v[2] * v[1];
+    ac[1] += v[2] * v[0];
+    const VectorXd & h = rnea(C, CMap(q, C.model.nq), v, ac);
+    gemv(101, 112, nvc, m, 1.0, S, m, h.data(), 1, 0.0, tau, 1);
+  }
+
+  // The loop of mmpc.sim.closed_loop._general for this controller and plant: returns the steps taken.
+  inline int64_t base_track_run(BaseTrackArgs * a)
+  {
+    Robot & P = *static_cast<Robot *>(a->plant);
+    Robot & C = *static_cast<Robot *>(a->ctrl);
+    const int nq = P.model.nq, m = a->m;
+    const double dt = a->dt;
+    VectorXd qn(nq), wn(m), dw(m);
+    a->bad = -1;
+    a->status = 0;
+    int64_t k = a->k, done = 0;
+    for (int64_t i = a->i0; i < a->i0 + a->n_steps; ++i)
+    {
+      if (i % a->every == 0)
+      {
+        base_track_control(a, C, static_cast<double>(i) * dt, a->q, a->eta, a->tau);
+        if (!CMap(a->tau, m).allFinite())
+        {
+          a->bad = i;
+          a->status = 3;
+          break;
+        }
+      }
+      if (base_step_core(P, a->S, a->u, m, a->yaw_q, a->stages, dt, a->q, a->eta, a->tau, qn.data(), wn.data(),
+            dw.data()) != 0)
+      {
+        a->bad = i;
+        a->status = 2;
+        break;
+      }
+      if (i % a->rec_every == 0)
+      {
+        a->rec_t[k] = static_cast<double>(i) * dt;
+        Map(a->rec_q + k * nq, nq) = CMap(a->q, nq);
+        Map(a->rec_w + k * m, m) = CMap(a->eta, m);
+        Map(a->rec_a + k * m, m) = dw;
+        Map(a->rec_tau + k * m, m) = CMap(a->tau, m);
+        for (int j = 0; j < 2; ++j)
+        {
+          a->rec_y[k * 2 + j] = a->y[j];
+          a->rec_y_ref[k * 2 + j] = a->y_ref[j];
+          a->rec_v_ref[k * 2 + j] = a->v_ref[j];
+          a->rec_a_cmd[k * 2 + j] = a->a_cmd[j];
+        }
+        ++k;
+      }
+      Map(a->q, nq) = qn;
+      Map(a->eta, m) = wn;
+      ++done;
+      if (!(wn.cwiseAbs().maxCoeff<Eigen::PropagateNaN>() <= a->max_speed) || !qn.allFinite())
+      {
+        a->bad = i;
+        break;
+      }
+    }
+    a->k = k;
+    return done;
+  }
+} // namespace mmpc
+
+extern "C" {
+
+int64_t mmpc_base_track_run(mmpc::BaseTrackArgs * a)
+{
+  return mmpc::base_track_run(a);
+}
+
+} // extern "C"

@@ -1,0 +1,205 @@
+"""The base's tracking loop in the native kernel: the built-in base controller and the plant's step, in C++.
+
+When the controller offers :class:`TrackingController` terms (:meth:`mmpc.control.base_tracking.IOTracking.
+tracking_terms`: the closed-form I/O linearization of a differential drive about C, a PD/predictive law, a
+straight-line reference, a bare base) and the plant its kernel step (:meth:`mmpc.base.DiffDriveModel.
+native_base_step`), :func:`mmpc.sim.simulate`'s general loop hands the whole run to mmpc/native/base_track.hpp
+(``mmpc_base_track_run``): the controller's arithmetic, operation for operation, the plant's step, the recording and
+the divergence test. The products with the selection matrix (``S @ eta``, ``S.T @ h``) are numpy's own: the kernel
+calls the BLAS numpy links (its ``cblas_dgemv``, found in the loaded library and handed over as a function pointer),
+so the recording equals the Python loop's bit for bit (tests/test_native_base.py); without that symbol the fast
+path declines. Encoder noise, saturation and delay decline it too (the general loop's step in the kernel, or
+Python, runs them).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import re
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from mmpc.control.base_tracking import TrackingTerms
+from mmpc.errors import DivergenceError, SingularityError
+from mmpc.native import BaseTrackArgs, NativeRobot, ptr
+from mmpc.sim.buffers import Progress, RecordBuffers, divergence_message
+from mmpc.sim.native_general import CHUNK, NativeBasePlant, NativePlantStep
+from mmpc.sim.settings import SimSettings
+
+__all__ = ["NativeBaseTracking", "TrackingController", "kernel_loop", "numpy_gemv"]
+
+
+@runtime_checkable
+class TrackingController(Protocol):
+    """A base controller a kernel can run (:class:`mmpc.control.base_tracking.IOTracking`)."""
+
+    def tracking_terms(self) -> TrackingTerms | None:
+        """The controller as plain terms, or ``None`` when its Python methods must run."""
+        ...
+
+
+@functools.cache
+def numpy_gemv() -> int | None:
+    """The address of ``cblas_dgemv`` in the BLAS numpy is linked with (its OpenBLAS, 64-bit integers), or ``None``."""
+    try:
+        maps = open("/proc/self/maps").read()
+    except OSError:
+        return None
+    for path in sorted(set(re.findall(r"(/\S*numpy\.libs/\S*openblas\S*\.so\S*)", maps))):
+        try:
+            lib = ctypes.CDLL(path)
+            return ctypes.cast(lib.scipy_cblas_dgemv64_, ctypes.c_void_p).value
+        except (OSError, AttributeError):
+            continue
+    return None
+
+
+class NativeBaseTracking:
+    """One run of a base and its tracking controller in the kernel. Build it with :meth:`create`."""
+
+    def __init__(self, args: BaseTrackArgs, keep: list[Any], plant: Any) -> None:
+        self.args, self.keep, self.plant = args, keep, plant
+
+    @classmethod
+    def create(cls, plant: object, controller: object, command: Any, stages: int | None) -> NativeBaseTracking | None:
+        """The kernel's run, or ``None``: no kernel, no numpy BLAS symbol, an integrator without kernel code, noise,
+        saturation or delay, or a plant or controller that does not offer its capability."""
+        if stages not in (1, 4) or not command.plain:
+            return None
+        if not isinstance(plant, NativeBasePlant) or not isinstance(controller, TrackingController):
+            return None
+        step = plant.native_base_step()
+        terms = controller.tracking_terms()
+        if step is None or terms is None or int(step.S.shape[1]) != 2:
+            return None
+        geometry = getattr(terms.base, "tracking_geometry", None)
+        found = geometry() if callable(geometry) else None
+        gemv = numpy_gemv()
+        if found is None or gemv is None:
+            return None
+        c_step, (v0, v1, w0, w1, sr, sl, R, L) = found
+        if int(c_step.S.shape[1]) != 2:
+            return None
+        ctrl = NativeRobot.create(terms.base.model)  # the controller's own copy (its data: RNEA's scratch)
+        if ctrl is None:
+            return None
+        x_ca, y_ca, px, py = terms.point
+        start, goal, duration, quintic = terms.line
+        geo = np.array([v0, v1, w0, w1, x_ca, y_ca, px, py, sr, sl, R, L], dtype=float)
+        ref = np.array([*start, *goal, duration], dtype=float)
+        gains = [np.ascontiguousarray(x, dtype=float).reshape(2) for x in (terms.kp, terms.kd, terms.ff)]
+        args = BaseTrackArgs(
+            plant=step.robot.handle,
+            S=ptr(step.S),
+            u=ptr(step.u),
+            m=2,
+            yaw_q=step.yaw_q,
+            stages=stages,
+            feedforward=int(bool(terms.feedforward)),
+            quintic=int(bool(quintic)),
+            c_yaw_q=c_step.yaw_q,
+            ctrl=ctrl.handle,
+            cS=ptr(c_step.S),
+            cu=ptr(c_step.u),
+            geo=ptr(geo),
+            kp=ptr(gains[0]),
+            kd=ptr(gains[1]),
+            ff=ptr(gains[2]),
+            ref=ptr(ref),
+            gemv=gemv,
+        )
+        return cls(args, [step, c_step, ctrl, geo, ref, gains], plant)
+
+    def run(
+        self,
+        controller: Any,
+        q0: np.ndarray,
+        w0: np.ndarray,
+        settings: SimSettings,
+        recording: tuple[RecordBuffers, tuple[str, ...], dict[str, Any]],
+        bar: Progress | None,
+        guard: Any,
+    ) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+        """The general loop of :func:`mmpc.sim.simulate`; returns (samples, q, w at the end, the held torque)."""
+        buf, phase_names, meta = recording
+        a = self.args
+        q, w, tau = np.array(q0, dtype=float), np.array(w0, dtype=float), np.zeros(2)
+        outs = [getattr(controller, name) for name in ("y", "y_ref", "v_ref", "a_cmd")]
+        if any(x.dtype != np.float64 or x.shape != (2,) or not x.flags.c_contiguous for x in outs):
+            raise RuntimeError("the tracking controller's outputs must be float64 arrays of shape (2,)")
+        a.rec_every, a.every, a.dt, a.max_speed = (
+            settings.record_every,
+            settings.control_every,
+            settings.dt,
+            settings.max_speed,
+        )
+        a.q, a.eta, a.tau = ptr(q), ptr(w), ptr(tau)
+        a.y, a.y_ref, a.v_ref, a.a_cmd = (ptr(x) for x in outs)
+        for name in ("t", "q", "w", "a", "tau", "y", "y_ref", "v_ref", "a_cmd"):
+            setattr(a, f"rec_{name}", ptr(getattr(buf, name)))
+        a.k = 0
+        fn = self.keep[2].lib.mmpc_base_track_run
+        a_ref = ctypes.byref(a)
+        n_steps, i0 = settings.n_steps, 0
+        chunk = n_steps if bar is None else CHUNK
+        while i0 < n_steps:
+            a.i0, a.n_steps = i0, min(chunk, n_steps - i0)
+            done = fn(a_ref)
+            if a.bad >= 0:
+                k, i = int(a.k), int(a.bad)
+                if a.status == 3:
+                    raise guard.problem(i * settings.dt, tau.copy())
+                if a.status == 2:
+                    src = self.plant.robot.source.source
+                    raise SingularityError(f"{src}: reduced inertia M̄ is not positive definite (Cholesky failed)")
+                message = divergence_message(i * settings.dt + settings.dt, w, settings.max_speed, k)
+                raise DivergenceError(message, buf.recording(k, phase_names, meta))
+            i0 += done
+            if bar is not None:
+                bar.update(done)
+        return int(a.k), q, w, tau.copy()
+
+
+def kernel_loop(plant: object, controller: Any, command: Any, stages: int | None) -> Any:
+    """What runs the general loop of :func:`mmpc.sim.simulate` in the kernel, or ``None`` (the Python loop): the
+    base's tracking loop when both offer it, else the plant's step (:class:`~mmpc.sim.native_general.
+    NativePlantStep`). Called as ``run(q, w, settings, recording, bar)``."""
+    tracking = NativeBaseTracking.create(plant, controller, command, stages)
+    if tracking is not None:
+        return functools.partial(_run_tracking, tracking, controller, command.guard)
+    stepper = NativePlantStep.create(plant, stages)
+    if stepper is not None:
+        return functools.partial(_run_step, stepper, controller, command)
+    return None
+
+
+Recorded = tuple[RecordBuffers, tuple[str, ...], dict[str, Any]]
+Outcome = tuple[int, np.ndarray, np.ndarray, np.ndarray]
+
+
+def _run_tracking(
+    tracking: NativeBaseTracking,
+    controller: Any,
+    guard: Any,
+    q: np.ndarray,
+    w: np.ndarray,
+    settings: SimSettings,
+    recording: Recorded,
+    bar: Progress | None,
+) -> Outcome:
+    return tracking.run(controller, q, w, settings, recording, bar, guard)
+
+
+def _run_step(
+    stepper: NativePlantStep,
+    controller: Any,
+    command: Any,
+    q: np.ndarray,
+    w: np.ndarray,
+    settings: SimSettings,
+    recording: Recorded,
+    bar: Progress | None,
+) -> Outcome:
+    return stepper.run(controller, command, q, w, settings, recording, bar)

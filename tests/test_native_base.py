@@ -1,0 +1,154 @@
+"""The base's tracking loop in the kernel (mmpc.sim.native_base) against the Python general loop, bit for bit.
+
+Oracle: the same run with the kernel's loop refused (``NativeBaseTracking.create`` returning ``None``, and the
+plant's kernel step refused too: the Python general loop of mmpc.sim.closed_loop, the controller's Python code).
+Also the whole thesis base task (controllers/thesis_ddmr_mpc.toml, cut short) through the task runner.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from mmpc import load_robot, native
+from mmpc.base import DiffDriveModel
+from mmpc.control.base_tracking import IOTracking
+from mmpc.control.io_linearization import IOLinearization
+from mmpc.control.laws import PDLaw
+from mmpc.errors import DivergenceError
+from mmpc.plan import StraightLine
+from mmpc.sim import SimSettings, simulate
+from mmpc.sim.native_base import NativeBaseTracking, numpy_gemv
+from mmpc.sim.native_general import NativePlantStep
+
+URDF = Path(__file__).resolve().parents[1] / "urdf"
+FIELDS = ("t", "q", "w", "a", "tau", "y", "y_ref", "v_ref", "a_cmd", "phase")
+
+pytestmark = pytest.mark.skipif(
+    native.library() is None or numpy_gemv() is None, reason=f"native kernel {native.status()}, or no numpy BLAS"
+)
+
+
+@pytest.fixture(scope="module")
+def ddmr():
+    return load_robot(URDF / "ddmr.urdf", "planar")
+
+
+def controller(base, profile="linear", feedforward=True, cls=IOTracking, law_cls=PDLaw, ref_cls=StraightLine):
+    io = IOLinearization(base, 0.1, 0.02)
+    start = io.output(base.robot.neutral())
+    law = law_cls(*(x.copy() for x in (PDLaw.create(81.0, 12.7, 2).kp, PDLaw.create(81.0, 12.7, 2).kd, np.ones(2))))
+    return cls(io, law, ref_cls(start, start + np.array([3.0, 2.0]), 2.0, profile), feedforward=feedforward)
+
+
+def python_loop(monkeypatch):
+    monkeypatch.setattr(NativeBaseTracking, "create", classmethod(lambda cls, *a: None))
+    monkeypatch.setattr(NativePlantStep, "create", classmethod(lambda cls, *a: None))
+
+
+def runs(ddmr, settings, monkeypatch, **kw):
+    out = []
+    for kernel in (True, False):
+        if not kernel:
+            python_loop(monkeypatch)
+        plant, ctrl_base = DiffDriveModel(ddmr), DiffDriveModel(ddmr)
+        ctrl = controller(ctrl_base, **kw)
+        out.append((simulate(plant, ctrl, ddmr.neutral(), np.zeros(2), settings, progress=settings.duration > 4), ctrl))
+    monkeypatch.undo()
+    return out
+
+
+CASES = {
+    "fl-mpc, RK4": ({}, {}),
+    "literal law (no feed-forward), quintic reference": ({}, {"feedforward": False, "profile": "quintic"}),
+    "Euler, 3 ms control, record 1 in 4": (
+        {"integrator": "semi_implicit_euler", "control_period": 3e-3, "record_every": 4},
+        {},
+    ),
+    "longer than the reference and a 4096-step chunk, progress bar": ({"duration": 5.0, "control_period": 2e-3}, {}),
+}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_the_kernel_runs_the_base_controller_bit_for_bit(ddmr, case, monkeypatch):
+    extra, kw = CASES[case]
+    s = SimSettings(**{"dt": 1e-3, "duration": 1.0, **extra})
+    (fast, c_fast), (slow, c_slow) = runs(ddmr, s, monkeypatch, **kw)
+    for name in FIELDS:
+        assert np.array_equal(getattr(fast, name), getattr(slow, name)), name
+    for name in ("y", "y_ref", "v_ref", "a_cmd"):
+        assert np.array_equal(getattr(c_fast, name), getattr(c_slow, name)), name
+    assert np.abs(fast.q[-1] - ddmr.neutral()).max() > 0.1  # it moved
+
+
+def test_the_kernel_is_taken_and_declines_what_it_does_not_run(ddmr):
+    base = DiffDriveModel(ddmr)
+
+    def create(ctrl, plant=base, plain=True):  # plain: no noise, saturation or delay (simulate's command)
+        return NativeBaseTracking.create(plant, ctrl, SimpleNamespace(plain=plain), 4)
+
+    assert create(controller(DiffDriveModel(ddmr))) is not None
+
+    class MyTracking(IOTracking):
+        def command(self, t, q, eta):
+            return super().command(t, q, eta)
+
+    class MyLaw(PDLaw):
+        def __call__(self, e, e_dot, a_ref, out=None):
+            return super().__call__(e, e_dot, a_ref, out)
+
+    class MyLine(StraightLine):
+        def sample(self, t):
+            return super().sample(t)
+
+    class Rubbing(DiffDriveModel):
+        def rates(self, q, eta, tau):
+            return super().rates(q, eta, tau - 0.1 * eta)
+
+    for ctrl in (
+        controller(DiffDriveModel(ddmr), cls=MyTracking),
+        controller(DiffDriveModel(ddmr), law_cls=MyLaw),
+        controller(DiffDriveModel(ddmr), ref_cls=MyLine),
+    ):
+        assert create(ctrl) is None
+    assert create(controller(DiffDriveModel(ddmr)), plant=Rubbing(ddmr)) is None
+    assert create(controller(DiffDriveModel(ddmr)), plain=False) is None
+    mm = DiffDriveModel(load_robot(URDF / "mmr_6dof.urdf", "planar"))
+    ref = StraightLine([0.3, 0.0], [1.0, 1.0], 1.0)
+    arm_base = IOTracking(IOLinearization(mm, 0.3), PDLaw.create(81.0, 12.7, 2), ref)
+    assert arm_base.tracking_terms() is None  # the other joints (an arm) are held by a Python PD: not in the kernel
+
+
+def test_divergence_stops_where_the_python_loop_does(ddmr, monkeypatch):
+    s = SimSettings(dt=2e-2, duration=3.0, integrator="semi_implicit_euler", max_speed=30.0)
+    errors = []
+    for kernel in (True, False):
+        if not kernel:
+            python_loop(monkeypatch)
+        base = DiffDriveModel(ddmr)
+        io = IOLinearization(base, 0.1)
+        start = io.output(ddmr.neutral())
+        ctrl = IOTracking(io, PDLaw.create(5000.0, 300.0, 2), StraightLine(start, start + np.array([3.0, 2.0]), 1.0))
+        with pytest.raises(DivergenceError) as info:
+            simulate(DiffDriveModel(ddmr), ctrl, ddmr.neutral(), np.zeros(2), s)
+        errors.append(info.value)
+    monkeypatch.undo()
+    assert str(errors[0]) == str(errors[1])
+    for name in FIELDS:
+        assert np.array_equal(getattr(errors[0].recording, name), getattr(errors[1].recording, name)), name
+
+
+def test_the_thesis_base_task_is_the_python_loops_bit_for_bit(monkeypatch):
+    from mmpc.app.experiment import run_spec
+    from mmpc.app.spec import load_spec
+
+    spec = load_spec(Path(__file__).resolve().parents[1] / "controllers/thesis_ddmr_mpc.toml", ["task.duration = 2.0"])
+    fast = run_spec(spec)
+    python_loop(monkeypatch)
+    slow = run_spec(spec)
+    for name in FIELDS:
+        assert np.array_equal(getattr(fast.recording, name), getattr(slow.recording, name)), name
+    assert fast.summary == slow.summary

@@ -152,3 +152,37 @@ def test_the_thesis_base_task_is_the_python_loops_bit_for_bit(monkeypatch):
     for name in FIELDS:
         assert np.array_equal(getattr(fast.recording, name), getattr(slow.recording, name)), name
     assert fast.summary == slow.summary
+
+
+def test_the_thesis_mobile_manipulator_is_the_python_loops_bit_for_bit(monkeypatch):
+    """The whole two-phase task, shortened: the base phase in the kernel, the phase test and the switch (re-planned
+    by IK) in Python, the arm phase in the kernel again; a 3 ms control period and 1 sample in 3 recorded."""
+    import mmpc.app.tasks.mobile_manipulator as mm_task
+    from mmpc.app.experiment import run_spec
+    from mmpc.app.spec import load_spec
+
+    root = Path(__file__).resolve().parents[1]
+    # a 3 s line, the switch soon after (loose tolerances), then the arm phase
+    sets = ["task.travel_time = 3.0", "task.duration = 6.0", "task.position_tolerance = 0.05"]
+    sets += ["task.speed_tolerance = 0.05", "task.base_start = [28.0, 47.0]"]
+    taken = []
+    create = NativeBaseTracking.create
+
+    def spy(*args):
+        out = create(*args)
+        taken.append(out is not None)
+        return out
+
+    monkeypatch.setattr(NativeBaseTracking, "create", spy)
+    for extra in ([], ["sim.control_period = 3e-3", "sim.record_every = 3"]):
+        spec = load_spec(root / "controllers/thesis_mmr_6dof.toml", sets + extra)
+        fast = run_spec(spec)
+        assert taken[-1], "the kernel did not run the mobile manipulator"
+        with monkeypatch.context() as m:
+            python_loop(m)
+            slow = run_spec(spec)
+        assert set(fast.recording.phase.tolist()) == {0, 1}  # it switched
+        for name in FIELDS:
+            assert np.array_equal(getattr(fast.recording, name), getattr(slow.recording, name)), name
+        assert fast.summary == slow.summary
+    assert mm_task is not None

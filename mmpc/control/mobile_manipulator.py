@@ -21,17 +21,33 @@ base settles.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 import pinocchio as pin
 
 from mmpc.base import MobileBase
-from mmpc.control.base_tracking import IOTracking
+from mmpc.control.base_tracking import IOTracking, TrackingTerms
 from mmpc.control.laws import PDLaw
 from mmpc.errors import ParameterError
 from mmpc.plan.two_phase import Plan
 from mmpc.robot import Robot
 
-__all__ = ["MODELS", "MODES", "MobileManipulatorController"]
+__all__ = ["MODELS", "MODES", "MobileManipulatorController", "MobileManipulatorTerms"]
+
+
+class MobileManipulatorTerms(NamedTuple):
+    """:class:`MobileManipulatorController` as plain terms (:meth:`MobileManipulatorController.kernel_terms`)."""
+
+    base: TrackingTerms
+    arm_q: np.ndarray  # int32: the arm joints' q indices
+    map_src: np.ndarray  # int32: q_base[map_dst] = q[map_src]
+    map_dst: np.ndarray
+    q_base: np.ndarray  # the base model's q buffer
+    arm_model: pin.Model
+    arm_law: PDLaw
+    ref_end: float  # [s] the base reference's end: the phase test runs from there
+
 
 MODES = ("two_phase", "whole_body")
 MODELS = ("decoupled", "coupled")
@@ -172,3 +188,28 @@ class MobileManipulatorController:
         self.y[:2], self.y_ref[:2], self.v_ref[:2], self.a_cmd[:2] = b.y, b.y_ref, b.v_ref, b.a_cmd
         self.y[2:], self.y_ref[2:], self.v_ref[2:], self.a_cmd[2:] = q_arm, self.arm_goal, 0.0, a_arm
         return tau
+
+    def kernel_terms(self) -> MobileManipulatorTerms | None:
+        """The controller as plain terms for a kernel that runs it past its phase test (mmpc.sim.native_base): the
+        thesis's decoupled models, two phases, the base's :meth:`~mmpc.control.base_tracking.IOTracking.
+        tracking_terms`, a PD law on the arm; ``None`` otherwise, and in a subclass overriding a method it replaces.
+        The phase test and the re-planning at the switch stay this class's (the kernel stops there)."""
+        cls = type(self)
+        names = ("__call__", "_base_q", "_base_eta", "reset")
+        if any(getattr(cls, n) is not getattr(MobileManipulatorController, n) for n in names):
+            return None
+        if self.coupled or self.mode != "two_phase" or self.n_drive != 2 or self.arm_robot is None:
+            return None
+        base = self.base.tracking_terms()
+        if base is None or self.arm_law.pd_gains() is None:
+            return None
+        return MobileManipulatorTerms(
+            base,
+            self.arm_q.astype(np.int32),
+            self._base_src.astype(np.int32),
+            self._base_dst.astype(np.int32),
+            self._q_base,
+            self.arm_robot.model,
+            self.arm_law,
+            self._ref_end,
+        )

@@ -144,4 +144,12 @@ class BaseTrackArgs(ctypes.Structure):
         ("pad", ctypes.c_int32),
         *((name, ADDR) for name in ("q", "eta", "tau", "y", "y_ref", "v_ref", "a_cmd")),
         *((f"rec_{name}", ADDR) for name in ("t", "q", "w", "a", "tau", "y", "y_ref", "v_ref", "a_cmd")),
+        ("n_out", ctypes.c_int32),
+        ("mc", ctypes.c_int32),
+        *((f"o_{name}", ADDR) for name in ("y", "y_ref", "v_ref", "a_cmd")),
+        ("rec_phase", ADDR),
+        *((name, ctypes.c_int32) for name in ("n_arm", "phase", "n_map", "pad3")),
+        ("t_stop", ctypes.c_double),
+        ("arm", ctypes.c_void_p),
+        *((name, ADDR) for name in ("arm_q", "map_src", "map_dst", "q_base", "arm_kp", "arm_kd", "arm_ff", "arm_goal")),
     ]

@@ -66,6 +66,29 @@ namespace mmpc
     double * rec_y_ref;
     double * rec_v_ref;
     double * rec_a_cmd;
+    // the recorded outputs (the base controller's own above, or a mobile manipulator's: n_out wide)
+    int32_t n_out;
+    int32_t mc; // the base controller's n_eta (2)
+    double * o_y;
+    double * o_y_ref;
+    double * o_v_ref;
+    double * o_a_cmd;
+    int16_t * rec_phase;
+    // a mobile manipulator (n_arm > 0; MobileManipulatorController, decoupled, two phases)
+    int32_t n_arm;
+    int32_t phase;        // in/out: 0 base phase, 1 arm phase (recorded)
+    int32_t n_map;        // q entries copied into the base model's q
+    int32_t pad3;
+    double t_stop;        // phase 0: return (status 4) at the first control instant with t >= t_stop
+    void * arm;           // the arm's model on a locked base
+    const int32_t * arm_q;   // n_arm
+    const int32_t * map_src; // n_map: q_base[map_dst[j]] = q[map_src[j]]
+    const int32_t * map_dst;
+    double * q_base;      // the base model's q (its other entries as the controller keeps them)
+    const double * arm_kp;
+    const double * arm_kd;
+    const double * arm_ff;
+    const double * arm_goal;
   };
 
   // One call of IOTracking at t: the outputs into a->y .. a->a_cmd, the torques into tau (m).
@@ -75,7 +98,7 @@ namespace mmpc
     const double * g = a->geo;
     const double * r = a->ref;
     const Gemv gemv = reinterpret_cast<Gemv>(a->gemv);
-    const int m = a->m, nvc = C.model.nv;
+    const int m = a->mc, nvc = C.model.nv;
     // reference.sample(t) (ClampedReference.sample, StraightLine._at)
     double pos[2], vel[2], acc[2];
     const double T = r[4];
@@ -160,6 +183,40 @@ namespace mmpc
     gemv(101, 112, nvc, m, 1.0, S, m, h.data(), 1, 0.0, tau, 1);
   }
 
+  // One call of MobileManipulatorController (decoupled, two phases) past its phase test: the arm's PD law and RNEA
+  // on the arm's model, the base's IOTracking on the base model's q, the outputs.
+  inline void mm_control(BaseTrackArgs * a, Robot & C, double t)
+  {
+    Robot & A = *static_cast<Robot *>(a->arm);
+    const int na = a->n_arm;
+    VectorXd qa(na), va(na), aa(na);
+    for (int j = 0; j < na; ++j)
+    {
+      qa[j] = a->q[a->arm_q[j]];
+      va[j] = a->eta[2 + j];
+      const double e = a->arm_goal[j] - qa[j], ed = -va[j];
+      aa[j] = (a->arm_kp[j] * e + a->arm_kd[j] * ed) + a->arm_ff[j] * 0.0;
+    }
+    for (int j = 0; j < a->n_map; ++j)
+      a->q_base[a->map_dst[j]] = a->q[a->map_src[j]];
+    base_track_control(a, C, t, a->q_base, a->eta, a->tau);
+    Map(a->tau + 2, na) = rnea(A, qa, va, aa);
+    for (int j = 0; j < 2; ++j)
+    {
+      a->o_y[j] = a->y[j];
+      a->o_y_ref[j] = a->y_ref[j];
+      a->o_v_ref[j] = a->v_ref[j];
+      a->o_a_cmd[j] = a->a_cmd[j];
+    }
+    for (int j = 0; j < na; ++j)
+    {
+      a->o_y[2 + j] = qa[j];
+      a->o_y_ref[2 + j] = a->arm_goal[j];
+      a->o_v_ref[2 + j] = 0.0;
+      a->o_a_cmd[2 + j] = aa[j];
+    }
+  }
+
   // The loop of mmpc.sim.closed_loop._general for this controller and plant: returns the steps taken.
   inline int64_t base_track_run(BaseTrackArgs * a)
   {
@@ -175,7 +232,19 @@ namespace mmpc
     {
       if (i % a->every == 0)
       {
-        base_track_control(a, C, static_cast<double>(i) * dt, a->q, a->eta, a->tau);
+        const double t = static_cast<double>(i) * dt;
+        if (a->n_arm == 0)
+          base_track_control(a, C, t, a->q, a->eta, a->tau);
+        else
+        {
+          if (a->phase == 0 && !(t < a->t_stop))
+          {
+            a->bad = i;
+            a->status = 4; // the phase test: Python's (MobileManipulatorController._maybe_switch)
+            break;
+          }
+          mm_control(a, C, t);
+        }
         if (!CMap(a->tau, m).allFinite())
         {
           a->bad = i;
@@ -197,13 +266,16 @@ namespace mmpc
         Map(a->rec_w + k * m, m) = CMap(a->eta, m);
         Map(a->rec_a + k * m, m) = dw;
         Map(a->rec_tau + k * m, m) = CMap(a->tau, m);
-        for (int j = 0; j < 2; ++j)
+        const int no = a->n_out;
+        for (int j = 0; j < no; ++j)
         {
-          a->rec_y[k * 2 + j] = a->y[j];
-          a->rec_y_ref[k * 2 + j] = a->y_ref[j];
-          a->rec_v_ref[k * 2 + j] = a->v_ref[j];
-          a->rec_a_cmd[k * 2 + j] = a->a_cmd[j];
+          a->rec_y[k * no + j] = a->o_y[j];
+          a->rec_y_ref[k * no + j] = a->o_y_ref[j];
+          a->rec_v_ref[k * no + j] = a->o_v_ref[j];
+          a->rec_a_cmd[k * no + j] = a->o_a_cmd[j];
         }
+        if (a->rec_phase)
+          a->rec_phase[k] = static_cast<int16_t>(a->phase);
         ++k;
       }
       Map(a->q, nq) = qn;

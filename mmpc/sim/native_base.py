@@ -22,13 +22,14 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from mmpc.control.base_tracking import TrackingTerms
+from mmpc.control.mobile_manipulator import MobileManipulatorTerms
 from mmpc.errors import DivergenceError, SingularityError
 from mmpc.native import BaseTrackArgs, NativeRobot, ptr
 from mmpc.sim.buffers import Progress, RecordBuffers, divergence_message
 from mmpc.sim.native_general import CHUNK, NativeBasePlant, NativePlantStep
 from mmpc.sim.settings import SimSettings
 
-__all__ = ["NativeBaseTracking", "TrackingController", "kernel_loop", "numpy_gemv"]
+__all__ = ["MobileManipulatorKernel", "NativeBaseTracking", "TrackingController", "kernel_loop", "numpy_gemv"]
 
 
 @runtime_checkable
@@ -56,23 +57,45 @@ def numpy_gemv() -> int | None:
     return None
 
 
-class NativeBaseTracking:
-    """One run of a base and its tracking controller in the kernel. Build it with :meth:`create`."""
+@runtime_checkable
+class MobileManipulatorKernel(Protocol):
+    """A mobile-manipulator controller a kernel can run past its phase test
+    (:class:`mmpc.control.mobile_manipulator.MobileManipulatorController`)."""
 
-    def __init__(self, args: BaseTrackArgs, keep: list[Any], plant: Any) -> None:
-        self.args, self.keep, self.plant = args, keep, plant
+    def kernel_terms(self) -> MobileManipulatorTerms | None:
+        """The controller as plain terms, or ``None`` when its Python methods must run."""
+        ...
+
+
+def _address(x: np.ndarray) -> int:
+    if not x.flags.c_contiguous:
+        raise ValueError("the native kernel needs C-contiguous arrays")
+    return int(x.ctypes.data)
+
+
+class NativeBaseTracking:
+    """One run of a base (or a mobile manipulator) and its controller in the kernel. Build it with :meth:`create`."""
+
+    def __init__(self, args: BaseTrackArgs, keep: list[Any], plant: Any, mm: MobileManipulatorTerms | None) -> None:
+        self.args, self.keep, self.plant, self.mm = args, keep, plant, mm
 
     @classmethod
     def create(cls, plant: object, controller: object, command: Any, stages: int | None) -> NativeBaseTracking | None:
         """The kernel's run, or ``None``: no kernel, no numpy BLAS symbol, an integrator without kernel code, noise,
         saturation or delay, or a plant or controller that does not offer its capability."""
-        if stages not in (1, 4) or not command.plain:
+        if stages not in (1, 4) or not command.plain or not isinstance(plant, NativeBasePlant):
             return None
-        if not isinstance(plant, NativeBasePlant) or not isinstance(controller, TrackingController):
+        mm: MobileManipulatorTerms | None = None
+        if isinstance(controller, MobileManipulatorKernel):
+            mm = controller.kernel_terms()
+            terms = None if mm is None else mm.base
+        elif isinstance(controller, TrackingController):
+            terms = controller.tracking_terms()
+        else:
             return None
         step = plant.native_base_step()
-        terms = controller.tracking_terms()
-        if step is None or terms is None or int(step.S.shape[1]) != 2:
+        n_arm = 0 if mm is None else int(mm.arm_q.size)
+        if step is None or terms is None or int(step.S.shape[1]) != 2 + n_arm:
             return None
         geometry = getattr(terms.base, "tracking_geometry", None)
         found = geometry() if callable(geometry) else None
@@ -83,7 +106,8 @@ class NativeBaseTracking:
         if int(c_step.S.shape[1]) != 2:
             return None
         ctrl = NativeRobot.create(terms.base.model)  # the controller's own copy (its data: RNEA's scratch)
-        if ctrl is None:
+        arm = None if mm is None else NativeRobot.create(mm.arm_model)
+        if ctrl is None or (mm is not None and arm is None):
             return None
         x_ca, y_ca, px, py = terms.point
         start, goal, duration, quintic = terms.line
@@ -94,7 +118,8 @@ class NativeBaseTracking:
             plant=step.robot.handle,
             S=ptr(step.S),
             u=ptr(step.u),
-            m=2,
+            m=2 + n_arm,
+            mc=2,
             yaw_q=step.yaw_q,
             stages=stages,
             feedforward=int(bool(terms.feedforward)),
@@ -110,7 +135,21 @@ class NativeBaseTracking:
             ref=ptr(ref),
             gemv=gemv,
         )
-        return cls(args, [step, c_step, ctrl, geo, ref, gains], plant)
+        keep: list[Any] = [step, c_step, ctrl, geo, ref, gains, arm]
+        if mm is not None and arm is not None:
+            arm_gains = [
+                np.ascontiguousarray(x, dtype=float).reshape(n_arm)
+                for x in (mm.arm_law.kp, mm.arm_law.kd, mm.arm_law.ff)
+            ]
+            maps = [np.ascontiguousarray(x, dtype=np.int32) for x in (mm.arm_q, mm.map_src, mm.map_dst)]
+            if mm.q_base.dtype != np.float64 or not mm.q_base.flags.c_contiguous:
+                return None
+            args.n_arm, args.n_map, args.t_stop, args.arm = n_arm, int(maps[1].size), float(mm.ref_end), arm.handle
+            args.arm_q, args.map_src, args.map_dst = (_address(x) for x in maps)
+            args.q_base = ptr(mm.q_base)
+            args.arm_kp, args.arm_kd, args.arm_ff = (ptr(x) for x in arm_gains)
+            keep += [arm_gains, maps]
+        return cls(args, keep, plant, mm)
 
     def run(
         self,
@@ -124,29 +163,43 @@ class NativeBaseTracking:
     ) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
         """The general loop of :func:`mmpc.sim.simulate`; returns (samples, q, w at the end, the held torque)."""
         buf, phase_names, meta = recording
-        a = self.args
-        q, w, tau = np.array(q0, dtype=float), np.array(w0, dtype=float), np.zeros(2)
-        outs = [getattr(controller, name) for name in ("y", "y_ref", "v_ref", "a_cmd")]
-        if any(x.dtype != np.float64 or x.shape != (2,) or not x.flags.c_contiguous for x in outs):
-            raise RuntimeError("the tracking controller's outputs must be float64 arrays of shape (2,)")
-        a.rec_every, a.every, a.dt, a.max_speed = (
-            settings.record_every,
-            settings.control_every,
-            settings.dt,
-            settings.max_speed,
-        )
+        a, mm = self.args, self.mm
+        nu = 2 if mm is None else 2 + int(mm.arm_q.size)
+        q, w, tau = np.array(q0, dtype=float), np.array(w0, dtype=float), np.zeros(nu)
+        names = ("y", "y_ref", "v_ref", "a_cmd")
+        base_ctrl = controller if mm is None else controller.base
+        outs = [getattr(base_ctrl, name) for name in names]
+        recorded = [getattr(controller, name) for name in names]
+        n_out = int(recorded[0].size)
+        for x, n in [*((x, 2) for x in outs), *((x, n_out) for x in recorded)]:
+            if x.dtype != np.float64 or x.shape != (n,) or not x.flags.c_contiguous:
+                raise RuntimeError("the controller's outputs must be float64 arrays of their fixed sizes")
+        a.rec_every, a.every, a.dt = settings.record_every, settings.control_every, settings.dt
+        a.max_speed = settings.max_speed
         a.q, a.eta, a.tau = ptr(q), ptr(w), ptr(tau)
         a.y, a.y_ref, a.v_ref, a.a_cmd = (ptr(x) for x in outs)
+        a.o_y, a.o_y_ref, a.o_v_ref, a.o_a_cmd = (ptr(x) for x in recorded)
+        a.n_out = n_out
         for name in ("t", "q", "w", "a", "tau", "y", "y_ref", "v_ref", "a_cmd"):
             setattr(a, f"rec_{name}", ptr(getattr(buf, name)))
+        a.rec_phase = _address(buf.phase) if mm is not None else None
         a.k = 0
         fn = self.keep[2].lib.mmpc_base_track_run
         a_ref = ctypes.byref(a)
         n_steps, i0 = settings.n_steps, 0
         chunk = n_steps if bar is None else CHUNK
         while i0 < n_steps:
+            if mm is not None:
+                a.phase = int(controller.phase)
+                a.arm_goal = ptr(np.ascontiguousarray(controller.arm_goal, dtype=float))
+                self.keep.append(controller.arm_goal)
             a.i0, a.n_steps = i0, min(chunk, n_steps - i0)
             done = fn(a_ref)
+            if a.bad >= 0 and a.status == 4:  # the phase test: the Python controller's, until it switches
+                if bar is not None:
+                    bar.update(done)
+                i0 = self._python_steps(controller, int(a.bad), q, w, tau, settings, recording, bar, guard)
+                continue
             if a.bad >= 0:
                 k, i = int(a.k), int(a.bad)
                 if a.status == 3:
@@ -160,6 +213,48 @@ class NativeBaseTracking:
             if bar is not None:
                 bar.update(done)
         return int(a.k), q, w, tau.copy()
+
+    def _python_steps(
+        self,
+        controller: Any,
+        i: int,
+        q: np.ndarray,
+        w: np.ndarray,
+        tau: np.ndarray,
+        settings: SimSettings,
+        recording: tuple[RecordBuffers, tuple[str, ...], dict[str, Any]],
+        bar: Progress | None,
+        guard: Any,
+    ) -> int:
+        """The general loop's steps in Python (the controller's own call, the plant's kernel step) from step ``i``
+        while the controller is in its first phase; the state, torque and sample count left where the kernel
+        resumes. Returns the next step."""
+        buf, phase_names, meta = recording
+        a, st = self.args, settings
+        dt, every, rec_every, max_speed = st.dt, st.control_every, st.record_every, st.max_speed
+        rk4 = a.stages == 4
+        k = int(a.k)
+        held = tau.copy()
+        qi, wi = q.copy(), w.copy()
+        while i < st.n_steps and controller.phase == 0:
+            if i % every == 0:
+                held = guard(i * dt, controller, qi, wi)
+            q_next, w_next, dw = self.plant.native_step(qi, wi, held, dt, rk4)
+            if i % rec_every == 0:
+                buf.t[k] = i * dt
+                buf.q[k], buf.w[k], buf.a[k], buf.tau[k] = qi, wi, dw, held
+                buf.controller_row(k, controller)
+                k += 1
+            if not (np.abs(w_next).max() <= max_speed) or not np.isfinite(q_next).all():
+                message = divergence_message(i * dt + dt, w_next, max_speed, k)
+                raise DivergenceError(message, buf.recording(k, phase_names, meta))
+            qi, wi = q_next, w_next
+            i += 1
+            if bar is not None:
+                bar.update(1)
+        q[:], w[:], tau[:] = qi, wi, held
+        a.k = k
+        return i
 
 
 def kernel_loop(plant: object, controller: Any, command: Any, stages: int | None) -> Any:

@@ -7,9 +7,10 @@ the decoupled base and arm controllers, recording every step) and the thesis bas
 each cut to ``--duration`` seconds (the first seconds of the base phase). Contenders, timed round-robin in process
 CPU time, µs per step, ratios paired by repetition:
 
-* mmpc: ``simulate`` with the task's own controllers (the plant's step in the kernel, mmpc.sim.native_general);
-  the same through the Python general loop (the kernel's step refused: the loop before); the plant alone under a
-  zero torque (what the step costs without the controllers).
+* mmpc: ``simulate`` with the task's own controllers (the controllers and the plant in the kernel,
+  mmpc.sim.native_base); the same with only the plant's step in the kernel (mmpc.sim.native_general, the
+  controllers in Python); the Python general loop (both refused: the previous commit's loop); the plant alone under
+  a zero torque.
 * floor C++: exactly the Pinocchio calls of a step, 4 × (crba + rnea) on the coupled model (RK4: the reduced
   dynamics M̄ = SᵀMS, V̄ = Sᵀ RNEA at each stage), on the run's states, in one C++ loop (``mmpc_floor_crba_rnea``);
   floor Python: the same 8 calls from Python (``pin.crba``, ``pin.rnea``).
@@ -42,6 +43,7 @@ from _common import ROOT, interleaved, machine, paired_ratio, physically_valid
 from mmpc import native
 from mmpc.app.spec import load_spec
 from mmpc.sim import simulate
+from mmpc.sim.native_base import NativeBaseTracking
 from mmpc.sim.native_general import NativePlantStep
 
 Runner = Callable[[], object]
@@ -101,13 +103,18 @@ def runners(parts: dict[str, Any]) -> tuple[dict[str, Runner], int]:
     def mmpc() -> object:
         return simulate(plant, ctrl, q0, w0, st).q[-1]
 
-    def python_loop() -> object:
-        create = NativePlantStep.create
-        NativePlantStep.create = classmethod(lambda cls, plant, stages: None)  # type: ignore[method-assign,assignment]
-        try:
-            return mmpc()
-        finally:
-            NativePlantStep.create = create  # type: ignore[method-assign]
+    def refusing(*kinds: Any) -> Callable[[], object]:
+        def run() -> object:
+            saved = [k.create for k in kinds]
+            for k in kinds:
+                k.create = classmethod(lambda cls, *a: None)
+            try:
+                return mmpc()
+            finally:
+                for k, c in zip(kinds, saved, strict=True):
+                    k.create = c
+
+        return run
 
     def plant_alone() -> object:
         return simulate(plant, Zero(plant.nu), q0, w0, st).q[-1]
@@ -130,7 +137,8 @@ def runners(parts: dict[str, Any]) -> tuple[dict[str, Runner], int]:
 
     out_runners: dict[str, Runner] = {
         "mmpc simulate (the task's controllers)": mmpc,
-        "mmpc simulate, Python general loop": python_loop,
+        "general loop, plant step in the kernel": refusing(NativeBaseTracking),
+        "Python general loop (the previous commit's)": refusing(NativeBaseTracking, NativePlantStep),
         "plant alone (zero torque), simulate": plant_alone,
         "floor Python: 4 x (crba + rnea)": floor_python,
     }
@@ -252,6 +260,11 @@ def main(argv: list[str] | None = None) -> int:
             xc = "-" if r["x_floor_cpp"] is None else f"{r['x_floor_cpp']:.2f}"
             times = f"{r['us']:8.2f} {r['median_us']:8.2f}"
             print(f"{name:44s} {times} {xc:>8s} {r['x_floor_python']:7.2f} {r['x_mmpc']:6.2f}")
+    mm = report["tasks"]["mobile manipulator"]["rows"]["mmpc simulate (the task's controllers)"]
+    if mm["x_floor_cpp"] is not None:
+        verdict = "met" if mm["x_floor_cpp"] <= 1.5 else "NOT met"
+        print(f"\ntarget mobile manipulator step <= 1.5 x its C++ floor: {verdict} (ratio {mm['x_floor_cpp']:.2f})")
+        print(f"the 70 s task's simulation at this step: {mm['median_us'] * 70000 / 1e6:.2f} s")
     for note in report.get("notes", []):
         print("note:", note)
     if "study" in report:

@@ -171,8 +171,9 @@ class IOTracking:
             return None
         line = getattr(self.reference, "line_terms", None)
         line_terms = line() if callable(line) else None
-        gains = self.law.pd_gains()
-        if line_terms is None or gains is None or point.kernel_terms() is None:
+        pd = getattr(self.law, "pd_gains", None)  # a law of another kind (duck-typed): not the kernel's
+        gains = pd() if callable(pd) else None
+        if line_terms is None or gains is None or point.kernel_terms() is None or not hasattr(self.law, "ff"):
             return None
         p = io.base.reference_point
         return TrackingTerms(

@@ -200,8 +200,10 @@ class MobileManipulatorController:
             return None
         if self.coupled or self.mode != "two_phase" or self.n_drive != 2 or self.arm_robot is None:
             return None
-        base = self.base.tracking_terms()
-        if base is None or self.arm_law.pd_gains() is None:
+        terms = getattr(self.base, "tracking_terms", None)
+        base = terms() if callable(terms) else None
+        pd = getattr(self.arm_law, "pd_gains", None)
+        if base is None or not callable(pd) or pd() is None or not hasattr(self.arm_law, "ff"):
             return None
         return MobileManipulatorTerms(
             base,

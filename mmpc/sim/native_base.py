@@ -41,20 +41,52 @@ class TrackingController(Protocol):
         ...
 
 
+_GEMV = ctypes.CFUNCTYPE(
+    None,
+    *(ctypes.c_int,) * 2,
+    *(ctypes.c_int64,) * 2,
+    ctypes.c_double,
+    ctypes.c_void_p,
+    ctypes.c_int64,
+    ctypes.c_void_p,
+    ctypes.c_int64,
+    ctypes.c_double,
+    ctypes.c_void_p,
+    ctypes.c_int64,
+)
+
+
 @functools.cache
 def numpy_gemv() -> int | None:
-    """The address of ``cblas_dgemv`` in the BLAS numpy is linked with (its OpenBLAS, 64-bit integers), or ``None``."""
+    """The address of ``cblas_dgemv`` in the BLAS numpy is linked with (its OpenBLAS, 64-bit integers), or ``None``:
+    none found, or its products differ from numpy's own ``S @ x`` and ``S.T @ x`` on random matrices of the
+    sizes the kernel uses (a numpy that does not hand them to that BLAS)."""
     try:
         maps = open("/proc/self/maps").read()
     except OSError:
         return None
     for path in sorted(set(re.findall(r"(/\S*numpy\.libs/\S*openblas\S*\.so\S*)", maps))):
         try:
-            lib = ctypes.CDLL(path)
-            return ctypes.cast(lib.scipy_cblas_dgemv64_, ctypes.c_void_p).value
+            address = ctypes.cast(ctypes.CDLL(path).scipy_cblas_dgemv64_, ctypes.c_void_p).value
         except (OSError, AttributeError):
             continue
+        if address is not None and _same_as_numpy(_GEMV(address)):
+            return address
     return None
+
+
+def _same_as_numpy(gemv: Any) -> bool:
+    rng = np.random.default_rng(7)
+    for rows, cols in ((5, 2), (11, 2), (11, 8), (17, 10)):
+        for _ in range(4):
+            S = rng.normal(size=(rows, cols)) * 10.0 ** rng.integers(-3, 4, (rows, cols))
+            x, h = rng.normal(size=cols), rng.normal(size=rows)
+            y, g = np.empty(rows), np.empty(cols)
+            gemv(101, 111, rows, cols, 1.0, S.ctypes.data, cols, x.ctypes.data, 1, 0.0, y.ctypes.data, 1)
+            gemv(101, 112, rows, cols, 1.0, S.ctypes.data, cols, h.ctypes.data, 1, 0.0, g.ctypes.data, 1)
+            if not (np.array_equal(y, S @ x) and np.array_equal(g, S.T @ h)):
+                return False
+    return True
 
 
 @runtime_checkable

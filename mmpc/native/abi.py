@@ -7,9 +7,9 @@ import ctypes
 
 import numpy as np
 
-__all__ = ["ABI_VERSION", "ADDR", "BaseStepArgs", "BatchArgs", "FusedArgs", "ptr"]
+__all__ = ["ABI_VERSION", "ADDR", "BaseStepArgs", "BaseTrackArgs", "BatchArgs", "FusedArgs", "PlantStepArgs", "ptr"]
 
-ABI_VERSION = 7
+ABI_VERSION = 8
 
 ADDR = ctypes.c_void_p  # float64 arrays pass as addresses (ndarray.ctypes.data: ~20x cheaper than data_as)
 
@@ -98,4 +98,58 @@ class BaseStepArgs(ctypes.Structure):
         ("pad", ctypes.c_int32),
         ("dt", ctypes.c_double),
         *((name, ADDR) for name in ("q", "eta", "tau", "q_next", "eta_next", "deta")),
+    ]
+
+
+class PlantStepArgs(ctypes.Structure):
+    """The arguments of ``mmpc_plant_step`` (plant_step.hpp): the general loop's step after the controller's call."""
+
+    _fields_ = [
+        ("robot", ctypes.c_void_p),
+        ("S", ADDR),
+        ("u", ADDR),
+        ("m", ctypes.c_int32),
+        ("yaw_q", ctypes.c_int32),
+        ("stages", ctypes.c_int32),
+        ("rec_every", ctypes.c_int32),
+        ("dt", ctypes.c_double),
+        ("max_speed", ctypes.c_double),
+        ("Q", ADDR),
+        ("W", ADDR),
+        ("r", ctypes.c_int64),
+        ("i", ctypes.c_int64),
+        ("k", ctypes.c_int64),
+        *((name, ADDR) for name in ("tau", "rec_q", "rec_w", "rec_a", "rec_tau")),
+    ]
+
+
+class BaseTrackArgs(ctypes.Structure):
+    """The arguments of ``mmpc_base_track_run`` (base_track.hpp): a base's I/O-linearizing tracking loop."""
+
+    _fields_ = [
+        ("plant", ctypes.c_void_p),
+        ("S", ADDR),
+        ("u", ADDR),
+        *((name, ctypes.c_int32) for name in ("m", "yaw_q", "stages", "rec_every", "every", "feedforward")),
+        *((name, ctypes.c_int32) for name in ("quintic", "c_yaw_q")),
+        ("ctrl", ctypes.c_void_p),
+        ("cS", ADDR),
+        ("cu", ADDR),
+        *((name, ADDR) for name in ("geo", "kp", "kd", "ff", "ref")),
+        ("gemv", ctypes.c_void_p),
+        ("dt", ctypes.c_double),
+        ("max_speed", ctypes.c_double),
+        *((name, ctypes.c_int64) for name in ("i0", "n_steps", "k", "bad")),
+        ("status", ctypes.c_int32),
+        ("pad", ctypes.c_int32),
+        *((name, ADDR) for name in ("q", "eta", "tau", "y", "y_ref", "v_ref", "a_cmd")),
+        *((f"rec_{name}", ADDR) for name in ("t", "q", "w", "a", "tau", "y", "y_ref", "v_ref", "a_cmd")),
+        ("n_out", ctypes.c_int32),
+        ("mc", ctypes.c_int32),
+        *((f"o_{name}", ADDR) for name in ("y", "y_ref", "v_ref", "a_cmd")),
+        ("rec_phase", ADDR),
+        *((name, ctypes.c_int32) for name in ("n_arm", "phase", "n_map", "pad3")),
+        ("t_stop", ctypes.c_double),
+        ("arm", ctypes.c_void_p),
+        *((name, ADDR) for name in ("arm_q", "map_src", "map_dst", "q_base", "arm_kp", "arm_kd", "arm_ff", "arm_goal")),
     ]

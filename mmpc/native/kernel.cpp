@@ -17,7 +17,9 @@
 // or at run time by `python -m mmpc.native.build`. mmpc_layout reports what the loader checks before using it.
 
 #include "base_step.hpp"
+#include "base_track.hpp"
 #include "batch.hpp"
+#include "plant_step.hpp"
 #include "robot.hpp"
 
 #include <cmath>
@@ -64,7 +66,7 @@ extern "C" {
 // Bumped whenever a signature or the FusedArgs layout changes (checked by the Python loader).
 int mmpc_abi_version()
 {
-  return 7;
+  return 8;
 }
 
 // njoints bodies after the universe; per joint: parent index, kind (0-2 RX RY RZ, 3 revolute about axis,
@@ -361,10 +363,28 @@ void mmpc_floor_shared(
   }
 }
 
+// The floor of a base's step (bench/mobile.py): at each given state, `reps` times crba + rnea on the whole model
+// (the reduced dynamics' Pinocchio calls: RK4 evaluates them 4 times a step), nothing else.
+void mmpc_floor_crba_rnea(
+  void * robot, int64_t n_steps, int32_t reps, const double * qs, const double * vs, const double * as, double * out)
+{
+  Robot & P = *static_cast<Robot *>(robot);
+  const int nq = P.model.nq, n = P.model.nv;
+  for (int64_t i = 0; i < n_steps; ++i)
+  {
+    const CMap q(qs + i * nq, nq), v(vs + i * n, n), a(as + i * n, n);
+    for (int32_t j = 0; j < reps; ++j)
+    {
+      out[i] = crba(P, q)(0, 0);
+      Map(out + n_steps, n) = rnea(P, q, v, a);
+    }
+  }
+}
+
 // What mmpc/native/__init__.py checks before it uses this library (a mismatch: the library is not used): the ABI
 // version, the sizes of the argument structs it mirrors in ctypes, and the Pinocchio the library was compiled
 // against (the headers it inlined must be those of the libpinocchio_default it links at run time).
-// Writes min(n, 7) values; returns how many it has.
+// Writes min(n, 9) values; returns how many it has.
 int mmpc_layout(int64_t * out, int n)
 {
   const int64_t values[] = {
@@ -372,6 +392,8 @@ int mmpc_layout(int64_t * out, int n)
     static_cast<int64_t>(sizeof(FusedArgs)),
     static_cast<int64_t>(sizeof(mmpc::BatchArgs)),
     static_cast<int64_t>(sizeof(mmpc::BaseStepArgs)),
+    static_cast<int64_t>(sizeof(mmpc::PlantStepArgs)),
+    static_cast<int64_t>(sizeof(mmpc::BaseTrackArgs)),
     PINOCCHIO_MAJOR_VERSION,
     PINOCCHIO_MINOR_VERSION,
     PINOCCHIO_PATCH_VERSION,

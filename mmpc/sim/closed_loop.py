@@ -19,7 +19,9 @@ PD law on a set point, or a subclass that keeps the capability), runs in a fused
 (:mod:`mmpc.sim.fused_loop`): in C++ when the native kernel is built (:mod:`mmpc.native`,
 :mod:`mmpc.sim.native_loop`), equal to the general loop bit for bit, with encoder noise and delay too; otherwise
 in Python without noise or delay, the same arithmetic up to round-off (docs/performance.md).
-:func:`mmpc.sim.loop_kind` says which loop a run takes.
+:func:`mmpc.sim.loop_kind` says which loop a run takes. In the general loop, a plant that offers its dynamics to the
+kernel (an ArmPlant, a DiffDriveModel) has its step, the recording row and the divergence test run there in one
+call per step (:mod:`mmpc.sim.native_general`), bit for bit the Python loop's numbers.
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ from mmpc.sim.buffers import Progress, RecordBuffers, divergence_message
 from mmpc.sim.capabilities import FusedPlant
 from mmpc.sim.fused_loop import FusedArm
 from mmpc.sim.integrators import Integrate, Tangent, integrator
+from mmpc.sim.native_base import kernel_loop
 from mmpc.sim.plant import Plant
 from mmpc.sim.recording import Recording
 from mmpc.sim.settings import SimSettings
@@ -277,6 +280,9 @@ def _general(
     Returns (samples recorded, q, w at the end, the torque held over the last step). The recorded times are
     written once at the end (``i * dt``, the same numbers).
     """
+    in_kernel = kernel_loop(plant, controller, command, kernel_stages)  # the same numbers, in the native kernel
+    if in_kernel is not None:
+        return in_kernel(q, w, settings, recording, bar)
     buf, phase_names, meta = recording
     n_steps, dt, every, rec_every = settings.n_steps, settings.dt, settings.control_every, settings.record_every
     step = integrator(settings.integrator).step_rate

@@ -1,0 +1,332 @@
+"""The base's tracking loop in the native kernel: the built-in base controller and the plant's step, in C++.
+
+When the controller offers :class:`TrackingController` terms (:meth:`mmpc.control.base_tracking.IOTracking.
+tracking_terms`: the closed-form I/O linearization of a differential drive about C, a PD/predictive law, a
+straight-line reference, a bare base) and the plant its kernel step (:meth:`mmpc.base.DiffDriveModel.
+native_base_step`), :func:`mmpc.sim.simulate`'s general loop hands the whole run to mmpc/native/base_track.hpp
+(``mmpc_base_track_run``): the controller's arithmetic, operation for operation, the plant's step, the recording and
+the divergence test. The products with the selection matrix (``S @ eta``, ``S.T @ h``) are numpy's own: the kernel
+calls the BLAS numpy links (its ``cblas_dgemv``, found in the loaded library and handed over as a function pointer),
+so the recording equals the Python loop's bit for bit (tests/test_native_base.py); without that symbol the fast
+path declines. Encoder noise, saturation and delay decline it too (the general loop's step in the kernel, or
+Python, runs them).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import re
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from mmpc.control.base_tracking import TrackingTerms
+from mmpc.control.mobile_manipulator import MobileManipulatorTerms
+from mmpc.errors import DivergenceError, SingularityError
+from mmpc.native import BaseTrackArgs, NativeRobot, ptr
+from mmpc.sim.buffers import Progress, RecordBuffers, divergence_message
+from mmpc.sim.native_general import CHUNK, NativeBasePlant, NativePlantStep
+from mmpc.sim.settings import SimSettings
+
+__all__ = ["MobileManipulatorKernel", "NativeBaseTracking", "TrackingController", "kernel_loop", "numpy_gemv"]
+
+
+@runtime_checkable
+class TrackingController(Protocol):
+    """A base controller a kernel can run (:class:`mmpc.control.base_tracking.IOTracking`)."""
+
+    def tracking_terms(self) -> TrackingTerms | None:
+        """The controller as plain terms, or ``None`` when its Python methods must run."""
+        ...
+
+
+_GEMV = ctypes.CFUNCTYPE(
+    None,
+    *(ctypes.c_int,) * 2,
+    *(ctypes.c_int64,) * 2,
+    ctypes.c_double,
+    ctypes.c_void_p,
+    ctypes.c_int64,
+    ctypes.c_void_p,
+    ctypes.c_int64,
+    ctypes.c_double,
+    ctypes.c_void_p,
+    ctypes.c_int64,
+)
+
+
+@functools.cache
+def numpy_gemv() -> int | None:
+    """The address of ``cblas_dgemv`` in the BLAS numpy is linked with (its OpenBLAS, 64-bit integers), or ``None``:
+    none found, or its products differ from numpy's own ``S @ x`` and ``S.T @ x`` on random matrices of the
+    sizes the kernel uses (a numpy that does not hand them to that BLAS)."""
+    try:
+        maps = open("/proc/self/maps").read()
+    except OSError:
+        return None
+    for path in sorted(set(re.findall(r"(/\S*numpy\.libs/\S*openblas\S*\.so\S*)", maps))):
+        try:
+            address = ctypes.cast(ctypes.CDLL(path).scipy_cblas_dgemv64_, ctypes.c_void_p).value
+        except (OSError, AttributeError):
+            continue
+        if address is not None and _same_as_numpy(_GEMV(address)):
+            return address
+    return None
+
+
+def _same_as_numpy(gemv: Any) -> bool:
+    rng = np.random.default_rng(7)
+    for rows, cols in ((5, 2), (11, 2), (11, 8), (17, 10)):
+        for _ in range(4):
+            S = rng.normal(size=(rows, cols)) * 10.0 ** rng.integers(-3, 4, (rows, cols))
+            x, h = rng.normal(size=cols), rng.normal(size=rows)
+            y, g = np.empty(rows), np.empty(cols)
+            gemv(101, 111, rows, cols, 1.0, S.ctypes.data, cols, x.ctypes.data, 1, 0.0, y.ctypes.data, 1)
+            gemv(101, 112, rows, cols, 1.0, S.ctypes.data, cols, h.ctypes.data, 1, 0.0, g.ctypes.data, 1)
+            if not (np.array_equal(y, S @ x) and np.array_equal(g, S.T @ h)):
+                return False
+    return True
+
+
+@runtime_checkable
+class MobileManipulatorKernel(Protocol):
+    """A mobile-manipulator controller a kernel can run past its phase test
+    (:class:`mmpc.control.mobile_manipulator.MobileManipulatorController`)."""
+
+    def kernel_terms(self) -> MobileManipulatorTerms | None:
+        """The controller as plain terms, or ``None`` when its Python methods must run."""
+        ...
+
+
+def _address(x: np.ndarray) -> int:
+    if not x.flags.c_contiguous:
+        raise ValueError("the native kernel needs C-contiguous arrays")
+    return int(x.ctypes.data)
+
+
+class NativeBaseTracking:
+    """One run of a base (or a mobile manipulator) and its controller in the kernel. Build it with :meth:`create`."""
+
+    def __init__(self, args: BaseTrackArgs, keep: list[Any], plant: Any, mm: MobileManipulatorTerms | None) -> None:
+        self.args, self.keep, self.plant, self.mm = args, keep, plant, mm
+
+    @classmethod
+    def create(cls, plant: object, controller: object, command: Any, stages: int | None) -> NativeBaseTracking | None:
+        """The kernel's run, or ``None``: no kernel, no numpy BLAS symbol, an integrator without kernel code, noise,
+        saturation or delay, or a plant or controller that does not offer its capability."""
+        if stages not in (1, 4) or not command.plain or not isinstance(plant, NativeBasePlant):
+            return None
+        mm: MobileManipulatorTerms | None = None
+        if isinstance(controller, MobileManipulatorKernel):
+            mm = controller.kernel_terms()
+            terms = None if mm is None else mm.base
+        elif isinstance(controller, TrackingController):
+            terms = controller.tracking_terms()
+        else:
+            return None
+        step = plant.native_base_step()
+        n_arm = 0 if mm is None else int(mm.arm_q.size)
+        if step is None or terms is None or int(step.S.shape[1]) != 2 + n_arm:
+            return None
+        geometry = getattr(terms.base, "tracking_geometry", None)
+        found = geometry() if callable(geometry) else None
+        gemv = numpy_gemv()
+        if found is None or gemv is None:
+            return None
+        c_step, (v0, v1, w0, w1, sr, sl, R, L) = found
+        if int(c_step.S.shape[1]) != 2:
+            return None
+        ctrl = NativeRobot.create(terms.base.model)  # the controller's own copy (its data: RNEA's scratch)
+        arm = None if mm is None else NativeRobot.create(mm.arm_model)
+        if ctrl is None or (mm is not None and arm is None):
+            return None
+        x_ca, y_ca, px, py = terms.point
+        start, goal, duration, quintic = terms.line
+        geo = np.array([v0, v1, w0, w1, x_ca, y_ca, px, py, sr, sl, R, L], dtype=float)
+        ref = np.array([*start, *goal, duration], dtype=float)
+        gains = [np.ascontiguousarray(x, dtype=float).reshape(2) for x in (terms.kp, terms.kd, terms.ff)]
+        args = BaseTrackArgs(
+            plant=step.robot.handle,
+            S=ptr(step.S),
+            u=ptr(step.u),
+            m=2 + n_arm,
+            mc=2,
+            yaw_q=step.yaw_q,
+            stages=stages,
+            feedforward=int(bool(terms.feedforward)),
+            quintic=int(bool(quintic)),
+            c_yaw_q=c_step.yaw_q,
+            ctrl=ctrl.handle,
+            cS=ptr(c_step.S),
+            cu=ptr(c_step.u),
+            geo=ptr(geo),
+            kp=ptr(gains[0]),
+            kd=ptr(gains[1]),
+            ff=ptr(gains[2]),
+            ref=ptr(ref),
+            gemv=gemv,
+        )
+        keep: list[Any] = [step, c_step, ctrl, geo, ref, gains, arm]
+        if mm is not None and arm is not None:
+            arm_gains = [
+                np.ascontiguousarray(x, dtype=float).reshape(n_arm)
+                for x in (mm.arm_law.kp, mm.arm_law.kd, mm.arm_law.ff)
+            ]
+            maps = [np.ascontiguousarray(x, dtype=np.int32) for x in (mm.arm_q, mm.map_src, mm.map_dst)]
+            if mm.q_base.dtype != np.float64 or not mm.q_base.flags.c_contiguous:
+                return None
+            args.n_arm, args.n_map, args.t_stop, args.arm = n_arm, int(maps[1].size), float(mm.ref_end), arm.handle
+            args.arm_q, args.map_src, args.map_dst = (_address(x) for x in maps)
+            args.q_base = ptr(mm.q_base)
+            args.arm_kp, args.arm_kd, args.arm_ff = (ptr(x) for x in arm_gains)
+            keep += [arm_gains, maps]
+        return cls(args, keep, plant, mm)
+
+    def run(
+        self,
+        controller: Any,
+        q0: np.ndarray,
+        w0: np.ndarray,
+        settings: SimSettings,
+        recording: tuple[RecordBuffers, tuple[str, ...], dict[str, Any]],
+        bar: Progress | None,
+        guard: Any,
+    ) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+        """The general loop of :func:`mmpc.sim.simulate`; returns (samples, q, w at the end, the held torque)."""
+        buf, phase_names, meta = recording
+        a, mm = self.args, self.mm
+        nu = 2 if mm is None else 2 + int(mm.arm_q.size)
+        q, w, tau = np.array(q0, dtype=float), np.array(w0, dtype=float), np.zeros(nu)
+        names = ("y", "y_ref", "v_ref", "a_cmd")
+        base_ctrl = controller if mm is None else controller.base
+        outs = [getattr(base_ctrl, name) for name in names]
+        recorded = [getattr(controller, name) for name in names]
+        n_out = int(recorded[0].size)
+        for x, n in [*((x, 2) for x in outs), *((x, n_out) for x in recorded)]:
+            if x.dtype != np.float64 or x.shape != (n,) or not x.flags.c_contiguous:
+                raise RuntimeError("the controller's outputs must be float64 arrays of their fixed sizes")
+        a.rec_every, a.every, a.dt = settings.record_every, settings.control_every, settings.dt
+        a.max_speed = settings.max_speed
+        a.q, a.eta, a.tau = ptr(q), ptr(w), ptr(tau)
+        a.y, a.y_ref, a.v_ref, a.a_cmd = (ptr(x) for x in outs)
+        a.o_y, a.o_y_ref, a.o_v_ref, a.o_a_cmd = (ptr(x) for x in recorded)
+        a.n_out = n_out
+        for name in ("t", "q", "w", "a", "tau", "y", "y_ref", "v_ref", "a_cmd"):
+            setattr(a, f"rec_{name}", ptr(getattr(buf, name)))
+        a.rec_phase = _address(buf.phase) if mm is not None else None
+        a.k = 0
+        fn = self.keep[2].lib.mmpc_base_track_run
+        a_ref = ctypes.byref(a)
+        n_steps, i0 = settings.n_steps, 0
+        chunk = n_steps if bar is None else CHUNK
+        while i0 < n_steps:
+            if mm is not None:
+                a.phase = int(controller.phase)
+                a.arm_goal = ptr(np.ascontiguousarray(controller.arm_goal, dtype=float))
+                self.keep.append(controller.arm_goal)
+            a.i0, a.n_steps = i0, min(chunk, n_steps - i0)
+            done = fn(a_ref)
+            if a.bad >= 0 and a.status == 4:  # the phase test: the Python controller's, until it switches
+                if bar is not None:
+                    bar.update(done)
+                i0 = self._python_steps(controller, int(a.bad), q, w, tau, settings, recording, bar, guard)
+                continue
+            if a.bad >= 0:
+                k, i = int(a.k), int(a.bad)
+                if a.status == 3:
+                    raise guard.problem(i * settings.dt, tau.copy())
+                if a.status == 2:
+                    src = self.plant.robot.source.source
+                    raise SingularityError(f"{src}: reduced inertia M̄ is not positive definite (Cholesky failed)")
+                message = divergence_message(i * settings.dt + settings.dt, w, settings.max_speed, k)
+                raise DivergenceError(message, buf.recording(k, phase_names, meta))
+            i0 += done
+            if bar is not None:
+                bar.update(done)
+        return int(a.k), q, w, tau.copy()
+
+    def _python_steps(
+        self,
+        controller: Any,
+        i: int,
+        q: np.ndarray,
+        w: np.ndarray,
+        tau: np.ndarray,
+        settings: SimSettings,
+        recording: tuple[RecordBuffers, tuple[str, ...], dict[str, Any]],
+        bar: Progress | None,
+        guard: Any,
+    ) -> int:
+        """The general loop's steps in Python (the controller's own call, the plant's kernel step) from step ``i``
+        while the controller is in its first phase; the state, torque and sample count left where the kernel
+        resumes. Returns the next step."""
+        buf, phase_names, meta = recording
+        a, st = self.args, settings
+        dt, every, rec_every, max_speed = st.dt, st.control_every, st.record_every, st.max_speed
+        rk4 = a.stages == 4
+        k = int(a.k)
+        held = tau.copy()
+        qi, wi = q.copy(), w.copy()
+        while i < st.n_steps and controller.phase == 0:
+            if i % every == 0:
+                held = guard(i * dt, controller, qi, wi)
+            q_next, w_next, dw = self.plant.native_step(qi, wi, held, dt, rk4)
+            if i % rec_every == 0:
+                buf.t[k] = i * dt
+                buf.q[k], buf.w[k], buf.a[k], buf.tau[k] = qi, wi, dw, held
+                buf.controller_row(k, controller)
+                k += 1
+            if not (np.abs(w_next).max() <= max_speed) or not np.isfinite(q_next).all():
+                message = divergence_message(i * dt + dt, w_next, max_speed, k)
+                raise DivergenceError(message, buf.recording(k, phase_names, meta))
+            qi, wi = q_next, w_next
+            i += 1
+            if bar is not None:
+                bar.update(1)
+        q[:], w[:], tau[:] = qi, wi, held
+        a.k = k
+        return i
+
+
+def kernel_loop(plant: object, controller: Any, command: Any, stages: int | None) -> Any:
+    """What runs the general loop of :func:`mmpc.sim.simulate` in the kernel, or ``None`` (the Python loop): the
+    base's tracking loop when both offer it, else the plant's step (:class:`~mmpc.sim.native_general.
+    NativePlantStep`). Called as ``run(q, w, settings, recording, bar)``."""
+    tracking = NativeBaseTracking.create(plant, controller, command, stages)
+    if tracking is not None:
+        return functools.partial(_run_tracking, tracking, controller, command.guard)
+    stepper = NativePlantStep.create(plant, stages)
+    if stepper is not None:
+        return functools.partial(_run_step, stepper, controller, command)
+    return None
+
+
+Recorded = tuple[RecordBuffers, tuple[str, ...], dict[str, Any]]
+Outcome = tuple[int, np.ndarray, np.ndarray, np.ndarray]
+
+
+def _run_tracking(
+    tracking: NativeBaseTracking,
+    controller: Any,
+    guard: Any,
+    q: np.ndarray,
+    w: np.ndarray,
+    settings: SimSettings,
+    recording: Recorded,
+    bar: Progress | None,
+) -> Outcome:
+    return tracking.run(controller, q, w, settings, recording, bar, guard)
+
+
+def _run_step(
+    stepper: NativePlantStep,
+    controller: Any,
+    command: Any,
+    q: np.ndarray,
+    w: np.ndarray,
+    settings: SimSettings,
+    recording: Recorded,
+    bar: Progress | None,
+) -> Outcome:
+    return stepper.run(controller, command, q, w, settings, recording, bar)

@@ -1,4 +1,5 @@
-"""Run a spec: the task kind's runner from the task registry (:data:`mmpc.app.registry.TASKS`).
+"""Run a spec: the task kind's runner from the task registry (:data:`mmpc.app.registry.TASKS`), then the run's
+clearance (:mod:`mmpc.app.scene_run`).
 
 A runner returns a :class:`~mmpc.app.results.RunResult`: the recording, the robot, typed metrics, and the
 JSON-ready ``summary`` that ``mmpc run --json`` prints.
@@ -33,4 +34,6 @@ def run_spec(spec: Spec, progress: bool = False) -> RunResult:
     load_builtin_kinds()
     kind = TASKS.get(spec.task_kind)
     assert kind is not None  # validated against the registry
-    return kind.run(spec, progress)
+    from mmpc.app.scene_run import with_clearance  # imports coal/the scene only when a run happens
+
+    return with_clearance(spec, kind.run(spec, progress))

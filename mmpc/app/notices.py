@@ -2,6 +2,8 @@
 
 * the robot's links whose inertia is not a physical rigid body's (:attr:`mmpc.robot.Robot.inertia_warnings`:
   the triangle inequality broken, as the thesis's idealized models do on purpose), in one line;
+* a run whose clearance went negative (``metrics.collisions``: the robot touched the ground, an obstacle or
+  itself);
 * the actuators whose torque exceeded their URDF effort limit (``metrics.exceeds_effort_limits``).
 """
 
@@ -24,6 +26,11 @@ def run_warnings(result: RunResult) -> list[str]:
             f"{robot.source.source}: {len(robot.inertia_warnings)} link inertia(s) not of a physical rigid body "
             f"(loaded as given): {'; '.join(w.split(': ', 1)[-1] for w in robot.inertia_warnings)}"
         )
+    from mmpc.app.scene_run import clearance_warning
+
+    contact = clearance_warning(result)
+    if contact:
+        out.append(f"{robot.name}: {contact}")
     excess: Any = result.metrics.as_dict().get("exceeds_effort_limits")
     if excess:
         joints = ", ".join(f"{e['joint']} {e['max_abs_tau']:.4g} > {e['limit']:.4g}" for e in excess)

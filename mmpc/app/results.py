@@ -136,10 +136,13 @@ class RunResult:
     tail: Mapping[str, Any]
     extras: dict[str, Any] = field(default_factory=dict)
     completion: Completion | None = None
+    #: Metrics every task adds after its run (the clearance: mmpc.app.scene_run), JSON-ready.
+    extra_metrics: Mapping[str, Any] = field(default_factory=dict)
 
     @property
     def summary(self) -> dict[str, Any]:
         metrics = self.metrics.as_dict()
+        metrics.update(self.extra_metrics)
         if self.completion is not None:
             metrics.update(self.completion.as_dict())
         return {**self.head, "metrics": metrics, **self.tail}

@@ -51,6 +51,7 @@ class Field:
     required: bool = False
     check: Check | None = None
     names: bool = False  # an array of names (strings), not of numbers
+    tables: bool = False  # an array of tables (``[[section.key]]``), checked by ``check``
 
 
 def key(field: Field, default: Any = None) -> Any:
@@ -105,14 +106,17 @@ def type_name(types: tuple[type, ...]) -> str:
 def check_value(where: str, field: Field, value: Any) -> Any:
     """``value`` checked against ``field`` (ints become floats where numbers are accepted); ``where`` names
     the key in the error (``"<file>: [section] key"``)."""
-    if isinstance(value, bool) or not isinstance(value, field.types):
+    if (isinstance(value, bool) and bool not in field.types) or not isinstance(value, field.types):
         raise SpecError(f"{where}: expected {type_name(field.types)}, got {type(value).__name__} {value!r}")
     if isinstance(value, int) and not -(2**63) <= value < 2**63:
         raise SpecError(f"{where}: integer {value} is out of range")
     if isinstance(value, int) and float in field.types and int in field.types:
         value = float(value)
     if isinstance(value, list):
-        if field.names:
+        if field.tables:
+            if not all(isinstance(x, dict) for x in value):
+                raise SpecError(f"{where}: expected an array of tables, got {value!r}")
+        elif field.names:
             if not all(isinstance(x, str) for x in value):
                 raise SpecError(f"{where}: expected an array of joint names, got {value!r}")
         elif all(isinstance(x, int | float) and not isinstance(x, bool) for x in value):
@@ -129,7 +133,11 @@ def check_value(where: str, field: Field, value: Any) -> Any:
 
 
 def _frozen(value: Any) -> Any:
-    return tuple(value) if isinstance(value, list) else value
+    if isinstance(value, list):
+        return tuple(_frozen(v) for v in value)
+    if isinstance(value, dict):
+        return {k: _frozen(v) for k, v in value.items()}
+    return value
 
 
 def parse(cls: type[T], table: Mapping[str, Any]) -> T:

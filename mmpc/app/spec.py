@@ -19,6 +19,7 @@ from typing import Any
 from mmpc.app.controllers.keys import MODEL, MODEL_URDF, OFFSET
 from mmpc.app.registry import CONTROLLERS, CUSTOM, TASKS, ControllerKind, controller_kind, load_builtin_kinds
 from mmpc.app.resources import find_spec
+from mmpc.app.scene_config import SceneConfig
 from mmpc.app.schema import Field, check_value, fields_of, one_of, parse
 from mmpc.app.schema import type_name as _type_name
 from mmpc.app.sections import MetricsConfig, PlantConfig, RobotConfig, SimConfig
@@ -64,9 +65,15 @@ class KeyInfo:
 
 #: ``[task] kind`` when the spec omits it
 DEFAULT_TASK = "joint"
-SECTIONS = ("robot", "task", "controller", "sim", "metrics", "plant", "base_controller")
+SECTIONS = ("robot", "task", "controller", "sim", "metrics", "plant", "base_controller", "scene")
 REQUIRED_SECTIONS = ("robot", "task", "controller")
-_FIXED = {"robot": RobotConfig, "sim": SimConfig, "metrics": MetricsConfig, "plant": PlantConfig}
+_FIXED = {
+    "robot": RobotConfig,
+    "sim": SimConfig,
+    "metrics": MetricsConfig,
+    "plant": PlantConfig,
+    "scene": SceneConfig,
+}
 
 
 def _kinds_text(names: list[str], default: bool) -> str:
@@ -143,6 +150,7 @@ class Spec:
     metrics: MetricsConfig
     plant: PlantConfig
     base_controller: ControllerSection | None = None
+    scene: SceneConfig = SceneConfig()
     overridden: frozenset[tuple[str, str]] = frozenset()  # (section, key) given with --set
 
     def is_overridden(self, section: str, key: str) -> bool:
@@ -257,6 +265,7 @@ def validate(path: Path, data: dict[str, Any]) -> Spec:
         metrics=parse(MetricsConfig, sections.get("metrics", {})),
         plant=parse(PlantConfig, sections.get("plant", {})),
         base_controller=controllers.get("base_controller"),
+        scene=parse(SceneConfig, sections.get("scene", {})),
     )
 
 
@@ -364,7 +373,8 @@ def schema_markdown() -> str:
 SPECS_DOC_HEADER = """# Experiment specs
 
 An experiment is one TOML file in `controllers/`: `[robot]`, `[task]`, `[controller]`, `[sim]`, optionally
-`[metrics]`, `[plant]` (controller/plant mismatch) and `[base_controller]`. The key names below are public
+`[metrics]`, `[plant]` (controller/plant mismatch), `[base_controller]` and `[scene]` (ground, obstacles,
+collision-aware planning). The key names below are public
 interface: scripts depend on them; names may be added, never changed. Any key can be overridden from the
 command line with a TOML literal: `mmpc run SPEC --set controller.omega0=4 --set sim.integrator="rk4"`.
 Paths are relative to the spec file. A bad key, type, length or value is one line naming the file and the

@@ -1,0 +1,103 @@
+"""``[scene]``: the world of a run (ground, obstacles, self-collision) and whether the planners avoid it.
+
+Every run computes its clearance (:mod:`mmpc.scene.clearance`); ``plan = true`` turns on the collision-aware
+planners of a mobile-manipulator task (:mod:`mmpc.app.tasks.scene_plan`).
+"""
+
+# ruff: noqa: RUF009  (schema.key() returns a dataclasses.field carrying the spec key)
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from mmpc.app.schema import NUM, VEC, Field, finite_vector, key, nonneg, positive
+from mmpc.scene.geometry import SHAPES
+
+__all__ = ["OBSTACLE_KEYS", "SceneConfig", "check_obstacles"]
+
+#: The keys of one ``[[scene.obstacles]]`` table, and whether each is required.
+OBSTACLE_KEYS = {"shape": True, "size": True, "xyz": True, "rpy": False, "name": False}
+
+
+def _numbers(value: Any, n: int) -> str | None:
+    if not isinstance(value, list) or len(value) != n:
+        return f"must be an array of {n} numbers (got {value!r})"
+    for x in value:
+        if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
+            return f"must be an array of {n} finite numbers (got {value!r})"
+    return None
+
+
+def check_obstacles(value: Any) -> str | None:
+    """The cause when an obstacle table is malformed (unknown key, missing key, bad shape, size, xyz, rpy)."""
+    for i, table in enumerate(value):
+        at = f"obstacle {i}"
+        for name in table:
+            if name not in OBSTACLE_KEYS:
+                return f"{at}: unknown key '{name}' (known: {', '.join(OBSTACLE_KEYS)})"
+        for name, required in OBSTACLE_KEYS.items():
+            if required and name not in table:
+                return f"{at}: missing key '{name}'"
+        shape = table["shape"]
+        if shape not in SHAPES:
+            return f"{at}: shape must be one of {', '.join(map(repr, SHAPES))} (got {shape!r})"
+        cause = _numbers(table["size"], SHAPES[shape])
+        if cause is None and any(x <= 0 for x in table["size"]):
+            cause = f"must be > 0 (got {table['size']!r})"
+        if cause:
+            dims = {"box": "[lx, ly, lz]", "cylinder": "[radius, length]", "sphere": "[radius]"}[shape]
+            return f"{at}: size of a {shape} {dims} {cause}"
+        for name in ("xyz", "rpy"):
+            if name in table:
+                cause = _numbers(table[name], 3)
+                if cause:
+                    return f"{at}: {name} {cause}"
+        if "name" in table and not isinstance(table["name"], str):
+            return f"{at}: name must be a string (got {table['name']!r})"
+    return None
+
+
+_BOOL = (bool,)
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    """``[scene]``: ground, obstacles, self-collision; the clearance rate; the collision-aware planners."""
+
+    ground: bool | None = key(
+        Field(_BOOL, "the ground plane z = 0 (default: true for a mobile robot, false for a fixed-base arm)")
+    )
+    obstacles: Any = key(
+        Field(
+            VEC,
+            "fixed obstacles, `[[scene.obstacles]]` tables: `shape` (`box` size [lx, ly, lz], `cylinder` "
+            "[radius, length] along z, `sphere` [radius]), `size` [m], `xyz` [m], optional `rpy` [rad], `name`",
+            check=check_obstacles,
+            tables=True,
+        )
+    )
+    self_collision: bool = key(Field(_BOOL, "check the robot against itself (non-adjacent links)"), True)
+    srdf: str | None = key(Field((str,), "SRDF whose `disable_collisions` pairs are not checked (relative to the spec)"))
+    rate: float = key(Field(NUM, "rate [Hz] at which a run's clearance is computed", check=positive), 50.0)
+    plan: bool = key(
+        Field(
+            _BOOL,
+            "mobile manipulator: collision-aware planning (base path around obstacles, collision-free standoff, "
+            "arm motion planned in joint space when the direct one collides); the start must be collision-free",
+        ),
+        False,
+    )
+    margin: float = key(
+        Field(NUM, "with plan: the clearance [m] the planned base path and arm motion keep", check=nonneg), 0.1
+    )
+    transport_posture: Any = key(
+        Field(
+            VEC,
+            "with plan: the arm's posture while the base drives [rad] (default: q0_arm when it clears the ground "
+            "and the base by margin, else chosen automatically)",
+            check=finite_vector,
+        )
+    )
+    seed: int = key(Field((int,), "with plan: the planners' random seed", check=nonneg), 0)
+    planning_time: float = key(Field(NUM, "with plan: time budget [s] of each planner call", check=positive), 1.0)

@@ -1,0 +1,230 @@
+r"""A robot in a world: its collision geometry, the ground, the obstacles, and the pairs that are checked.
+
+:class:`CollisionScene` holds one Pinocchio ``GeometryModel`` with the robot's geometry
+(:func:`mmpc.scene.geometry.robot_geometry`), the ground half-space z <= 0 (optional) and the obstacles, and
+the collision pairs of three kinds:
+
+* ``"ground"``: every robot geometry with the ground, except the robot's **rolling contacts**: the
+  geometries that touch the ground (within :data:`CONTACT_TOL`) with the robot at its neutral configuration
+  (wheels, casters). They are listed in :attr:`CollisionScene.rolling`.
+* ``"obstacle"``: every robot geometry with every obstacle.
+* ``"self"``: pairs of robot geometries on different bodies, except adjacent bodies (one joint the parent of
+  the other's), pairs already touching at the neutral configuration (coincident joint origins such as a
+  spherical wrist: "default" collisions in MoveIt's terms), and the SRDF's ``<disable_collisions>`` when one
+  is given.
+
+Distances are coal's signed distances (negative: penetration depth), computed by
+``pinocchio.computeDistances``; mesh geometry is replaced by its convex hull so that the sign is defined.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from mmpc.errors import RobotLoadError
+from mmpc.robot import Robot
+from mmpc.scene.geometry import Obstacle, ground_object, obstacle_objects, robot_geometry
+
+__all__ = ["CONTACT_TOL", "KINDS", "Closest", "CollisionScene"]
+
+#: A geometry this close to the ground [m] at the neutral configuration is a rolling contact.
+CONTACT_TOL = 1e-3
+#: The kinds of collision pair.
+KINDS = ("ground", "obstacle", "self")
+
+
+@dataclass(frozen=True)
+class Closest:
+    """The closest pair at one configuration: signed distance [m], the pair's geometry and link names, its kind,
+    and the witness point on the first geometry (world frame [m])."""
+
+    distance: float
+    pair: tuple[str, str]
+    links: tuple[str, str]
+    kind: str
+    point: tuple[float, float, float]
+
+    def as_dict(self) -> dict[str, object]:
+        return {
+            "distance": self.distance,
+            "pair": list(self.pair),
+            "links": list(self.links),
+            "kind": self.kind,
+            "point": list(self.point),
+        }
+
+
+class CollisionScene:
+    """The robot's collision geometry in a world of ground and obstacles (module docstring).
+
+    Args:
+        robot: the robot (with visuals loaded when its URDF has no ``<collision>`` tag).
+        obstacles: the fixed obstacles.
+        ground: add the ground half-space z <= 0.
+        srdf: an SRDF whose ``<disable_collisions>`` pairs are not checked.
+        self_collision: check the robot against itself.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        obstacles: Sequence[Obstacle] = (),
+        *,
+        ground: bool = True,
+        srdf: str | os.PathLike[str] | None = None,
+        self_collision: bool = True,
+    ) -> None:
+        rg = robot_geometry(robot)
+        self.robot = robot
+        self.source, self.note = rg.source, rg.note
+        self.obstacles = tuple(obstacles)
+        self.ground = bool(ground)
+        gm = rg.model
+        self.n_robot = n_robot = len(gm.geometryObjects)
+        world: list[int] = []
+        if ground:
+            world.append(gm.addGeometryObject(ground_object()))
+        obstacle_ids = [gm.addGeometryObject(o) for o in obstacle_objects(self.obstacles)]
+        world.extend(obstacle_ids)
+        self.geom_model = gm
+        model = robot.model
+        self._data = model.createData()
+        objs = gm.geometryObjects
+        # what touches at the neutral configuration (rolling contacts, default self-contacts)
+        probe = pin.GeometryModel()
+        for o in objs:
+            probe.addGeometryObject(o)
+        q0 = pin.neutral(model)
+        self.rolling: tuple[str, ...] = ()
+        pairs: list[tuple[int, int, str]] = []
+        if ground:
+            g = world[0]
+            touching = set(self._touching(probe, q0, [(i, g) for i in range(n_robot)]))
+            self.rolling = tuple(objs[i].name for i, _ in sorted(touching))
+            pairs += [(i, g, "ground") for i in range(n_robot) if (i, g) not in touching]
+        pairs += [(i, o, "obstacle") for i in range(n_robot) for o in obstacle_ids]
+        if self_collision:
+            cands = []
+            for i in range(n_robot):
+                for j in range(i + 1, n_robot):
+                    ji, jj = objs[i].parentJoint, objs[j].parentJoint
+                    if ji == jj or model.parents[ji] == jj or model.parents[jj] == ji:
+                        continue
+                    cands.append((i, j))
+            default = set(self._touching(probe, q0, cands))
+            pairs += [(i, j, "self") for i, j in cands if (i, j) not in default]
+        for i, j, _ in pairs:
+            gm.addCollisionPair(pin.CollisionPair(i, j))
+        if srdf is not None:
+            path = Path(srdf)
+            if not path.is_file():
+                raise RobotLoadError(f"SRDF {path}: no such file")
+            before = len(gm.collisionPairs)
+            pin.removeCollisionPairs(model, gm, str(path))
+            self.srdf_removed = before - len(gm.collisionPairs)
+        else:
+            self.srdf_removed = 0
+        kind_of = {(i, j): k for i, j, k in pairs}
+        self.pair_kind = [kind_of[(cp.first, cp.second)] for cp in gm.collisionPairs]
+        self.geom_data = gm.createData()
+        self._links = [self._link_name(o) for o in objs]
+        # one GeometryData per kind, only that kind's pairs active (base planning checks obstacles only)
+        self._by_kind: dict[str, pin.GeometryData] = {}
+        for kind in KINDS:
+            gd = gm.createData()
+            for p, k in enumerate(self.pair_kind):
+                if k != kind:
+                    gd.deactivateCollisionPair(p)
+            self._by_kind[kind] = gd
+
+    def _link_name(self, obj: pin.GeometryObject) -> str:
+        if obj.parentJoint == 0 and obj.parentFrame == 0:
+            return obj.name
+        return str(self.robot.model.frames[obj.parentFrame].name)
+
+    def _touching(self, probe: pin.GeometryModel, q: np.ndarray, cands: list[tuple[int, int]]) -> list[tuple[int, int]]:
+        if not cands:
+            return []
+        gm = probe.copy()
+        for i, j in cands:
+            gm.addCollisionPair(pin.CollisionPair(i, j))
+        gd = gm.createData()
+        pin.computeDistances(self.robot.model, self._data, gm, gd, q)
+        return [c for c, r in zip(cands, gd.distanceResults, strict=True) if r.min_distance <= CONTACT_TOL]
+
+    # --- queries -------------------------------------------------------------------------------------
+    @property
+    def n_pairs(self) -> int:
+        return len(self.pair_kind)
+
+    def counts(self) -> dict[str, int]:
+        """Number of checked pairs of each kind."""
+        return {k: self.pair_kind.count(k) for k in KINDS}
+
+    def _gd(self, kinds: Sequence[str] | None) -> pin.GeometryData:
+        if kinds is None:
+            return self.geom_data
+        if len(kinds) != 1 or kinds[0] not in KINDS:
+            raise ValueError(f"kinds must be None or one of {KINDS} (got {kinds})")
+        return self._by_kind[kinds[0]]
+
+    def distances(self, q: np.ndarray, kinds: Sequence[str] | None = None) -> np.ndarray:
+        """The signed distance [m] of every pair (inf for a pair of another kind than ``kinds``)."""
+        gd = self._gd(kinds)
+        pin.computeDistances(self.robot.model, self._data, self.geom_model, gd, q)
+        out = np.array([r.min_distance for r in gd.distanceResults])
+        if kinds is not None:
+            out[[k not in kinds for k in self.pair_kind]] = np.inf
+        return out
+
+    def min_distance(self, q: np.ndarray, kinds: Sequence[str] | None = None) -> float:
+        """The smallest signed distance [m] over the pairs (of ``kinds``); inf when there is no pair."""
+        if not self.pair_kind:
+            return float("inf")
+        gd = self._gd(kinds)
+        k = pin.computeDistances(self.robot.model, self._data, self.geom_model, gd, q)
+        if kinds is not None and self.pair_kind[k] not in kinds:
+            return float("inf")
+        return float(gd.distanceResults[k].min_distance)
+
+    def closest(self, q: np.ndarray) -> Closest | None:
+        """The closest pair at ``q`` (None when no pair is checked)."""
+        if not self.pair_kind:
+            return None
+        k = pin.computeDistances(self.robot.model, self._data, self.geom_model, self.geom_data, q)
+        return self._closest(k)
+
+    def _closest(self, k: int) -> Closest:
+        cp = self.geom_model.collisionPairs[k]
+        r = self.geom_data.distanceResults[k]
+        objs = self.geom_model.geometryObjects
+        p = np.asarray(r.getNearestPoint1(), dtype=float)
+        return Closest(
+            float(r.min_distance),
+            (objs[cp.first].name, objs[cp.second].name),
+            (self._links[cp.first], self._links[cp.second]),
+            self.pair_kind[k],
+            (float(p[0]), float(p[1]), float(p[2])),
+        )
+
+    def is_free(self, q: np.ndarray, margin: float = 0.0, kinds: Sequence[str] | None = None) -> bool:
+        """Every checked pair (of ``kinds``) at least ``margin`` [m] apart."""
+        return self.min_distance(q, kinds) >= margin
+
+    def describe(self) -> dict[str, object]:
+        """What is checked: the geometry's source (and note), the pair counts, rolling contacts, obstacles."""
+        return {
+            "geometry": self.source,
+            "note": self.note,
+            "pairs": self.counts(),
+            "rolling_contacts": list(self.rolling),
+            "srdf_removed": self.srdf_removed,
+            "ground": self.ground,
+            "obstacles": [o.as_dict() for o in self.obstacles],
+        }

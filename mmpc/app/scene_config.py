@@ -91,13 +91,5 @@ class SceneConfig:
     margin: float = key(
         Field(NUM, "with plan: the clearance [m] the planned base path and arm motion keep", check=nonneg), 0.1
     )
-    transport_posture: Any = key(
-        Field(
-            VEC,
-            "with plan: the arm's posture while the base drives [rad] (default: q0_arm when it clears the ground "
-            "and the base by margin, else chosen automatically)",
-            check=finite_vector,
-        )
-    )
     seed: int = key(Field((int,), "with plan: the planners' random seed", check=nonneg), 0)
     planning_time: float = key(Field(NUM, "with plan: time budget [s] of each planner call", check=positive), 1.0)

@@ -82,7 +82,10 @@ def with_clearance(spec: Spec, result: RunResult) -> RunResult:
     rec = dataclasses.replace(rec, metadata=meta)
     extras = {**result.extras, CLEARANCE_KEY: report, "collision_scene": scene}
     extra_metrics = {**result.extra_metrics, **report.metrics()}
-    return dataclasses.replace(result, recording=rec, extras=extras, extra_metrics=extra_metrics)
+    described = {**scene.describe(), "rate": report.rate, "clearance_seconds": seconds}
+    described["plan"] = result.extras.get("scene_plan")
+    head = {**result.head, "scene": described}
+    return dataclasses.replace(result, recording=rec, extras=extras, extra_metrics=extra_metrics, head=head)
 
 
 def clearance_warning(result: RunResult) -> str | None:

@@ -5,8 +5,9 @@ r"""A robot in a world: its collision geometry, the ground, the obstacles, and t
 the collision pairs of three kinds:
 
 * ``"ground"``: every robot geometry with the ground, except the robot's **rolling contacts**: the
-  geometries that touch the ground (within :data:`CONTACT_TOL`) with the robot at its neutral configuration
-  (wheels, casters). They are listed in :attr:`CollisionScene.rolling`.
+  bodies with a geometry that touches the ground (within :data:`CONTACT_TOL`) with the robot at its neutral
+  configuration (wheels; the chassis a caster is fixed to), all of whose geometries ride on the ground by
+  design. They are listed in :attr:`CollisionScene.rolling`.
 * ``"obstacle"``: every robot geometry with every obstacle.
 * ``"self"``: pairs of robot geometries on different bodies, except adjacent bodies (one joint the parent of
   the other's), pairs already touching at the neutral configuration (coincident joint origins such as a
@@ -105,9 +106,11 @@ class CollisionScene:
         pairs: list[tuple[int, int, str]] = []
         if ground:
             g = world[0]
-            touching = set(self._touching(probe, q0, [(i, g) for i in range(n_robot)]))
-            self.rolling = tuple(objs[i].name for i, _ in sorted(touching))
-            pairs += [(i, g, "ground") for i in range(n_robot) if (i, g) not in touching]
+            touching = self._touching(probe, q0, [(i, g) for i in range(n_robot)])
+            bodies = {objs[i].parentJoint for i, _ in touching}
+            rolling = [i for i in range(n_robot) if objs[i].parentJoint in bodies]
+            self.rolling = tuple(objs[i].name for i in rolling)
+            pairs += [(i, g, "ground") for i in range(n_robot) if i not in rolling]
         pairs += [(i, o, "obstacle") for i in range(n_robot) for o in obstacle_ids]
         if self_collision:
             cands = []

@@ -15,6 +15,7 @@ coupled one (``[controller] model``).
 # ruff: noqa: RUF009  (schema.key() returns a dataclasses.field carrying the spec key)
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -253,13 +254,23 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> RunResult:
         plan, q0 = build_plan(spec, robot, plant, arm_names)
     except (PlanningError, ParameterError) as exc:
         raise type(exc)(f"{spec.where('task')}: {exc}") from None
+    scene_extras: dict[str, Any] = {}
+    if spec.scene.plan:  # collision-aware planning (mmpc.app.tasks.scene_plan)
+        from mmpc.app.tasks.scene_plan import plan_in_scene
+
+        try:
+            plan, scene, info = plan_in_scene(spec, robot, plan, q0, _offset(spec), arm_names)
+        except (PlanningError, ParameterError) as exc:
+            raise type(exc)(f"{spec.where('scene')}: {exc}") from None
+        scene_extras = {"collision_scene": scene, "scene_plan": info}
     settings = build_settings(spec, plant.nu, robot, actuated_v(plant))
     meta = metadata(spec, robot)
     meta["scene"] = _scene(plan)
     meta["outputs"] = ["x_c", "y_c", *arm_names]
     meta["output_units"] = ["m", "m"] + ["rad"] * len(arm_names)
     if spec.controller.registration.name == CUSTOM:
-        return _run_custom(spec, robot, plant, true_plant, plan, q0, arm_names, settings, meta, progress)
+        res = _run_custom(spec, robot, plant, true_plant, plan, q0, arm_names, settings, meta, progress)
+        return dataclasses.replace(res, extras={**res.extras, **scene_extras})
     if spec.base_controller is None:
         raise SpecError(f"{spec.path}: missing section [base_controller] (the base's law of a mobile manipulator)")
     coupled = spec.controller.model == "coupled"
@@ -279,7 +290,7 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> RunResult:
     rec = simulate(true_plant, ctrl, q0, np.zeros(plant.n_eta), settings, metadata=meta, progress=progress)
     m, head, tail = _summary(spec, robot, plan, ctrl, rec, base_report, arm_report)
     m = with_effort_excess(m, robot, plant, rec.tau)
-    extras = {"plan": plan, "target": plan.target, "standoff": plan.standoff.point}
+    extras = {"plan": plan, "target": plan.target, "standoff": plan.standoff.point, **scene_extras}
     return RunResult(rec, robot, m, head, tail, extras, _completion(m, float(rec.t[-1])))
 
 
@@ -349,9 +360,16 @@ def _wheel_joints(plant: DiffDriveModel) -> list[int]:
 
 def _scene(plan: Plan) -> dict[str, Any]:
     m = plan.standoff.point
+    ref = plan.phases[0].reference
+    points = getattr(ref, "points", None)  # a planned path (mmpc.scene.base_path.PathReference): C's path
+    path = (
+        [[float(x), float(y), 0.01] for x, y in points[:: max(1, len(points) // 400)]] + [[*map(float, points[-1]), 0.01]]
+        if points is not None
+        else [[*plan.base_start.tolist(), 0.01], [float(m[0]), float(m[1]), 0.01]]
+    )
     return {
         "markers": {"target N": plan.target.tolist(), "standoff M": [float(m[0]), float(m[1]), 0.02]},
-        "paths": {"planned base path": [[*plan.base_start.tolist(), 0.01], [float(m[0]), float(m[1]), 0.01]]},
+        "paths": {"planned base path": path},
     }
 
 

@@ -1,0 +1,205 @@
+r"""Base paths around obstacles: OMPL over the base's SE(2) configuration space, and the reference of the tracked
+point C along the path.
+
+:func:`plan_base_path` plans the pose (x, y, θ) of the base frame from a start to a goal pose, every pose valid
+when the whole robot (footprint and the arm in its posture in ``q_template``) keeps ``margin`` [m] from the
+obstacles (:class:`~mmpc.scene.CollisionScene`, obstacle pairs only: with the arm fixed on a base that moves on
+flat ground, the ground and self distances do not change). The space is OMPL's Dubins space (forward only,
+turning radius ``turning_radius``) for a differential drive whose tracked point C is ahead of the axle — C's
+zero dynamics (the heading) are stable driving forwards only —, Reeds–Shepp (``"reeds_shepp"``) when reversing
+is wanted, and plain SE(2) (``"se2"``) for a holonomic base. The planner is RRT-Connect; OMPL's path simplifier
+shortcuts and smooths the solution; the result is interpolated at ``resolution`` [m] and every pose re-checked
+(a :class:`~mmpc.errors.PlanningError` if one fails). OMPL's random generator is seeded with ``seed``
+(``ompl.util.RNG.setSeed``) before every call, so a plan is reproducible.
+
+:class:`PathReference` maps a time law of the arc length s(t) (constant speed in a given time, as the thesis's
+line eq. 4.17, or ruckig's jerk-limited profile under v/a/j limits) onto C's path, interpolated by a cubic
+spline of the arc length: pos = c(s), vel = c'(s) ṡ, acc = c''(s) ṡ² + c'(s) s̈.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+from scipy.interpolate import CubicSpline
+
+from mmpc.errors import ParameterError, PlanningError
+from mmpc.plan.trajectory import ClampedReference, RuckigProfile
+from mmpc.validate import finite_vector, positive
+
+__all__ = ["SPACES", "BasePath", "PathReference", "plan_base_path", "segment_is_free", "tracked_point_path"]
+
+SPACES = ("dubins", "reeds_shepp", "se2")
+#: A pose validity test: (x, y, θ) -> bool.
+PoseCheck = Callable[[float, float, float], bool]
+
+
+@dataclass(frozen=True)
+class BasePath:
+    """A planned base path: poses (n, 3) [m, m, rad] at most ``resolution`` apart, its length [m], the planning
+    time [s], the space and whether the straight segment was used (no planner needed)."""
+
+    poses: np.ndarray
+    length: float
+    seconds: float
+    space: str
+    straight: bool
+
+
+def segment_is_free(check: PoseCheck, start: npt.ArrayLike, goal: npt.ArrayLike, resolution: float) -> bool:
+    """Every pose on the straight segment start -> goal (heading along it) at ``resolution`` [m] passes ``check``."""
+    a = finite_vector("start", start, 2)
+    b = finite_vector("goal", goal, 2)
+    d = b - a
+    n = max(2, int(np.ceil(float(np.linalg.norm(d)) / resolution)) + 1)
+    th = float(np.arctan2(d[1], d[0]))
+    return all(check(*(a + s * d), th) for s in np.linspace(0.0, 1.0, n))
+
+
+def plan_base_path(
+    check: PoseCheck,
+    start: npt.ArrayLike,
+    goal: npt.ArrayLike,
+    bounds: tuple[float, float, float, float],
+    *,
+    space: Literal["dubins", "reeds_shepp", "se2"] = "dubins",
+    turning_radius: float = 1.0,
+    resolution: float = 0.05,
+    seed: int = 0,
+    time_limit: float = 1.0,
+) -> BasePath:
+    """Plan a path of poses from ``start`` to ``goal`` (x, y, θ) within ``bounds`` (x_min, x_max, y_min, y_max)
+    whose poses all pass ``check`` (module docstring).
+
+    Raises:
+        PlanningError: the start or the goal fails ``check``, or no path is found within ``time_limit`` [s]
+            (the message says which).
+    """
+    import time
+
+    from ompl import base as ob
+    from ompl import geometric as og
+    from ompl import util as ou
+
+    s0 = finite_vector("start", start, 3)
+    s1 = finite_vector("goal", goal, 3)
+    positive("resolution", resolution)
+    positive("time_limit", time_limit)
+    if space not in SPACES:
+        raise ParameterError(f"space {space!r} is not one of {', '.join(SPACES)}")
+    if not check(*s0):
+        raise PlanningError(f"the base's start pose {np.round(s0, 4).tolist()} is in collision")
+    if not check(*s1):
+        raise PlanningError(f"the base's goal pose {np.round(s1, 4).tolist()} is in collision")
+    t0 = time.perf_counter()
+    ou.setLogLevel(ou.LOG_NONE)
+    ou.RNG.setSeed(int(seed) + 1)  # OMPL takes seeds > 0
+    if space == "dubins":
+        sp = ob.DubinsStateSpace(positive("turning_radius", turning_radius))
+    elif space == "reeds_shepp":
+        sp = ob.ReedsSheppStateSpace(positive("turning_radius", turning_radius))
+    else:
+        sp = ob.SE2StateSpace()
+    b = ob.RealVectorBounds(2)
+    b.setLow(0, bounds[0])
+    b.setHigh(0, bounds[1])
+    b.setLow(1, bounds[2])
+    b.setHigh(1, bounds[3])
+    sp.setBounds(b)
+    si = ob.SpaceInformation(sp)
+    si.setStateValidityChecker(lambda s: bool(check(s.getX(), s.getY(), s.getYaw())))
+    extent = max(bounds[1] - bounds[0], bounds[3] - bounds[2])
+    si.setStateValidityCheckingResolution(min(0.5, resolution / extent))
+    si.setup()
+    try:
+        a, g = si.allocState(), si.allocState()
+        for st, v in ((a, s0), (g, s1)):
+            st.setX(float(v[0]))
+            st.setY(float(v[1]))
+            st.setYaw(float(v[2]))
+        ss = og.SimpleSetup(si)
+        ss.setStartAndGoalStates(a, g)
+        ss.setPlanner(og.RRTConnect(si))
+        solved = ss.solve(float(time_limit))
+        if not solved or not ss.haveExactSolutionPath():
+            raise PlanningError(
+                f"no collision-free base path from {np.round(s0, 3).tolist()} to {np.round(s1, 3).tolist()} "
+                f"found in {time_limit:g} s ({space}, turning radius {turning_radius:g} m)"
+            )
+        ss.simplifySolution(float(time_limit))
+        path = ss.getSolutionPath()
+        n = max(2, int(np.ceil(path.length() / resolution)) + 1)
+        path.interpolate(n)
+        poses = np.array([[path.getState(i).getX(), path.getState(i).getY(), path.getState(i).getYaw()] for i in range(path.getStateCount())])
+    finally:
+        si.setStateValidityChecker(lambda s: True)  # breaks the Python <-> OMPL reference cycle
+    bad = [i for i, p in enumerate(poses) if not check(*p)]
+    if bad:
+        raise PlanningError(f"the planned base path fails the re-check at {np.round(poses[bad[0]], 3).tolist()}")
+    length = float(np.sum(np.linalg.norm(np.diff(poses[:, :2], axis=0), axis=1)))
+    return BasePath(poses, length, time.perf_counter() - t0, space, False)
+
+
+def tracked_point_path(poses: np.ndarray, offset: npt.ArrayLike) -> np.ndarray:
+    """The path (n, 2) of the point at ``offset`` (body frame [m]) of each pose (x, y, θ)."""
+    c = finite_vector("offset", offset, 2)
+    th = poses[:, 2]
+    x = poses[:, 0] + np.cos(th) * c[0] - np.sin(th) * c[1]
+    y = poses[:, 1] + np.sin(th) * c[0] + np.cos(th) * c[1]
+    return np.column_stack([x, y])
+
+
+class PathReference(ClampedReference):
+    """A 2-D reference along a path (points (n, 2) [m]) with the arc-length time law s(t) (module docstring).
+
+    Exactly one of ``duration`` [s] (constant speed, as the thesis's line) or ``limits`` (v_max [m/s], a_max
+    [m/s²], j_max [m/s³]: ruckig, at rest at both ends; ``duration`` is then a minimum, ``min_duration``).
+    """
+
+    def __init__(
+        self,
+        points: npt.ArrayLike,
+        duration: float | None = None,
+        limits: tuple[float, float, float] | None = None,
+        *,
+        min_duration: float | None = None,
+    ) -> None:
+        pts = np.asarray(points, dtype=float)
+        if pts.ndim != 2 or pts.shape[1] != 2 or pts.shape[0] < 2 or not np.all(np.isfinite(pts)):
+            raise ParameterError("path points must be a finite (n >= 2, 2) array")
+        seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        keep = np.concatenate([[True], seg > 1e-9])
+        pts = pts[keep]
+        s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+        if s[-1] <= 0.0:
+            raise ParameterError("the path has zero length")
+        self.points, self.arc_length = pts, s
+        self.length = float(s[-1])
+        self._curve = CubicSpline(s, pts, axis=0, bc_type="natural")
+        self._d1, self._d2 = self._curve.derivative(1), self._curve.derivative(2)
+        self._profile: RuckigProfile | None = None
+        if (duration is None) == (limits is None):
+            raise ParameterError("PathReference needs exactly one of duration or limits")
+        if limits is not None:
+            self._profile = RuckigProfile([0.0], [self.length], *limits, min_duration=min_duration)
+            T = self._profile.duration
+        else:
+            T = positive("duration", float(duration))  # type: ignore[arg-type]  # not None here
+        super().__init__(pts[0].copy(), pts[-1].copy(), T)
+
+    def _law(self, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if self._profile is None:
+            v = self.length / self._duration
+            return ts * v, np.full_like(ts, v), np.zeros_like(ts)
+        smp = self._profile.sample_many(ts)
+        return smp.pos[:, 0], smp.vel[:, 0], smp.acc[:, 0]
+
+    def _inside(self, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        s, ds, dds = self._law(ts)
+        s = np.clip(s, 0.0, self.length)
+        d1, d2 = self._d1(s), self._d2(s)
+        return self._curve(s), d1 * ds[:, None], d2 * (ds**2)[:, None] + d1 * dds[:, None]

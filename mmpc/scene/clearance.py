@@ -25,16 +25,24 @@ DEFAULT_RATE = 50.0
 @dataclass(frozen=True)
 class Contact:
     """One interval of contact (signed distance < 0): from ``t_start`` to ``t_end`` [s], its deepest
-    penetration ``depth`` [m] (> 0) and the pair there."""
+    penetration ``depth`` [m] (> 0), the pair and the point there."""
 
     t_start: float
     t_end: float
     depth: float
     pair: tuple[str, str]
     kind: str
+    point: tuple[float, float, float]  # [m] the deepest point (world frame)
 
     def as_dict(self) -> dict[str, Any]:
-        return {"t_start": self.t_start, "t_end": self.t_end, "depth": self.depth, "pair": list(self.pair), "kind": self.kind}
+        return {
+            "t_start": self.t_start,
+            "t_end": self.t_end,
+            "depth": self.depth,
+            "pair": list(self.pair),
+            "kind": self.kind,
+            "point": list(self.point),
+        }
 
 
 @dataclass(frozen=True)
@@ -130,6 +138,6 @@ def clearance_of(scene: CollisionScene, t: np.ndarray, q: np.ndarray, rate: floa
         k = n + int(np.argmin(d[n : m + 1]))
         c = closest[k]
         assert c is not None
-        contacts.append(Contact(float(ts[n]), float(ts[m]), float(-d[k]), c.links, c.kind))
+        contacts.append(Contact(float(ts[n]), float(ts[m]), float(-d[k]), c.links, c.kind, c.point))
         n = m + 1
     return ClearanceReport(float(rate), ts, d, tuple(kinds), minimum, t_min, tuple(contacts), scene.describe())

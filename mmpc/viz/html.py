@@ -32,9 +32,10 @@ import io
 import os
 import subprocess
 import sys
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import meshcat
 import meshcat.geometry as mg
@@ -392,6 +393,7 @@ def export_html(
     ee_trail: bool = True,
     title: str | None = None,
     camera: CameraMode = "auto",
+    obstacles: Sequence[Mapping[str, Any]] = (),
 ) -> HtmlExport:
     """Write one self-contained HTML file that plays the recorded motion of the whole robot in a loop.
 
@@ -409,6 +411,8 @@ def export_html(
             (smoothed) bounding-box centre, keeping the user's orbit/zoom/pan as an offset, with the ground
             grid and the lights around it (:mod:`mmpc.viz.camera`); ``"auto"``: follow when the robot has
             a mobile root or its motion is more than 3 times its size, else fixed.
+        obstacles: fixed obstacles drawn in grey, each ``{shape, size, xyz, rpy}`` as in ``[[scene.obstacles]]``
+            (box [lx, ly, lz], cylinder [radius, length] along its z, sphere [radius]).
 
     Returns:
         The file written, its size, the number of frames, the animation's duration and the camera used.
@@ -449,6 +453,8 @@ def export_html(
         overlays.append((f"paths/{node_name(name)}", _line(p, PALETTE[i % 7]), np.eye(4)))
     if ee_trail and len(ee) > 1:
         overlays.append(("ee_trail", _line(ee, EE_TRAIL_COLOR), np.eye(4)))
+    for i, ob in enumerate(obstacles):
+        overlays.append((f"obstacles/obstacle_{i}", *_obstacle(ob)))
 
     with _meshcat_visualizer() as vis:
         _build_scene(vis, geometries, joint_names, motions, frames, overlays, view)
@@ -461,6 +467,29 @@ def export_html(
     out = Path(path)
     size = _write_atomically(out, page)
     return HtmlExport(out, size, len(frames.times), float(frames.times[-1]), mode)
+
+
+#: Colour of the obstacles (RGBA).
+OBSTACLE_RGBA = np.array([0.55, 0.55, 0.6, 0.85])
+
+
+def _obstacle(ob: Mapping[str, Any]) -> tuple[dict, np.ndarray]:
+    """The meshcat object of an obstacle table and its placement (meshcat's cylinder axis is its y)."""
+    size = [float(x) for x in ob["size"]]
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_euler("xyz", list(ob.get("rpy", (0.0, 0.0, 0.0)))).as_matrix()
+    T[:3, 3] = np.asarray(ob["xyz"], dtype=float)
+    shape = ob["shape"]
+    if shape == "box":
+        geometry: Any = mg.Box(size)
+    elif shape == "cylinder":
+        geometry = mg.Cylinder(size[1], size[0])
+        T = T @ np.array([[1.0, 0, 0, 0], [0, 0, -1.0, 0], [0, 1.0, 0, 0], [0, 0, 0, 1.0]])  # y -> z
+    elif shape == "sphere":
+        geometry = mg.Sphere(size[0])
+    else:
+        raise ParameterError(f"obstacle shape {shape!r} is not box, cylinder or sphere")
+    return lowered_object(geometry, phong_material(OBSTACLE_RGBA), np.eye(4)), T
 
 
 def _rgba(color: int) -> np.ndarray:

@@ -23,9 +23,13 @@ from mmpc.viz.protocol import RunResult
 
 
 def scene_overlays(rec: Recording, robot: Robot) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
-    """(markers, paths) for the animation of ``rec``."""
+    """(markers, paths) for the animation of ``rec``; each contact of the run (``scene.contacts``) is a marker
+    at its deepest point named by its time interval."""
     scene: dict[str, Any] = rec.metadata.get("scene", {})
     markers = {k: np.asarray(v, dtype=float) for k, v in scene.get("markers", {}).items()}
+    for c in scene.get("contacts", []):
+        name = f"contact {c['pair'][0]}-{c['pair'][1]} t={c['t_start']:g}-{c['t_end']:g} s"
+        markers[name] = np.asarray(c["point"], dtype=float)
     paths = {k: np.asarray(v, dtype=float) for k, v in scene.get("paths", {}).items()}
     if robot.source.root_joint == "planar" and len(rec) > 1:
         step = max(1, len(rec) // 2000)
@@ -70,7 +74,16 @@ def render_recording(path: Path, html: Path, fps: float = 30.0, camera: str = "a
     robot = robot_of(rec, str(path))
     markers, paths = scene_overlays(rec, robot)
     return export_html(
-        robot, rec.t, rec.q, html, fps=fps, markers=markers, paths=paths, title=robot.name, camera=camera_mode(camera)
+        robot,
+        rec.t,
+        rec.q,
+        html,
+        fps=fps,
+        markers=markers,
+        paths=paths,
+        title=robot.name,
+        camera=camera_mode(camera),
+        obstacles=rec.metadata.get("scene", {}).get("obstacles", ()),
     )
 
 
@@ -85,5 +98,14 @@ def render_result(result: RunResult, html: Path, fps: float = 30.0, camera: str 
     check_matches(rec, robot, "run")
     markers, paths = scene_overlays(rec, robot)
     return export_html(
-        robot, rec.t, rec.q, html, fps=fps, markers=markers, paths=paths, title=robot.name, camera=camera_mode(camera)
+        robot,
+        rec.t,
+        rec.q,
+        html,
+        fps=fps,
+        markers=markers,
+        paths=paths,
+        title=robot.name,
+        camera=camera_mode(camera),
+        obstacles=rec.metadata.get("scene", {}).get("obstacles", ()),
     )

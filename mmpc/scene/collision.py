@@ -4,8 +4,8 @@ r"""A robot in a world: its collision geometry, the ground, the obstacles, and t
 (:func:`mmpc.scene.geometry.robot_geometry`), the ground half-space z <= 0 (optional) and the obstacles, and
 the collision pairs of three kinds:
 
-* ``"ground"``: every robot geometry with the ground, except the robot's **rolling contacts**: the
-  bodies with a geometry that touches the ground (within :data:`CONTACT_TOL`) with the robot at its neutral
+* ``"ground"``: every robot geometry with the ground, except a mobile robot's (planar root) **rolling
+  contacts**: the bodies with a geometry that touches the ground (within :data:`CONTACT_TOL`) with the robot at its neutral
   configuration (wheels; the chassis a caster is fixed to), all of whose geometries ride on the ground by
   design. They are listed in :attr:`CollisionScene.rolling`.
 * ``"obstacle"``: every robot geometry with every obstacle.
@@ -106,7 +106,8 @@ class CollisionScene:
         pairs: list[tuple[int, int, str]] = []
         if ground:
             g = world[0]
-            touching = self._touching(probe, q0, [(i, g) for i in range(n_robot)])
+            mobile = robot.source.root_joint in ("planar", "planar_se2") or robot.source.composition is not None
+            touching = self._touching(probe, q0, [(i, g) for i in range(n_robot)]) if mobile else []
             bodies = {objs[i].parentJoint for i, _ in touching}
             rolling = [i for i in range(n_robot) if objs[i].parentJoint in bodies]
             self.rolling = tuple(objs[i].name for i in rolling)

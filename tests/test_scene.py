@@ -1,0 +1,222 @@
+"""The scene (issue 20): signed distances against closed forms, the checked pairs, a run's clearance, the base
+path planner (re-checked densely, reproducible from its seed), the [scene] spec keys and their errors."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mmpc.app.cli import main
+from mmpc.app.spec import load_spec
+from mmpc.errors import ParameterError, SpecError
+from mmpc.robot import load_robot
+from mmpc.scene import CollisionScene, Obstacle, clearance_of
+from mmpc.scene.base_path import PathReference, plan_base_path, segment_is_free, tracked_point_path
+
+ROOT = Path(__file__).resolve().parents[1]
+MMR = ROOT / "urdf" / "mmr_6dof.urdf"
+SAFE = str(ROOT / "controllers" / "thesis_mmr_6dof_safe.toml")
+
+#: A body on prismatic x, y, z joints carrying a sphere of radius 0.3 and a box 0.4 x 0.6 x 0.2 (two links
+#: fixed together), declared with <collision> tags.
+XYZ_URDF = """<robot name="probe">
+  <link name="world_link"/>
+  <link name="lx"><inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="ly"><inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="body">
+    <inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><geometry><sphere radius="0.3"/></geometry></collision>
+    <collision><origin xyz="5 0 0"/><geometry><box size="0.4 0.6 0.2"/></geometry></collision>
+  </link>
+  <joint name="jx" type="prismatic"><parent link="world_link"/><child link="lx"/><axis xyz="1 0 0"/>
+    <limit lower="-100" upper="100" effort="1" velocity="1"/></joint>
+  <joint name="jy" type="prismatic"><parent link="lx"/><child link="ly"/><axis xyz="0 1 0"/>
+    <limit lower="-100" upper="100" effort="1" velocity="1"/></joint>
+  <joint name="jz" type="prismatic"><parent link="ly"/><child link="body"/><axis xyz="0 0 1"/>
+    <limit lower="-100" upper="100" effort="1" velocity="1"/></joint>
+</robot>
+"""
+
+
+@pytest.fixture(scope="module")
+def probe(tmp_path_factory: pytest.TempPathFactory):
+    path = tmp_path_factory.mktemp("probe") / "probe.urdf"
+    path.write_text(XYZ_URDF)
+    return load_robot(path, load_visuals=False, ee_frame="body")
+
+
+@pytest.fixture(scope="module")
+def mmr():
+    return load_robot(MMR, "planar")
+
+
+def test_sphere_plane_distance_is_the_closed_form(probe) -> None:
+    scene = CollisionScene(probe, ground=True, self_collision=False)
+    assert scene.source == "collision" and scene.note is None
+    for z in (2.0, 0.31, 0.1, -0.2):  # above, just above, penetrating, centre below the plane
+        q = np.array([0.0, 0.0, z])
+        d = scene.distances(q)
+        sphere = [k for k, cp in enumerate(scene.geom_model.collisionPairs) if scene.geom_model.geometryObjects[cp.first].name.endswith("_0")]
+        # the box's lowest face is 0.1 below the body: its distance is z - 0.1
+        assert d[sphere[0]] == pytest.approx(z - 0.3, abs=1e-9)
+        assert scene.min_distance(q) == pytest.approx(min(z - 0.3, z - 0.1), abs=1e-9)
+
+
+def test_box_box_distance_is_the_closed_form(probe) -> None:
+    # the obstacle: a box 1 x 2 x 0.5 at (8, 3, 0), turned by 0; the robot's box 0.4 x 0.6 x 0.2 at (5 + x, y, z)
+    ob = Obstacle("box", (1.0, 2.0, 0.5), (8.0, 3.0, 0.0))
+    scene = CollisionScene(probe, [ob], ground=False, self_collision=False)
+    for x, y in ((0.0, 0.0), (1.0, 3.0), (2.0, 1.5), (2.4, 3.0)):
+        gx = abs(5.0 + x - 8.0) - (0.2 + 0.5)
+        gy = abs(y - 3.0) - (0.3 + 1.0)
+        if gx > 0 and gy > 0:
+            expect = float(np.hypot(gx, gy))  # corner to corner
+        elif gx <= 0 and gy <= 0:
+            expect = max(gx, gy)  # penetration: the smaller overlap
+        else:
+            expect = max(gx, gy)
+        got = scene.distances(np.array([x, y, 0.0]), ("obstacle",))
+        box_pair = min(got)  # the sphere (at x, y) is farther than 2 m
+        assert box_pair == pytest.approx(expect, abs=1e-6), (x, y)
+
+
+def test_rotated_obstacle_and_cylinder_sphere(probe) -> None:
+    # a cylinder of radius 0.5 along z at (0, 4, 0); the robot's sphere (r 0.3) at (0, y, 0): d = 4 - y - 0.8
+    scene = CollisionScene(probe, [Obstacle("cylinder", (0.5, 3.0), (0.0, 4.0, 0.0))], ground=False, self_collision=False)
+    for y in (0.0, 2.0, 3.0):
+        assert scene.distances(np.array([0.0, y, 0.0]), ("obstacle",)).min() == pytest.approx(4 - y - 0.8, abs=1e-6)
+    # a sphere obstacle r = 1 at (0, 0, 3): d = 3 - z - 1.3 for the robot's sphere at (0, 0, z)
+    scene = CollisionScene(probe, [Obstacle("sphere", (1.0,), (0.0, 0.0, 3.0))], ground=False, self_collision=False)
+    assert scene.distances(np.array([0.0, 0.0, 0.5]), ("obstacle",)).min() == pytest.approx(1.2, abs=1e-6)
+    # a box turned by 90 degrees about z swaps its x and y sizes
+    turned = Obstacle("box", (1.0, 3.0, 1.0), (0.0, 5.0, 0.0), (0.0, 0.0, np.pi / 2))
+    scene = CollisionScene(probe, [turned], ground=False, self_collision=False)
+    assert scene.distances(np.array([0.0, 0.0, 0.0]), ("obstacle",)).min() == pytest.approx(5 - 0.5 - 0.3, abs=1e-6)
+
+
+def test_bad_obstacles_are_errors() -> None:
+    with pytest.raises(ParameterError, match="shape 'cone'"):
+        Obstacle("cone", (1.0,), (0.0, 0.0, 0.0))
+    with pytest.raises(ParameterError, match="size"):
+        Obstacle("box", (1.0, 2.0), (0.0, 0.0, 0.0))
+    with pytest.raises(ParameterError, match="> 0"):
+        Obstacle("sphere", (0.0,), (0.0, 0.0, 0.0))
+
+
+def test_thesis_robot_pairs_fallback_and_rolling_contacts(mmr) -> None:
+    scene = CollisionScene(mmr)
+    assert scene.source == "visual" and "no <collision> tag" in str(scene.note)
+    # the wheels and the chassis (its caster touches the floor) ride on the ground: not checked against it
+    assert {n.rsplit("_", 1)[0] for n in scene.rolling} == {"chassis", "wheel_left", "wheel_right"}
+    model, objs = mmr.model, scene.geom_model.geometryObjects
+    for cp, kind in zip(scene.geom_model.collisionPairs, scene.pair_kind, strict=True):
+        a, b = objs[cp.first], objs[cp.second]
+        if kind == "self":  # never the same body nor adjacent bodies
+            assert a.parentJoint != b.parentJoint
+            assert model.parents[a.parentJoint] != b.parentJoint and model.parents[b.parentJoint] != a.parentJoint
+    # the thesis's start posture puts the wrist under the floor
+    q = mmr.neutral()
+    q[3:9] = [0.0, -np.pi / 3, np.pi / 7, 3 * np.pi / 4, np.pi / 8, np.pi / 5]
+    c = scene.closest(q)
+    assert c is not None and c.kind == "ground" and c.distance < -0.5
+
+
+def test_clearance_of_a_trajectory_finds_the_contact_interval(probe) -> None:
+    scene = CollisionScene(probe, ground=True, self_collision=False)
+    t = np.linspace(0.0, 10.0, 10001)
+    z = 2.0 - 0.3 * t  # the sphere's bottom (z - 0.3) and the box's (z - 0.1) cross the floor
+    q = np.column_stack([np.zeros_like(t), np.zeros_like(t), z])
+    rep = clearance_of(scene, t, q, rate=100.0)
+    assert rep.min_clearance == pytest.approx(-1.3, abs=1e-9)  # at t = 10: z = -1, the sphere: z - 0.3
+    assert rep.t_minimum == pytest.approx(10.0)
+    (contact,) = rep.contacts
+    # the box's bottom reaches the floor at z = 0.1: t = 19/3
+    assert contact.t_start == pytest.approx(19.0 / 3.0, abs=0.011)
+    assert contact.t_end == pytest.approx(10.0)
+    assert rep.metrics()["collisions"] == 1
+    assert rep.warning() is not None and "collision" in rep.warning()  # type: ignore[operator]
+    # computed at the rate: 1000 samples + the last, not 10001
+    assert rep.t.size == 1001
+
+
+def test_planned_base_path_is_collision_free_densely_and_reproducible(mmr) -> None:
+    obstacles = [Obstacle("box", (1.0, 3.0, 1.0), (4.0, 0.0, 0.5)), Obstacle("cylinder", (0.4, 1.0), (7.0, 1.5, 0.5))]
+    scene = CollisionScene(mmr, obstacles)
+    q0 = mmr.neutral()
+    q0[3:9] = [0.0, 1.2, -2.6, 2.356, 0.393, 0.628]
+    margin = 0.2
+
+    def free(x: float, y: float, th: float) -> bool:
+        q = q0.copy()
+        q[:3] = x, y, th
+        return scene.min_distance(q, ("obstacle",)) >= margin
+
+    start, goal = np.array([0.0, 0.0, 0.0]), np.array([9.0, 0.0, 0.0])
+    assert not segment_is_free(free, start[:2], goal[:2], 0.05)  # the box blocks the straight line
+    bounds = (-4.0, 13.0, -5.0, 5.0)
+    a = plan_base_path(free, start, goal, bounds, seed=3, resolution=0.05, time_limit=1.0)
+    b = plan_base_path(free, start, goal, bounds, seed=3, resolution=0.05, time_limit=1.0)
+    np.testing.assert_array_equal(a.poses, b.poses)  # the seed makes it reproducible
+    assert np.allclose(a.poses[0], start) and np.allclose(a.poses[-1], goal)
+    # re-checked 10 times more densely than planned: never below the margin minus what 5 mm can lose
+    dense = np.vstack([np.linspace(p, r, 11)[:-1] for p, r in zip(a.poses[:-1], a.poses[1:], strict=True)])
+    worst = min(scene.min_distance(np.concatenate([p, q0[3:]]), ("obstacle",)) for p in dense)
+    assert worst >= margin - 0.02
+    # a Dubins path: the heading follows the direction of travel (forward only)
+    d = np.diff(a.poses[:, :2], axis=0)
+    fwd = d[:, 0] * np.cos(a.poses[:-1, 2]) + d[:, 1] * np.sin(a.poses[:-1, 2])
+    assert np.all(fwd > -1e-9)
+
+
+def test_path_reference_derivatives_are_consistent() -> None:
+    s = np.linspace(0.0, np.pi, 200)
+    pts = np.column_stack([np.cos(s) * 3.0, np.sin(s) * 3.0])
+    for ref in (PathReference(pts, duration=5.0), PathReference(pts, limits=(1.0, 1.0, 2.0))):
+        ts = np.linspace(0.05, ref.duration - 0.05, 50)
+        h = 1e-5
+        p0, p1, p2 = (ref.sample_many(ts + k * h) for k in (-1, 0, 1))
+        np.testing.assert_allclose((p2.pos - p0.pos) / (2 * h), p1.vel, atol=1e-5)
+        np.testing.assert_allclose((p2.vel - p0.vel) / (2 * h), p1.acc, atol=2e-3)
+        assert np.allclose(ref.sample(ref.duration + 1).pos, pts[-1])
+    # the tracked point of a pose
+    poses = np.array([[1.0, 2.0, np.pi / 2]])
+    np.testing.assert_allclose(tracked_point_path(poses, (0.3, 0.0)), [[1.0, 2.3]])
+
+
+# --- the spec ------------------------------------------------------------------------------------------
+
+
+def test_scene_keys_are_validated(tmp_path: Path) -> None:
+    with pytest.raises(SpecError, match=r"\[scene\] unknown key 'floor'"):
+        load_spec(SAFE, ["scene.floor=true"])
+    with pytest.raises(SpecError, match="obstacle 0: unknown key 'colour'"):
+        load_spec(SAFE, ['scene.obstacles=[{shape = "box", size = [1, 1, 1], xyz = [0, 0, 0], colour = 1}]'])
+    with pytest.raises(SpecError, match=r"obstacle 0: size of a cylinder \[radius, length\]"):
+        load_spec(SAFE, ['scene.obstacles=[{shape = "cylinder", size = [1], xyz = [0, 0, 0]}]'])
+    with pytest.raises(SpecError, match="expected boolean"):
+        load_spec(SAFE, ["scene.plan=1"])
+    spec = load_spec(SAFE, ['scene.obstacles=[{shape = "sphere", size = [0.5], xyz = [5, 5, 0.5]}]'])
+    assert spec.scene.plan is True and spec.scene.obstacles[0]["shape"] == "sphere"
+
+
+def _cli(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
+    capsys.readouterr()
+    code = main(list(argv))
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_start_in_collision_and_enclosed_target_are_one_line_errors(capsys: pytest.CaptureFixture[str]) -> None:
+    thesis_start = "task.q0_arm=[0.0, -1.0471975511965976, 0.4487989505128276, 2.356194490192345, 0.39, 0.63]"
+    code, _, err = _cli(capsys, "run", SAFE, "--set", thesis_start)
+    assert code == 2 and err.count("\n") == 1
+    assert "start configuration is in collision" in err and "ground" in err
+    # a ring of boxes around N: no standoff
+    ring = ", ".join(
+        f'{{shape = "box", size = [0.5, 0.5, 3.0], xyz = [{30 + 0.9 * np.cos(a):.3f}, {50 + 0.9 * np.sin(a):.3f}, 1.5]}}'
+        for a in np.linspace(0, 2 * np.pi, 16, endpoint=False)
+    )
+    code, _, err = _cli(capsys, "run", SAFE, "--set", f"scene.obstacles=[{ring}]")
+    assert code == 2 and err.count("\n") == 1 and "no collision-free standoff" in err, err

@@ -132,8 +132,8 @@ def test_clearance_of_a_trajectory_finds_the_contact_interval(probe) -> None:
     assert rep.min_clearance == pytest.approx(-1.3, abs=1e-9)  # at t = 10: z = -1, the sphere: z - 0.3
     assert rep.t_minimum == pytest.approx(10.0)
     (contact,) = rep.contacts
-    # the box's bottom reaches the floor at z = 0.1: t = 19/3
-    assert contact.t_start == pytest.approx(19.0 / 3.0, abs=0.011)
+    # the sphere's bottom (below the box's) reaches the floor at z = 0.3: t = 17/3, to 10 ms (the rate)
+    assert contact.t_start == pytest.approx(17.0 / 3.0, abs=0.011)
     assert contact.t_end == pytest.approx(10.0)
     assert rep.metrics()["collisions"] == 1
     assert rep.warning() is not None and "collision" in rep.warning()  # type: ignore[operator]

@@ -91,5 +91,14 @@ class SceneConfig:
     margin: float = key(
         Field(NUM, "with plan: the clearance [m] the planned base path and arm motion keep", check=nonneg), 0.1
     )
+    arm_v_max: float = key(
+        Field(
+            NUM,
+            "with plan: joint speed limit [rad/s] of a planned arm motion (within the URDF's; the decoupled "
+            "controllers ignore the arm's reaction on the base, so a slow motion keeps the base still)",
+            check=positive,
+        ),
+        0.5,
+    )
     seed: int = key(Field((int,), "with plan: the planners' random seed", check=nonneg), 0)
     planning_time: float = key(Field(NUM, "with plan: time budget [s] of each planner call", check=positive), 1.0)

@@ -16,7 +16,9 @@ happens once the reference has ended and C is within the plan's position and spe
 dwell); the arm's goal is then solved by inverse kinematics from the base's *actual* pose, and phase
 ``"arm"`` drives the arm there while the base holds C. In ``"whole_body"`` mode the arm already heads for
 the goal solved at the planned pose while the base drives, and is corrected from the actual pose when the
-base settles.
+base settles. When the arm phase's reference is a trajectory rather than a set point (a planned collision-free
+motion, :mod:`mmpc.scene.arm_path`), the arm tracks it from the switch: a_arm = law(q_ref − q, q̇_ref − q̇) +
+q̈_ref.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from mmpc.base import MobileBase
 from mmpc.control.base_tracking import IOTracking
 from mmpc.control.laws import PDLaw
 from mmpc.errors import ParameterError
+from mmpc.plan.trajectory import Reference
 from mmpc.plan.two_phase import Plan
 from mmpc.robot import Robot
 
@@ -108,6 +111,8 @@ class MobileManipulatorController:
         self.switch_pose: np.ndarray | None = None
         self.arm_goal = self.q0[self.arm_q].copy() if mode == "two_phase" else plan.q_arm_goal.copy()
         self._within_since: float | None = None
+        self._arm_ref: Reference | None = None  # the arm phase's trajectory (None: a set point)
+        self._arm_t0 = 0.0
         n = 2 + self.n_arm  # C's (x_c, y_c), then the arm joints
         self.y, self.y_ref, self.v_ref, self.a_cmd = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
         self._zero_arm = np.zeros(self.n_arm)
@@ -119,6 +124,7 @@ class MobileManipulatorController:
         self.phase = 0
         self.switch_time = None
         self._within_since = None
+        self._arm_ref = None
         self.arm_goal = self.q0[self.arm_q].copy() if self.mode == "two_phase" else self.plan.q_arm_goal.copy()
         self.base.reset(t0, self._base_q(q), self._base_eta(w))
         self(t0, q, w)
@@ -149,7 +155,10 @@ class MobileManipulatorController:
                 # the arm phase's reference, re-planned from the base's actual pose (eq. 4.19-4.20)
                 arm = self.plan.phases[1]
                 ref = arm.replan(self.switch_pose) if arm.replan is not None else arm.reference
-                self.arm_goal = np.asarray(ref.sample(0.0).pos, dtype=float)
+                # a set point is held as the thesis does; a trajectory (a planned arm motion) is tracked from now
+                self._arm_ref = None if ref.constant_goal() is not None else ref
+                self._arm_t0 = t
+                self.arm_goal = np.asarray(ref.sample(ref.duration + 1.0).pos, dtype=float)
         else:
             self._within_since = None
 
@@ -160,7 +169,14 @@ class MobileManipulatorController:
         q_arm = q[self.arm_q]
         nd = self.n_drive
         v_arm = eta[nd:]
-        a_arm = self.arm_law(self.arm_goal - q_arm, -v_arm, self._zero_arm)
+        ref = self._arm_ref
+        if ref is None:
+            a_arm = self.arm_law(self.arm_goal - q_arm, -v_arm, self._zero_arm)
+            y_ref_arm, v_ref_arm = self.arm_goal, 0.0
+        else:
+            smp = ref.sample(t - self._arm_t0)
+            a_arm = self.arm_law(smp.pos - q_arm, smp.vel - v_arm, smp.acc)
+            y_ref_arm, v_ref_arm = smp.pos, smp.vel
         qb, eb = self._base_q(q), self._base_eta(eta)
         if self.arm_robot is None:
             tau = self.base.wheel_torques(t, qb, eb, a_arm)
@@ -170,5 +186,5 @@ class MobileManipulatorController:
             tau[nd:] = pin.rnea(self.arm_robot.model, self._arm_data, q_arm, v_arm, a_arm)
         b = self.base
         self.y[:2], self.y_ref[:2], self.v_ref[:2], self.a_cmd[:2] = b.y, b.y_ref, b.v_ref, b.a_cmd
-        self.y[2:], self.y_ref[2:], self.v_ref[2:], self.a_cmd[2:] = q_arm, self.arm_goal, 0.0, a_arm
+        self.y[2:], self.y_ref[2:], self.v_ref[2:], self.a_cmd[2:] = q_arm, y_ref_arm, v_ref_arm, a_arm
         return tau

@@ -21,7 +21,7 @@ Distances are coal's signed distances (negative: penetration depth), computed by
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -32,10 +32,12 @@ from mmpc.errors import RobotLoadError
 from mmpc.robot import Robot
 from mmpc.scene.geometry import Obstacle, ground_object, obstacle_objects, robot_geometry
 
-__all__ = ["CONTACT_TOL", "KINDS", "Closest", "CollisionScene"]
+__all__ = ["CLEARS_TOL", "CONTACT_TOL", "KINDS", "Closest", "CollisionScene"]
 
 #: A geometry this close to the ground [m] at the neutral configuration is a rolling contact.
 CONTACT_TOL = 1e-3
+#: Tolerance [m] of :meth:`CollisionScene.clears` (coal's GJK resolves distances to about 1e-6 m).
+CLEARS_TOL = 1e-5
 #: The kinds of collision pair.
 KINDS = ("ground", "obstacle", "self")
 
@@ -146,6 +148,7 @@ class CollisionScene:
                 if k != kind:
                     gd.deactivateCollisionPair(p)
             self._by_kind[kind] = gd
+        self._margins: dict[tuple[tuple[str, float], ...], pin.GeometryData] = {}
 
     def _link_name(self, obj: pin.GeometryObject) -> str:
         if obj.parentJoint == 0 and obj.parentFrame == 0:
@@ -220,6 +223,25 @@ class CollisionScene:
     def is_free(self, q: np.ndarray, margin: float = 0.0, kinds: Sequence[str] | None = None) -> bool:
         """Every checked pair (of ``kinds``) at least ``margin`` [m] apart."""
         return self.min_distance(q, kinds) >= margin
+
+    def clears(self, q: np.ndarray, margins: Mapping[str, float]) -> bool:
+        """Every pair of each kind in ``margins`` at least that far apart [m] (other kinds not checked).
+
+        The planners' fast test: coal's collision query with the margin (less :data:`CLEARS_TOL`, GJK's
+        tolerance) as its security margin, stopping at the first pair that violates it (no distance is
+        computed); :meth:`min_distance` is the reference it is tested against.
+        """
+        key = tuple(sorted(margins.items()))
+        gd = self._margins.get(key)
+        if gd is None:
+            gd = self.geom_model.createData()
+            for p, kind in enumerate(self.pair_kind):
+                if kind in margins:
+                    gd.collisionRequests[p].security_margin = float(margins[kind]) - CLEARS_TOL
+                else:
+                    gd.deactivateCollisionPair(p)
+            self._margins[key] = gd
+        return not pin.computeCollisions(self.robot.model, self._data, self.geom_model, gd, q, True)
 
     def describe(self) -> dict[str, object]:
         """What is checked: the geometry's source (and note), the pair counts, rolling contacts, obstacles."""

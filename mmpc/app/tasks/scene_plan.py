@@ -10,9 +10,15 @@
    margin (checked every 5 cm), else a path planned by OMPL (:func:`mmpc.scene.base_path.plan_base_path`,
    Dubins, turning radius 1 m, the arm in its start posture), which the tracked point C follows with the
    task's time law (``reference = "line"``: constant speed in ``travel_time``; ``"ruckig"``: v/a/j limits).
-4. The arm: its direct motion to the goal (the joint-space segment, every 0.01 rad) is checked at the nominal
-   pose, and its smallest clearance reported (``scene.arm_direct_min_clearance``); the executed motion is the
-   controller's response, measured by the run's clearance.
+4. The arm (``mode = "two_phase"``): its direct motion from the start posture (the transport posture) to the
+   goal, the joint-space segment checked every :data:`ARM_RESOLUTION` at the nominal pose — the obstacles and
+   the ground kept at the margin, or at the start's and the goal's own clearance when less, itself at 0 —, is
+   kept when free: the arm then moves to its set point as in
+   the thesis. Else the motion is planned by RRT-Connect, shortcut and re-checked
+   (:func:`mmpc.scene.arm_path.plan_arm_path`) and retimed under 0.9 × the arm's URDF torque limits and the
+   speed limit ``[scene] arm_v_max`` (:func:`mmpc.scene.arm_path.retime_waypoints`); the arm tracks that trajectory after the switch, its last
+   waypoint the goal re-solved from the base's actual pose. In ``"whole_body"`` mode the arm reaches while the
+   base drives; its motion is checked by the run's clearance only.
 """
 
 from __future__ import annotations
@@ -28,9 +34,12 @@ from mmpc.app.spec import Spec
 from mmpc.errors import PlanningError, SpecError
 from mmpc.plan.standoff import Standoff
 from mmpc.plan.trajectory import Reference
+from mmpc.plan.trajectory import JointSetpoint
 from mmpc.plan.two_phase import Phase, Plan
 from mmpc.robot import Robot
 from mmpc.scene import CollisionScene
+from mmpc.scene.arm_path import plan_arm_path, retime_waypoints
+from mmpc.scene.arm_path import segment_is_free as arm_segment_is_free
 from mmpc.scene.base_path import PathReference, plan_base_path, segment_is_free, tracked_point_path
 
 __all__ = ["ARM_RESOLUTION", "PATH_RESOLUTION", "TURNING_RADIUS", "plan_in_scene"]
@@ -69,8 +78,10 @@ def plan_in_scene(
     arm_q = [robot.model.idx_qs[robot.model.getJointId(j)] for j in arm_names]
     n = plan.target
 
+    base_margins = {"obstacle": margin}
+
     def pose_free(x: float, y: float, th: float) -> bool:
-        return scene.min_distance(_pose_q(q0, np.array([x, y, th])), ("obstacle",)) >= margin
+        return scene.clears(_pose_q(q0, np.array([x, y, th])), base_margins)
 
     def fits(pose: np.ndarray) -> np.ndarray | None:
         """The arm goal at ``pose`` when the robot fits there (module docstring), else None."""
@@ -145,22 +156,74 @@ def plan_in_scene(
             "poses": len(path.poses),
             "seed": spec.scene.seed,
         }
-    # the arm's direct motion, checked at the nominal pose
-    q_start = q0[arm_q]
-    steps = max(2, int(np.ceil(np.abs(goal - q_start).max() / ARM_RESOLUTION)) + 1)
-    arm_min = min(
-        scene.min_distance(_pose_q(q0, nominal, arm_q, q_start + s * (goal - q_start))) for s in np.linspace(0, 1, steps)
-    )
-    info["arm_direct_min_clearance"] = float(arm_min)
+    # the arm's motion, checked (and planned when the direct one collides) at the nominal pose
+    arm_info, arm_phase = _arm_motion(spec, robot, scene, plan, q0, arm_q, nominal, goal, margin)
+    info["arm"] = arm_info
     base = plan.phases[0]
-    phases = (dataclasses.replace(base, reference=base_ref), *plan.phases[1:])
-    if moved:
-        from mmpc.plan.trajectory import JointSetpoint
-
-        arm = plan.phases[1]
-        phases = (phases[0], dataclasses.replace(arm, reference=JointSetpoint(goal)), *plan.phases[2:])
+    phases = (dataclasses.replace(base, reference=base_ref), arm_phase, *plan.phases[2:])
     so = Standoff(nominal[:2].copy(), float(nominal[2]), float(np.linalg.norm(nominal[:2] - a)))
     new = dataclasses.replace(plan, phases=phases, standoff=so, nominal_base_pose=nominal.copy(), q_arm_goal=goal)
     info["standoff"] = nominal.tolist()
     info["seconds"] = time.perf_counter() - t_start
     return new, scene, info
+
+
+#: Fraction of the torque and speed limits a planned arm motion is retimed to.
+ARM_TORQUE_MARGIN = 0.9
+
+
+def _arm_motion(
+    spec: Spec,
+    robot: Robot,
+    scene: CollisionScene,
+    plan: Plan,
+    q0: np.ndarray,
+    arm_q: list[int],
+    nominal: np.ndarray,
+    goal: np.ndarray,
+    margin: float,
+) -> tuple[dict[str, Any], Phase]:
+    """The arm phase: a set point when the direct motion is free, else a planned, retimed trajectory."""
+    arm = plan.phases[1]
+    q_start = q0[arm_q]
+
+    # the ground and the obstacles are kept at the margin, or at what the start and the goal keep when less
+    ends = [_pose_q(q0, nominal, arm_q, x) for x in (q_start, goal)]
+    margins = {k: max(0.0, min([margin, *(scene.min_distance(x, (k,)) for x in ends)])) for k in ("obstacle", "ground")}
+    margins["self"] = 0.0
+
+    def free(q_arm: np.ndarray) -> bool:
+        return scene.clears(_pose_q(q0, nominal, arm_q, q_arm), margins)
+
+    setpoint = dataclasses.replace(arm, reference=JointSetpoint(goal))
+    if spec.task.mode != "two_phase":
+        return {"motion": "whole body (checked by the run's clearance)"}, setpoint
+    if arm_segment_is_free(free, q_start, goal, ARM_RESOLUTION):
+        return {"motion": "direct (free)", "resolution": ARM_RESOLUTION}, setpoint
+    model = robot.model
+    lo, hi = model.lowerPositionLimit[arm_q], model.upperPositionLimit[arm_q]
+    path = plan_arm_path(
+        free, q_start, goal, lo, hi, resolution=ARM_RESOLUTION, seed=spec.scene.seed, time_limit=spec.scene.planning_time
+    )
+    locked = [model.names[j] for j in range(1, model.njoints) if model.idx_qs[j] not in arm_q]
+    arm_robot = robot.locked(locked, q0)
+    v_idx = [model.idx_vs[model.getJointId(arm_robot.model.names[j])] for j in range(1, arm_robot.model.njoints)]
+    tau = model.effortLimit[v_idx]
+    vel = np.minimum(model.velocityLimit[v_idx], spec.scene.arm_v_max / ARM_TORQUE_MARGIN)
+    waypoints = path.waypoints
+
+    def retimed(last: np.ndarray) -> Reference:
+        wp = waypoints.copy()
+        wp[-1] = last
+        return retime_waypoints(arm_robot, wp, tau, vel, ARM_TORQUE_MARGIN)
+
+    ref = retimed(goal)
+    info = {
+        "motion": "planned (OMPL RRT-Connect, shortcut, re-checked)",
+        "resolution": ARM_RESOLUTION,
+        "waypoints": waypoints.tolist(),
+        "seconds": path.seconds,
+        "duration": ref.duration,
+        "torque_margin": ARM_TORQUE_MARGIN,
+    }
+    return info, dataclasses.replace(arm, reference=ref, replan=lambda pose: retimed(plan.arm_goal_at(pose)))

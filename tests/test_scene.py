@@ -220,3 +220,80 @@ def test_start_in_collision_and_enclosed_target_are_one_line_errors(capsys: pyte
     )
     code, _, err = _cli(capsys, "run", SAFE, "--set", f"scene.obstacles=[{ring}]")
     assert code == 2 and err.count("\n") == 1 and "no collision-free standoff" in err, err
+
+
+def test_clears_agrees_with_the_distances(mmr) -> None:
+    scene = CollisionScene(mmr, [Obstacle("box", (1.0, 1.0, 1.0), (1.5, 0.0, 0.5)), Obstacle("sphere", (0.3,), (0.5, 0.8, 1.2))])
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        q = mmr.random_configuration(rng)
+        q[:2] = rng.uniform(-1.0, 3.0), rng.uniform(-1.0, 1.0)
+        d = {k: scene.min_distance(q, (k,)) for k in ("obstacle", "ground", "self")}
+        for m in (0.0, 0.1, 0.3):
+            margins = {"obstacle": m, "ground": m, "self": 0.0}
+            near = any(abs(d[k] - margins[k]) < 1e-4 for k in margins)  # within GJK's tolerance of the margin
+            if not near:
+                assert scene.clears(q, margins) == all(d[k] >= margins[k] for k in margins)
+
+
+#: The thesis arm at the standoff point, its start (transport) posture and its goal at N = (30, 50, 1.75).
+ARM_START = np.array([0.0, 1.2, -2.6, 2.356194490192345, 0.39269908169872414, 0.6283185307179586])
+LAMP = Obstacle("sphere", (0.15,), (30.165, 50.278, 1.357))  # between the start and the goal of the arm
+
+
+def _arm_problem(mmr):
+    from mmpc.plan.two_phase import plan_two_phase
+
+    plan = plan_two_phase([1.0, 1.0], [30.0, 50.0, 1.75], ARM_START, duration=60.0, tracked_point=(0.3, 0.0))
+    q = mmr.neutral()
+    q[:3] = plan.nominal_base_pose
+    scene = CollisionScene(mmr, [LAMP])
+
+    def full(qa: np.ndarray) -> np.ndarray:
+        x = q.copy()
+        x[3:9] = qa
+        return x
+
+    margins = {"obstacle": 0.05, "ground": 0.05, "self": 0.0}
+    return scene, full, (lambda qa: scene.clears(full(qa), margins)), plan.q_arm_goal, q
+
+
+def test_planned_arm_motion_is_collision_free_densely_and_reproducible(mmr) -> None:
+    from mmpc.scene.arm_path import plan_arm_path, retime_waypoints
+    from mmpc.scene.arm_path import segment_is_free as arm_free
+
+    scene, full, free, goal, q = _arm_problem(mmr)
+    assert free(ARM_START) and free(goal) and not arm_free(free, ARM_START, goal, 0.01)  # the lamp blocks it
+    lo, hi = mmr.model.lowerPositionLimit[3:9], mmr.model.upperPositionLimit[3:9]
+    a = plan_arm_path(free, ARM_START, goal, lo, hi, resolution=0.01, seed=1)
+    b = plan_arm_path(free, ARM_START, goal, lo, hi, resolution=0.01, seed=1)
+    assert not a.direct
+    np.testing.assert_array_equal(a.waypoints, b.waypoints)
+    np.testing.assert_allclose(a.waypoints[[0, -1]], [ARM_START, goal])
+    # every kept segment re-checked 10 times more densely than planned
+    for p, r in zip(a.waypoints[:-1], a.waypoints[1:], strict=True):
+        n = int(np.ceil(np.abs(r - p).max() / 0.001)) + 1
+        assert min(scene.min_distance(full(p + s * (r - p)), ("obstacle",)) for s in np.linspace(0, 1, n)) >= 0.05 - 0.003
+    # retimed: the reference stays on the segments (rest at each waypoint), within the torque limits' time
+    arm = mmr.locked(["root_x", "root_y", "root_yaw", "wheel_left_joint", "wheel_right_joint"], q)
+    ref = retime_waypoints(arm, a.waypoints, arm.effort_limit, np.full(6, 1.0), margin=0.9, gridpoints=50)
+    ts = np.linspace(0.0, ref.duration, 400)
+    smp = ref.sample_many(ts)
+    assert np.all(np.abs(smp.vel) <= 0.9 * 1.0 + 1e-6)
+    tau = np.array([arm.inverse_dynamics(p, v, acc) for p, v, acc in zip(smp.pos, smp.vel, smp.acc, strict=True)])
+    assert np.all(np.abs(tau) <= 0.9 * 100.0 * 1.02)  # TOPP-RA's interpolation scheme: to ~1 % between grid points
+    assert min(scene.min_distance(full(p), ("obstacle",)) for p in smp.pos) >= 0.05 - 0.003
+    np.testing.assert_allclose(ref.sample(ref.duration + 1.0).pos, goal)
+
+
+def test_path_reference_scalar_sample_equals_the_vectorized_one() -> None:
+    s = np.linspace(0.0, 2.0, 50)
+    pts = np.column_stack([s, np.sin(s)])
+    for ref in (PathReference(pts, duration=3.0), PathReference(pts, limits=(1.0, 2.0, 5.0))):
+        ts = np.linspace(0.0, ref.duration, 37)
+        many = ref.sample_many(ts)
+        for k, t in enumerate(ts):
+            one = ref.sample(float(t))
+            np.testing.assert_allclose(one.pos, many.pos[k], atol=1e-12)
+            np.testing.assert_allclose(one.vel, many.vel[k], atol=1e-9)
+            np.testing.assert_allclose(one.acc, many.acc[k], atol=1e-9)

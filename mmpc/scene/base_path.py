@@ -28,7 +28,7 @@ import numpy.typing as npt
 from scipy.interpolate import CubicSpline
 
 from mmpc.errors import ParameterError, PlanningError
-from mmpc.plan.trajectory import ClampedReference, RuckigProfile
+from mmpc.plan.trajectory import ClampedReference, RuckigProfile, Sample
 from mmpc.validate import finite_vector, positive
 
 __all__ = ["SPACES", "BasePath", "PathReference", "plan_base_path", "segment_is_free", "tracked_point_path"]
@@ -181,6 +181,7 @@ class PathReference(ClampedReference):
         self.length = float(s[-1])
         self._curve = CubicSpline(s, pts, axis=0, bc_type="natural")
         self._d1, self._d2 = self._curve.derivative(1), self._curve.derivative(2)
+        self._coef = self._curve.c  # (4, pieces, 2): the cubic of each piece in (s - s_i)
         self._profile: RuckigProfile | None = None
         if (duration is None) == (limits is None):
             raise ParameterError("PathReference needs exactly one of duration or limits")
@@ -197,6 +198,23 @@ class PathReference(ClampedReference):
             return ts * v, np.full_like(ts, v), np.zeros_like(ts)
         smp = self._profile.sample_many(ts)
         return smp.pos[:, 0], smp.vel[:, 0], smp.acc[:, 0]
+
+    def _at(self, t: float) -> Sample:
+        """One sample: the spline's piece evaluated directly (the closed loop calls this every control step)."""
+        if self._profile is None:
+            s, ds, dds = t * self.length / self._duration, self.length / self._duration, 0.0
+        else:
+            p, v, a = self._profile.trajectory.at_time(t)
+            s, ds, dds = p[0], v[0], a[0]
+        s = min(max(s, 0.0), self.length)
+        x = self.arc_length
+        i = min(max(int(np.searchsorted(x, s, side="right")) - 1, 0), x.size - 2)
+        h = s - x[i]
+        c0, c1, c2, c3 = self._coef[:, i]
+        pos = ((c0 * h + c1) * h + c2) * h + c3
+        d1 = (3.0 * c0 * h + 2.0 * c1) * h + c2
+        d2 = 6.0 * c0 * h + 2.0 * c1
+        return Sample(pos, d1 * ds, d2 * ds * ds + d1 * dds)
 
     def _inside(self, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         s, ds, dds = self._law(ts)

@@ -196,7 +196,7 @@ class CollisionScene:
             return float("inf")
         gd = self._gd(kinds)
         k = pin.computeDistances(self.robot.model, self._data, self.geom_model, gd, q)
-        if kinds is not None and self.pair_kind[k] not in kinds:
+        if k >= len(self.pair_kind) or (kinds is not None and self.pair_kind[k] not in kinds):  # no such pair
             return float("inf")
         return float(gd.distanceResults[k].min_distance)
 

@@ -91,6 +91,9 @@ class SceneConfig:
     margin: float = key(
         Field(NUM, "with plan: the clearance [m] the planned base path and arm motion keep", check=nonneg), 0.1
     )
+    turning_radius: float = key(
+        Field(NUM, "with plan: turning radius [m] of the planned (Dubins) base path", check=positive), 1.0
+    )
     arm_v_max: float = key(
         Field(
             NUM,

@@ -7,8 +7,9 @@ obstacles (:class:`~mmpc.scene.CollisionScene`, obstacle pairs only: with the ar
 flat ground, the ground and self distances do not change). The space is OMPL's Dubins space (forward only,
 turning radius ``turning_radius``) for a differential drive whose tracked point C is ahead of the axle — C's
 zero dynamics (the heading) are stable driving forwards only —, Reeds–Shepp (``"reeds_shepp"``) when reversing
-is wanted, and plain SE(2) (``"se2"``) for a holonomic base. The planner is RRT-Connect; OMPL's path simplifier
-shortcuts and smooths the solution; the result is interpolated at ``resolution`` [m] and every pose re-checked
+is wanted, and plain SE(2) (``"se2"``) for a holonomic base. The planner is RRT-Connect, run ``attempts`` times (each
+solution simplified by OMPL's path simplifier until it stops improving) and the shortest kept — RRT-Connect
+alone returns the first path it finds, often a detour —; the result is interpolated at ``resolution`` [m] and every pose re-checked
 (a :class:`~mmpc.errors.PlanningError` if one fails). OMPL's random generator is seeded with ``seed``
 (``ompl.util.RNG.setSeed``) before every call, so a plan is reproducible.
 
@@ -71,6 +72,7 @@ def plan_base_path(
     resolution: float = 0.05,
     seed: int = 0,
     time_limit: float = 1.0,
+    attempts: int = 5,
 ) -> BasePath:
     """Plan a path of poses from ``start`` to ``goal`` (x, y, θ) within ``bounds`` (x_min, x_max, y_min, y_max)
     whose poses all pass ``check`` (module docstring).
@@ -121,20 +123,31 @@ def plan_base_path(
             st.setX(float(v[0]))
             st.setY(float(v[1]))
             st.setYaw(float(v[2]))
-        ss = og.SimpleSetup(si)
-        ss.setStartAndGoalStates(a, g)
-        ss.setPlanner(og.RRTConnect(si))
-        solved = ss.solve(float(time_limit))
-        if not solved or not ss.haveExactSolutionPath():
+        best = None
+        deadline = t0 + float(time_limit)
+        for attempt in range(attempts):
+            remaining = deadline - time.perf_counter()
+            if remaining <= 0.0:
+                break
+            ss = og.SimpleSetup(si)
+            ss.setStartAndGoalStates(a, g)
+            ss.setPlanner(og.RRTConnect(si))
+            solved = ss.solve(remaining)
+            if not solved or not ss.haveExactSolutionPath():
+                continue
+            ss.simplifySolution()  # until no improvement: deterministic given the seed
+            path = ss.getSolutionPath()
+            if best is None or path.length() < best[0]:
+                n = max(2, int(np.ceil(path.length() / resolution)) + 1)
+                path.interpolate(n)
+                poses = [[path.getState(i).getX(), path.getState(i).getY(), path.getState(i).getYaw()] for i in range(path.getStateCount())]
+                best = (path.length(), np.array(poses), attempt + 1)
+        if best is None:
             raise PlanningError(
                 f"no collision-free base path from {np.round(s0, 3).tolist()} to {np.round(s1, 3).tolist()} "
                 f"found in {time_limit:g} s ({space}, turning radius {turning_radius:g} m)"
             )
-        ss.simplifySolution(float(time_limit))
-        path = ss.getSolutionPath()
-        n = max(2, int(np.ceil(path.length() / resolution)) + 1)
-        path.interpolate(n)
-        poses = np.array([[path.getState(i).getX(), path.getState(i).getY(), path.getState(i).getYaw()] for i in range(path.getStateCount())])
+        poses = best[1]
     finally:
         si.setStateValidityChecker(lambda s: True)  # breaks the Python <-> OMPL reference cycle
     bad = [i for i, p in enumerate(poses) if not check(*p)]

@@ -8,7 +8,7 @@
    None: "no collision-free standoff" before simulating.
 3. The base path: the thesis's straight line when M is the thesis's and the line clears the obstacles by the
    margin (checked every 5 cm), else a path planned by OMPL (:func:`mmpc.scene.base_path.plan_base_path`,
-   Dubins, turning radius 1 m, the arm in its start posture), which the tracked point C follows with the
+   Dubins, turning radius ``[scene] turning_radius``, the arm in its start posture), which the tracked point C follows with the
    task's time law (``reference = "line"``: constant speed in ``travel_time``; ``"ruckig"``: v/a/j limits).
 4. The arm (``mode = "two_phase"``): its direct motion from the start posture (the transport posture) to the
    goal, the joint-space segment checked every :data:`ARM_RESOLUTION` at the nominal pose — the obstacles and
@@ -42,14 +42,12 @@ from mmpc.scene.arm_path import plan_arm_path, retime_waypoints
 from mmpc.scene.arm_path import segment_is_free as arm_segment_is_free
 from mmpc.scene.base_path import PathReference, plan_base_path, segment_is_free, tracked_point_path
 
-__all__ = ["ARM_RESOLUTION", "PATH_RESOLUTION", "TURNING_RADIUS", "plan_in_scene"]
+__all__ = ["ARM_RESOLUTION", "ARM_TORQUE_MARGIN", "PATH_RESOLUTION", "plan_in_scene"]
 
 #: Resolution [m] at which base poses are checked along a path.
 PATH_RESOLUTION = 0.05
 #: Resolution [rad] (largest joint step) at which the arm's direct motion is checked.
 ARM_RESOLUTION = 0.01
-#: Turning radius [m] of the Dubins paths of a differential drive.
-TURNING_RADIUS = 1.0
 _RADII = (1.0, 0.75, 1.25, 0.5, 1.5)
 
 
@@ -125,7 +123,8 @@ def plan_in_scene(
         info["base_path"] = {"planner": "straight line (free)", "length": float(np.linalg.norm(nominal[:2] - a))}
     else:
         pts = np.vstack([np.column_stack([a, nominal[:2]]).T, [[c_.xyz[0], c_.xyz[1]] for c_ in scene.obstacles]])
-        pad = 3.0 + 2.0 * TURNING_RADIUS
+        radius = float(spec.scene.turning_radius)
+        pad = 3.0 + 2.0 * radius
         bounds = (pts[:, 0].min() - pad, pts[:, 0].max() + pad, pts[:, 1].min() - pad, pts[:, 1].max() + pad)
         path = plan_base_path(
             pose_free,
@@ -133,7 +132,7 @@ def plan_in_scene(
             nominal,
             bounds,
             space="dubins",
-            turning_radius=TURNING_RADIUS,
+            turning_radius=radius,
             resolution=PATH_RESOLUTION,
             seed=spec.scene.seed,
             time_limit=spec.scene.planning_time,
@@ -150,7 +149,7 @@ def plan_in_scene(
             base_ref = PathReference(c_path, duration=float(task.travel_time))
         info["base_path"] = {
             "planner": "OMPL RRT-Connect, Dubins",
-            "turning_radius": TURNING_RADIUS,
+            "turning_radius": radius,
             "length": path.length,
             "seconds": path.seconds,
             "poses": len(path.poses),

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from mmpc.scene.collision import Closest, CollisionScene
+from mmpc.scene.collision import KINDS, Closest, CollisionScene
 from mmpc.validate import positive
 
 __all__ = ["DEFAULT_RATE", "ClearanceReport", "Contact", "clearance_of", "sample_indices"]
@@ -48,7 +48,8 @@ class Contact:
 @dataclass(frozen=True)
 class ClearanceReport:
     """A run's clearance: sample times [s], the smallest distance at each [m] and its pair kind, the minimum
-    over the run (with where and when) and the contact intervals."""
+    over the run (with where and when), the contact intervals, and the smallest distance of each kind of pair
+    (ground, obstacle, self) at each sample."""
 
     rate: float
     t: np.ndarray
@@ -58,14 +59,15 @@ class ClearanceReport:
     t_minimum: float | None
     contacts: tuple[Contact, ...]
     scene: dict[str, Any]
+    by_kind: dict[str, np.ndarray]  # the smallest distance [m] of each kind's pairs at each sample
 
     @property
     def min_clearance(self) -> float | None:
         return None if self.minimum is None else self.minimum.distance
 
     def metrics(self) -> dict[str, Any]:
-        """The summary's keys: ``min_clearance`` [m], ``min_clearance_at``, ``collisions`` (number of contact
-        intervals) and ``collision_intervals``."""
+        """The summary's keys: ``min_clearance`` [m], ``min_clearance_at``, ``min_clearance_by_kind``,
+        ``collisions`` (number of contact intervals) and ``collision_intervals``."""
         at = None
         if self.minimum is not None:
             at = {"t": self.t_minimum, **self.minimum.as_dict()}
@@ -73,6 +75,7 @@ class ClearanceReport:
         return {
             "min_clearance": self.min_clearance,
             "min_clearance_at": at,
+            "min_clearance_by_kind": {k: float(v.min()) for k, v in self.by_kind.items()},
             "collisions": len(self.contacts),
             "collision_intervals": [c.as_dict() for c in self.contacts],
         }
@@ -84,6 +87,7 @@ class ClearanceReport:
             "t": self.t.tolist(),
             "distance": [None if not np.isfinite(d) else float(d) for d in self.distance],
             "kind": list(self.kind),
+            "by_kind": {k: v.tolist() for k, v in self.by_kind.items()},
             "scene": self.scene,
         }
 
@@ -113,10 +117,14 @@ def clearance_of(scene: CollisionScene, t: np.ndarray, q: np.ndarray, rate: floa
     idx = sample_indices(np.asarray(t, dtype=float), rate)
     ts = np.asarray(t, dtype=float)[idx]
     d = np.full(idx.size, np.inf)
+    by_kind = {k: np.full(idx.size, np.inf) for k in KINDS if k in scene.pair_kind}
     kinds: list[str] = []
     closest: list[Closest | None] = []
     for n, i in enumerate(idx):
-        c = scene.closest(q[i])
+        each = scene.closest_by_kind(q[i])
+        for k, ck in each.items():
+            by_kind[k][n] = ck.distance
+        c = min(each.values(), key=lambda x: x.distance) if each else None
         closest.append(c)
         kinds.append("" if c is None else c.kind)
         if c is not None:
@@ -140,4 +148,4 @@ def clearance_of(scene: CollisionScene, t: np.ndarray, q: np.ndarray, rate: floa
         assert c is not None
         contacts.append(Contact(float(ts[n]), float(ts[m]), float(-d[k]), c.links, c.kind, c.point))
         n = m + 1
-    return ClearanceReport(float(rate), ts, d, tuple(kinds), minimum, t_min, tuple(contacts), scene.describe())
+    return ClearanceReport(float(rate), ts, d, tuple(kinds), minimum, t_min, tuple(contacts), scene.describe(), by_kind)

@@ -207,9 +207,20 @@ class CollisionScene:
         k = pin.computeDistances(self.robot.model, self._data, self.geom_model, self.geom_data, q)
         return self._closest(k)
 
-    def _closest(self, k: int) -> Closest:
+    def closest_by_kind(self, q: np.ndarray) -> dict[str, Closest]:
+        """The closest pair of each kind that has pairs, at ``q`` (the overall closest is the smallest)."""
+        out = {}
+        for kind in KINDS:
+            if kind not in self.pair_kind:
+                continue
+            gd = self._by_kind[kind]
+            k = pin.computeDistances(self.robot.model, self._data, self.geom_model, gd, q)
+            out[kind] = self._closest(k, gd)
+        return out
+
+    def _closest(self, k: int, gd: pin.GeometryData | None = None) -> Closest:
         cp = self.geom_model.collisionPairs[k]
-        r = self.geom_data.distanceResults[k]
+        r = (self.geom_data if gd is None else gd).distanceResults[k]
         objs = self.geom_model.geometryObjects
         p = np.asarray(r.getNearestPoint1(), dtype=float)
         return Closest(

@@ -79,7 +79,10 @@ class SceneConfig:
     )
     self_collision: bool = key(Field(_BOOL, "check the robot against itself (non-adjacent links)"), True)
     srdf: str | None = key(Field((str,), "SRDF whose `disable_collisions` pairs are not checked (relative to the spec)"))
-    rate: float = key(Field(NUM, "rate [Hz] at which a run's clearance is computed", check=positive), 50.0)
+    rate: float = key(
+        Field(NUM, "rate [Hz] at which a run's clearance is computed (a contact shorter than 1/rate can be missed)", check=positive),
+        25.0,
+    )
     plan: bool = key(
         Field(
             _BOOL,

@@ -18,8 +18,10 @@ from mmpc.validate import positive
 
 __all__ = ["DEFAULT_RATE", "ClearanceReport", "Contact", "clearance_of", "sample_indices"]
 
-#: Rate [Hz] at which a run's clearance is computed by default.
-DEFAULT_RATE = 50.0
+#: Rate [Hz] at which a run's clearance is computed by default: every 40 ms, in which a point moving at 1 m/s
+#: moves 4 cm. Measured cost (docs/scene.md): 3-4 % of the thesis robot's run, ~11 % of TIAGo's (226 pairs of
+#: convex hulls).
+DEFAULT_RATE = 25.0
 
 
 @dataclass(frozen=True)

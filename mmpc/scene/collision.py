@@ -149,6 +149,7 @@ class CollisionScene:
                     gd.deactivateCollisionPair(p)
             self._by_kind[kind] = gd
         self._margins: dict[tuple[tuple[str, float], ...], pin.GeometryData] = {}
+        self._kinds_present = [k for k in KINDS if k in self.pair_kind]
 
     def _link_name(self, obj: pin.GeometryObject) -> str:
         if obj.parentJoint == 0 and obj.parentFrame == 0:
@@ -208,11 +209,10 @@ class CollisionScene:
         return self._closest(k)
 
     def closest_by_kind(self, q: np.ndarray) -> dict[str, Closest]:
-        """The closest pair of each kind that has pairs, at ``q`` (the overall closest is the smallest)."""
+        """The closest pair of each kind that has pairs, at ``q`` (the overall closest is the smallest): each
+        kind's pairs computed once, in its own ``GeometryData`` (cheaper than reading every pair's result)."""
         out = {}
-        for kind in KINDS:
-            if kind not in self.pair_kind:
-                continue
+        for kind in self._kinds_present:
             gd = self._by_kind[kind]
             k = pin.computeDistances(self.robot.model, self._data, self.geom_model, gd, q)
             out[kind] = self._closest(k, gd)

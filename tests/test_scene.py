@@ -23,8 +23,10 @@ SAFE = str(ROOT / "controllers" / "thesis_mmr_6dof_safe.toml")
 #: fixed together), declared with <collision> tags.
 XYZ_URDF = """<robot name="probe">
   <link name="world_link"/>
-  <link name="lx"><inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>
-  <link name="ly"><inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="lx"><inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial>
+  </link>
+  <link name="ly"><inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial>
+  </link>
   <link name="body">
     <inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial>
     <collision><geometry><sphere radius="0.3"/></geometry></collision>
@@ -58,7 +60,11 @@ def test_sphere_plane_distance_is_the_closed_form(probe) -> None:
     for z in (2.0, 0.31, 0.1, -0.2):  # above, just above, penetrating, centre below the plane
         q = np.array([0.0, 0.0, z])
         d = scene.distances(q)
-        sphere = [k for k, cp in enumerate(scene.geom_model.collisionPairs) if scene.geom_model.geometryObjects[cp.first].name.endswith("_0")]
+        sphere = [
+            k
+            for k, cp in enumerate(scene.geom_model.collisionPairs)
+            if scene.geom_model.geometryObjects[cp.first].name.endswith("_0")
+        ]
         # the box's lowest face is 0.1 below the body: its distance is z - 0.1
         assert d[sphere[0]] == pytest.approx(z - 0.3, abs=1e-9)
         assert scene.min_distance(q) == pytest.approx(min(z - 0.3, z - 0.1), abs=1e-9)
@@ -84,7 +90,9 @@ def test_box_box_distance_is_the_closed_form(probe) -> None:
 
 def test_rotated_obstacle_and_cylinder_sphere(probe) -> None:
     # a cylinder of radius 0.5 along z at (0, 4, 0); the robot's sphere (r 0.3) at (0, y, 0): d = 4 - y - 0.8
-    scene = CollisionScene(probe, [Obstacle("cylinder", (0.5, 3.0), (0.0, 4.0, 0.0))], ground=False, self_collision=False)
+    scene = CollisionScene(
+        probe, [Obstacle("cylinder", (0.5, 3.0), (0.0, 4.0, 0.0))], ground=False, self_collision=False
+    )
     for y in (0.0, 2.0, 3.0):
         assert scene.distances(np.array([0.0, y, 0.0]), ("obstacle",)).min() == pytest.approx(4 - y - 0.8, abs=1e-6)
     # a sphere obstacle r = 1 at (0, 0, 3): d = 3 - z - 1.3 for the robot's sphere at (0, 0, z)
@@ -215,7 +223,8 @@ def test_start_in_collision_and_enclosed_target_are_one_line_errors(capsys: pyte
     assert "start configuration is in collision" in err and "ground" in err
     # a ring of boxes around N: no standoff
     ring = ", ".join(
-        f'{{shape = "box", size = [0.5, 0.5, 3.0], xyz = [{30 + 0.9 * np.cos(a):.3f}, {50 + 0.9 * np.sin(a):.3f}, 1.5]}}'
+        f'{{shape = "box", size = [0.5, 0.5, 3.0], xyz = [{30 + 0.9 * np.cos(a):.3f}, '
+        f"{50 + 0.9 * np.sin(a):.3f}, 1.5]}}"
         for a in np.linspace(0, 2 * np.pi, 16, endpoint=False)
     )
     code, _, err = _cli(capsys, "run", SAFE, "--set", f"scene.obstacles=[{ring}]")
@@ -223,7 +232,9 @@ def test_start_in_collision_and_enclosed_target_are_one_line_errors(capsys: pyte
 
 
 def test_clears_agrees_with_the_distances(mmr) -> None:
-    scene = CollisionScene(mmr, [Obstacle("box", (1.0, 1.0, 1.0), (1.5, 0.0, 0.5)), Obstacle("sphere", (0.3,), (0.5, 0.8, 1.2))])
+    scene = CollisionScene(
+        mmr, [Obstacle("box", (1.0, 1.0, 1.0), (1.5, 0.0, 0.5)), Obstacle("sphere", (0.3,), (0.5, 0.8, 1.2))]
+    )
     rng = np.random.default_rng(0)
     for _ in range(300):
         q = mmr.random_configuration(rng)
@@ -273,7 +284,9 @@ def test_planned_arm_motion_is_collision_free_densely_and_reproducible(mmr) -> N
     # every kept segment re-checked 10 times more densely than planned
     for p, r in zip(a.waypoints[:-1], a.waypoints[1:], strict=True):
         n = int(np.ceil(np.abs(r - p).max() / 0.001)) + 1
-        assert min(scene.min_distance(full(p + s * (r - p)), ("obstacle",)) for s in np.linspace(0, 1, n)) >= 0.05 - 0.003
+        assert (
+            min(scene.min_distance(full(p + s * (r - p)), ("obstacle",)) for s in np.linspace(0, 1, n)) >= 0.05 - 0.003
+        )
     # retimed: the reference stays on the segments (rest at each waypoint), within the torque limits' time
     arm = mmr.locked(["root_x", "root_y", "root_yaw", "wheel_left_joint", "wheel_right_joint"], q)
     ref = retime_waypoints(arm, a.waypoints, arm.effort_limit, np.full(6, 1.0), margin=0.9, gridpoints=50)

@@ -35,7 +35,13 @@ def test_literal_thesis_task_reports_its_ground_penetration(capsys: pytest.Captu
 
 
 def test_safe_thesis_task_keeps_clear_and_reaches_n(capsys: pytest.CaptureFixture[str]) -> None:
-    d, err = _run(capsys, "thesis_mmr_6dof_safe.toml", "task.base_start=[27.0, 45.0]", "task.travel_time=8.0", "task.duration=16.0")
+    d, err = _run(
+        capsys,
+        "thesis_mmr_6dof_safe.toml",
+        "task.base_start=[27.0, 45.0]",
+        "task.travel_time=8.0",
+        "task.duration=16.0",
+    )
     m = d["metrics"]
     assert m["min_clearance"] >= 0.0 and m["collisions"] == 0
     assert m["ee_final_error"] <= 0.005 and m["done"]

@@ -11,7 +11,8 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from mmpc.app.schema import NUM, VEC, Field, finite_vector, key, nonneg, positive
+from mmpc.app.schema import NUM, VEC, Field, key, nonneg, positive
+from mmpc.scene.clearance import DEFAULT_RATE
 from mmpc.scene.geometry import SHAPES
 
 __all__ = ["OBSTACLE_KEYS", "SceneConfig", "check_obstacles"]
@@ -78,10 +79,16 @@ class SceneConfig:
         )
     )
     self_collision: bool = key(Field(_BOOL, "check the robot against itself (non-adjacent links)"), True)
-    srdf: str | None = key(Field((str,), "SRDF whose `disable_collisions` pairs are not checked (relative to the spec)"))
+    srdf: str | None = key(
+        Field((str,), "SRDF whose `disable_collisions` pairs are not checked (relative to the spec)")
+    )
     rate: float = key(
-        Field(NUM, "rate [Hz] at which a run's clearance is computed (a contact shorter than 1/rate can be missed)", check=positive),
-        25.0,
+        Field(
+            NUM,
+            "rate [Hz] at which a run's clearance is computed (a contact shorter than 1/rate can be missed)",
+            check=positive,
+        ),
+        DEFAULT_RATE,
     )
     plan: bool = key(
         Field(

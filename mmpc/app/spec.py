@@ -150,7 +150,7 @@ class Spec:
     metrics: MetricsConfig
     plant: PlantConfig
     base_controller: ControllerSection | None = None
-    scene: SceneConfig = SceneConfig()
+    scene: SceneConfig = dataclasses.field(default_factory=SceneConfig)
     overridden: frozenset[tuple[str, str]] = frozenset()  # (section, key) given with --set
 
     def is_overridden(self, section: str, key: str) -> bool:

@@ -156,7 +156,8 @@ class MobileManipulatorController:
                 arm = self.plan.phases[1]
                 ref = arm.replan(self.switch_pose) if arm.replan is not None else arm.reference
                 # a set point is held as the thesis does; a trajectory (a planned arm motion) is tracked from now
-                self._arm_ref = None if ref.constant_goal() is not None else ref
+                constant = getattr(ref, "constant_goal", None)  # the references' capability (mmpc.plan.trajectory)
+                self._arm_ref = ref if constant is None or constant() is None else None
                 self._arm_t0 = t
                 self.arm_goal = np.asarray(ref.sample(ref.duration + 1.0).pos, dtype=float)
         else:
@@ -172,7 +173,7 @@ class MobileManipulatorController:
         ref = self._arm_ref
         if ref is None:
             a_arm = self.arm_law(self.arm_goal - q_arm, -v_arm, self._zero_arm)
-            y_ref_arm, v_ref_arm = self.arm_goal, 0.0
+            y_ref_arm, v_ref_arm = self.arm_goal, self._zero_arm
         else:
             smp = ref.sample(t - self._arm_t0)
             a_arm = self.arm_law(smp.pos - q_arm, smp.vel - v_arm, smp.acc)

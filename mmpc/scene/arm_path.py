@@ -130,7 +130,9 @@ def plan_arm_path(
     return ArmPath(wp, False, time.perf_counter() - t0, resolution)
 
 
-def _shortcut(free: ConfigCheck, wp: np.ndarray, resolution: float, rng: np.random.Generator, rounds: int) -> np.ndarray:
+def _shortcut(
+    free: ConfigCheck, wp: np.ndarray, resolution: float, rng: np.random.Generator, rounds: int
+) -> np.ndarray:
     pts = [p for p in wp]
     for _ in range(rounds):
         if len(pts) <= 2:

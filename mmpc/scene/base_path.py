@@ -4,13 +4,13 @@ point C along the path.
 :func:`plan_base_path` plans the pose (x, y, θ) of the base frame from a start to a goal pose, every pose valid
 when the whole robot (footprint and the arm in its posture in ``q_template``) keeps ``margin`` [m] from the
 obstacles (:class:`~mmpc.scene.CollisionScene`, obstacle pairs only: with the arm fixed on a base that moves on
-flat ground, the ground and self distances do not change). The space is OMPL's Dubins space (forward only,
-turning radius ``turning_radius``) for a differential drive whose tracked point C is ahead of the axle — C's
-zero dynamics (the heading) are stable driving forwards only —, Reeds–Shepp (``"reeds_shepp"``) when reversing
-is wanted, and plain SE(2) (``"se2"``) for a holonomic base. The planner is RRT-Connect, run ``attempts`` times (each
-solution simplified by OMPL's path simplifier until it stops improving) and the shortest kept — RRT-Connect
-alone returns the first path it finds, often a detour —; the result is interpolated at ``resolution`` [m] and every pose re-checked
-(a :class:`~mmpc.errors.PlanningError` if one fails). OMPL's random generator is seeded with ``seed``
+flat ground, the ground and self distances do not change). The space is OMPL's Dubins space (forward only, turning
+radius ``turning_radius``) for a differential drive whose tracked point C is ahead of the axle — C's zero dynamics
+(the heading) are stable driving forwards only —, Reeds–Shepp (``"reeds_shepp"``) when reversing is wanted, and
+plain SE(2) (``"se2"``) for a holonomic base. The planner is RRT-Connect, run ``attempts`` times (each solution
+simplified by OMPL's path simplifier until it stops improving) and the shortest kept — RRT-Connect alone returns
+the first path it finds, often a detour —; the result is interpolated at ``resolution`` [m] and every pose re-
+checked (a :class:`~mmpc.errors.PlanningError` if one fails). OMPL's random generator is seeded with ``seed``
 (``ompl.util.RNG.setSeed``) before every call, so a plan is reproducible.
 
 :class:`PathReference` maps a time law of the arc length s(t) (constant speed in a given time, as the thesis's
@@ -58,7 +58,8 @@ def segment_is_free(check: PoseCheck, start: npt.ArrayLike, goal: npt.ArrayLike,
     d = b - a
     n = max(2, int(np.ceil(float(np.linalg.norm(d)) / resolution)) + 1)
     th = float(np.arctan2(d[1], d[0]))
-    return all(check(*(a + s * d), th) for s in np.linspace(0.0, 1.0, n))
+    pts = a + np.linspace(0.0, 1.0, n)[:, None] * d
+    return all(check(float(x), float(y), th) for x, y in pts)
 
 
 def plan_base_path(
@@ -123,7 +124,7 @@ def plan_base_path(
             st.setX(float(v[0]))
             st.setY(float(v[1]))
             st.setYaw(float(v[2]))
-        best = None
+        best: tuple[float, np.ndarray, int] | None = None
         deadline = t0 + float(time_limit)
         for attempt in range(attempts):
             remaining = deadline - time.perf_counter()
@@ -140,17 +141,20 @@ def plan_base_path(
             if best is None or path.length() < best[0]:
                 n = max(2, int(np.ceil(path.length() / resolution)) + 1)
                 path.interpolate(n)
-                poses = [[path.getState(i).getX(), path.getState(i).getY(), path.getState(i).getYaw()] for i in range(path.getStateCount())]
-                best = (path.length(), np.array(poses), attempt + 1)
+                found = [
+                    [path.getState(i).getX(), path.getState(i).getY(), path.getState(i).getYaw()]
+                    for i in range(path.getStateCount())
+                ]
+                best = (path.length(), np.array(found), attempt + 1)
         if best is None:
             raise PlanningError(
                 f"no collision-free base path from {np.round(s0, 3).tolist()} to {np.round(s1, 3).tolist()} "
                 f"found in {time_limit:g} s ({space}, turning radius {turning_radius:g} m)"
             )
-        poses = best[1]
+        poses: np.ndarray = best[1]
     finally:
         si.setStateValidityChecker(lambda s: True)  # breaks the Python <-> OMPL reference cycle
-    bad = [i for i, p in enumerate(poses) if not check(*p)]
+    bad = [i for i, p in enumerate(poses) if not check(float(p[0]), float(p[1]), float(p[2]))]
     if bad:
         raise PlanningError(f"the planned base path fails the re-check at {np.round(poses[bad[0]], 3).tolist()}")
     length = float(np.sum(np.linalg.norm(np.diff(poses[:, :2], axis=0), axis=1)))

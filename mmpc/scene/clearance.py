@@ -124,8 +124,8 @@ def clearance_of(scene: CollisionScene, t: np.ndarray, q: np.ndarray, rate: floa
     closest: list[Closest | None] = []
     for n, i in enumerate(idx):
         each = scene.closest_by_kind(q[i])
-        for k, ck in each.items():
-            by_kind[k][n] = ck.distance
+        for kind, ck in each.items():
+            by_kind[kind][n] = ck.distance
         c = min(each.values(), key=lambda x: x.distance) if each else None
         closest.append(c)
         kinds.append("" if c is None else c.kind)

@@ -4,10 +4,10 @@ r"""A robot in a world: its collision geometry, the ground, the obstacles, and t
 (:func:`mmpc.scene.geometry.robot_geometry`), the ground half-space z <= 0 (optional) and the obstacles, and
 the collision pairs of three kinds:
 
-* ``"ground"``: every robot geometry with the ground, except a mobile robot's (planar root) **rolling
-  contacts**: the bodies with a geometry that touches the ground (within :data:`CONTACT_TOL`) with the robot at its neutral
-  configuration (wheels; the chassis a caster is fixed to), all of whose geometries ride on the ground by
-  design. They are listed in :attr:`CollisionScene.rolling`.
+* ``"ground"``: every robot geometry with the ground, except a mobile robot's (planar root) **rolling contacts**:
+  the bodies with a geometry that touches the ground (within :data:`CONTACT_TOL`) with the robot at its neutral
+  configuration (wheels; the chassis a caster is fixed to), all of whose geometries ride on the ground by design.
+  They are listed in :attr:`CollisionScene.rolling`.
 * ``"obstacle"``: every robot geometry with every obstacle.
 * ``"self"``: pairs of robot geometries on different bodies, except adjacent bodies (one joint the parent of
   the other's), pairs already touching at the neutral configuration (coincident joint origins such as a

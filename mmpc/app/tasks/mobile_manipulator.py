@@ -363,7 +363,8 @@ def _scene(plan: Plan) -> dict[str, Any]:
     ref = plan.phases[0].reference
     points = getattr(ref, "points", None)  # a planned path (mmpc.scene.base_path.PathReference): C's path
     path = (
-        [[float(x), float(y), 0.01] for x, y in points[:: max(1, len(points) // 400)]] + [[*map(float, points[-1]), 0.01]]
+        [[float(x), float(y), 0.01] for x, y in points[:: max(1, len(points) // 400)]]
+        + [[*map(float, points[-1]), 0.01]]
         if points is not None
         else [[*plan.base_start.tolist(), 0.01], [float(m[0]), float(m[1]), 0.01]]
     )

@@ -6,19 +6,18 @@
    there (the IK from that pose) is collision-free —; else the nearest such pose on circles about N's ground
    point (radii R, 0.75 R, 1.25 R, 0.5 R, 1.5 R; every 5 degrees), within the arm's reach (the IK succeeds).
    None: "no collision-free standoff" before simulating.
-3. The base path: the thesis's straight line when M is the thesis's and the line clears the obstacles by the
-   margin (checked every 5 cm), else a path planned by OMPL (:func:`mmpc.scene.base_path.plan_base_path`,
-   Dubins, turning radius ``[scene] turning_radius``, the arm in its start posture), which the tracked point C follows with the
+3. The base path: the thesis's straight line when M is the thesis's and the line clears the obstacles by the margin
+   (checked every 5 cm), else a path planned by OMPL (:func:`mmpc.scene.base_path.plan_base_path`, Dubins, turning
+   radius ``[scene] turning_radius``, the arm in its start posture), which the tracked point C follows with the
    task's time law (``reference = "line"``: constant speed in ``travel_time``; ``"ruckig"``: v/a/j limits).
-4. The arm (``mode = "two_phase"``): its direct motion from the start posture (the transport posture) to the
-   goal, the joint-space segment checked every :data:`ARM_RESOLUTION` at the nominal pose — the obstacles and
-   the ground kept at the margin, or at the start's and the goal's own clearance when less, itself at 0 —, is
-   kept when free: the arm then moves to its set point as in
-   the thesis. Else the motion is planned by RRT-Connect, shortcut and re-checked
-   (:func:`mmpc.scene.arm_path.plan_arm_path`) and retimed under 0.9 × the arm's URDF torque limits and the
-   speed limit ``[scene] arm_v_max`` (:func:`mmpc.scene.arm_path.retime_waypoints`); the arm tracks that trajectory after the switch, its last
-   waypoint the goal re-solved from the base's actual pose. In ``"whole_body"`` mode the arm reaches while the
-   base drives; its motion is checked by the run's clearance only.
+4. The arm (``mode = "two_phase"``): its direct motion from the start posture (the transport posture) to the goal,
+   the joint-space segment checked every :data:`ARM_RESOLUTION` at the nominal pose — the obstacles and the ground
+   kept at the margin, or at the start's and the goal's own clearance when less, itself at 0 —, is kept when free:
+   the arm then moves to its set point as in the thesis. Else the motion is planned by RRT-Connect, shortcut and
+   re-checked (:func:`mmpc.scene.arm_path.plan_arm_path`) and retimed under 0.9 × the arm's URDF torque limits and
+   the speed limit ``[scene] arm_v_max`` (:func:`mmpc.scene.arm_path.retime_waypoints`); the arm tracks that
+   trajectory after the switch, its last waypoint the goal re-solved from the base's actual pose. In
+   ``"whole_body"`` mode the arm reaches while the base drives; its motion is checked by the run's clearance only.
 """
 
 from __future__ import annotations
@@ -33,8 +32,7 @@ from mmpc.app.scene_run import scene_of
 from mmpc.app.spec import Spec
 from mmpc.errors import PlanningError, SpecError
 from mmpc.plan.standoff import Standoff
-from mmpc.plan.trajectory import Reference
-from mmpc.plan.trajectory import JointSetpoint
+from mmpc.plan.trajectory import JointSetpoint, Reference
 from mmpc.plan.two_phase import Phase, Plan
 from mmpc.robot import Robot
 from mmpc.scene import CollisionScene
@@ -51,7 +49,9 @@ ARM_RESOLUTION = 0.01
 _RADII = (1.0, 0.75, 1.25, 0.5, 1.5)
 
 
-def _pose_q(q0: np.ndarray, pose: np.ndarray, arm_q: list[int] | None = None, arm: np.ndarray | None = None) -> np.ndarray:
+def _pose_q(
+    q0: np.ndarray, pose: np.ndarray, arm_q: list[int] | None = None, arm: np.ndarray | None = None
+) -> np.ndarray:
     q = q0.copy()
     q[:3] = pose
     if arm_q is not None and arm is not None:
@@ -114,6 +114,7 @@ def plan_in_scene(
                 f"(obstacles within [scene] margin = {margin:g} m) or the arm's goal collides at every candidate "
                 "(the target is enclosed)"
             )
+    assert goal is not None  # found above, or raised
     a = plan.base_start
     theta0 = float(q0[2])
     info: dict[str, Any] = {"margin": margin, "standoff_moved": moved}
@@ -202,7 +203,14 @@ def _arm_motion(
     model = robot.model
     lo, hi = model.lowerPositionLimit[arm_q], model.upperPositionLimit[arm_q]
     path = plan_arm_path(
-        free, q_start, goal, lo, hi, resolution=ARM_RESOLUTION, seed=spec.scene.seed, time_limit=spec.scene.planning_time
+        free,
+        q_start,
+        goal,
+        lo,
+        hi,
+        resolution=ARM_RESOLUTION,
+        seed=spec.scene.seed,
+        time_limit=spec.scene.planning_time,
     )
     locked = [model.names[j] for j in range(1, model.njoints) if model.idx_qs[j] not in arm_q]
     arm_robot = robot.locked(locked, q0)

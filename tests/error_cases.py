@@ -24,6 +24,7 @@ DDMR = "controllers/thesis_ddmr_mpc.toml"
 DDMR_RUCKIG = "controllers/ddmr_ruckig.toml"
 MMR = "controllers/thesis_mmr_6dof.toml"
 TIAGO = "controllers/tiago_mmr.toml"
+SAFE = "controllers/thesis_mmr_6dof_safe.toml"
 
 ARM = "[robot]\nurdf = '{urdf}'\n[task]\nduration = 1.0\nq0 = [0.0, 0.0]\nq_goal = [1.0, 1.0]\n"
 PD = "[controller]\nkind = 'fl-pd'\nkp = 1.0\nkd = 1.0\n"
@@ -383,6 +384,28 @@ CASES = [
         f"run {MMR} --set task.base_start=[30.0,50.0]",
         errors.PlanningError,
         "within the standoff radius",
+    ),
+    # the scene
+    c(
+        "scene-unknown-key",
+        "an unknown [scene] key",
+        f"run {SAFE} --set scene.floor=true",
+        errors.SpecError,
+        "unknown key 'floor'",
+    ),
+    c(
+        "scene-bad-obstacle",
+        "an obstacle of an unknown shape",
+        f'run {SAFE} --set scene.obstacles=[{{{{shape="cone",size=[1.0],xyz=[5.0,5.0,0.0]}}}}]',
+        errors.SpecError,
+        "obstacle 0: shape must be one of",
+    ),
+    c(
+        "scene-start-collision",
+        "a start posture in collision (the thesis's, wrist under the floor) with [scene] plan = true",
+        f"run {SAFE} --set task.q0_arm=[0.0,-1.0471975511965976,0.4487989505128276,2.356194490192345,0.39,0.63]",
+        errors.SpecError,
+        "the start configuration is in collision",
     ),
     c(
         "plan-ruckig-vmax",

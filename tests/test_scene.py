@@ -205,6 +205,10 @@ def test_scene_keys_are_validated(tmp_path: Path) -> None:
         load_spec(SAFE, ['scene.obstacles=[{shape = "cylinder", size = [1], xyz = [0, 0, 0]}]'])
     with pytest.raises(SpecError, match="expected boolean"):
         load_spec(SAFE, ["scene.plan=1"])
+    with pytest.raises(SpecError, match=r"\[scene\] margin applies with plan = true"):
+        load_spec(SAFE, ["scene.plan=false", "scene.margin=0.2"])
+    with pytest.raises(SpecError, match="plan applies to a mobile_manipulator task, not to kind 'joint'"):
+        load_spec(str(ROOT / "controllers" / "ur5_mpc.toml"), ["scene.plan=true"])
     spec = load_spec(SAFE, ['scene.obstacles=[{shape = "sphere", size = [0.5], xyz = [5, 5, 0.5]}]'])
     assert spec.scene.plan is True and spec.scene.obstacles[0]["shape"] == "sphere"
 

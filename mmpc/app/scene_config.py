@@ -8,14 +8,17 @@ planners of a mobile-manipulator task (:mod:`mmpc.app.tasks.scene_plan`).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from mmpc.app.schema import NUM, VEC, Field, key, nonneg, positive
+from mmpc.errors import SpecError
 from mmpc.scene.clearance import DEFAULT_RATE
 from mmpc.scene.geometry import SHAPES
 
-__all__ = ["OBSTACLE_KEYS", "SceneConfig", "check_obstacles"]
+__all__ = ["OBSTACLE_KEYS", "PLAN_KEYS", "SceneConfig", "check_obstacles", "check_scene_keys"]
 
 #: The keys of one ``[[scene.obstacles]]`` table, and whether each is required.
 OBSTACLE_KEYS = {"shape": True, "size": True, "xyz": True, "rpy": False, "name": False}
@@ -115,3 +118,23 @@ class SceneConfig:
     )
     seed: int = key(Field((int,), "with plan: the planners' random seed", check=nonneg), 0)
     planning_time: float = key(Field(NUM, "with plan: time budget [s] of each planner call", check=positive), 1.0)
+
+
+#: The [scene] keys read only with ``plan = true``.
+PLAN_KEYS = ("margin", "turning_radius", "arm_v_max", "seed", "planning_time")
+#: The task kinds that plan in the scene.
+PLANNING_TASKS = ("mobile_manipulator",)
+
+
+def check_scene_keys(path: Path, scene: Mapping[str, Any], task_kind: str) -> None:
+    """``plan = true`` only for a task that plans in the scene; the planners' keys only with ``plan = true``
+    (given otherwise they would have no effect)."""
+    if scene.get("plan") and task_kind not in PLANNING_TASKS:
+        raise SpecError(
+            f"{path}: [scene] plan applies to a {' or '.join(PLANNING_TASKS)} task, not to kind '{task_kind}' "
+            "(every task's clearance is computed without it)"
+        )
+    if not scene.get("plan"):
+        for name in PLAN_KEYS:
+            if name in scene:
+                raise SpecError(f"{path}: [scene] {name} applies with plan = true; it would have no effect")

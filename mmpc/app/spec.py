@@ -19,7 +19,7 @@ from typing import Any
 from mmpc.app.controllers.keys import MODEL, MODEL_URDF, OFFSET
 from mmpc.app.registry import CONTROLLERS, CUSTOM, TASKS, ControllerKind, controller_kind, load_builtin_kinds
 from mmpc.app.resources import find_spec
-from mmpc.app.scene_config import SceneConfig
+from mmpc.app.scene_config import SceneConfig, check_scene_keys
 from mmpc.app.schema import Field, check_value, fields_of, one_of, parse
 from mmpc.app.schema import type_name as _type_name
 from mmpc.app.sections import MetricsConfig, PlantConfig, RobotConfig, SimConfig
@@ -247,6 +247,7 @@ def validate(path: Path, data: dict[str, Any]) -> Spec:
     _check_kind_keys(path, "task", sections["task"], task_kind)
     robot = sections["robot"]
     _check_robot_keys(path, robot)
+    check_scene_keys(path, sections.get("scene", {}), task_kind)
     controllers = {
         name: _controller_section(path, name, sections[name])
         for name in ("controller", "base_controller")

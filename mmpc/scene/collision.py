@@ -89,6 +89,7 @@ class CollisionScene:
         self.obstacles = tuple(obstacles)
         self.ground = bool(ground)
         gm = rg.model
+        gm.removeAllCollisionPairs()  # a copied visual model may carry pairs of its own
         self.n_robot = n_robot = len(gm.geometryObjects)
         world: list[int] = []
         if ground:

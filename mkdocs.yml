@@ -35,11 +35,13 @@ nav:
           - mmpc.tune: api/tune.md
           - mmpc.viz: api/viz.md
           - mmpc.base: api/base.md
+          - mmpc.scene: api/scene.md
   - The thesis:
       - Reproduction: reproduction.md
       - Errata: errata.md
       - Beyond the thesis: beyond.md
       - Robustness study: robustness.md
+  - The scene: scene.md
   - Performance: performance.md
   - Design: design.md
 

@@ -101,3 +101,20 @@ def test_clearance_travels_with_the_recording_and_the_html(capsys: pytest.Captur
     markers, _ = scene_overlays(rec, load_robot(ROOT / "urdf" / "mmr_6dof.urdf", "planar"))
     assert any(name.startswith("contact ") and "-ground t=0-" in name for name in markers), list(markers)
     assert html.stat().st_size > 10_000
+
+
+def test_transport_posture_is_chosen_when_q0_arm_is_omitted(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    text = (SPECS / "thesis_mmr_6dof_safe.toml").read_text().replace('"../urdf/', f'"{ROOT / "urdf"}/')
+    spec = tmp_path / "auto.toml"
+    spec.write_text("\n".join(line for line in text.splitlines() if not line.startswith("q0_arm")))
+    capsys.readouterr()
+    args = ["run", str(spec), "--json"]
+    for s in SHORT:
+        args += ["--set", s]
+    assert main(args) == 0
+    d = json.loads(capsys.readouterr().out)
+    start = d["scene"]["plan"]["start_posture"]
+    assert start["chosen"] and len(start["q0_arm"]) == 6
+    m = d["metrics"]
+    assert m["min_clearance"] >= 0.0 and m["ee_final_error"] <= 0.005
+    assert d["metrics"]["min_clearance_by_kind"]["ground"] >= 0.1 - 0.01  # the margin, to the arm's sag

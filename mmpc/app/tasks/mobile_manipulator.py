@@ -57,7 +57,14 @@ class MobileManipulatorConfig:
     travel_time: float | None = key(k.TRAVEL_TIME)
     base_start: Any = key(Field(VEC, _MM + "base start A [x, y] [m]", check=finite_vector))
     target: Any = key(Field(VEC, _MM + "end-effector target N [x, y, z] [m]", check=finite_vector))
-    q0_arm: Any = key(Field(VEC, _MM + "arm initial posture [rad]", check=finite_vector))
+    q0_arm: Any = key(
+        Field(
+            VEC,
+            _MM + "arm initial posture [rad] (with [scene] plan = true, default: a transport posture chosen from the "
+            "robot, clear of the ground and itself)",
+            check=finite_vector,
+        )
+    )
     q_wrist: Any = key(Field(VEC, _MM + "wrist set-points [rad] (thesis section 4.6)", check=finite_vector))
     elbow: Literal["up", "down"] = key(
         Field((str,), _MM + "IK branch `up` or `down`", check=one_of("up", "down")), "down"
@@ -250,6 +257,12 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> RunResult:
     model = robot.model
     others = plant.geometry.other_v_index
     arm_names = [model.names[j] for j in range(4, model.njoints) if model.idx_vs[j] in others]
+    chosen = spec.scene.plan and spec.task.q0_arm is None
+    if chosen:  # a transport posture chosen from the robot
+        from mmpc.app.tasks.scene_plan import transport_posture
+
+        posture = transport_posture(spec, robot, _arm_joints(spec, robot) or arm_names)
+        spec = dataclasses.replace(spec, task=dataclasses.replace(spec.task, q0_arm=tuple(posture.tolist())))
     try:
         plan, q0 = build_plan(spec, robot, plant, arm_names)
     except (PlanningError, ParameterError) as exc:
@@ -262,6 +275,7 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> RunResult:
             plan, scene, info = plan_in_scene(spec, robot, plan, q0, _offset(spec), arm_names)
         except (PlanningError, ParameterError) as exc:
             raise type(exc)(f"{spec.where('scene')}: {exc}") from None
+        info["start_posture"] = {"q0_arm": list(spec.task.q0_arm), "chosen": chosen}
         scene_extras = {"collision_scene": scene, "scene_plan": info}
     settings = build_settings(spec, plant.nu, robot, actuated_v(plant))
     meta = metadata(spec, robot)

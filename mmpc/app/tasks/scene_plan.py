@@ -1,5 +1,7 @@
 """``[scene] plan = true`` for a mobile-manipulator task: the two-phase plan made collision-aware.
 
+0. Without ``[task] q0_arm`` the arm starts in a transport posture chosen from the robot
+   (:func:`transport_posture`: clear of the ground and itself, the most compact about the base's axis).
 1. The start configuration must be collision-free (ground, obstacles, itself): else a one-line error.
 2. The standoff point M: the thesis construction (eq. 4.12-4.14) when the robot fits there — the base at M
    facing N with the arm in its start posture clears the obstacles by ``[scene] margin``, and the arm's goal
@@ -27,6 +29,7 @@ import time
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from mmpc.app.scene_run import scene_of
 from mmpc.app.spec import Spec
@@ -40,7 +43,14 @@ from mmpc.scene.arm_path import plan_arm_path, retime_waypoints
 from mmpc.scene.arm_path import segment_is_free as arm_segment_is_free
 from mmpc.scene.base_path import PathReference, plan_base_path, segment_is_free, tracked_point_path
 
-__all__ = ["ARM_RESOLUTION", "ARM_TORQUE_MARGIN", "PATH_RESOLUTION", "plan_in_scene"]
+__all__ = [
+    "ARM_RESOLUTION",
+    "ARM_TORQUE_MARGIN",
+    "PATH_RESOLUTION",
+    "TRANSPORT_SAMPLES",
+    "plan_in_scene",
+    "transport_posture",
+]
 
 #: Resolution [m] at which base poses are checked along a path.
 PATH_RESOLUTION = 0.05
@@ -234,3 +244,54 @@ def _arm_motion(
         "torque_margin": ARM_TORQUE_MARGIN,
     }
     return info, dataclasses.replace(arm, reference=ref, replan=lambda pose: retimed(plan.arm_goal_at(pose)))
+
+
+#: Random postures drawn (seeded) when choosing a transport posture, then refined by as many perturbations.
+TRANSPORT_SAMPLES = 2000
+
+
+def transport_posture(spec: Spec, robot: Robot, joints: list[str]) -> np.ndarray:
+    """The arm's start (transport) posture when ``[task] q0_arm`` is omitted with ``[scene] plan = true``.
+
+    Among postures of ``joints`` (uniform within the joint limits, ±π where unbounded; seeded by ``[scene]
+    seed``) that clear the ground by ``[scene] margin`` and the robot itself (self pairs >= 0), with the base at
+    the origin, the one whose arm is the most compact: the smallest largest horizontal distance of its joints'
+    origins and the end effector from the base's vertical axis (the footprint the base planner must fit), then
+    refined by seeded perturbations. None found: a one-line error asking for ``q0_arm``.
+    """
+    scene = scene_of(spec, robot)
+    model, data = robot.model, robot.data
+    ids = [model.getJointId(j) for j in joints]
+    idx = np.array([model.idx_qs[j] for j in ids])
+    lo = np.where(np.isfinite(model.lowerPositionLimit[idx]), model.lowerPositionLimit[idx], -np.pi)
+    hi = np.where(np.isfinite(model.upperPositionLimit[idx]), model.upperPositionLimit[idx], np.pi)
+    lo, hi = np.maximum(lo, -np.pi), np.minimum(hi, np.pi)
+    later = [j for j in range(1, model.njoints) if any(model.parents[j] == i or j == i for i in ids)]
+    q = robot.neutral()
+    margins = {"ground": float(spec.scene.margin), "self": 0.0}
+    rng = np.random.default_rng(spec.scene.seed)
+
+    def extent(c: np.ndarray) -> float:
+        q[idx] = c
+        if not scene.clears(q, margins):
+            return np.inf
+        pin.framesForwardKinematics(model, data, q)
+        pts = [data.oMi[j].translation for j in later] + [data.oMf[robot.ee_frame_id].translation]
+        return float(max(np.hypot(p[0], p[1]) for p in pts))
+
+    best, score = None, np.inf
+    for _ in range(TRANSPORT_SAMPLES):
+        c = rng.uniform(lo, hi)
+        s = extent(c)
+        if s < score:
+            best, score = c, s
+    if best is None:
+        raise spec.error(
+            "task", "q0_arm", f"missing, and no posture of {len(joints)} arm joints clears the ground and the robot"
+        )
+    for k in range(TRANSPORT_SAMPLES):
+        c = np.clip(best + rng.normal(0.0, 0.3 * (1.0 - k / TRANSPORT_SAMPLES) + 0.01, best.size), lo, hi)
+        s = extent(c)
+        if s < score:
+            best, score = c, s
+    return best

@@ -95,9 +95,13 @@ def plan_base_path(
     if space not in SPACES:
         raise ParameterError(f"space {space!r} is not one of {', '.join(SPACES)}")
     if not check(*s0):
-        raise PlanningError(f"the base's start pose {np.round(s0, 4).tolist()} is in collision")
+        raise PlanningError(
+            f"the base's start pose {np.round(s0, 4).tolist()} fails the check (a collision or the margin)"
+        )
     if not check(*s1):
-        raise PlanningError(f"the base's goal pose {np.round(s1, 4).tolist()} is in collision")
+        raise PlanningError(
+            f"the base's goal pose {np.round(s1, 4).tolist()} fails the check (a collision or the margin)"
+        )
     t0 = time.perf_counter()
     ou.setLogLevel(ou.LOG_NONE)
     ou.RNG.setSeed(int(seed) + 1)  # OMPL takes seeds > 0

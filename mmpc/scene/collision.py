@@ -149,7 +149,7 @@ class CollisionScene:
                 if k != kind:
                     gd.deactivateCollisionPair(p)
             self._by_kind[kind] = gd
-        self._margins: dict[tuple[tuple[str, float], ...], pin.GeometryData] = {}
+        self._margins: dict[bytes, pin.GeometryData] = {}
         self._kinds_present = [k for k in KINDS if k in self.pair_kind]
 
     def _link_name(self, obj: pin.GeometryObject) -> str:
@@ -243,17 +243,29 @@ class CollisionScene:
         tolerance) as its security margin, stopping at the first pair that violates it (no distance is
         computed); :meth:`min_distance` is the reference it is tested against.
         """
-        key = tuple(sorted(margins.items()))
+        each = np.array([margins.get(kind, np.nan) for kind in self.pair_kind], dtype=float)
+        return self.clears_each(q, each)
+
+    def clears_each(self, q: np.ndarray, margins: np.ndarray) -> bool:
+        """Every pair k at least ``margins[k]`` apart [m] (NaN: pair k not checked); as :meth:`clears`."""
+        m = np.asarray(margins, dtype=float)
+        if m.shape != (self.n_pairs,):
+            raise ValueError(f"margins must have one entry per pair ({self.n_pairs}), got shape {m.shape}")
+        key = m.tobytes()
         gd = self._margins.get(key)
         if gd is None:
             gd = self.geom_model.createData()
-            for p, kind in enumerate(self.pair_kind):
-                if kind in margins:
-                    gd.collisionRequests[p].security_margin = float(margins[kind]) - CLEARS_TOL
-                else:
+            for p, margin in enumerate(m):
+                if np.isnan(margin):
                     gd.deactivateCollisionPair(p)
+                else:
+                    gd.collisionRequests[p].security_margin = float(margin) - CLEARS_TOL
             self._margins[key] = gd
         return not pin.computeCollisions(self.robot.model, self._data, self.geom_model, gd, q, True)
+
+    def neutral_distances(self) -> np.ndarray:
+        """The distance [m] of every pair at the robot's neutral configuration."""
+        return self.distances(pin.neutral(self.robot.model))
 
     def describe(self) -> dict[str, object]:
         """What is checked: the geometry's source (and note), the pair counts, rolling contacts, obstacles."""

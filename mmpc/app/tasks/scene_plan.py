@@ -254,10 +254,12 @@ def transport_posture(spec: Spec, robot: Robot, joints: list[str]) -> np.ndarray
     """The arm's start (transport) posture when ``[task] q0_arm`` is omitted with ``[scene] plan = true``.
 
     Among postures of ``joints`` (uniform within the joint limits, ±π where unbounded; seeded by ``[scene]
-    seed``) that clear the ground by ``[scene] margin`` and the robot itself (self pairs >= 0), with the base at
-    the origin, the one whose arm is the most compact: the smallest largest horizontal distance of its joints'
-    origins and the end effector from the base's vertical axis (the footprint the base planner must fit), then
-    refined by seeded perturbations. None found: a one-line error asking for ``q0_arm``.
+    seed``) that clear the ground by ``[scene] margin`` and the robot itself (by the margin too, for the pairs
+    that are that far apart at the neutral configuration; >= 0 for the others, such as neighbouring wrist
+    hulls) and the obstacles by the margin, with the base at its start pose, the one whose arm is the most
+    compact: the smallest largest horizontal distance of its joints' origins and the end effector from the
+    base's vertical axis (the footprint the base planner must fit), then refined by seeded perturbations. None
+    found: a one-line error asking for ``q0_arm``.
     """
     scene = scene_of(spec, robot)
     model, data = robot.model, robot.data
@@ -268,16 +270,26 @@ def transport_posture(spec: Spec, robot: Robot, joints: list[str]) -> np.ndarray
     lo, hi = np.maximum(lo, -np.pi), np.minimum(hi, np.pi)
     later = [j for j in range(1, model.njoints) if any(model.parents[j] == i or j == i for i in ids)]
     q = robot.neutral()
-    margins = {"ground": float(spec.scene.margin), "self": 0.0}
+    a = np.asarray(spec.task.base_start if spec.task.base_start is not None else (0.0, 0.0), dtype=float)
+    n = np.asarray(spec.task.target if spec.task.target is not None else (1.0, 0.0, 0.0), dtype=float)
+    q[:3] = a[0], a[1], a[2] if a.size == 3 else np.arctan2(n[1] - a[1], n[0] - a[0])  # the start pose
+    axis = q[:2].copy()
+    margin = float(spec.scene.margin)
+    # the ground at the margin; a self pair at the margin when it is that far apart at the neutral configuration
+    # (else, a structural pair such as neighbouring wrist hulls, at 0)
+    neutral = scene.neutral_distances()
+    kinds = np.array(scene.pair_kind, dtype=object)
+    margins = np.where((kinds == "ground") | (kinds == "obstacle"), margin, np.nan)
+    margins = np.where(kinds == "self", np.where(neutral >= margin, margin, 0.0), margins)
     rng = np.random.default_rng(spec.scene.seed)
 
     def extent(c: np.ndarray) -> float:
         q[idx] = c
-        if not scene.clears(q, margins):
+        if not scene.clears_each(q, margins):
             return np.inf
         pin.framesForwardKinematics(model, data, q)
         pts = [data.oMi[j].translation for j in later] + [data.oMf[robot.ee_frame_id].translation]
-        return float(max(np.hypot(p[0], p[1]) for p in pts))
+        return float(max(np.hypot(p[0] - axis[0], p[1] - axis[1]) for p in pts))
 
     best, score = None, np.inf
     for _ in range(TRANSPORT_SAMPLES):

@@ -314,3 +314,19 @@ def test_path_reference_scalar_sample_equals_the_vectorized_one() -> None:
             np.testing.assert_allclose(one.pos, many.pos[k], atol=1e-12)
             np.testing.assert_allclose(one.vel, many.vel[k], atol=1e-9)
             np.testing.assert_allclose(one.acc, many.acc[k], atol=1e-9)
+
+
+@pytest.mark.parametrize("space", ["reeds_shepp", "se2"])
+def test_other_spaces_plan_valid_paths(mmr, space: str) -> None:
+    scene = CollisionScene(mmr, [Obstacle("box", (1.0, 3.0, 1.0), (4.0, 0.0, 0.5))])
+    q0 = mmr.neutral()
+    q0[3:9] = [0.0, 1.2, -2.6, 2.356, 0.393, 0.628]
+
+    def free(x: float, y: float, th: float) -> bool:
+        q = q0.copy()
+        q[:3] = x, y, th
+        return scene.clears(q, {"obstacle": 0.2})
+
+    p = plan_base_path(free, [0.0, 0.0, 0.0], [8.0, 0.0, np.pi / 2], (-4.0, 12.0, -5.0, 5.0), space=space, seed=2)  # type: ignore[arg-type]
+    assert p.space == space and all(free(*pose) for pose in p.poses)
+    np.testing.assert_allclose(p.poses[-1], [8.0, 0.0, np.pi / 2], atol=1e-9)

@@ -272,7 +272,7 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> RunResult:
         from mmpc.app.tasks.scene_plan import plan_in_scene
 
         try:
-            plan, scene, info = plan_in_scene(spec, robot, plan, q0, _offset(spec), arm_names)
+            plan, scene, info = plan_in_scene(spec, robot, plan, q0, _offset(spec), arm_names, plant.n_drive)
         except (PlanningError, ParameterError) as exc:
             raise type(exc)(f"{spec.where('scene')}: {exc}") from None
         info["start_posture"] = {"q0_arm": list(spec.task.q0_arm), "chosen": chosen}

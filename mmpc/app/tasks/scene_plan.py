@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import pinocchio as pin
@@ -70,9 +70,19 @@ def _pose_q(
 
 
 def plan_in_scene(
-    spec: Spec, robot: Robot, plan: Plan, q0: np.ndarray, offset: list[float], arm_names: list[str]
+    spec: Spec,
+    robot: Robot,
+    plan: Plan,
+    q0: np.ndarray,
+    offset: list[float],
+    arm_names: list[str],
+    n_drive: int = 2,
 ) -> tuple[Plan, CollisionScene, dict[str, Any]]:
-    """The collision-aware plan (module docstring), the scene, and what was planned (JSON-ready)."""
+    """The collision-aware plan (module docstring), the scene, and what was planned (JSON-ready).
+
+    ``n_drive``: the base's number of drive inputs; 2 (a differential drive) plans in a Dubins space, more (a
+    holonomic base) in plain SE(2).
+    """
     t_start = time.perf_counter()
     scene = scene_of(spec, robot)
     margin = float(spec.scene.margin)
@@ -135,6 +145,7 @@ def plan_in_scene(
     else:
         pts = np.vstack([np.column_stack([a, nominal[:2]]).T, [[c_.xyz[0], c_.xyz[1]] for c_ in scene.obstacles]])
         radius = float(spec.scene.turning_radius)
+        space: Literal["dubins", "se2"] = "dubins" if n_drive == 2 else "se2"
         pad = 3.0 + 2.0 * radius
         bounds = (pts[:, 0].min() - pad, pts[:, 0].max() + pad, pts[:, 1].min() - pad, pts[:, 1].max() + pad)
         path = plan_base_path(
@@ -142,7 +153,7 @@ def plan_in_scene(
             np.array([a[0], a[1], theta0]),
             nominal,
             bounds,
-            space="dubins",
+            space=space,
             turning_radius=radius,
             resolution=PATH_RESOLUTION,
             seed=spec.scene.seed,
@@ -159,7 +170,7 @@ def plan_in_scene(
                 raise spec.error("task", "travel_time", "missing (the time to travel the planned base path, s)")
             base_ref = PathReference(c_path, duration=float(task.travel_time))
         info["base_path"] = {
-            "planner": "OMPL RRT-Connect, Dubins",
+            "planner": f"OMPL RRT-Connect, {'Dubins' if space == 'dubins' else 'SE(2)'}",
             "turning_radius": radius,
             "length": path.length,
             "seconds": path.seconds,

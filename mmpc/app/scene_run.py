@@ -17,7 +17,7 @@ from mmpc.app.results import RunResult
 from mmpc.app.spec import Spec
 from mmpc.errors import MmpcError, SpecError
 from mmpc.robot import Robot, reload_robot
-from mmpc.scene import ClearanceReport, CollisionScene, Obstacle, as_obstacle, clearance_of
+from mmpc.scene import ClearanceReport, CollisionScene, Obstacle, as_obstacle, clearance_of, has_collision_tags
 
 __all__ = ["CLEARANCE_KEY", "clearance_warning", "is_mobile", "obstacles_of", "scene_of", "with_clearance"]
 
@@ -45,8 +45,8 @@ def scene_of(spec: Spec, robot: Robot) -> CollisionScene:
     """The collision scene of ``[scene]`` for ``robot`` (ground by default for a mobile robot)."""
     s = spec.scene
     ground = is_mobile(spec, robot) if s.ground is None else bool(s.ground)
-    if robot.visual_model is None and robot.source.urdf_path:
-        robot = _with_visuals(robot)
+    if robot.visual_model is None and not has_collision_tags(robot):
+        robot = _with_visuals(robot)  # the fallback geometry
     srdf = None if s.srdf is None else spec.resolve(s.srdf)
     try:
         return CollisionScene(robot, obstacles_of(spec), ground=ground, srdf=srdf, self_collision=s.self_collision)
@@ -63,10 +63,7 @@ def with_clearance(spec: Spec, result: RunResult) -> RunResult:
     """``result`` with its clearance (module docstring); a scene already built by the runner is reused."""
     scene = result.extras.get("collision_scene")
     if not isinstance(scene, CollisionScene):
-        robot = result.robot
-        if robot.visual_model is None and robot.source.composition is not None:
-            robot = reload_robot(robot.source, load_visuals=True)
-        scene = scene_of(spec, robot)
+        scene = scene_of(spec, result.robot)
     rec = result.recording
     start = time.perf_counter()
     report = clearance_of(scene, rec.t, rec.q, spec.scene.rate)

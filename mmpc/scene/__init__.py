@@ -13,6 +13,7 @@ from mmpc.scene.geometry import (
     RobotGeometry,
     as_obstacle,
     ground_object,
+    has_collision_tags,
     obstacle_objects,
     robot_geometry,
 )
@@ -31,6 +32,7 @@ __all__ = [
     "as_obstacle",
     "clearance_of",
     "ground_object",
+    "has_collision_tags",
     "obstacle_objects",
     "robot_geometry",
 ]

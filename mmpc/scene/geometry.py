@@ -38,6 +38,7 @@ __all__ = [
     "RobotGeometry",
     "as_obstacle",
     "ground_object",
+    "has_collision_tags",
     "obstacle_objects",
     "robot_geometry",
 ]
@@ -140,6 +141,14 @@ def _convex(obj: pin.GeometryObject) -> None:
     if isinstance(geom, coal.BVHModelBase):
         geom.buildConvexHull(True, "Qt")
         obj.geometry = geom.convex
+
+
+def has_collision_tags(robot: Robot) -> bool:
+    """Whether the robot's URDF has ``<collision>`` geometry (a composed robot: no, its visuals are used)."""
+    urdf = Path(robot.source.urdf_path) if robot.source.urdf_path else None
+    if urdf is None or not urdf.is_file() or robot.source.composition is not None:
+        return False
+    return ET.fromstring(urdf.read_bytes()).find(".//collision") is not None
 
 
 def robot_geometry(robot: Robot) -> RobotGeometry:

@@ -330,3 +330,16 @@ def test_other_spaces_plan_valid_paths(mmr, space: str) -> None:
     p = plan_base_path(free, [0.0, 0.0, 0.0], [8.0, 0.0, np.pi / 2], (-4.0, 12.0, -5.0, 5.0), space=space, seed=2)  # type: ignore[arg-type]
     assert p.space == space and all(free(*pose) for pose in p.poses)
     np.testing.assert_allclose(p.poses[-1], [8.0, 0.0, np.pi / 2], atol=1e-9)
+
+
+def test_srdf_disables_pairs(mmr, tmp_path: Path) -> None:
+    srdf = tmp_path / "mmr.srdf"
+    srdf.write_text('<robot name="mmr_6dof"><disable_collisions link1="wrist4" link2="wrist6" reason="Never"/></robot>')
+    plain, pruned = CollisionScene(mmr), CollisionScene(mmr, srdf=srdf)
+    assert pruned.srdf_removed == 1 and pruned.counts()["self"] == plain.counts()["self"] - 1
+    q = mmr.neutral()
+    q[3:9] = [0.0, 1.2, -2.6, 2.356, 0.393, 0.628]
+    c = pruned.closest(q)
+    assert c is not None and set(c.links) != {"wrist4", "wrist6"}  # the 6 cm wrist pair is gone
+    with pytest.raises(Exception, match="no such file"):
+        CollisionScene(mmr, srdf=tmp_path / "missing.srdf")

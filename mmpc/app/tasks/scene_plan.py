@@ -11,7 +11,9 @@
 3. The base path: the thesis's straight line when M is the thesis's and the line clears the obstacles by the margin
    (checked every 5 cm), else a path planned by OMPL (:func:`mmpc.scene.base_path.plan_base_path`, Dubins, turning
    radius ``[scene] turning_radius``, the arm in its start posture), which the tracked point C follows with the
-   task's time law (``reference = "line"``: constant speed in ``travel_time``; ``"ruckig"``: v/a/j limits).
+   task's time law (``reference = "line"``: constant speed in ``travel_time``; ``"ruckig"``: v/a/j limits). In
+   ``"whole_body"`` mode every pose is checked with the arm in its goal posture too (it reaches it early in
+   the drive).
 4. The arm (``mode = "two_phase"``): its direct motion from the start posture (the transport posture) to the goal,
    the joint-space segment checked every :data:`ARM_RESOLUTION` at the nominal pose — the obstacles and the ground
    kept at the margin, or at the start's and the goal's own clearance when less, itself at 0 —, is kept when free:
@@ -135,10 +137,18 @@ def plan_in_scene(
                 "(the target is enclosed)"
             )
     assert goal is not None  # found above, or raised
+    # the postures the arm has while the base drives: the transport posture; in whole-body mode also its goal
+    # (the arm reaches it early in the drive and keeps it)
+    postures = [q0[arm_q]] + ([goal] if spec.task.mode == "whole_body" else [])
+
+    def path_free(x: float, y: float, th: float) -> bool:
+        pose = np.array([x, y, th])
+        return all(scene.clears(_pose_q(q0, pose, arm_q, p), base_margins) for p in postures)
+
     a = plan.base_start
     theta0 = float(q0[2])
     info: dict[str, Any] = {"margin": margin, "standoff_moved": moved}
-    straight = not moved and segment_is_free(pose_free, a, nominal[:2], PATH_RESOLUTION)
+    straight = not moved and segment_is_free(path_free, a, nominal[:2], PATH_RESOLUTION)
     base_ref: Reference = plan.phases[0].reference
     if straight:
         info["base_path"] = {"planner": "straight line (free)", "length": float(np.linalg.norm(nominal[:2] - a))}
@@ -149,7 +159,7 @@ def plan_in_scene(
         pad = 3.0 + 2.0 * radius
         bounds = (pts[:, 0].min() - pad, pts[:, 0].max() + pad, pts[:, 1].min() - pad, pts[:, 1].max() + pad)
         path = plan_base_path(
-            pose_free,
+            path_free,
             np.array([a[0], a[1], theta0]),
             nominal,
             bounds,

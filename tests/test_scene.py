@@ -343,3 +343,13 @@ def test_srdf_disables_pairs(mmr, tmp_path: Path) -> None:
     assert c is not None and set(c.links) != {"wrist4", "wrist6"}  # the 6 cm wrist pair is gone
     with pytest.raises(Exception, match="no such file"):
         CollisionScene(mmr, srdf=tmp_path / "missing.srdf")
+
+
+def test_walled_in_start_is_a_one_line_error(capsys: pytest.CaptureFixture[str]) -> None:
+    # a ring of boxes 3 m around A = (1, 1): no base path to M; said before simulating, within planning_time
+    ring = ", ".join(
+        f'{{shape = "box", size = [1.2, 1.2, 1.0], xyz = [{1 + 3 * np.cos(a):.3f}, {1 + 3 * np.sin(a):.3f}, 0.5]}}'
+        for a in np.linspace(0, 2 * np.pi, 20, endpoint=False)
+    )
+    code, _, err = _cli(capsys, "run", SAFE, "--set", f"scene.obstacles=[{ring}]", "--set", "scene.planning_time=0.3")
+    assert code == 2 and err.count("\n") == 1 and "no collision-free base path" in err, err

@@ -353,3 +353,37 @@ def test_walled_in_start_is_a_one_line_error(capsys: pytest.CaptureFixture[str])
     )
     code, _, err = _cli(capsys, "run", SAFE, "--set", f"scene.obstacles=[{ring}]", "--set", "scene.planning_time=0.3")
     assert code == 2 and err.count("\n") == 1 and "no collision-free base path" in err, err
+
+
+def test_composed_robot_carries_the_arm_collision_geometry() -> None:
+    import pinocchio as pin
+
+    from mmpc.compose import compose_mobile_manipulator
+    from mmpc.scene import robot_geometry
+
+    composed = compose_mobile_manipulator("ur5", "diff_drive", [0.1, 0.0, 0.35], [0.0, 0.0, 0.3])
+    geom = robot_geometry(composed)
+    assert geom.source == "mixed" and "diff_drive" in str(geom.note)  # the built-in base: visuals
+    arm = load_robot("ur5", load_visuals=False)
+    arm_geom = robot_geometry(arm)
+    assert arm_geom.source == "collision"
+    # the same configuration: base at (1, 2, 0.5), the arm's joints at q_arm
+    rng = np.random.default_rng(0)
+    q_arm = rng.uniform(-2.0, 2.0, arm.nq)
+    q = composed.neutral()
+    q[:3] = 1.0, 2.0, 0.5
+    for k, name in enumerate(arm.joint_names):
+        q[composed.model.idx_qs[composed.model.getJointId(name)]] = q_arm[k]
+    gd = pin.GeometryData(geom.model)
+    pin.updateGeometryPlacements(composed.model, composed.data, geom.model, gd, q)
+    arm_gd = pin.GeometryData(arm_geom.model)
+    arm_data = arm.model.createData()
+    pin.updateGeometryPlacements(arm.model, arm_data, arm_geom.model, arm_gd, q_arm)
+    # the arm's root in the world: the base frame at (1, 2, 0.5) times the mount
+    base = pin.SE3(pin.rpy.rpyToMatrix(0.0, 0.0, 0.5), np.array([1.0, 2.0, 0.0]))
+    mount = pin.SE3(pin.rpy.rpyToMatrix(0.0, 0.0, 0.3), np.array([0.1, 0.0, 0.35]))
+    names = [o.name for o in geom.model.geometryObjects]
+    for i, obj in enumerate(arm_geom.model.geometryObjects):
+        j = names.index(obj.name) if obj.name in names else names.index("arm_" + obj.name)
+        expect = base * mount * arm_gd.oMg[i]
+        np.testing.assert_allclose(gd.oMg[j].homogeneous, expect.homogeneous, atol=1e-9)

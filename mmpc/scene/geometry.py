@@ -2,8 +2,10 @@
 
 Robot geometry comes from the URDF's ``<collision>`` tags (meshes resolved like the visuals,
 :mod:`mmpc.packages`, and replaced by their convex hulls so that penetrations have a signed depth). A robot
-whose URDF has no ``<collision>`` tag (the thesis robots of urdf/, a composed robot) uses its visual geometry
-instead, and :attr:`RobotGeometry.note` says so.
+whose URDF has no ``<collision>`` tag (the thesis robots of urdf/) uses its visual geometry instead, and
+:attr:`RobotGeometry.note` says so. A composed robot (:mod:`mmpc.compose`) gets its base's and its arm's own
+geometry, each by the same rule (the built-in base has visuals only; example-robot-data arms have
+``<collision>`` tags).
 
 Obstacles are boxes (``size = [lx, ly, lz]``), cylinders (``[radius, length]``, axis along the obstacle's z) and
 spheres (``[radius]``) placed at ``xyz`` with roll-pitch-yaw ``rpy`` in the world frame. The ground is the
@@ -151,18 +153,80 @@ def has_collision_tags(robot: Robot) -> bool:
     return ET.fromstring(urdf.read_bytes()).find(".//collision") is not None
 
 
+def _frame_in(model: pin.Model, name: str) -> int | None:
+    """The frame ``name`` of a composed model: the arm's renamed one (``arm_`` + name) first, then ``name``."""
+    from mmpc.compose import ARM_PREFIX
+
+    for candidate in (ARM_PREFIX + name, name):
+        if model.existFrame(candidate):
+            return int(model.getFrameId(candidate))
+    return None
+
+
+def _composed_geometry(robot: Robot) -> RobotGeometry:
+    """A composed robot's geometry: the base's and the arm's own (each its ``<collision>`` tags, else its
+    visuals), moved onto the composed model by frame name: an object on frame f of a part, at placement P
+    relative to f's joint, goes on the composed frame f' of the same name at f'.placement · f.placement⁻¹ · P."""
+    from mmpc.compose import base_robot
+    from mmpc.robot import reload_robot
+
+    c = robot.source.composition
+    assert c is not None
+    base = base_robot(c.base, dict(c.base_params), load_visuals=True, package_dirs=c.base_package_dirs)
+    arm = reload_robot(c.arm, load_visuals=False)
+    if not has_collision_tags(arm):
+        arm = reload_robot(c.arm, load_visuals=True)
+    out = pin.GeometryModel()
+    names: set[str] = set()
+    sources, notes = [], []
+    for part, prefix in ((base, ""), (arm, "arm_")):
+        g = robot_geometry(part)
+        sources.append(g.source)
+        if g.note:
+            notes.append(g.note)
+        for obj in g.model.geometryObjects:
+            f = part.model.frames[obj.parentFrame]
+            cf = (
+                _frame_in(robot.model, f.name)
+                if prefix
+                else (robot.model.getFrameId(f.name) if robot.model.existFrame(f.name) else None)
+            )
+            if cf is None:
+                raise RobotLoadError(
+                    f"{robot.source.source}: frame '{f.name}' of {part.name} is not in the composed model"
+                )
+            composed = robot.model.frames[cf]
+            name = obj.name
+            while name in names:
+                name = "arm_" + name
+            names.add(name)
+            placement = composed.placement * f.placement.inverse() * obj.placement
+            out.addGeometryObject(pin.GeometryObject(name, composed.parentJoint, cf, placement, obj.geometry))
+    source = (
+        "collision"
+        if all(s == "collision" for s in sources)
+        else "visual"
+        if all(s == "visual" for s in sources)
+        else "mixed"
+    )
+    note = "; ".join(notes) if notes else None
+    return RobotGeometry(out, source, note)
+
+
 def robot_geometry(robot: Robot) -> RobotGeometry:
     """The collision geometry of ``robot`` on its model (:mod:`module docstring <mmpc.scene.geometry>`)."""
+    if robot.source.composition is not None:
+        return _composed_geometry(robot)
     urdf = Path(robot.source.urdf_path) if robot.source.urdf_path else None
     meshes = None
-    if urdf is not None and urdf.is_file() and robot.source.composition is None:
+    if urdf is not None and urdf.is_file():
         meshes = _collision_meshes(urdf, _package_dirs(robot))
     if meshes is None:
         if robot.visual_model is None:
             raise RobotLoadError(
                 f"{robot.source.source}: no <collision> geometry and no visuals loaded (load the robot with visuals)"
             )
-        why = "a composed robot" if robot.source.composition is not None else "its URDF has no <collision> tag"
+        why = "its URDF has no <collision> tag"
         geom = robot.visual_model.copy()
         for obj in geom.geometryObjects:
             _convex(obj)

@@ -44,6 +44,17 @@ def controller(base, profile="linear", feedforward=True, cls=IOTracking, law_cls
     return cls(io, law, ref_cls(start, start + np.array([3.0, 2.0]), 2.0, profile), feedforward=feedforward)
 
 
+def stable(summary):
+    """A run's summary without its wall-clock entries (the scene's clearance and planning seconds)."""
+    out = dict(summary)
+    scene = dict(out.get("scene") or {})
+    scene.pop("clearance_seconds", None)
+    if isinstance(scene.get("plan"), dict):
+        scene["plan"] = {k: v for k, v in scene["plan"].items() if k != "seconds"}
+    out["scene"] = scene
+    return out
+
+
 def python_loop(monkeypatch):
     monkeypatch.setattr(NativeBaseTracking, "create", classmethod(lambda cls, *a: None))
     monkeypatch.setattr(NativePlantStep, "create", classmethod(lambda cls, *a: None))
@@ -151,7 +162,7 @@ def test_the_thesis_base_task_is_the_python_loops_bit_for_bit(monkeypatch):
     slow = run_spec(spec)
     for name in FIELDS:
         assert np.array_equal(getattr(fast.recording, name), getattr(slow.recording, name)), name
-    assert fast.summary == slow.summary
+    assert stable(fast.summary) == stable(slow.summary)
 
 
 def test_the_thesis_mobile_manipulator_is_the_python_loops_bit_for_bit(monkeypatch):
@@ -184,5 +195,27 @@ def test_the_thesis_mobile_manipulator_is_the_python_loops_bit_for_bit(monkeypat
         assert set(fast.recording.phase.tolist()) == {0, 1}  # it switched
         for name in FIELDS:
             assert np.array_equal(getattr(fast.recording, name), getattr(slow.recording, name)), name
-        assert fast.summary == slow.summary
+        assert stable(fast.summary) == stable(slow.summary)
     assert mm_task is not None
+
+
+def test_a_planned_arm_motion_is_tracked_by_the_python_controller_bit_for_bit(monkeypatch):
+    """With an obstacle across the arm's motion the arm phase follows a planned trajectory (issue 20), which the
+    kernel's set-point arm law does not run: that phase stays the Python controller's, the recordings equal the
+    Python loop's."""
+    from mmpc.app.experiment import run_spec
+    from mmpc.app.spec import load_spec
+
+    lamp = 'scene.obstacles=[{shape = "sphere", size = [0.15], xyz = [30.165, 50.278, 1.357]}]'
+    sets = ["task.base_start=[27.0, 45.0]", "task.travel_time=8.0", "task.duration=16.0", "sim.dt=0.002", lamp]
+    root = Path(__file__).resolve().parents[1]
+    spec = load_spec(root / "controllers/thesis_mmr_6dof_safe.toml", sets)
+    fast = run_spec(spec)
+    assert fast.summary["scene"]["plan"]["arm"]["motion"].startswith("planned")
+    with monkeypatch.context() as m:
+        python_loop(m)
+        slow = run_spec(spec)
+    assert set(fast.recording.phase.tolist()) == {0, 1}
+    for name in FIELDS:
+        assert np.array_equal(getattr(fast.recording, name), getattr(slow.recording, name)), name
+    assert fast.summary["metrics"]["ee_final_error"] == slow.summary["metrics"]["ee_final_error"]

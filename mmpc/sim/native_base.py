@@ -259,8 +259,8 @@ class NativeBaseTracking:
         guard: Any,
     ) -> int:
         """The general loop's steps in Python (the controller's own call, the plant's kernel step) from step ``i``
-        while the controller is in its first phase; the state, torque and sample count left where the kernel
-        resumes. Returns the next step."""
+        while the controller is in its first phase or tracks an arm trajectory; the state, torque and sample count
+        left where the kernel resumes. Returns the next step."""
         buf, phase_names, meta = recording
         a, st = self.args, settings
         dt, every, rec_every, max_speed = st.dt, st.control_every, st.record_every, st.max_speed
@@ -268,7 +268,8 @@ class NativeBaseTracking:
         k = int(a.k)
         held = tau.copy()
         qi, wi = q.copy(), w.copy()
-        while i < st.n_steps and controller.phase == 0:
+        # the first phase, and an arm phase that tracks a trajectory (the kernel's arm law holds a set point only)
+        while i < st.n_steps and (controller.phase == 0 or getattr(controller, "tracks_arm_trajectory", False)):
             if i % every == 0:
                 held = guard(i * dt, controller, qi, wi)
             q_next, w_next, dw = self.plant.native_step(qi, wi, held, dt, rk4)

@@ -1,0 +1,330 @@
+"""``[scene] plan = true`` for a mobile-manipulator task: the two-phase plan made collision-aware.
+
+0. Without ``[task] q0_arm`` the arm starts in a transport posture chosen from the robot
+   (:func:`transport_posture`: clear of the ground and itself, the most compact about the base's axis).
+1. The start configuration must be collision-free (ground, obstacles, itself): else a one-line error.
+2. The standoff point M: the thesis construction (eq. 4.12-4.14) when the robot fits there — the base at M
+   facing N with the arm in its start posture clears the obstacles by ``[scene] margin``, and the arm's goal
+   there (the IK from that pose) is collision-free —; else the nearest such pose on circles about N's ground
+   point (radii R, 0.75 R, 1.25 R, 0.5 R, 1.5 R; every 5 degrees), within the arm's reach (the IK succeeds).
+   None: "no collision-free standoff" before simulating.
+3. The base path: the thesis's straight line when M is the thesis's and the line clears the obstacles by the margin
+   (checked every 5 cm), else a path planned by OMPL (:func:`mmpc.scene.base_path.plan_base_path`, Dubins, turning
+   radius ``[scene] turning_radius``, the arm in its start posture), which the tracked point C follows with the
+   task's time law (``reference = "line"``: constant speed in ``travel_time``; ``"ruckig"``: v/a/j limits). In
+   ``"whole_body"`` mode every pose is checked with the arm in its goal posture too (it reaches it early in
+   the drive).
+4. The arm (``mode = "two_phase"``): its direct motion from the start posture (the transport posture) to the goal,
+   the joint-space segment checked every :data:`ARM_RESOLUTION` at the nominal pose — the obstacles and the ground
+   kept at the margin, or at the start's and the goal's own clearance when less, itself at 0 —, is kept when free:
+   the arm then moves to its set point as in the thesis. Else the motion is planned by RRT-Connect, shortcut and
+   re-checked (:func:`mmpc.scene.arm_path.plan_arm_path`) and retimed under 0.9 × the arm's URDF torque limits and
+   the speed limit ``[scene] arm_v_max`` (:func:`mmpc.scene.arm_path.retime_waypoints`); the arm tracks that
+   trajectory after the switch, its last waypoint the goal re-solved from the base's actual pose. In
+   ``"whole_body"`` mode the arm reaches while the base drives; its motion is checked by the run's clearance only.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from typing import Any, Literal
+
+import numpy as np
+import pinocchio as pin
+
+from mmpc.app.scene_run import scene_of
+from mmpc.app.spec import Spec
+from mmpc.errors import PlanningError, SpecError
+from mmpc.plan.standoff import Standoff
+from mmpc.plan.trajectory import JointSetpoint, Reference
+from mmpc.plan.two_phase import Phase, Plan
+from mmpc.robot import Robot
+from mmpc.scene import CollisionScene
+from mmpc.scene.arm_path import plan_arm_path, retime_waypoints
+from mmpc.scene.arm_path import segment_is_free as arm_segment_is_free
+from mmpc.scene.base_path import PathReference, plan_base_path, segment_is_free, tracked_point_path
+
+__all__ = [
+    "ARM_RESOLUTION",
+    "ARM_TORQUE_MARGIN",
+    "PATH_RESOLUTION",
+    "TRANSPORT_SAMPLES",
+    "plan_in_scene",
+    "transport_posture",
+]
+
+#: Resolution [m] at which base poses are checked along a path.
+PATH_RESOLUTION = 0.05
+#: Resolution [rad] (largest joint step) at which the arm's direct motion is checked.
+ARM_RESOLUTION = 0.01
+_RADII = (1.0, 0.75, 1.25, 0.5, 1.5)
+
+
+def _pose_q(
+    q0: np.ndarray, pose: np.ndarray, arm_q: list[int] | None = None, arm: np.ndarray | None = None
+) -> np.ndarray:
+    q = q0.copy()
+    q[:3] = pose
+    if arm_q is not None and arm is not None:
+        q[arm_q] = arm
+    return q
+
+
+def plan_in_scene(
+    spec: Spec,
+    robot: Robot,
+    plan: Plan,
+    q0: np.ndarray,
+    offset: list[float],
+    arm_names: list[str],
+    n_drive: int = 2,
+) -> tuple[Plan, CollisionScene, dict[str, Any]]:
+    """The collision-aware plan (module docstring), the scene, and what was planned (JSON-ready).
+
+    ``n_drive``: the base's number of drive inputs; 2 (a differential drive) plans in a Dubins space, more (a
+    holonomic base) in plain SE(2).
+    """
+    t_start = time.perf_counter()
+    scene = scene_of(spec, robot)
+    margin = float(spec.scene.margin)
+    where = spec.where("scene")
+    c = scene.closest(q0)
+    if c is not None and c.distance < 0.0:
+        raise SpecError(
+            f"{where}: the start configuration is in collision: {c.links[0]} and {c.links[1]} ({c.kind}) "
+            f"penetrate by {-c.distance:.4g} m (give a collision-free [task] q0_arm / base_start)"
+        )
+    arm_q = [robot.model.idx_qs[robot.model.getJointId(j)] for j in arm_names]
+    n = plan.target
+
+    base_margins = {"obstacle": margin}
+
+    def pose_free(x: float, y: float, th: float) -> bool:
+        return scene.clears(_pose_q(q0, np.array([x, y, th])), base_margins)
+
+    def fits(pose: np.ndarray) -> np.ndarray | None:
+        """The arm goal at ``pose`` when the robot fits there (module docstring), else None."""
+        if not pose_free(*pose):
+            return None
+        try:
+            goal = plan.arm_goal_at(pose)
+        except PlanningError:
+            return None
+        return goal if scene.min_distance(_pose_q(q0, pose, arm_q, goal)) >= 0.0 else None
+
+    nominal = plan.nominal_base_pose
+    goal = fits(nominal)
+    moved = goal is None
+    if moved:
+        r0 = float(np.hypot(*(n[:2] - nominal[:2])))
+        cands = []
+        for k in _RADII:
+            for phi in np.deg2rad(np.arange(0.0, 360.0, 5.0)):
+                m = n[:2] - k * r0 * np.array([np.cos(phi), np.sin(phi)])
+                cands.append((float(np.linalg.norm(m - nominal[:2])), m, float(phi)))
+        cands.sort(key=lambda x: x[0])
+        for _, m, phi in cands:
+            pose = np.array([m[0], m[1], phi])
+            goal = fits(pose)
+            if goal is not None:
+                nominal = pose
+                break
+        if goal is None:
+            raise PlanningError(
+                f"no collision-free standoff within reach of the target N = {n.tolist()}: the robot does not fit "
+                f"(obstacles within [scene] margin = {margin:g} m) or the arm's goal collides at every candidate "
+                "(the target is enclosed)"
+            )
+    assert goal is not None  # found above, or raised
+    # the postures the arm has while the base drives: the transport posture; in whole-body mode also its goal
+    # (the arm reaches it early in the drive and keeps it)
+    postures = [q0[arm_q]] + ([goal] if spec.task.mode == "whole_body" else [])
+
+    def path_free(x: float, y: float, th: float) -> bool:
+        pose = np.array([x, y, th])
+        return all(scene.clears(_pose_q(q0, pose, arm_q, p), base_margins) for p in postures)
+
+    a = plan.base_start
+    theta0 = float(q0[2])
+    info: dict[str, Any] = {"margin": margin, "standoff_moved": moved}
+    straight = not moved and segment_is_free(path_free, a, nominal[:2], PATH_RESOLUTION)
+    base_ref: Reference = plan.phases[0].reference
+    if straight:
+        info["base_path"] = {"planner": "straight line (free)", "length": float(np.linalg.norm(nominal[:2] - a))}
+    else:
+        pts = np.vstack([np.column_stack([a, nominal[:2]]).T, [[c_.xyz[0], c_.xyz[1]] for c_ in scene.obstacles]])
+        radius = float(spec.scene.turning_radius)
+        space: Literal["dubins", "se2"] = "dubins" if n_drive == 2 else "se2"
+        pad = 3.0 + 2.0 * radius
+        bounds = (pts[:, 0].min() - pad, pts[:, 0].max() + pad, pts[:, 1].min() - pad, pts[:, 1].max() + pad)
+        path = plan_base_path(
+            path_free,
+            np.array([a[0], a[1], theta0]),
+            nominal,
+            bounds,
+            space=space,
+            turning_radius=radius,
+            resolution=PATH_RESOLUTION,
+            seed=spec.scene.seed,
+            time_limit=spec.scene.planning_time,
+        )
+        c_path = tracked_point_path(path.poses, offset)
+        task = spec.task
+        if task.reference == "ruckig":
+            base_ref = PathReference(
+                c_path, limits=(float(task.v_max), float(task.a_max), float(task.j_max)), min_duration=task.travel_time
+            )
+        else:
+            if task.travel_time is None:
+                raise spec.error("task", "travel_time", "missing (the time to travel the planned base path, s)")
+            base_ref = PathReference(c_path, duration=float(task.travel_time))
+        info["base_path"] = {
+            "planner": f"OMPL RRT-Connect, {'Dubins' if space == 'dubins' else 'SE(2)'}",
+            "turning_radius": radius,
+            "length": path.length,
+            "seconds": path.seconds,
+            "poses": len(path.poses),
+            "seed": spec.scene.seed,
+        }
+    # the arm's motion, checked (and planned when the direct one collides) at the nominal pose
+    arm_info, arm_phase = _arm_motion(spec, robot, scene, plan, q0, arm_q, nominal, goal, margin)
+    info["arm"] = arm_info
+    base = plan.phases[0]
+    phases = (dataclasses.replace(base, reference=base_ref), arm_phase, *plan.phases[2:])
+    so = Standoff(nominal[:2].copy(), float(nominal[2]), float(np.linalg.norm(nominal[:2] - a)))
+    new = dataclasses.replace(plan, phases=phases, standoff=so, nominal_base_pose=nominal.copy(), q_arm_goal=goal)
+    info["standoff"] = nominal.tolist()
+    info["seconds"] = time.perf_counter() - t_start
+    return new, scene, info
+
+
+#: Fraction of the torque and speed limits a planned arm motion is retimed to.
+ARM_TORQUE_MARGIN = 0.9
+
+
+def _arm_motion(
+    spec: Spec,
+    robot: Robot,
+    scene: CollisionScene,
+    plan: Plan,
+    q0: np.ndarray,
+    arm_q: list[int],
+    nominal: np.ndarray,
+    goal: np.ndarray,
+    margin: float,
+) -> tuple[dict[str, Any], Phase]:
+    """The arm phase: a set point when the direct motion is free, else a planned, retimed trajectory."""
+    arm = plan.phases[1]
+    q_start = q0[arm_q]
+
+    # the ground and the obstacles are kept at the margin, or at what the start and the goal keep when less
+    ends = [_pose_q(q0, nominal, arm_q, x) for x in (q_start, goal)]
+    margins = {k: max(0.0, min([margin, *(scene.min_distance(x, (k,)) for x in ends)])) for k in ("obstacle", "ground")}
+    margins["self"] = 0.0
+
+    def free(q_arm: np.ndarray) -> bool:
+        return scene.clears(_pose_q(q0, nominal, arm_q, q_arm), margins)
+
+    setpoint = dataclasses.replace(arm, reference=JointSetpoint(goal))
+    if spec.task.mode != "two_phase":
+        return {"motion": "whole body (checked by the run's clearance)"}, setpoint
+    if arm_segment_is_free(free, q_start, goal, ARM_RESOLUTION):
+        return {"motion": "direct (free)", "resolution": ARM_RESOLUTION}, setpoint
+    model = robot.model
+    lo, hi = model.lowerPositionLimit[arm_q], model.upperPositionLimit[arm_q]
+    path = plan_arm_path(
+        free,
+        q_start,
+        goal,
+        lo,
+        hi,
+        resolution=ARM_RESOLUTION,
+        seed=spec.scene.seed,
+        time_limit=spec.scene.planning_time,
+    )
+    locked = [model.names[j] for j in range(1, model.njoints) if model.idx_qs[j] not in arm_q]
+    arm_robot = robot.locked(locked, q0)
+    v_idx = [model.idx_vs[model.getJointId(arm_robot.model.names[j])] for j in range(1, arm_robot.model.njoints)]
+    tau = model.effortLimit[v_idx]
+    vel = np.minimum(model.velocityLimit[v_idx], spec.scene.arm_v_max / ARM_TORQUE_MARGIN)
+    waypoints = path.waypoints
+
+    def retimed(last: np.ndarray) -> Reference:
+        wp = waypoints.copy()
+        wp[-1] = last
+        return retime_waypoints(arm_robot, wp, tau, vel, ARM_TORQUE_MARGIN)
+
+    ref = retimed(goal)
+    info = {
+        "motion": "planned (OMPL RRT-Connect, shortcut, re-checked)",
+        "resolution": ARM_RESOLUTION,
+        "waypoints": waypoints.tolist(),
+        "seconds": path.seconds,
+        "duration": ref.duration,
+        "torque_margin": ARM_TORQUE_MARGIN,
+    }
+    return info, dataclasses.replace(arm, reference=ref, replan=lambda pose: retimed(plan.arm_goal_at(pose)))
+
+
+#: Random postures drawn (seeded) when choosing a transport posture, then refined by as many perturbations.
+TRANSPORT_SAMPLES = 2000
+
+
+def transport_posture(spec: Spec, robot: Robot, joints: list[str]) -> np.ndarray:
+    """The arm's start (transport) posture when ``[task] q0_arm`` is omitted with ``[scene] plan = true``.
+
+    Among postures of ``joints`` (uniform within the joint limits, ±π where unbounded; seeded by ``[scene]
+    seed``) that clear the ground by ``[scene] margin`` and the robot itself (by the margin too, for the pairs
+    that are that far apart at the neutral configuration; >= 0 for the others, such as neighbouring wrist
+    hulls) and the obstacles by the margin, with the base at its start pose, the one whose arm is the most
+    compact: the smallest largest horizontal distance of its joints' origins and the end effector from the
+    base's vertical axis (the footprint the base planner must fit), then refined by seeded perturbations. None
+    found: a one-line error asking for ``q0_arm``.
+    """
+    scene = scene_of(spec, robot)
+    model, data = robot.model, robot.data
+    ids = [model.getJointId(j) for j in joints]
+    idx = np.array([model.idx_qs[j] for j in ids])
+    lo = np.where(np.isfinite(model.lowerPositionLimit[idx]), model.lowerPositionLimit[idx], -np.pi)
+    hi = np.where(np.isfinite(model.upperPositionLimit[idx]), model.upperPositionLimit[idx], np.pi)
+    lo, hi = np.maximum(lo, -np.pi), np.minimum(hi, np.pi)
+    later = [j for j in range(1, model.njoints) if any(model.parents[j] == i or j == i for i in ids)]
+    q = robot.neutral()
+    a = np.asarray(spec.task.base_start if spec.task.base_start is not None else (0.0, 0.0), dtype=float)
+    n = np.asarray(spec.task.target if spec.task.target is not None else (1.0, 0.0, 0.0), dtype=float)
+    q[:3] = a[0], a[1], a[2] if a.size == 3 else np.arctan2(n[1] - a[1], n[0] - a[0])  # the start pose
+    axis = q[:2].copy()
+    margin = float(spec.scene.margin)
+    # the ground at the margin; a self pair at the margin when it is that far apart at the neutral configuration
+    # (else, a structural pair such as neighbouring wrist hulls, at 0)
+    neutral = scene.neutral_distances()
+    kinds = np.array(scene.pair_kind, dtype=object)
+    margins = np.where((kinds == "ground") | (kinds == "obstacle"), margin, np.nan)
+    margins = np.where(kinds == "self", np.where(neutral >= margin, margin, 0.0), margins)
+    rng = np.random.default_rng(spec.scene.seed)
+
+    def extent(c: np.ndarray) -> float:
+        q[idx] = c
+        if not scene.clears_each(q, margins):
+            return np.inf
+        pin.framesForwardKinematics(model, data, q)
+        pts = [data.oMi[j].translation for j in later] + [data.oMf[robot.ee_frame_id].translation]
+        return float(max(np.hypot(p[0] - axis[0], p[1] - axis[1]) for p in pts))
+
+    best, score = None, np.inf
+    for _ in range(TRANSPORT_SAMPLES):
+        c = rng.uniform(lo, hi)
+        s = extent(c)
+        if s < score:
+            best, score = c, s
+    if best is None:
+        raise spec.error(
+            "task", "q0_arm", f"missing, and no posture of {len(joints)} arm joints clears the ground and the robot"
+        )
+    for k in range(TRANSPORT_SAMPLES):
+        c = np.clip(best + rng.normal(0.0, 0.3 * (1.0 - k / TRANSPORT_SAMPLES) + 0.01, best.size), lo, hi)
+        s = extent(c)
+        if s < score:
+            best, score = c, s
+    return best

@@ -4,6 +4,7 @@ frozen config dataclass whose fields are the section's keys (:func:`mmpc.app.sch
 # ruff: noqa: RUF009  (schema.key() returns a dataclasses.field carrying the spec key)
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -147,9 +148,67 @@ class MetricsConfig:
     )
 
 
+def _engine(v: Any) -> str | None:
+    from mmpc.sim.engines import PLANT_ENGINES
+
+    return None if v in PLANT_ENGINES else f"must be one of {', '.join(map(repr, PLANT_ENGINES))} (got {v!r})"
+
+
+#: The keys of ``[plant] contact`` (:class:`mmpc.sim.mujoco_plant.ContactSettings`, but the friction).
+CONTACT_KEYS = ("timeconst", "dampratio", "cone", "impratio")
+
+
+def _contact(v: Any) -> str | None:
+    unknown = sorted(set(v) - set(CONTACT_KEYS))
+    if unknown:
+        return f"unknown key(s) {', '.join(unknown)} (known: {', '.join(CONTACT_KEYS)})"
+    for name, x in v.items():
+        if name == "cone":
+            if x not in ("elliptic", "pyramidal"):
+                return f"cone must be 'elliptic' or 'pyramidal' (got {x!r})"
+        elif isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x) or x <= 0:
+            return f"{name} must be a number > 0 (got {x!r})"
+    return None
+
+
 @dataclass(frozen=True)
 class PlantConfig:
-    """``[plant]``: controller/plant mismatch."""
+    """``[plant]``: the engine and its contact model, and controller/plant mismatch."""
+
+    engine: str = key(
+        Field(
+            (str,),
+            "the simulator of the plant: `pinocchio` (mmpc's, exact rolling constraints) or `mujoco` (the same robot "
+            "generated as a MuJoCo model, the base on its wheels with friction; docs/sim_to_sim.md)",
+            check=_engine,
+        ),
+        "pinocchio",
+    )
+    friction: float | None = key(
+        Field(
+            NUM,
+            "engine = `mujoco`: sliding friction coefficient between the wheels (any robot geometry but the "
+            "casters) and the ground (default 1)",
+            check=nonneg,
+        )
+    )
+    contact: Any = key(
+        Field(
+            (dict,),
+            "engine = `mujoco`: the soft contact, a table of `timeconst` [s] (default 0.02, MuJoCo's), `dampratio` "
+            "(1), `cone` (`elliptic` or `pyramidal`, default `elliptic`), `impratio` (1)",
+            check=_contact,
+        )
+    )
+    ground: str = key(
+        Field(
+            (str,),
+            "engine = `mujoco`: `plane` (the ground z = 0, default) or `none` (an arm mounted on a wall: the thesis's "
+            "planar arms swing below their base)",
+            check=one_of("plane", "none"),
+        ),
+        "plane",
+    )
 
     payload: float = key(
         Field(NUM, "unknown payload at the end effector [kg] (controller/plant mismatch)", check=nonneg), 0.0

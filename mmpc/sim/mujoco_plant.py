@@ -11,8 +11,9 @@ damping and friction loss are absent, as in the Pinocchio plant; Pinocchio's arm
 Inertias whose principal moments break the triangle inequality (the thesis's idealized links: wrists with a
 single moment, a column with one) are not a rigid body's, and MuJoCo refuses a moving body with no mass or a zero
 moment (the thesis's point masses); :func:`balance_inertias` makes them acceptable with the smallest change it can
-(the largest moment kept, the others raised; a floor of 1e-6 of the robot's scale) and reports each change (:class:`InertiaChange`) and gives the Pinocchio robot with the
-same inertias, so that an engine comparison compares engines, not models.
+(the largest moment kept, the others raised; a floor of 1e-6 of the robot's scale), reports each change
+(:class:`InertiaChange`) and gives the Pinocchio robot with the same inertias, so that an engine comparison
+compares engines, not models.
 
 :class:`MujocoArmPlant` (a fixed-base robot, w = v) and :class:`MujocoBasePlant` (a differential drive with any arm,
 w = eta: the wheel and joint rates) offer the stepping capability :class:`~mmpc.sim.NativeSteppingPlant`:
@@ -283,7 +284,9 @@ class _Built:
     free: bool
 
 
-def mujoco_model(robot: Robot, contact: ContactSettings, *, free_planar_root: bool = False) -> Any:
+def mujoco_model(
+    robot: Robot, contact: ContactSettings, *, free_planar_root: bool = False, ground: bool = True
+) -> Any:
     """The ``MjSpec`` of ``robot`` (see the module docstring), not compiled.
 
     Args:
@@ -291,6 +294,8 @@ def mujoco_model(robot: Robot, contact: ContactSettings, *, free_planar_root: bo
         contact: the contact model.
         free_planar_root: replace the planar root (root_x, root_y, root_yaw) by a free joint (a base that stands on
             its wheels); otherwise the robot must have a fixed base.
+        ground: add the ground plane z = 0 (an arm mounted on a wall, like the thesis's planar arms that swing below
+            their base, runs without it).
 
     Raises:
         RobotLoadError: a joint or a geometry kind the generator does not handle, or a planar root not at the
@@ -305,11 +310,12 @@ def mujoco_model(robot: Robot, contact: ContactSettings, *, free_planar_root: bo
     spec.option.gravity = model.gravity.linear.tolist()
     spec.option.cone = mj.mjtCone.mjCONE_ELLIPTIC if contact.cone == "elliptic" else mj.mjtCone.mjCONE_PYRAMIDAL
     spec.option.impratio = contact.impratio
-    ground = spec.worldbody.add_geom(
-        name="ground", type=mj.mjtGeom.mjGEOM_PLANE, size=[0.0, 0.0, 1.0], contype=0, conaffinity=1
-    )
-    ground.friction = [contact.friction, 0.005, 0.0001]
-    ground.solref = [contact.timeconst, contact.dampratio]
+    if ground or free_planar_root:
+        plane = spec.worldbody.add_geom(
+            name="ground", type=mj.mjtGeom.mjGEOM_PLANE, size=[0.0, 0.0, 1.0], contype=0, conaffinity=1
+        )
+        plane.friction = [contact.friction, 0.005, 0.0001]
+        plane.solref = [contact.timeconst, contact.dampratio]
     spec.default.geom.solref = [contact.timeconst, contact.dampratio]
     bodies: dict[int, Any] = {0: spec.worldbody}
     root = 0
@@ -337,12 +343,13 @@ def mujoco_model(robot: Robot, contact: ContactSettings, *, free_planar_root: bo
             name=f"body_{model.names[j]}", pos=placement.translation.tolist(), quat=_quat_wxyz(placement.rotation)
         )
         jtype = mj.mjtJoint.mjJNT_HINGE if kind == "hinge" else mj.mjtJoint.mjJNT_SLIDE
-        body.add_joint(name=model.names[j], type=jtype, axis=list(axis), armature=float(model.armature[model.idx_vs[j]]))
+        armature = float(model.armature[model.idx_vs[j]])
+        body.add_joint(name=model.names[j], type=jtype, axis=list(axis), armature=armature)
         _set_inertia(body, model.inertias[j])
         _add_geoms(mj, spec, body, robot, j, contact.friction)
         bodies[j] = body
         spec.add_actuator(
-            name=f"motor_{model.names[j]}", target=model.names[j], trntype=mj.mjtTrn.mjTRN_JOINT, gear=[1, 0, 0, 0, 0, 0]
+            name=f"motor_{model.names[j]}", target=model.names[j], trntype=mj.mjtTrn.mjTRN_JOINT, gear=[1.0] + [0.0] * 5
         )
     return spec
 
@@ -402,20 +409,23 @@ class MujocoArmPlant(_Stepper):
     """A fixed-base robot on MuJoCo: w = v, tau = the joint torques (v order).
 
     Args:
-        robot: the plant's robot (fixed base; inertias balanced, :func:`balance_inertias`).
-        contact: the contact model (the ground is there; an arm that touches it feels it).
+        robot: the plant's robot (fixed base); its inertias are made acceptable to MuJoCo by
+            :func:`balance_inertias` (``inertia_changes`` lists what changed; ``robot`` is then the changed one).
+        contact: the contact model (with the ground, an arm that touches it feels it).
+        ground: add the ground plane.
 
     Raises:
         RobotLoadError: a floating or planar root, an unsupported joint or geometry, or an inertia MuJoCo refuses.
     """
 
-    def __init__(self, robot: Robot, contact: ContactSettings | None = None) -> None:
+    def __init__(self, robot: Robot, contact: ContactSettings | None = None, ground: bool = True) -> None:
+        robot, self.inertia_changes = balance_inertias(robot)
         if robot.source.root_joint is not None:
             raise RobotLoadError(
                 f"{robot.source.source}: the MuJoCo arm plant takes a fixed-base robot, not root_joint = "
                 f"'{robot.source.root_joint}'"
             )
-        super().__init__(robot, mujoco_model(robot, contact or ContactSettings()))
+        super().__init__(robot, mujoco_model(robot, contact or ContactSettings(), ground=ground))
         self.nw = robot.nv
         self.nu = robot.nv
         model, m = robot.model, self.mj_model
@@ -570,7 +580,9 @@ class MujocoBasePlant(_Stepper):
     rows need not satisfy the rolling constraints: the wheels may slip.
 
     Args:
-        base: the plant's differential-drive model (its robot, planar root; inertias balanced).
+        base: the plant's differential-drive model (its robot, planar root); the robot's inertias are made
+            acceptable to MuJoCo by :func:`balance_inertias` (``inertia_changes``); the base's kinematics (wheel
+            radius, eta order) are used as they are.
         contact: the contact model.
         log_every: steps between two samples of :meth:`contact_log` (slip, wheel forces).
 
@@ -580,7 +592,7 @@ class MujocoBasePlant(_Stepper):
 
     def __init__(self, base: DiffDriveModel, contact: ContactSettings | None = None, log_every: int = 10) -> None:
         contact = contact or ContactSettings()
-        robot = base.robot
+        robot, self.inertia_changes = balance_inertias(base.robot)
         spec = mujoco_model(robot, contact, free_planar_root=True)
         super().__init__(robot, spec)
         if not (isinstance(log_every, int) and log_every >= 1):

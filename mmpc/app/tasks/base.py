@@ -45,6 +45,7 @@ from mmpc.app.build import (
     metadata,
     wheel_joint_names,
 )
+from mmpc.app.plant_engine import base_plant, with_plant_report
 from mmpc.app.registry import TASKS, BaseController, BuiltController, TaskKind
 from mmpc.app.results import BaseMetrics, Completion, RunResult, StepMetrics
 from mmpc.app.schema import NUM, VEC, Field, finite_vector, finite_vector_or_number, key
@@ -337,11 +338,13 @@ def with_state_outputs(rec: Recording, io: IOLinearization, reference: Reference
     return dataclasses.replace(rec, y=y, y_ref=y_ref)
 
 
-def simulate_base(task: BaseTask, controller: Any, progress: bool = False) -> Recording:
-    """The closed loop of a base task: at rest, heading theta0, C at p_start."""
+def simulate_base(task: BaseTask, controller: Any, progress: bool = False, plant: Any = None) -> Recording:
+    """The closed loop of a base task: at rest, heading theta0, C at p_start; on ``plant`` (default: the base on
+    the ``[plant] engine``)."""
     q0, eta0 = initial_state(controller_io(task, controller), task.p_start, task.theta0)
     meta = {**metadata(task.spec, task.robot), "outputs": ["x_c", "y_c"], "output_units": ["m", "m"]}
-    return simulate(task.plant, controller, q0, eta0, task.settings, metadata=meta, progress=progress)
+    plant = base_plant(task.spec, task.plant) if plant is None else plant
+    return simulate(plant, controller, q0, eta0, task.settings, metadata=meta, progress=progress)
 
 
 def run_base(spec: Spec, progress: bool = False) -> RunResult:
@@ -355,7 +358,9 @@ def run_base(spec: Spec, progress: bool = False) -> RunResult:
     task = base_task(spec)
     built = build_base_controller(task)
     controller, report = built.controller, built.report
-    rec = with_state_outputs(simulate_base(task, controller, progress), controller_io(task, controller), task.reference)
+    plant = base_plant(spec, task.plant)
+    rec = simulate_base(task, controller, progress, plant)
+    rec = with_state_outputs(rec, controller_io(task, controller), task.reference)
     limit = _wheel_limit(task.settings)
     m = base_metrics(rec, task.plant, task.p_goal, limit, task.band, task.band_mode, task.reference.duration)
     m = with_effort_excess(m, task.robot, task.plant, rec.tau)
@@ -388,7 +393,7 @@ def run_base(spec: Spec, progress: bool = False) -> RunResult:
         "tau_limit": limit,
         "offset": np.array(offset),
     }
-    return RunResult(rec, task.robot, m, head, tail, extras, base_completion(task, rec))
+    return with_plant_report(spec, RunResult(rec, task.robot, m, head, tail, extras, base_completion(task, rec)), plant)
 
 
 TASKS.register(TaskKind("base", BaseTaskConfig, "a differential-drive base tracks a path of C", run_base))

@@ -17,6 +17,7 @@ import numpy as np
 
 from mmpc import metrics
 from mmpc.app.build import build_plant_robot, build_robot, build_settings, effort_excess, metadata
+from mmpc.app.plant_engine import arm_plant, with_plant_report
 from mmpc.app.registry import TASKS, BuiltController, TaskKind
 from mmpc.app.results import Completion, RunResult, StepMetrics
 from mmpc.app.schema import VEC, Field, finite_vector, key
@@ -26,7 +27,7 @@ from mmpc.app.tasks.references import reference_for
 from mmpc.errors import SpecError
 from mmpc.metrics import BandMode
 from mmpc.robot import Robot
-from mmpc.sim import ArmPlant, Recording, SimSettings, simulate
+from mmpc.sim import Plant, Recording, SimSettings, simulate
 
 __all__ = [
     "JointTask",
@@ -150,10 +151,11 @@ def with_reference(task: JointTask, reference: Any) -> JointTask:
     return dataclasses.replace(task, reference=reference)
 
 
-def simulate_joint(task: JointTask, controller: Any, progress: bool = False) -> Recording:
-    """The closed loop of a joint task on its plant robot, from (q0, v0)."""
+def simulate_joint(task: JointTask, controller: Any, progress: bool = False, plant: Plant | None = None) -> Recording:
+    """The closed loop of a joint task on its plant robot, from (q0, v0), on ``plant`` (default: the plant robot on
+    the ``[plant] engine``)."""
     meta = metadata(task.spec, task.robot)
-    plant = ArmPlant(task.plant_robot)
+    plant = arm_plant(task.spec, task.plant_robot) if plant is None else plant
     return simulate(plant, controller, task.q0, task.v0, task.settings, metadata=meta, progress=progress)
 
 
@@ -187,11 +189,13 @@ def joint_completion(task: JointTask, rec: Recording) -> Completion:
 def run_joint(spec: Spec, progress: bool = False) -> RunResult:
     task = joint_task(spec)
     built = build_controller(task)
-    rec = simulate_joint(task, built.controller, progress)
+    plant = arm_plant(spec, task.plant_robot)
+    rec = simulate_joint(task, built.controller, progress, plant)
     head = {"robot": rec.metadata["robot"], "controller": built.report.as_dict()}
     tail = {"task": {"kind": "joint", "q0": task.q0.tolist(), "q_goal": task.q_goal.tolist()}}
     m = joint_metrics(task, rec)
-    return RunResult(rec, task.robot, m, head, tail, {"q_goal": task.q_goal}, joint_completion(task, rec))
+    result = RunResult(rec, task.robot, m, head, tail, {"q_goal": task.q_goal}, joint_completion(task, rec))
+    return with_plant_report(spec, result, plant)
 
 
 TASKS.register(TaskKind("joint", JointTaskConfig, "an arm from q0 to q_goal", run_joint))

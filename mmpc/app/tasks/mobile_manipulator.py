@@ -23,6 +23,7 @@ import pinocchio as pin
 
 from mmpc import metrics
 from mmpc.app.build import build_plant_robot, build_robot, build_settings, metadata, wheel_joint_names
+from mmpc.app.plant_engine import base_plant, with_plant_report
 from mmpc.app.registry import CUSTOM, TASKS, LawReport, TaskKind, law_of
 from mmpc.app.results import Completion, MobileManipulatorMetrics, RunResult, StepMetrics
 from mmpc.app.schema import NUM, VEC, Field, finite_vector, key, nonneg, one_of, positive
@@ -276,11 +277,13 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> RunResult:
     if not coupled:
         arm_robot = robot.locked(["root_x", "root_y", "root_yaw", *(model.names[j] for j in _wheel_joints(plant))], q0)
     ctrl = MobileManipulatorController(plant, base, arm_law, plan, q0, arm_robot, spec.task.mode)
-    rec = simulate(true_plant, ctrl, q0, np.zeros(plant.n_eta), settings, metadata=meta, progress=progress)
+    engine_plant = base_plant(spec, true_plant)
+    rec = simulate(engine_plant, ctrl, q0, np.zeros(plant.n_eta), settings, metadata=meta, progress=progress)
     m, head, tail = _summary(spec, robot, plan, ctrl, rec, base_report, arm_report)
     m = with_effort_excess(m, robot, plant, rec.tau)
     extras = {"plan": plan, "target": plan.target, "standoff": plan.standoff.point}
-    return RunResult(rec, robot, m, head, tail, extras, _completion(m, float(rec.t[-1])))
+    result = RunResult(rec, robot, m, head, tail, extras, _completion(m, float(rec.t[-1])))
+    return with_plant_report(spec, result, engine_plant)
 
 
 def _run_custom(
@@ -313,7 +316,8 @@ def _run_custom(
         q0=q0,
         arm_joints=list(arm_names),
     )
-    rec = simulate(true_plant, ctrl, q0, np.zeros(plant.n_eta), settings, metadata=meta, progress=progress)
+    engine_plant = base_plant(spec, true_plant)
+    rec = simulate(engine_plant, ctrl, q0, np.zeros(plant.n_eta), settings, metadata=meta, progress=progress)
     io = IOLinearization(plant, *_offset(spec))  # C where the plan put it (the default offset)
     arm_q = [robot.model.idx_qs[robot.model.getJointId(j)] for j in arm_names]
     nominal = plan.q_arm_goal if len(plan.q_arm_goal) == len(arm_q) else q0[arm_q]
@@ -323,7 +327,8 @@ def _run_custom(
     m, head, tail = _summary(spec, robot, plan, ctrl, rec, report, report)
     m = with_effort_excess(m, robot, plant, rec.tau)
     extras = {"plan": plan, "target": plan.target, "standoff": plan.standoff.point}
-    return RunResult(rec, robot, m, head, tail, extras, _completion(m, float(rec.t[-1])))
+    result = RunResult(rec, robot, m, head, tail, extras, _completion(m, float(rec.t[-1])))
+    return with_plant_report(spec, result, engine_plant)
 
 
 def _completion(m: MobileManipulatorMetrics, t_end: float) -> Completion:

@@ -1,0 +1,84 @@
+"""Plant engines: which simulator integrates the robot, one registry entry per engine.
+
+``"pinocchio"`` (the default) is mmpc's own plant: :class:`~mmpc.sim.ArmPlant` for a fixed-base robot, the base
+model itself (:class:`~mmpc.base.DiffDriveModel`, the rolling constraints exact) for a mobile base.
+``"mujoco"`` is the independent engine of :mod:`mmpc.sim.mujoco_plant`: the same robot generated as a MuJoCo
+model, the base standing on its wheels with friction. A new engine is one :class:`PlantEngine` and one
+:func:`register_plant_engine` call.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import TYPE_CHECKING, Any
+
+from mmpc.errors import ParameterError
+from mmpc.robot import Robot
+from mmpc.sim.mujoco_plant import ContactSettings, MujocoArmPlant, MujocoBasePlant
+from mmpc.sim.plant import ArmPlant, Plant
+
+if TYPE_CHECKING:
+    from mmpc.base import DiffDriveModel
+
+__all__ = ["PLANT_ENGINES", "EngineOptions", "PlantEngine", "plant_engine", "register_plant_engine"]
+
+
+@dataclass(frozen=True)
+class EngineOptions:
+    """What an engine may read beyond the robot: the contact model and whether there is a ground plane (arms)."""
+
+    contact: ContactSettings = field(default_factory=ContactSettings)
+    ground: bool = True
+
+
+@dataclass(frozen=True)
+class PlantEngine:
+    """One engine: a name, a line of doc, and its plant builders (fixed-base robot; mobile base)."""
+
+    name: str
+    doc: str
+    arm: Callable[[Robot, EngineOptions], Plant]
+    base: Callable[[DiffDriveModel, EngineOptions], Any]
+    #: Reads the contact model (friction, contact settings); the others would be silently ignored there.
+    reads_contact: bool = False
+
+
+_ENGINES: dict[str, PlantEngine] = {}
+#: Every plant engine, by name.
+PLANT_ENGINES: Mapping[str, PlantEngine] = MappingProxyType(_ENGINES)
+
+
+def register_plant_engine(engine: PlantEngine) -> None:
+    """Add ``engine`` (its name must be new)."""
+    if engine.name in _ENGINES:
+        raise ParameterError(f"plant engine '{engine.name}' is already registered")
+    _ENGINES[engine.name] = engine
+
+
+def plant_engine(name: str) -> PlantEngine:
+    """The engine called ``name``; ParameterError naming the known ones otherwise."""
+    found = _ENGINES.get(name) if isinstance(name, str) else None
+    if found is None:
+        raise ParameterError(f"plant.engine = {name!r} is not one of {', '.join(map(repr, _ENGINES))}")
+    return found
+
+
+register_plant_engine(
+    PlantEngine(
+        "pinocchio",
+        "mmpc's own plant: ABA (arms), the reduced dynamics with exact rolling constraints (bases)",
+        arm=lambda robot, _options: ArmPlant(robot),
+        base=lambda base, _options: base,
+    )
+)
+register_plant_engine(
+    PlantEngine(
+        "mujoco",
+        "MuJoCo, the same robot generated as an MjModel: the base on its wheels with friction and soft contact",
+        arm=lambda robot, options: MujocoArmPlant(robot, options.contact, options.ground),
+        base=lambda base, options: MujocoBasePlant(base, options.contact),
+        reads_contact=True,
+    )
+)

@@ -151,7 +151,7 @@ def _balanced(moments: np.ndarray) -> np.ndarray:
     return out
 
 
-def balance_inertias(robot: Robot) -> tuple[Robot, tuple[InertiaChange, ...]]:
+def balance_inertias(robot: Robot, merged: tuple[int, ...] = ()) -> tuple[Robot, tuple[InertiaChange, ...]]:
     """The robot with inertias MuJoCo accepts, and the changes; the robot itself when none is needed.
 
     Principal moments I1 <= I2 <= I3 that break the triangle inequality (I1 + I2 < I3) get the two smaller ones
@@ -159,10 +159,13 @@ def balance_inertias(robot: Robot) -> tuple[Robot, tuple[InertiaChange, ...]]:
     idealized links, is kept (MuJoCo's own ``balanceinertia`` replaces all three by their mean, which would cut the
     thesis column's moment about joint 1 from 0.5 to 0.167 kg m²); then a mass or a moment below
     :data:`INERTIA_FLOOR` times the robot's largest body mass, or its largest inertia about a joint axis, is raised
-    to it (MuJoCo's ``boundmass`` / ``boundinertia``). The mass and centre of mass are otherwise kept."""
+    to it (MuJoCo's ``boundmass`` / ``boundinertia``). The mass and centre of mass are otherwise kept.
+
+    ``merged``: joints whose bodies MuJoCo does not see on their own (the planar root's massless root_x, root_y,
+    merged into the free base): left as they are."""
     model = robot.model
-    bodies = range(1, model.njoints)
-    if not len(bodies):
+    bodies = [j for j in range(1, model.njoints) if j not in merged]
+    if not bodies:
         return robot, ()
     max_mass = max(float(model.inertias[j].mass) for j in bodies)
     max_inertia = 0.0
@@ -284,9 +287,7 @@ class _Built:
     free: bool
 
 
-def mujoco_model(
-    robot: Robot, contact: ContactSettings, *, free_planar_root: bool = False, ground: bool = True
-) -> Any:
+def mujoco_model(robot: Robot, contact: ContactSettings, *, free_planar_root: bool = False, ground: bool = True) -> Any:
     """The ``MjSpec`` of ``robot`` (see the module docstring), not compiled.
 
     Args:
@@ -592,7 +593,7 @@ class MujocoBasePlant(_Stepper):
 
     def __init__(self, base: DiffDriveModel, contact: ContactSettings | None = None, log_every: int = 10) -> None:
         contact = contact or ContactSettings()
-        robot, self.inertia_changes = balance_inertias(base.robot)
+        robot, self.inertia_changes = balance_inertias(base.robot, merged=(1, 2))
         spec = mujoco_model(robot, contact, free_planar_root=True)
         super().__init__(robot, spec)
         if not (isinstance(log_every, int) and log_every >= 1):
@@ -666,6 +667,7 @@ class MujocoBasePlant(_Stepper):
         v = self.base.velocity(q, w)
         d.qvel[:6] = (v[0], v[1], 0.0, 0.0, 0.0, v[2])
         d.qvel[self._dof] = w
+        self._mj.mj_forward(m, d)  # positions and contacts of the start, for the first log sample
         self._yaw = th
         self._steps = 0
         self._log = []

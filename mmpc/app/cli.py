@@ -1,4 +1,5 @@
-"""The ``mmpc`` command line: ``run``, ``specs``, ``reproduce``, ``render``, ``tune``, ``robustness``.
+"""The ``mmpc`` command line: ``run``, ``specs``, ``reproduce``, ``render``, ``tune``, ``robustness``,
+``compare-plants``.
 
 Every error is one line on stderr and exit code 2, with no traceback (``--debug`` prints it too); outputs are
 written atomically. ``mmpc run`` reports a task that is not done (``metrics.done``) on stderr, ``mmpc: warning:
@@ -276,6 +277,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _debug(rob)
     rob.set_defaults(func=cmd_robustness)
+
+    from mmpc.app.compare_plants import add_parser as add_compare_plants
+
+    add_compare_plants(sub, _debug)
 
     doc = sub.add_parser("doctor", help="versions, the native kernel's status and the optional extras found")
     doc.set_defaults(func=lambda args: run_doctor())

@@ -23,7 +23,7 @@ from mmpc import Robot, load_robot
 from mmpc.control.gains import horizon_from_natural
 from mmpc.control.laws import PDLaw
 from mmpc.control.predictive import predictive_law
-from mmpc.robot import _erd_urdf
+from mmpc.robot_build import erd_urdf
 
 ROOT = Path(__file__).resolve().parents[1]
 DT = 1e-3  # [s]
@@ -85,7 +85,7 @@ def law_for(n: int) -> PDLaw:
 
 
 def urdf_path(source: str) -> Path:
-    return Path(source) if source.endswith(".urdf") else _erd_urdf(source)[0]
+    return Path(source) if source.endswith(".urdf") else erd_urdf(source)[0]
 
 
 def task(name: str, urdf: Path | None = None) -> Task:

@@ -675,11 +675,11 @@ class MujocoBasePlant(_Stepper):
     def _read(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         d = self.mj_data
         qpos = d.qpos
-        qw, qx, qy, qz = qpos[3], qpos[4], qpos[5], qpos[6]
+        x, y, _, qw, qx, qy, qz = qpos[:7].tolist()
         yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
         self._yaw += math.remainder(yaw - self._yaw, 2.0 * math.pi)
         q = np.empty(self.robot.nq)
-        q[0], q[1], q[2] = qpos[0], qpos[1], self._yaw
+        q[0], q[1], q[2] = x, y, self._yaw
         q[self._sq] = qpos[self._spos]
         if self._uq.size:
             angle = qpos[self._upos]
@@ -712,25 +712,31 @@ class MujocoBasePlant(_Stepper):
         lin = np.asarray(d.qvel[:3])
         ang_world = R @ np.asarray(d.qvel[3:6])
         xa, ya = self._axle
-        r_a = R @ np.array([xa, ya, 0.0])
-        v_a = lin + np.cross(ang_world, r_a)
+        r_a = R[:, 0] * xa + R[:, 1] * ya
+        wx, wy, wz = ang_world
+        v_a = lin + np.array([wy * r_a[2] - wz * r_a[1], wz * r_a[0] - wx * r_a[2], wx * r_a[1] - wy * r_a[0]])
         lateral = float(R[:, 1] @ v_a)
         slip_v, ratio, force = [], [], []
         f6 = np.zeros(6)
-        contacts = d.contact
+        ncon = d.ncon
+        if ncon:  # the bodies touched by each contact, as arrays (no per-contact Python object)
+            geoms = np.asarray(d.contact.geom[:ncon])
+            touched = m.geom_bodyid[geoms]
+        xpos = d.xpos
+        origin = xpos[self._base_body]
         for k, body in enumerate(self._wheel_bodies):
-            # wheel-centre forward speed (base x axis) vs the rim speed sign * R * phi_dot
-            centre_v = np.zeros(6)
-            mj.mj_objectVelocity(m, d, mj.mjtObj.mjOBJ_BODY, body, centre_v, 0)
-            forward = float(R[:, 0] @ centre_v[3:])
+            # wheel-centre forward speed (base x axis) vs the rim speed sign * R * phi_dot; the centre is fixed on
+            # the base: v = v_O + omega x r
+            r = xpos[body] - origin
+            centre = lin + np.array([wy * r[2] - wz * r[1], wz * r[0] - wx * r[2], wx * r[1] - wy * r[0]])
+            forward = float(R[:, 0] @ centre)
             rim = self._signs[k] * self._radius * float(d.qvel[self._dof[k]])
             slip_v.append(forward - rim)
             scale = max(abs(rim), abs(forward))
             ratio.append((rim - forward) / scale if scale > SLIP_RATIO_SPEED else 0.0)
             total = 0.0
-            for i in range(d.ncon):
-                c = contacts[i]
-                if m.geom_bodyid[c.geom1] == body or m.geom_bodyid[c.geom2] == body:
+            if ncon:
+                for i in np.flatnonzero((touched == body).any(axis=1)).tolist():
                     mj.mj_contactForce(m, d, i, f6)
                     total += f6[0]
             force.append(total)

@@ -2,7 +2,8 @@
 
 * the robot's links whose inertia is not a physical rigid body's (:attr:`mmpc.robot.Robot.inertia_warnings`:
   the triangle inequality broken, as the thesis's idealized models do on purpose), in one line;
-* the actuators whose torque exceeded their URDF effort limit (``metrics.exceeds_effort_limits``).
+* the actuators whose torque exceeded their URDF effort limit (``metrics.exceeds_effort_limits``);
+* on ``[plant] engine = "mujoco"``, the inertias changed for MuJoCo (``plant.inertia_changes``).
 """
 
 from __future__ import annotations
@@ -30,6 +31,17 @@ def run_warnings(result: RunResult) -> list[str]:
         out.append(
             f"{robot.name}: torques exceed the URDF effort limits (max |tau| > limit, N m): {joints} "
             "(set [sim] tau_limit = 'urdf' to enforce them)"
+        )
+    changes: Any = result.tail.get("plant", {}).get("inertia_changes")
+    if changes:
+
+        def moments(x: list[float]) -> str:
+            return "(" + ", ".join(f"{v:.4g}" for v in x) + ")"
+
+        text = "; ".join(f"{c['link']} {c['reason']} {moments(c['before'])} -> {moments(c['after'])}" for c in changes)
+        out.append(
+            f"{robot.source.source}: the MuJoCo plant runs {len(changes)} inertia(s) changed to a rigid body's "
+            f"(docs/sim_to_sim.md): {text}"
         )
     return out
 

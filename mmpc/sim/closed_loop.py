@@ -48,7 +48,8 @@ __all__ = ["NativeSteppingPlant", "simulate"]
 
 @runtime_checkable
 class NativeSteppingPlant(Protocol):
-    """A plant that integrates one step itself in the native kernel (:class:`mmpc.base.DiffDriveModel`)."""
+    """A plant that integrates one step itself: in the native kernel (:class:`mmpc.base.DiffDriveModel`), or on
+    another engine (:class:`mmpc.sim.MujocoArmPlant`, :class:`mmpc.sim.MujocoBasePlant`)."""
 
     @property
     def has_native_step(self) -> bool: ...

@@ -237,7 +237,7 @@ def _joint_kind(model: pin.Model, j: int) -> tuple[str, tuple[float, float, floa
 
 def _add_geoms(mj: Any, spec: Any, body: Any, robot: Robot, j: int, friction: float) -> list[Any]:
     """The robot's shapes on Pinocchio joint ``j``, as MuJoCo geoms of ``body`` (colliding with the ground only)."""
-    out = []
+    out: list[Any] = []
     visual = robot.visual_model
     if visual is None:
         return out
@@ -430,7 +430,12 @@ class MujocoArmPlant(_Stepper):
         self.nw = robot.nv
         self.nu = robot.nv
         model, m = robot.model, self.mj_model
-        scalar_q, scalar_pos, unb_q, unb_pos, v_idx, dof = [], [], [], [], [], []
+        scalar_q: list[int] = []
+        scalar_pos: list[int] = []
+        unb_q: list[int] = []
+        unb_pos: list[int] = []
+        v_idx: list[int] = []
+        dof: list[int] = []
         for j in range(1, model.njoints):
             jm = m.joint(model.names[j])
             v_idx.append(model.idx_vs[j])
@@ -441,9 +446,9 @@ class MujocoArmPlant(_Stepper):
             else:
                 scalar_q.append(model.idx_qs[j])
                 scalar_pos.append(int(jm.qposadr[0]))
-        self._sq, self._spos = np.array(scalar_q, int), np.array(scalar_pos, int)
-        self._uq, self._upos = np.array(unb_q, int), np.array(unb_pos, int)
-        self._v, self._dof = np.array(v_idx, int), np.array(dof, int)
+        self._sq, self._spos = np.array(scalar_q, dtype=np.intp), np.array(scalar_pos, dtype=np.intp)
+        self._uq, self._upos = np.array(unb_q, dtype=np.intp), np.array(unb_pos, dtype=np.intp)
+        self._v, self._dof = np.array(v_idx, dtype=np.intp), np.array(dof, dtype=np.intp)
         # actuators follow the joints, so ctrl = tau[v of each joint]
         self._identity = (
             not unb_q
@@ -607,18 +612,21 @@ class MujocoBasePlant(_Stepper):
         eta_v = [*base.drive_v_index, *base.other_v_index]
         v_joint = {model.idx_vs[j]: j for j in range(4, model.njoints)}
         joints = [v_joint[v] for v in eta_v]
-        self._dof = np.array([int(m.joint(model.names[j]).dofadr[0]) for j in joints], int)
+        self._dof = np.array([int(m.joint(model.names[j]).dofadr[0]) for j in joints], dtype=np.intp)
         # q: scalar joints copied, unbounded (cos, sin) from the angle
-        sq, spos, uq, upos = [], [], [], []
+        sq: list[int] = []
+        spos: list[int] = []
+        uq: list[int] = []
+        upos: list[int] = []
         for j in range(4, model.njoints):
             adr = int(m.joint(model.names[j]).qposadr[0])
             (uq if model.nqs[j] == 2 else sq).append(model.idx_qs[j])
             (upos if model.nqs[j] == 2 else spos).append(adr)
-        self._sq, self._spos = np.array(sq, int), np.array(spos, int)
-        self._uq, self._upos = np.array(uq, int), np.array(upos, int)
+        self._sq, self._spos = np.array(sq, dtype=np.intp), np.array(spos, dtype=np.intp)
+        self._uq, self._upos = np.array(uq, dtype=np.intp), np.array(upos, dtype=np.intp)
         # actuators were added in Pinocchio joint order: ctrl index of each eta entry
         order = list(range(4, model.njoints))
-        self._act = np.array([order.index(j) for j in joints], int)
+        self._act = np.array([order.index(j) for j in joints], dtype=np.intp)
         self._ctrl_buf = np.zeros(m.nu)
         g = base.geometry
         self._radius = g.wheel_radius

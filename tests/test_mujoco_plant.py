@@ -161,7 +161,7 @@ def test_engine_registry_and_plant_keys(tmp_path) -> None:  # type: ignore[no-un
     root = pytest.ROOT  # type: ignore[attr-defined]
     base = f'[robot]\nurdf = "{root}/urdf/arm_3dof.urdf"\n[task]\nq0 = [0.0, 0.0, 0.0]\nq_goal = [0.1, 0.1, 0.1]\n'
     base += 'duration = 0.1\n[controller]\nkind = "fl-mpc"\ncost = "velocity"\nomega0 = 5.0\nzeta = 0.8\n'
-    from mmpc.app.registry import TASKS
+    from mmpc.app.experiment import run_spec
 
     for plant, match in [
         ('engine = "bullet"', r"\[plant\] engine: must be one of 'pinocchio', 'mujoco'"),
@@ -173,5 +173,31 @@ def test_engine_registry_and_plant_keys(tmp_path) -> None:  # type: ignore[no-un
         path = tmp_path / "s.toml"
         path.write_text(base + "[plant]\n" + plant + "\n")
         with pytest.raises(SpecError, match=match):
-            spec = load_spec(path)
-            TASKS[spec.task_kind].run(spec)
+            run_spec(load_spec(path))
+
+
+def test_mobile_manipulator_runs_on_mujoco_standing_on_its_wheels() -> None:
+    """The thesis task with a floor-free start (tests/data) on MuJoCo, the first second: the base stands (no tilt),
+    rolls without lateral slip, the wheels carry it; the summary reports the engine and the inertia changes.
+    The whole run (110 s) is in docs/sim_to_sim.md: the end effector ends 0.07 mm from N."""
+    from mmpc.app.experiment import run_spec
+
+    spec = load_spec(f"{pytest.ROOT}/tests/data/thesis_mmr_6dof_floor_free.toml", ["task.duration=1.0"])
+    result = run_spec(spec)
+    plant = result.summary["plant"]
+    assert plant["engine"] == "mujoco" and plant["casters"] == ["chassis_1"]
+    assert {c["link"] for c in plant["inertia_changes"]} >= {"base_link", "column", "wrist4"}
+    contact = plant["wheel_contact"]
+    assert contact["max_tilt"] < 0.01 and contact["max_lateral_slip"] < 1e-3 and contact["min_normal_force"] > 1.0
+    assert np.isfinite(result.recording.q).all()
+
+
+def test_compare_plants_command(capsys) -> None:  # type: ignore[no-untyped-def]
+    from mmpc.app.cli import main
+
+    assert main(["compare-plants", "ur5_mpc", "--set", "task.duration=0.3"]) == 0
+    out = capsys.readouterr().out
+    assert "max |q_mujoco - q_pinocchio|" in out and "max |tau|" in out
+    assert main(["compare-plants", "ur5_mpc", "--set", 'plant.engine="bullet"']) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "[plant] engine: must be one of 'pinocchio', 'mujoco'" in err[0]

@@ -24,6 +24,7 @@ from mmpc.app.experiment import run_spec
 from mmpc.app.jsonio import dumps
 from mmpc.app.results import RunResult
 from mmpc.app.spec import Spec, load_spec
+from mmpc.errors import ControllerError, DivergenceError, one_line
 
 __all__ = ["ENGINES", "PlantComparison", "add_parser", "compare_plants", "main", "with_engine"]
 
@@ -66,6 +67,7 @@ ROWS: tuple[tuple[str, str, Any], ...] = (
     ("min wheel normal force", "N", lambda s: _contact(s, "min_normal_force", None)),
     ("max base tilt", "rad", lambda s: _contact(s, "max_tilt", None)),
     ("min clearance", "m", lambda s: s["metrics"].get("min_clearance")),
+    ("steps touching the ground", "", lambda s: s.get("plant", {}).get("ground_contact_steps")),
     ("done", "", lambda s: s["metrics"].get("done")),
 )
 
@@ -86,10 +88,13 @@ class PlantComparison:
     notes: tuple[str, ...]
 
     def rows(self) -> list[tuple[str, str, Any, Any]]:
-        """(label, unit, Pinocchio, MuJoCo) for every quantity one of the runs has."""
+        """(label, unit, Pinocchio, MuJoCo) for every quantity one of the runs has (a failed run: its error)."""
         out = []
+        failed = {e: s["error"] for e, s in self.summaries.items() if "error" in s}
+        if failed:
+            out.append(("run", "", *(failed.get(e, "ok") for e in ENGINES)))
         for label, unit, read in ROWS:
-            values = [read(self.summaries[e]) for e in ENGINES]
+            values = [None if e in failed else read(self.summaries[e]) for e in ENGINES]
             if any(v is not None for v in values):
                 out.append((label, unit, *values))
         out.append(("max |q_mujoco - q_pinocchio|", "rad, m", 0.0, self.max_q_difference))
@@ -116,17 +121,27 @@ def _q_difference(a: RunResult, b: RunResult) -> tuple[float | None, float | Non
 
 
 def compare_plants(spec: Spec) -> PlantComparison:
-    """Run ``spec`` on both engines (:data:`ENGINES`) and compare."""
-    results = {engine: run_spec(with_engine(spec, engine)) for engine in ENGINES}
-    dq, at = _q_difference(results["pinocchio"], results["mujoco"])
+    """Run ``spec`` on both engines (:data:`ENGINES`) and compare. A run that fails on one engine (it diverged, the
+    controller raised) is part of the comparison: its summary is ``{"error": <the one line>}``."""
+    results: dict[str, RunResult | None] = {}
+    summaries: dict[str, dict[str, Any]] = {}
+    for engine in ENGINES:
+        try:
+            results[engine] = run_spec(with_engine(spec, engine))
+            summaries[engine] = results[engine].summary  # type: ignore[union-attr]
+        except (DivergenceError, ControllerError) as exc:
+            results[engine] = None
+            summaries[engine] = {"error": f"{type(exc).__name__}: {one_line(exc)}"}
+    a, b = results["pinocchio"], results["mujoco"]
+    dq, at = (None, None) if a is None or b is None else _q_difference(a, b)
     notes = []
-    changes = results["mujoco"].summary.get("plant", {}).get("inertia_changes") or []
+    changes = summaries["mujoco"].get("plant", {}).get("inertia_changes") or []
     if changes:
         notes.append(
             f"MuJoCo runs {len(changes)} inertia(s) changed to a rigid body's (balanced/bounded): "
             + "; ".join(f"{c['link']} {c['reason']}" for c in changes)
         )
-    return PlantComparison(str(spec.path), {e: r.summary for e, r in results.items()}, dq, at, tuple(notes))
+    return PlantComparison(str(spec.path), summaries, dq, at, tuple(notes))
 
 
 def _fmt(v: Any) -> str:
@@ -175,6 +190,7 @@ _DOC_ROWS = (
     "max lateral slip",
     "max wheel slip ratio",
     "max base tilt",
+    "steps touching the ground",
     "done",
     "max |q_mujoco - q_pinocchio|",
 )
@@ -184,7 +200,7 @@ def markdown_table(comparisons: list[PlantComparison]) -> str:
     head = "| spec | quantity | unit | Pinocchio | MuJoCo |\n|---|---|---|---|---|\n"
     body = []
     for c in comparisons:
-        name = Path(c.spec).stem
+        name = c.spec if c.spec.endswith(")") else Path(c.spec).stem
         for label, unit, p, m in c.rows():
             if label in _DOC_ROWS:
                 body.append(f"| {name} | {label} | {unit} | {_fmt(p)} | {_fmt(m)} |")
@@ -203,7 +219,14 @@ def main(argv: list[str] | None = None) -> int:
     comparisons = []
     for name in shipped_specs():
         print(f"compare-plants {name}", file=sys.stderr)
-        comparisons.append(compare_plants(load_spec(specs_dir() / f"{name}.toml")))
+        path = specs_dir() / f"{name}.toml"
+        c = compare_plants(load_spec(path))
+        comparisons.append(c)
+        if c.summaries["mujoco"].get("plant", {}).get("ground_contact_steps"):
+            # an arm that reaches the ground on MuJoCo: again without it, the comparison of the engines' dynamics
+            print(f"compare-plants {name} --set plant.ground='none'", file=sys.stderr)
+            again = compare_plants(load_spec(path, ['plant.ground="none"']))
+            comparisons.append(dataclasses.replace(again, spec=f"{name} (ground = none)"))
     table = markdown_table(comparisons)
     before, rest = text.split(START, 1)
     after = rest.split(END, 1)[1]

@@ -65,6 +65,9 @@ def plant_report(spec: Spec, plant: Any) -> dict[str, Any]:
     if isinstance(contact, ContactSettings):
         out["contact_settings"] = dataclasses.asdict(contact)
         out["casters"] = list(getattr(plant, "casters", ()))
+    steps = getattr(plant, "contact_steps", None)
+    if steps is not None:
+        out["ground_contact_steps"] = int(steps)
     log = getattr(plant, "contact_log", None)
     if callable(log):
         out["wheel_contact"] = log().metrics().as_dict()

@@ -450,6 +450,8 @@ class MujocoArmPlant(_Stepper):
         self._uq, self._upos = np.array(unb_q, dtype=np.intp), np.array(unb_pos, dtype=np.intp)
         self._v, self._dof = np.array(v_idx, dtype=np.intp), np.array(dof, dtype=np.intp)
         # actuators follow the joints, so ctrl = tau[v of each joint]
+        #: Steps that ended with the robot touching the ground (an arm spec meant to move freely should have none).
+        self.contact_steps = 0
         self._identity = (
             not unb_q
             and np.array_equal(self._sq, self._spos)
@@ -495,6 +497,8 @@ class MujocoArmPlant(_Stepper):
             self._to_mujoco(d, q, w)
         d.ctrl[:] = self._ctrl(tau)
         self._mj.mj_step(self.mj_model, d)
+        if d.ncon:
+            self.contact_steps += 1
         q_next, w_next, a = self._from_mujoco(d)
         self._q_out, self._w_out = q_next, w_next
         return q_next, w_next, a

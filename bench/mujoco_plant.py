@@ -37,12 +37,12 @@ def _ur5(steps: int) -> tuple[object, np.ndarray, np.ndarray, np.ndarray]:
     return plant, rec.tau[:steps].copy(), q0, np.zeros(6)
 
 
-def _ddmr(steps: int) -> tuple[object, np.ndarray, np.ndarray, np.ndarray]:
+def _ddmr(steps: int, log_every: int = 10) -> tuple[object, np.ndarray, np.ndarray, np.ndarray]:
     robot = load_robot(str(ROOT / "urdf" / "mmr_6dof.urdf"), "planar", load_visuals=True)
-    plant = MujocoBasePlant(DiffDriveModel(robot))
+    plant = MujocoBasePlant(DiffDriveModel(robot), log_every=log_every)
     q0 = robot.neutral()
-    q0[3:9] = [0.0, 1.0471975511965976, -2.0943951023931953, 0.0, 0.0, 0.0]
-    # a slow forward drive and the arm's gravity held by a PD about its start
+    q0[3:9] = [0.0, 1.0471975511965976, -0.4487989505128276, 0.0, 0.0, 0.0]
+    # a slow forward drive, the arm falling under gravity (it touches nothing but the ground)
     tau = np.zeros((steps, plant.nu))
     tau[:, :2] = 0.3
     return plant, tau, q0, np.zeros(plant.nw)
@@ -94,14 +94,18 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=5000)
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
-    rows = [bench("ur5", _ur5(args.steps), args.reps), bench("mmr_6dof", _ddmr(args.steps), args.reps)]
+    rows = [
+        bench("ur5", _ur5(args.steps), args.reps),
+        bench("mmr_6dof", _ddmr(args.steps), args.reps),
+        bench("mmr_6dof, contact log every 100 steps", _ddmr(args.steps, 100), args.reps),
+    ]
     if args.json:
         print(json.dumps({"machine": machine(), "rows": rows}, indent=2))
         return
-    print(f"{'robot':<10} {'plant us/step':>14} {'bare mj_step':>13} {'ratio':>6} {'met (<= 1.5)':>13}")
+    print(f"{'robot':<38} {'plant us/step':>14} {'bare mj_step':>13} {'ratio':>6} {'met (<= 1.5)':>13}")
     for r in rows:
         met = "yes" if r["ratio"] <= r["target"] else "no"  # type: ignore[operator]
-        print(f"{r['robot']:<10} {r['plant_us']:>14.2f} {r['bare_mj_step_us']:>13.2f} {r['ratio']:>6.2f} {met:>13}")
+        print(f"{r['robot']:<38} {r['plant_us']:>14.2f} {r['bare_mj_step_us']:>13.2f} {r['ratio']:>6.2f} {met:>13}")
 
 
 if __name__ == "__main__":

@@ -642,6 +642,7 @@ class MujocoBasePlant(_Stepper):
             raise RobotLoadError(f"{robot.source.source}: a driving wheel has no geometry for MuJoCo to roll on")
         self._base_body = int(m.body("base").id)
         self._casters = self._mark_casters()
+        self._f6 = np.zeros(6)
         self._yaw = 0.0
         self._steps = 0
         self._log: list[tuple[float, ...]] = []
@@ -718,31 +719,32 @@ class MujocoBasePlant(_Stepper):
         return q_next, w_next, a
 
     def _sample(self) -> None:
-        """One row of the contact log at the current state (positions, velocities, contacts of the last step)."""
+        """One row of the contact log at the current state (positions, velocities, contacts of the last step); in
+        Python floats, cheaper than numpy on 3-vectors."""
         mj, m, d = self._mj, self.mj_model, self.mj_data
-        R = np.asarray(d.xmat[self._base_body]).reshape(3, 3)
-        lin = np.asarray(d.qvel[:3])
-        ang_world = R @ np.asarray(d.qvel[3:6])
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = d.xmat[self._base_body].tolist()
+        vx, vy, vz, ax, ay, az = d.qvel[:6].tolist()  # the free joint: world linear, local angular velocity
+        wx, wy, wz = r00 * ax + r01 * ay + r02 * az, r10 * ax + r11 * ay + r12 * az, r20 * ax + r21 * ay + r22 * az
         xa, ya = self._axle
-        r_a = R[:, 0] * xa + R[:, 1] * ya
-        wx, wy, wz = ang_world
-        v_a = lin + np.array([wy * r_a[2] - wz * r_a[1], wz * r_a[0] - wx * r_a[2], wx * r_a[1] - wy * r_a[0]])
-        lateral = float(R[:, 1] @ v_a)
+        rx, ry, rz = r00 * xa + r01 * ya, r10 * xa + r11 * ya, r20 * xa + r21 * ya  # A from the base origin
+        lateral = (
+            r01 * (vx + wy * rz - wz * ry) + r11 * (vy + wz * rx - wx * rz) + r21 * (vz + wx * ry - wy * rx)
+        )  # the velocity of A along the base's y axis
         slip_v, ratio, force = [], [], []
-        f6 = np.zeros(6)
+        f6 = self._f6
         ncon = d.ncon
         if ncon:  # the bodies touched by each contact, as arrays (no per-contact Python object)
-            geoms = np.asarray(d.contact.geom[:ncon])
-            touched = m.geom_bodyid[geoms]
+            touched = m.geom_bodyid[d.contact.geom[:ncon]]
         xpos = d.xpos
-        origin = xpos[self._base_body]
+        ox, oy, oz = xpos[self._base_body].tolist()
+        rates = d.qvel[self._dof[:2]].tolist()
         for k, body in enumerate(self._wheel_bodies):
             # wheel-centre forward speed (base x axis) vs the rim speed sign * R * phi_dot; the centre is fixed on
             # the base: v = v_O + omega x r
-            r = xpos[body] - origin
-            centre = lin + np.array([wy * r[2] - wz * r[1], wz * r[0] - wx * r[2], wx * r[1] - wy * r[0]])
-            forward = float(R[:, 0] @ centre)
-            rim = self._signs[k] * self._radius * float(d.qvel[self._dof[k]])
+            px, py, pz = xpos[body].tolist()
+            px, py, pz = px - ox, py - oy, pz - oz
+            forward = r00 * (vx + wy * pz - wz * py) + r10 * (vy + wz * px - wx * pz) + r20 * (vz + wx * py - wy * px)
+            rim = self._signs[k] * self._radius * rates[k]
             slip_v.append(forward - rim)
             scale = max(abs(rim), abs(forward))
             ratio.append((rim - forward) / scale if scale > SLIP_RATIO_SPEED else 0.0)
@@ -752,7 +754,7 @@ class MujocoBasePlant(_Stepper):
                     mj.mj_contactForce(m, d, i, f6)
                     total += f6[0]
             force.append(total)
-        tilt = math.acos(max(-1.0, min(1.0, float(R[2, 2]))))
+        tilt = math.acos(max(-1.0, min(1.0, r22)))
         self._log.append((self._steps * self._dt, lateral, *slip_v, *ratio, *force, tilt, float(d.qpos[2])))
 
     def contact_log(self) -> WheelContactLog:

@@ -112,10 +112,13 @@ class PlantComparison:
 
 
 def _q_difference(a: RunResult, b: RunResult) -> tuple[float | None, float | None]:
+    """The largest |q_b ⊖ q_a| (``pin.difference``: a wheel's angle as an angle, not its cos and sin) at the same
+    instants, and when."""
     ra, rb = a.recording, b.recording
     if ra.q.shape != rb.q.shape or not np.array_equal(ra.t, rb.t):
         return None, None
-    diff = np.abs(ra.q - rb.q).max(axis=1)
+    robot = a.robot
+    diff = np.array([np.abs(robot.difference(x, y)).max() for x, y in zip(ra.q, rb.q, strict=True)])
     k = int(np.argmax(diff))
     return float(diff[k]), float(ra.t[k])
 

@@ -114,7 +114,9 @@ def joint_task(spec: Spec, robot: Robot | None = None, what: str = "a joint task
     """The :class:`JointTask` of a ``kind = "joint"`` spec (``robot``: the spec's, already loaded)."""
     if spec.task_kind != "joint":
         raise spec.error("task", "kind", f"'{spec.task_kind}' is not a joint task")
-    robot = build_robot(spec) if robot is None else robot
+    # another engine than Pinocchio collides the robot's shapes with the ground: they are loaded for it
+    geometry = spec.plant.engine != "pinocchio"
+    robot = build_robot(spec, load_visuals=geometry) if robot is None else robot
     n = robot.nv
     if robot.nq != n:
         raise spec.error("robot", None, f"{what} needs nq == nv (this robot has nq={robot.nq}, nv={n})")

@@ -40,6 +40,7 @@ nav:
       - Errata: errata.md
       - Beyond the thesis: beyond.md
       - Robustness study: robustness.md
+  - Sim to sim (MuJoCo): sim_to_sim.md
   - Performance: performance.md
   - Design: design.md
 

@@ -201,3 +201,18 @@ def test_compare_plants_command(capsys) -> None:  # type: ignore[no-untyped-def]
     assert main(["compare-plants", "ur5_mpc", "--set", 'plant.engine="bullet"']) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "[plant] engine: must be one of 'pinocchio', 'mujoco'" in err[0]
+
+
+def test_sim_to_sim_page_commands_run(capsys) -> None:  # type: ignore[no-untyped-def]
+    """The `mmpc ...` lines of docs/sim_to_sim.md run (shortened: the last --set of the duration wins)."""
+    import shlex
+    from pathlib import Path
+
+    from mmpc.app.cli import main
+
+    page = Path(pytest.ROOT, "docs", "sim_to_sim.md").read_text()  # type: ignore[attr-defined]
+    commands = [line.strip() for line in page.splitlines() if line.startswith("    mmpc ")]
+    assert len(commands) >= 3
+    for command in commands:
+        assert main([*shlex.split(command)[1:], "--set", "task.duration=0.1"]) == 0, command
+    assert "max |q_mujoco - q_pinocchio|" in capsys.readouterr().out

@@ -643,6 +643,11 @@ class MujocoBasePlant(_Stepper):
         self._base_body = int(m.body("base").id)
         self._casters = self._mark_casters()
         self._f6 = np.zeros(6)
+        d = self.mj_data
+        self._qpos, self._qvel, self._qacc, self._ctrl = d.qpos, d.qvel, d.qacc, d.ctrl
+        self._nq = robot.nq
+        self._uq1 = self._uq + 1
+        self._has_unbounded = bool(self._uq.size)
         self._yaw = 0.0
         self._steps = 0
         self._log: list[tuple[float, ...]] = []
@@ -686,18 +691,18 @@ class MujocoBasePlant(_Stepper):
         self._log = []
 
     def _read(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        d = self.mj_data
-        qpos = d.qpos
+        qpos = self._qpos  # views of the data's arrays, taken once
         x, y, _, qw, qx, qy, qz = qpos[:7].tolist()
         yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
         self._yaw += math.remainder(yaw - self._yaw, 2.0 * math.pi)
-        q = np.empty(self.robot.nq)
+        q = np.empty(self._nq)
         q[0], q[1], q[2] = x, y, self._yaw
         q[self._sq] = qpos[self._spos]
-        if self._uq.size:
+        if self._has_unbounded:
             angle = qpos[self._upos]
-            q[self._uq], q[self._uq + 1] = np.cos(angle), np.sin(angle)
-        return q, d.qvel[self._dof], d.qacc[self._dof]
+            q[self._uq] = np.cos(angle)
+            q[self._uq1] = np.sin(angle)
+        return q, self._qvel[self._dof], self._qacc[self._dof]
 
     def native_step(
         self, q: np.ndarray, w: np.ndarray, tau: np.ndarray, dt: float, rk4: bool
@@ -707,9 +712,7 @@ class MujocoBasePlant(_Stepper):
         d = self.mj_data
         if not self._is_current(q, w):
             self.set_state(q, w)
-        ctrl = self._ctrl_buf
-        ctrl[self._act] = tau
-        d.ctrl[:] = ctrl
+        self._ctrl[self._act] = tau
         if self._steps % self.log_every == 0:
             self._sample()
         self._mj.mj_step(self.mj_model, d)

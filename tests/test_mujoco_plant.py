@@ -216,3 +216,14 @@ def test_sim_to_sim_page_commands_run(capsys) -> None:  # type: ignore[no-untype
     for command in commands:
         assert main([*shlex.split(command)[1:], "--set", "task.duration=0.1"]) == 0, command
     assert "max |q_mujoco - q_pinocchio|" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "command", [["tune", "thesis_2dof_mpc", "--method", "sweep"], ["robustness", "thesis_2dof_mpc"]]
+)
+def test_pinocchio_only_commands_refuse_another_engine(command: list[str], capsys) -> None:  # type: ignore[no-untyped-def]
+    from mmpc.app.cli import main
+
+    assert main([*command, "--set", 'plant.engine="mujoco"']) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"mmpc {command[0]} simulates on the Pinocchio plant" in err[0]

@@ -19,7 +19,19 @@ from mmpc.sim import Plant
 from mmpc.sim.engines import EngineOptions, plant_engine
 from mmpc.sim.mujoco_plant import ContactSettings
 
-__all__ = ["arm_plant", "base_plant", "engine_options", "plant_report", "with_plant_report"]
+__all__ = ["arm_plant", "base_plant", "engine_options", "plant_report", "require_pinocchio", "with_plant_report"]
+
+
+def require_pinocchio(spec: Spec, command: str) -> None:
+    """A command that simulates on the Pinocchio plant only (batched tuning, the robustness study) refuses a spec
+    asking for another engine, rather than ignoring ``[plant] engine``."""
+    if spec.plant.engine != "pinocchio":
+        raise spec.error(
+            "plant",
+            "engine",
+            f"'{spec.plant.engine}' is read by mmpc run and mmpc compare-plants; mmpc {command} simulates on the "
+            "Pinocchio plant (remove the key, or --set plant.engine='\"pinocchio\"')",
+        )
 
 
 def engine_options(spec: Spec) -> EngineOptions:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
+from mmpc.app.plant_engine import require_pinocchio
 from mmpc.app.robustness import Study, run_study, sample_json, study_json
 from mmpc.app.robustness_samples import robustness_sample
 from mmpc.app.spec import load_spec
@@ -59,6 +60,7 @@ def run_robustness(args: argparse.Namespace) -> int:
     """``mmpc robustness SPEC --samples N --seed S [--set ...] [--json]``, plus ``--sample I`` (replay one
     sample) and ``--jobs J`` when the parser offers them."""
     spec = load_spec(args.spec, args.set)
+    require_pinocchio(spec, "robustness")
     index = getattr(args, "sample", None)
     if index is None:
         checkpoint = getattr(args, "checkpoint", None)

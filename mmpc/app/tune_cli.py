@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from mmpc.app.plant_engine import require_pinocchio
 from mmpc.app.registry import CONTROLLERS, law_of
 from mmpc.app.spec import Spec, load_spec, vector
 from mmpc.control.gains import horizon_from_natural, natural_from_gains
@@ -268,6 +269,7 @@ def run_tune(args: argparse.Namespace) -> int:
     from mmpc.app.jsonio import dumps
 
     spec = load_spec(args.spec, args.set)
+    require_pinocchio(spec, "tune")
     ArmConstraints(parse_tau_max(args.tau_max), args.settling_max)  # the same checks for the sweep as for COPSO
     if getattr(args, "checkpoint", None) is not None:
         if args.method != "pso":

@@ -278,15 +278,6 @@ def _add_geoms(mj: Any, spec: Any, body: Any, robot: Robot, j: int, friction: fl
     return out
 
 
-@dataclass
-class _Built:
-    """The generated model and the index maps between Pinocchio's (q, v) and MuJoCo's (qpos, qvel)."""
-
-    model: Any
-    pin_joint_body: dict[int, str]  # Pinocchio joint -> MuJoCo body name
-    free: bool
-
-
 def mujoco_model(robot: Robot, contact: ContactSettings, *, free_planar_root: bool = False, ground: bool = True) -> Any:
     """The ``MjSpec`` of ``robot`` (see the module docstring), not compiled.
 
@@ -653,15 +644,17 @@ class MujocoBasePlant(_Stepper):
         self._log: list[tuple[float, ...]] = []
 
     def _mark_casters(self) -> tuple[str, ...]:
-        """Base geometries that touch the ground at the neutral pose are casters: frictionless supports."""
+        """Spheres of the base that touch the ground (within 1 mm) with the base on the ground are casters:
+        frictionless supports."""
         mj, m = self._mj, self.mj_model
         d = self._mj.MjData(m)
-        mj.mj_forward(m, d)
+        mj.mj_forward(m, d)  # the default state: the base frame on the ground, level
         names = []
         for g in np.flatnonzero(m.geom_bodyid == self._base_body):
-            # the lowest point of a sphere or a box of the chassis within 1 mm of the ground
-            low = d.geom_xpos[g][2] - (m.geom_size[g][0] if m.geom_type[g] == mj.mjtGeom.mjGEOM_SPHERE else np.inf)
-            if m.geom_type[g] == mj.mjtGeom.mjGEOM_SPHERE and abs(low) < 1e-3:
+            if m.geom_type[g] != mj.mjtGeom.mjGEOM_SPHERE:
+                continue
+            lowest = d.geom_xpos[g][2] - m.geom_size[g][0]
+            if abs(lowest) < 1e-3:
                 m.geom_condim[g] = 1  # frictionless
                 m.geom_priority[g] = 1  # its condim wins over the ground's
                 names.append(m.geom(g).name)

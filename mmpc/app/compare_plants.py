@@ -185,6 +185,7 @@ def cmd_compare_plants(args: argparse.Namespace) -> int:
 # --- the docs page's table --------------------------------------------------------------------------------------
 START, END = "<!-- compare-plants table: start -->", "<!-- compare-plants table: end -->"
 _DOC_ROWS = (
+    "run",
     "final error (max |.|)",
     "end-effector error to N",
     "settling time (max)",

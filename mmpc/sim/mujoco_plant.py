@@ -235,8 +235,49 @@ def _joint_kind(model: pin.Model, j: int) -> tuple[str, tuple[float, float, floa
     raise RobotLoadError(f"{model.name}: joint '{model.names[j]}' ({short}) is not supported by the MuJoCo plant")
 
 
-def _add_geoms(mj: Any, spec: Any, body: Any, robot: Robot, j: int, friction: float) -> list[Any]:
-    """The robot's shapes on Pinocchio joint ``j``, as MuJoCo geoms of ``body`` (colliding with the ground only)."""
+def _local_points(obj: Any) -> np.ndarray:
+    """Points spanning a shape in its parent joint's frame: a mesh's vertices, a primitive's bounding-box corners."""
+    g = obj.geometry
+    name = type(g).__name__
+    if name == "Box":
+        half = np.asarray(g.halfSide, dtype=float)
+    elif name in ("Cylinder", "Capsule"):
+        half = np.array([g.radius, g.radius, g.halfLength + (g.radius if name == "Capsule" else 0.0)])
+    elif name == "Sphere":
+        half = np.full(3, g.radius)
+    else:
+        points = np.asarray(g.vertices(), dtype=float)
+        return points @ obj.placement.rotation.T + obj.placement.translation
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
+    return corners @ obj.placement.rotation.T + obj.placement.translation
+
+
+def _wheel_cylinder(mj: Any, body: Any, robot: Robot, j: int, axis: tuple[float, ...], radius: float, friction: float):  # type: ignore[no-untyped-def]
+    """The collision shape of a driving wheel: a cylinder of the rolling radius the controllers use, about the
+    joint's axis, as wide as the wheel's shapes along it."""
+    a = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    shapes = [
+        o for o in (robot.visual_model.geometryObjects if robot.visual_model is not None else []) if o.parentJoint == j
+    ]
+    along = np.concatenate([_local_points(o) @ a for o in shapes]) if shapes else np.array([-radius / 4, radius / 4])
+    lo, hi = float(along.min()), float(along.max())
+    rotation = pin.Quaternion.FromTwoVectors(np.array([0.0, 0.0, 1.0]), a)
+    return body.add_geom(
+        name=f"{robot.model.names[j]}_rolling",
+        type=mj.mjtGeom.mjGEOM_CYLINDER,
+        size=[radius, max(0.5 * (hi - lo), 1e-3), 0.0],
+        pos=(a * 0.5 * (lo + hi)).tolist(),
+        quat=[rotation.w, rotation.x, rotation.y, rotation.z],
+        contype=1,
+        conaffinity=0,
+        group=ROBOT_GROUP,
+        friction=[friction, 0.005, 0.0001],
+    )
+
+
+def _add_geoms(mj: Any, spec: Any, body: Any, robot: Robot, j: int, friction: float, collide: bool = True) -> list[Any]:
+    """The robot's shapes on Pinocchio joint ``j``, as MuJoCo geoms of ``body`` (colliding with the ground only,
+    or, ``collide=False``, with nothing)."""
     out: list[Any] = []
     visual = robot.visual_model
     if visual is None:
@@ -268,7 +309,7 @@ def _add_geoms(mj: Any, spec: Any, body: Any, robot: Robot, j: int, friction: fl
             name=obj.name,
             pos=obj.placement.translation.tolist(),
             quat=_quat_wxyz(obj.placement.rotation),
-            contype=1,
+            contype=1 if collide else 0,
             conaffinity=0,
             group=ROBOT_GROUP,
             friction=[friction, 0.005, 0.0001],
@@ -278,7 +319,14 @@ def _add_geoms(mj: Any, spec: Any, body: Any, robot: Robot, j: int, friction: fl
     return out
 
 
-def mujoco_model(robot: Robot, contact: ContactSettings, *, free_planar_root: bool = False, ground: bool = True) -> Any:
+def mujoco_model(
+    robot: Robot,
+    contact: ContactSettings,
+    *,
+    free_planar_root: bool = False,
+    ground: bool = True,
+    wheels: dict[str, float] | None = None,
+) -> Any:
     """The ``MjSpec`` of ``robot`` (see the module docstring), not compiled.
 
     Args:
@@ -288,6 +336,9 @@ def mujoco_model(robot: Robot, contact: ContactSettings, *, free_planar_root: bo
             its wheels); otherwise the robot must have a fixed base.
         ground: add the ground plane z = 0 (an arm mounted on a wall, like the thesis's planar arms that swing below
             their base, runs without it).
+        wheels: driving-wheel joint names and their rolling radius R [m]: such a wheel touches the ground with a
+            cylinder of radius R about its axis (its own shapes are kept for display only), so that MuJoCo's wheel
+            rolls on the radius the controllers assume (TIAGo's wheel mesh, a polygon, is 0.2 mm smaller).
 
     Raises:
         RobotLoadError: a joint or a geometry kind the generator does not handle, or a planar root not at the
@@ -338,7 +389,10 @@ def mujoco_model(robot: Robot, contact: ContactSettings, *, free_planar_root: bo
         armature = float(model.armature[model.idx_vs[j]])
         body.add_joint(name=model.names[j], type=jtype, axis=list(axis), armature=armature)
         _set_inertia(body, model.inertias[j])
-        _add_geoms(mj, spec, body, robot, j, contact.friction)
+        wheel = (wheels or {}).get(model.names[j])
+        _add_geoms(mj, spec, body, robot, j, contact.friction, collide=wheel is None)
+        if wheel is not None:
+            _wheel_cylinder(mj, body, robot, j, axis, wheel, contact.friction)
         bodies[j] = body
         spec.add_actuator(
             name=f"motor_{model.names[j]}", target=model.names[j], trntype=mj.mjtTrn.mjTRN_JOINT, gear=[1.0] + [0.0] * 5
@@ -594,7 +648,11 @@ class MujocoBasePlant(_Stepper):
     def __init__(self, base: DiffDriveModel, contact: ContactSettings | None = None, log_every: int = 10) -> None:
         contact = contact or ContactSettings()
         robot, self.inertia_changes = balance_inertias(base.robot, merged=(1, 2))
-        spec = mujoco_model(robot, contact, free_planar_root=True)
+        g = base.geometry
+        names = base.robot.model.names
+        joint_of_v = {base.robot.model.idx_vs[j]: j for j in range(1, base.robot.model.njoints)}
+        wheels = {names[joint_of_v[v]]: g.wheel_radius for v in base.drive_v_index}
+        spec = mujoco_model(robot, contact, free_planar_root=True, wheels=wheels)
         super().__init__(robot, spec)
         if not (isinstance(log_every, int) and log_every >= 1):
             raise ParameterError(f"log_every = {log_every!r} must be an integer >= 1")
@@ -644,21 +702,22 @@ class MujocoBasePlant(_Stepper):
         self._log: list[tuple[float, ...]] = []
 
     def _mark_casters(self) -> tuple[str, ...]:
-        """Spheres of the base that touch the ground (within 1 mm) with the base on the ground are casters:
-        frictionless supports."""
+        """Shapes of the base that touch the ground with the base frame on it, level (the default state), are
+        casters: frictionless supports (a swivel caster transmits no tangential force)."""
         mj, m = self._mj, self.mj_model
         d = self._mj.MjData(m)
-        mj.mj_forward(m, d)  # the default state: the base frame on the ground, level
-        names = []
-        for g in np.flatnonzero(m.geom_bodyid == self._base_body):
-            if m.geom_type[g] != mj.mjtGeom.mjGEOM_SPHERE:
-                continue
-            lowest = d.geom_xpos[g][2] - m.geom_size[g][0]
-            if abs(lowest) < 1e-3:
-                m.geom_condim[g] = 1  # frictionless
-                m.geom_priority[g] = 1  # its condim wins over the ground's
-                names.append(m.geom(g).name)
-        return tuple(names)
+        mj.mj_forward(m, d)  # collision detection at the default state
+        ground = int(m.geom("ground").id)
+        found = set()
+        for i in range(d.ncon):
+            g1, g2 = (int(x) for x in d.contact.geom[i])
+            other = g2 if g1 == ground else g1 if g2 == ground else -1
+            if other >= 0 and m.geom_bodyid[other] == self._base_body:
+                found.add(other)
+        for g in found:
+            m.geom_condim[g] = 1  # frictionless
+            m.geom_priority[g] = 1  # its condim wins over the ground's
+        return tuple(sorted(m.geom(g).name for g in found))
 
     @property
     def casters(self) -> tuple[str, ...]:
@@ -706,17 +765,17 @@ class MujocoBasePlant(_Stepper):
         if not self._is_current(q, w):
             self.set_state(q, w)
         self._ctrl[self._act] = tau
-        if self._steps % self.log_every == 0:
-            self._sample()
         self._mj.mj_step(self.mj_model, d)
         self._steps += 1
+        if self._steps % self.log_every == 0:
+            self._sample()
         q_next, w_next, a = self._read()
         self._q_out, self._w_out = q_next, w_next
         return q_next, w_next, a
 
     def _sample(self) -> None:
-        """One row of the contact log at the current state (positions, velocities, contacts of the last step); in
-        Python floats, cheaper than numpy on 3-vectors."""
+        """One row of the contact log after a step: the velocities at its end, the positions and contact forces
+        MuJoCo computed at its start (one step apart); in Python floats, cheaper than numpy on 3-vectors."""
         mj, m, d = self._mj, self.mj_model, self.mj_data
         r00, r01, r02, r10, r11, r12, r20, r21, r22 = d.xmat[self._base_body].tolist()
         vx, vy, vz, ax, ay, az = d.qvel[:6].tolist()  # the free joint: world linear, local angular velocity

@@ -227,3 +227,14 @@ def test_pinocchio_only_commands_refuse_another_engine(command: list[str], capsy
     assert main([*command, "--set", 'plant.engine="mujoco"']) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and f"mmpc {command[0]} simulates on the Pinocchio plant" in err[0]
+
+
+def test_compare_plants_separates_the_inertia_change_from_the_engine() -> None:
+    """The thesis 6-DOF arm (no ground): MuJoCo differs from Pinocchio by the balanced inertias; from the Pinocchio
+    plant given the same inertias (engine "pinocchio_balanced") by round-off."""
+    from mmpc.app.compare_plants import compare_plants
+
+    spec = load_spec(f"{pytest.ROOT}/controllers/thesis_6dof_copso.toml", ["task.duration=0.5", 'plant.ground="none"'])
+    c = compare_plants(spec)
+    assert c.max_q_difference is not None and c.max_q_difference > 1e-3  # the balanced wrists and column
+    assert c.max_q_difference_same_inertias is not None and c.max_q_difference_same_inertias < 1e-12

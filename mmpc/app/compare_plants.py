@@ -34,11 +34,11 @@ _MUJOCO_KEYS = ("friction", "contact", "ground")
 
 
 def with_engine(spec: Spec, engine: str) -> Spec:
-    """``spec`` on ``[plant] engine`` = ``engine`` (for Pinocchio, without the MuJoCo-only keys)."""
+    """``spec`` on ``[plant] engine`` = ``engine`` (for the Pinocchio engines, without the MuJoCo-only keys)."""
     table = dict(spec.section("plant"))
     table["engine"] = engine
     plant = dataclasses.replace(spec.plant, engine=engine)
-    if engine == "pinocchio":
+    if engine != "mujoco":
         for name in _MUJOCO_KEYS:
             table.pop(name, None)
         plant = dataclasses.replace(plant, friction=None, contact=None, ground="plane")
@@ -86,6 +86,9 @@ class PlantComparison:
     max_q_difference: float | None  # [rad, m] over the common samples; None if the recordings differ in shape
     q_difference_at: float | None  # [s] where it is largest
     notes: tuple[str, ...]
+    #: When MuJoCo runs changed inertias: max |q_mujoco - q| of the Pinocchio plant given the same inertias (the
+    #: engines' difference alone) [rad, m]; None otherwise.
+    max_q_difference_same_inertias: float | None = None
 
     def rows(self) -> list[tuple[str, str, Any, Any]]:
         """(label, unit, Pinocchio, MuJoCo) for every quantity one of the runs has (a failed run: its error)."""
@@ -98,6 +101,8 @@ class PlantComparison:
             if any(v is not None for v in values):
                 out.append((label, unit, *values))
         out.append(("max |q_mujoco - q_pinocchio|", "rad, m", 0.0, self.max_q_difference))
+        if self.max_q_difference_same_inertias is not None:
+            out.append(("  the same, MuJoCo's inertias", "rad, m", 0.0, self.max_q_difference_same_inertias))
         return out
 
     def as_dict(self) -> dict[str, Any]:
@@ -105,6 +110,7 @@ class PlantComparison:
             "spec": self.spec,
             "rows": [{"quantity": r[0], "unit": r[1], "pinocchio": r[2], "mujoco": r[3]} for r in self.rows()],
             "max_q_difference": self.max_q_difference,
+            "max_q_difference_same_inertias": self.max_q_difference_same_inertias,
             "q_difference_at": self.q_difference_at,
             "notes": list(self.notes),
             "mujoco_plant": self.summaries["mujoco"].get("plant"),
@@ -139,12 +145,20 @@ def compare_plants(spec: Spec) -> PlantComparison:
     dq, at = (None, None) if a is None or b is None else _q_difference(a, b)
     notes = []
     changes = summaries["mujoco"].get("plant", {}).get("inertia_changes") or []
+    same = None
     if changes:
         notes.append(
             f"MuJoCo runs {len(changes)} inertia(s) changed to a rigid body's (balanced/bounded): "
             + "; ".join(f"{c['link']} {c['reason']}" for c in changes)
+            + "; the last row compares it with the Pinocchio plant given the same inertias (pinocchio_balanced)"
         )
-    return PlantComparison(str(spec.path), summaries, dq, at, tuple(notes))
+        if b is not None:
+            try:
+                balanced = run_spec(with_engine(spec, "pinocchio_balanced"))
+                same = _q_difference(balanced, b)[0]
+            except (DivergenceError, ControllerError) as exc:
+                notes.append(f"pinocchio_balanced: {type(exc).__name__}: {one_line(exc)}")
+    return PlantComparison(str(spec.path), summaries, dq, at, tuple(notes), same)
 
 
 def _fmt(v: Any) -> str:
@@ -197,6 +211,7 @@ _DOC_ROWS = (
     "steps touching the ground",
     "done",
     "max |q_mujoco - q_pinocchio|",
+    "  the same, MuJoCo's inertias",
 )
 
 

@@ -3,7 +3,9 @@
 ``"pinocchio"`` (the default) is mmpc's own plant: :class:`~mmpc.sim.ArmPlant` for a fixed-base robot, the base
 model itself (:class:`~mmpc.base.DiffDriveModel`, the rolling constraints exact) for a mobile base.
 ``"mujoco"`` is the independent engine of :mod:`mmpc.sim.mujoco_plant`: the same robot generated as a MuJoCo
-model, the base standing on its wheels with friction. A new engine is one :class:`PlantEngine` and one
+model, the base standing on its wheels with friction. ``"pinocchio_balanced"`` is mmpc's plant with the inertias
+MuJoCo runs (the thesis's idealized links made rigid bodies): the difference it has from ``"pinocchio"`` is the
+model's change, the one ``"mujoco"`` has from it the engine's. A new engine is one :class:`PlantEngine` and one
 :func:`register_plant_engine` call.
 """
 
@@ -16,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 
 from mmpc.errors import ParameterError
 from mmpc.robot import Robot
-from mmpc.sim.mujoco_plant import ContactSettings, MujocoArmPlant, MujocoBasePlant
+from mmpc.sim.mujoco_plant import ContactSettings, MujocoArmPlant, MujocoBasePlant, balance_inertias
 from mmpc.sim.plant import ArmPlant, Plant
 
 if TYPE_CHECKING:
@@ -80,5 +82,26 @@ register_plant_engine(
         arm=lambda robot, options: MujocoArmPlant(robot, options.contact, options.ground),
         base=lambda base, options: MujocoBasePlant(base, options.contact),
         reads_contact=True,
+    )
+)
+
+
+def _balanced_base(base: DiffDriveModel, _options: EngineOptions) -> Any:
+    from mmpc.base import DiffDriveModel
+
+    robot, _ = balance_inertias(base.robot, merged=(1, 2))
+    names = base.robot.model.names
+    joint_of_v = {base.robot.model.idx_vs[j]: j for j in range(1, base.robot.model.njoints)}
+    right, left = (names[joint_of_v[v]] for v in base.drive_v_index)
+    return DiffDriveModel(robot, base.geometry.wheel_radius, right_wheel=right, left_wheel=left)
+
+
+register_plant_engine(
+    PlantEngine(
+        "pinocchio_balanced",
+        "mmpc's own plant with the inertias the MuJoCo plant runs (balance_inertias): separates the model's change "
+        "from the engine's",
+        arm=lambda robot, _options: ArmPlant(balance_inertias(robot)[0]),
+        base=_balanced_base,
     )
 )

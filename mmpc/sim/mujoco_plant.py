@@ -252,7 +252,9 @@ def _local_points(obj: Any) -> np.ndarray:
     return corners @ obj.placement.rotation.T + obj.placement.translation
 
 
-def _wheel_cylinder(mj: Any, body: Any, robot: Robot, j: int, axis: tuple[float, ...], radius: float, friction: float):  # type: ignore[no-untyped-def]
+def _wheel_cylinder(
+    mj: Any, body: Any, robot: Robot, j: int, axis: tuple[float, ...], radius: float, friction: float
+) -> Any:
     """The collision shape of a driving wheel: a cylinder of the rolling radius the controllers use, about the
     joint's axis, as wide as the wheel's shapes along it."""
     a = np.asarray(axis, dtype=float) / np.linalg.norm(axis)

@@ -178,8 +178,9 @@ class PlantConfig:
     engine: str = key(
         Field(
             (str,),
-            "the simulator of the plant: `pinocchio` (mmpc's, exact rolling constraints) or `mujoco` (the same robot "
-            "generated as a MuJoCo model, the base on its wheels with friction; docs/sim_to_sim.md)",
+            "the simulator of the plant: `pinocchio` (mmpc's, exact rolling constraints), `mujoco` (the same robot "
+            "generated as a MuJoCo model, the base on its wheels with friction; docs/sim_to_sim.md) or "
+            "`pinocchio_balanced` (mmpc's with the inertias MuJoCo runs)",
             check=_engine,
         ),
         "pinocchio",

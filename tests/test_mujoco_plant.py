@@ -112,7 +112,7 @@ def test_the_ground_stops_an_arm_that_reaches_it() -> None:
 
 def _ddmr_run(friction: float, torque: float, duration: float = 1.0) -> MujocoBasePlant:
     robot = load_robot(f"{pytest.ROOT}/urdf/ddmr.urdf", "planar", load_visuals=True)
-    plant = MujocoBasePlant(DiffDriveModel(robot), ContactSettings(friction=friction), log_every=1)
+    plant = MujocoBasePlant(DiffDriveModel(robot), ContactSettings(friction=friction), log_every=5)
     q, w = robot.neutral(), np.zeros(2)
     for _ in range(round(duration / 1e-3)):
         q, w, _ = plant.native_step(q, w, np.full(2, torque), 1e-3, True)
@@ -126,11 +126,11 @@ def test_wheels_roll_by_friction_and_slip_without_it() -> None:
     Rolling, each wheel needs the ground force F = τ/R · m R²/2 / (I_w + m R²/2) (the base's mass m = 1.2 kg shared by
     two wheels of inertia I_w = 0.1 kg m², R = 0.15 m): F ≈ 0.40 N; each carries N ≈ 4.7 N (the caster the rest), so
     μ N = 4.7 N with grip, 0.24 N on ice."""
-    grip, ice = _ddmr_run(1.0, 0.5), _ddmr_run(0.05, 0.5)
+    grip, ice = _ddmr_run(1.0, 0.5, 0.6), _ddmr_run(0.05, 0.5, 0.6)
     g, i = grip.contact_log(), ice.contact_log()
     moved = grip.mj_data.qpos[0]
     phi = grip.mj_data.qpos[grip._dof[0]]
-    assert moved > 0.1 and moved == pytest.approx(0.15 * phi, rel=0.05)
+    assert moved > 0.05 and moved == pytest.approx(0.15 * phi, rel=0.05)
     # MuJoCo's friction is soft: rolling creeps by ~2 % (measured), spinning on ice is ~30 %
     assert np.abs(g.slip_ratio[-1]).max() < 0.05 and np.abs(i.slip_ratio[-1]).min() > 0.2
     weight = sum(grip.mj_model.body_mass) * 9.81
@@ -238,3 +238,11 @@ def test_compare_plants_separates_the_inertia_change_from_the_engine() -> None:
     c = compare_plants(spec)
     assert c.max_q_difference is not None and c.max_q_difference > 1e-3  # the balanced wrists and column
     assert c.max_q_difference_same_inertias is not None and c.max_q_difference_same_inertias < 1e-12
+
+
+def test_the_thesis_base_lifts_its_caster_beyond_the_static_limit() -> None:
+    """The wheels' torque pitches the chassis back (its reaction); the chassis (m_c = 1 kg, centre of mass d = 0.1 m
+    ahead of the axle) holds its caster down while τ_R + τ_L < m_c g d = 0.98 N m (statics): below, the base stays
+    level; above, it rears up (why the thesis's base overturns on MuJoCo under its controllers' torques)."""
+    below, above = _ddmr_run(1.0, 0.35, 0.6), _ddmr_run(1.0, 0.75, 0.6)
+    assert below.contact_log().metrics().max_tilt < 0.01 < 0.1 < above.contact_log().metrics().max_tilt

@@ -15,6 +15,7 @@ from mmpc.sim.mujoco_plant import (
     WheelContactLog,
     WheelContactMetrics,
     balance_inertias,
+    mujoco_model,
 )
 from mmpc.sim.plant import ArmDynamics, ArmPlant, Plant
 from mmpc.sim.recording import Recording, load
@@ -47,6 +48,7 @@ __all__ = [
     "integrator",
     "load",
     "loop_kind",
+    "mujoco_model",
     "plant_engine",
     "register_plant_engine",
     "simulate",

@@ -222,7 +222,8 @@ def markdown_table(comparisons: list[PlantComparison]) -> str:
         name = c.spec if c.spec.endswith(")") else Path(c.spec).stem
         for label, unit, p, m in c.rows():
             if label in _DOC_ROWS:
-                body.append(f"| {name} | {label} | {unit} | {_fmt(p)} | {_fmt(m)} |")
+                cells = (name, label, unit, _fmt(p), _fmt(m))
+                body.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
                 name = ""
     return head + "\n".join(body) + "\n"
 

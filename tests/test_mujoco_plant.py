@@ -29,8 +29,9 @@ from mmpc.sim import (  # noqa: E402
 ARMS = ["ur5", "panda", "urdf/arm_3dof.urdf", "urdf/arm_6dof.urdf"]
 
 
-def _robot(name: str):  # type: ignore[no-untyped-def]
-    return load_robot(name if not name.startswith("urdf/") else f"{pytest.ROOT}/{name}", load_visuals=True)
+def _robot(name: str, visuals: bool = False):  # type: ignore[no-untyped-def]
+    """The robot; with its shapes (slower: meshes) where MuJoCo collides them with the ground."""
+    return load_robot(name if not name.startswith("urdf/") else f"{pytest.ROOT}/{name}", load_visuals=visuals)
 
 
 @pytest.fixture(autouse=True, scope="module")
@@ -86,7 +87,7 @@ GOALS = {
 def test_arm_closed_loops_agree(name: str, integrator: str) -> None:
     """Issue #21's target: the same controller on MuJoCo and on Pinocchio, same integrator class and dt, q within
     1e-3 rad at every instant (measured: ~1e-15, docs/sim_to_sim.md)."""
-    robot = _robot(name)
+    robot = _robot(name, visuals=True)
     q0, goal = (np.array(x) for x in GOALS[name])
     settings = SimSettings(duration=0.5, integrator=integrator)
     mj = MujocoArmPlant(robot, ground=name != "urdf/arm_3dof.urdf")  # the planar arm swings below its base
@@ -100,7 +101,7 @@ def test_arm_closed_loops_agree(name: str, integrator: str) -> None:
 
 def test_the_ground_stops_an_arm_that_reaches_it() -> None:
     """With the ground, the thesis 3-DOF arm swinging below its base is stopped by the floor (it is not without)."""
-    robot = _robot("urdf/arm_3dof.urdf")
+    robot = _robot("urdf/arm_3dof.urdf", visuals=True)
     q0, goal = (np.array(x) for x in GOALS["urdf/arm_3dof.urdf"])
     out = {}
     for ground in (True, False):

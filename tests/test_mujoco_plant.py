@@ -247,3 +247,19 @@ def test_the_thesis_base_lifts_its_caster_beyond_the_static_limit() -> None:
     level; above, it rears up (why the thesis's base overturns on MuJoCo under its controllers' torques)."""
     below, above = _ddmr_run(1.0, 0.35, 0.6), _ddmr_run(1.0, 0.75, 0.6)
     assert below.contact_log().metrics().max_tilt < 0.01 < 0.1 < above.contact_log().metrics().max_tilt
+
+
+def test_the_simulator_timing_is_the_same_on_both_engines() -> None:
+    """Control period (ZOH), actuation delay, encoder noise and a payload mismatch on the UR5: the two engines give
+    the same trajectory to round-off, so the timing lives in the simulator, not in the plant."""
+    from mmpc.app.compare_plants import compare_plants
+
+    overrides = [
+        "task.duration=0.3",
+        "sim.control_period=0.004",
+        "sim.delay_steps=2",
+        "sim.noise_std=1e-4",
+        "plant.payload=2.0",
+    ]
+    c = compare_plants(load_spec(f"{pytest.ROOT}/controllers/ur5_mpc.toml", overrides))
+    assert c.max_q_difference is not None and c.max_q_difference < 1e-12

@@ -266,6 +266,20 @@ CASES = [
         "not a multiple",
     ),
     c(
+        "plant-engine-unknown",
+        "an unknown plant engine",
+        f"run {T2} --set plant.engine='bullet'",
+        errors.SpecError,
+        "[plant] engine: must be one of 'pinocchio', 'mujoco'",
+    ),
+    c(
+        "plant-friction-pinocchio",
+        "a MuJoCo contact key on the Pinocchio plant",
+        f"run {T2} --set plant.friction=0.5",
+        errors.SpecError,
+        "[plant] friction: applies to engine = 'mujoco', not to engine = 'pinocchio'",
+    ),
+    c(
         "sim-tau-limit-zero",
         "torque limit <= 0",
         f"run {T2} --set sim.tau_limit=0.0",

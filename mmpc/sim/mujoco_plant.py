@@ -464,6 +464,22 @@ class MujocoArmPlant(_Stepper):
 
     Raises:
         RobotLoadError: a floating or planar root, an unsupported joint or geometry, or an inertia MuJoCo refuses.
+
+    Examples:
+        The same controller on MuJoCo and on Pinocchio (RK4, dt = 1 ms): the same trajectory to round-off.
+
+        >>> import numpy as np
+        >>> from mmpc import load_robot
+        >>> from mmpc.control import ComputedTorque, PDLaw
+        >>> from mmpc.plan import JointSetpoint
+        >>> from mmpc.sim import ArmPlant, MujocoArmPlant, SimSettings, simulate
+        >>> robot = load_robot("ur5", load_visuals=False)
+        >>> runs = []
+        >>> for plant in (ArmPlant(robot), MujocoArmPlant(robot)):
+        ...     ctrl = ComputedTorque(robot, PDLaw.create(25.0, 10.0, 6), JointSetpoint(np.full(6, 0.5)))
+        ...     runs.append(simulate(plant, ctrl, np.zeros(6), np.zeros(6), SimSettings(duration=0.5)).q)
+        >>> bool(np.abs(runs[0] - runs[1]).max() < 1e-12)
+        True
     """
 
     def __init__(self, robot: Robot, contact: ContactSettings | None = None, ground: bool = True) -> None:

@@ -553,7 +553,7 @@ class MujocoArmPlant(_Stepper):
         self, q: np.ndarray, w: np.ndarray, tau: np.ndarray, dt: float, rk4: bool
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q⁺, w⁺, ẇ) after one MuJoCo step of ``dt`` [s] with ``tau`` [N m] held; ẇ is MuJoCo's ``qacc`` after
-        the step (RK4: the combination of the stages' accelerations the step used)."""
+        the step: Euler, the acceleration at the start; RK4, the stages' weighted mean (w⁺ − w)/dt."""
         self._configure(dt, rk4)
         d = self.mj_data
         if not self._is_current(q, w):

@@ -42,6 +42,7 @@ nav:
       - Beyond the thesis: beyond.md
       - Robustness study: robustness.md
   - The scene: scene.md
+  - Sim to sim (MuJoCo): sim_to_sim.md
   - Performance: performance.md
   - Design: design.md
 

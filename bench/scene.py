@@ -53,16 +53,17 @@ def main(out: Path) -> None:
         c0 = time.process_time()
         res = run_spec(spec)
         cpu = time.process_time() - c0
-        m, scene = res.summary["metrics"], res.summary["scene"]
-        plan = scene.get("plan") or {}
-        share = scene["clearance_seconds"] / cpu
+        m = res.summary["metrics"]
+        plan = res.extras.get("scene_plan") or {}  # with its wall-clock seconds (the summary has none)
+        seconds = res.extras["clearance_seconds"]
+        share = seconds / cpu
         by_kind = ", ".join(f"{k} {v:.4f}" for k, v in m["min_clearance_by_kind"].items())
         print(
             f"{label}: min clearance {m['min_clearance']:.4f} m ({m['min_clearance_at']['kind']}, "
             f"{' / '.join(m['min_clearance_at']['links'])}, t = {m['min_clearance_at']['t']:.2f} s); by kind: "
             f"{by_kind}; contacts {m['collisions']}; ee error {1e3 * m['ee_final_error']:.3f} mm; planning "
             f"{plan.get('seconds', 0.0):.3f} s; base path {plan.get('base_path', {}).get('planner', '-')}; arm "
-            f"{plan.get('arm', {}).get('motion', '-')}; clearance {scene['clearance_seconds']:.3f} s of "
+            f"{plan.get('arm', {}).get('motion', '-')}; clearance {seconds:.3f} s of "
             f"{cpu:.2f} s CPU ({100 * share:.1f} %)"
         )
         results[label] = res

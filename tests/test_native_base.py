@@ -44,17 +44,6 @@ def controller(base, profile="linear", feedforward=True, cls=IOTracking, law_cls
     return cls(io, law, ref_cls(start, start + np.array([3.0, 2.0]), 2.0, profile), feedforward=feedforward)
 
 
-def stable(summary):
-    """A run's summary without its wall-clock entries (the scene's clearance and planning seconds)."""
-    out = dict(summary)
-    scene = dict(out.get("scene") or {})
-    scene.pop("clearance_seconds", None)
-    if isinstance(scene.get("plan"), dict):
-        scene["plan"] = {k: v for k, v in scene["plan"].items() if k != "seconds"}
-    out["scene"] = scene
-    return out
-
-
 def python_loop(monkeypatch):
     monkeypatch.setattr(NativeBaseTracking, "create", classmethod(lambda cls, *a: None))
     monkeypatch.setattr(NativePlantStep, "create", classmethod(lambda cls, *a: None))
@@ -162,7 +151,7 @@ def test_the_thesis_base_task_is_the_python_loops_bit_for_bit(monkeypatch):
     slow = run_spec(spec)
     for name in FIELDS:
         assert np.array_equal(getattr(fast.recording, name), getattr(slow.recording, name)), name
-    assert stable(fast.summary) == stable(slow.summary)
+    assert fast.summary == slow.summary
 
 
 def test_the_thesis_mobile_manipulator_is_the_python_loops_bit_for_bit(monkeypatch):
@@ -195,7 +184,7 @@ def test_the_thesis_mobile_manipulator_is_the_python_loops_bit_for_bit(monkeypat
         assert set(fast.recording.phase.tolist()) == {0, 1}  # it switched
         for name in FIELDS:
             assert np.array_equal(getattr(fast.recording, name), getattr(slow.recording, name)), name
-        assert stable(fast.summary) == stable(slow.summary)
+        assert fast.summary == slow.summary
     assert mm_task is not None
 
 
@@ -218,4 +207,4 @@ def test_a_planned_arm_motion_is_tracked_by_the_python_controller_bit_for_bit(mo
     assert set(fast.recording.phase.tolist()) == {0, 1}
     for name in FIELDS:
         assert np.array_equal(getattr(fast.recording, name), getattr(slow.recording, name)), name
-    assert fast.summary["metrics"]["ee_final_error"] == slow.summary["metrics"]["ee_final_error"]
+    assert fast.summary == slow.summary

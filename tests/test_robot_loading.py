@@ -366,8 +366,11 @@ def test_effort_limits_are_reported_when_exceeded(tmp_path):
     stream = io.StringIO()
     print_warnings(result, stream)
     lines = stream.getvalue().splitlines()
-    assert lines == [f"mmpc: warning: {line}" for line in run_warnings(result)] and len(lines) == 1
-    assert lines[0].startswith("mmpc: warning: mybot: torques exceed the URDF effort limits") and "j1" in lines[0]
+    assert lines == [f"mmpc: warning: {line}" for line in run_warnings(result)] and len(lines) == 2
+    # its meshes are missing: no collision geometry, so no clearance, and it says so
+    assert lines[0].startswith("mmpc: warning: mybot: clearance not computed: its collision geometry did not load")
+    assert result.summary["scene"] == {"clearance": None, "note": lines[0].split("mybot: ", 1)[1]}
+    assert lines[1].startswith("mmpc: warning: mybot: torques exceed the URDF effort limits") and "j1" in lines[1]
 
 
 def test_effort_limits_are_enforced_with_tau_limit_urdf(tmp_path):
@@ -377,7 +380,7 @@ def test_effort_limits_are_enforced_with_tau_limit_urdf(tmp_path):
     np.testing.assert_allclose(peak, [5.0, 0.2])  # saturated at the limits
     from mmpc.app.notices import run_warnings
 
-    assert run_warnings(result) == []
+    assert [w.split(": ", 2)[1] for w in run_warnings(result)] == ["clearance not computed"]  # no effort line
 
 
 def test_tau_limit_urdf_needs_an_effort_limit_for_every_actuator(tmp_path):

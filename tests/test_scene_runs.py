@@ -59,7 +59,7 @@ def test_obstacle_course_is_driven_around(capsys: pytest.CaptureFixture[str]) ->
     plan = d["scene"]["plan"]
     assert plan["base_path"]["planner"].startswith("OMPL")  # the crate at (22, 38) blocks the line
     assert plan["base_path"]["length"] > 17.8  # longer than the straight line
-    assert plan["seconds"] <= 10.0  # a loose bound on a shared machine (2 s is measured in docs/scene.md)
+    assert "seconds" not in json.dumps(plan)  # wall-clock times stay out of the JSON (bench/scene.py prints them)
     assert m["min_clearance"] >= 0.05 and m["collisions"] == 0
     assert m["min_clearance_by_kind"]["obstacle"] >= 0.2  # planned at 0.3 m; C tracks it to a few cm
     assert m["ee_final_error"] <= 0.005 and m["done"]

@@ -15,7 +15,7 @@ from typing import Any
 
 from mmpc.app.results import RunResult
 from mmpc.app.spec import Spec
-from mmpc.errors import MmpcError, SpecError
+from mmpc.errors import MmpcError, RobotLoadError, SpecError
 from mmpc.robot import Robot, reload_robot
 from mmpc.scene import ClearanceReport, CollisionScene, Obstacle, as_obstacle, clearance_of, has_collision_tags
 
@@ -23,6 +23,8 @@ __all__ = ["CLEARANCE_KEY", "clearance_warning", "is_mobile", "obstacles_of", "s
 
 #: The extras / metadata key of the clearance.
 CLEARANCE_KEY = "clearance"
+#: The extras key of the reason a run has no clearance.
+SKIPPED_KEY = "clearance_skipped"
 
 
 def is_mobile(spec: Spec, robot: Robot) -> bool:
@@ -59,33 +61,57 @@ def _with_visuals(robot: Robot) -> Robot:
     return reload_robot(robot.source, load_visuals=True)
 
 
+def _without_seconds(x: Any) -> Any:
+    """``x`` without its ``seconds`` entries (wall-clock times), at any depth: a run's JSON is the same every time."""
+    if isinstance(x, dict):
+        return {k: _without_seconds(v) for k, v in x.items() if k != "seconds"}
+    if isinstance(x, list):
+        return [_without_seconds(v) for v in x]
+    return x
+
+
 def with_clearance(spec: Spec, result: RunResult) -> RunResult:
-    """``result`` with its clearance (module docstring); a scene already built by the runner is reused."""
+    """``result`` with its clearance (module docstring); a scene already built by the runner is reused.
+
+    The wall-clock costs (the clearance's, the planners') stay out of the summary, which is the same for the same
+    spec every time: ``result.extras["clearance_seconds"]`` and ``result.extras["scene_plan"]`` keep them
+    (bench/scene.py prints them). A robot whose collision geometry cannot be loaded (its meshes missing) and a
+    spec without a ``[scene]`` section runs without a clearance: ``scene.clearance`` is ``None`` with the reason,
+    and a warning line says so; with a ``[scene]`` section it is the loading error."""
     scene = result.extras.get("collision_scene")
     if not isinstance(scene, CollisionScene):
-        scene = scene_of(spec, result.robot)
+        try:
+            scene = scene_of(spec, result.robot)
+        except RobotLoadError as exc:
+            if spec.section("scene"):
+                raise
+            reason = f"clearance not computed: its collision geometry did not load ({exc})"
+            head = {**result.head, "scene": {"clearance": None, "note": reason}}
+            return dataclasses.replace(result, head=head, extras={**result.extras, SKIPPED_KEY: reason})
     rec = result.recording
     start = time.perf_counter()
     report = clearance_of(scene, rec.t, rec.q, spec.scene.rate)
     seconds = time.perf_counter() - start
     meta = dict(rec.metadata)
-    record = report.as_record()
-    record["seconds"] = seconds
-    meta[CLEARANCE_KEY] = record
+    meta[CLEARANCE_KEY] = report.as_record()
     view: dict[str, Any] = dict(meta.get("scene") or {})
     view["obstacles"] = [o.as_dict() for o in scene.obstacles]
     view["contacts"] = [c.as_dict() for c in report.contacts]
     meta["scene"] = view
     rec = dataclasses.replace(rec, metadata=meta)
-    extras = {**result.extras, CLEARANCE_KEY: report, "collision_scene": scene}
+    extras = {**result.extras, CLEARANCE_KEY: report, "collision_scene": scene, "clearance_seconds": seconds}
     extra_metrics = {**result.extra_metrics, **report.metrics()}
-    described = {**scene.describe(), "rate": report.rate, "clearance_seconds": seconds}
-    described["plan"] = result.extras.get("scene_plan")
+    described = {**scene.describe(), "rate": report.rate}
+    described["plan"] = _without_seconds(result.extras.get("scene_plan"))
     head = {**result.head, "scene": described}
     return dataclasses.replace(result, recording=rec, extras=extras, extra_metrics=extra_metrics, head=head)
 
 
 def clearance_warning(result: RunResult) -> str | None:
-    """The stderr line of a run that touched the world (None otherwise)."""
+    """The stderr line of a run that touched the world, or whose clearance could not be computed (None
+    otherwise)."""
+    skipped = result.extras.get(SKIPPED_KEY)
+    if isinstance(skipped, str):
+        return skipped
     report = result.extras.get(CLEARANCE_KEY)
     return report.warning() if isinstance(report, ClearanceReport) else None

@@ -70,10 +70,8 @@ def check_matches(rec: Recording, robot: Robot, where: str) -> None:
         raise RecordingError(f"{where}: recorded with robot '{name}', not '{robot.name}'")
 
 
-def render_recording(path: Path, html: Path, fps: float = 30.0, camera: str = "auto") -> HtmlExport:
-    """``mmpc render RECORDING.npz --html OUT.html``."""
-    rec = load(path)
-    robot = robot_of(rec, str(path))
+def _export(rec: Recording, robot: Robot, html: Path, fps: float, camera: str) -> HtmlExport:
+    """The animation of ``rec`` on ``robot`` with the scene's overlays and obstacles."""
     markers, paths = scene_overlays(rec, robot)
     return export_html(
         robot,
@@ -87,6 +85,13 @@ def render_recording(path: Path, html: Path, fps: float = 30.0, camera: str = "a
         camera=camera_mode(camera),
         obstacles=rec.metadata.get("scene", {}).get("obstacles", ()),
     )
+
+
+def render_recording(path: Path, html: Path, fps: float = 30.0, camera: str = "auto") -> HtmlExport:
+    """``mmpc render RECORDING.npz --html OUT.html``."""
+    rec = load(path)
+    robot = robot_of(rec, str(path))
+    return _export(rec, robot, html, fps, camera)
 
 
 def render_result(result: RunResult, html: Path, fps: float = 30.0, camera: str = "auto") -> HtmlExport:
@@ -101,16 +106,4 @@ def render_result(result: RunResult, html: Path, fps: float = 30.0, camera: str 
             if kind == "lock":
                 robot = robot.locked(list(args[0]), np.asarray(args[1], dtype=float))
     check_matches(rec, robot, "run")
-    markers, paths = scene_overlays(rec, robot)
-    return export_html(
-        robot,
-        rec.t,
-        rec.q,
-        html,
-        fps=fps,
-        markers=markers,
-        paths=paths,
-        title=robot.name,
-        camera=camera_mode(camera),
-        obstacles=rec.metadata.get("scene", {}).get("obstacles", ()),
-    )
+    return _export(rec, robot, html, fps, camera)

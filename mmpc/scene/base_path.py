@@ -15,7 +15,11 @@ checked (a :class:`~mmpc.errors.PlanningError` if one fails). OMPL's random gene
 
 :class:`PathReference` maps a time law of the arc length s(t) (constant speed in a given time, as the thesis's
 line eq. 4.17, or ruckig's jerk-limited profile under v/a/j limits) onto C's path, interpolated by a cubic
-spline of the arc length: pos = c(s), vel = c'(s) ṡ, acc = c''(s) ṡ² + c'(s) s̈.
+spline of the arc length: pos = c(s), vel = c'(s) ṡ, acc = c''(s) ṡ² + c'(s) s̈. Given the path's headings
+(a holonomic base, planned in SE(2)), :meth:`PathReference.heading_reference` is the heading along the path with
+the same time law — θ(s) a cubic spline of the unwrapped headings through the planned poses, θ̇ = θ'(s) ṡ,
+θ̈ = θ''(s) ṡ² + θ'(s) s̈ —, so a base that tracks C and its heading (:class:`~mmpc.control.pose_tracking.
+PoseTracking`) drives the poses that were checked.
 """
 
 from __future__ import annotations
@@ -32,7 +36,7 @@ from mmpc.errors import ParameterError, PlanningError
 from mmpc.plan.trajectory import ClampedReference, RuckigProfile, Sample
 from mmpc.validate import finite_vector, positive
 
-__all__ = ["SPACES", "BasePath", "PathReference", "plan_base_path", "segment_is_free", "tracked_point_path"]
+__all__ = ["SPACES", "BasePath", "PathHeading", "PathReference", "plan_base_path", "segment_is_free", "tracked_point_path"]
 
 SPACES = ("dubins", "reeds_shepp", "se2")
 #: A pose validity test: (x, y, θ) -> bool.
@@ -179,6 +183,9 @@ class PathReference(ClampedReference):
 
     Exactly one of ``duration`` [s] (constant speed, as the thesis's line) or ``limits`` (v_max [m/s], a_max
     [m/s²], j_max [m/s³]: ruckig, at rest at both ends; ``duration`` is then a minimum, ``min_duration``).
+    ``headings`` (n,) [rad]: the heading at each point (a planned SE(2) path), for :meth:`heading_reference`.
+    Points closer than 1e-9 m to the previous one are dropped (with their headings: a turn in place has no arc
+    length to spread over, so the heading change is then refused).
     """
 
     def __init__(
@@ -188,6 +195,7 @@ class PathReference(ClampedReference):
         limits: tuple[float, float, float] | None = None,
         *,
         min_duration: float | None = None,
+        headings: npt.ArrayLike | None = None,
     ) -> None:
         pts = np.asarray(points, dtype=float)
         if pts.ndim != 2 or pts.shape[1] != 2 or pts.shape[0] < 2 or not np.all(np.isfinite(pts)):
@@ -198,6 +206,16 @@ class PathReference(ClampedReference):
         s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
         if s[-1] <= 0.0:
             raise ParameterError("the path has zero length")
+        self.headings: np.ndarray | None = None
+        if headings is not None:
+            th = np.asarray(headings, dtype=float)
+            if th.shape != (keep.size,) or not np.all(np.isfinite(th)):
+                raise ParameterError(f"headings must be {keep.size} finite numbers (one per path point) [rad]")
+            th = np.unwrap(th)
+            turn = np.abs(np.diff(th))
+            if np.any(turn[~keep[1:]] > 1e-9):
+                raise ParameterError("the path turns in place (a heading change with no arc length)")
+            self.headings = th[keep]
         self.points, self.arc_length = pts, s
         self.length = float(s[-1])
         self._curve = CubicSpline(s, pts, axis=0, bc_type="natural")
@@ -213,6 +231,20 @@ class PathReference(ClampedReference):
             T = positive("duration", float(duration))  # type: ignore[arg-type]  # not None here
         super().__init__(pts[0].copy(), pts[-1].copy(), T)
 
+    def heading_reference(self) -> PathHeading | None:
+        """The heading along the path with this reference's time law (module docstring); ``None`` without
+        ``headings``."""
+        return None if self.headings is None else PathHeading(self, self.headings)
+
+    def arc_length_at(self, t: float) -> tuple[float, float, float]:
+        """s(t) [m] (clamped to the path), ṡ [m/s], s̈ [m/s²] at 0 <= t <= duration."""
+        if self._profile is None:
+            s, ds, dds = t * self.length / self._duration, self.length / self._duration, 0.0
+        else:
+            p, v, a = self._profile.trajectory.at_time(t)
+            s, ds, dds = p[0], v[0], a[0]
+        return min(max(s, 0.0), self.length), ds, dds
+
     def _law(self, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if self._profile is None:
             v = self.length / self._duration
@@ -222,12 +254,7 @@ class PathReference(ClampedReference):
 
     def _at(self, t: float) -> Sample:
         """One sample: the spline's piece evaluated directly (the closed loop calls this every control step)."""
-        if self._profile is None:
-            s, ds, dds = t * self.length / self._duration, self.length / self._duration, 0.0
-        else:
-            p, v, a = self._profile.trajectory.at_time(t)
-            s, ds, dds = p[0], v[0], a[0]
-        s = min(max(s, 0.0), self.length)
+        s, ds, dds = self.arc_length_at(t)
         x = self.arc_length
         i = min(max(int(np.searchsorted(x, s, side="right")) - 1, 0), x.size - 2)
         h = s - x[i]
@@ -242,3 +269,28 @@ class PathReference(ClampedReference):
         s = np.clip(s, 0.0, self.length)
         d1, d2 = self._d1(s), self._d2(s)
         return self._curve(s), d1 * ds[:, None], d2 * (ds**2)[:, None] + d1 * dds[:, None]
+
+
+class PathHeading(ClampedReference):
+    """The heading [rad] along a :class:`PathReference`'s path, with its time law (dimension 1; module docstring):
+    θ(t) = θ(s(t)), a cubic spline (natural) of the unwrapped headings over the path's arc length."""
+
+    def __init__(self, path: PathReference, headings: npt.ArrayLike) -> None:
+        th = np.asarray(headings, dtype=float)
+        if th.shape != path.arc_length.shape:
+            raise ParameterError(f"PathHeading: {th.size} headings for {path.arc_length.size} path points")
+        self.path = path
+        self._curve = CubicSpline(path.arc_length, th, bc_type="natural")
+        self._d1, self._d2 = self._curve.derivative(1), self._curve.derivative(2)
+        super().__init__(th[:1].copy(), th[-1:].copy(), path.duration)
+
+    def _at(self, t: float) -> Sample:
+        s, ds, dds = self.path.arc_length_at(t)
+        d1, d2 = float(self._d1(s)), float(self._d2(s))
+        return Sample(np.array([float(self._curve(s))]), np.array([d1 * ds]), np.array([d2 * ds * ds + d1 * dds]))
+
+    def _inside(self, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        s, ds, dds = self.path._law(ts)
+        s = np.clip(s, 0.0, self.path.length)
+        d1, d2 = self._d1(s), self._d2(s)
+        return self._curve(s)[:, None], (d1 * ds)[:, None], (d2 * ds**2 + d1 * dds)[:, None]

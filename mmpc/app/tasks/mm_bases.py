@@ -5,7 +5,9 @@ base tracker that kind takes.
   :class:`~mmpc.control.base_tracking.IOTracking` on a point C off the wheel axis (default offset 0.3 m ahead);
 * ``"omni"``: :class:`~mmpc.base.OmniBase` (four mecanum wheels), tracked by
   :class:`~mmpc.control.pose_tracking.PoseTracking`: C at the base origin (offset 0) and the heading held at the
-  plan's standoff heading alpha (the pose the arm's goal was solved for), so the base translates to M.
+  plan's standoff heading alpha (the pose the arm's goal was solved for), so the base translates to M; along a
+  path planned in SE(2) (``[scene] plan = true``, :mod:`mmpc.app.tasks.scene_plan`) the heading follows the
+  path's headings instead (:meth:`mmpc.scene.base_path.PathReference.heading_reference`), ending at alpha.
 
 The kind is ``"omni"`` when ``[robot] base = "omni"`` or ``[robot] wheel_joints`` has four names, else
 ``"diff_drive"``.
@@ -70,7 +72,10 @@ def controller_base_model(spec: Spec, robot: Robot, q0: np.ndarray, arm_names: l
 
 
 def make_tracker(spec: Spec, io: IOLinearization, law: PDLaw, reference: Reference, heading: float) -> IOTracking:
-    """IOTracking on C (a differential drive), or PoseTracking of C and the heading ``heading`` [rad] (omni)."""
+    """IOTracking on C (a differential drive), or PoseTracking of C and the heading (omni): the reference's own
+    heading along its path when it has one (a planned SE(2) path), else ``heading`` [rad] held."""
     if base_kind(spec) == "omni":
-        return PoseTracking(io, law, reference, heading)
+        along = getattr(reference, "heading_reference", None)  # the capability of a planned path (PathReference)
+        path_heading = along() if callable(along) else None
+        return PoseTracking(io, law, reference, heading if path_heading is None else path_heading)
     return IOTracking(io, law, reference)

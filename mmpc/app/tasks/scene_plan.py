@@ -145,6 +145,13 @@ def plan_in_scene(
         pose = np.array([x, y, th])
         return all(scene.clears(_pose_q(q0, pose, arm_q, p), base_margins) for p in postures)
 
+    if n_drive != 2 and "turning_radius" in spec.sections.get("scene", {}):
+        raise spec.error(
+            "scene",
+            "turning_radius",
+            f"applies to a base with two drive inputs (a Dubins path); this base has {n_drive} (holonomic: its path "
+            "is planned in SE(2))",
+        )
     a = plan.base_start
     theta0 = float(q0[2])
     info: dict[str, Any] = {"margin": margin, "standoff_moved": moved}
@@ -170,18 +177,23 @@ def plan_in_scene(
             time_limit=spec.scene.planning_time,
         )
         c_path = tracked_point_path(path.poses, offset)
+        # a holonomic base tracks the path's headings too (PoseTracking): the checked poses are the driven ones
+        headings = path.poses[:, 2] if space == "se2" else None
         task = spec.task
         if task.reference == "ruckig":
             base_ref = PathReference(
-                c_path, limits=(float(task.v_max), float(task.a_max), float(task.j_max)), min_duration=task.travel_time
+                c_path,
+                limits=(float(task.v_max), float(task.a_max), float(task.j_max)),
+                min_duration=task.travel_time,
+                headings=headings,
             )
         else:
             if task.travel_time is None:
                 raise spec.error("task", "travel_time", "missing (the time to travel the planned base path, s)")
-            base_ref = PathReference(c_path, duration=float(task.travel_time))
+            base_ref = PathReference(c_path, duration=float(task.travel_time), headings=headings)
         info["base_path"] = {
             "planner": f"OMPL RRT-Connect, {'Dubins' if space == 'dubins' else 'SE(2)'}",
-            "turning_radius": radius,
+            **({"turning_radius": radius} if space == "dubins" else {"heading": "interpolated along the path"}),
             "length": path.length,
             "seconds": path.seconds,
             "poses": len(path.poses),

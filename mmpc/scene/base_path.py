@@ -36,7 +36,15 @@ from mmpc.errors import ParameterError, PlanningError
 from mmpc.plan.trajectory import ClampedReference, RuckigProfile, Sample
 from mmpc.validate import finite_vector, positive
 
-__all__ = ["SPACES", "BasePath", "PathHeading", "PathReference", "plan_base_path", "segment_is_free", "tracked_point_path"]
+__all__ = [
+    "SPACES",
+    "BasePath",
+    "PathHeading",
+    "PathReference",
+    "plan_base_path",
+    "segment_is_free",
+    "tracked_point_path",
+]
 
 SPACES = ("dubins", "reeds_shepp", "se2")
 #: A pose validity test: (x, y, θ) -> bool.

@@ -254,7 +254,8 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> RunResult:
         from mmpc.app.tasks.scene_plan import plan_in_scene
 
         try:
-            plan, scene, info = plan_in_scene(spec, robot, plan, q0, _offset(spec), arm_names, plant.n_drive)
+            gains = _arm_gains(spec, len(arm_names))
+            plan, scene, info = plan_in_scene(spec, robot, plan, q0, _offset(spec), arm_names, plant.n_drive, gains)
         except (PlanningError, ParameterError) as exc:
             raise type(exc)(f"{spec.where('scene')}: {exc}") from None
         info["start_posture"] = {"q0_arm": list(spec.task.q0_arm), "chosen": chosen}
@@ -346,6 +347,16 @@ def _completion(m: MobileManipulatorMetrics, t_end: float) -> Completion:
         f"the end effector is {m.ee_final_error:.4g} m from the target N at t = {t_end:g} s "
         f"(tolerance {m.ee_tolerance:g} m)",
     )
+
+
+def _arm_gains(spec: Spec, n_arm: int) -> Any:
+    """The arm law's set-point gains (a PD on a computed torque: its swing is predictable), else None."""
+    if spec.controller.registration.name == CUSTOM:
+        return None
+    c = spec.controller
+    law, _ = law_of(c.kind, c.config, n_arm, spec.where("controller"))
+    pd = getattr(law, "pd_gains", None)
+    return pd() if callable(pd) else None
 
 
 def _offset(spec: Spec) -> list[float]:

@@ -35,6 +35,7 @@ import pinocchio as pin
 
 from mmpc.app.scene_run import scene_of
 from mmpc.app.spec import Spec
+from mmpc.control.laws import PDGains
 from mmpc.errors import PlanningError, SpecError
 from mmpc.plan.standoff import Standoff
 from mmpc.plan.trajectory import JointSetpoint, Reference
@@ -43,6 +44,7 @@ from mmpc.robot import Robot
 from mmpc.scene import CollisionScene
 from mmpc.scene.arm_path import plan_arm_path, retime_waypoints
 from mmpc.scene.arm_path import segment_is_free as arm_segment_is_free
+from mmpc.scene.arm_swing import pd_step_path
 from mmpc.scene.base_path import PathReference, plan_base_path, segment_is_free, tracked_point_path
 
 __all__ = [
@@ -79,11 +81,14 @@ def plan_in_scene(
     offset: list[float],
     arm_names: list[str],
     n_drive: int = 2,
+    arm_gains: PDGains | None = None,
 ) -> tuple[Plan, CollisionScene, dict[str, Any]]:
     """The collision-aware plan (module docstring), the scene, and what was planned (JSON-ready).
 
     ``n_drive``: the base's number of drive inputs; 2 (a differential drive) plans in a Dubins space, more (a
-    holonomic base) in plain SE(2).
+    holonomic base) in plain SE(2). ``arm_gains``: the arm law's set-point gains (kp, kd) when it is a PD on a
+    computed torque (:meth:`mmpc.control.laws.PDLaw.pd_gains`), which makes its set-point swing predictable
+    (:func:`mmpc.scene.arm_swing.pd_step_path`); ``None`` otherwise.
     """
     t_start = time.perf_counter()
     scene = scene_of(spec, robot)
@@ -157,6 +162,7 @@ def plan_in_scene(
     info: dict[str, Any] = {"margin": margin, "standoff_moved": moved}
     straight = not moved and segment_is_free(path_free, a, nominal[:2], PATH_RESOLUTION)
     base_ref: Reference = plan.phases[0].reference
+    th_ref: tuple[np.ndarray, np.ndarray] | None = None  # C's arc length -> the base's heading (a planned path)
     if straight:
         info["base_path"] = {"planner": "straight line (free)", "length": float(np.linalg.norm(nominal[:2] - a))}
     else:
@@ -177,6 +183,10 @@ def plan_in_scene(
             time_limit=spec.scene.planning_time,
         )
         c_path = tracked_point_path(path.poses, offset)
+        th_ref = (
+            np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(c_path, axis=0), axis=1))]),
+            np.unwrap(path.poses[:, 2]),
+        )
         # a holonomic base tracks the path's headings too (PoseTracking): the checked poses are the driven ones
         headings = path.poses[:, 2] if space == "se2" else None
         task = spec.task
@@ -200,7 +210,9 @@ def plan_in_scene(
             "seed": spec.scene.seed,
         }
     # the arm's motion, checked (and planned when the direct one collides) at the nominal pose
-    arm_info, arm_phase = _arm_motion(spec, robot, scene, plan, q0, arm_q, nominal, goal, margin)
+    arm_info, arm_phase = _arm_motion(spec, robot, scene, plan, q0, arm_q, nominal, goal, margin, arm_gains)
+    if spec.task.mode == "whole_body":
+        arm_info = _whole_body_swing(scene, q0, arm_q, nominal, goal, margin, arm_gains, base_ref, th_ref, offset)
     info["arm"] = arm_info
     base = plan.phases[0]
     phases = (dataclasses.replace(base, reference=base_ref), arm_phase, *plan.phases[2:])
@@ -225,25 +237,59 @@ def _arm_motion(
     nominal: np.ndarray,
     goal: np.ndarray,
     margin: float,
+    gains: PDGains | None = None,
 ) -> tuple[dict[str, Any], Phase]:
-    """The arm phase: a set point when the direct motion is free, else a planned, retimed trajectory."""
+    """The arm phase (module docstring, 4.): the set point when the closed loop's predicted swing is free, the
+    checked straight segment tracked as a trajectory when that is free, else a planned, retimed trajectory."""
     arm = plan.phases[1]
     q_start = q0[arm_q]
-
-    # the ground and the obstacles are kept at the margin, or at what the start and the goal keep when less
-    ends = [_pose_q(q0, nominal, arm_q, x) for x in (q_start, goal)]
-    margins = {k: max(0.0, min([margin, *(scene.min_distance(x, (k,)) for x in ends)])) for k in ("obstacle", "ground")}
-    margins["self"] = 0.0
+    margins = _arm_margins(scene, q0, arm_q, nominal, q_start, goal, margin)
 
     def free(q_arm: np.ndarray) -> bool:
         return scene.clears(_pose_q(q0, nominal, arm_q, q_arm), margins)
 
     setpoint = dataclasses.replace(arm, reference=JointSetpoint(goal))
     if spec.task.mode != "two_phase":
-        return {"motion": "whole body (checked by the run's clearance)"}, setpoint
-    if arm_segment_is_free(free, q_start, goal, ARM_RESOLUTION):
-        return {"motion": "direct (free)", "resolution": ARM_RESOLUTION}, setpoint
+        return {}, setpoint  # the whole-body swing is checked by _whole_body_swing
+    swing_collides = None
+    if gains is not None:
+        swing = pd_step_path(q_start, goal, gains.kp, gains.kd, ARM_RESOLUTION)
+        bad = next((k for k, x in enumerate(swing.q) if not free(x)), None)
+        if bad is None:
+            return {
+                "motion": "set point: the closed loop's predicted swing checked (free)",
+                "resolution": ARM_RESOLUTION,
+                "checked": len(swing.q),
+                "swing_time": float(swing.t[-1]),
+            }, setpoint
+        swing_collides = float(swing.t[bad])
     model = robot.model
+    locked = [model.names[j] for j in range(1, model.njoints) if model.idx_qs[j] not in arm_q]
+    arm_robot = robot.locked(locked, q0)
+    v_idx = [model.idx_vs[model.getJointId(arm_robot.model.names[j])] for j in range(1, arm_robot.model.njoints)]
+    tau = model.effortLimit[v_idx]
+    vel = np.minimum(model.velocityLimit[v_idx], spec.scene.arm_v_max / ARM_TORQUE_MARGIN)
+
+    def tracked(waypoints: np.ndarray, info: dict[str, Any]) -> tuple[dict[str, Any], Phase]:
+        def retimed(last: np.ndarray) -> Reference:
+            wp = waypoints.copy()
+            wp[-1] = last
+            return retime_waypoints(arm_robot, wp, tau, vel, ARM_TORQUE_MARGIN)
+
+        ref = retimed(goal)
+        info = {
+            **info,
+            "resolution": ARM_RESOLUTION,
+            "waypoints": waypoints.tolist(),
+            "duration": ref.duration,
+            "torque_margin": ARM_TORQUE_MARGIN,
+            **({} if swing_collides is None else {"set_point_swing_collides_at": swing_collides}),
+        }
+        return info, dataclasses.replace(arm, reference=ref, replan=lambda pose: retimed(plan.arm_goal_at(pose)))
+
+    if arm_segment_is_free(free, q_start, goal, ARM_RESOLUTION):
+        # the segment that was checked is the one tracked (a set point's swing is not that segment)
+        return tracked(np.array([q_start, goal]), {"motion": "straight segment (free), tracked as a trajectory"})
     lo, hi = model.lowerPositionLimit[arm_q], model.upperPositionLimit[arm_q]
     path = plan_arm_path(
         free,
@@ -255,28 +301,89 @@ def _arm_motion(
         seed=spec.scene.seed,
         time_limit=spec.scene.planning_time,
     )
-    locked = [model.names[j] for j in range(1, model.njoints) if model.idx_qs[j] not in arm_q]
-    arm_robot = robot.locked(locked, q0)
-    v_idx = [model.idx_vs[model.getJointId(arm_robot.model.names[j])] for j in range(1, arm_robot.model.njoints)]
-    tau = model.effortLimit[v_idx]
-    vel = np.minimum(model.velocityLimit[v_idx], spec.scene.arm_v_max / ARM_TORQUE_MARGIN)
-    waypoints = path.waypoints
+    return tracked(
+        path.waypoints, {"motion": "planned (OMPL RRT-Connect, shortcut, re-checked)", "seconds": path.seconds}
+    )
 
-    def retimed(last: np.ndarray) -> Reference:
-        wp = waypoints.copy()
-        wp[-1] = last
-        return retime_waypoints(arm_robot, wp, tau, vel, ARM_TORQUE_MARGIN)
 
-    ref = retimed(goal)
-    info = {
-        "motion": "planned (OMPL RRT-Connect, shortcut, re-checked)",
+def _arm_margins(
+    scene: CollisionScene,
+    q0: np.ndarray,
+    arm_q: list[int],
+    nominal: np.ndarray,
+    q_start: np.ndarray,
+    goal: np.ndarray,
+    margin: float,
+    start_pose: np.ndarray | None = None,
+) -> dict[str, float]:
+    """The ground and the obstacles kept at the margin, or at what the start and the goal keep when less; the
+    robot itself at 0. The start at ``start_pose`` (default the nominal pose), the goal at the nominal pose."""
+    ends = [
+        _pose_q(q0, nominal if start_pose is None else start_pose, arm_q, q_start),
+        _pose_q(q0, nominal, arm_q, goal),
+    ]
+    margins = {k: max(0.0, min([margin, *(scene.min_distance(x, (k,)) for x in ends)])) for k in ("obstacle", "ground")}
+    margins["self"] = 0.0
+    return margins
+
+
+def _whole_body_swing(
+    scene: CollisionScene,
+    q0: np.ndarray,
+    arm_q: list[int],
+    nominal: np.ndarray,
+    goal: np.ndarray,
+    margin: float,
+    gains: PDGains | None,
+    base_ref: Reference,
+    th_ref: tuple[np.ndarray, np.ndarray] | None,
+    offset: list[float],
+) -> dict[str, Any]:
+    """Whole-body mode: the arm's predicted swing from q0 toward its goal (from t = 0, as the controller starts
+    it), each posture at the base's reference pose of that time (C's reference, the heading along the planned
+    path or the line's), checked like the arm's motion; a PlanningError when it collides. The times: the swing's
+    samples (every ARM_RESOLUTION) and enough more that C moves at most PATH_RESOLUTION between two."""
+    if gains is None:
+        return {
+            "motion": "whole body: the goal posture checked along the base path; the swing (a law that is "
+            "not a PD on a computed torque) by the run's clearance only"
+        }
+    q_start = q0[arm_q]
+    margins = _arm_margins(scene, q0, arm_q, nominal, q_start, goal, margin, start_pose=q0[:3])
+    swing = pd_step_path(q_start, goal, gains.kp, gains.kd, ARM_RESOLUTION)
+    t_end = float(swing.t[-1])
+    grid = np.linspace(0.0, t_end, 201)
+    v_peak = float(np.max(np.linalg.norm(base_ref.sample_many(grid).vel, axis=1)))
+    n_extra = int(np.ceil(v_peak * t_end / PATH_RESOLUTION)) + 1
+    ts = np.union1d(swing.t, np.linspace(0.0, t_end, n_extra))
+    arm = np.column_stack([np.interp(ts, swing.t, swing.q[:, j]) for j in range(swing.q.shape[1])])
+    c = base_ref.sample_many(ts).pos
+    along = getattr(base_ref, "arc_length_at", None)
+    if th_ref is not None and callable(along):
+        s = np.array([along(float(t))[0] for t in ts])
+        th = np.interp(s, th_ref[0], th_ref[1])
+    else:
+        th = np.full(ts.size, float(q0[2]))  # the straight line's heading
+    ox, oy = offset
+    x = c[:, 0] - np.cos(th) * ox + np.sin(th) * oy
+    y = c[:, 1] - np.sin(th) * ox - np.cos(th) * oy
+    for k in range(ts.size):
+        q = _pose_q(q0, np.array([x[k], y[k], th[k]]), arm_q, arm[k])
+        if not scene.clears(q, margins):
+            cl = scene.closest(q)
+            what = "" if cl is None else f": {cl.links[0]} and {cl.links[1]} ({cl.kind}) at {cl.distance:.4g} m"
+            raise PlanningError(
+                f"the whole-body arm swing (the closed loop's predicted path from q0_arm to the goal) collides "
+                f"{ts[k]:.3g} s into the drive{what} (margins {margins}); use mode = 'two_phase' or another "
+                "q0_arm"
+            )
+    return {
+        "motion": "whole body: the goal posture checked along the base path, the closed loop's predicted swing "
+        "along the base reference",
         "resolution": ARM_RESOLUTION,
-        "waypoints": waypoints.tolist(),
-        "seconds": path.seconds,
-        "duration": ref.duration,
-        "torque_margin": ARM_TORQUE_MARGIN,
+        "checked": int(ts.size),
+        "swing_time": t_end,
     }
-    return info, dataclasses.replace(arm, reference=ref, replan=lambda pose: retimed(plan.arm_goal_at(pose)))
 
 
 #: Random postures drawn (seeded) when choosing a transport posture, then refined by as many perturbations.

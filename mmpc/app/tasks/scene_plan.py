@@ -370,12 +370,15 @@ def _whole_body_swing(
     for k in range(ts.size):
         q = _pose_q(q0, np.array([x[k], y[k], th[k]]), arm_q, arm[k])
         if not scene.clears(q, margins):
-            cl = scene.closest(q)
-            what = "" if cl is None else f": {cl.links[0]} and {cl.links[1]} ({cl.kind}) at {cl.distance:.4g} m"
+            by = scene.closest_by_kind(q)
+            worst = min(
+                (c_ for kind, c_ in by.items() if kind in margins), key=lambda c_: c_.distance - margins[c_.kind]
+            )
             raise PlanningError(
                 f"the whole-body arm swing (the closed loop's predicted path from q0_arm to the goal) collides "
-                f"{ts[k]:.3g} s into the drive{what} (margins {margins}); use mode = 'two_phase' or another "
-                "q0_arm"
+                f"{ts[k]:.3g} s into the drive: {worst.links[0]} and {worst.links[1]} ({worst.kind}) at "
+                f"{worst.distance:.4g} m, within the margin {margins[worst.kind]:g} m; use mode = 'two_phase' or "
+                "another q0_arm"
             )
     return {
         "motion": "whole body: the goal posture checked along the base path, the closed loop's predicted swing "

@@ -30,6 +30,7 @@ SAFE = SPECS / "thesis_mmr_6dof_safe.toml"
 SHORT = ["task.base_start=[27.0, 45.0]", "task.travel_time=8.0", "task.duration=16.0", "sim.dt=0.002"]
 KP = np.array([21.0, 21.0, 25.0, 17.0, 25.0, 25.0])  # thesis_mmr_6dof_safe.toml's arm gains
 KD = np.array([9.0, 9.0, 10.0, 7.0, 10.0, 10.0])
+SAFE_GAINS = PDGains(KP, KD)
 
 
 def _step(e0: float, kp: float, kd: float, t: np.ndarray) -> np.ndarray:
@@ -77,7 +78,7 @@ def test_set_point_swing_checked_is_the_one_run(capsys: pytest.CaptureFixture[st
     assert swing > 3.0 and np.abs(qa[k:] - pred).max() <= 0.015
 
 
-def _plan(spec_path: Path, sets: list[str]) -> SimpleNamespace:
+def _plan(spec_path: Path, sets: list[str], gains: PDGains | None = SAFE_GAINS) -> SimpleNamespace:
     """The collision-aware plan of a spec, without simulating: plan, scene, info, q0, robot, arm_q."""
     spec = load_spec(str(spec_path), sets)
     robot = build_robot(spec, load_visuals=True)
@@ -86,7 +87,7 @@ def _plan(spec_path: Path, sets: list[str]) -> SimpleNamespace:
     arm = [model.names[j] for j in range(4, model.njoints) if model.idx_vs[j] in plant.other_v_index]
     plan, q0 = build_plan(spec, robot, plant, arm)
     offset = list(spec.base_controller.offset) if spec.base_controller.offset else [0.0, 0.0]
-    new, scene, info = plan_in_scene(spec, robot, plan, q0, offset, arm, plant.n_drive, PDGains(KP, KD))
+    new, scene, info = plan_in_scene(spec, robot, plan, q0, offset, arm, plant.n_drive, gains)
     arm_q = [model.idx_qs[model.getJointId(j)] for j in arm]
     return SimpleNamespace(robot=robot, plan=new, scene=scene, info=info, q0=q0, arm_q=arm_q)
 
@@ -190,3 +191,43 @@ def test_turning_radius_is_refused_for_a_holonomic_base(capsys: pytest.CaptureFi
     assert main(args) == 2
     err = capsys.readouterr().err
     assert "turning_radius" in err and "SE(2)" in err and err.count("\n") == 1
+
+
+def test_straight_segment_is_tracked_when_the_swing_is_not_predictable() -> None:
+    # without a PD's gains (another law) the checked straight joint segment is what the arm follows
+    r = _plan(SAFE, SHORT, gains=None)
+    assert r.info["arm"]["motion"] == "straight segment (free), tracked as a trajectory"
+    ref = r.plan.phases[1].reference
+    q_start, goal = r.q0[r.arm_q], r.plan.q_arm_goal
+    pos = ref.sample_many(np.linspace(0.0, ref.duration, 50)).pos
+    u = (pos - q_start) / (goal - q_start)  # on the segment: the same fraction in every joint
+    np.testing.assert_allclose(u, u[:, :1] * np.ones((1, 6)), atol=1e-9)
+    assert u[0, 0] == pytest.approx(0.0, abs=1e-12) and u[-1, 0] == pytest.approx(1.0, abs=1e-9)
+
+
+def test_path_heading_against_finite_differences() -> None:
+    from mmpc.scene.base_path import PathHeading
+
+    s = np.linspace(0.0, 1.0, 30)
+    pts = np.column_stack([3.0 * s, np.sin(3.0 * s)])
+    headings = 0.4 + 2.0 * s**2 + np.pi  # crosses +pi: unwrapped
+    for ref in (
+        PathReference(pts, 5.0, headings=headings),
+        PathReference(pts, limits=(1.0, 1.0, 2.0), headings=headings),
+    ):
+        h = ref.heading_reference()
+        assert isinstance(h, PathHeading) and h.dim == 1
+        ts = np.linspace(0.2, ref.duration - 0.2, 7)
+        eps = 1e-5
+        for t in ts:
+            a, b, c = (h.sample(t + d) for d in (-eps, 0.0, eps))
+            assert b.vel[0] == pytest.approx((c.pos[0] - a.pos[0]) / (2 * eps), rel=1e-5, abs=1e-8)
+            assert b.acc[0] == pytest.approx((c.vel[0] - a.vel[0]) / (2 * eps), rel=1e-4, abs=1e-6)
+        many = h.sample_many(ts)
+        np.testing.assert_allclose(many.pos[:, 0], [h.sample(t).pos[0] for t in ts], atol=1e-12)
+        assert h.sample(-1.0).pos[0] == pytest.approx(headings[0]) and h.sample(99.0).pos[0] == pytest.approx(
+            headings[-1]
+        )
+    assert PathReference(pts, 5.0).heading_reference() is None
+    with pytest.raises(ParameterError, match="turns in place"):
+        PathReference(np.vstack([pts[:2], pts[1:2], pts[2:]]), 5.0, headings=np.r_[0.0, 0.1, 0.5, np.zeros(28)])

@@ -1,6 +1,6 @@
 """Every `mmpc ...` command line of the README runs, in order (the render line reads the run line's recording).
 
-Outputs go to a temporary directory instead of out/. Three lines get flags that shorten them and nothing else
+Outputs go to a temporary directory instead of out/. Four lines get flags that shorten them and nothing else
 (the full runs take 80 s; the spec files are exercised in full by test_cli.py and `make demo`).
 """
 
@@ -25,6 +25,7 @@ SHORTER = {  # what a line gets appended, keyed by a word only it contains
     "thesis_mmr_6dof": ["--set", "task.duration=4.0"],
     "pso": ["--particles", "8", "--iterations", "2"],
     "robustness": ["--samples", "3"],
+    "ur5_omni_obstacles": ["--set", "sim.dt=0.002"],
 }
 
 

@@ -2,11 +2,12 @@
 
     python bench/scene.py [OUT_DIR]     (default docs/figures)
 
-Runs thesis_mmr_6dof (literal), thesis_mmr_6dof_safe, mmr_obstacles, tiago_obstacles and the safe thesis task
-with a user's obstacle between the arm's start and goal (the arm planner); prints, per run, the minimum
+Runs thesis_mmr_6dof (literal), thesis_mmr_6dof_safe, mmr_obstacles, tiago_obstacles, ur5_omni_obstacles and the
+safe thesis task with a user's obstacle between the arm's start and goal (the arm planner); prints, per run, the minimum
 clearance (overall and per kind of pair), the contacts, the end effector's final error, the planning time and
 the clearance computation's share of the run (CPU time); writes scene_path.png (the planned and the driven
-base paths among the obstacles) and scene_clearance.png (the clearance over time, per kind).
+base paths among the obstacles), scene_clearance.png (the clearance over time, per kind) and scene_omni.png (the
+omni base's planned and driven poses, its heading against the path's).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ RUNS = (
     ("safe + an obstacle across the arm's motion", "thesis_mmr_6dof_safe", [LAMP, "task.duration=80.0"]),
     ("mmr_obstacles", "mmr_obstacles", []),
     ("tiago_obstacles", "tiago_obstacles", []),
+    ("ur5_omni_obstacles", "ur5_omni_obstacles", []),
 )
 
 
@@ -102,7 +104,43 @@ def main(out: Path) -> None:
         ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out / "scene_clearance.png", dpi=110)
-    print(f"wrote {out / 'scene_path.png'} and {out / 'scene_clearance.png'}")
+    omni_figure(results["ur5_omni_obstacles"], out / "scene_omni.png")
+    print(f"wrote {out / 'scene_path.png'}, {out / 'scene_clearance.png'} and {out / 'scene_omni.png'}")
+
+
+def omni_figure(res, path: Path) -> None:
+    """The omni base among the obstacles: the planned poses (arrows: the heading) and the driven path; the
+    heading over the base phase against the path's heading reference."""
+    rec, plan = res.recording, res.extras["plan"]
+    ref = plan.phases[0].reference
+    heading = ref.heading_reference()
+    fig = Figure(figsize=(11, 4.2))
+    ax, bx = fig.subplots(1, 2)
+    _obstacles(ax, rec.metadata["scene"]["obstacles"])
+    ts = np.linspace(0.0, ref.duration, 400)
+    c, th = ref.sample_many(ts).pos, heading.sample_many(ts).pos[:, 0]
+    ax.plot(c[:, 0], c[:, 1], "--", label="planned path (SE(2))")
+    k = slice(None, None, 25)
+    ax.quiver(c[k, 0], c[k, 1], np.cos(th[k]), np.sin(th[k]), width=0.004, scale=25, label="planned heading")
+    ax.plot(rec.q[:, 0], rec.q[:, 1], label="base (driven)")
+    a, m, n = plan.base_start, plan.standoff.point, plan.target
+    ax.plot(*a, "ko")
+    ax.plot(*m, "ks")
+    ax.plot(*n[:2], "r*", ms=10)
+    ax.set_aspect("equal")
+    ax.set_title("ur5_omni_obstacles")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.legend(loc="upper left", fontsize=8)
+    ph0 = rec.phase == 0
+    bx.plot(rec.t[ph0], np.unwrap(rec.q[ph0, 2]), label="heading (driven)")
+    bx.plot(rec.t[ph0], heading.sample_many(rec.t[ph0]).pos[:, 0], "--", label="the path's heading")
+    bx.set_xlabel("t [s]")
+    bx.set_ylabel("heading [rad]")
+    bx.set_title("base phase: the heading follows the planned path's")
+    bx.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
 
 
 if __name__ == "__main__":

@@ -9,19 +9,23 @@
    point (radii R, 0.75 R, 1.25 R, 0.5 R, 1.5 R; every 5 degrees), within the arm's reach (the IK succeeds).
    None: "no collision-free standoff" before simulating.
 3. The base path: the thesis's straight line when M is the thesis's and the line clears the obstacles by the margin
-   (checked every 5 cm), else a path planned by OMPL (:func:`mmpc.scene.base_path.plan_base_path`, Dubins, turning
-   radius ``[scene] turning_radius``, the arm in its start posture), which the tracked point C follows with the
-   task's time law (``reference = "line"``: constant speed in ``travel_time``; ``"ruckig"``: v/a/j limits). In
-   ``"whole_body"`` mode every pose is checked with the arm in its goal posture too (it reaches it early in
-   the drive).
-4. The arm (``mode = "two_phase"``): its direct motion from the start posture (the transport posture) to the goal,
-   the joint-space segment checked every :data:`ARM_RESOLUTION` at the nominal pose — the obstacles and the ground
-   kept at the margin, or at the start's and the goal's own clearance when less, itself at 0 —, is kept when free:
-   the arm then moves to its set point as in the thesis. Else the motion is planned by RRT-Connect, shortcut and
-   re-checked (:func:`mmpc.scene.arm_path.plan_arm_path`) and retimed under 0.9 × the arm's URDF torque limits and
-   the speed limit ``[scene] arm_v_max`` (:func:`mmpc.scene.arm_path.retime_waypoints`); the arm tracks that
-   trajectory after the switch, its last waypoint the goal re-solved from the base's actual pose. In
-   ``"whole_body"`` mode the arm reaches while the base drives; its motion is checked by the run's clearance only.
+   (checked every 5 cm), else a path planned by OMPL (:func:`mmpc.scene.base_path.plan_base_path`; Dubins, turning
+   radius ``[scene] turning_radius``, for a base with two drive inputs; plain SE(2) for a holonomic one, whose
+   heading reference is then the path's headings: :meth:`~mmpc.scene.base_path.PathReference.heading_reference`;
+   the arm in its start posture), which the tracked point C follows with the task's time law (``reference =
+   "line"``: constant speed in ``travel_time``; ``"ruckig"``: v/a/j limits). In ``"whole_body"`` mode every pose
+   is checked with the arm in its goal posture too (it reaches it early in the drive).
+4. The arm (``mode = "two_phase"``), what is checked being what runs: with a PD law on a computed torque
+   (``arm_gains``), the set point's predicted swing (:func:`mmpc.scene.arm_swing.pd_step_path`) checked every
+   :data:`ARM_RESOLUTION` at the nominal pose — the obstacles and the ground kept at the margin, or at the start's
+   and the goal's own clearance when less, itself at 0 —: free, the arm moves to its set point as in the thesis.
+   Else the straight joint-space segment, checked the same way, tracked as a retimed trajectory when free; else a
+   motion planned by RRT-Connect, shortcut and re-checked (:func:`mmpc.scene.arm_path.plan_arm_path`). A
+   trajectory is retimed under 0.9 × the arm's URDF torque limits and the speed limit ``[scene] arm_v_max``
+   (:func:`mmpc.scene.arm_path.retime_waypoints`) and tracked after the switch, its last waypoint the goal
+   re-solved from the base's actual pose. In ``"whole_body"`` mode the arm reaches while the base drives: with a
+   PD law its predicted swing is checked at the base's reference pose of each time (a PlanningError when it
+   collides), else the run's clearance checks it.
 """
 
 from __future__ import annotations

@@ -422,6 +422,13 @@ CASES = [
         "the start configuration is in collision",
     ),
     c(
+        "scene-turning-radius-holonomic",
+        "a Dubins turning radius for the omni base (its path is planned in SE(2))",
+        "run controllers/ur5_omni_obstacles.toml --set scene.turning_radius=0.5",
+        errors.SpecError,
+        "turning_radius: applies to a base with two drive inputs",
+    ),
+    c(
         "plan-ruckig-vmax",
         "infeasible ruckig limits (v_max <= 0), arm",
         f"run {T2} --set task.reference='ruckig' --set task.v_max=0.0 --set task.a_max=1.0 --set task.j_max=1.0",

@@ -6,6 +6,7 @@ simulating; and the omni base's SE(2) path, its headings tracked (ur5_omni_obsta
 from __future__ import annotations
 
 import itertools
+import json
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -170,7 +171,7 @@ def test_omni_base_drives_its_se2_path_among_obstacles() -> None:
     assert plan["base_path"]["planner"] == "OMPL RRT-Connect, SE(2)"  # the crate blocks the line
     assert plan["base_path"]["heading"] == "interpolated along the path"
     assert plan["arm"]["motion"].startswith("set point: the closed loop's predicted swing checked")
-    assert plan["seconds"] <= 10.0  # a loose bound on a shared machine (measured in docs/scene.md)
+    assert "seconds" not in json.dumps(plan)  # wall-clock times stay out of the JSON (bench/scene.py prints them)
     assert m["collisions"] == 0 and m["done"] and m["ee_final_error"] <= 0.005
     by = m["min_clearance_by_kind"]
     assert by["obstacle"] >= 0.05 and by["ground"] >= 0.05

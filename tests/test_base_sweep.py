@@ -53,4 +53,5 @@ def test_tune_cli_on_a_base_spec(capsys):
         == 0
     )
     assert "feasible" in capsys.readouterr().out
-    assert main(["tune", str(SPEC), "--method", "pso"]) == 2
+    # COPSO of the base runs too (tests/test_base_tune.py); a Dask scheduler is refused with one line
+    assert main(["tune", str(SPEC), "--method", "pso", "--scheduler", "tcp://127.0.0.1:1"]) == 2

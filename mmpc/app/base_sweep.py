@@ -6,7 +6,9 @@ at that ω0 (and the spec's ζ and cost), and the wheel torque extrema and the t
 error while the reference moves) are collected into the same :class:`~mmpc.tune.sweep.SweepResult` as the
 arm's sweep, so the feasible band, the choice rule and the figures are shared.
 
-The base has no batched loop: the runs are serial closed loops of the nonlinear nonholonomic plant. The
+:func:`sweep_base` runs the grid serially in this process; :func:`sweep_base_batched` (``mmpc tune``) runs it as a
+batch of candidates over worker processes (:class:`mmpc.app.base_tune.BaseEvaluator`: one kernel run per ω0),
+with the same runs and the same numbers bit for bit. The
 peak torque happens at the start (the line's velocity step) and the tracking error settles within a few
 seconds, so the sweep runs ``duration`` seconds (default 5 s) of the task, not the whole 60 s.
 """
@@ -17,13 +19,14 @@ import dataclasses
 
 import numpy as np
 
+from mmpc.app.base_tune import BaseCandidates, BaseEvaluator
 from mmpc.app.spec import Spec
 from mmpc.app.tasks.base import BaseTask, base_metrics, base_task, build_base_controller, simulate_base
 from mmpc.control.gains import settling_time_estimate
 from mmpc.errors import DivergenceError, MmpcError
 from mmpc.tune import SweepResult, feasible_mask
 
-__all__ = ["sweep_base"]
+__all__ = ["sweep_base", "sweep_base_batched"]
 
 
 def sweep_base(
@@ -64,11 +67,53 @@ def sweep_base(
         kp[i], kd[i] = built.report.kp, built.report.kd
         tmax[i], tmin[i] = m.step.tau_max, m.step.tau_min
         settle[i] = [np.nan if s is None else s for s in m.tracking_settling_time]
+    cost = getattr(section.config, "cost", "velocity")
+    return _result(omega0, zeta, cost, kp, kd, tmax, tmin, settle, diverged, tau_limit, settling_limit)
+
+
+def sweep_base_batched(
+    evaluator: BaseEvaluator,
+    omega0: np.ndarray,
+    zeta: float,
+    *,
+    tau_limit: float | None = None,
+    settling_limit: float | None = None,
+) -> SweepResult:
+    """:func:`sweep_base` on the evaluator's problem, the grid as one batch (``evaluator.workers`` processes)."""
+    from mmpc.app.base_tune import task_for
+
+    task = task_for(evaluator.problem)
+    section = task.spec.controller
+    if getattr(section.config, "omega0", None) is None:
+        raise task.spec.error("controller", "omega0", "missing: the base sweep replaces omega0 (give omega0 + zeta)")
+    omega0 = np.asarray(omega0, dtype=float).ravel()
+    m: BaseCandidates = evaluator([{"omega0": float(w), "zeta": float(zeta)} for w in omega0])
+    kp, kd = m.kp.copy(), m.kd.copy()
+    kp[m.diverged] = kd[m.diverged] = np.nan
+    cost = getattr(section.config, "cost", "velocity")
+    return _result(
+        omega0, zeta, cost, kp, kd, m.tau_max, m.tau_min, m.settling_time, m.diverged, tau_limit, settling_limit
+    )
+
+
+def _result(
+    omega0: np.ndarray,
+    zeta: float,
+    cost: str,
+    kp: np.ndarray,
+    kd: np.ndarray,
+    tmax: np.ndarray,
+    tmin: np.ndarray,
+    settle: np.ndarray,
+    diverged: np.ndarray,
+    tau_limit: float | None,
+    settling_limit: float | None,
+) -> SweepResult:
+    k = omega0.size
     try:
         estimate = np.array([settling_time_estimate(w, zeta) for w in omega0])
     except MmpcError:
         estimate = np.full(k, np.nan)
-    cost = getattr(section.config, "cost", "velocity")
     ok = feasible_mask(tmax, tmin, settle, diverged, tau_limit, settling_limit)
     thesis = feasible_mask(tmax, tmin, np.repeat(estimate[:, None], 2, axis=1), diverged, tau_limit, settling_limit)
     return SweepResult(

@@ -5,9 +5,10 @@ The spec gives the robot, the move (``[task]`` q0 → q_goal, or a ruckig refere
 plant mismatch (``[plant]``) and the law: ``[controller]`` ``cost`` and ``zeta`` (the sweep's damping; with
 ``kp``/``kd`` or ``h``/``rho`` instead, ζ of the first joint's gains). Constraints come from ``--tau-max`` and
 ``--settling-max``; the COPSO search box from ``--kp-bounds LO:HI`` / ``--kd-bounds LO:HI`` when the CLI
-offers them, else :class:`mmpc.tune.pso.GainBounds`. Arm (``kind = "joint"``) tasks run batched; a base task
-(``kind = "base"``) supports the ω0 sweep by serial runs (:mod:`mmpc.app.base_sweep`); COPSO of the base
-(eq. 4.10) needs a batched base loop, which does not exist yet.
+offers them, else :class:`mmpc.tune.pso.GainBounds`. Arm (``kind = "joint"``) tasks run batched
+(:func:`mmpc.sim.batch.simulate_batch`); a base task (``kind = "base"``) runs the ω0 sweep and COPSO of the
+gains of C's two outputs (eq. 4.10) as batches of whole kernel runs over worker processes
+(:mod:`mmpc.app.base_tune`; 5 s of the task unless ``--set task.duration=...``).
 """
 
 from __future__ import annotations
@@ -258,7 +259,8 @@ def _print(out: dict[str, Any], label: str, workers: int, wall: float) -> None:
         print(f"h           {_fmt(out['h'])} s")
         print(f"rho         {_fmt(out['rho'])}")
         feasible = "feasible" if out["feasible"] else f"INFEASIBLE (violation {out['violation']:.4g})"
-        print(f"fitness     {out['fitness']:.6g} (eq. 4.9, sum e^2 + sum edot^2), {feasible}")
+        eq = out.get("equation", "4.9")
+        print(f"fitness     {out['fitness']:.6g} (eq. {eq}, sum e^2 + sum edot^2), {feasible}")
         print(f"margins     tau {_fmt(out['margins']['tau'])} N m, settling {_fmt(out['margins']['settling'])} s")
     for path in out.get("written", []):
         print(f"wrote       {path}")
@@ -279,7 +281,7 @@ def run_tune(args: argparse.Namespace) -> int:
         check_writable(args.checkpoint, "file", "the COPSO checkpoint")
     if spec.task_kind == "base":
         args.tau_max = tau_max_for(args.tau_max, 2)  # the two wheels
-        return _run_base_sweep(args, spec)
+        return _run_base(args, spec)
     problem = problem_from_spec(spec)
     args.tau_max = tau_max_for(args.tau_max, problem.n)
     progress = not args.json and sys.stderr.isatty()
@@ -303,30 +305,79 @@ def run_tune(args: argparse.Namespace) -> int:
     return 0
 
 
-def _run_base_sweep(args: argparse.Namespace, spec: Spec) -> int:
-    """``mmpc tune BASE_SPEC --method sweep``: the base's Figs. 3.7–3.9 (serial runs, see base_sweep)."""
-    from mmpc.app.base_sweep import sweep_base
+def _run_base(args: argparse.Namespace, spec: Spec) -> int:
+    """``mmpc tune BASE_SPEC``: the base's ω0 sweep (Figs. 3.7–3.9) or COPSO of its gains, batched over worker
+    processes, one kernel run per candidate (:mod:`mmpc.app.base_tune`)."""
+    from mmpc.app.base_sweep import sweep_base_batched
+    from mmpc.app.base_tune import BaseEvaluator, BaseTuningProblem, tune_base
     from mmpc.app.jsonio import dumps
 
-    if args.method != "sweep":
-        raise spec.error("task", "kind", "'base': only --method sweep is available for the base")
+    if args.scheduler is not None:
+        raise ParameterError("--scheduler: a base task runs on local worker processes only (--jobs)")
     start = time.perf_counter()
-    zeta = law_zeta(spec, 2)
-    res = sweep_base(
-        spec,
-        omega0_grid(args.omega0),
-        zeta,
-        tau_limit=args.tau_max,
-        settling_limit=args.settling_max,
-        duration=None if spec.is_overridden("task", "duration") else 5.0,
-    )
+    duration = None if spec.is_overridden("task", "duration") else 5.0
     label = spec.path.stem
-    out = _sweep_output(args, res, label)
+    problem = BaseTuningProblem(str(spec.path), tuple(args.set or ()), duration, label)
+    evaluator = BaseEvaluator(problem, args.jobs)
+    try:
+        if args.method == "sweep":
+            zeta = law_zeta(spec, 2)
+            res = sweep_base_batched(
+                evaluator, omega0_grid(args.omega0), zeta, tau_limit=args.tau_max, settling_limit=args.settling_max
+            )
+            out = _sweep_output(args, res, label)
+        else:
+            progress = not args.json and sys.stderr.isatty()
+            settings = PSOSettings(particles=args.particles, iterations=args.iterations)
+            constraints = ArmConstraints(args.tau_max, args.settling_max)
+            res_b = tune_base(
+                problem,
+                evaluator,
+                _bounds(args),
+                constraints,
+                settings,
+                args.seed,
+                progress=progress,
+                checkpoint=getattr(args, "checkpoint", None),
+            )
+            out = _base_pso_output(args, res_b, settings, label)
+    finally:
+        evaluator.close()
     out["wall_time"] = time.perf_counter() - start
-    out["workers"] = 1
+    out["workers"] = evaluator.workers
     out["spec"] = str(spec.path)
     if args.json:
         print(dumps(out))
     else:
-        _print(out, label, 1, out["wall_time"])
+        _print(out, label, evaluator.workers, out["wall_time"])
     return 0
+
+
+def _base_pso_output(args: argparse.Namespace, res: Any, settings: PSOSettings, label: str) -> dict[str, Any]:
+    m = res.metrics
+    out: dict[str, Any] = {
+        "method": "pso",
+        "equation": "4.10",
+        "cost": res.cost,
+        "seed": args.seed,
+        "particles": settings.particles,
+        "iterations": settings.iterations,
+        "constraints": {"tau_max": args.tau_max, "settling_max": args.settling_max, "identifiable": True},
+        "kp": res.kp.tolist(),
+        "kd": res.kd.tolist(),
+        "h": [None if x is None else x.h for x in res.horizons],
+        "rho": [None if x is None else x.rho for x in res.horizons],
+        "fitness": res.pso.fitness,
+        "violation": res.pso.violation,
+        "feasible": res.pso.feasible,
+        "margins": res.margins(),
+        "tau_max": m.tau_max[0].tolist(),
+        "tau_min": m.tau_min[0].tolist(),
+        "settling_time": m.settling_time[0].tolist(),
+        "history": {"best_fitness": res.pso.best_fitness.tolist(), "best_violation": res.pso.best_violation.tolist()},
+    }
+    if args.plots:
+        name = f"{label}_copso_convergence.png"
+        title = f"COPSO fitness convergence ({label})"
+        out["written"] = _staged_plots(args.plots, lambda d: [plot_convergence(res.pso, d / name, title)])
+    return out

@@ -77,6 +77,7 @@ __all__ = [
     "initial_state",
     "n_wheels",
     "run_base",
+    "tracking_settling",
     "with_effort_excess",
     "with_state_outputs",
 ]
@@ -236,7 +237,8 @@ def initial_state(io: IOLinearization, p_start: np.ndarray, theta0: float) -> tu
     return q0, np.zeros(base.n_eta)
 
 
-def _tracking_settling(t: np.ndarray, err: np.ndarray, band: float, band_mode: BandMode) -> list[float | None]:
+def tracking_settling(t: np.ndarray, err: np.ndarray, band: float, band_mode: BandMode) -> list[float | None]:
+    """Per output, the time after which |err| stays within the band (``band`` x its peak, or ``band`` metres)."""
     out: list[float | None] = []
     for j in range(err.shape[1]):
         peak = float(np.abs(err[:, j]).max())
@@ -285,7 +287,7 @@ def base_metrics(
         step,
         max_tracking_error=np.abs(err).max(axis=0).tolist(),
         max_tracking_distance=float(np.linalg.norm(err, axis=1).max()),
-        tracking_settling_time=_tracking_settling(rec.t[moving], err[moving], band, band_mode),
+        tracking_settling_time=tracking_settling(rec.t[moving], err[moving], band, band_mode),
         tau_limit=float(tau_limit),
         time_at_tau_limit=at_limit.mean(axis=0).tolist(),
         within_tau_limit=bool(np.abs(wheels).max() <= tau_limit * (1.0 + 1e-9)),

@@ -1,0 +1,369 @@
+"""Batched tuning of a differential-drive base (``mmpc tune BASE_SPEC``): the ω0 sweep and COPSO of its gains.
+
+A batch of candidates is a list of ``[controller]`` changes (the sweep: ``omega0`` and ``zeta``; COPSO: ``kp`` and
+``kd`` per output of C, the other gain pairs cleared). Each candidate is one whole run of the spec's base task with
+its ``[controller]`` changed — the controller built by the registry, the closed loop of
+:func:`mmpc.app.tasks.base.simulate_base`, i.e. one call of the kernel's tracking loop
+(``mmpc_base_track_run``, mmpc/native/base_track.hpp) when the controller and the plant offer it — so a candidate's
+recording is the one ``mmpc run`` gives for the spec with those gains, bit for bit (tests/test_base_tune.py).
+The batch is split into contiguous chunks over joblib's loky processes (:class:`BaseEvaluator`); each worker loads
+the spec once (:func:`task_for`, keyed by the picklable :class:`BaseTuningProblem`).
+
+Per candidate (:class:`BaseCandidates`): the gains the controller used, the wheel torque extrema (``tau_min``,
+``tau_max`` of ``mmpc run``'s metrics), the tracking settling time per output (``tracking_settling_time``: the
+thesis's T_r±5% read on the tracking error while the reference moves), and the fitness — eq. 4.9 carried to the
+base's outputs, the counterpart the thesis gives as eq. 4.10: δ = Σ‖e‖² + Σ‖ė‖² over the recorded samples,
+e = y_ref − y of C [m], ė = ẏ_ref − ẏ [m/s] with ẏ = Γ(q) η (eq. 3.31).
+
+COPSO (:func:`tune_base`) searches (kp_x, kp_y, kd_x, kd_y) (or one pair for both outputs) with Deb's rules
+(:func:`mmpc.tune.pso.copso`); the violation sums max(0, max|τ_i|/τ_max − 1) over the two wheels,
+max(0, T_j/T_max − 1) over the two outputs (an output that has not settled counting T_j = t_end × max(1,
+|e_end|/band), t_end the end of the moving window) and the identifiability of the gains (as the arm's:
+kd² ≥ 2 kp for the "velocity" cost, ≤ for "effort"). A candidate whose gains are no law of the spec's kind
+(fl-mpc off its cost's domain) is not run: fitness inf, its identifiability violation.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mmpc.app.controllers import keys as ck
+from mmpc.app.spec import load_spec
+from mmpc.app.tasks.base import (
+    BaseTask,
+    base_task,
+    build_base_controller,
+    controller_io,
+    n_wheels,
+    simulate_base,
+    tracking_settling,
+)
+from mmpc.control.gains import COSTS, Horizon
+from mmpc.errors import DivergenceError, ParameterError
+from mmpc.sim.recording import Recording
+from mmpc.tune.parallel import check_jobs, chunk_bounds
+from mmpc.tune.pso import ArmConstraints, Evaluation, GainBounds, PSOResult, PSOSettings, copso
+
+__all__ = [
+    "BaseCandidates",
+    "BaseEvaluator",
+    "BaseTuning",
+    "BaseTuningProblem",
+    "base_evaluation",
+    "candidate_metrics",
+    "evaluate_base",
+    "gain_changes",
+    "task_for",
+    "tune_base",
+]
+
+
+@dataclass(frozen=True)
+class BaseTuningProblem:
+    """A base-task spec to tune: its file, its ``--set`` overrides and the run's duration (None: the spec's).
+
+    Picklable (a path and strings): each worker process loads the spec once (:func:`task_for`).
+    """
+
+    spec: str
+    sets: tuple[str, ...] = ()
+    duration: float | None = None
+    label: str = ""
+
+
+_TASKS: dict[BaseTuningProblem, BaseTask] = {}
+
+
+def task_for(problem: BaseTuningProblem) -> BaseTask:
+    """The problem's :class:`~mmpc.app.tasks.base.BaseTask` (its duration replaced), built once per process."""
+    hit = _TASKS.get(problem)
+    if hit is None:
+        task = base_task(load_spec(Path(problem.spec), list(problem.sets)))
+        if problem.duration is not None:
+            settings = dataclasses.replace(task.settings, duration=float(problem.duration))
+            task = dataclasses.replace(task, settings=settings)
+        hit = _TASKS[problem] = task
+    return hit
+
+
+@dataclass(frozen=True)
+class BaseCandidates:
+    """Metrics of B candidate runs (rows). NaN rows: diverged, or not run (``ran`` False)."""
+
+    kp: np.ndarray  # (B, 2) [1/s²], the gains the controller used
+    kd: np.ndarray  # (B, 2) [1/s]
+    tau_max: np.ndarray  # (B, 2) [N m], wheels [R, L]
+    tau_min: np.ndarray  # (B, 2) [N m]
+    settling_time: np.ndarray  # (B, 2) [s], tracking settling per output of C (NaN: not settled)
+    final_error: np.ndarray  # (B, 2) [m], |e| at the end of the moving window
+    window_end: np.ndarray  # (B,) [s], the last sample of the moving window
+    fitness: np.ndarray  # (B,) Σ‖e‖² + Σ‖ė‖²
+    diverged: np.ndarray  # (B,) bool
+    ran: np.ndarray  # (B,) bool
+
+    @property
+    def size(self) -> int:
+        return int(self.fitness.size)
+
+    @classmethod
+    def concatenate(cls, parts: list[BaseCandidates]) -> BaseCandidates:
+        names = [f.name for f in dataclasses.fields(cls)]
+        return cls(**{n: np.concatenate([getattr(p, n) for p in parts]) for n in names})
+
+    def row(self, i: int) -> BaseCandidates:
+        return BaseCandidates(**{f.name: getattr(self, f.name)[i : i + 1] for f in dataclasses.fields(self)})
+
+
+def candidate_metrics(task: BaseTask, rec: Recording, io: Any) -> dict[str, Any]:
+    """One run's tuning metrics (the module docstring): torques, tracking settling, fitness."""
+    wheels = rec.tau[:, : n_wheels(task.plant)]
+    err = rec.y_ref - rec.y
+    yd = np.array([io.output_velocity(q, w) for q, w in zip(rec.q, rec.w, strict=True)]).reshape(len(rec), 2)
+    derr = rec.v_ref - yd
+    moving = rec.t < task.reference.duration
+    if moving.sum() < 2:
+        moving = np.ones(rec.t.size, dtype=bool)
+    settle = tracking_settling(rec.t[moving], err[moving], task.band, task.band_mode)
+    last = np.flatnonzero(moving)[-1]
+    return {
+        "tau_max": wheels.max(axis=0),
+        "tau_min": wheels.min(axis=0),
+        "settling_time": np.array([np.nan if s is None else s for s in settle]),
+        "final_error": np.abs(err[last]),
+        "window_end": float(rec.t[last]),
+        "fitness": float(np.sum(err * err) + np.sum(derr * derr)),
+    }
+
+
+def _nan_row() -> dict[str, Any]:
+    nan2 = np.full(2, np.nan)
+    return {
+        "tau_max": nan2,
+        "tau_min": nan2,
+        "settling_time": nan2,
+        "final_error": nan2,
+        "window_end": np.nan,
+        "fitness": np.inf,
+    }
+
+
+def evaluate_base(problem: BaseTuningProblem, changes: list[dict[str, Any]]) -> BaseCandidates:
+    """Run every candidate (``[controller]`` changes) of one block in this process."""
+    task = task_for(problem)
+    section = task.spec.controller
+    rows: list[dict[str, Any]] = []
+    for change in changes:
+        config = dataclasses.replace(section.config, **change)
+        built = build_base_controller(task, dataclasses.replace(section, config=config))
+        row: dict[str, Any] = {"kp": np.asarray(built.report.kp, float), "kd": np.asarray(built.report.kd, float)}
+        try:
+            rec = simulate_base(task, built.controller)
+        except DivergenceError:
+            row.update(_nan_row(), diverged=True, ran=True)
+        else:
+            row.update(candidate_metrics(task, rec, controller_io(task, built.controller)), diverged=False, ran=True)
+        rows.append(row)
+    names = [f.name for f in dataclasses.fields(BaseCandidates)]
+    if not rows:
+        empty2 = np.empty((0, 2))
+        return BaseCandidates(
+            **{
+                n: empty2 if n in ("kp", "kd", "tau_max", "tau_min", "settling_time", "final_error") else np.empty(0)
+                for n in names
+            }
+        )
+    return BaseCandidates(**{n: np.array([r[n] for r in rows]) for n in names})
+
+
+class BaseEvaluator:
+    """``evaluator(changes) -> BaseCandidates``: the candidates in contiguous chunks, one per worker, over joblib's
+    loky processes (workers kept between calls); ``jobs = 1`` (or a 1-core machine) runs them in this process.
+    Each candidate's run is independent of the others, so every ``jobs`` gives the same metrics bit for bit."""
+
+    def __init__(self, problem: BaseTuningProblem, jobs: int = -1) -> None:
+        import joblib
+
+        check_jobs(jobs)
+        cores = joblib.cpu_count()
+        self.workers = jobs if jobs > 0 else max(1, cores + 1 + jobs)
+        self.problem = problem
+        task_for(problem)  # a bad spec fails here, before the first batch
+        self._parallel: Any = None
+        if self.workers > 1:
+            self._parallel = joblib.Parallel(n_jobs=self.workers, backend="loky")
+            self._parallel.__enter__()
+
+    def __call__(self, changes: list[dict[str, Any]]) -> BaseCandidates:
+        if self._parallel is None or len(changes) < 2:
+            return evaluate_base(self.problem, changes)
+        from joblib import delayed
+
+        blocks = chunk_bounds(len(changes), self.workers)
+        parts = self._parallel(delayed(evaluate_base)(self.problem, changes[a:b]) for a, b in blocks)
+        return BaseCandidates.concatenate(list(parts))
+
+    def close(self) -> None:
+        if self._parallel is not None:
+            self._parallel.__exit__(None, None, None)
+            self._parallel = None
+
+
+def gain_changes(config: Any, kp: np.ndarray, kd: np.ndarray) -> dict[str, Any]:
+    """The ``[controller]`` change that sets these gains (2,) of the outputs: kp, kd given, other pairs cleared."""
+    names = {f.name for f in dataclasses.fields(config)}
+    if not {"kp", "kd"} <= names:
+        raise ParameterError(
+            f"COPSO of the base sets kp and kd: the controller's config {type(config).__name__} has none"
+        )
+    change: dict[str, Any] = {"kp": tuple(float(x) for x in kp), "kd": tuple(float(x) for x in kd)}
+    for other in ("omega0", "zeta", "h", "rho"):
+        if other in names:
+            change[other] = None
+    return change
+
+
+def base_evaluation(
+    m: BaseCandidates,
+    kp: np.ndarray,
+    kd: np.ndarray,
+    cost: str | None,
+    constraints: ArmConstraints,
+    tolerance: np.ndarray,
+) -> Evaluation:
+    """Fitness and total normalised violation of each candidate (module docstring); ``cost`` None: no
+    identifiability term (a law without a predictive form); ``tolerance`` (2,) [m]: the band an unsettled
+    output's error is counted against."""
+    g = np.zeros(m.size)
+    if constraints.tau_max is not None:
+        peak = np.maximum(np.abs(m.tau_min), np.abs(m.tau_max))
+        g += np.maximum(peak / np.asarray(constraints.tau_max, dtype=float) - 1.0, 0.0).sum(axis=1)
+    if constraints.settling_max is not None:
+        unsettled = m.window_end[:, None] * np.maximum(1.0, m.final_error / np.asarray(tolerance, dtype=float))
+        ts = np.where(np.isnan(m.settling_time), unsettled, m.settling_time)
+        g += np.maximum(ts / constraints.settling_max - 1.0, 0.0).sum(axis=1)
+    if constraints.identifiable and cost is not None:
+        g += _identifiability(kp, kd, cost)
+    g = np.where(m.ran & ~m.diverged, np.nan_to_num(g, nan=np.inf), np.inf)
+    if cost is not None and constraints.identifiable:  # not run: ranked by how far off the cost's domain
+        g = np.where(m.ran, g, _identifiability(kp, kd, cost) + 1.0)
+    return Evaluation(np.where(m.ran & ~m.diverged, m.fitness, np.inf), g)
+
+
+def _identifiability(kp: np.ndarray, kd: np.ndarray, cost: str) -> np.ndarray:
+    ratio = kd * kd / (2.0 * kp)
+    return (np.maximum(1.0 - ratio, 0.0) if cost == "velocity" else np.maximum(ratio - 1.0, 0.0)).sum(axis=1)
+
+
+@dataclass(frozen=True)
+class BaseTuning:
+    """COPSO's answer for the base: the gains per output of C, their (h, ρ), the best run's metrics, the history."""
+
+    kp: np.ndarray
+    kd: np.ndarray
+    horizons: list[Horizon | None]
+    cost: str | None
+    metrics: BaseCandidates  # the best candidate's run (size 1)
+    pso: PSOResult
+    constraints: ArmConstraints
+    seed: int
+
+    def margins(self) -> dict[str, list[float] | None]:
+        """tau_max − max|τ_i| [N m] per wheel and settling_max − T_j [s] per output (positive: satisfied)."""
+        m, c = self.metrics, self.constraints
+        peak = np.maximum(np.abs(m.tau_min[0]), np.abs(m.tau_max[0]))
+        return {
+            "tau": None if c.tau_max is None else (np.asarray(c.tau_max, dtype=float) - peak).tolist(),
+            "settling": None if c.settling_max is None else (c.settling_max - m.settling_time[0]).tolist(),
+        }
+
+
+def tune_base(
+    problem: BaseTuningProblem,
+    evaluator: BaseEvaluator,
+    bounds: GainBounds | None = None,
+    constraints: ArmConstraints | None = None,
+    settings: PSOSettings | None = None,
+    seed: int = 0,
+    *,
+    per_output: bool = True,
+    progress: bool = False,
+    checkpoint: str | Path | None = None,
+) -> BaseTuning:
+    """COPSO over (kp, kd) of the two outputs of C (``per_output``) or one pair for both, on the base task.
+
+    ``bounds``, ``constraints``, ``settings``: default :class:`GainBounds`, :class:`ArmConstraints` (none but
+    identifiability), :class:`PSOSettings` (100 x 50); ``checkpoint``: as :func:`mmpc.tune.pso.copso`'s.
+    """
+    bounds = GainBounds() if bounds is None else bounds
+    constraints = ArmConstraints() if constraints is None else constraints
+    settings = PSOSettings() if settings is None else settings
+    task = task_for(problem)
+    config = task.spec.controller.config
+    cost = getattr(config, "cost", None)
+    if cost is not None and cost not in COSTS:
+        raise ParameterError(f"cost = {cost!r} is not one of {COSTS}")
+    predictive = {"omega0", "h"} <= {f.name for f in dataclasses.fields(config)}  # fl-mpc: gains must be a law
+    d = 2 if per_output else 1
+    lower = np.r_[np.full(d, bounds.kp_min), np.full(d, bounds.kd_min)]
+    upper = np.r_[np.full(d, bounds.kp_max), np.full(d, bounds.kd_max)]
+
+    def gains(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        kp, kd = x[:, :d], x[:, d:]
+        if not per_output:
+            kp, kd = np.repeat(kp, 2, axis=1), np.repeat(kd, 2, axis=1)
+        return np.ascontiguousarray(kp), np.ascontiguousarray(kd)
+
+    def runnable(kp: np.ndarray, kd: np.ndarray) -> np.ndarray:
+        if not predictive or cost is None:
+            return np.ones(kp.shape[0], dtype=bool)
+        return np.array([all(h is not None for h in ck.horizons_of(a, b, cost)) for a, b in zip(kp, kd, strict=True)])
+
+    # the band of the unsettled count: the absolute band (metres), or band x the step of C (relative) — a scale
+    # for ranking infeasible candidates only
+    step = np.abs(task.p_goal - task.p_start)
+    tol = np.maximum(task.band * step if task.band_mode == "relative" else np.full(2, task.band), 1e-12)
+
+    def evaluate(x: np.ndarray) -> Evaluation:
+        kp, kd = gains(x)
+        ok = runnable(kp, kd)
+        idx = np.flatnonzero(ok)
+        got = evaluator([gain_changes(config, kp[i], kd[i]) for i in idx])
+        m = _scatter(got, idx, kp, kd)
+        return base_evaluation(m, kp, kd, cost if predictive else None, constraints, tol)
+
+    key = repr((problem, constraints, per_output))
+    result = copso(evaluate, lower, upper, settings, seed, progress=progress, checkpoint=checkpoint, checkpoint_key=key)
+    kp, kd = gains(result.x[None, :])
+    best = (
+        evaluator([gain_changes(config, kp[0], kd[0])])
+        if runnable(kp, kd)[0]
+        else _scatter(evaluator([]), np.empty(0, int), kp, kd)
+    )
+    horizons = ck.horizons_of(kp[0], kd[0], cost) if cost is not None else [None, None]
+    return BaseTuning(kp[0], kd[0], horizons, cost, best, result, constraints, seed)
+
+
+def _scatter(got: BaseCandidates, idx: np.ndarray, kp: np.ndarray, kd: np.ndarray) -> BaseCandidates:
+    """The B candidates' metrics with the run ones (``idx``) from ``got`` and the rest not run."""
+    b = kp.shape[0]
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(BaseCandidates):
+        part = getattr(got, f.name)
+        if f.name in ("kp", "kd"):
+            full = (kp if f.name == "kp" else kd).astype(float).copy()
+        elif f.name in ("diverged", "ran"):
+            full = np.zeros(b, dtype=bool)
+        elif f.name == "fitness":
+            full = np.full(b, math.inf)
+        else:
+            full = np.full((b, *part.shape[1:]), np.nan)
+        if idx.size:
+            full[idx] = part
+        out[f.name] = full
+    return BaseCandidates(**out)

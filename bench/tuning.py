@@ -7,6 +7,14 @@ The sweep: the 3-DOF arm of sect. 2.6.3, 100 values of ω0 in [1, 10] rad/s, 3 s
 Target for COPSO on the 2-core machine: 20 s.
 
     .venv/bin/python bench/tuning.py [--integrator semi_implicit_euler|rk4] [--jobs -1] [--profile]
+    .venv/bin/python bench/tuning.py --base [--particles 100 --iterations 50] [--base-duration 20]
+
+``--base``: COPSO of the base's gains (controllers/thesis_ddmr_mpc.toml, RK4 at 1 ms, ``--base-duration`` s of
+the task, |τ| ≤ 150 N m, T_r±5% ≤ 1 s, the thesis's constraints eq. 3.47), a batch of whole kernel runs per
+iteration over the workers (mmpc.app.base_tune), against one ``mmpc run`` of the same spec, the tuner's cost per
+candidate in this process, and the kernel's simulation alone; the row prints the wall time of the swarm given
+(``--particles`` x ``--iterations``) and what 100 x 50 costs at the measured rate. Issue 23's target: 100 x 50 on
+a 20 s base task <= 60 s wall on 2 cores.
 
 The wall time depends on how many cores the shared host really gives the workers: the script reads the
 hypervisor's steal time during the run (/proc/stat) and prints what the run should take on the cores it got.
@@ -57,7 +65,12 @@ def main() -> None:
     ap.add_argument("--iterations", type=int, default=50)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--profile", action="store_true", help="cProfile one COPSO iteration's batch (serial)")
+    ap.add_argument("--base", action="store_true", help="COPSO of the base's gains instead (module docstring)")
+    ap.add_argument("--base-duration", type=float, default=20.0, help="seconds of the base task per run")
     args = ap.parse_args()
+    if args.base:
+        base_copso(args)
+        return
 
     problem = copso_problem(args.integrator)
     if args.profile:
@@ -146,6 +159,82 @@ def main() -> None:
             f"sweep 100 x omega0, 3-DOF, 3 s at 1 kHz, {integrator}, one batch: {wall:.2f} s wall; "
             f"feasible {[tuple(round(x, 3) for x in iv) for iv in sw.intervals]}"
         )
+
+
+def base_copso(args: argparse.Namespace) -> None:
+    """The ``--base`` rows (module docstring)."""
+    from mmpc.app.base_tune import BaseEvaluator, BaseTuningProblem, evaluate_base, gain_changes, task_for, tune_base
+    from mmpc.app.experiment import run_spec
+    from mmpc.app.spec import load_spec
+    from mmpc.app.tasks.base import build_base_controller, simulate_base
+    from mmpc.tune import GainBounds
+
+    spec_path = ROOT / "controllers" / "thesis_ddmr_mpc.toml"
+    sets = (f"task.duration={args.base_duration!r}",)
+    problem = BaseTuningProblem(str(spec_path), sets, label="thesis_ddmr_mpc")
+    task = task_for(problem)
+    steps = task.settings.n_steps
+    config = task.spec.controller.config
+    gains = gain_changes(config, np.array([81.0, 81.0]), np.array([12.0, 12.0]))
+    reps = 3
+    single, cand, sim = [], [], []
+    for _ in range(reps):  # interleaved: the three measured in turn, best of reps (CPU time)
+        c0 = time.process_time()
+        run_spec(load_spec(spec_path, list(sets)))
+        single.append(time.process_time() - c0)
+        c0 = time.process_time()
+        evaluate_base(problem, [gains])
+        cand.append(time.process_time() - c0)
+        built = build_base_controller(task)
+        c0 = time.process_time()
+        simulate_base(task, built.controller)
+        sim.append(time.process_time() - c0)
+    s1, c1, k1 = min(single), min(cand), min(sim)
+    print(
+        f"base run, {args.base_duration:g} s of thesis_ddmr_mpc ({steps} RK4 steps at 1 ms), best of {reps} (CPU): "
+        f"mmpc run {s1:.3f} s, tuner's candidate {c1:.3f} s ({c1 / s1:.2f} x the single run), kernel simulation "
+        f"alone {k1:.3f} s ({1e6 * k1 / steps:.2f} us/step)"
+    )
+    bounds = GainBounds(1.0, 100.0, 1.0, 30.0)
+    load_before = os.getloadavg()[0]
+    t0, ticks0 = time.perf_counter(), cpu_ticks()
+    evaluator = BaseEvaluator(problem, args.jobs)
+    try:
+        t_ready = time.perf_counter()
+        res = tune_base(
+            problem,
+            evaluator,
+            bounds,
+            ArmConstraints(tau_max=150.0, settling_max=1.0),
+            PSOSettings(particles=args.particles, iterations=args.iterations),
+            args.seed,
+            progress=True,
+        )
+    finally:
+        evaluator.close()
+    wall = time.perf_counter() - t0
+    ticks1 = cpu_ticks()
+    runs = args.particles * args.iterations
+    print(
+        f"base COPSO {args.particles} x {args.iterations}: {evaluator.runs} of {runs} candidates run (the others "
+        "outside the 'effort' law's domain, kd^2 <= 2 kp, and the best's re-run), "
+        f"{evaluator.workers} worker(s): {wall:.2f} s wall (pool start {t_ready - t0:.2f} s); "
+        f"load average {load_before:.1f} before, {os.getloadavg()[0]:.1f} after"
+    )
+    full = 5000 * c1 / max(evaluator.workers, 1)
+    print(
+        f"  100 x 50 at the tuner's candidate cost on {evaluator.workers} idle core(s): {full:.0f} s "
+        f"(target 60 s; the RK4 floor, 4 x (crba + rnea) ~4.3 us a step: {5000 * steps * 4.3e-6 / 2:.0f} s on 2 cores)"
+    )
+    if ticks0 is not None and ticks1 is not None and ticks1[1] > ticks0[1]:
+        steal = (ticks1[0] - ticks0[0]) / (ticks1[1] - ticks0[1])
+        print(f"  steal {100 * steal:.0f} % of the vCPUs' time during the swarm (/proc/stat)")
+    peak = np.maximum(np.abs(res.metrics.tau_min[0]), np.abs(res.metrics.tau_max[0]))
+    print(
+        f"  kp {np.round(res.kp, 2).tolist()}, kd {np.round(res.kd, 2).tolist()}, fitness {res.pso.fitness:.6g}, "
+        f"feasible {res.pso.feasible}, max|tau| {np.round(peak, 1).tolist()} N m, "
+        f"settling {np.round(res.metrics.settling_time[0], 3).tolist()} s"
+    )
 
 
 if __name__ == "__main__":

@@ -11,7 +11,15 @@ import pinocchio as pin
 import pytest
 
 from mmpc.app.base_sweep import sweep_base, sweep_base_batched
-from mmpc.app.base_tune import BaseEvaluator, BaseTuningProblem, evaluate_base, gain_changes, task_for, tune_base
+from mmpc.app.base_tune import (
+    BaseEvaluator,
+    BaseTuningProblem,
+    evaluate_base,
+    gain_changes,
+    output_velocities,
+    task_for,
+    tune_base,
+)
 from mmpc.app.cli import main
 from mmpc.app.experiment import run_spec
 from mmpc.app.spec import load_spec
@@ -58,6 +66,9 @@ def test_a_candidate_is_a_single_run_bit_for_bit(tmp_path):
     err = rec.y_ref - rec.y
     derr = rec.v_ref - np.array([ydot(q, w) for q, w in zip(rec.q, rec.w, strict=True)])
     assert m.fitness[0] == pytest.approx(float(np.sum(err**2) + np.sum(derr**2)), rel=1e-7)
+    # the vectorized ydot is the closed form's, row by row, to round-off
+    rows = np.array([io.output_velocity(q, w) for q, w in zip(rec.q, rec.w, strict=True)])
+    np.testing.assert_allclose(output_velocities(io, rec.q, rec.w), rows, rtol=0, atol=1e-14)
 
 
 def test_batched_sweep_equals_the_serial_sweep():

@@ -44,7 +44,9 @@ from mmpc.app.tasks.base import (
     simulate_base,
     tracking_settling,
 )
+from mmpc.base import DiffDriveModel
 from mmpc.control.gains import COSTS, Horizon
+from mmpc.control.io_linearization import IOLinearization
 from mmpc.errors import DivergenceError, ParameterError
 from mmpc.sim.recording import Recording
 from mmpc.tune.parallel import check_jobs, chunk_bounds
@@ -59,6 +61,7 @@ __all__ = [
     "candidate_metrics",
     "evaluate_base",
     "gain_changes",
+    "output_velocities",
     "task_for",
     "tune_base",
 ]
@@ -120,11 +123,28 @@ class BaseCandidates:
         return BaseCandidates(**{f.name: getattr(self, f.name)[i : i + 1] for f in dataclasses.fields(self)})
 
 
+def output_velocities(io: Any, q: np.ndarray, eta: np.ndarray) -> np.ndarray:
+    """ẏ = Γ(q) η of C on every row (N, 2) [m/s]: vectorized for the differential drive's closed form (eq. 3.31:
+    ẏ = Rot(θ) (v − θ̇ y_c^a, θ̇ x_c^a), v and θ̇ linear in the wheel rates), equal to
+    :meth:`~mmpc.control.io_linearization.IOLinearization.output_velocity` row by row to round-off; else that
+    method on each row."""
+    base = getattr(io, "base", None)
+    if type(io) is IOLinearization and type(base) is DiffDriveModel:
+        (v0, w0), (v1, w1) = base.unicycle_velocity(np.array([1.0, 0.0])), base.unicycle_velocity(np.array([0.0, 1.0]))
+        er, el = eta[:, 0], eta[:, 1]
+        fwd, thd = v0 * er + v1 * el, w0 * er + w1 * el
+        bx, by = fwd - thd * io.y_ca, thd * io.x_ca
+        th = q[:, base.geometry.yaw_q_index]
+        c, s = np.cos(th), np.sin(th)
+        return np.column_stack([c * bx - s * by, s * bx + c * by])
+    return np.array([io.output_velocity(a, b) for a, b in zip(q, eta, strict=True)]).reshape(len(q), 2)
+
+
 def candidate_metrics(task: BaseTask, rec: Recording, io: Any) -> dict[str, Any]:
     """One run's tuning metrics (the module docstring): torques, tracking settling, fitness."""
     wheels = rec.tau[:, : n_wheels(task.plant)]
     err = rec.y_ref - rec.y
-    yd = np.array([io.output_velocity(q, w) for q, w in zip(rec.q, rec.w, strict=True)]).reshape(len(rec), 2)
+    yd = output_velocities(io, rec.q, rec.w)
     derr = rec.v_ref - yd
     moving = rec.t < task.reference.duration
     if moving.sum() < 2:
@@ -193,6 +213,7 @@ class BaseEvaluator:
         cores = joblib.cpu_count()
         self.workers = jobs if jobs > 0 else max(1, cores + 1 + jobs)
         self.problem = problem
+        self.runs = 0  # candidates run so far
         task_for(problem)  # a bad spec fails here, before the first batch
         self._parallel: Any = None
         if self.workers > 1:
@@ -200,6 +221,7 @@ class BaseEvaluator:
             self._parallel.__enter__()
 
     def __call__(self, changes: list[dict[str, Any]]) -> BaseCandidates:
+        self.runs += len(changes)
         if self._parallel is None or len(changes) < 2:
             return evaluate_base(self.problem, changes)
         from joblib import delayed

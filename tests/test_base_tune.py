@@ -105,3 +105,8 @@ def test_tune_cli_copso_on_a_base_spec(capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["method"] == "pso" and out["equation"] == "4.10" and len(out["kp"]) == 2
     assert main(["tune", str(SPEC), "--method", "pso", "--scheduler", "tcp://127.0.0.1:1"]) == 2
+    assert "--scheduler" in capsys.readouterr().err
+    for bad, word in (("--particles=0", "particles"), ("--jobs=0", "--jobs"), ("--kd-bounds=3", "--kd-bounds")):
+        assert main(["tune", str(SPEC), "--method", "pso", bad]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and word in err, err

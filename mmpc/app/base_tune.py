@@ -367,7 +367,7 @@ def tune_base(
         if runnable(kp, kd)[0]
         else _scatter(evaluator([]), np.empty(0, int), kp, kd)
     )
-    horizons = ck.horizons_of(kp[0], kd[0], cost) if cost is not None else [None, None]
+    horizons: list[Horizon | None] = ck.horizons_of(kp[0], kd[0], cost) if cost is not None else [None, None]
     return BaseTuning(kp[0], kd[0], horizons, cost, best, result, constraints, seed)
 
 

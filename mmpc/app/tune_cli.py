@@ -318,22 +318,23 @@ def _run_base(args: argparse.Namespace, spec: Spec) -> int:
     duration = None if spec.is_overridden("task", "duration") else 5.0
     label = spec.path.stem
     problem = BaseTuningProblem(str(spec.path), tuple(args.set or ()), duration, label)
+    settings = PSOSettings(particles=args.particles, iterations=args.iterations)  # bad values fail before the pool
+    constraints = ArmConstraints(args.tau_max, args.settling_max)
+    bounds = _bounds(args)
+    grid = omega0_grid(args.omega0) if args.method == "sweep" else None
     evaluator = BaseEvaluator(problem, args.jobs)
     try:
         if args.method == "sweep":
             zeta = law_zeta(spec, 2)
-            res = sweep_base_batched(
-                evaluator, omega0_grid(args.omega0), zeta, tau_limit=args.tau_max, settling_limit=args.settling_max
-            )
+            assert grid is not None
+            res = sweep_base_batched(evaluator, grid, zeta, tau_limit=args.tau_max, settling_limit=args.settling_max)
             out = _sweep_output(args, res, label)
         else:
             progress = not args.json and sys.stderr.isatty()
-            settings = PSOSettings(particles=args.particles, iterations=args.iterations)
-            constraints = ArmConstraints(args.tau_max, args.settling_max)
             res_b = tune_base(
                 problem,
                 evaluator,
-                _bounds(args),
+                bounds,
                 constraints,
                 settings,
                 args.seed,

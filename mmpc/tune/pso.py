@@ -24,8 +24,8 @@ is eq. 4.9, δ = Σe² + Σė² over the nonlinear closed-loop run (the batch si
 and g sums normalised violations: Σ_i max(0, max|τ_i|/τ_max − 1) + Σ_i max(0, T_i/T_max − 1) + identifiability
 (the gains must have an (h, ρ) of the chosen cost: kd² ≥ 2 kp for "velocity", ≤ for "effort", eq. 4.11
 corrected), a joint that has not settled counting T_i = duration × |e_end|/band. The optimum's (h, ρ) comes
-from :func:`~mmpc.control.gains.horizon_from_gains`. The arm's base counterpart (eq. 4.10) needs the base's
-batched loop, which mmpc does not have yet.
+from :func:`~mmpc.control.gains.horizon_from_gains`. The base's counterpart (eq. 4.10, the gains of the
+differential drive's point C) runs :func:`copso` on batches of whole kernel runs (``mmpc.app.base_tune``).
 
 Randomness: one ``numpy.random.default_rng(SeedSequence(seed))`` in the calling process draws everything;
 evaluations are deterministic, so serial, joblib and Dask runs give bit-identical results.

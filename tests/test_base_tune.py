@@ -23,6 +23,7 @@ from mmpc.app.base_tune import (
 from mmpc.app.cli import main
 from mmpc.app.experiment import run_spec
 from mmpc.app.spec import load_spec
+from mmpc.errors import MmpcError
 from mmpc.tune import ArmConstraints, GainBounds, PSOSettings
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -110,3 +111,19 @@ def test_tune_cli_copso_on_a_base_spec(capsys):
         assert main(["tune", str(SPEC), "--method", "pso", bad]) == 2
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and word in err, err
+
+
+def test_copso_of_the_base_resumes_from_its_checkpoint(tmp_path):
+    problem = BaseTuningProblem(str(SPEC), ("task.duration=0.3",))
+    evaluator = BaseEvaluator(problem, jobs=1)
+    box, constraints = GainBounds(40.0, 100.0, 2.0, 8.0), ArmConstraints(150.0, 1.0)
+    path = tmp_path / "swarm.npz"
+    first = tune_base(problem, evaluator, box, constraints, PSOSettings(particles=3, iterations=2), 1, checkpoint=path)
+    runs = evaluator.runs
+    again = tune_base(problem, evaluator, box, constraints, PSOSettings(particles=3, iterations=2), 1, checkpoint=path)
+    assert np.array_equal(first.kp, again.kp) and first.pso.fitness == again.pso.fitness
+    assert evaluator.runs == runs + 1  # a finished checkpoint: only the best is run again
+    with pytest.raises(MmpcError, match="another run"):
+        tune_base(
+            problem, evaluator, GainBounds(40.0, 90.0, 2.0, 8.0), constraints, PSOSettings(3, 2), 1, checkpoint=path
+        )

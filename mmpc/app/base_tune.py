@@ -359,7 +359,8 @@ def tune_base(
         m = _scatter(got, idx, kp, kd)
         return base_evaluation(m, kp, kd, cost if predictive else None, constraints, tol)
 
-    key = repr((problem, constraints, per_output))
+    # a checkpoint resumes only the same problem: the spec's text (not only its path), overrides, box, constraints
+    key = repr((problem, Path(problem.spec).read_text(), constraints, per_output, bounds))
     result = copso(evaluate, lower, upper, settings, seed, progress=progress, checkpoint=checkpoint, checkpoint_key=key)
     kp, kd = gains(result.x[None, :])
     best = (

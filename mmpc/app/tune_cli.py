@@ -42,7 +42,7 @@ def problem_from_spec(spec: Spec) -> TuningProblem:
         raise spec.error(
             "task",
             "kind",
-            f"'{spec.task_kind}': mmpc tune supports arm (joint) tasks only; the base's batched loop is missing",
+            f"'{spec.task_kind}': mmpc tune supports arm (joint) and base tasks only",
         )
     ctrl = spec.controller
     if ctrl.registration.law is None or ctrl.kind == "fl-cmpc":

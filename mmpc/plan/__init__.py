@@ -4,6 +4,7 @@ Nothing here imports a controller or a simulator; a :class:`Plan` is data the si
 """
 
 from mmpc.plan.ik import IKResult, dls_ik, thesis_arm_fk, thesis_arm_ik
+from mmpc.plan.min_time import MinTimeReference, MinTimeSolution, PlantCheck, check_on_plant, min_time_reference
 from mmpc.plan.standoff import Standoff, standoff_point, standoff_point_as_printed
 from mmpc.plan.trajectory import (
     ClampedReference,
@@ -38,9 +39,12 @@ __all__ = [
     "DlsArmIK",
     "IKResult",
     "JointSetpoint",
+    "MinTimeReference",
+    "MinTimeSolution",
     "PathLimits",
     "Phase",
     "Plan",
+    "PlantCheck",
     "Reference",
     "RuckigLine",
     "RuckigProfile",
@@ -49,7 +53,9 @@ __all__ = [
     "StraightLine",
     "SwitchCondition",
     "ThesisArmIK",
+    "check_on_plant",
     "dls_ik",
+    "min_time_reference",
     "plan_two_phase",
     "standoff_point",
     "standoff_point_as_printed",

@@ -22,7 +22,8 @@ from mmpc.app.results import Completion, RunResult, StepMetrics
 from mmpc.app.schema import VEC, Field, finite_vector, key
 from mmpc.app.spec import ControllerSection, Spec, vector
 from mmpc.app.tasks import keys as k
-from mmpc.app.tasks.references import reference_for
+from mmpc.app.tasks import planned_references as pr
+from mmpc.app.tasks.references import JointContext, reference_for
 from mmpc.errors import SpecError
 from mmpc.metrics import BandMode
 from mmpc.robot import Robot
@@ -61,6 +62,8 @@ class JointTaskConfig:
     v_max: Any = key(k.V_MAX)
     a_max: Any = key(k.A_MAX)
     j_max: Any = key(k.J_MAX)
+    margin: float | None = key(pr.MARGIN)
+    intervals: int | None = key(pr.INTERVALS)
 
 
 @dataclass(frozen=True)
@@ -100,13 +103,18 @@ def _joint_vector(spec: Spec, name: str, value: Any, robot: Robot) -> np.ndarray
     return v
 
 
-def joint_reference(spec: Spec, q0: np.ndarray, q_goal: np.ndarray) -> Any:
-    """The reference of ``[task] reference`` from q0 to q_goal."""
+def joint_reference(spec: Spec, q0: np.ndarray, q_goal: np.ndarray, robot: Robot, settings: SimSettings) -> Any:
+    """The reference of ``[task] reference`` from q0 to q_goal (``robot``, ``settings``: the task's)."""
     c: JointTaskConfig = spec.task
     build = reference_for("joint", c.reference)
     if build is None:
-        raise spec.error("task", "reference", f"'{c.reference}' is not available for a joint task (use step or ruckig)")
-    return build(c, q0, q_goal, spec.where("task"))
+        raise spec.error("task", "reference", f"'{c.reference}' is not available for a joint task")
+    if settings.tau_limit is not None:
+        tau: np.ndarray | None = np.broadcast_to(np.asarray(settings.tau_limit, float), (robot.nv,)).copy()
+    else:
+        effort = robot.model.effortLimit
+        tau = effort.copy() if np.all(np.isfinite(effort) & (effort > 0)) else None
+    return build(c, q0, q_goal, spec.where("task"), JointContext(robot, tau, settings.dt, spec.path.parent))
 
 
 def joint_task(spec: Spec, robot: Robot | None = None, what: str = "a joint task") -> JointTask:
@@ -121,8 +129,8 @@ def joint_task(spec: Spec, robot: Robot | None = None, what: str = "a joint task
     q0 = _joint_vector(spec, "q0", c.q0, robot)
     q_goal = _joint_vector(spec, "q_goal", c.q_goal, robot)
     v0 = np.zeros(n) if c.v0 is None else np.asarray(vector(spec, "task", "v0", n, list(c.v0)))
-    reference = joint_reference(spec, q0, q_goal)
     settings = build_settings(spec, n, robot)
+    reference = joint_reference(spec, q0, q_goal, robot, settings)
     return JointTask(
         spec,
         robot,

@@ -15,7 +15,11 @@ def _reference_kind(v: Any) -> str | None:
 
 
 DURATION = Field(NUM, "simulated time [s]", required=True, check=positive)
-REFERENCE = Field((str,), "`step` (default), `ruckig` (jerk-limited, time-optimal) or `line`", check=_reference_kind)
+REFERENCE = Field(
+    (str,),
+    "`step` (default), `ruckig` (jerk-limited, time-optimal), `line`; joint tasks: `min_time` (free-path minimum time)",
+    check=_reference_kind,
+)
 V_MAX = Field(NUM_OR_VEC, "ruckig reference: velocity limit [rad/s or m/s]", check=positive)
 A_MAX = Field(NUM_OR_VEC, "ruckig reference: acceleration limit", check=positive)
 J_MAX = Field(NUM_OR_VEC, "ruckig reference: jerk limit", check=positive)

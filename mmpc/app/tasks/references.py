@@ -1,9 +1,13 @@
-"""The built-in ``[task] reference`` kinds: ``step``, ``ruckig``, ``line``, each with one builder per task kind
-that offers it (a joint task: ``(task_config, q0, q_goal, where)``; a base task: ``(task_config, p_start,
-p_goal, where)``). The mobile manipulator's planner takes the name itself (``line`` or ``ruckig``)."""
+"""The built-in ``[task] reference`` kinds: ``step``, ``ruckig``, ``line``, ``min_time``, each with one builder per
+task kind that offers it (a joint task: ``(task_config, q0, q_goal, where, context)``, the context a
+:class:`JointContext`; a base task: ``(task_config, p_start, p_goal, where)``). The mobile manipulator's planner
+takes the name itself (``line`` or ``ruckig``). The joint kinds that plan on the dynamics (``min_time``,
+``waypoints``, ``samples``) live in :mod:`mmpc.app.tasks.planned_references`."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -12,19 +16,32 @@ from mmpc.app.controllers.keys import vector
 from mmpc.app.registry import REFERENCES, ReferenceKind
 from mmpc.errors import MmpcError, SpecError
 from mmpc.plan.trajectory import JointSetpoint, RuckigLine, RuckigProfile, StraightLine
+from mmpc.robot import Robot
 
-__all__ = ["reference_for"]
+__all__ = ["JointContext", "reference_for"]
+
+
+@dataclass(frozen=True)
+class JointContext:
+    """What a joint-task reference may need besides ``[task]``: the robot, the torque limits the plant honours
+    (``[sim] tau_limit``, else the URDF's effort limits where finite; ``None`` when neither), the integration step
+    [s] and the spec's folder (relative file names)."""
+
+    robot: Robot
+    tau_limit: np.ndarray | None
+    dt: float
+    folder: Path
 
 
 def _missing(where: str, name: str) -> SpecError:
     return SpecError(f"{where} {name}: missing (a ruckig reference needs v_max, a_max, j_max)")
 
 
-def _joint_step(c: Any, q0: np.ndarray, q_goal: np.ndarray, where: str) -> Any:
+def _joint_step(c: Any, q0: np.ndarray, q_goal: np.ndarray, where: str, ctx: JointContext) -> Any:
     return JointSetpoint(q_goal)
 
 
-def _joint_ruckig(c: Any, q0: np.ndarray, q_goal: np.ndarray, where: str) -> Any:
+def _joint_ruckig(c: Any, q0: np.ndarray, q_goal: np.ndarray, where: str, ctx: JointContext) -> Any:
     for name in ("v_max", "a_max", "j_max"):
         if getattr(c, name) is None:
             raise _missing(where, name)

@@ -48,7 +48,7 @@ from mmpc.plan.trajectory import ClampedReference, Sample
 from mmpc.robot import Robot
 from mmpc.validate import finite_vector, positive, positive_vector
 
-__all__ = ["MinTimeReference", "MinTimeSolution", "PlantCheck", "check_on_plant", "min_time_reference"]
+__all__ = ["MinTimeReference", "MinTimeSolution", "PlantCheck", "casadi_rnea", "check_on_plant", "min_time_reference"]
 
 _LOG = logging.getLogger(__name__)
 
@@ -134,8 +134,9 @@ class MinTimeReference(ClampedReference):
 
 
 # --- the batched inverse dynamics as a casadi function with its Jacobian --------------------------------------
-def _rnea_function(model: pin.Model, K: int) -> tuple[Any, list[Any]]:
-    """casadi Function TAU = rnea(Q, V, A) on (n, K) matrices, with its block-diagonal Jacobian."""
+def casadi_rnea(model: pin.Model, K: int) -> tuple[Any, list[Any]]:
+    """A casadi function TAU = rnea(Q, V, A) on (n, K) matrices (one column per point), with its block-diagonal
+    Jacobian from ``computeRNEADerivatives``; the second value holds the callbacks, to keep alive while it is used."""
     import casadi as ca
 
     n = model.nv
@@ -173,7 +174,7 @@ def _rnea_function(model: pin.Model, K: int) -> tuple[Any, list[Any]]:
                 dq, dv, da = pin.computeRNEADerivatives(model, data, Q[:, k], V[:, k], A[:, k])
                 da[il] = da.T[il]  # the upper triangle is filled
                 for i, d in enumerate((dq, dv, da)):
-                    nz[i].append(np.asarray(d).ravel(order="F"))  # column by column, rows ascending
+                    nz[i].append(np.asarray(d).flatten(order="F"))  # a copy (Eigen views get overwritten)
             return [ca.DM(block, np.concatenate(x)) for x in nz]
 
     class Rnea(ca.Callback):  # type: ignore[misc]
@@ -231,7 +232,7 @@ def _transcribe_and_solve(
     T = ca.MX.sym("T")
     Q, V, A = ca.MX.sym("Q", n, N + 1), ca.MX.sym("V", n, N + 1), ca.MX.sym("A", n, N)
     h = T / N
-    rnea, keep = _rnea_function(model, 2 * N)
+    rnea, keep = casadi_rnea(model, 2 * N)
     kin = ca.vertcat(
         ca.vec(Q[:, 1:] - Q[:, :-1] - h * V[:, :-1] - 0.5 * h * h * A),
         ca.vec(V[:, 1:] - V[:, :-1] - h * A),
@@ -277,12 +278,10 @@ def _transcribe_and_solve(
 
 # --- the checks ---------------------------------------------------------------------------------------------
 def _grid(ref: MinTimeReference, dt: float) -> np.ndarray:
-    m = max(1, int(np.ceil(ref.duration / dt - 1e-9)))
-    knots = np.linspace(0.0, ref.duration, ref.knots[2].shape[0] + 1)
-    inner = knots[:-1, None] + np.linspace(0.0, 1.0, max(2, int(np.ceil(m / (knots.size - 1))) + 1))[None, :] * (
-        knots[1] - knots[0]
-    )
-    return np.unique(np.concatenate([np.clip(inner.ravel(), 0.0, ref.duration), knots]))
+    """Every knot, a grid of at most ``dt``, and 32 points per interval."""
+    T, N = ref.duration, ref.knots[2].shape[0]
+    fine = np.linspace(0.0, T, max(int(np.ceil(T / dt)), 32 * N) + 1)
+    return np.unique(np.concatenate([fine, np.linspace(0.0, T, N + 1)]))
 
 
 def _reference_excess(
@@ -313,7 +312,6 @@ def check_on_plant(
     reference: Any,
     tau_max: npt.ArrayLike,
     *,
-    v_max: npt.ArrayLike | None = None,
     dt: float = 1e-3,
     kp: float = 400.0,
     kd: float = 40.0,
@@ -349,7 +347,6 @@ def check_on_plant(
         err = max(err, float(np.max(np.abs(q - s.pos[i + 1]))))
         vmax = np.maximum(vmax, np.abs(v))
     final = float(np.max(np.abs(q - reference.goal)))
-    del v_max
     return err, final, tuple(float(x) for x in vmax), sat / steps
 
 

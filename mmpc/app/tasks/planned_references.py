@@ -6,7 +6,6 @@
   speed limits, on ``[task] intervals`` intervals; verified on the RK4 plant at ``min(sim.dt, 1 ms)``.
 """
 
-# ruff: noqa: RUF009  (schema.key() returns a dataclasses.field carrying the spec key)
 from __future__ import annotations
 
 from typing import Any

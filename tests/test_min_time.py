@@ -1,0 +1,141 @@
+"""Free-path minimum-time references (mmpc/plan/min_time.py) against closed forms, finite differences and an
+independent plant."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from mmpc.errors import ParameterError, PlanningError
+from mmpc.plan import MinTimeReference, check_on_plant, min_time_reference
+from mmpc.plan.min_time import casadi_rnea
+from mmpc.plan.time_optimal import minimum_time
+from mmpc.robot import load_robot
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# one revolute joint about the vertical (gravity does no work): a point mass of 2 kg at 0.5 m, I = 0.5 kg m²
+TURNTABLE = """<robot name="turntable">
+  <link name="base"/>
+  <joint name="j" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>
+    <limit lower="-10" upper="10" effort="5" velocity="{v}"/></joint>
+  <link name="arm"><inertial><origin xyz="0.5 0 0"/><mass value="2"/>
+    <inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/></inertial></link>
+</robot>"""
+
+
+def turntable(tmp_path: Path, v: float = 100.0):
+    path = tmp_path / "turntable.urdf"
+    path.write_text(TURNTABLE.format(v=v))
+    return load_robot(str(path), load_visuals=False)
+
+
+def test_bang_bang_closed_form(tmp_path: Path) -> None:
+    """I q̈ = τ, |τ| ≤ τ_max, rest to rest over d: T = 2 sqrt(d I / τ_max) (switch at the half, on a knot)."""
+    robot = turntable(tmp_path)
+    d, inertia, tau = 2.0, 0.5, 5.0
+    ref = min_time_reference(robot, [0.0], [d], tau, intervals=10)
+    assert ref.duration == pytest.approx(2.0 * math.sqrt(d * inertia / tau), rel=1e-6)
+    _, _, a = ref.knots
+    assert np.allclose(np.abs(a), tau / inertia, rtol=1e-5)  # bang-bang at the limit
+    # at 100 % of the limit the 1 ms zero-order hold cannot follow the switch between two samples exactly:
+    # the saturated plant lags by ~ dt x speed (4.5 mm) and keeps that lag; with 10 % left for feedback it does not
+    assert ref.check is not None and ref.check.saturated > 0.9 and ref.check.final_error < 1e-2
+    slack = min_time_reference(robot, [0.0], [d], tau, intervals=10, margin=0.9)
+    assert slack.duration == pytest.approx(ref.duration / math.sqrt(0.9), rel=1e-6)
+    assert slack.check is not None and slack.check.final_error < 1e-4 and slack.check.saturated == 0.0
+
+
+def test_speed_limit_closed_form(tmp_path: Path) -> None:
+    """With |q̇| ≤ v: bang-coast-bang, T = d / v + v I / τ_max; the grid can only lengthen it."""
+    robot = turntable(tmp_path, v=1.5)
+    d, inertia, tau, v = 2.0, 0.5, 5.0, 1.5
+    exact = d / v + v * inertia / tau
+    ref = min_time_reference(robot, [0.0], [d], tau, intervals=24)
+    assert exact - 1e-9 <= ref.duration <= 1.02 * exact
+    assert np.max(np.abs(ref.sample_many(np.linspace(0, ref.duration, 500)).vel)) <= v + 1e-7
+
+
+def test_reference_is_exactly_piecewise_quadratic() -> None:
+    """Velocity = d/dt position, acceleration = d/dt velocity (finite differences), knots matched, rests outside."""
+    rng = np.random.default_rng(0)
+    a = rng.normal(size=(8, 2))
+    h, q, v = 0.05, [np.zeros(2)], [np.array([0.3, -0.1])]
+    for k in range(8):
+        q.append(q[-1] + h * v[-1] + 0.5 * h * h * a[k])
+        v.append(v[-1] + h * a[k])
+    ref = MinTimeReference(8 * h, np.array(q), np.array(v), a)
+    ts = np.linspace(0.013, 0.387, 41) + 1.1e-3  # off the knots (a jumps there)
+    e = 1e-6
+    s, sp, sm = ref.sample_many(ts), ref.sample_many(ts + e), ref.sample_many(ts - e)
+    assert np.allclose((sp.pos - sm.pos) / (2 * e), s.vel, atol=1e-7)
+    assert np.allclose((sp.vel - sm.vel) / (2 * e), s.acc, atol=1e-6)
+    assert np.allclose(ref.sample_many(h * np.arange(9)).pos, np.array(q), atol=1e-14)
+    assert np.allclose(ref.sample(1.0).pos, q[-1]) and not ref.sample(1.0).vel.any()
+
+
+def test_casadi_jacobian_matches_finite_differences() -> None:
+    """The transcription's torque Jacobian (computeRNEADerivatives through casadi) against central differences."""
+    import casadi as ca
+
+    robot = load_robot(str(ROOT / "urdf/arm_3dof.urdf"), load_visuals=False)
+    model, data, n, K = robot.model, robot.model.createData(), robot.nv, 3
+    f, keep = casadi_rnea(model, K)
+    Q, V, A = (ca.MX.sym(s, n, K) for s in "QVA")
+    jac = ca.Function("j", [Q, V, A], [ca.jacobian(f(Q, V, A), ca.vertcat(ca.vec(Q), ca.vec(V), ca.vec(A)))])
+    rng = np.random.default_rng(1)
+    x = [rng.normal(size=(n, K)) for _ in range(3)]
+    J = np.asarray(jac(*x))
+
+    def tau(z: np.ndarray) -> np.ndarray:
+        qs, vs, as_ = (z[i * n * K : (i + 1) * n * K].reshape(n, K, order="F") for i in range(3))
+        return np.concatenate([pin.rnea(model, data, qs[:, k], vs[:, k], as_[:, k]) for k in range(K)])
+
+    z0 = np.concatenate([m.ravel(order="F") for m in x])
+    e = 1e-6
+    fd = np.column_stack([(tau(z0 + e * u) - tau(z0 - e * u)) / (2 * e) for u in np.eye(z0.size)])
+    assert np.abs(J - fd).max() < 1e-6
+    assert np.allclose(np.asarray(f(*x)).ravel(order="F"), tau(z0))
+    del keep
+
+
+def test_thesis_move_free_path_beats_the_straight_path() -> None:
+    """2-DOF thesis move, |τ| ≤ 100 N m, |v| ≤ 20: faster than TOPP-RA on the segment, every limit held on a fine
+    grid (RNEA recomputed here), and the plant check ran at 1 ms."""
+    robot = load_robot(str(ROOT / "urdf/planar_2dof.urdf"), load_visuals=False)
+    q0 = np.array([np.pi / 2, -np.pi / 2])
+    ref = min_time_reference(robot, q0, -q0, 100.0, intervals=20)
+    straight = minimum_time(robot, q0, -q0, 100.0, v_max=20.0, gridpoints=200)
+    assert ref.duration < straight  # N = 20 is coarse (0.57 s); N = 60: 0.476 s (bench/near_limit.py)
+    s = ref.sample_many(np.random.default_rng(2).uniform(0.0, ref.duration, 997))
+    data = robot.model.createData()
+    tau = np.array([pin.rnea(robot.model, data, p, v, a) for p, v, a in zip(s.pos, s.vel, s.acc, strict=True)])
+    assert np.abs(tau).max() <= 100.0 + 1e-3  # exact on the check's grid (32 points per interval), O(step²) between
+    assert np.abs(s.vel).max() <= 20.0 + 1e-6
+    assert ref.check is not None and ref.check.dt == 1e-3 and ref.check.tracking_error < 1e-2
+
+
+def test_plant_check_catches_an_infeasible_reference(tmp_path: Path) -> None:
+    """A motion twice as fast as the limits allow: the saturated plant falls behind."""
+    robot = turntable(tmp_path)
+    ref = min_time_reference(robot, [0.0], [2.0], 5.0, intervals=10)
+    q, v, a = ref.knots
+    fast = MinTimeReference(ref.duration / 2, q, 2 * v, 4 * a)
+    err, _, _, sat = check_on_plant(robot, fast, 5.0)
+    assert err > 0.1 and sat > 0.9
+    with pytest.raises(PlanningError, match="cannot follow"):
+        min_time_reference(robot, [0.0], [2.0], 5.0, intervals=10, tolerance=1e-12)
+
+
+def test_bad_input(tmp_path: Path) -> None:
+    robot = turntable(tmp_path)
+    with pytest.raises(ParameterError, match="margin"):
+        min_time_reference(robot, [0.0], [1.0], 5.0, margin=1.5)
+    with pytest.raises(ParameterError, match="check_dt"):
+        min_time_reference(robot, [0.0], [1.0], 5.0, check_dt=0.01)
+    with pytest.raises(ParameterError, match="position limits"):
+        min_time_reference(robot, [0.0], [11.0], 5.0)

@@ -24,12 +24,14 @@ from mmpc.sim import SimSettings
 
 __all__ = [
     "EffortExcess",
+    "VelocityExcess",
     "actuator_effort_limits",
     "build_plant_robot",
     "build_robot",
     "build_settings",
     "effort_excess",
     "metadata",
+    "velocity_excess",
     "versions",
     "wheel_joint_names",
 ]
@@ -157,6 +159,31 @@ def effort_excess(robot: Robot, actuated_v: Sequence[int], tau: np.ndarray) -> t
         if p > lim * (1.0 + 1e-9)
     )
     return out or None
+
+
+@dataclass(frozen=True)
+class VelocityExcess:
+    """A joint whose speed exceeded its URDF velocity limit during a run."""
+
+    joint: str
+    max_abs_v: float  # [rad/s or m/s]
+    limit: float  # [rad/s or m/s]
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"joint": self.joint, "max_abs_v": self.max_abs_v, "limit": self.limit}
+
+
+def velocity_excess(robot: Robot, v: np.ndarray) -> tuple[list[float], tuple[VelocityExcess, ...] | None]:
+    """(max |v| per joint over a run (``v``: (N, nv)), the joints over their URDF velocity limit or None when every
+    one stays within or has none)."""
+    peak = np.abs(np.asarray(v, dtype=float)).max(axis=0) if len(v) else np.zeros(robot.nv)
+    limits = robot.model.velocityLimit
+    out = tuple(
+        VelocityExcess(_v_name(robot, j), float(p), float(lim))
+        for j, (p, lim) in enumerate(zip(peak, limits, strict=True))
+        if np.isfinite(lim) and lim > 0 and p > lim * (1.0 + 1e-9)
+    )
+    return [float(x) for x in peak], out or None
 
 
 def versions() -> dict[str, str]:

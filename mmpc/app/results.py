@@ -31,6 +31,10 @@ class StepMetrics:
     tracking_rms: list[float] | None = None
     #: The actuators over their URDF effort limit ({joint, max_abs_tau, limit} each), None when all stay within.
     exceeds_effort_limits: tuple[Any, ...] | None = None
+    #: max |v| per joint over the run [rad/s or m/s] (joint tasks; None where not computed)
+    max_abs_v: list[float] | None = None
+    #: The joints over their URDF speed limit ({joint, max_abs_v, limit} each), None when all stay within.
+    exceeds_velocity_limits: tuple[Any, ...] | None = None
     overshoot_note: str | None = None  # why an overshoot is None (a negligible step), mmpc.metrics
     settling_note: str | None = None
 
@@ -59,6 +63,10 @@ class StepMetrics:
             del out["tracking_rms"]
         if self.exceeds_effort_limits is not None:
             out["exceeds_effort_limits"] = [e.as_dict() for e in self.exceeds_effort_limits]
+        if self.max_abs_v is None:
+            del out["max_abs_v"], out["exceeds_velocity_limits"]
+        elif self.exceeds_velocity_limits is not None:
+            out["exceeds_velocity_limits"] = [e.as_dict() for e in self.exceeds_velocity_limits]
         return out
 
 

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from mmpc import metrics
-from mmpc.app.build import build_plant_robot, build_robot, build_settings, effort_excess, metadata
+from mmpc.app.build import build_plant_robot, build_robot, build_settings, effort_excess, metadata, velocity_excess
 from mmpc.app.registry import TASKS, BuiltController, TaskKind
 from mmpc.app.results import Completion, RunResult, StepMetrics
 from mmpc.app.schema import VEC, Field, finite_vector, key
@@ -167,11 +167,15 @@ def simulate_joint(task: JointTask, controller: Any, progress: bool = False) -> 
 
 def joint_metrics(task: JointTask, rec: Recording) -> StepMetrics:
     """The step metrics of a joint-task run towards q_goal (``tracking_rms`` when the reference is per joint;
-    ``exceeds_effort_limits`` against the URDF's effort limits)."""
+    ``exceeds_effort_limits`` against the URDF's effort limits; ``max_abs_v`` per joint and
+    ``exceeds_velocity_limits`` against the URDF's velocity limits)."""
     y_ref = rec.y_ref if rec.y_ref.shape[1] == task.n else None
     m = metrics.step_metrics(rec.t, rec.q, task.q_goal, rec.tau, task.band, task.band_mode, y_ref=y_ref)
     excess = effort_excess(task.robot, range(task.robot.nv), rec.tau)
-    return dataclasses.replace(StepMetrics.from_dict(m), exceeds_effort_limits=excess)
+    peak_v, v_excess = velocity_excess(task.robot, rec.w)
+    return dataclasses.replace(
+        StepMetrics.from_dict(m), exceeds_effort_limits=excess, max_abs_v=peak_v, exceeds_velocity_limits=v_excess
+    )
 
 
 def band_text(band: float, band_mode: BandMode, unit: str) -> str:

@@ -139,3 +139,58 @@ def test_bad_input(tmp_path: Path) -> None:
         min_time_reference(robot, [0.0], [1.0], 5.0, check_dt=0.01)
     with pytest.raises(ParameterError, match="position limits"):
         min_time_reference(robot, [0.0], [11.0], 5.0)
+
+
+# --- retiming of waypoints (TOPP-RA) and sampled references ---------------------------------------------------
+def test_retime_acceleration_and_speed_closed_forms(tmp_path: Path) -> None:
+    """|q̈| ≤ a: T = 2 sqrt(d / a); with |q̇| ≤ v as well (v² < a d): T = d / v + v / a (TOPP-RA's grid: 0.5 %)."""
+    from mmpc.plan import retime_waypoints
+
+    robot = turntable(tmp_path)
+    ref = retime_waypoints(robot, [[0.0], [0.5], [2.0]], a_max=3.0)
+    assert ref.duration == pytest.approx(2.0 * math.sqrt(2.0 / 3.0), rel=5e-3)
+    ref = retime_waypoints(robot, [[0.0], [2.0]], a_max=3.0, v_max=1.0)
+    assert ref.duration == pytest.approx(2.0 / 1.0 + 1.0 / 3.0, rel=5e-3)
+    s = ref.sample_many(np.linspace(0.0, ref.duration, 301))
+    assert np.abs(s.vel).max() <= 1.0 + 1e-6 and np.abs(s.acc).max() <= 3.0 + 1e-6
+    assert ref.check is None  # no torque limit: nothing for the plant to saturate
+
+
+def test_retime_torque_equals_the_straight_path_bound() -> None:
+    """Two waypoints: the same motion as TOPP-RA on the segment (mmpc.plan.time_optimal), a second code path."""
+    from mmpc.plan import retime_waypoints
+
+    robot = load_robot(str(ROOT / "urdf/planar_2dof.urdf"), load_visuals=False)
+    q0 = np.array([np.pi / 2, -np.pi / 2])
+    ref = retime_waypoints(robot, [q0, -q0], tau_max=100.0, margin=0.95)
+    bound = minimum_time(robot, q0, -q0, 95.0, gridpoints=400)
+    assert ref.duration == pytest.approx(bound, rel=2e-3)
+    assert ref.check is not None and ref.check.tau_excess <= 1e-3 and ref.check.final_error < 1e-3
+    with pytest.raises(PlanningError, match="use margin < 1"):
+        retime_waypoints(robot, [q0, -q0], tau_max=100.0, tolerance=1e-3)
+
+
+def test_sampled_reference_matches_what_it_is_given(tmp_path: Path) -> None:
+    """Quintic through (t, q, v, a): every given value at every sample; a .csv and a .npz of the same read alike."""
+    from mmpc.plan import SampledReference, load_samples
+
+    t = np.linspace(0.0, 1.0, 11)
+    q = np.column_stack([np.sin(t), t**3])
+    v = np.column_stack([np.cos(t), 3 * t**2])
+    a = np.column_stack([-np.sin(t), 6 * t])
+    ref = SampledReference(t, q, v, a)
+    s = ref.sample_many(t)
+    assert np.allclose(s.pos, q, atol=1e-12) and np.allclose(s.vel, v, atol=1e-10) and np.allclose(s.acc, a, atol=1e-8)
+    mid = ref.sample(0.55)
+    assert np.allclose(mid.pos, [np.sin(0.55), 0.55**3], atol=1e-8)  # quintic Hermite: O(h⁶)
+    csv = tmp_path / "s.csv"
+    np.savetxt(csv, np.column_stack([t, q, v, a]), delimiter=",", header="t,q1,q2,v1,v2,a1,a2", comments="")
+    np.savez(tmp_path / "s.npz", t=t, q=q, v=v, a=a)
+    for path in (csv, tmp_path / "s.npz"):
+        assert np.allclose(load_samples(path, 2).sample(0.55).acc, mid.acc, atol=1e-12)
+    csv.write_text("0,1,2,3\n1,2,3,4\n")
+    with pytest.raises(ParameterError, match="expected t and 2, 4 or 6 values"):
+        load_samples(csv, 2)
+    csv.write_text("0,1,2\n1,2,3,4\n")
+    with pytest.raises(ParameterError, match="same number of values"):
+        load_samples(csv, 2)

@@ -63,3 +63,42 @@ def test_fast_cmpc_settles_near_the_free_path_bound() -> None:
     assert max(m["settling_time"]) <= 1.05 * bound
     assert m["max_abs_tau"] <= 100.0 and m["exceeds_effort_limits"] is None
     assert max(m["max_abs_v"]) <= 20.0 and m["exceeds_velocity_limits"] is None
+
+
+def test_waypoints_reference_in_a_spec(tmp_path: Path) -> None:
+    """reference = "waypoints": q0 → waypoints → q_goal retimed (URDF's 100 N m and 20 rad/s), the same as the
+    library call; a .csv of the same waypoints gives the same reference."""
+    from mmpc.plan import retime_waypoints
+
+    over = ["task.reference='waypoints'", "task.waypoints=[[0.3, 0.5]]", "task.margin=0.95", "task.duration=1.5"]
+    res = run_spec(load_spec(SPEC_2DOF, over))
+    robot = res.robot
+    q0, qg = np.array([np.pi / 2, -np.pi / 2]), np.array([-np.pi / 2, np.pi / 2])
+    ref = retime_waypoints(robot, [q0, [0.3, 0.5], qg], tau_max=100.0, v_max=20.0, margin=0.95)
+    y_ref = res.recording.y_ref
+    assert np.allclose(y_ref, ref.sample_many(res.recording.t).pos, atol=1e-12)
+    (tmp_path / "path.csv").write_text("q1,q2\n0.3,0.5\n")
+    spec = tmp_path / "w.toml"
+    spec.write_text(SPEC_2DOF.read_text().replace('urdf = "../urdf/', f'urdf = "{ROOT}/urdf/'))
+    res2 = run_spec(load_spec(spec, [*over[:1], "task.waypoints_file='path.csv'", *over[2:]]))
+    assert np.array_equal(res2.recording.y_ref, y_ref)
+    with pytest.raises(SpecError, match="give one of waypoints or waypoints_file"):
+        run_spec(load_spec(SPEC_2DOF, over[:1]))
+
+
+def test_samples_reference_in_a_spec(tmp_path: Path) -> None:
+    from mmpc.plan import retime_waypoints
+
+    robot = load_robot(str(ROOT / "urdf/planar_2dof.urdf"), load_visuals=False)
+    q0, qg = np.array([np.pi / 2, -np.pi / 2]), np.array([-np.pi / 2, np.pi / 2])
+    ref = retime_waypoints(robot, [q0, qg], v_max=2.0, a_max=5.0)
+    t = np.linspace(0.0, ref.duration, 200)
+    s = ref.sample_many(t)
+    np.savez(tmp_path / "traj.npz", t=t, q=s.pos, v=s.vel, a=s.acc)
+    over = ["task.reference='samples'", f"task.samples_file='{tmp_path / 'traj.npz'}'", "task.duration=2.5"]
+    res = run_spec(load_spec(SPEC_2DOF, over))
+    mid = res.recording.t < ref.duration
+    assert np.abs(res.recording.y_ref[mid] - ref.sample_many(res.recording.t[mid]).pos).max() < 1e-4
+    np.savez(tmp_path / "traj.npz", t=t, q=s.pos[::-1])
+    with pytest.raises(SpecError, match="its first q"):
+        run_spec(load_spec(SPEC_2DOF, over))

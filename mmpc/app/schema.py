@@ -51,6 +51,7 @@ class Field:
     required: bool = False
     check: Check | None = None
     names: bool = False  # an array of names (strings), not of numbers
+    rows: bool = False  # an array of arrays of numbers (waypoints), not of numbers
 
 
 def key(field: Field, default: Any = None) -> Any:
@@ -111,7 +112,14 @@ def check_value(where: str, field: Field, value: Any) -> Any:
         raise SpecError(f"{where}: integer {value} is out of range")
     if isinstance(value, int) and float in field.types and int in field.types:
         value = float(value)
-    if isinstance(value, list):
+    if isinstance(value, list) and field.rows:
+        if not value or not all(
+            isinstance(r, list) and r and all(isinstance(x, int | float) and not isinstance(x, bool) for x in r)
+            for r in value
+        ):
+            raise SpecError(f"{where}: expected an array of arrays of numbers (one row per point), got {value!r}")
+        value = [[float(x) for x in r] for r in value]
+    elif isinstance(value, list):
         if field.names:
             if not all(isinstance(x, str) for x in value):
                 raise SpecError(f"{where}: expected an array of joint names, got {value!r}")

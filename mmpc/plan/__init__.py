@@ -5,6 +5,7 @@ Nothing here imports a controller or a simulator; a :class:`Plan` is data the si
 
 from mmpc.plan.ik import IKResult, dls_ik, thesis_arm_fk, thesis_arm_ik
 from mmpc.plan.min_time import MinTimeReference, MinTimeSolution, PlantCheck, check_on_plant, min_time_reference
+from mmpc.plan.retime import RetimedPath, SampledReference, load_samples, load_waypoints, retime_waypoints
 from mmpc.plan.standoff import Standoff, standoff_point, standoff_point_as_printed
 from mmpc.plan.trajectory import (
     ClampedReference,
@@ -46,17 +47,22 @@ __all__ = [
     "Plan",
     "PlantCheck",
     "Reference",
+    "RetimedPath",
     "RuckigLine",
     "RuckigProfile",
     "Sample",
+    "SampledReference",
     "Standoff",
     "StraightLine",
     "SwitchCondition",
     "ThesisArmIK",
     "check_on_plant",
     "dls_ik",
+    "load_samples",
+    "load_waypoints",
     "min_time_reference",
     "plan_two_phase",
+    "retime_waypoints",
     "standoff_point",
     "standoff_point_as_printed",
     "target_in_arm_frame",

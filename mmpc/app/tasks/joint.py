@@ -64,6 +64,9 @@ class JointTaskConfig:
     j_max: Any = key(k.J_MAX)
     margin: float | None = key(pr.MARGIN)
     intervals: int | None = key(pr.INTERVALS)
+    waypoints: Any = key(pr.WAYPOINTS)
+    waypoints_file: str | None = key(pr.WAYPOINTS_FILE)
+    samples_file: str | None = key(pr.SAMPLES_FILE)
 
 
 @dataclass(frozen=True)

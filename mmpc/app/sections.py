@@ -99,6 +99,12 @@ def _tau_limit(v: Any) -> str | None:
     return positive(v)
 
 
+def _compute_delay(v: Any) -> str | None:
+    if isinstance(v, str):
+        return None if v == "measured" else f"must be 'measured' or a latency in seconds (got {v!r})"
+    return nonneg(v)
+
+
 @dataclass(frozen=True)
 class SimConfig:
     """``[sim]``: the simulation settings (:class:`~mmpc.sim.SimSettings`) but the duration (``[task]``)."""
@@ -117,6 +123,14 @@ class SimConfig:
         )
     )
     delay_steps: int | None = key(Field((int,), "actuation delay in control periods", check=nonneg))
+    compute_delay: Any = key(
+        Field(
+            (*NUM, str),
+            "the controller's computing time: `measured` (each call's wall time) or a latency [s]; the command "
+            "is applied that long after it is computed, rounded up to dt (general loop)",
+            check=_compute_delay,
+        )
+    )
     noise_std: float | None = key(Field(NUM, "encoder noise standard deviation [rad]", check=nonneg))
     noise_seed: int | None = key(Field((int,), "seed of the encoder noise", check=nonneg))
     record_every: int | None = key(Field((int,), "keep one sample every N steps", check=positive))

@@ -135,9 +135,9 @@ def simulate_batch(
         [0.949, 0.475]
     """
     integrator(settings.integrator)  # ParameterError: not a name of mmpc.sim.INTEGRATORS
-    if settings.delay_steps or settings.noise_std > 0:
+    if settings.delay_steps or settings.noise_std > 0 or settings.compute_delay is not None:
         raise ParameterError(
-            "the batch simulator has no actuation delay nor encoder noise (sim.delay_steps, noise_std)"
+            "the batch simulator has no actuation delay nor encoder noise (sim.delay_steps, compute_delay, noise_std)"
         )
     if robot.nq != robot.nv:
         raise ParameterError(f"the batch simulator needs nq == nv (this robot has nq={robot.nq}, nv={robot.nv})")

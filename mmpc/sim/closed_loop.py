@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import functools
 import math
+import time
 from collections import deque
 from typing import Any, Protocol, runtime_checkable
 
@@ -146,12 +147,22 @@ class _Command:
         self.queue: deque[np.ndarray] = deque()
         #: no noise, saturation or delay: the torque is the controller's output itself
         self.plain = self.rng is None and self.lim is None and not self.delay
+        self.compute = None if settings.compute_delay is None else _ComputeDelay(settings, plant.nu)
+        self.plain = self.plain and self.compute is None
 
     def measure(self, q: np.ndarray) -> np.ndarray:
         # noise in the tangent space, so that unit-complex angles (continuous joints) stay normalised
         return q if self.rng is None else self.integrate(q, self.rng.normal(0.0, self.noise_std, self.nv))
 
     def __call__(self, t: float, q: np.ndarray, w: np.ndarray) -> np.ndarray:
+        if self.compute is not None:
+            start = time.perf_counter()
+            cmd = self.guard(t, self.controller, self.measure(q), w)
+            elapsed = time.perf_counter() - start
+            if self.lim is not None and self.neg_lim is not None:
+                cmd = np.minimum(np.maximum(cmd, self.neg_lim), self.lim)
+            self.compute.issue(t, elapsed, cmd)
+            return self.compute.applied
         cmd = self.guard(t, self.controller, self.measure(q), w)
         if self.lim is not None and self.neg_lim is not None:
             cmd = np.minimum(np.maximum(cmd, self.neg_lim), self.lim)
@@ -159,6 +170,45 @@ class _Command:
             self.queue.append(cmd)
             return self.queue.popleft() if len(self.queue) > self.delay else np.zeros(self.nu)
         return cmd
+
+
+class _ComputeDelay:
+    """``sim.compute_delay``: each command waits its computing time (measured or fixed), rounded up to dt."""
+
+    def __init__(self, settings: SimSettings, nu: int) -> None:
+        self.fixed = None if settings.compute_delay == "measured" else float(settings.compute_delay or 0.0)
+        self.dt = settings.dt
+        self.applied = np.zeros(nu)  # no command has arrived yet
+        self.pending: deque[tuple[float, np.ndarray]] = deque()
+        self.command_time: list[float] = []
+        self.apply_time: list[float] = []
+        self.compute_time: list[float] = []
+
+    def issue(self, t: float, elapsed: float, cmd: np.ndarray) -> None:
+        delay = elapsed if self.fixed is None else self.fixed
+        steps = math.ceil(delay / self.dt - 1e-9)
+        at = t + steps * self.dt
+        self.command_time.append(t)
+        self.apply_time.append(at)
+        self.compute_time.append(elapsed)
+        self.pending.append((at, np.array(cmd, dtype=float)))
+        self.at(t)
+
+    def at(self, t: float) -> np.ndarray:
+        """The torque on the plant during the step from ``t``: the latest command whose time has come."""
+        pending, eps = self.pending, 1e-9 * self.dt
+        while pending and pending[0][0] <= t + eps:
+            self.applied = pending.popleft()[1]
+        return self.applied
+
+    def log(self) -> dict[str, Any]:
+        return {
+            "mode": "measured" if self.fixed is None else "fixed",
+            "latency": self.fixed,
+            "command_time": self.command_time,
+            "apply_time": self.apply_time,
+            "compute_time": self.compute_time,
+        }
 
 
 def simulate(
@@ -239,6 +289,8 @@ def simulate(
             k, q, w, tau_end = _general(plant, controller, command, q, w, settings, integ.kernel_stages, recording, bar)
         if n_steps % settings.control_every == 0:
             tau_end = command(t_end, q, w)
+        if command.compute is not None:
+            meta["compute_delay"] = command.compute.log()
         return buf.final_sample(k, t_end, q, w, tau_end, plant.rates, controller, phase_names, meta)
     finally:
         if bar is not None:
@@ -295,10 +347,13 @@ def _general(
     safe_w2 = max_speed * max_speed * (1.0 - 1e-12)
     inf = math.inf
     tau = np.zeros(plant.nu)
+    delayed = None if command.compute is None else command.compute.at  # sim.compute_delay: a command arrives late
     k = 0
     for i in range(n_steps):
         if i % every == 0:
             tau = command(i * dt, q, w) if call is None else guard(i * dt, call, q, w)
+        elif delayed is not None:
+            tau = delayed(i * dt)
         if native_step is None:
             q_next, w_next, dw = step(q, w, tau, dt, rates, integrate, tangent)
         else:

@@ -73,6 +73,8 @@ class FusedArm:
             ParameterError: ``settings.integrator`` is not a name of :data:`mmpc.sim.INTEGRATORS`.
         """
         stages = integrator(settings.integrator).kernel_stages
+        if settings.compute_delay is not None:
+            return None  # the controller's computing time is measured per call: the general loop
         if stages not in (1, 4) or settings.n_steps < 1:  # the two schemes maps() and the kernel know
             return None
         if not isinstance(plant, FusedPlant) or not isinstance(controller, FusedController):

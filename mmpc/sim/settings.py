@@ -46,6 +46,12 @@ class SimSettings:
         noise_seed: seed of that noise.
         max_speed: divergence bound on |w| [rad/s or m/s].
         record_every: keep one sample in ``record_every`` integration steps.
+        compute_delay: the controller's computing time: ``"measured"`` (each call's wall time, ``perf_counter``)
+            or a fixed latency [s] >= 0; ``None``: none (the torque acts at the instant it is computed). The
+            command computed at t_k is applied from the first integration step at or after t_k + delay (the
+            delay rounded up to dt; the previous command is held until then); it runs in the general loop
+            (:func:`mmpc.sim.loop_kind` says ``"general"``), and the recording's ``metadata["compute_delay"]``
+            keeps each command's ``command_time``, ``apply_time`` and measured ``compute_time`` [s].
     """
 
     dt: float = 1e-3
@@ -58,6 +64,7 @@ class SimSettings:
     noise_seed: int = 0
     max_speed: float = 1.0e4
     record_every: int = 1
+    compute_delay: float | str | None = None
 
     def __post_init__(self) -> None:
         _positive("dt", self.dt)
@@ -87,6 +94,19 @@ class SimSettings:
             )
         if not isinstance(self.record_every, int) or self.record_every < 1:
             raise ParameterError(f"sim.record_every = {self.record_every!r} must be an integer >= 1")
+        if self.compute_delay is not None:
+            cd = self.compute_delay
+            if isinstance(cd, str):
+                if cd != "measured":
+                    raise ParameterError(f"sim.compute_delay = {cd!r} must be 'measured' or a latency in seconds")
+            elif isinstance(cd, bool) or not isinstance(cd, int | float) or not math.isfinite(cd) or cd < 0:
+                raise ParameterError(f"sim.compute_delay = {cd!r} must be 'measured' or a latency in seconds >= 0")
+            elif cd >= self.duration:
+                raise ParameterError(
+                    f"sim.compute_delay = {cd:g} s is not shorter than the duration ({self.duration:g} s)"
+                )
+            if self.delay_steps:
+                raise ParameterError("sim.compute_delay and sim.delay_steps are two models of one delay: give one")
         self._check_timing()
 
     def _check_timing(self) -> None:

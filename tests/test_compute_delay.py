@@ -44,7 +44,7 @@ def test_measured_delay_rounds_each_call_up() -> None:
     rec = _run(compute_delay="measured")
     log = rec.metadata["compute_delay"]
     cmd, app, comp = (np.asarray(log[k]) for k in ("command_time", "apply_time", "compute_time"))
-    assert log["mode"] == "measured" and cmd.size == 301 and np.all(comp > 0)
+    assert log["mode"] == "measured" and cmd.size == 301 and np.all(comp >= 0)
     assert np.allclose(app - cmd, 1e-3 * np.ceil(comp / 1e-3 - 1e-9))
     assert not rec.tau[0].any()  # nothing has arrived at t = 0
 
@@ -59,9 +59,9 @@ def test_compute_delay_takes_the_general_loop() -> None:
 @pytest.mark.parametrize(
     ("kw", "message"),
     [
-        ({"compute_delay": "slow"}, "must be 'measured' or a latency"),
-        ({"compute_delay": -1e-3}, "must be 'measured' or a latency"),
-        ({"compute_delay": math.inf}, "must be 'measured' or a latency"),
+        ({"compute_delay": "slow"}, "must be 'measured', 'measured_wall' or a latency"),
+        ({"compute_delay": -1e-3}, "must be 'measured', 'measured_wall' or a latency"),
+        ({"compute_delay": math.inf}, "must be 'measured', 'measured_wall' or a latency"),
         ({"compute_delay": 1.0}, "not shorter than the duration"),
         ({"compute_delay": 1e-3, "delay_steps": 1}, "give one"),
     ],
@@ -69,3 +69,22 @@ def test_compute_delay_takes_the_general_loop() -> None:
 def test_bad_compute_delay(kw: dict, message: str) -> None:
     with pytest.raises(ParameterError, match=message):
         SimSettings(duration=0.5, **kw)
+
+
+def test_cmpc_predicts_the_state_its_torque_will_meet() -> None:
+    """fl-cmpc with delay = one step, on a plant whose commands arrive one step late: its prediction of the state
+    at t + dt (RK4 of ABA under the torque already sent) is the plant's state there (the simulator's RK4)."""
+    from mmpc.control.constrained import ConstrainedMPC
+
+    robot = load_robot(str(ROOT / "urdf/planar_2dof.urdf"), load_visuals=False)
+    ref = StraightLine([0.0, 0.0], [0.5, -0.3], 0.2, profile="quintic")
+    ctrl = ConstrainedMPC(robot, ref, 12.0, 7.0, 10, 1e-3, 100.0, delay=1e-3)
+    st = SimSettings(dt=1e-3, duration=0.1, compute_delay=1e-3)
+    rec = simulate(ArmPlant(robot), ctrl, np.zeros(2), np.zeros(2), st)
+    probe = ConstrainedMPC(robot, ref, 12.0, 7.0, 10, 1e-3, 100.0, delay=1e-3)
+    for k in (10, 50, 90):
+        probe.sent = rec.tau[k]  # the torque on the plant during [t_k, t_k+1)
+        q, v = probe.predict(rec.q[k], rec.w[k])
+        assert np.allclose(q, rec.q[k + 1], atol=1e-12) and np.allclose(v, rec.w[k + 1], atol=1e-10)
+    with pytest.raises(ParameterError, match="delay"):
+        ConstrainedMPC(robot, ref, 12.0, 7.0, 10, 1e-3, 100.0, delay=-1.0)

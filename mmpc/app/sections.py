@@ -101,7 +101,8 @@ def _tau_limit(v: Any) -> str | None:
 
 def _compute_delay(v: Any) -> str | None:
     if isinstance(v, str):
-        return None if v == "measured" else f"must be 'measured' or a latency in seconds (got {v!r})"
+        ok = v in ("measured", "measured_wall")
+        return None if ok else f"must be 'measured', 'measured_wall' or a latency in seconds (got {v!r})"
     return nonneg(v)
 
 
@@ -126,8 +127,8 @@ class SimConfig:
     compute_delay: Any = key(
         Field(
             (*NUM, str),
-            "the controller's computing time: `measured` (each call's wall time) or a latency [s]; the command "
-            "is applied that long after it is computed, rounded up to dt (general loop)",
+            "the controller's computing time: `measured` (each call's CPU time), `measured_wall` (its wall time) or "
+            "a latency [s]; the command is applied that long after it is computed, rounded up to dt (general loop)",
             check=_compute_delay,
         )
     )

@@ -112,6 +112,12 @@ class ConstrainedMPC(StagedSolve):
         solver: ``"proxsuite"`` or ``"osqp"``.
         warm_start: start the solvers from the previous plan shifted by one step.
         record_times: fill ``stats.solve_times``, ``stats.step_times``, ``stats.active`` (benchmarks).
+        delay: the time [s] between the measurement and the application of a torque (the controller's own
+            computing time, ``sim.compute_delay``), >= 0. With delay > 0 each step first predicts the state at
+            t + delay from the measured one under the torque already sent (RK4 of the model's ABA, steps of at
+            most 1 ms), then plans from there against the reference at t + delay: the torque is optimal for the
+            state it will meet. Exact for a delay up to one control period (the torque sent last is the one on
+            the plant meanwhile); longer delays are predicted under that torque too.
 
     Raises:
         ParameterError: N <= 0, Δ <= 0, gains <= 0, τ_min >= τ_max, NaN limits, bad blocks, an unknown solver.
@@ -134,6 +140,7 @@ class ConstrainedMPC(StagedSolve):
         solver: str = "proxsuite",
         warm_start: bool = True,
         record_times: bool = False,
+        delay: float = 0.0,
     ) -> None:
         n = robot.nv
         if robot.nq != n:
@@ -168,6 +175,10 @@ class ConstrainedMPC(StagedSolve):
         self.q_min = np.where(np.isfinite(ql) & (ql > -1e10), ql, -np.inf)
         self.q_max = np.where(np.isfinite(qu) & (qu < 1e10), qu, np.inf)
         self.warm_start, self.record_times = bool(warm_start), bool(record_times)
+        if isinstance(delay, bool) or not isinstance(delay, int | float) or not math.isfinite(delay) or delay < 0:
+            raise ParameterError(f"delay = {delay!r} [s] must be a number >= 0")
+        self.delay = float(delay)
+        self.sent = np.zeros(n)  # the torque on its way to the plant (delay > 0)
         self._model, self._data = model, model.createData()
         self._build(solver)
         self.a_cmd, self.y, self.y_ref, self.v_ref, self.tau_unclipped = (np.zeros(n) for _ in range(5))
@@ -253,13 +264,38 @@ class ConstrainedMPC(StagedSolve):
         )
 
     # --- Controller protocol ---------------------------------------------------------------------
+    def predict(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(q, v) after ``delay`` under the torque sent last: RK4 of the model's forward dynamics."""
+        model, data, tau = self._model, self._data, self.sent
+        steps = max(1, math.ceil(self.delay / 1e-3 - 1e-9))
+        h = self.delay / steps
+
+        def f(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+            return pin.aba(model, data, q, v, tau)
+
+        for _ in range(steps):
+            a1 = f(q, v)
+            q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
+            a2 = f(q2, v2)
+            q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
+            a3 = f(q3, v3)
+            q4, v4 = q + h * v3, v + h * a3
+            a4 = f(q4, v4)
+            q, v = q + h / 6.0 * (v + 2 * v2 + 2 * v3 + v4), v + h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
+        return q, v
+
     def reset(self, t0: float, q: np.ndarray, w: np.ndarray) -> None:
+        self.sent = np.zeros(self.n)
         self._prev = {"x": None, "z_tau": None, "z_full": None}
         self.stats = Stats()
         self(t0, q, w)
 
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         t_start = time.perf_counter()
+        measured = q
+        if self.delay > 0.0:
+            q, v = self.predict(q, v)
+            t = t + self.delay
         ref = self._samples(t)
         model, data = self._model, self._data
         M = pin.crba(model, data, q)
@@ -281,8 +317,10 @@ class ConstrainedMPC(StagedSolve):
         self.tau_unclipped[:] = tau
         excess = max(float(np.max(tau - self.tau_max)), float(np.max(self.tau_min - tau)))
         self.stats.tau_excess = max(self.stats.tau_excess, excess)
-        self.y[:], self.y_ref[:], self.v_ref[:] = q, ref.pos[0], ref.vel[0]
+        self.y[:], self.y_ref[:], self.v_ref[:] = measured, ref.pos[0], ref.vel[0]
         if rec:
             self.stats.step_times.append(time.perf_counter() - t_start)
             self.stats.active.append(sol.status != "unconstrained")
-        return np.minimum(np.maximum(tau, self.tau_min), self.tau_max)
+        out = np.minimum(np.maximum(tau, self.tau_min), self.tau_max)
+        self.sent = out
+        return out

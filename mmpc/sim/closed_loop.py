@@ -156,9 +156,10 @@ class _Command:
 
     def __call__(self, t: float, q: np.ndarray, w: np.ndarray) -> np.ndarray:
         if self.compute is not None:
-            start = time.perf_counter()
+            clock = self.compute.clock
+            start = clock()
             cmd = self.guard(t, self.controller, self.measure(q), w)
-            elapsed = time.perf_counter() - start
+            elapsed = clock() - start
             if self.lim is not None and self.neg_lim is not None:
                 cmd = np.minimum(np.maximum(cmd, self.neg_lim), self.lim)
             self.compute.issue(t, elapsed, cmd)
@@ -176,7 +177,12 @@ class _ComputeDelay:
     """``sim.compute_delay``: each command waits its computing time (measured or fixed), rounded up to dt."""
 
     def __init__(self, settings: SimSettings, nu: int) -> None:
-        self.fixed = None if settings.compute_delay == "measured" else float(settings.compute_delay or 0.0)
+        cd = settings.compute_delay
+        self.mode = cd if isinstance(cd, str) else "fixed"
+        self.fixed = None if isinstance(cd, str) else float(cd or 0.0)
+        # "measured": this thread's CPU time (the computing time on a core of its own; wall time would also count
+        # the preemption by other processes of a shared machine); "measured_wall": the wall time
+        self.clock = time.perf_counter if cd == "measured_wall" else time.thread_time
         self.dt = settings.dt
         self.applied = np.zeros(nu)  # no command has arrived yet
         self.pending: deque[tuple[float, np.ndarray]] = deque()
@@ -203,7 +209,7 @@ class _ComputeDelay:
 
     def log(self) -> dict[str, Any]:
         return {
-            "mode": "measured" if self.fixed is None else "fixed",
+            "mode": self.mode,
             "latency": self.fixed,
             "command_time": self.command_time,
             "apply_time": self.apply_time,

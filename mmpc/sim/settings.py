@@ -46,12 +46,14 @@ class SimSettings:
         noise_seed: seed of that noise.
         max_speed: divergence bound on |w| [rad/s or m/s].
         record_every: keep one sample in ``record_every`` integration steps.
-        compute_delay: the controller's computing time: ``"measured"`` (each call's wall time, ``perf_counter``)
-            or a fixed latency [s] >= 0; ``None``: none (the torque acts at the instant it is computed). The
-            command computed at t_k is applied from the first integration step at or after t_k + delay (the
-            delay rounded up to dt; the previous command is held until then); it runs in the general loop
-            (:func:`mmpc.sim.loop_kind` says ``"general"``), and the recording's ``metadata["compute_delay"]``
-            keeps each command's ``command_time``, ``apply_time`` and measured ``compute_time`` [s].
+        compute_delay: the controller's computing time: ``"measured"`` (each call's CPU time on its thread,
+            ``time.thread_time``: its computing time on a core of its own), ``"measured_wall"`` (each call's wall
+            time, ``perf_counter``, which also counts preemption by other processes) or a fixed latency [s] >= 0;
+            ``None``: none (the torque acts at the instant it is computed). The command computed at t_k is
+            applied from the first integration step at or after t_k + delay (the delay rounded up to dt; the
+            previous command is held until then); it runs in the general loop (:func:`mmpc.sim.loop_kind` says
+            ``"general"``), and the recording's ``metadata["compute_delay"]`` keeps each command's
+            ``command_time``, ``apply_time`` and measured ``compute_time`` [s].
     """
 
     dt: float = 1e-3
@@ -97,10 +99,14 @@ class SimSettings:
         if self.compute_delay is not None:
             cd = self.compute_delay
             if isinstance(cd, str):
-                if cd != "measured":
-                    raise ParameterError(f"sim.compute_delay = {cd!r} must be 'measured' or a latency in seconds")
+                if cd not in ("measured", "measured_wall"):
+                    raise ParameterError(
+                        f"sim.compute_delay = {cd!r} must be 'measured', 'measured_wall' or a latency in seconds"
+                    )
             elif isinstance(cd, bool) or not isinstance(cd, int | float) or not math.isfinite(cd) or cd < 0:
-                raise ParameterError(f"sim.compute_delay = {cd!r} must be 'measured' or a latency in seconds >= 0")
+                raise ParameterError(
+                    f"sim.compute_delay = {cd!r} must be 'measured', 'measured_wall' or a latency in seconds >= 0"
+                )
             elif cd >= self.duration:
                 raise ParameterError(
                     f"sim.compute_delay = {cd:g} s is not shorter than the duration ({self.duration:g} s)"

@@ -53,6 +53,7 @@ class ArmParams:
     torque_margin: float = key(Field(NUM, "share of the torque limits of the time-optimal reference"), 0.95)
     reference: str = key(Field((str,), "`time_optimal` (default) or `given`"), "time_optimal")
     solver: str = key(_SOLVER, "proxsuite")
+    delay: float = key(Field(NUM, "[s] measurement-to-torque delay the MPC predicts over (default 0)"), 0.0)
 
 
 @dataclass(frozen=True)
@@ -125,6 +126,7 @@ def build_arm(task: Any, c: CmpcConfig) -> BuiltController[Any]:
             tau_max,
             blocks=None if params.blocks is None else list(params.blocks),
             solver=str(params.solver),
+            delay=float(params.delay),
         )
     return BuiltController(ctrl, cmpc_report(*ctrl.gains))
 

@@ -1,0 +1,250 @@
+"""Near the true physical limit (issue #19, docs/near_limit.md): the three bounds of the thesis 2-DOF move and
+fl-cmpc against them, with and without the controller's computing time.
+
+Sections (all by default):
+
+* ``bounds``: |τ| ≤ 100 N m, |v| ≤ 20 rad/s: the straight-path minimum time (TOPP-RA), the free-path minimum time
+  (casadi + ipopt, :func:`mmpc.plan.min_time_reference`) against the number of intervals, the same transcription
+  solved by scipy's SLSQP (the alternative measured), crocoddyl box-FDDP's bisection on the horizon when its
+  dynamics agree with Pinocchio's.
+* ``cmpc``: ``controllers/thesis_2dof_cmpc_fast.toml`` without computing delay, with a measured one (CPU time,
+  with and without the MPC's prediction over it), with the wall time, and with fixed latencies: settling into
+  1 %, / the free-path bound, max |τ|, max |v|, per-step solve time (median, worst).
+* ``peer``: crocoddyl box-FDDP as receding-horizon MPC (0.5 s, re-solved every 10 ms, warm start), with and
+  without its computing delay, next to fl-cmpc; skipped with the reason when crocoddyl is not usable.
+
+    .venv/bin/python bench/near_limit.py [bounds cmpc peer]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from mmpc import metrics
+from mmpc.app.spec import load_spec
+from mmpc.app.tasks.joint import build_controller, joint_task
+from mmpc.plan import min_time_reference
+from mmpc.plan.time_optimal import minimum_time
+from mmpc.robot import load_robot
+from mmpc.sim import ArmPlant, SimSettings, simulate
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import croco
+
+ROOT = Path(__file__).resolve().parents[1]
+Q0 = np.array([np.pi / 2, -np.pi / 2])
+QG = -Q0
+TAU, VMAX = 100.0, 20.0
+FAST = ROOT / "controllers" / "thesis_2dof_cmpc_fast.toml"
+
+
+def load() -> str:
+    return "load average " + " ".join(f"{x:.1f}" for x in os.getloadavg()) + f" on {os.cpu_count()} cores"
+
+
+def robot2():
+    return load_robot(str(ROOT / "urdf/planar_2dof.urdf"), load_visuals=False)
+
+
+# --- the alternative solver: SLSQP on the same transcription ------------------------------------------------
+def slsqp_min_time(robot, N: int) -> tuple[float, float, str]:
+    """The transcription of mmpc/plan/min_time.py (T, q_k, v_k, a_k; torque bounded at both interval ends) by
+    scipy's SLSQP with exact first derivatives. Returns (T, wall time [s], message)."""
+    from scipy.optimize import minimize
+
+    model, data, n = robot.model, robot.model.createData(), robot.nv
+    from mmpc.plan.time_optimal import time_optimal_path
+
+    ref = time_optimal_path(robot, Q0, QG, TAU, v_max=VMAX, gridpoints=200)
+    T0 = ref.duration
+    s = ref.sample_many(np.linspace(0, T0, N + 1))
+    A0 = np.diff(s.vel, axis=0) / (T0 / N)
+    nq = n * (N + 1)
+
+    def split(z):
+        return (
+            z[0],
+            z[1 : 1 + nq].reshape(N + 1, n),
+            z[1 + nq : 1 + 2 * nq].reshape(N + 1, n),
+            z[1 + 2 * nq :].reshape(N, n),
+        )
+
+    def eq(z):
+        T, Q, V, A = split(z)
+        h = T / N
+        return np.concatenate(
+            [(Q[1:] - Q[:-1] - h * V[:-1] - 0.5 * h * h * A).ravel(), (V[1:] - V[:-1] - h * A).ravel()]
+        )
+
+    def eq_jac(z):
+        T, Q, V, A = split(z)
+        h = T / N
+        J = np.zeros((2 * N * n, z.size))
+        for k in range(N):
+            for j in range(n):
+                r = k * n + j
+                J[r, 0] = -(V[k, j] + h * A[k, j]) / N
+                J[r, 1 + (k + 1) * n + j], J[r, 1 + k * n + j] = 1.0, -1.0
+                J[r, 1 + nq + k * n + j] = -h
+                J[r, 1 + 2 * nq + k * n + j] = -0.5 * h * h
+                r2 = N * n + r
+                J[r2, 0] = -A[k, j] / N
+                J[r2, 1 + nq + (k + 1) * n + j], J[r2, 1 + nq + k * n + j] = 1.0, -1.0
+                J[r2, 1 + 2 * nq + k * n + j] = -h
+        return J
+
+    def ineq(z):
+        _, Q, V, A = split(z)
+        t = [pin.rnea(model, data, Q[k + e], V[k + e], A[k]) for e in (0, 1) for k in range(N)]
+        t = np.concatenate(t)
+        return np.concatenate([TAU - t, TAU + t])
+
+    def ineq_jac(z):
+        _, Q, V, A = split(z)
+        J = np.zeros((2 * N * n, z.size))
+        for e in (0, 1):
+            for k in range(N):
+                dq, dv, da = pin.computeRNEADerivatives(model, data, Q[k + e], V[k + e], A[k])
+                r = slice((e * N + k) * n, (e * N + k + 1) * n)
+                J[r, 1 + (k + e) * n : 1 + (k + e + 1) * n] = dq
+                J[r, 1 + nq + (k + e) * n : 1 + nq + (k + e + 1) * n] = dv
+                J[r, 1 + 2 * nq + k * n : 1 + 2 * nq + (k + 1) * n] = np.triu(da) + np.triu(da, 1).T
+        return np.vstack([-J, J])
+
+    z0 = np.concatenate([[T0], s.pos.ravel(), s.vel.ravel(), A0.ravel()])
+    bounds = [(1e-3, None)] + [(None, None)] * nq + [(-VMAX, VMAX)] * nq + [(None, None)] * (n * N)
+    for k, val in ((0, Q0), (N, QG)):
+        for j in range(n):
+            bounds[1 + k * n + j] = (val[j], val[j])
+            bounds[1 + nq + k * n + j] = (0.0, 0.0)
+    grad = np.zeros(z0.size)
+    grad[0] = 1.0
+    start = time.perf_counter()
+    res = minimize(
+        lambda z: z[0],
+        z0,
+        jac=lambda z: grad,
+        bounds=bounds,
+        method="SLSQP",
+        constraints=[{"type": "eq", "fun": eq, "jac": eq_jac}, {"type": "ineq", "fun": ineq, "jac": ineq_jac}],
+        options={"maxiter": 500, "ftol": 1e-10},
+    )
+    return float(res.x[0]), time.perf_counter() - start, str(res.message)
+
+
+def section_bounds() -> float:
+    robot = robot2()
+    print(f"## Bounds: (π/2, −π/2) → (−π/2, π/2), |τ| ≤ {TAU:g} N m, |v| ≤ {VMAX:g} rad/s ({load()})")
+    straight = minimum_time(robot, Q0, QG, TAU, v_max=VMAX)
+    print(f"  straight joint path (TOPP-RA, grid 1000): {straight:.4f} s")
+    print("  free path, casadi + ipopt (mmpc.plan.min_time_reference):")
+    print("  | intervals | T_min [s] | ipopt iterations | solves | wall [s] | plant: max dev [rad] | final [rad] |")
+    print("  |---|---|---|---|---|---|---|")
+    best = np.inf
+    for N in (30, 60, 120):
+        t0 = time.perf_counter()
+        ref = min_time_reference(robot, Q0, QG, TAU, intervals=N)
+        wall = time.perf_counter() - t0
+        sol, chk = ref.solution, ref.check
+        print(
+            f"  | {N} | {ref.duration:.4f} | {sol.iterations} | {sol.solves} | {wall:.1f} | {chk.tracking_error:.2e} "
+            f"| {chk.final_error:.2e} |"
+        )
+        if N == 60:
+            best = ref.duration
+    for N in (30, 60):
+        T, wall, msg = slsqp_min_time(robot, N)
+        print(f"  SLSQP, same transcription, {N} intervals: T = {T:.4f} s in {wall:.1f} s ({msg})")
+    why = croco.unavailable(robot)
+    if why:
+        print(f"  crocoddyl box-FDDP bisection: skipped: {why}")
+    else:
+        T, wall, solves = croco.min_time_bisection(robot, Q0, QG, TAU, np.full(2, VMAX), lo=0.3, hi=0.8)
+        print(f"  crocoddyl box-FDDP, bisection on the horizon (60 nodes): {T:.4f} s, {solves} solves, {wall:.1f} s")
+    print(f"  free path / straight path (60 intervals): {best / straight:.3f}")
+    return best
+
+
+def _settle(rec, goal) -> float:
+    ts = metrics.settling_time(rec.t, rec.q, goal, 0.01)
+    return max(x if x is not None else np.inf for x in ts)
+
+
+def run_cmpc(overrides: list[str]):
+    spec = load_spec(FAST, overrides)
+    task = joint_task(spec)
+    ctrl = build_controller(task).controller
+    ctrl.record_times = True
+    rec = simulate(ArmPlant(task.plant_robot), ctrl, task.q0, task.v0, task.settings)
+    return ctrl, rec
+
+
+def section_cmpc(bound: float | None) -> None:
+    robot = robot2()
+    if bound is None:
+        bound = min_time_reference(robot, Q0, QG, TAU).duration
+    print(f"\n## fl-cmpc on the free-path reference (controllers/thesis_2dof_cmpc_fast.toml; {load()})")
+    print(f"free-path minimum time {bound:.4f} s; settling into 1 % of the step; solve: per step, CPU [µs]")
+    print("| computing delay | MPC predicts over | settling [s] | / bound | max abs tau | max abs v | median / worst |")
+    print("|---|---|---|---|---|---|---|")
+    cases = [
+        ("none", "0", ["sim.compute_delay=0.0", "controller.params={delay=0.0}"]),
+        ("measured (CPU)", "1 ms", []),
+        ("measured (CPU)", "0", ["controller.params={delay=0.0}"]),
+        ("measured (wall)", "1 ms", ["sim.compute_delay='measured_wall'"]),
+        ("fixed 2 ms", "2 ms", ["sim.compute_delay=2e-3", "controller.params={delay=2e-3}"]),
+        ("fixed 5 ms", "5 ms", ["sim.compute_delay=5e-3", "controller.params={delay=5e-3}"]),
+    ]
+    for label, pred, over in cases:
+        ctrl, rec = run_cmpc(over)
+        ts = _settle(rec, QG)
+        cpu = 1e6 * np.asarray(ctrl.stats.solve_cpu)
+        print(
+            f"| {label} | {pred} | {ts:.3f} | {ts / bound:.3f} | {np.abs(rec.tau).max():.2f} "
+            f"| {np.abs(rec.w).max():.2f} | {np.median(cpu):.0f} / {cpu.max():.0f} |"
+        )
+
+
+def section_peer() -> None:
+    robot = robot2()
+    print(f"\n## Trajectory-optimization MPC peer ({load()})")
+    why = croco.unavailable(robot)
+    if why:
+        print(f"skipped: {why}")
+        return
+    for delay in (None, "measured"):
+        ctrl = croco.CrocoMPC(robot, QG, TAU, np.full(2, VMAX))
+        st = SimSettings(dt=1e-3, duration=2.0, control_period=1e-2, tau_limit=TAU, compute_delay=delay)
+        rec = simulate(ArmPlant(robot), ctrl, Q0, np.zeros(2), st)
+        cpu = 1e6 * np.asarray(ctrl.solve_cpu)
+        print(
+            f"crocoddyl box-FDDP MPC, delay {delay}: settling {_settle(rec, QG):.3f} s, max |τ| {np.abs(rec.tau).max():.2f},"
+            f" max |v| {np.abs(rec.w).max():.2f}, solve median / worst {np.median(cpu):.0f} / {cpu.max():.0f} µs"
+        )
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("sections", nargs="*", default=["bounds", "cmpc", "peer"])
+    args = p.parse_args(argv)
+    bound = None
+    for s in args.sections:
+        if s == "bounds":
+            bound = section_bounds()
+        elif s == "cmpc":
+            section_cmpc(bound)
+        elif s == "peer":
+            section_peer()
+        else:
+            p.error(f"unknown section {s!r}")
+
+
+if __name__ == "__main__":
+    main()

@@ -84,7 +84,7 @@ def slsqp_min_time(robot, N: int) -> tuple[float, float, str]:
         )
 
     def eq_jac(z):
-        T, Q, V, A = split(z)
+        T, _, V, A = split(z)
         h = T / N
         J = np.zeros((2 * N * n, z.size))
         for k in range(N):
@@ -225,8 +225,9 @@ def section_peer() -> None:
         rec = simulate(ArmPlant(robot), ctrl, Q0, np.zeros(2), st)
         cpu = 1e6 * np.asarray(ctrl.solve_cpu)
         print(
-            f"crocoddyl box-FDDP MPC, delay {delay}: settling {_settle(rec, QG):.3f} s, max |τ| {np.abs(rec.tau).max():.2f},"
-            f" max |v| {np.abs(rec.w).max():.2f}, solve median / worst {np.median(cpu):.0f} / {cpu.max():.0f} µs"
+            f"crocoddyl box-FDDP MPC, delay {delay}: settling {_settle(rec, QG):.3f} s, "
+            f"max |τ| {np.abs(rec.tau).max():.2f}, max |v| {np.abs(rec.w).max():.2f}, "
+            f"solve median / worst {np.median(cpu):.0f} / {cpu.max():.0f} µs"
         )
 
 

@@ -39,6 +39,7 @@ nav:
       - Reproduction: reproduction.md
       - Errata: errata.md
       - Beyond the thesis: beyond.md
+      - Near the physical limit: near_limit.md
       - Robustness study: robustness.md
   - Performance: performance.md
   - Design: design.md

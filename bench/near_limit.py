@@ -19,6 +19,7 @@ Sections (all by default):
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import sys
 import time
@@ -139,7 +140,7 @@ def slsqp_min_time(robot, N: int) -> tuple[float, float, str]:
     return float(res.x[0]), time.perf_counter() - start, str(res.message)
 
 
-def section_bounds() -> float:
+def section_bounds(intervals: list[int], slsqp: list[int]) -> float:
     robot = robot2()
     print(f"## Bounds: (π/2, −π/2) → (−π/2, π/2), |τ| ≤ {TAU:g} N m, |v| ≤ {VMAX:g} rad/s ({load()})")
     straight = minimum_time(robot, Q0, QG, TAU, v_max=VMAX)
@@ -148,7 +149,7 @@ def section_bounds() -> float:
     print("  | intervals | T_min [s] | ipopt iterations | solves | wall [s] | plant: max dev [rad] | final [rad] |")
     print("  |---|---|---|---|---|---|---|")
     best = np.inf
-    for N in (30, 60, 120):
+    for N in intervals:
         t0 = time.perf_counter()
         ref = min_time_reference(robot, Q0, QG, TAU, intervals=N)
         wall = time.perf_counter() - t0
@@ -157,9 +158,8 @@ def section_bounds() -> float:
             f"  | {N} | {ref.duration:.4f} | {sol.iterations} | {sol.solves} | {wall:.1f} | {chk.tracking_error:.2e} "
             f"| {chk.final_error:.2e} |"
         )
-        if N == 60:
-            best = ref.duration
-    for N in (30, 60):
+        best = ref.duration if N == 60 or not np.isfinite(best) else best
+    for N in slsqp:
         T, wall, msg = slsqp_min_time(robot, N)
         print(f"  SLSQP, same transcription, {N} intervals: T = {T:.4f} s in {wall:.1f} s ({msg})")
     why = croco.unavailable(robot)
@@ -177,33 +177,36 @@ def _settle(rec, goal) -> float:
     return max(x if x is not None else np.inf for x in ts)
 
 
-def run_cmpc(overrides: list[str]):
-    spec = load_spec(FAST, overrides)
-    task = joint_task(spec)
+def run_cmpc(task, compute_delay, delay: float):
+    """The fast spec's task (its min-time reference computed once) with another computing delay and prediction."""
     ctrl = build_controller(task).controller
-    ctrl.record_times = True
-    rec = simulate(ArmPlant(task.plant_robot), ctrl, task.q0, task.v0, task.settings)
+    ctrl.record_times, ctrl.delay = True, delay
+    settings = dataclasses.replace(task.settings, compute_delay=compute_delay)
+    rec = simulate(ArmPlant(task.plant_robot), ctrl, task.q0, task.v0, settings)
     return ctrl, rec
 
 
 def section_cmpc(bound: float | None) -> None:
-    robot = robot2()
     if bound is None:
-        bound = min_time_reference(robot, Q0, QG, TAU).duration
+        bound = min_time_reference(robot2(), Q0, QG, TAU).duration
     print(f"\n## fl-cmpc on the free-path reference (controllers/thesis_2dof_cmpc_fast.toml; {load()})")
     print(f"free-path minimum time {bound:.4f} s; settling into 1 % of the step; solve: per step, CPU [µs]")
     print("| computing delay | MPC predicts over | settling [s] | / bound | max abs tau | max abs v | median / worst |")
     print("|---|---|---|---|---|---|---|")
     cases = [
-        ("none", "0", ["sim.compute_delay=0.0", "controller.params={delay=0.0}"]),
-        ("measured (CPU)", "1 ms", []),
-        ("measured (CPU)", "0", ["controller.params={delay=0.0}"]),
-        ("measured (wall)", "1 ms", ["sim.compute_delay='measured_wall'"]),
-        ("fixed 2 ms", "2 ms", ["sim.compute_delay=2e-3", "controller.params={delay=2e-3}"]),
-        ("fixed 5 ms", "5 ms", ["sim.compute_delay=5e-3", "controller.params={delay=5e-3}"]),
+        ("none", None, 0.0),
+        ("measured (CPU)", "measured", 1e-3),
+        ("measured (CPU)", "measured", 0.0),
+        ("measured (wall)", "measured_wall", 1e-3),
+        ("fixed 2 ms", 2e-3, 2e-3),
+        ("fixed 2 ms", 2e-3, 0.0),
+        ("fixed 5 ms", 5e-3, 5e-3),
+        ("fixed 5 ms", 5e-3, 0.0),
     ]
-    for label, pred, over in cases:
-        ctrl, rec = run_cmpc(over)
+    task = joint_task(load_spec(FAST))
+    for label, compute_delay, delay in cases:
+        pred = f"{1e3 * delay:g} ms"
+        ctrl, rec = run_cmpc(task, compute_delay, delay)
         ts = _settle(rec, QG)
         cpu = 1e6 * np.asarray(ctrl.stats.solve_cpu)
         print(
@@ -234,11 +237,13 @@ def section_peer() -> None:
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("sections", nargs="*", default=["bounds", "cmpc", "peer"])
+    p.add_argument("--intervals", type=int, nargs="*", default=[30, 60, 120], help="bounds: transcriptions")
+    p.add_argument("--slsqp", type=int, nargs="*", default=[30, 60], help="bounds: SLSQP transcriptions")
     args = p.parse_args(argv)
     bound = None
     for s in args.sections:
         if s == "bounds":
-            bound = section_bounds()
+            bound = section_bounds(args.intervals, args.slsqp)
         elif s == "cmpc":
             section_cmpc(bound)
         elif s == "peer":

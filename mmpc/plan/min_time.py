@@ -150,7 +150,7 @@ def casadi_rnea(model: pin.Model, K: int) -> tuple[Any, list[Any]]:
     def columns(args: Any) -> list[np.ndarray]:
         return [np.asarray(x, float).reshape(n, K, order="F") for x in args[:3]]
 
-    class Jac(ca.Callback):  # type: ignore[misc]  # casadi is untyped
+    class Jac(ca.Callback):
         def __init__(self) -> None:
             ca.Callback.__init__(self)
             self.construct("rnea_jac", {})
@@ -177,7 +177,7 @@ def casadi_rnea(model: pin.Model, K: int) -> tuple[Any, list[Any]]:
                     nz[i].append(np.asarray(d).flatten(order="F"))  # a copy (Eigen views get overwritten)
             return [ca.DM(block, np.concatenate(x)) for x in nz]
 
-    class Rnea(ca.Callback):  # type: ignore[misc]
+    class Rnea(ca.Callback):
         def __init__(self) -> None:
             ca.Callback.__init__(self)
             self.construct("rnea", {})
@@ -255,7 +255,7 @@ def _transcribe_and_solve(
     ubg = np.concatenate([np.zeros(2 * n * N), F(t_hi)])
     T0, Q0, V0, A0 = guess
     x0 = np.concatenate([[T0], F(Q0.T), F(V0.T), F(A0.T)])
-    opts = {
+    opts: dict[str, Any] = {
         "ipopt.print_level": 0,
         "print_time": 0,
         "ipopt.sb": "yes",
@@ -264,7 +264,8 @@ def _transcribe_and_solve(
         "ipopt.tol": 1e-8,
         "ipopt.constr_viol_tol": 1e-8,
     }
-    solver = ca.nlpsol("min_time", "ipopt", {"x": x, "f": T, "g": g}, opts)
+    problem: Any = {"x": x, "f": T, "g": g}  # casadi's stubs type nlpsol's problem as SX; MX is accepted
+    solver = ca.nlpsol("min_time", "ipopt", problem, opts)
     sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     stats = solver.stats()
     del keep

@@ -10,6 +10,8 @@ Sections (all by default):
 * ``cmpc``: ``controllers/thesis_2dof_cmpc_fast.toml`` without computing delay, with a measured one (CPU time,
   with and without the MPC's prediction over it), with the wall time, and with fixed latencies: settling into
   1 %, / the free-path bound, max |τ|, max |v|, per-step solve time (median, worst).
+* ``horizon``: fl-cmpc with N = 20 … 800 steps of 1 ms (move blocking), against the braking time at the torque
+  limit: QP size, solve time, settling, max |v|.
 * ``peer``: crocoddyl box-FDDP as receding-horizon MPC (0.5 s, re-solved every 10 ms, warm start), with and
   without its computing delay, next to fl-cmpc; skipped with the reason when crocoddyl is not usable.
 
@@ -215,6 +217,35 @@ def section_cmpc(bound: float | None) -> None:
         )
 
 
+def section_horizon() -> None:
+    """fl-cmpc's speed and position rows over longer horizons (move blocking keeps the QP small): QP size, solve
+    time and the closed loop, against the braking time at the torque limit."""
+    robot = robot2()
+    spec = load_spec(FAST)
+    task = joint_task(spec)
+    path = np.linspace(Q0, QG, 50)
+    a_brake = min(float(np.min((TAU - np.abs(robot.gravity(q))) / np.diag(robot.mass_matrix(q)))) for q in path)
+    print(f"\n## fl-cmpc: state rows over the horizon ({load()})")
+    print(f"braking from 20 rad/s at the torque limit: ≈ {VMAX / a_brake:.2f} s (a ≈ {a_brake:.0f} rad/s² worst case)")
+    print("| N (Δ = 1 ms) | NΔ [s] | blocks | variables | rows | settling [s] | max abs v | QP steps | CPU [µs] |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for N in (20, 50, 100, 200, 400, 800):
+        sec = dataclasses.replace(spec.controller, config=dataclasses.replace(spec.controller.config, horizon_steps=N))
+        ctrl = build_controller(task, sec).controller
+        ctrl.record_times, ctrl.delay = True, 0.0
+        settings = dataclasses.replace(task.settings, compute_delay=None)
+        rec = simulate(ArmPlant(task.plant_robot), ctrl, task.q0, task.v0, settings)
+        cpu = 1e6 * np.asarray(ctrl.stats.solve_cpu)
+        nz = ctrl.n * len(ctrl.blocks)
+        state = int(np.isfinite(ctrl.v_max).any()) + int((np.isfinite(ctrl.q_min) | np.isfinite(ctrl.q_max)).any())
+        rows = nz * (1 + state)  # torque rows per block, then speed and position at the block ends
+        print(
+            f"| {N} | {N * 1e-3:g} | {len(ctrl.blocks)} | {nz} | {rows} | {_settle(rec, QG):.3f} "
+            f"| {np.abs(rec.w).max():.2f} | {ctrl.stats.torque_qp + ctrl.stats.full_qp} "
+            f"| {np.median(cpu):.0f} / {cpu.max():.0f} |"
+        )
+
+
 def section_peer() -> None:
     robot = robot2()
     print(f"\n## Trajectory-optimization MPC peer ({load()})")
@@ -246,6 +277,8 @@ def main(argv: list[str] | None = None) -> None:
             bound = section_bounds(args.intervals, args.slsqp)
         elif s == "cmpc":
             section_cmpc(bound)
+        elif s == "horizon":
+            section_horizon()
         elif s == "peer":
             section_peer()
         else:

@@ -17,6 +17,8 @@ from mmpc.errors import MmpcError, SpecError
 ROOT = Path(__file__).resolve().parents[1]
 SPECS = sorted((ROOT / "controllers").glob("*.toml"))
 SHORT = {"thesis_mmr_6dof.toml": 4.0, "tiago_mmr.toml": 4.0}
+#: a coarser minimum-time transcription keeps the run short (the shipped 60 intervals: tests/test_near_limit.py)
+EXTRA = {"thesis_2dof_cmpc_fast.toml": ["--set", "task.intervals=20"]}
 
 
 def run_json(capsys, *argv: str) -> dict:
@@ -28,7 +30,7 @@ def run_json(capsys, *argv: str) -> dict:
 @pytest.mark.parametrize("spec", SPECS, ids=lambda p: p.stem)
 def test_every_spec_runs(spec, capsys):
     duration = SHORT.get(spec.name, 0.3)
-    data = run_json(capsys, str(spec), "--set", f"task.duration={duration}")
+    data = run_json(capsys, str(spec), "--set", f"task.duration={duration}", *EXTRA.get(spec.name, []))
     assert data["metrics"]["max_abs_tau"] > 0
     assert np.all(np.isfinite(data["metrics"]["tau_max"]))
 

@@ -17,7 +17,7 @@ from mmpc.errors import MmpcError, SpecError
 ROOT = Path(__file__).resolve().parents[1]
 SPECS = sorted((ROOT / "controllers").glob("*.toml"))
 SHORT = {"thesis_mmr_6dof.toml": 4.0, "tiago_mmr.toml": 4.0}
-#: a coarser minimum-time transcription keeps the run short (the shipped 60 intervals: tests/test_near_limit.py)
+#: a coarser minimum-time transcription keeps the run short (the shipped 60 intervals: bench/near_limit.py)
 EXTRA = {"thesis_2dof_cmpc_fast.toml": ["--set", "task.intervals=20"]}
 
 

@@ -188,7 +188,7 @@ def run_cmpc(task, compute_delay, delay: float):
     return ctrl, rec
 
 
-def section_cmpc(bound: float | None) -> None:
+def section_cmpc(bound: float | None, wall: bool = False) -> None:
     if bound is None:
         bound = min_time_reference(robot2(), Q0, QG, TAU).duration
     print(f"\n## fl-cmpc on the free-path reference (controllers/thesis_2dof_cmpc_fast.toml; {load()})")
@@ -199,12 +199,13 @@ def section_cmpc(bound: float | None) -> None:
         ("none", None, 0.0),
         ("measured (CPU)", "measured", 1e-3),
         ("measured (CPU)", "measured", 0.0),
-        ("measured (wall)", "measured_wall", 1e-3),
         ("fixed 2 ms", 2e-3, 2e-3),
         ("fixed 2 ms", 2e-3, 0.0),
         ("fixed 5 ms", 5e-3, 5e-3),
         ("fixed 5 ms", 5e-3, 0.0),
     ]
+    if wall:
+        cases.insert(3, ("measured (wall)", "measured_wall", 1e-3))
     task = joint_task(load_spec(FAST))
     for label, compute_delay, delay in cases:
         pred = f"{1e3 * delay:g} ms"
@@ -269,6 +270,7 @@ def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("sections", nargs="*", default=["bounds", "cmpc", "peer"])
     p.add_argument("--intervals", type=int, nargs="*", default=[30, 60, 120], help="bounds: transcriptions")
+    p.add_argument("--wall", action="store_true", help="cmpc: also the measured wall time (slow on a loaded machine)")
     p.add_argument("--slsqp", type=int, nargs="*", default=[30, 60], help="bounds: SLSQP transcriptions")
     args = p.parse_args(argv)
     bound = None
@@ -276,7 +278,7 @@ def main(argv: list[str] | None = None) -> None:
         if s == "bounds":
             bound = section_bounds(args.intervals, args.slsqp)
         elif s == "cmpc":
-            section_cmpc(bound)
+            section_cmpc(bound, args.wall)
         elif s == "horizon":
             section_horizon()
         elif s == "peer":

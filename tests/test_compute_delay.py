@@ -44,8 +44,9 @@ def test_measured_delay_rounds_each_call_up() -> None:
     rec = _run(compute_delay="measured")
     log = rec.metadata["compute_delay"]
     cmd, app, comp = (np.asarray(log[k]) for k in ("command_time", "apply_time", "compute_time"))
-    assert log["mode"] == "measured" and cmd.size == 301 and np.all(comp >= 0)
+    assert log["mode"] == "measured" and 100 < cmd.size <= 301 and np.all(comp >= 0)
     assert np.allclose(app - cmd, 1e-3 * np.ceil(comp / 1e-3 - 1e-9))
+    assert np.all(cmd[1:] >= app[:-1] - 1e-12)  # one command at a time: an overrun skips control periods
     assert not rec.tau[0].any()  # nothing has arrived at t = 0
 
 

@@ -156,6 +156,8 @@ class _Command:
 
     def __call__(self, t: float, q: np.ndarray, w: np.ndarray) -> np.ndarray:
         if self.compute is not None:
+            if self.compute.busy(t):  # still computing the previous command: this period is skipped
+                return self.compute.at(t)
             clock = self.compute.clock
             start = clock()
             cmd = self.guard(t, self.controller, self.measure(q), w)
@@ -185,6 +187,7 @@ class _ComputeDelay:
         self.clock = time.perf_counter if cd == "measured_wall" else time.thread_time
         self.dt = settings.dt
         self.applied = np.zeros(nu)  # no command has arrived yet
+        self.busy_until = -math.inf
         self.pending: deque[tuple[float, np.ndarray]] = deque()
         self.command_time: list[float] = []
         self.apply_time: list[float] = []
@@ -198,7 +201,14 @@ class _ComputeDelay:
         self.apply_time.append(at)
         self.compute_time.append(elapsed)
         self.pending.append((at, np.array(cmd, dtype=float)))
+        if self.fixed is None:
+            self.busy_until = at
         self.at(t)
+
+    def busy(self, t: float) -> bool:
+        """A measured delay: the controller computes one command at a time, so it is not called again before its
+        last command is out (an overrun skips control periods). A fixed latency is a transport delay: no skip."""
+        return t < self.busy_until - 1e-9 * self.dt
 
     def at(self, t: float) -> np.ndarray:
         """The torque on the plant during the step from ``t``: the latest command whose time has come."""

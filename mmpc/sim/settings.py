@@ -51,9 +51,11 @@ class SimSettings:
             time, ``perf_counter``, which also counts preemption by other processes) or a fixed latency [s] >= 0;
             ``None``: none (the torque acts at the instant it is computed). The command computed at t_k is
             applied from the first integration step at or after t_k + delay (the delay rounded up to dt; the
-            previous command is held until then); it runs in the general loop (:func:`mmpc.sim.loop_kind` says
-            ``"general"``), and the recording's ``metadata["compute_delay"]`` keeps each command's
-            ``command_time``, ``apply_time`` and measured ``compute_time`` [s].
+            previous command is held until then). A measured delay is computing time: the controller is not
+            called again before its last command is out (an overrun skips control periods); a fixed latency is
+            a transport delay (commands in flight overlap, as ``delay_steps``). It runs in the general loop
+            (:func:`mmpc.sim.loop_kind` says ``"general"``), and the recording's ``metadata["compute_delay"]``
+            keeps each command's ``command_time``, ``apply_time`` and measured ``compute_time`` [s].
     """
 
     dt: float = 1e-3

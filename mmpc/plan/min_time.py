@@ -448,8 +448,11 @@ def min_time_reference(
     guess = (T0, s.pos, s.vel, A0)
     bound, t_start, iters = tau_lim.copy(), time.perf_counter(), 0
     vb_bound = np.minimum(v_lim, 1e19)
+    ql_bound, qu_bound = ql.copy(), qu.copy()
     for solve in range(refinements + 1):
-        T, Q, V, A, status, it = _transcribe_and_solve(model, N, a, va, b, vb, bound, vb_bound, ql, qu, guess, max_iter)
+        T, Q, V, A, status, it = _transcribe_and_solve(
+            model, N, a, va, b, vb, bound, vb_bound, ql_bound, qu_bound, guess, max_iter
+        )
         iters += it
         if status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
             raise PlanningError(
@@ -464,6 +467,7 @@ def min_time_reference(
         _LOG.debug("min_time: excess between knots %s N m; tightening and solving again", excess.tolist())
         bound = bound - np.maximum(excess, 0.0) - 1e-6 * tau_lim
         vb_bound = vb_bound - max(v_ex, 0.0)
+        ql_bound, qu_bound = ql_bound + max(q_ex, 0.0), qu_bound - max(q_ex, 0.0)  # the ends stay fixed anyway
         guess = (T, Q, V, A)
     else:
         raise PlanningError(

@@ -102,3 +102,14 @@ def test_samples_reference_in_a_spec(tmp_path: Path) -> None:
     np.savez(tmp_path / "traj.npz", t=t, q=s.pos[::-1])
     with pytest.raises(SpecError, match="its first q"):
         run_spec(load_spec(SPEC_2DOF, over))
+
+
+def test_json_reports_the_planned_duration() -> None:
+    from mmpc.plan import retime_waypoints
+
+    over = ["task.reference='waypoints'", "task.waypoints=[[0.3, 0.5]]", "task.margin=0.95", "task.duration=0.3"]
+    res = run_spec(load_spec(SPEC_2DOF, over))
+    q0, qg = np.array([np.pi / 2, -np.pi / 2]), np.array([-np.pi / 2, np.pi / 2])
+    ref = retime_waypoints(res.robot, [q0, [0.3, 0.5], qg], tau_max=100.0, v_max=20.0, margin=0.95)
+    assert res.summary["task"]["reference"] == {"kind": "waypoints", "duration": ref.duration}
+    assert "reference" not in run_spec(load_spec(SPEC_2DOF, ["task.duration=0.3"])).summary["task"]

@@ -204,7 +204,9 @@ def run_joint(spec: Spec, progress: bool = False) -> RunResult:
     built = build_controller(task)
     rec = simulate_joint(task, built.controller, progress)
     head = {"robot": rec.metadata["robot"], "controller": built.report.as_dict()}
-    tail = {"task": {"kind": "joint", "q0": task.q0.tolist(), "q_goal": task.q_goal.tolist()}}
+    tail: dict[str, Any] = {"task": {"kind": "joint", "q0": task.q0.tolist(), "q_goal": task.q_goal.tolist()}}
+    if spec.task.reference in pr.PLANNED:  # the planned motion's duration: the free-path bound for min_time
+        tail["task"]["reference"] = {"kind": spec.task.reference, "duration": float(task.reference.duration)}
     m = joint_metrics(task, rec)
     return RunResult(rec, task.robot, m, head, tail, {"q_goal": task.q_goal}, joint_completion(task, rec))
 

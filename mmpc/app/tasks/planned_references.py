@@ -28,7 +28,10 @@ from mmpc.errors import MmpcError, SpecError
 from mmpc.plan.min_time import min_time_reference
 from mmpc.plan.retime import load_samples, load_waypoints, retime_waypoints
 
-__all__ = ["INTERVALS", "MARGIN", "SAMPLES_FILE", "WAYPOINTS", "WAYPOINTS_FILE"]
+__all__ = ["INTERVALS", "MARGIN", "PLANNED", "SAMPLES_FILE", "WAYPOINTS", "WAYPOINTS_FILE"]
+
+#: the reference kinds of this module (``mmpc run --json`` reports their duration under ``task.reference``)
+PLANNED = ("min_time", "waypoints", "samples")
 
 
 def _fraction(v: Any) -> str | None:

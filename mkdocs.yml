@@ -40,6 +40,7 @@ nav:
       - Reproduction: reproduction.md
       - Errata: errata.md
       - Beyond the thesis: beyond.md
+      - Near the physical limit: near_limit.md
       - Robustness study: robustness.md
   - The scene: scene.md
   - Sim to sim (MuJoCo): sim_to_sim.md

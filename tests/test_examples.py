@@ -24,6 +24,7 @@ EXPECTED = {
     "08_robustness.py": "steady error grows with the payload",
     "09_html_export.py": "41 frames)",
     "10_scene.py": "min clearance to the obstacle along the path: ",
+    "11_near_limit.py": "fl-cmpc settles in ",
 }
 
 

@@ -52,6 +52,7 @@ class Field:
     check: Check | None = None
     names: bool = False  # an array of names (strings), not of numbers
     tables: bool = False  # an array of tables (``[[section.key]]``), checked by ``check``
+    rows: bool = False  # an array of arrays of numbers (waypoints), not of numbers
 
 
 def key(field: Field, default: Any = None) -> Any:
@@ -112,7 +113,14 @@ def check_value(where: str, field: Field, value: Any) -> Any:
         raise SpecError(f"{where}: integer {value} is out of range")
     if isinstance(value, int) and float in field.types and int in field.types:
         value = float(value)
-    if isinstance(value, list):
+    if isinstance(value, list) and field.rows:
+        if not value or not all(
+            isinstance(r, list) and r and all(isinstance(x, int | float) and not isinstance(x, bool) for x in r)
+            for r in value
+        ):
+            raise SpecError(f"{where}: expected an array of arrays of numbers (one row per point), got {value!r}")
+        value = [[float(x) for x in r] for r in value]
+    elif isinstance(value, list):
         if field.tables:
             if not all(isinstance(x, dict) for x in value):
                 raise SpecError(f"{where}: expected an array of tables, got {value!r}")

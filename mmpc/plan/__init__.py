@@ -5,6 +5,8 @@ Nothing here imports a controller or a simulator; a :class:`Plan` is data the si
 
 from mmpc.plan.configuration import CoordinateReference, joint_configuration, one_dof_joints, unwrapped_coordinates
 from mmpc.plan.ik import IKResult, dls_ik, thesis_arm_fk, thesis_arm_ik
+from mmpc.plan.min_time import MinTimeReference, MinTimeSolution, PlantCheck, check_on_plant, min_time_reference
+from mmpc.plan.retime import RetimedPath, SampledReference, load_samples, load_waypoints, retime_waypoints
 from mmpc.plan.standoff import Standoff, standoff_point, standoff_point_as_printed
 from mmpc.plan.trajectory import (
     ClampedReference,
@@ -40,21 +42,31 @@ __all__ = [
     "DlsArmIK",
     "IKResult",
     "JointSetpoint",
+    "MinTimeReference",
+    "MinTimeSolution",
     "PathLimits",
     "Phase",
     "Plan",
+    "PlantCheck",
     "Reference",
+    "RetimedPath",
     "RuckigLine",
     "RuckigProfile",
     "Sample",
+    "SampledReference",
     "Standoff",
     "StraightLine",
     "SwitchCondition",
     "ThesisArmIK",
+    "check_on_plant",
     "dls_ik",
     "joint_configuration",
+    "load_samples",
+    "load_waypoints",
+    "min_time_reference",
     "one_dof_joints",
     "plan_two_phase",
+    "retime_waypoints",
     "standoff_point",
     "standoff_point_as_printed",
     "target_in_arm_frame",

@@ -17,14 +17,15 @@ import numpy as np
 import pinocchio as pin
 
 from mmpc import metrics
-from mmpc.app.build import build_plant_robot, build_robot, build_settings, effort_excess, metadata
+from mmpc.app.build import build_plant_robot, build_robot, build_settings, effort_excess, metadata, velocity_excess
 from mmpc.app.plant_engine import arm_plant, with_plant_report
 from mmpc.app.registry import TASKS, BuiltController, TaskKind
 from mmpc.app.results import Completion, RunResult, StepMetrics
 from mmpc.app.schema import VEC, Field, finite_vector, key
 from mmpc.app.spec import ControllerSection, Spec, vector
 from mmpc.app.tasks import keys as k
-from mmpc.app.tasks.references import reference_for
+from mmpc.app.tasks import planned_references as pr
+from mmpc.app.tasks.references import JointContext, reference_for
 from mmpc.errors import ParameterError, SpecError
 from mmpc.metrics import BandMode
 from mmpc.plan.configuration import CoordinateReference, joint_configuration, one_dof_joints, unwrapped_coordinates
@@ -73,6 +74,11 @@ class JointTaskConfig:
     v_max: Any = key(k.V_MAX)
     a_max: Any = key(k.A_MAX)
     j_max: Any = key(k.J_MAX)
+    margin: float | None = key(pr.MARGIN)
+    intervals: int | None = key(pr.INTERVALS)
+    waypoints: Any = key(pr.WAYPOINTS)
+    waypoints_file: str | None = key(pr.WAYPOINTS_FILE)
+    samples_file: str | None = key(pr.SAMPLES_FILE)
 
 
 @dataclass(frozen=True)
@@ -126,13 +132,18 @@ def _joint_vector(spec: Spec, name: str, value: Any, robot: Robot) -> np.ndarray
     return v
 
 
-def joint_reference(spec: Spec, q0: np.ndarray, q_goal: np.ndarray) -> Any:
-    """The reference of ``[task] reference`` from q0 to q_goal."""
+def joint_reference(spec: Spec, q0: np.ndarray, q_goal: np.ndarray, robot: Robot, settings: SimSettings) -> Any:
+    """The reference of ``[task] reference`` from q0 to q_goal (``robot``, ``settings``: the task's)."""
     c: JointTaskConfig = spec.task
     build = reference_for("joint", c.reference)
     if build is None:
-        raise spec.error("task", "reference", f"'{c.reference}' is not available for a joint task (use step or ruckig)")
-    return build(c, q0, q_goal, spec.where("task"))
+        raise spec.error("task", "reference", f"'{c.reference}' is not available for a joint task")
+    if settings.tau_limit is not None:
+        tau: np.ndarray | None = np.broadcast_to(np.asarray(settings.tau_limit, float), (robot.nv,)).copy()
+    else:
+        effort = robot.model.effortLimit
+        tau = effort.copy() if np.all(np.isfinite(effort) & (effort > 0)) else None
+    return build(c, q0, q_goal, spec.where("task"), JointContext(robot, tau, settings.dt, spec.path.parent))
 
 
 def joint_task(spec: Spec, robot: Robot | None = None, what: str = "a joint task") -> JointTask:
@@ -153,7 +164,15 @@ def joint_task(spec: Spec, robot: Robot | None = None, what: str = "a joint task
     q0 = _joint_vector(spec, "q0", c.q0, robot)
     q_goal = _joint_vector(spec, "q_goal", c.q_goal, robot)
     v0 = np.zeros(n) if c.v0 is None else np.asarray(vector(spec, "task", "v0", n, list(c.v0)))
-    reference = joint_reference(spec, q0, q_goal)
+    settings = build_settings(spec, n, robot)
+    if not euclidean and spec.task.reference in pr.PLANNED:
+        raise spec.error(
+            "task",
+            "reference",
+            f"'{spec.task.reference}' plans on joint coordinates (nq = nv); {robot.name} has continuous joints "
+            "(nq != nv): use a set point or a ruckig profile",
+        )
+    reference = joint_reference(spec, q0, q_goal, robot, settings)
     coordinates = None
     if not euclidean:  # continuous joints: configurations and references through pin.integrate
         th0 = q0
@@ -166,7 +185,6 @@ def joint_task(spec: Spec, robot: Robot | None = None, what: str = "a joint task
         else:  # a profile on the coordinates (ruckig) is followed as planned, across ±pi if need be
             coordinates = (th0, np.asarray(reference.sample(reference.duration + 1.0).pos, dtype=float))
             reference = CoordinateReference(robot.model, reference)
-    settings = build_settings(spec, n, robot)
     return JointTask(
         spec,
         robot,
@@ -205,12 +223,16 @@ def simulate_joint(task: JointTask, controller: Any, progress: bool = False, pla
 
 def joint_metrics(task: JointTask, rec: Recording) -> StepMetrics:
     """The step metrics of a joint-task run towards q_goal (``tracking_rms`` when the reference is per joint;
-    ``exceeds_effort_limits`` against the URDF's effort limits)."""
+    ``exceeds_effort_limits`` against the URDF's effort limits; ``max_abs_v`` per joint and
+    ``exceeds_velocity_limits`` against the URDF's velocity limits)."""
     y_ref = rec.y_ref if rec.y_ref.shape[1] == task.n and task.coordinates is None else None
     coords, goal = task.joint_coordinates(rec.q)
     m = metrics.step_metrics(rec.t, coords, goal, rec.tau, task.band, task.band_mode, y_ref=y_ref)
     excess = effort_excess(task.robot, range(task.robot.nv), rec.tau)
-    return dataclasses.replace(StepMetrics.from_dict(m), exceeds_effort_limits=excess)
+    peak_v, v_excess = velocity_excess(task.robot, rec.w)
+    return dataclasses.replace(
+        StepMetrics.from_dict(m), exceeds_effort_limits=excess, max_abs_v=peak_v, exceeds_velocity_limits=v_excess
+    )
 
 
 def band_text(band: float, band_mode: BandMode, unit: str) -> str:
@@ -239,7 +261,9 @@ def run_joint(spec: Spec, progress: bool = False) -> RunResult:
     rec = simulate_joint(task, built.controller, progress, plant)
     head = {"robot": rec.metadata["robot"], "controller": built.report.as_dict()}
     q0, q_goal = (task.q0, task.q_goal) if task.coordinates is None else task.coordinates
-    tail = {"task": {"kind": "joint", "q0": q0.tolist(), "q_goal": q_goal.tolist()}}
+    tail: dict[str, Any] = {"task": {"kind": "joint", "q0": q0.tolist(), "q_goal": q_goal.tolist()}}
+    if spec.task.reference in pr.PLANNED:  # the planned motion's duration: the free-path bound for min_time
+        tail["task"]["reference"] = {"kind": spec.task.reference, "duration": float(task.reference.duration)}
     m = joint_metrics(task, rec)
     result = RunResult(rec, task.robot, m, head, tail, {"q_goal": task.q_goal}, joint_completion(task, rec))
     return with_plant_report(spec, result, plant)

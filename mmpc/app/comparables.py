@@ -61,7 +61,8 @@ def comparables(spec: Spec, robot: Robot) -> list[Candidate]:
     * ``pid``: the gains of controllers/thesis_2dof_pid.toml, on the thesis's 2-DOF arm only;
     * for an ``fl-dob`` or ``fl-mpci`` spec, the FL comparables use the thesis's law it builds on (fl-dob's
       outer law; fl-mpci's h, rho with sigma = 0), and the other of the two kinds is added on that same law
-      with its default observer_gain / sigma, integral_band.
+      with its default observer_gain / sigma, integral_band (fl-mpci only when that law is a 'velocity' one,
+      kd² >= 2 kp, the only cost fl-mpci has);
 
     When the spec's law is no PD on the double integrators (pid, custom), the FL comparables' loop is
     ω0 = 4 rad/s, ζ = 1/√2 (thesis section 2.3.3).
@@ -93,7 +94,8 @@ def comparables(spec: Spec, robot: Robot) -> list[Candidate]:
         r = tuple(bandwidth(a, b) ** -4 for a, b in zip(kp, kd, strict=True))
         how = f"q_pos = 1, q_vel = 0, r = 1/w_bw^4: the -3 dB bandwidth w_bw of {source}"
         out.append(Candidate("fl-lq", "fl-lq", _section(spec, "fl-lq", r=r, q_pos=1.0, q_vel=0.0), how))
-    if kind == DOB_KIND:
+    if kind == DOB_KIND and all(b * b >= 2.0 * a * (1.0 - 1e-12) for a, b in zip(kp, kd, strict=True)):
+        # fl-mpci's law is the 'velocity' one: offered when the spec's gains are one (kd^2 >= 2 kp)
         hz = [horizon_from_gains(a, b, "velocity") for a, b in zip(kp, kd, strict=True)]
         how = "h, rho of the spec's law, default sigma and integral_band"
         mpci = _section(spec, MPCI_KIND, h=tuple(x.h for x in hz), rho=tuple(x.rho for x in hz))

@@ -155,6 +155,9 @@ class AdaptiveComputedTorque:
         length: ℓ [m] of the projection's metric (default 0.1 m: a tool-sized body).
         tau_limit: symmetric torque limit [N m] (scalar or per joint): the torque is saturated at it and the
             adaptation paused while it saturates; None: no limit known.
+        project: keep the estimates physically consistent (the projection); False: the plain gradient law
+            (for checking the Lyapunov identity V(T) − V(0) = −∫ sᵀ K_D s dt, which the projection makes an
+            inequality).
     """
 
     def __init__(
@@ -167,6 +170,7 @@ class AdaptiveComputedTorque:
         bodies: Sequence[int] | None = None,
         length: float = 0.1,
         tau_limit: float | Sequence[float] | np.ndarray | None = None,
+        project: bool = True,
     ) -> None:
         n = robot.nv
         if robot.nq != n:
@@ -187,6 +191,7 @@ class AdaptiveComputedTorque:
         if self.tau_limit is not None and np.any(self.tau_limit <= 0):
             raise ParameterError(f"tau_limit = {self.tau_limit.tolist()} must be > 0 [N m]")
         self.projection = ConsistencyProjection(length)
+        self.project = bool(project)
         self.robot, self.reference = robot, reference
         self._model, self._data = robot.model, robot.model.createData()
         self._nominal = np.concatenate([body_parameters(robot.model, j) for j in range(1, nb + 1)])
@@ -253,9 +258,8 @@ class AdaptiveComputedTorque:
             for i in range(len(self.bodies)):
                 sl = slice(10 * i, 10 * i + 10)
                 cols = self._cols[sl]
-                self.params[cols] = self.projection(
-                    self.params[cols] + self.projection.metric_inverse @ step[sl]
-                )
+                p = self.params[cols] + self.projection.metric_inverse @ step[sl]
+                self.params[cols] = self.projection(p) if self.project else p
         if math.isfinite(t):
             self._t_prev = t
         kd = self.damping(q)
@@ -265,8 +269,11 @@ class AdaptiveComputedTorque:
         self.y[:] = q
         self.y_ref[:] = ref.pos
         self.v_ref[:] = ref.vel
-        self._times.append(float(t))
-        self._estimates.append(self.params[self._cols].copy())
+        if self._times and self._times[-1] == t:  # a repeated call (reset, then the first step): one entry
+            self._estimates[-1] = self.params[self._cols].copy()
+        else:
+            self._times.append(float(t))
+            self._estimates.append(self.params[self._cols].copy())
         if self.tau_limit is None:
             return tau
         self._saturated = bool(np.any(np.abs(tau) >= self.tau_limit))

@@ -3,8 +3,8 @@ r"""An exciting joint reference for identification and adaptation: a windowed fi
     q_ref(t) = q0 + s(t/T) (q_goal − q0) + w(t) Σ_{k=1..H} (A_j / H) sin(k ω t + φ_jk),     0 <= t <= T,
 
 with s the quintic smoothstep (:class:`~mmpc.plan.StraightLine`'s ``"quintic"`` profile), the window
-w(t) = sin²(π t / T) (zero with its derivative at both ends, so the reference starts at rest at q0 and ends at rest
-at q_goal with zero acceleration), ω = 2π / ``period`` and the phases φ_jk = 2π frac((j H + k) φ_g) with φ_g the
+w(t) = sin⁴(π t / T) (zero with its first two derivatives at both ends, so the reference starts at rest at q0 and
+ends at rest at q_goal with zero acceleration), ω = 2π / ``period`` and the phases φ_jk = 2π frac((j H + k) φ_g) with φ_g the
 golden ratio's fractional part (deterministic, spread so that no two joints move in phase). |offset_j| <= A_j.
 Velocity and acceleration are the exact derivatives (tests/test_adaptive.py checks them by finite differences).
 """
@@ -74,9 +74,10 @@ class FourierExcitation(ClampedReference):
         ds = 30.0 * tau**2 * (1.0 - tau) ** 2 / T
         dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / T**2
         c = math.pi / T
-        w = np.sin(c * ts) ** 2
-        dw = c * np.sin(2.0 * c * ts)
-        ddw = 2.0 * c * c * np.cos(2.0 * c * ts)
+        u, du = np.sin(c * ts), np.cos(c * ts)
+        w = u**4
+        dw = 4.0 * c * u**3 * du
+        ddw = c * c * (12.0 * u**2 * du**2 - 4.0 * u**4)
         arg = ts[:, None, None] * self._omega[None, None, :] + self._phase[None, :, :]  # (N, n, H)
         f = (self._coef * np.sin(arg)).sum(-1)
         df = (self._coef * self._omega * np.cos(arg)).sum(-1)

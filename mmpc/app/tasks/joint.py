@@ -61,6 +61,10 @@ class JointTaskConfig:
     v_max: Any = key(k.V_MAX)
     a_max: Any = key(k.A_MAX)
     j_max: Any = key(k.J_MAX)
+    excitation_time: Any = key(k.EXCITATION_TIME)
+    excitation_amplitude: Any = key(k.EXCITATION_AMPLITUDE)
+    excitation_period: Any = key(k.EXCITATION_PERIOD)
+    excitation_harmonics: Any = key(k.EXCITATION_HARMONICS)
 
 
 @dataclass(frozen=True)
@@ -103,6 +107,10 @@ def _joint_vector(spec: Spec, name: str, value: Any, robot: Robot) -> np.ndarray
 def joint_reference(spec: Spec, q0: np.ndarray, q_goal: np.ndarray) -> Any:
     """The reference of ``[task] reference`` from q0 to q_goal."""
     c: JointTaskConfig = spec.task
+    if c.reference != "fourier":
+        given = [f for f in k.EXCITATION_KEYS if getattr(c, f) is not None]
+        if given:
+            raise spec.error("task", given[0], f"applies to reference = 'fourier', not '{c.reference}' (no effect)")
     build = reference_for("joint", c.reference)
     if build is None:
         raise spec.error("task", "reference", f"'{c.reference}' is not available for a joint task (use step or ruckig)")

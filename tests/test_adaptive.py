@@ -166,7 +166,7 @@ def test_projection_only_removes_lyapunov_energy():
 
 
 def test_payload_estimate_converges_and_stays_consistent():
-    robot, ref, ctrl, rec = _run(0.7, 20.0)
+    _robot, ref, ctrl, rec = _run(0.7, 20.0)
     assert ctrl.mass_estimate[0] == pytest.approx(1.0 + 0.7, rel=0.02)  # the body's 1 kg + the payload
     assert np.all(ctrl.estimates[:, 0] >= 0)
     for p in ctrl.estimates[::200]:

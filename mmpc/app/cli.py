@@ -1,4 +1,4 @@
-"""The ``mmpc`` command line: ``run``, ``specs``, ``reproduce``, ``render``, ``tune``, ``robustness``.
+"""The ``mmpc`` command line: ``run``, ``specs``, ``reproduce``, ``render``, ``tune``, ``robustness``, ``identify``.
 
 Every error is one line on stderr and exit code 2, with no traceback (``--debug`` prints it too); outputs are
 written atomically. ``mmpc run`` reports a task that is not done (``metrics.done``) on stderr, ``mmpc: warning:
@@ -187,6 +187,12 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     return run_robustness(args)
 
 
+def cmd_identify(args: argparse.Namespace) -> int:
+    from mmpc.app.identify_cli import run_identify
+
+    return run_identify(args)
+
+
 def _debug(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--debug", action="store_true", help="print the full traceback of an error too")
 
@@ -276,6 +282,16 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _debug(rob)
     rob.set_defaults(func=cmd_robustness)
+
+    ident = sub.add_parser("identify", help="least-squares payload identification from a recorded excitation run")
+    ident.add_argument("recording", help="recording (.npz) of an excitation run (mmpc run --record)")
+    ident.add_argument("--bodies", default=None, metavar="J1,J2", help="joints whose bodies (default: the last)")
+    ident.add_argument("--noise-std", type=float, default=None, help="encoder noise [rad] (default: the run's)")
+    ident.add_argument("--noise-seed", type=int, default=0, help="seed of the encoder noise (default 0)")
+    ident.add_argument("--window", type=float, default=0.2, help="Savitzky-Golay window [s] (default 0.2)")
+    ident.add_argument("--json", action="store_true")
+    _debug(ident)
+    ident.set_defaults(func=cmd_identify)
 
     doc = sub.add_parser("doctor", help="versions, the native kernel's status and the optional extras found")
     doc.set_defaults(func=lambda args: run_doctor())

@@ -1,0 +1,97 @@
+"""Batch least-squares identification (mmpc.identify, ``mmpc identify``) against known payloads."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mmpc.app.cli import main
+from mmpc.errors import ParameterError
+from mmpc.identify import differentiate, identify_bodies
+from mmpc.robot import load_robot
+
+ROOT = Path(__file__).resolve().parents[1]
+
+SPEC_2DOF = """
+[robot]
+urdf = "{urdf}"
+
+[task]
+q0 = [0.3, -0.5]
+q_goal = [-0.4, 0.8]
+duration = 4.0
+reference = "fourier"
+excitation_time = 4.0
+excitation_amplitude = 0.6
+
+[controller]
+kind = "fl-mpc"
+omega0 = 5.0
+zeta = 1.0
+
+[plant]
+payload = 0.4
+
+[sim]
+dt = 1e-3
+integrator = "rk4"
+noise_std = 1e-3
+delay_steps = 1
+"""
+
+
+def test_savitzky_golay_derivatives_of_a_polynomial_and_a_sine():
+    t = np.arange(0.0, 2.0, 1e-3)
+    q = np.column_stack([1 + 2 * t - 3 * t**2 + 0.5 * t**3, np.sin(2 * np.pi * 0.5 * t)])
+    qf, v, a, half = differentiate(t, q, 0.2)
+    inner = slice(half, -half)
+    np.testing.assert_allclose(qf[inner, 0], q[inner, 0], atol=1e-10)
+    np.testing.assert_allclose(v[inner, 0], (2 - 6 * t + 1.5 * t**2)[inner], atol=1e-8)
+    np.testing.assert_allclose(a[inner, 0], (-6 + 3 * t)[inner], atol=1e-5)
+    w = 2 * np.pi * 0.5
+    np.testing.assert_allclose(a[inner, 1], (-(w**2) * np.sin(w * t))[inner], atol=2e-3 * w**2)
+    with pytest.raises(ParameterError, match="uniformly spaced"):
+        differentiate(np.r_[t[:10], t[11:20]], q[:19], 0.005)
+    with pytest.raises(ParameterError, match="window"):
+        differentiate(t, q, 1e-3)
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory):
+    d = tmp_path_factory.mktemp("ident")
+    spec = d / "exc.toml"
+    spec.write_text(SPEC_2DOF.format(urdf=ROOT / "urdf" / "planar_2dof.urdf"))
+    rec = d / "exc.npz"
+    assert main(["--quiet", "run", str(spec), "--record", str(rec), "--json"]) == 0
+    return rec
+
+
+def test_payload_identified_within_2_percent_with_encoder_noise(recording, capsys):
+    from mmpc.sim.recording import load
+
+    rec = load(recording)
+    robot = load_robot(ROOT / "urdf" / "planar_2dof.urdf", load_visuals=False)
+    exact = identify_bodies(robot, rec.t, rec.q, rec.tau)
+    assert exact.added_mass[0] == pytest.approx(0.4, rel=1e-2)  # noise-free: the filter's own error only
+    capsys.readouterr()
+    assert main(["identify", str(recording), "--json"]) == 0  # the run's noise_std (1e-3 rad)
+    out = json.loads(capsys.readouterr().out)
+    assert out["noise_std"] == 1e-3
+    assert out["added_mass"][0] == pytest.approx(0.4, rel=0.02)
+    assert out["bodies"] == ["joint2"]
+    # a 20 ms window differentiates the noise: the errors in the variables bias the estimate
+    assert main(["identify", str(recording), "--json", "--window", "0.02"]) == 0
+    biased = json.loads(capsys.readouterr().out)
+    assert abs(biased["added_mass"][0] - 0.4) > 5 * abs(out["added_mass"][0] - 0.4)
+
+
+def test_identify_errors(recording, capsys):
+    assert main(["identify", str(recording), "--bodies", "nope"]) == 2
+    assert "--bodies: joint 'nope' does not exist" in capsys.readouterr().err
+    assert main(["identify", str(recording), "--noise-std", "-1"]) == 2
+    assert "--noise-std" in capsys.readouterr().err
+    assert main(["identify", str(recording.with_suffix(".missing.npz"))]) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1

@@ -19,8 +19,8 @@ torque used (with τ_k itself the 2-DOF test's payload comes out 4 % heavy, sinc
 encoder noise puts high-frequency content in τ). The condition number is that of the excited columns (a
 parameter the motion never excites, e.g. a planar arm's out-of-plane inertia, is left at 0).
 
-With encoder noise σ_q, the filter's noise gain on a is about
-of order σ_q / (N Δt / 2)² · 10 for N samples of period Δt: 0.05 s windows leave rad/s² of noise on a at 1 ms and
+With encoder noise σ_q, the filter's noise gain on a is of order σ_q / (N Δt / 2)² · 10 for N samples of period Δt:
+0.05 s windows leave rad/s² of noise on a at 1 ms and
 σ_q = 1e-3 rad, and the errors in the regressor's variables bias the least squares towards zero (the payload
 comes out at 20 % of its mass), 0.2 s windows (N = 201) bring it within 0.3 % on the shipped excitation,
 whose highest harmonic (0.6 Hz) the window still follows.

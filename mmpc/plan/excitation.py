@@ -5,7 +5,8 @@ r"""An exciting joint reference for identification and adaptation: a windowed fi
 with s the quintic smoothstep (:class:`~mmpc.plan.StraightLine`'s ``"quintic"`` profile), the window
 w(t) = sin⁴(π t / T) (zero with its first two derivatives at both ends, so the reference starts at rest at q0 and
 ends at rest at q_goal with zero acceleration), ω = 2π / ``period`` and the phases φ_jk = 2π frac((j H + k) φ_g)
-with φ_g the golden ratio's fractional part (deterministic, spread so that no two joints move in phase). |offset_j| <= A_j.
+with φ_g the golden ratio's fractional part (deterministic, spread so that no two joints move in phase);
+|offset_j| <= A_j.
 Velocity and acceleration are the exact derivatives (tests/test_adaptive.py checks them by finite differences).
 """
 

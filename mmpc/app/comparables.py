@@ -62,12 +62,14 @@ def comparables(spec: Spec, robot: Robot) -> list[Candidate]:
     * for an ``fl-dob`` or ``fl-mpci`` spec, the FL comparables use the thesis's law it builds on (fl-dob's
       outer law; fl-mpci's h, rho with sigma = 0), and the other of the two kinds is added on that same law
       with its default observer_gain / sigma, integral_band (fl-mpci only when that law is a 'velocity' one,
-      kd² >= 2 kp, the only cost fl-mpci has);
+      kd² >= 2 kp, the only cost fl-mpci has), and ``fl-adaptive`` with ω0 = √kp (ζ = 1) and its default
+      gamma and length; an ``fl-adaptive`` spec's FL comparables use its nominal loop kp = Λ k_s, kd = Λ + k_s;
 
     When the spec's law is no PD on the double integrators (pid, custom), the FL comparables' loop is
     ω0 = 4 rad/s, ζ = 1/√2 (thesis section 2.3.3).
     """
     # imported here: importing the module registers its kinds, which must come in mmpc.app.kinds's order
+    from mmpc.app.controllers.adaptive import ADAPTIVE_KIND, adaptive_gains
     from mmpc.app.controllers.robust import DOB_KIND, MPCI_KIND, thesis_gains
 
     own = spec.controller
@@ -80,6 +82,9 @@ def comparables(spec: Spec, robot: Robot) -> list[Candidate]:
     elif kind in (MPCI_KIND, DOB_KIND):  # the thesis's law they build on (fl-mpci: its h, rho with sigma = 0)
         kp, kd = thesis_gains(kind, own.config, n, spec.where("controller"))
         source = "the spec's thesis law"
+    elif kind == ADAPTIVE_KIND:  # its nominal loop: kp = Λ k_s, kd = Λ + k_s
+        kp, kd = adaptive_gains(own.config, n, spec.where("controller"))
+        source = "the spec's nominal loop"
     else:
         kp, kd = [THESIS_OMEGA0**2] * n, [2.0 * THESIS_ZETA * THESIS_OMEGA0] * n
         source = "omega0 = 4, zeta = 1/sqrt(2) (thesis 2.3.3)"
@@ -103,6 +108,10 @@ def comparables(spec: Spec, robot: Robot) -> list[Candidate]:
     elif kind == MPCI_KIND:
         dob = _section(spec, DOB_KIND, cost="velocity", kp=tuple(kp), kd=tuple(kd))
         out.append(Candidate(DOB_KIND, DOB_KIND, dob, "the spec's thesis law, default observer_gain"))
+    if kind in (DOB_KIND, MPCI_KIND):
+        omega = tuple(math.sqrt(a) for a in kp)
+        how = "omega0 = sqrt(kp) of the spec's thesis law (zeta = 1), default gamma and length"
+        out.append(Candidate(ADAPTIVE_KIND, ADAPTIVE_KIND, _section(spec, ADAPTIVE_KIND, omega0=omega), how))
     if kind != "pid" and robot.name == "planar_2dof" and n == 2 and PID_SPEC.is_file():
         pid = load_spec(PID_SPEC).controller
         out.append(Candidate("pid", "pid", pid, "gains of controllers/thesis_2dof_pid.toml"))

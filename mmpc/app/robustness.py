@@ -81,6 +81,10 @@ class ControllerSummary:
     max_abs_tau_worst: float
     final_error_median: float  # [rad]
     final_error_worst: float
+    steady_error_median: float  # [rad]: the mean error over the last 10 % of the run
+    steady_error_worst: float
+    payload_error_median: float | None  # |estimate − true| [kg] of an adaptive controller's last body; else None
+    payload_error_worst: float | None
     nominal_settling_time: float | None
     nominal_max_abs_tau: float | None  # None: the nominal run diverged
 
@@ -123,6 +127,11 @@ def _stats(x: list[float]) -> tuple[float, float]:
     return float(np.median(x)), float(np.max(x))
 
 
+def _payload_stats(col: list[Outcome]) -> tuple[float | None, float | None]:
+    errors = [abs(o.payload_error) for o in col if o.payload_error is not None]
+    return _stats(errors) if errors else (None, None)
+
+
 def _summarise(cand: Candidate, col: list[Outcome], nominal: Nominal) -> ControllerSummary:
     n, k = len(col), sum(o.success for o in col)
     rates = (k / n, wilson_interval(k, n), sum(o.settled for o in col) / n, sum(o.within_limits for o in col) / n)
@@ -132,6 +141,8 @@ def _summarise(cand: Candidate, col: list[Outcome], nominal: Nominal) -> Control
         *_median_worst([o.settling_time for o in col]),
         *_stats([o.max_abs_tau for o in col]),
         *_stats([o.final_error for o in col]),
+        *_stats([o.steady_error for o in col]),
+        *_payload_stats(col),
         nominal.settling_time,
         nominal.max_abs_tau,
     )
@@ -153,7 +164,7 @@ class Study:
     results: tuple[SampleResult, ...]
 
 
-_CHECKPOINT_FORMAT = "mmpc-robustness-checkpoint/1"
+_CHECKPOINT_FORMAT = "mmpc-robustness-checkpoint/2"
 
 
 def _study_key(spec: Spec, seed: int, config: StudyConfig) -> str:

@@ -34,8 +34,9 @@ def format_table(study: Study) -> str:
         f"success     settled within {band} at t = {s.duration:g} s, and max |tau_j| within the limits",
         "",
         "| controller | success [95% CI] | settled | in limits | Ts med / worst [s] | max abs tau med / worst [N m] "
-        "| final error med / worst [rad] | nominal Ts [s], max abs tau [N m] |",
-        "|---" * 8 + "|",
+        "| final error med / worst [rad] | steady error med / worst [rad] | payload estimate error med / worst [kg] "
+        "| nominal Ts [s], max abs tau [N m] |",
+        "|---" * 10 + "|",
     ]
     for r in study.controllers:
         lo, hi = r.success_ci95
@@ -47,10 +48,17 @@ def format_table(study: Study) -> str:
             f"{_f(r.settling_time_median)} / {_f(r.settling_time_worst)}",
             f"{_f(r.max_abs_tau_median, 4)} / {_f(r.max_abs_tau_worst, 4)}",
             f"{_f(r.final_error_median, 2)} / {_f(r.final_error_worst, 2)}",
+            f"{_f(r.steady_error_median, 2)} / {_f(r.steady_error_worst, 2)}",
+            f"{_f(r.payload_error_median, 2)} / {_f(r.payload_error_worst, 2)}",
             f"{_f(r.nominal_settling_time)}, {_f(r.nominal_max_abs_tau, 4)}",
         )
         lines.append("| " + " | ".join(cells) + " |")
-    lines += ["", "Ts '-': not settled by the end. Controllers:"]
+    lines += [
+        "",
+        "Ts '-': not settled by the end; steady error: the mean error over the last 10 % of the run; payload "
+        "estimate error: |last adapted body's mass estimate − the plant's| at the end ('-': no estimate). "
+        "Controllers:",
+    ]
     lines += [f"- {r.label}: kp = {_vec(r.kp)}, kd = {_vec(r.kd)}; {r.how}" for r in study.controllers]
     return "\n".join(lines)
 

@@ -30,9 +30,11 @@ __all__ = [
     "StudyConfig",
     "draw_perturbation",
     "limits_of",
+    "payload_error",
     "plant_of",
     "robustness_sample",
     "sample_task",
+    "steady_error",
 ]
 
 
@@ -125,6 +127,8 @@ class Outcome:
     settling_time: float | None
     max_abs_tau: float  # [N m], over joints and time
     final_error: float  # max_j |q_goal_j − q_j(T)| [rad]
+    steady_error: float  # max_j |mean of q_goal_j − q_j over the last 10 % of the run| [rad]
+    payload_error: float | None  # an adaptive controller's last-body mass estimate − the plant's [kg]; else None
 
 
 @dataclass(frozen=True)
@@ -168,9 +172,24 @@ def sample_task(spec: Spec, config: StudyConfig) -> SampleTask:
     return t
 
 
-def _outcome(label: str, t: SampleTask, rec: Recording | None, diverged: bool) -> Outcome:
+def steady_error(rec: Recording, q_goal: np.ndarray) -> float:
+    """max_j |mean of q_goal_j − q_j over the last 10 % of the samples| [rad]: the error the loop settles at."""
+    tail = rec.q[-max(1, len(rec) // 10) :]
+    return float(np.abs((q_goal - tail).mean(axis=0)).max())
+
+
+def payload_error(controller: object, plant: Robot) -> float | None:
+    """The mass estimate of the last adapted body (capability ``mass_estimate`` with ``bodies``) minus the plant's
+    mass of that body [kg]; None for a controller with no estimate."""
+    masses, bodies = getattr(controller, "mass_estimate", None), getattr(controller, "bodies", None)
+    if masses is None or not bodies:
+        return None
+    return float(np.asarray(masses)[-1] - plant.model.inertias[int(bodies[-1])].mass)
+
+
+def _outcome(label: str, t: SampleTask, rec: Recording | None, diverged: bool, payload: float | None = None) -> Outcome:
     if rec is None or len(rec) == 0:
-        return Outcome(label, False, False, False, True, None, math.inf, math.inf)
+        return Outcome(label, False, False, False, True, None, math.inf, math.inf, math.inf, payload)
     q_goal = t.task.q_goal
     max_tau = np.abs(rec.tau).max(axis=0)
     ts = metrics.settling_time(rec.t, rec.q, q_goal, t.task.band, t.task.band_mode)
@@ -178,7 +197,18 @@ def _outcome(label: str, t: SampleTask, rec: Recording | None, diverged: bool) -
     within = bool(np.all(max_tau <= np.asarray(t.limits.values) * (1.0 + 1e-9))) and not diverged
     ts_max = max(x for x in ts if x is not None) if settled else None
     err = float(np.abs(q_goal - rec.q[-1]).max())
-    return Outcome(label, settled and within, settled, within, diverged, ts_max, float(max_tau.max()), err)
+    return Outcome(
+        label,
+        settled and within,
+        settled,
+        within,
+        diverged,
+        ts_max,
+        float(max_tau.max()),
+        err,
+        steady_error(rec, q_goal),
+        payload,
+    )
 
 
 def robustness_sample(spec: Spec, seed: int, index: int, config: StudyConfig | None = None) -> SampleResult:
@@ -199,5 +229,5 @@ def robustness_sample(spec: Spec, seed: int, index: int, config: StudyConfig | N
             rec, diverged = simulate(ArmPlant(plant), controller, jt.q0, jt.v0, settings), False
         except DivergenceError as exc:
             rec, diverged = (exc.recording if isinstance(exc.recording, Recording) else None), True
-        outcomes.append(_outcome(cand.label, t, rec, diverged))
+        outcomes.append(_outcome(cand.label, t, rec, diverged, payload_error(controller, plant)))
     return SampleResult(p, tuple(outcomes))

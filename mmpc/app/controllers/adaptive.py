@@ -21,7 +21,7 @@ from mmpc.app.schema import NUM, NUM_OR_VEC, VEC, Field, key, nonneg, positive
 from mmpc.control.adaptive import AdaptiveComputedTorque
 from mmpc.errors import SpecError
 
-__all__ = ["ADAPTIVE_KIND", "AdaptiveConfig", "build_adaptive"]
+__all__ = ["ADAPTIVE_KIND", "AdaptiveConfig", "adaptive_gains", "build_adaptive"]
 
 ADAPTIVE_KIND = "fl-adaptive"
 
@@ -65,14 +65,24 @@ def _joint_ids(task: Any, names: Any, where: str) -> list[int] | None:
     return ids
 
 
+def _slopes(c: AdaptiveConfig, n: int, where: str) -> tuple[np.ndarray, np.ndarray]:
+    if c.omega0 is not None:
+        w = np.asarray(k.vector(where, "omega0", c.omega0, n))
+        return w, w.copy()
+    return np.asarray(k.vector(where, "lam", c.lam, n)), np.asarray(k.vector(where, "k_s", c.k_s, n))
+
+
+def adaptive_gains(c: AdaptiveConfig, n: int, where: str) -> tuple[list[float], list[float]]:
+    """The nominal loop's (kp, kd) = (Λ k_s, Λ + k_s) per joint (the comparables' PD rows run them)."""
+    lam, k_s = _slopes(c, n, where)
+    return (lam * k_s).tolist(), (lam + k_s).tolist()
+
+
 def build_adaptive(task: Any, c: AdaptiveConfig) -> BuiltController[Any]:
     """Slotine–Li adaptive computed torque (a joint task)."""
     where, n = task.where("controller"), task.robot.nv
     with k.as_spec_error(where):
-        if c.omega0 is not None:
-            lam = k_s = np.asarray(k.vector(where, "omega0", c.omega0, n))
-        else:
-            lam, k_s = np.asarray(k.vector(where, "lam", c.lam, n)), np.asarray(k.vector(where, "k_s", c.k_s, n))
+        lam, k_s = _slopes(c, n, where)
         lim = task.settings.tau_limit
         ctrl = AdaptiveComputedTorque(
             task.robot,

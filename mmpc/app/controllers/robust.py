@@ -23,12 +23,21 @@ from mmpc.app.controllers.laws import PredictiveConfig, predictive_gains
 from mmpc.app.registry import CONTROLLERS, BuiltController, ControllerKind, LawReport
 from mmpc.app.schema import NUM_OR_VEC, Field, key, nonneg, positive
 from mmpc.control.gains import Horizon
-from mmpc.control.integral import IntegralComputedTorque, integral_predictive_law
+from mmpc.control.integral import IntegralComputedTorque, PIDLaw, integral_predictive_law
 from mmpc.control.observer import DisturbanceObserverComputedTorque
 from mmpc.control.predictive import horizons_from_natural, predictive_law
 from mmpc.errors import SpecError
 
-__all__ = ["DOB_KIND", "MPCI_KIND", "DobConfig", "IntegralConfig", "build_dob", "build_mpci", "thesis_gains"]
+__all__ = [
+    "DOB_KIND",
+    "MPCI_KIND",
+    "DobConfig",
+    "IntegralConfig",
+    "build_dob",
+    "build_mpci",
+    "integral_law",
+    "thesis_gains",
+]
 
 MPCI_KIND, DOB_KIND = "fl-mpci", "fl-dob"
 
@@ -89,6 +98,16 @@ def thesis_gains(kind: str, config: Any, n: int, where: str) -> tuple[list[float
 def _tau_limit(task: Any) -> Any:
     lim = task.settings.tau_limit
     return None if lim is None else np.asarray(lim, dtype=float)
+
+
+def integral_law(c: IntegralConfig, n: int, where: str) -> tuple[PIDLaw, np.ndarray, LawReport]:
+    """The integral predictive law of ``c`` for ``n`` outputs, its integral band per output, and its report."""
+    with k.as_spec_error(where):
+        hz = _horizons(c, n, where)
+        h, rho = np.array([x.h for x in hz]), np.array([x.rho for x in hz])
+        law = integral_predictive_law(h, rho, np.asarray(k.vector(where, "sigma", c.sigma, n)), n)
+        band = np.asarray(k.vector(where, "integral_band", c.integral_band, n))
+    return law, band, LawReport(MPCI_KIND, law.kp.tolist(), law.kd.tolist(), h.tolist(), rho.tolist())
 
 
 def build_mpci(task: Any, c: IntegralConfig) -> BuiltController[Any]:

@@ -264,18 +264,27 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> RunResult:
         raise SpecError(f"{spec.path}: missing section [base_controller] (the base's law of a mobile manipulator)")
     coupled = spec.controller.model == "coupled"
     b, c = spec.base_controller, spec.controller
-    base_law, base_report = law_of(b.kind, b.config, 2, spec.where("base_controller"))
-    arm_law, arm_report = law_of(c.kind, c.config, len(arm_names), spec.where("controller"))
+    # imported here: importing a kind's module registers it, and the registries' order is the docs' order
+    from mmpc.app.tasks.mm_robust import build_robust_mm, uses_robust_kinds
+
+    robust = uses_robust_kinds(spec)
+    if not robust:
+        base_law, base_report = law_of(b.kind, b.config, 2, spec.where("base_controller"))
+        arm_law, arm_report = law_of(c.kind, c.config, len(arm_names), spec.where("controller"))
     offset = _offset(spec)
     try:
         io = IOLinearization(_base_controller_model(spec, robot, q0, arm_names, coupled, wheel_radius), *offset)
     except MmpcError as exc:
         raise type(exc)(f"{spec.where('base_controller', 'offset')}: {exc}") from None
-    base = IOTracking(io, base_law, plan.phases[0].reference)
     arm_robot = None
     if not coupled:
         arm_robot = robot.locked(["root_x", "root_y", "root_yaw", *(model.names[j] for j in _wheel_joints(plant))], q0)
-    ctrl = MobileManipulatorController(plant, base, arm_law, plan, q0, arm_robot, spec.task.mode)
+    ctrl: MobileManipulatorController
+    if robust:  # fl-mpci on the base and/or fl-dob on the arm (mmpc.app.tasks.mm_robust)
+        ctrl, base_report, arm_report = build_robust_mm(spec, plant, io, plan, q0, arm_robot, len(arm_names))
+    else:
+        base = IOTracking(io, base_law, plan.phases[0].reference)
+        ctrl = MobileManipulatorController(plant, base, arm_law, plan, q0, arm_robot, spec.task.mode)
     rec = simulate(true_plant, ctrl, q0, np.zeros(plant.n_eta), settings, metadata=meta, progress=progress)
     m, head, tail = _summary(spec, robot, plan, ctrl, rec, base_report, arm_report)
     m = with_effort_excess(m, robot, plant, rec.tau)

@@ -1,0 +1,127 @@
+r"""The mobile manipulator's controller with model-error compensation (issue #18, docs/beyond.md).
+
+* The **base** tracks C with integral action (:class:`IntegralIOTracking`): the I/O linearization of
+  :class:`~mmpc.control.base_tracking.IOTracking` with the outer law a_cmd = ÿ_ref + kp e + kd ė + ki ∫e, the
+  integral frozen while |e| exceeds ``integral_band`` (conditional integration, as in
+  :class:`~mmpc.control.integral.IntegralComputedTorque`). A base mass or inertia error scales the decoupling
+  matrix's torques: the loop then sees a_actual = a_cmd (1 + δ) + d, whose constant part the integral removes.
+* The **arm** (decoupled model: the arm on a locked base) compensates the generalized-momentum observer's
+  estimate (:class:`~mmpc.control.observer.MomentumObserver`): τ_arm = RNEA_arm(q, v, a_cmd) − r, so its
+  payload, its mass errors and the base's reaction (the base's accelerations seen by the arm) are rejected as
+  the disturbance τ_d they are.
+
+Either may be omitted (``arm_observer_gain=None`` keeps the thesis's arm; a plain
+:class:`~mmpc.control.base_tracking.IOTracking` keeps the thesis's base).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from mmpc.base import MobileBase
+from mmpc.control.base_tracking import IOTracking
+from mmpc.control.integral import PIDLaw
+from mmpc.control.io_linearization import IOLinearization
+from mmpc.control.laws import PDLaw, per_output
+from mmpc.control.mobile_manipulator import MobileManipulatorController
+from mmpc.control.observer import MomentumObserver
+from mmpc.errors import ParameterError
+from mmpc.plan.trajectory import Reference
+from mmpc.plan.two_phase import Plan
+from mmpc.robot import Robot
+
+__all__ = ["IntegralIOTracking", "RobustMobileManipulatorController"]
+
+
+class IntegralIOTracking(IOTracking):
+    """Tracking of C with the integral law a_cmd = ÿ_ref + kp e + kd ė + ki z, z = ∫e dt (module docstring).
+
+    Args:
+        io: the I/O linearization of C (the controller's base model).
+        law: the PID law of the two outputs (x_c, y_c), e.g. :func:`~mmpc.control.integral_predictive_law`.
+        reference: the reference of C.
+        integral_band: |e| [m] (scalar or per output) beyond which that output's integral is frozen; None: always
+            on.
+    """
+
+    def __init__(
+        self,
+        io: IOLinearization,
+        law: PIDLaw,
+        reference: Reference,
+        integral_band: float | Sequence[float] | np.ndarray | None = None,
+    ) -> None:
+        super().__init__(io, PDLaw(law.kp, law.kd, law.ff), reference)
+        self.pid = law
+        self.integral_band = None if integral_band is None else per_output("integral_band", integral_band, 2)
+        if self.integral_band is not None and np.any(self.integral_band <= 0):
+            raise ParameterError(f"integral_band = {self.integral_band.tolist()} must be > 0 [m]")
+        self.z = np.zeros(2)  # [m s]
+        self._t_prev: float | None = None
+
+    def reset(self, t0: float, q: np.ndarray, w: np.ndarray) -> None:
+        """The integral at zero, then :meth:`IOTracking.reset`."""
+        self.z[:] = 0.0
+        self._t_prev = None
+        super().reset(t0, q, w)
+
+    def command(self, t: float, q: np.ndarray, eta: np.ndarray) -> np.ndarray:
+        """a_cmd [m/s²] of the PD law plus ki z, z advanced by the time since the previous call."""
+        a = super().command(t, q, eta)
+        e = self.y_ref - self.y
+        if self._t_prev is not None and math.isfinite(t) and t > self._t_prev:
+            active = np.ones(2, dtype=bool) if self.integral_band is None else np.abs(e) <= self.integral_band
+            self.z += np.where(active, (t - self._t_prev) * e, 0.0)
+        if math.isfinite(t):
+            self._t_prev = t
+        a += self.pid.ki * self.z
+        return a
+
+
+class RobustMobileManipulatorController(MobileManipulatorController):
+    """:class:`~mmpc.control.mobile_manipulator.MobileManipulatorController` (decoupled models) whose arm
+    compensates a momentum observer's estimate; pass an :class:`IntegralIOTracking` as ``base`` for the base's
+    integral action. The estimate is kept in ``self.disturbance`` [N m].
+
+    Args:
+        plant, base, arm_law, plan, q0, arm_robot, mode: as
+            :class:`~mmpc.control.mobile_manipulator.MobileManipulatorController` (``arm_robot`` is required).
+        arm_observer_gain: K [1/s] per arm joint; None: no observer (the thesis's arm).
+    """
+
+    def __init__(
+        self,
+        plant: MobileBase,
+        base: IOTracking,
+        arm_law: PDLaw,
+        plan: Plan,
+        q0: np.ndarray,
+        arm_robot: Robot,
+        mode: str = "two_phase",
+        arm_observer_gain: float | Sequence[float] | np.ndarray | None = None,
+    ) -> None:
+        if arm_robot is None:
+            raise ParameterError("the robust mobile-manipulator controller needs the decoupled arm model (arm_robot)")
+        super().__init__(plant, base, arm_law, plan, q0, arm_robot, mode)
+        self.observer = None if arm_observer_gain is None else MomentumObserver(arm_robot, arm_observer_gain)
+        self.disturbance = np.zeros(self.n_arm) if self.observer is None else self.observer.r
+
+    def reset(self, t0: float, q: np.ndarray, w: np.ndarray) -> None:
+        """The observer at r = 0, then the base-then-arm controller's reset."""
+        if self.observer is not None:
+            self.observer.reset(t0, q[self.arm_q], w[self.n_drive :])
+        super().reset(t0, q, w)
+
+    def __call__(self, t: float, q: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """tau = [drive torques, arm torques − r] [N m]."""
+        if self.observer is None:
+            return super().__call__(t, q, w)
+        q_arm, v_arm = q[self.arm_q], w[self.n_drive :]
+        r = self.observer.update(t, q_arm, v_arm)
+        tau = super().__call__(t, q, w)
+        tau[self.n_drive :] -= r
+        self.observer.applied(tau[self.n_drive :])
+        return tau

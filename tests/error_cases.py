@@ -476,10 +476,10 @@ CASES = [
     ),
     c(
         "robust-task",
-        "mmpc robustness of a base task",
-        f"robustness {DDMR} --samples 1",
-        errors.SpecError,
-        "joint (arm) tasks only",
+        "mmpc robustness --sample on a base task",
+        f"robustness {DDMR} --samples 1 --sample 0",
+        errors.ParameterError,
+        "--sample and --checkpoint are offered for joint tasks only",
     ),
     # timing checked as a whole (issue 22)
     c(

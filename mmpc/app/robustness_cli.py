@@ -7,9 +7,11 @@ import json
 
 from mmpc.app.robustness import Study, run_study, sample_json, study_json
 from mmpc.app.robustness_samples import robustness_sample
+from mmpc.app.robustness_tasks import TaskStudy, run_task_study, task_study_json
 from mmpc.app.spec import load_spec
+from mmpc.errors import ParameterError
 
-__all__ = ["format_table", "run_robustness"]
+__all__ = ["format_table", "format_task_table", "run_robustness"]
 
 
 def _f(x: float | None, digits: int = 3) -> str:
@@ -63,11 +65,52 @@ def format_table(study: Study) -> str:
     return "\n".join(lines)
 
 
+def format_task_table(study: TaskStudy) -> str:
+    """The text report of a base or mobile-manipulator study."""
+    c = study.config
+    mm = study.task_kind == "mobile_manipulator"
+    what = "end effector's distance to N" if mm else "C's distance to its goal"
+    success = f"the end effector within {1e3 * c.ee_tolerance:g} mm of N at the end" if mm else "metrics.done"
+    lines = [
+        f"spec        {study.spec} ({study.samples} samples, seed {study.seed})",
+        f"plant       base mass/inertia x U({1 - c.base_mass_error:g}, {1 + c.base_mass_error:g})"
+        + (f", arm payload U(0, {c.payload_max:g}) kg at the end effector" if mm else "")
+        + "; the controllers keep the nominal model",
+        f"sensing     encoder noise {c.noise_std:g} (unless the spec sets sim.noise_std); actuation delay "
+        f"{c.delay_steps} control period(s) (unless sim.delay_steps)",
+        f"success     {success}",
+        "",
+        "| controller | success [95% CI] | final error med / worst [m] | max abs tau med / worst [N m] "
+        "| nominal final error [m], max abs tau [N m] |",
+        "|---" * 5 + "|",
+    ]
+    for r in study.controllers:
+        lo, hi = r.success_ci95
+        cells = (
+            r.label,
+            f"{100 * r.success_rate:.0f} % [{100 * lo:.0f}, {100 * hi:.0f}]"
+            + (f" ({r.diverged} diverged)" if r.diverged else ""),
+            f"{_f(r.error_median, 2)} / {_f(r.error_worst, 2)}",
+            f"{_f(r.max_abs_tau_median, 4)} / {_f(r.max_abs_tau_worst, 4)}",
+            f"{_f(r.nominal_error, 2)}, {_f(r.nominal_max_abs_tau, 4)}",
+        )
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += ["", f"final error: the {what} at the end. Controllers:"]
+    lines += [f"- {r.label}: {r.how}" for r in study.controllers]
+    return "\n".join(lines)
+
+
 def run_robustness(args: argparse.Namespace) -> int:
     """``mmpc robustness SPEC --samples N --seed S [--set ...] [--json]``, plus ``--sample I`` (replay one
     sample) and ``--jobs J`` when the parser offers them."""
     spec = load_spec(args.spec, args.set)
     index = getattr(args, "sample", None)
+    if spec.task_kind in ("base", "mobile_manipulator"):
+        if index is not None or getattr(args, "checkpoint", None) is not None:
+            raise ParameterError(f"{spec.path}: --sample and --checkpoint are offered for joint tasks only")
+        task_study = run_task_study(spec, args.samples, args.seed, jobs=getattr(args, "jobs", None))
+        print(json.dumps(task_study_json(task_study), allow_nan=False) if args.json else format_task_table(task_study))
+        return 0
     if index is None:
         checkpoint = getattr(args, "checkpoint", None)
         if checkpoint is not None:

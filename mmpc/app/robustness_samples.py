@@ -162,7 +162,9 @@ def sample_task(spec: Spec, config: StudyConfig) -> SampleTask:
         return _TASKS[key]
     kind = spec.task_kind
     if kind != "joint":
-        raise spec.error("task", "kind", f"'{kind}': mmpc robustness supports joint (arm) tasks only")
+        raise spec.error(
+            "task", "kind", f"'{kind}': this study is the joint (arm) tasks' (mmpc.app.robustness_tasks has the others)"
+        )
     if spec.sections.get("plant"):
         raise spec.error("plant", None, "mmpc robustness draws the plant itself: remove the [plant] section")
     jt = joint_task(spec)

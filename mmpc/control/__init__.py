@@ -9,6 +9,14 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
+from mmpc.control.adaptive import (
+    AdaptiveComputedTorque,
+    ConsistencyProjection,
+    body_parameters,
+    parameters_from_pseudo_inertia,
+    pseudo_inertia,
+    slotine_li_regressor,
+)
 from mmpc.control.computed_torque import ComputedTorque, SetpointPD
 from mmpc.control.gains import (
     Gains,
@@ -42,6 +50,7 @@ if TYPE_CHECKING:
     from mmpc.control.constrained import ConstrainedMPC
     from mmpc.control.io_linearization import IOLinearization
     from mmpc.control.mobile_manipulator import MobileManipulatorController
+    from mmpc.control.mobile_manipulator_robust import IntegralIOTracking, RobustMobileManipulatorController
 
 #: Names imported on first use, and their modules.
 _LAZY = {
@@ -50,12 +59,16 @@ _LAZY = {
     "IOLinearization": "mmpc.control.io_linearization",
     "IOTracking": "mmpc.control.base_tracking",
     "MobileManipulatorController": "mmpc.control.mobile_manipulator",
+    "IntegralIOTracking": "mmpc.control.mobile_manipulator_robust",
+    "RobustMobileManipulatorController": "mmpc.control.mobile_manipulator_robust",
 }
 
 __all__ = [
     "PID",
+    "AdaptiveComputedTorque",
     "BaseConstrainedMPC",
     "ComputedTorque",
+    "ConsistencyProjection",
     "ConstrainedMPC",
     "Controller",
     "DisturbanceObserverComputedTorque",
@@ -65,13 +78,16 @@ __all__ = [
     "IOTracking",
     "IntegralComputedTorque",
     "IntegralGains",
+    "IntegralIOTracking",
     "MobileManipulatorController",
     "MomentumObserver",
     "PDGains",
     "PDLaw",
     "PIDLaw",
+    "RobustMobileManipulatorController",
     "SecondOrder",
     "SetpointPD",
+    "body_parameters",
     "gains_from_horizon",
     "gains_from_natural",
     "horizon_from_gains",
@@ -83,8 +99,11 @@ __all__ = [
     "lq_gains",
     "lq_law",
     "natural_from_gains",
+    "parameters_from_pseudo_inertia",
     "per_output",
     "predictive_law",
+    "pseudo_inertia",
+    "slotine_li_regressor",
 ]
 
 

@@ -3,6 +3,7 @@
 Nothing here imports a controller or a simulator; a :class:`Plan` is data the simulator runs.
 """
 
+from mmpc.plan.excitation import FourierExcitation
 from mmpc.plan.ik import IKResult, dls_ik, thesis_arm_fk, thesis_arm_ik
 from mmpc.plan.standoff import Standoff, standoff_point, standoff_point_as_printed
 from mmpc.plan.trajectory import (
@@ -36,6 +37,7 @@ __all__ = [
     "ArmIK",
     "ClampedReference",
     "DlsArmIK",
+    "FourierExcitation",
     "IKResult",
     "JointSetpoint",
     "PathLimits",

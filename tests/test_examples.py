@@ -23,6 +23,7 @@ EXPECTED = {
     "07_copso.py": "feasible: True",
     "08_robustness.py": "steady error grows with the payload",
     "09_html_export.py": "41 frames)",
+    "10_adaptive_identify.py": "least squares: payload estimate",
 }
 
 

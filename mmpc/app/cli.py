@@ -44,6 +44,11 @@ def print_summary(summary: dict[str, Any]) -> None:
         print(f"phase       {phase['name']}: {phase['t_start']:.3f} s → {phase['t_end']:.3f} s")
     if "standoff" in summary.get("plan", {}):
         print(f"standoff    M = {_fmt(summary['plan']['standoff'])} m")
+    adapted = summary.get("adaptation", {})
+    for body, m0, m1 in zip(
+        adapted.get("bodies", []), adapted.get("mass_initial", []), adapted.get("mass_final", []), strict=True
+    ):
+        print(f"adapted     {body}: mass {m0:.4g} -> {m1:.4g} kg")
     for key in (
         "settling_time",
         "overshoot",

@@ -238,6 +238,17 @@ class AdaptiveComputedTorque:
         """The adapted bodies' parameters at each call (rows: :attr:`estimate_times`)."""
         return np.asarray(self._estimates).reshape(len(self._estimates), self._cols.size)
 
+    def adaptation_summary(self) -> dict[str, object]:
+        """What ``mmpc run`` reports: per adapted body its joint, the initial and final mass [kg] and parameters."""
+        names = [str(self._model.names[b]) for b in self.bodies]
+        est, init = self.estimate, self.initial
+        return {
+            "bodies": names,
+            "mass_initial": init[0::10].tolist(),
+            "mass_final": est[0::10].tolist(),
+            "parameters_final": [est[10 * i : 10 * i + 10].tolist() for i in range(len(names))],
+        }
+
     def damping(self, q: np.ndarray) -> np.ndarray:
         """K_D(q) = K^½ M₀(q) K^½ [N m s/rad] (M₀: the model's mass matrix, symmetrised)."""
         m = pin.crba(self._model, self._data, q)

@@ -197,6 +197,9 @@ def run_joint(spec: Spec, progress: bool = False) -> RunResult:
     built = build_controller(task)
     rec = simulate_joint(task, built.controller, progress)
     head = {"robot": rec.metadata["robot"], "controller": built.report.as_dict()}
+    summary = getattr(built.controller, "adaptation_summary", None)  # an adaptive law's estimates (fl-adaptive)
+    if callable(summary):
+        head["adaptation"] = summary()
     tail = {"task": {"kind": "joint", "q0": task.q0.tolist(), "q_goal": task.q_goal.tolist()}}
     m = joint_metrics(task, rec)
     return RunResult(rec, task.robot, m, head, tail, {"q_goal": task.q_goal}, joint_completion(task, rec))

@@ -478,8 +478,8 @@ CASES = [
         "robust-task",
         "mmpc robustness --sample on a base task",
         f"robustness {DDMR} --samples 1 --sample 0",
-        errors.ParameterError,
-        "--sample and --checkpoint are offered for joint tasks only",
+        errors.SpecError,
+        "this study is the joint (arm) tasks'",
     ),
     # timing checked as a whole (issue 22)
     c(

@@ -9,7 +9,6 @@ from mmpc.app.robustness import Study, run_study, sample_json, study_json
 from mmpc.app.robustness_samples import robustness_sample
 from mmpc.app.robustness_tasks import TaskStudy, run_task_study, task_study_json
 from mmpc.app.spec import load_spec
-from mmpc.errors import ParameterError
 
 __all__ = ["format_table", "format_task_table", "run_robustness"]
 
@@ -105,9 +104,9 @@ def run_robustness(args: argparse.Namespace) -> int:
     sample) and ``--jobs J`` when the parser offers them."""
     spec = load_spec(args.spec, args.set)
     index = getattr(args, "sample", None)
-    if spec.task_kind in ("base", "mobile_manipulator"):
-        if index is not None or getattr(args, "checkpoint", None) is not None:
-            raise ParameterError(f"{spec.path}: --sample and --checkpoint are offered for joint tasks only")
+    if spec.task_kind in ("base", "mobile_manipulator") and index is None:  # --sample: the joint study's
+        if getattr(args, "checkpoint", None) is not None:
+            raise spec.error("task", "kind", f"'{spec.task_kind}': --checkpoint is offered for joint tasks only")
         task_study = run_task_study(spec, args.samples, args.seed, jobs=getattr(args, "jobs", None))
         print(json.dumps(task_study_json(task_study), allow_nan=False) if args.json else format_task_table(task_study))
         return 0

@@ -39,6 +39,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.signal import savgol_filter
 
+from mmpc.control.adaptive import end_effector_body
 from mmpc.errors import ParameterError
 from mmpc.robot import Robot
 
@@ -98,13 +99,14 @@ def identify_bodies(
     window: float = 0.2,
     stride: int = 5,
 ) -> Identification:
-    """Least-squares parameters of the bodies of joints ``bodies`` (default: the last) from (t, q, τ) (module
+    """Least-squares parameters of the bodies of joints ``bodies`` (default: the end effector's,
+    :func:`~mmpc.control.adaptive.end_effector_body`) from (t, q, τ) (module
     docstring); every ``stride``-th filtered sample is used."""
     model = robot.model
     if robot.nq != robot.nv:
         raise ParameterError(f"identification needs an arm with nq == nv (got nq = {robot.nq}, nv = {robot.nv})")
     nb = model.njoints - 1
-    chosen = [nb] if bodies is None else [int(b) for b in bodies]
+    chosen = [end_effector_body(robot)] if bodies is None else [int(b) for b in bodies]
     if not chosen or len(set(chosen)) != len(chosen) or any(not 1 <= b <= nb for b in chosen):
         raise ParameterError(f"bodies = {chosen} must be distinct joint indices in 1 .. {nb}")
     tau = np.asarray(tau, dtype=float)

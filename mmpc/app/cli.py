@@ -290,7 +290,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     ident = sub.add_parser("identify", help="least-squares payload identification from a recorded excitation run")
     ident.add_argument("recording", help="recording (.npz) of an excitation run (mmpc run --record)")
-    ident.add_argument("--bodies", default=None, metavar="J1,J2", help="joints whose bodies (default: the last)")
+    ident.add_argument("--bodies", default=None, metavar="J1,J2", help="joints (default: the end effector's)")
     ident.add_argument("--noise-std", type=float, default=None, help="encoder noise [rad] (default: the run's)")
     ident.add_argument("--noise-seed", type=int, default=0, help="seed of the encoder noise (default 0)")
     ident.add_argument("--window", type=float, default=0.2, help="Savitzky-Golay window [s] (default 0.2)")

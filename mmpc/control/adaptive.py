@@ -11,10 +11,11 @@ v_r = v_ref + Λ e and acceleration a_r = a_ref + Λ ė,
     τ = Y_SL(q, v, v_r, a_r) π̂ + K_D(q) s,        π̂̇_A = Γ Y_SL,Aᵀ s   (then projected, below),
 
 where Y_SL π = M(q) a_r + C(q, v) v_r + g(q) with C the Christoffel-consistent Coriolis matrix (Ṁ − 2C skew,
-``pin.computeCoriolisMatrix``), A the adapted bodies (default: the last one, which carries the payload; the others
-keep the model's values) and K_D(q) = K^½ M₀(q) K^½ (M₀: the model's mass matrix, K = diag(k_s)): with an exact
-model the loop is then M(ṡ + K s) + C s = 0, i.e. near the reference ë + (Λ + k_s) ė + Λ k_s e = 0 per joint
-(kp = Λ k_s, kd = Λ + k_s, so ζ >= 1; Λ = k_s = ω0 is the critically damped loop at ω0).
+``pin.computeCoriolisMatrix``), A the adapted bodies (default: the one carrying the end effector, where the
+payload sits; the others keep the model's values) and K_D(q) = K^½ M₀(q) K^½ (M₀: the model's mass matrix,
+K = diag(k_s)): with an exact model the loop is then M(ṡ + K s) + C s = 0, i.e. near the reference
+ë + (Λ + k_s) ė + Λ k_s e = 0 per joint (kp = Λ k_s, kd = Λ + k_s, so ζ >= 1; Λ = k_s = ω0 is the critically
+damped loop at ω0).
 
 Y_SL from three regressor calls: C(q, v) w is bilinear and symmetric in (v, w) (Christoffel symbols of the first
 kind are symmetric), so with b(x) = C(q, x) x, C(q, v) w = ¼ [b(v + w) − b(v − w)] (polarisation), and
@@ -55,6 +56,7 @@ __all__ = [
     "AdaptiveComputedTorque",
     "ConsistencyProjection",
     "body_parameters",
+    "end_effector_body",
     "parameters_from_pseudo_inertia",
     "pseudo_inertia",
     "slotine_li_regressor",
@@ -62,6 +64,12 @@ __all__ = [
 
 #: the 10 dynamic parameters of a body, in Pinocchio's order
 PARAMETER_NAMES = ("m", "mc_x", "mc_y", "mc_z", "I_xx", "I_xy", "I_yy", "I_xz", "I_yz", "I_zz")
+
+
+def end_effector_body(robot: Robot) -> int:
+    """The joint whose body carries the end-effector frame (where a payload sits): the last joint of a serial
+    arm, Panda's joint 7 (not a finger)."""
+    return int(robot.model.frames[robot.frame_id(None)].parentJoint)
 
 
 def body_parameters(model: pin.Model, joint: int) -> np.ndarray:
@@ -151,7 +159,7 @@ class AdaptiveComputedTorque:
         lam: Λ [1/s] per joint (scalar or vector), > 0.
         k_s: K [1/s] per joint, > 0: K_D(q) = K^½ M₀(q) K^½.
         gamma: adaptation rate γ [1/s per unit of W-normalised parameter], Γ = γ W⁻¹, >= 0 (0: no adaptation).
-        bodies: joint indices (1 .. njoints − 1) whose bodies are adapted; default: the last joint's.
+        bodies: joint indices (1 .. njoints − 1) whose bodies are adapted; default: :func:`end_effector_body`.
         length: ℓ [m] of the projection's metric (default 0.1 m: a tool-sized body).
         tau_limit: symmetric torque limit [N m] (scalar or per joint): the torque is saturated at it and the
             adaptation paused while it saturates; None: no limit known.
@@ -183,7 +191,7 @@ class AdaptiveComputedTorque:
             raise ParameterError(f"gamma = {gamma!r} must be finite and >= 0")
         self.gamma = float(gamma)
         nb = robot.model.njoints - 1
-        chosen = [nb] if bodies is None else [int(b) for b in bodies]
+        chosen = [end_effector_body(robot)] if bodies is None else [int(b) for b in bodies]
         if not chosen or len(set(chosen)) != len(chosen) or any(not 1 <= b <= nb for b in chosen):
             raise ParameterError(f"bodies = {list(chosen)} must be distinct joint indices in 1 .. {nb}")
         self.bodies = tuple(chosen)

@@ -2,8 +2,8 @@
 (:mod:`mmpc.control.adaptive`, docs/beyond.md).
 
 Keys: ``omega0`` (Λ = k_s = ω0: the critically damped loop at ω0) or ``lam`` + ``k_s`` [1/s]; ``gamma`` (the
-adaptation rate, Γ = γ W⁻¹); ``bodies`` (joint names whose bodies are adapted; default: the last joint's, which
-carries the payload); ``length`` [m] (the projection metric's body size). The torque is saturated at
+adaptation rate, Γ = γ W⁻¹); ``bodies`` (joint names whose bodies are adapted; default: the one carrying the end
+effector, where the payload sits); ``length`` [m] (the projection metric's body size). The torque is saturated at
 ``sim.tau_limit`` when the spec sets it, and the adaptation paused while it saturates.
 """
 
@@ -28,7 +28,7 @@ ADAPTIVE_KIND = "fl-adaptive"
 LAM = Field(NUM_OR_VEC, "fl-adaptive: Λ [1/s] of s = ė + Λ e (with `k_s`)", check=positive)
 K_S = Field(NUM_OR_VEC, "fl-adaptive: K [1/s] of K_D = K^½ M(q) K^½ (with `lam`)", check=positive)
 GAMMA = Field(NUM, "fl-adaptive: adaptation rate γ (Γ = γ W⁻¹, docs/beyond.md)", check=nonneg)
-BODIES = Field(VEC, "fl-adaptive: joints whose bodies' parameters are adapted (default: the last)", names=True)
+BODIES = Field(VEC, "fl-adaptive: joints whose bodies are adapted (default: the end effector's)", names=True)
 LENGTH = Field(NUM, "fl-adaptive: body size ℓ [m] of the consistency projection's metric", check=positive)
 
 

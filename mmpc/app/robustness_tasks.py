@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from mmpc.app.experiment import run_spec
+from mmpc.app.results import MobileManipulatorMetrics
 from mmpc.app.robustness import wilson_interval
 from mmpc.app.spec import Spec, validate
 from mmpc.errors import DivergenceError, ParameterError
@@ -183,11 +184,12 @@ def _run(spec: Spec, cand: TaskCandidate, p: TaskPerturbation | None, config: Ta
         return TaskOutcome(cand.label, False, True, math.inf, math.inf)
     m = res.metrics
     tau = float(np.abs(res.recording.tau).max())
-    if mm:
+    if isinstance(m, MobileManipulatorMetrics):
         err = float(m.ee_final_error)
         return TaskOutcome(cand.label, err <= config.ee_tolerance, False, err, tau)
     y_end, y_goal = res.recording.y[-1], res.recording.y_ref[-1]
-    return TaskOutcome(cand.label, bool(res.completion.done), False, float(np.linalg.norm(y_end - y_goal)), tau)
+    done = res.completion is not None and res.completion.done
+    return TaskOutcome(cand.label, done, False, float(np.linalg.norm(y_end - y_goal)), tau)
 
 
 def task_sample(spec: Spec, seed: int, index: int, config: TaskStudyConfig | None = None) -> TaskSample:

@@ -90,6 +90,8 @@ class RobustMobileManipulatorController(MobileManipulatorController):
         plant, base, arm_law, plan, q0, arm_robot, mode: as
             :class:`~mmpc.control.mobile_manipulator.MobileManipulatorController` (``arm_robot`` is required).
         arm_observer_gain: K [1/s] per arm joint; None: no observer (the thesis's arm).
+        tau_limit: symmetric limit [N m] per actuator (drives, then arm joints) or one for all: the torque is
+            saturated at it (as the simulator's ``sim.tau_limit``); None: no limit known.
     """
 
     def __init__(
@@ -102,11 +104,15 @@ class RobustMobileManipulatorController(MobileManipulatorController):
         arm_robot: Robot,
         mode: str = "two_phase",
         arm_observer_gain: float | Sequence[float] | np.ndarray | None = None,
+        tau_limit: float | Sequence[float] | np.ndarray | None = None,
     ) -> None:
         if arm_robot is None:
             raise ParameterError("the robust mobile-manipulator controller needs the decoupled arm model (arm_robot)")
         super().__init__(plant, base, arm_law, plan, q0, arm_robot, mode)
         self.observer = None if arm_observer_gain is None else MomentumObserver(arm_robot, arm_observer_gain)
+        self.tau_limit = None if tau_limit is None else per_output("tau_limit", tau_limit, self.n_drive + self.n_arm)
+        if self.tau_limit is not None and np.any(self.tau_limit <= 0):
+            raise ParameterError(f"tau_limit = {self.tau_limit.tolist()} must be > 0 [N m]")
         self.disturbance = np.zeros(self.n_arm) if self.observer is None else self.observer.r
 
     def reset(self, t0: float, q: np.ndarray, w: np.ndarray) -> None:
@@ -116,12 +122,16 @@ class RobustMobileManipulatorController(MobileManipulatorController):
         super().reset(t0, q, w)
 
     def __call__(self, t: float, q: np.ndarray, w: np.ndarray) -> np.ndarray:
-        """tau = [drive torques, arm torques − r] [N m]."""
+        """tau = [drive torques, arm torques − r] [N m], saturated at ``tau_limit`` (the observer is told the
+        saturated torque, so saturation is not mistaken for a disturbance)."""
         if self.observer is None:
-            return super().__call__(t, q, w)
+            tau = super().__call__(t, q, w)
+            return tau if self.tau_limit is None else np.clip(tau, -self.tau_limit, self.tau_limit)
         q_arm, v_arm = q[self.arm_q], w[self.n_drive :]
         r = self.observer.update(t, q_arm, v_arm)
         tau = super().__call__(t, q, w)
         tau[self.n_drive :] -= r
+        if self.tau_limit is not None:
+            tau = np.clip(tau, -self.tau_limit, self.tau_limit)
         self.observer.applied(tau[self.n_drive :])
         return tau

@@ -40,9 +40,17 @@ def _check(spec: Spec, section: str, kind: str) -> None:
 
 
 def build_robust_mm(
-    spec: Spec, plant: Any, io: IOLinearization, plan: Plan, q0: np.ndarray, arm_robot: Robot | None, n_arm: int
+    spec: Spec,
+    plant: Any,
+    io: IOLinearization,
+    plan: Plan,
+    q0: np.ndarray,
+    arm_robot: Robot | None,
+    n_arm: int,
+    tau_limit: Any = None,
 ) -> tuple[RobustMobileManipulatorController, LawReport, LawReport]:
-    """The controller of a spec whose base is ``fl-mpci`` and/or whose arm is ``fl-dob``, and the two reports."""
+    """The controller of a spec whose base is ``fl-mpci`` and/or whose arm is ``fl-dob`` (saturating at
+    ``tau_limit``, the simulator's ``sim.tau_limit``), and the two reports."""
     b, c = spec.base_controller, spec.controller
     assert b is not None  # checked by the caller
     _check(spec, "base_controller", b.kind)
@@ -70,5 +78,7 @@ def build_robust_mm(
     else:
         arm_law, arm_report = law_of(c.kind, c.config, n_arm, where_a)
     with k.as_spec_error(where_a):
-        ctrl = RobustMobileManipulatorController(plant, base, arm_law, plan, q0, arm_robot, spec.task.mode, gain)
+        ctrl = RobustMobileManipulatorController(
+            plant, base, arm_law, plan, q0, arm_robot, spec.task.mode, gain, tau_limit
+        )
     return ctrl, base_report, arm_report

@@ -281,7 +281,9 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> RunResult:
         arm_robot = robot.locked(["root_x", "root_y", "root_yaw", *(model.names[j] for j in _wheel_joints(plant))], q0)
     ctrl: MobileManipulatorController
     if robust:  # fl-mpci on the base and/or fl-dob on the arm (mmpc.app.tasks.mm_robust)
-        ctrl, base_report, arm_report = build_robust_mm(spec, plant, io, plan, q0, arm_robot, len(arm_names))
+        ctrl, base_report, arm_report = build_robust_mm(
+            spec, plant, io, plan, q0, arm_robot, len(arm_names), settings.tau_limit
+        )
     else:
         base = IOTracking(io, base_law, plan.phases[0].reference)
         ctrl = MobileManipulatorController(plant, base, arm_law, plan, q0, arm_robot, spec.task.mode)

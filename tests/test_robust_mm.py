@@ -97,3 +97,17 @@ def test_base_study_runs_and_is_paired():
     assert row.samples == 2 and row.label == "fl-mpc (spec)"
     assert [r.perturbation.payload for r in study.results] == [0.0, 0.0]
     assert study.results[0].perturbation == draw_task_perturbation(1, 0, TaskStudyConfig(), False)
+
+
+def test_fl_mpci_on_a_base_task(tmp_path):
+    """[task] kind = "base" with the integral law: the heavier base (× 1.2) ends on its goal."""
+    text = DDMR.read_text()
+    head = text[: text.index("[controller]")].replace('"../urdf/', f'"{ROOT / "urdf"}/')
+    spec = tmp_path / "base_mpci.toml"
+    spec.write_text(
+        head + '[controller]\nkind = "fl-mpci"\nomega0 = 9.0\nzeta = 0.75\nintegral_band = 0.05\noffset = [0.1, 0.0]\n'
+        "[plant]\ninertia_scale = 1.2\n[sim]\ndt = 1e-3\n"
+    )
+    res = run_spec(load_spec(spec, ["task.p_goal=[3.0, 4.0]", "task.travel_time=3.0", "task.duration=5.0"]))
+    assert res.head["controller"]["kind"] == "fl-mpci"
+    assert np.linalg.norm(res.recording.y[-1, :2] - res.recording.y_ref[-1, :2]) < 1e-3

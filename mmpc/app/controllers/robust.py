@@ -1,6 +1,7 @@
 """``fl-mpci`` and ``fl-dob``: computed torque that survives model error (issue #18, docs/beyond.md).
 
-* ``fl-mpci``: the one-step predictive law with integral action (:mod:`mmpc.control.integral`): (h, ρ) from
+* ``fl-mpci``: the one-step predictive law with integral action (:mod:`mmpc.control.integral`; on a base task
+  the I/O linearization of C with it, :class:`~mmpc.control.IntegralIOTracking`): (h, ρ) from
   ``h``+``rho`` or ``omega0``+``zeta`` (eq. 2.41–2.44, cost ``velocity``), plus ``sigma`` (the weight of
   (∫e)² in the cost) and ``integral_band`` (conditional integration); the integral is also frozen while the
   torque saturates at ``sim.tau_limit`` when the spec sets it.
@@ -35,6 +36,7 @@ __all__ = [
     "IntegralConfig",
     "build_dob",
     "build_mpci",
+    "build_mpci_base",
     "integral_law",
     "thesis_gains",
 ]
@@ -134,8 +136,23 @@ def build_dob(task: Any, c: DobConfig) -> BuiltController[Any]:
     return BuiltController(ctrl, report)
 
 
+def build_mpci_base(task: Any, c: IntegralConfig) -> BuiltController[Any]:
+    """The base's I/O linearization of C with the integral predictive law on (x_c, y_c) (a base task)."""
+    from mmpc.control.mobile_manipulator_robust import IntegralIOTracking
+
+    law, band, report = integral_law(c, 2, task.where("controller"))
+    with k.as_spec_error(task.where("controller")):
+        return BuiltController(IntegralIOTracking(task.io_linearization(), law, task.reference, band), report)
+
+
 CONTROLLERS.register(
-    ControllerKind(MPCI_KIND, IntegralConfig, "computed torque + the predictive law with integral action", build_mpci)
+    ControllerKind(
+        MPCI_KIND,
+        IntegralConfig,
+        "computed torque + the predictive law with integral action",
+        build_mpci,
+        base=build_mpci_base,
+    )
 )
 CONTROLLERS.register(
     ControllerKind(DOB_KIND, DobConfig, "computed torque + predictive law + momentum disturbance observer", build_dob)

@@ -520,10 +520,10 @@ CASES = [
     ),
     c(
         "robust-task",
-        "mmpc robustness of a base task",
-        f"robustness {DDMR} --samples 1",
+        "mmpc robustness --sample on a base task",
+        f"robustness {DDMR} --samples 1 --sample 0",
         errors.SpecError,
-        "joint (arm) tasks only",
+        "this study is the joint (arm) tasks'",
     ),
     # timing checked as a whole (issue 22)
     c(

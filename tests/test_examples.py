@@ -25,6 +25,7 @@ EXPECTED = {
     "09_html_export.py": "41 frames)",
     "10_scene.py": "min clearance to the obstacle along the path: ",
     "11_near_limit.py": "fl-cmpc settles in ",
+    "12_adaptive_identify.py": "least squares: payload estimate",
 }
 
 

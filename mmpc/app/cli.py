@@ -1,5 +1,5 @@
 """The ``mmpc`` command line: ``run``, ``specs``, ``reproduce``, ``render``, ``tune``, ``robustness``,
-``compare-plants``.
+``compare-plants``, ``identify``.
 
 Every error is one line on stderr and exit code 2, with no traceback (``--debug`` prints it too); outputs are
 written atomically. ``mmpc run`` reports a task that is not done (``metrics.done``) on stderr, ``mmpc: warning:
@@ -45,6 +45,11 @@ def print_summary(summary: dict[str, Any]) -> None:
         print(f"phase       {phase['name']}: {phase['t_start']:.3f} s → {phase['t_end']:.3f} s")
     if "standoff" in summary.get("plan", {}):
         print(f"standoff    M = {_fmt(summary['plan']['standoff'])} m")
+    adapted = summary.get("adaptation", {})
+    for body, m0, m1 in zip(
+        adapted.get("bodies", []), adapted.get("mass_initial", []), adapted.get("mass_final", []), strict=True
+    ):
+        print(f"adapted     {body}: mass {m0:.4g} -> {m1:.4g} kg")
     for key in (
         "settling_time",
         "overshoot",
@@ -188,6 +193,12 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     return run_robustness(args)
 
 
+def cmd_identify(args: argparse.Namespace) -> int:
+    from mmpc.app.identify_cli import run_identify
+
+    return run_identify(args)
+
+
 def _debug(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--debug", action="store_true", help="print the full traceback of an error too")
 
@@ -281,6 +292,15 @@ def build_parser() -> argparse.ArgumentParser:
     from mmpc.app.compare_plants import add_parser as add_compare_plants
 
     add_compare_plants(sub, _debug)
+    ident = sub.add_parser("identify", help="least-squares payload identification from a recorded excitation run")
+    ident.add_argument("recording", help="recording (.npz) of an excitation run (mmpc run --record)")
+    ident.add_argument("--bodies", default=None, metavar="J1,J2", help="joints (default: the end effector's)")
+    ident.add_argument("--noise-std", type=float, default=None, help="encoder noise [rad] (default: the run's)")
+    ident.add_argument("--noise-seed", type=int, default=0, help="seed of the encoder noise (default 0)")
+    ident.add_argument("--window", type=float, default=0.2, help="Savitzky-Golay window [s] (default 0.2)")
+    ident.add_argument("--json", action="store_true")
+    _debug(ident)
+    ident.set_defaults(func=cmd_identify)
 
     doc = sub.add_parser("doctor", help="versions, the native kernel's status and the optional extras found")
     doc.set_defaults(func=lambda args: run_doctor())

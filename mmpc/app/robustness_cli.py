@@ -8,9 +8,10 @@ import json
 from mmpc.app.plant_engine import require_pinocchio
 from mmpc.app.robustness import Study, run_study, sample_json, study_json
 from mmpc.app.robustness_samples import robustness_sample
+from mmpc.app.robustness_tasks import TaskStudy, run_task_study, task_study_json
 from mmpc.app.spec import load_spec
 
-__all__ = ["format_table", "run_robustness"]
+__all__ = ["format_table", "format_task_table", "run_robustness"]
 
 
 def _f(x: float | None, digits: int = 3) -> str:
@@ -35,8 +36,9 @@ def format_table(study: Study) -> str:
         f"success     settled within {band} at t = {s.duration:g} s, and max |tau_j| within the limits",
         "",
         "| controller | success [95% CI] | settled | in limits | Ts med / worst [s] | max abs tau med / worst [N m] "
-        "| final error med / worst [rad] | nominal Ts [s], max abs tau [N m] |",
-        "|---" * 8 + "|",
+        "| final error med / worst [rad] | steady error med / worst [rad] | payload estimate error med / worst [kg] "
+        "| nominal Ts [s], max abs tau [N m] |",
+        "|---" * 10 + "|",
     ]
     for r in study.controllers:
         lo, hi = r.success_ci95
@@ -48,11 +50,53 @@ def format_table(study: Study) -> str:
             f"{_f(r.settling_time_median)} / {_f(r.settling_time_worst)}",
             f"{_f(r.max_abs_tau_median, 4)} / {_f(r.max_abs_tau_worst, 4)}",
             f"{_f(r.final_error_median, 2)} / {_f(r.final_error_worst, 2)}",
+            f"{_f(r.steady_error_median, 2)} / {_f(r.steady_error_worst, 2)}",
+            f"{_f(r.payload_error_median, 2)} / {_f(r.payload_error_worst, 2)}",
             f"{_f(r.nominal_settling_time)}, {_f(r.nominal_max_abs_tau, 4)}",
         )
         lines.append("| " + " | ".join(cells) + " |")
-    lines += ["", "Ts '-': not settled by the end. Controllers:"]
+    lines += [
+        "",
+        "Ts '-': not settled by the end; steady error: the mean error over the last 10 % of the run; payload "
+        "estimate error: |last adapted body's mass estimate − the plant's| at the end ('-': no estimate). "
+        "Controllers:",
+    ]
     lines += [f"- {r.label}: kp = {_vec(r.kp)}, kd = {_vec(r.kd)}; {r.how}" for r in study.controllers]
+    return "\n".join(lines)
+
+
+def format_task_table(study: TaskStudy) -> str:
+    """The text report of a base or mobile-manipulator study."""
+    c = study.config
+    mm = study.task_kind == "mobile_manipulator"
+    what = "end effector's distance to N" if mm else "C's distance to its goal"
+    success = f"the end effector within {1e3 * c.ee_tolerance:g} mm of N at the end" if mm else "metrics.done"
+    lines = [
+        f"spec        {study.spec} ({study.samples} samples, seed {study.seed})",
+        f"plant       base mass/inertia x U({1 - c.base_mass_error:g}, {1 + c.base_mass_error:g})"
+        + (f", arm payload U(0, {c.payload_max:g}) kg at the end effector" if mm else "")
+        + "; the controllers keep the nominal model",
+        f"sensing     encoder noise {c.noise_std:g} (unless the spec sets sim.noise_std); actuation delay "
+        f"{c.delay_steps} control period(s) (unless sim.delay_steps)",
+        f"success     {success}",
+        "",
+        "| controller | success [95% CI] | final error med / worst [m] | max abs tau med / worst [N m] "
+        "| nominal final error [m], max abs tau [N m] |",
+        "|---" * 5 + "|",
+    ]
+    for r in study.controllers:
+        lo, hi = r.success_ci95
+        cells = (
+            r.label,
+            f"{100 * r.success_rate:.0f} % [{100 * lo:.0f}, {100 * hi:.0f}]"
+            + (f" ({r.diverged} diverged)" if r.diverged else ""),
+            f"{_f(r.error_median, 2)} / {_f(r.error_worst, 2)}",
+            f"{_f(r.max_abs_tau_median, 4)} / {_f(r.max_abs_tau_worst, 4)}",
+            f"{_f(r.nominal_error, 2)}, {_f(r.nominal_max_abs_tau, 4)}",
+        )
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += ["", f"final error: the {what} at the end. Controllers:"]
+    lines += [f"- {r.label}: {r.how}" for r in study.controllers]
     return "\n".join(lines)
 
 
@@ -62,6 +106,12 @@ def run_robustness(args: argparse.Namespace) -> int:
     spec = load_spec(args.spec, args.set)
     require_pinocchio(spec, "robustness")
     index = getattr(args, "sample", None)
+    if spec.task_kind in ("base", "mobile_manipulator") and index is None:  # --sample: the joint study's
+        if getattr(args, "checkpoint", None) is not None:
+            raise spec.error("task", "kind", f"'{spec.task_kind}': --checkpoint is offered for joint tasks only")
+        task_study = run_task_study(spec, args.samples, args.seed, jobs=getattr(args, "jobs", None))
+        print(json.dumps(task_study_json(task_study), allow_nan=False) if args.json else format_task_table(task_study))
+        return 0
     if index is None:
         checkpoint = getattr(args, "checkpoint", None)
         if checkpoint is not None:

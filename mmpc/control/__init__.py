@@ -9,6 +9,15 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
+from mmpc.control.adaptive import (
+    AdaptiveComputedTorque,
+    ConsistencyProjection,
+    body_parameters,
+    end_effector_body,
+    parameters_from_pseudo_inertia,
+    pseudo_inertia,
+    slotine_li_regressor,
+)
 from mmpc.control.computed_torque import ComputedTorque, SetpointPD
 from mmpc.control.gains import (
     Gains,
@@ -42,6 +51,7 @@ if TYPE_CHECKING:
     from mmpc.control.constrained import ConstrainedMPC
     from mmpc.control.io_linearization import IOLinearization
     from mmpc.control.mobile_manipulator import MobileManipulatorController
+    from mmpc.control.mobile_manipulator_robust import IntegralIOTracking, RobustMobileManipulatorController
     from mmpc.control.pose_constrained import PoseConstrainedMPC
     from mmpc.control.pose_tracking import PoseTracking
 
@@ -52,14 +62,18 @@ _LAZY = {
     "IOLinearization": "mmpc.control.io_linearization",
     "IOTracking": "mmpc.control.base_tracking",
     "MobileManipulatorController": "mmpc.control.mobile_manipulator",
+    "IntegralIOTracking": "mmpc.control.mobile_manipulator_robust",
+    "RobustMobileManipulatorController": "mmpc.control.mobile_manipulator_robust",
     "PoseConstrainedMPC": "mmpc.control.pose_constrained",
     "PoseTracking": "mmpc.control.pose_tracking",
 }
 
 __all__ = [
     "PID",
+    "AdaptiveComputedTorque",
     "BaseConstrainedMPC",
     "ComputedTorque",
+    "ConsistencyProjection",
     "ConstrainedMPC",
     "Controller",
     "DisturbanceObserverComputedTorque",
@@ -69,6 +83,7 @@ __all__ = [
     "IOTracking",
     "IntegralComputedTorque",
     "IntegralGains",
+    "IntegralIOTracking",
     "MobileManipulatorController",
     "MomentumObserver",
     "PDGains",
@@ -76,8 +91,11 @@ __all__ = [
     "PIDLaw",
     "PoseConstrainedMPC",
     "PoseTracking",
+    "RobustMobileManipulatorController",
     "SecondOrder",
     "SetpointPD",
+    "body_parameters",
+    "end_effector_body",
     "gains_from_horizon",
     "gains_from_natural",
     "horizon_from_gains",
@@ -89,8 +107,11 @@ __all__ = [
     "lq_gains",
     "lq_law",
     "natural_from_gains",
+    "parameters_from_pseudo_inertia",
     "per_output",
     "predictive_law",
+    "pseudo_inertia",
+    "slotine_li_regressor",
 ]
 
 

@@ -4,6 +4,7 @@ Nothing here imports a controller or a simulator; a :class:`Plan` is data the si
 """
 
 from mmpc.plan.configuration import CoordinateReference, joint_configuration, one_dof_joints, unwrapped_coordinates
+from mmpc.plan.excitation import FourierExcitation
 from mmpc.plan.ik import IKResult, dls_ik, thesis_arm_fk, thesis_arm_ik
 from mmpc.plan.min_time import MinTimeReference, MinTimeSolution, PlantCheck, check_on_plant, min_time_reference
 from mmpc.plan.retime import RetimedPath, SampledReference, load_samples, load_waypoints, retime_waypoints
@@ -40,6 +41,7 @@ __all__ = [
     "ClampedReference",
     "CoordinateReference",
     "DlsArmIK",
+    "FourierExcitation",
     "IKResult",
     "JointSetpoint",
     "MinTimeReference",

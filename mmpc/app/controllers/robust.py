@@ -1,6 +1,7 @@
 """``fl-mpci`` and ``fl-dob``: computed torque that survives model error (issue #18, docs/beyond.md).
 
-* ``fl-mpci``: the one-step predictive law with integral action (:mod:`mmpc.control.integral`): (h, ρ) from
+* ``fl-mpci``: the one-step predictive law with integral action (:mod:`mmpc.control.integral`; on a base task
+  the I/O linearization of C with it, :class:`~mmpc.control.IntegralIOTracking`): (h, ρ) from
   ``h``+``rho`` or ``omega0``+``zeta`` (eq. 2.41–2.44, cost ``velocity``), plus ``sigma`` (the weight of
   (∫e)² in the cost) and ``integral_band`` (conditional integration); the integral is also frozen while the
   torque saturates at ``sim.tau_limit`` when the spec sets it.
@@ -23,12 +24,22 @@ from mmpc.app.controllers.laws import PredictiveConfig, predictive_gains
 from mmpc.app.registry import CONTROLLERS, BuiltController, ControllerKind, LawReport
 from mmpc.app.schema import NUM_OR_VEC, Field, key, nonneg, positive
 from mmpc.control.gains import Horizon
-from mmpc.control.integral import IntegralComputedTorque, integral_predictive_law
+from mmpc.control.integral import IntegralComputedTorque, PIDLaw, integral_predictive_law
 from mmpc.control.observer import DisturbanceObserverComputedTorque
 from mmpc.control.predictive import horizons_from_natural, predictive_law
 from mmpc.errors import SpecError
 
-__all__ = ["DOB_KIND", "MPCI_KIND", "DobConfig", "IntegralConfig", "build_dob", "build_mpci", "thesis_gains"]
+__all__ = [
+    "DOB_KIND",
+    "MPCI_KIND",
+    "DobConfig",
+    "IntegralConfig",
+    "build_dob",
+    "build_mpci",
+    "build_mpci_base",
+    "integral_law",
+    "thesis_gains",
+]
 
 MPCI_KIND, DOB_KIND = "fl-mpci", "fl-dob"
 
@@ -91,6 +102,16 @@ def _tau_limit(task: Any) -> Any:
     return None if lim is None else np.asarray(lim, dtype=float)
 
 
+def integral_law(c: IntegralConfig, n: int, where: str) -> tuple[PIDLaw, np.ndarray, LawReport]:
+    """The integral predictive law of ``c`` for ``n`` outputs, its integral band per output, and its report."""
+    with k.as_spec_error(where):
+        hz = _horizons(c, n, where)
+        h, rho = np.array([x.h for x in hz]), np.array([x.rho for x in hz])
+        law = integral_predictive_law(h, rho, np.asarray(k.vector(where, "sigma", c.sigma, n)), n)
+        band = np.asarray(k.vector(where, "integral_band", c.integral_band, n))
+    return law, band, LawReport(MPCI_KIND, law.kp.tolist(), law.kd.tolist(), h.tolist(), rho.tolist())
+
+
 def build_mpci(task: Any, c: IntegralConfig) -> BuiltController[Any]:
     """Computed torque + the integral predictive law (a joint task)."""
     where, n = task.where("controller"), task.robot.nv
@@ -115,8 +136,23 @@ def build_dob(task: Any, c: DobConfig) -> BuiltController[Any]:
     return BuiltController(ctrl, report)
 
 
+def build_mpci_base(task: Any, c: IntegralConfig) -> BuiltController[Any]:
+    """The base's I/O linearization of C with the integral predictive law on (x_c, y_c) (a base task)."""
+    from mmpc.control.mobile_manipulator_robust import IntegralIOTracking
+
+    law, band, report = integral_law(c, 2, task.where("controller"))
+    with k.as_spec_error(task.where("controller")):
+        return BuiltController(IntegralIOTracking(task.io_linearization(), law, task.reference, band), report)
+
+
 CONTROLLERS.register(
-    ControllerKind(MPCI_KIND, IntegralConfig, "computed torque + the predictive law with integral action", build_mpci)
+    ControllerKind(
+        MPCI_KIND,
+        IntegralConfig,
+        "computed torque + the predictive law with integral action",
+        build_mpci,
+        base=build_mpci_base,
+    )
 )
 CONTROLLERS.register(
     ControllerKind(DOB_KIND, DobConfig, "computed torque + predictive law + momentum disturbance observer", build_dob)

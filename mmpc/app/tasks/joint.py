@@ -79,6 +79,10 @@ class JointTaskConfig:
     waypoints: Any = key(pr.WAYPOINTS)
     waypoints_file: str | None = key(pr.WAYPOINTS_FILE)
     samples_file: str | None = key(pr.SAMPLES_FILE)
+    excitation_time: Any = key(k.EXCITATION_TIME)
+    excitation_amplitude: Any = key(k.EXCITATION_AMPLITUDE)
+    excitation_period: Any = key(k.EXCITATION_PERIOD)
+    excitation_harmonics: Any = key(k.EXCITATION_HARMONICS)
 
 
 @dataclass(frozen=True)
@@ -135,6 +139,10 @@ def _joint_vector(spec: Spec, name: str, value: Any, robot: Robot) -> np.ndarray
 def joint_reference(spec: Spec, q0: np.ndarray, q_goal: np.ndarray, robot: Robot, settings: SimSettings) -> Any:
     """The reference of ``[task] reference`` from q0 to q_goal (``robot``, ``settings``: the task's)."""
     c: JointTaskConfig = spec.task
+    if c.reference != "fourier":
+        given = [f for f in k.EXCITATION_KEYS if getattr(c, f) is not None]
+        if given:
+            raise spec.error("task", given[0], f"applies to reference = 'fourier', not '{c.reference}' (no effect)")
     build = reference_for("joint", c.reference)
     if build is None:
         raise spec.error("task", "reference", f"'{c.reference}' is not available for a joint task")
@@ -260,6 +268,9 @@ def run_joint(spec: Spec, progress: bool = False) -> RunResult:
     plant = arm_plant(spec, task.plant_robot)
     rec = simulate_joint(task, built.controller, progress, plant)
     head = {"robot": rec.metadata["robot"], "controller": built.report.as_dict()}
+    summary = getattr(built.controller, "adaptation_summary", None)  # an adaptive law's estimates (fl-adaptive)
+    if callable(summary):
+        head["adaptation"] = summary()
     q0, q_goal = (task.q0, task.q_goal) if task.coordinates is None else task.coordinates
     tail: dict[str, Any] = {"task": {"kind": "joint", "q0": q0.tolist(), "q_goal": q_goal.tolist()}}
     if spec.task.reference in pr.PLANNED:  # the planned motion's duration: the free-path bound for min_time

@@ -1,6 +1,6 @@
 """Every `mmpc ...` command line of the README runs, in order (the render line reads the run line's recording).
 
-Outputs go to a temporary directory instead of out/. Four lines get flags that shorten them and nothing else
+Outputs go to a temporary directory instead of out/. Some lines get flags that shorten them and nothing else
 (the full runs take 80 s; the spec files are exercised in full by test_cli.py and `make demo`).
 """
 
@@ -26,12 +26,14 @@ SHORTER = {  # what a line gets appended, keyed by a word only it contains
     "pso": ["--particles", "8", "--iterations", "2"],
     "robustness": ["--samples", "3"],
     "ur5_omni_obstacles": ["--set", "sim.dt=0.002"],
+    "cmpc_fast": ["--set", "task.intervals=20"],
+    "compare-plants": ["--set", "task.duration=0.3"],
 }
 
 
 def test_readme_lists_the_commands():
     assert len(COMMANDS) >= 8 and all(
-        c.split()[1] in ("run", "specs", "render", "reproduce", "tune", "robustness", "identify") for c in COMMANDS
+        c.split()[1] in ("run", "specs", "render", "reproduce", "tune", "robustness", "identify", "compare-plants") for c in COMMANDS
     )
 
 

@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint venv native docs clean
+.PHONY: demo test lint venv native docs clean bench-peer
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -49,3 +49,17 @@ test: native
 
 clean:
 	rm -rf $(VENV) out site build .pytest_cache .ruff_cache mmpc/native/_build
+
+# The trajectory-optimization MPC peer (issue #19, docs/near_limit.md): crocoddyl in a venv of its own, with the
+# Pinocchio its wheel was built against (pin 4.0.0; beside mmpc's pin 4.1 its forward dynamics are wrong), driven
+# as a subprocess by bench/near_limit.py peer next to fl-cmpc in .venv, in one run.
+PEER := .venv-peer
+PEER_STAMP := $(PEER)/.installed
+
+$(PEER_STAMP):
+	$(PY) -m venv $(PEER)
+	$(PEER)/bin/python -m pip install --quiet 'pin==4.0.0' 'crocoddyl==3.2.1' 'mim-solvers==0.3.0'
+	touch $(PEER_STAMP)
+
+bench-peer: $(STAMP) $(PEER_STAMP)
+	$(BIN)/python bench/near_limit.py peer

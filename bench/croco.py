@@ -7,6 +7,7 @@ torque limits as box-FDDP's control bounds (hard), the speed limits as a quadrat
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any
 
@@ -61,7 +62,14 @@ def _problem(
 
     def costs(terminal: bool) -> Any:
         c = crocoddyl.CostModelSum(state, nu)
-        goal = crocoddyl.CostModelResidual(state, crocoddyl.ResidualModelState(state, x_goal, nu))
+        # the distance to the goal: position and speed at the horizon's end, position only along it (a running
+        # speed term in rad/s would make the MPC prefer a slow approach)
+        weights = np.concatenate([np.ones(nq), np.full(model.nv, 1.0 if terminal else 0.0)])
+        goal = crocoddyl.CostModelResidual(
+            state,
+            crocoddyl.ActivationModelWeightedQuad(weights),
+            crocoddyl.ResidualModelState(state, x_goal, nu),
+        )
         c.addCost("goal", goal, w_term if terminal else w_run)
         lim = np.concatenate([np.full(nq, 1e3), v_max])
         barrier = crocoddyl.ActivationModelQuadraticBarrier(crocoddyl.ActivationBounds(-lim, lim))
@@ -167,3 +175,175 @@ class CrocoMPC:
         self.iters.append(self.solver.iter)
         self.xs, self.us = [np.asarray(z) for z in self.solver.xs], [np.asarray(z) for z in self.solver.us]
         return np.clip(self.us[0], -self.tau, self.tau)
+
+
+# --- the peer venv: crocoddyl runs in .venv-peer (pin 4.0.0, the Pinocchio its wheel was built against) -------
+# mmpc needs pin 4.1 (its native kernel), the crocoddyl 3.2.1 wheel pin 4.0: the MPC runs in a subprocess of the
+# peer venv (``python bench/croco.py serve``), one JSON line per message on stdin/stdout, the plant in the main
+# process (mmpc's simulator). This module imports neither mmpc nor crocoddyl at the top, so both venvs read it.
+
+PEER_VERSIONS = {"pin": "4.0.0", "crocoddyl": "3.2.1", "mim-solvers": "0.3.0"}
+
+
+class _Robot:
+    """What :func:`_problem` / :class:`CrocoMPC` read of a robot, from a URDF in the peer venv."""
+
+    def __init__(self, urdf: str) -> None:
+        import pinocchio as pin
+
+        self.model = pin.buildModelFromUrdf(urdf)
+        self.nv = self.model.nv
+
+
+def serve() -> None:
+    """The peer side: ``{"urdf", "q_goal", "tau", "v_max", "horizon", "nodes", "iterations"}`` first (answered with
+    the versions), then ``{"check": [x, u]}`` (crocoddyl's forward dynamics, for the caller's ABA oracle),
+    ``{"reset": true}`` and ``{"q", "v"}`` (one solve: ``tau``, its CPU and wall time, iterations)."""
+    import json
+    import sys
+
+    import crocoddyl
+    import pinocchio as pin
+
+    cfg = json.loads(sys.stdin.readline())
+    robot = _Robot(cfg["urdf"])
+    mpc = CrocoMPC(
+        robot,
+        np.asarray(cfg["q_goal"]),
+        np.asarray(cfg["tau"]),
+        np.asarray(cfg["v_max"]),
+        cfg["horizon"],
+        cfg["nodes"],
+        cfg["iterations"],
+    )
+    out = sys.stdout
+
+    def send(msg: dict[str, Any]) -> None:
+        out.write(json.dumps(msg) + "\n")
+        out.flush()
+
+    send({"pin": pin.__version__, "crocoddyl": crocoddyl.__version__})
+    state = crocoddyl.StateMultibody(robot.model)
+    dam = crocoddyl.DifferentialActionModelFreeFwdDynamics(
+        state, crocoddyl.ActuationModelFull(state), crocoddyl.CostModelSum(state, robot.nv)
+    )
+    dd = dam.createData()
+    for line in sys.stdin:
+        msg = json.loads(line)
+        if "check" in msg:
+            x, u = (np.asarray(z, float) for z in msg["check"])
+            dam.calc(dd, x, u)
+            send({"xout": np.asarray(dd.xout).tolist()})
+        elif "reset" in msg:
+            mpc.reset(0.0, np.zeros(robot.nv), np.zeros(robot.nv))
+            send({})
+        else:
+            tau = mpc(0.0, np.asarray(msg["q"], float), np.asarray(msg["v"], float))
+            send({"tau": tau.tolist(), "cpu": mpc.solve_cpu[-1], "wall": mpc.solve_times[-1], "iter": mpc.iters[-1]})
+
+
+def peer_python(root: Any) -> str | None:
+    """The peer venv's interpreter (``$MMPC_PEER_PYTHON``, else ``<root>/.venv-peer/bin/python``), or None."""
+    import os
+    from pathlib import Path
+
+    p = os.environ.get("MMPC_PEER_PYTHON") or str(Path(root) / ".venv-peer" / "bin" / "python")
+    return p if Path(p).exists() else None
+
+
+class PeerMPC:
+    """:class:`CrocoMPC` in the peer venv, as an mmpc controller called at every plant step (dt): it re-solves at
+    every ``period`` and applies each solution after ``delay`` — None: at once; "measured": the peer's CPU time
+    of that solve, rounded up to dt (the semantics of ``sim.compute_delay = "measured"``: a solve longer than the
+    period skips the next ones until its command is out). The solve times are measured in the peer process (its
+    thread CPU time and wall time around ``solver.solve``); the JSON exchange is outside them."""
+
+    def __init__(
+        self,
+        python: str,
+        urdf: str,
+        q_goal: np.ndarray,
+        tau: float | np.ndarray,
+        v_max: np.ndarray,
+        *,
+        dt: float = 1e-3,
+        period: float = 1e-2,
+        delay: str | None = None,
+        horizon: float = 0.5,
+        nodes: int = 50,
+        iterations: int = 10,
+    ) -> None:
+        import json
+        import subprocess
+
+        self._json = json
+        n = len(q_goal)
+        self.proc = subprocess.Popen(
+            [python, __file__, "serve"], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
+        )
+        cfg = {
+            "urdf": urdf,
+            "q_goal": list(map(float, q_goal)),
+            "tau": np.broadcast_to(np.asarray(tau, float), (n,)).tolist(),
+            "v_max": list(map(float, v_max)),
+            "horizon": horizon,
+            "nodes": nodes,
+            "iterations": iterations,
+        }
+        self.versions = self._ask(cfg)
+        self.dt, self.every, self.delay = dt, round(period / dt), delay
+        if delay not in (None, "measured"):
+            raise ValueError(f"PeerMPC delay {delay!r}: None or 'measured'")
+        self.solve_cpu: list[float] = []
+        self.solve_times: list[float] = []
+        self.iters: list[int] = []
+        self.reset(0.0, np.zeros(n), np.zeros(n))
+
+    def _ask(self, msg: dict[str, Any]) -> dict[str, Any]:
+        assert self.proc.stdin is not None and self.proc.stdout is not None
+        self.proc.stdin.write(self._json.dumps(msg) + "\n")
+        self.proc.stdin.flush()
+        line = self.proc.stdout.readline()
+        if not line:
+            raise RuntimeError(f"the crocoddyl peer ({self.proc.args[0]}) exited with {self.proc.wait()}")
+        return dict(self._json.loads(line))
+
+    def forward_dynamics(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """crocoddyl's ``xout`` at (x, u) in the peer (for the ABA oracle)."""
+        return np.asarray(self._ask({"check": [list(map(float, x)), list(map(float, u))]})["xout"])
+
+    def reset(self, t0: float, q: np.ndarray, w: np.ndarray) -> None:
+        self._ask({"reset": True})
+        self.k = 0
+        self.applied = np.zeros(len(q))
+        self.pending: list[tuple[int, np.ndarray]] = []
+        self.busy_until = -1
+        self.solve_cpu, self.solve_times, self.iters = [], [], []
+
+    def __call__(self, t: float, q: np.ndarray, w: np.ndarray) -> np.ndarray:
+        k, self.k = self.k, self.k + 1
+        if k % self.every == 0 and k >= self.busy_until:
+            r = self._ask({"q": list(map(float, q)), "v": list(map(float, w))})
+            self.solve_cpu.append(r["cpu"])
+            self.solve_times.append(r["wall"])
+            self.iters.append(r["iter"])
+            steps = 0 if self.delay is None else math.ceil(r["cpu"] / self.dt - 1e-9)
+            self.pending.append((k + steps, np.asarray(r["tau"], float)))
+            self.busy_until = k + steps
+        while self.pending and self.pending[0][0] <= k:
+            self.applied = self.pending.pop(0)[1]
+        return self.applied
+
+    def close(self) -> None:
+        if self.proc.stdin is not None:
+            self.proc.stdin.close()
+        self.proc.wait(timeout=10)
+
+
+if __name__ == "__main__":
+    import sys
+
+    if sys.argv[1:] == ["serve"]:
+        serve()
+    else:
+        sys.exit("usage: python bench/croco.py serve  (the crocoddyl peer, driven by bench/near_limit.py peer)")

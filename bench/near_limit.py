@@ -247,23 +247,66 @@ def section_horizon() -> None:
         )
 
 
-def section_peer() -> None:
+def _row(label: str, rec, cpu_us: np.ndarray, wall_us: np.ndarray, bound: float) -> str:
+    ts = _settle(rec, QG)
+    return (
+        f"| {label} | {ts:.3f} | {ts / bound:.3f} | {np.abs(rec.tau).max():.2f} | {np.abs(rec.w).max():.2f} "
+        f"| {np.median(cpu_us):.0f} / {cpu_us.max():.0f} | {np.median(wall_us):.0f} / {wall_us.max():.0f} |"
+    )
+
+
+def section_peer(bound: float | None) -> None:
+    """fl-cmpc (the fast spec) and crocoddyl box-FDDP MPC in the peer venv (bench/croco.py PeerMPC) on the same
+    plant (RK4, 1 ms, |τ| ≤ 100 N m), without and with their measured computing delay, in this one run."""
     robot = robot2()
     print(f"\n## Trajectory-optimization MPC peer ({load()})")
-    why = croco.unavailable(robot)
-    if why:
-        print(f"skipped: {why}")
+    python = croco.peer_python(ROOT)
+    if python is None:
+        print("skipped: no peer venv (make bench-peer creates .venv-peer; or set MMPC_PEER_PYTHON)")
         return
+    task = joint_task(load_spec(FAST))
+    if bound is None:
+        bound = min_time_reference(robot, Q0, QG, TAU).duration
+    print(f"free-path minimum time {bound:.4f} s; settling into 1 % of the step; solve per call, µs")
+    print(
+        "| controller, computing delay | settling [s] | / bound | max abs tau | max abs v | CPU median / worst "
+        "| wall median / worst |"
+    )
+    print("|---|---|---|---|---|---|---|")
+    worst_fl = 0.0
+    for label, compute_delay, delay in (("fl-cmpc, none", None, 0.0), ("fl-cmpc, measured", "measured", 1e-3)):
+        ctrl, rec = run_cmpc(task, compute_delay, delay)
+        cpu = 1e6 * np.asarray(ctrl.stats.solve_cpu)
+        wall = 1e6 * np.asarray(ctrl.stats.solve_times)
+        worst_fl = max(worst_fl, float(cpu.max()))
+        print(_row(label, rec, cpu, wall, bound))
+    urdf = str(ROOT / "urdf/planar_2dof.urdf")
+    medians = []
     for delay in (None, "measured"):
-        ctrl = croco.CrocoMPC(robot, QG, TAU, np.full(2, VMAX))
-        st = SimSettings(dt=1e-3, duration=2.0, control_period=1e-2, tau_limit=TAU, compute_delay=delay)
-        rec = simulate(ArmPlant(robot), ctrl, Q0, np.zeros(2), st)
-        cpu = 1e6 * np.asarray(ctrl.solve_cpu)
-        print(
-            f"crocoddyl box-FDDP MPC, delay {delay}: settling {_settle(rec, QG):.3f} s, "
-            f"max |τ| {np.abs(rec.tau).max():.2f}, max |v| {np.abs(rec.w).max():.2f}, "
-            f"solve median / worst {np.median(cpu):.0f} / {cpu.max():.0f} µs"
-        )
+        peer = croco.PeerMPC(python, urdf, QG, TAU, np.full(2, VMAX), dt=1e-3, period=1e-2, delay=delay)
+        try:
+            rng = np.random.default_rng(1)
+            err = 0.0
+            for _ in range(10):
+                x, u = rng.normal(size=4), 50.0 * rng.normal(size=2)
+                want = pin.aba(robot.model, robot.model.createData(), x[:2], x[2:], u)
+                err = max(err, float(np.abs(peer.forward_dynamics(x, u) - want).max()))
+            if not err < 1e-9:
+                print(f"skipped: the peer's forward dynamics differ from pin.aba here by {err:.3g} ({peer.versions})")
+                return
+            st = SimSettings(dt=1e-3, duration=2.0, integrator="rk4", tau_limit=TAU)
+            rec = simulate(ArmPlant(robot), peer, Q0, np.zeros(2), st)
+        finally:
+            peer.close()
+        cpu, wall = 1e6 * np.asarray(peer.solve_cpu), 1e6 * np.asarray(peer.solve_times)
+        medians.append(float(np.median(cpu)))
+        v = peer.versions
+        label = f"crocoddyl {v['crocoddyl']} box-FDDP (pin {v['pin']}), {delay or 'none'}"
+        print(_row(label, rec, cpu, wall, bound) + f" ({len(cpu)} solves, |xout − aba| {err:.1e})")
+    print(
+        f"fl-cmpc worst step (CPU) {worst_fl:.0f} µs; crocoddyl median solve / fl-cmpc worst: "
+        f"{min(medians) / worst_fl:.1f}× (target ≥ 20×)"
+    )
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -282,7 +325,7 @@ def main(argv: list[str] | None = None) -> None:
         elif s == "horizon":
             section_horizon()
         elif s == "peer":
-            section_peer()
+            section_peer(bound)
         else:
             p.error(f"unknown section {s!r}")
 

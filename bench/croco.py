@@ -53,7 +53,11 @@ def _problem(
     v_max: np.ndarray,
     w_run: float,
     w_term: float,
+    constrained: bool = False,
 ) -> Any:
+    """The MPC / bisection problem. ``constrained``: torque and speed limits as hard constraints of each node
+    (mim-solvers' CSQP), instead of box-FDDP's control bounds and a speed barrier cost. One thread (fl-cmpc's
+    share of the machine; the solve's CPU time is then its thread's)."""
     import crocoddyl
 
     state = crocoddyl.StateMultibody(model)
@@ -72,19 +76,33 @@ def _problem(
         )
         c.addCost("goal", goal, w_term if terminal else w_run)
         lim = np.concatenate([np.full(nq, 1e3), v_max])
-        barrier = crocoddyl.ActivationModelQuadraticBarrier(crocoddyl.ActivationBounds(-lim, lim))
-        c.addCost("speed", crocoddyl.CostModelResidual(state, barrier, crocoddyl.ResidualModelState(state, nu)), 1e4)
+        if not constrained:
+            barrier = crocoddyl.ActivationModelQuadraticBarrier(crocoddyl.ActivationBounds(-lim, lim))
+            speed = crocoddyl.CostModelResidual(state, barrier, crocoddyl.ResidualModelState(state, nu))
+            c.addCost("speed", speed, 1e4)
         if not terminal:
             c.addCost("effort", crocoddyl.CostModelResidual(state, crocoddyl.ResidualModelControl(state, nu)), 1e-5)
         return c
 
     def node(terminal: bool) -> Any:
-        dam = crocoddyl.DifferentialActionModelFreeFwdDynamics(state, act, costs(terminal))
+        if constrained:
+            lim = np.concatenate([np.full(nq, 1e3), v_max])
+            cons = crocoddyl.ConstraintModelManager(state, nu)
+            speed = crocoddyl.ResidualModelState(state, nu)
+            cons.addConstraint("speed", crocoddyl.ConstraintModelResidual(state, speed, -lim, lim))
+            if not terminal:
+                torque = crocoddyl.ResidualModelControl(state, nu)
+                cons.addConstraint("torque", crocoddyl.ConstraintModelResidual(state, torque, -tau, tau))
+            dam = crocoddyl.DifferentialActionModelFreeFwdDynamics(state, act, costs(terminal), cons)
+        else:
+            dam = crocoddyl.DifferentialActionModelFreeFwdDynamics(state, act, costs(terminal))
         iam = crocoddyl.IntegratedActionModelRK(dam, crocoddyl.RKType.four, 0.0 if terminal else dt)
         iam.u_lb, iam.u_ub = -tau, tau
         return iam
 
-    return crocoddyl.ShootingProblem(x0, [node(False) for _ in range(N)], node(True))
+    problem = crocoddyl.ShootingProblem(x0, [node(False) for _ in range(N)], node(True))
+    problem.nthreads = 1
+    return problem
 
 
 def min_time_bisection(
@@ -128,9 +146,10 @@ def min_time_bisection(
 
 
 class CrocoMPC:
-    """Receding-horizon box-FDDP: horizon ``horizon`` [s] of ``nodes`` RK4 nodes, re-solved at every call (the
-    simulator's control period), warm-started with the previous solution shifted by one node; applies u₀.
-    ``solve_times`` / ``solve_cpu``: per call [s]."""
+    """Receding-horizon box-FDDP (``solver="box-fddp"``) or mim-solvers' CSQP (``"csqp"``, hard torque and speed
+    constraints): horizon ``horizon`` [s] of ``nodes`` RK4 nodes, re-solved at every call (the simulator's control
+    period) with at most ``iterations`` iterations, warm-started with the previous solution shifted by one node;
+    applies u₀. ``solve_times`` / ``solve_cpu``: per call [s] (wall; the process's CPU time)."""
 
     def __init__(
         self,
@@ -141,15 +160,25 @@ class CrocoMPC:
         horizon: float = 0.5,
         nodes: int = 50,
         iterations: int = 10,
+        solver: str = "box-fddp",
     ) -> None:
         import crocoddyl
+
+        if solver not in ("box-fddp", "csqp"):
+            raise ValueError(f"CrocoMPC solver {solver!r}: 'box-fddp' or 'csqp'")
 
         n = robot.nv
         self.n, self.iterations = n, iterations
         self.tau = np.broadcast_to(np.asarray(tau, float), (n,)).copy()
         xg = np.concatenate([q_goal, np.zeros(n)])
-        self.problem = _problem(robot.model, xg.copy(), xg, nodes, horizon / nodes, self.tau, v_max, 1.0, 1e3)
-        self.solver = crocoddyl.SolverBoxFDDP(self.problem)
+        csqp = solver == "csqp"
+        self.problem = _problem(robot.model, xg.copy(), xg, nodes, horizon / nodes, self.tau, v_max, 1.0, 1e3, csqp)
+        if csqp:
+            import mim_solvers  # after crocoddyl (its bindings register crocoddyl's types)
+
+            self.solver = mim_solvers.SolverCSQP(self.problem)
+        else:
+            self.solver = crocoddyl.SolverBoxFDDP(self.problem)
         self.xs: list[np.ndarray] | None = None
         self.us: list[np.ndarray] | None = None
         self.solve_times: list[float] = []
@@ -168,10 +197,10 @@ class CrocoMPC:
             xs, us = [x] * (N + 1), [np.zeros(self.n)] * N
         else:
             xs, us = [x, *self.xs[2:], self.xs[-1]], [*self.us[1:], self.us[-1]]
-        w, c = time.perf_counter(), time.thread_time()
+        w, c = time.perf_counter(), time.process_time()
         self.solver.solve(xs, us, self.iterations, False)
         self.solve_times.append(time.perf_counter() - w)
-        self.solve_cpu.append(time.thread_time() - c)
+        self.solve_cpu.append(time.process_time() - c)
         self.iters.append(self.solver.iter)
         self.xs, self.us = [np.asarray(z) for z in self.solver.xs], [np.asarray(z) for z in self.solver.us]
         return np.clip(self.us[0], -self.tau, self.tau)
@@ -196,9 +225,9 @@ class _Robot:
 
 
 def serve() -> None:
-    """The peer side: ``{"urdf", "q_goal", "tau", "v_max", "horizon", "nodes", "iterations"}`` first (answered with
-    the versions), then ``{"check": [x, u]}`` (crocoddyl's forward dynamics, for the caller's ABA oracle),
-    ``{"reset": true}`` and ``{"q", "v"}`` (one solve: ``tau``, its CPU and wall time, iterations)."""
+    """The peer side: ``{"urdf", "q_goal", "tau", "v_max", "horizon", "nodes", "iterations", "solver"}`` first
+    (answered with the versions), then ``{"check": [x, u]}`` (crocoddyl's forward dynamics, for the caller's ABA
+    oracle), ``{"reset": true}`` and ``{"q", "v"}`` (one solve: ``tau``, its CPU and wall time, iterations)."""
     import json
     import sys
 
@@ -215,6 +244,7 @@ def serve() -> None:
         cfg["horizon"],
         cfg["nodes"],
         cfg["iterations"],
+        cfg["solver"],
     )
     out = sys.stdout
 
@@ -222,7 +252,12 @@ def serve() -> None:
         out.write(json.dumps(msg) + "\n")
         out.flush()
 
-    send({"pin": pin.__version__, "crocoddyl": crocoddyl.__version__})
+    versions = {"pin": pin.__version__, "crocoddyl": crocoddyl.__version__}
+    if cfg["solver"] == "csqp":
+        from importlib.metadata import version
+
+        versions["mim_solvers"] = version("mim-solvers")
+    send(versions)
     state = crocoddyl.StateMultibody(robot.model)
     dam = crocoddyl.DifferentialActionModelFreeFwdDynamics(
         state, crocoddyl.ActuationModelFull(state), crocoddyl.CostModelSum(state, robot.nv)
@@ -272,6 +307,7 @@ class PeerMPC:
         horizon: float = 0.5,
         nodes: int = 50,
         iterations: int = 10,
+        solver: str = "box-fddp",
     ) -> None:
         import json
         import subprocess
@@ -289,6 +325,7 @@ class PeerMPC:
             "horizon": horizon,
             "nodes": nodes,
             "iterations": iterations,
+            "solver": solver,
         }
         self.versions = self._ask(cfg)
         self.dt, self.every, self.delay = dt, round(period / dt), delay

@@ -12,8 +12,10 @@ Sections (all by default):
   1 %, / the free-path bound, max |τ|, max |v|, per-step solve time (median, worst).
 * ``horizon``: fl-cmpc with N = 20 … 800 steps of 1 ms (move blocking), against the braking time at the torque
   limit: QP size, solve time, settling, max |v|.
-* ``peer``: crocoddyl box-FDDP as receding-horizon MPC (0.5 s, re-solved every 10 ms, warm start), with and
-  without its computing delay, next to fl-cmpc; skipped with the reason when crocoddyl is not usable.
+* ``peer``: crocoddyl box-FDDP and mim-solvers CSQP as receding-horizon MPC (0.5 s, re-solved every 10 ms, warm
+  start), with and without their computing delay, next to fl-cmpc, on the same plant in this run. They run in the
+  peer venv (``make bench-peer``: pin 4.0.0 + crocoddyl 3.2.1 + mim-solvers 0.3.0, bench/croco.py ``PeerMPC``);
+  skipped with the reason when it is missing or its dynamics differ from ``pin.aba``.
 
     .venv/bin/python bench/near_limit.py [bounds cmpc peer]
 """
@@ -282,8 +284,8 @@ def section_peer(bound: float | None) -> None:
         print(_row(label, rec, cpu, wall, bound))
     urdf = str(ROOT / "urdf/planar_2dof.urdf")
     medians = []
-    for delay in (None, "measured"):
-        peer = croco.PeerMPC(python, urdf, QG, TAU, np.full(2, VMAX), dt=1e-3, period=1e-2, delay=delay)
+    for solver, delay in (("box-fddp", None), ("box-fddp", "measured"), ("csqp", None), ("csqp", "measured")):
+        peer = croco.PeerMPC(python, urdf, QG, TAU, np.full(2, VMAX), dt=1e-3, period=1e-2, delay=delay, solver=solver)
         try:
             rng = np.random.default_rng(1)
             err = 0.0
@@ -301,7 +303,8 @@ def section_peer(bound: float | None) -> None:
         cpu, wall = 1e6 * np.asarray(peer.solve_cpu), 1e6 * np.asarray(peer.solve_times)
         medians.append(float(np.median(cpu)))
         v = peer.versions
-        label = f"crocoddyl {v['crocoddyl']} box-FDDP (pin {v['pin']}), {delay or 'none'}"
+        name = f"mim-solvers {v['mim_solvers']} CSQP" if solver == "csqp" else "box-FDDP"
+        label = f"crocoddyl {v['crocoddyl']} {name} (pin {v['pin']}), {delay or 'none'}"
         print(_row(label, rec, cpu, wall, bound) + f" ({len(cpu)} solves, |xout − aba| {err:.1e})")
     print(
         f"fl-cmpc worst step (CPU) {worst_fl:.0f} µs; crocoddyl median solve / fl-cmpc worst: "

@@ -301,14 +301,15 @@ def section_peer(bound: float | None) -> None:
         finally:
             peer.close()
         cpu, wall = 1e6 * np.asarray(peer.solve_cpu), 1e6 * np.asarray(peer.solve_times)
-        medians.append(float(np.median(cpu)))
+        medians.append((f"{solver}, {delay or 'none'}", float(np.median(cpu))))
         v = peer.versions
         name = f"mim-solvers {v['mim_solvers']} CSQP" if solver == "csqp" else "box-FDDP"
         label = f"crocoddyl {v['crocoddyl']} {name} (pin {v['pin']}), {delay or 'none'}"
         print(_row(label, rec, cpu, wall, bound) + f" ({len(cpu)} solves, |xout − aba| {err:.1e})")
     print(
-        f"fl-cmpc worst step (CPU) {worst_fl:.0f} µs; crocoddyl median solve / fl-cmpc worst: "
-        f"{min(medians) / worst_fl:.1f}× (target ≥ 20×)"
+        f"fl-cmpc worst step (CPU, both runs) {worst_fl:.0f} µs; each peer's median solve (CPU) / that: "
+        + ", ".join(f"{k} {m / worst_fl:.1f}×" for k, m in medians)
+        + " (target ≥ 20×)"
     )
 
 

@@ -372,7 +372,7 @@ class PeerMPC:
         return self.applied
 
     def close(self) -> None:
-        if self.proc.stdin is not None:
+        if self.proc.poll() is None and self.proc.stdin is not None:
             self.proc.stdin.close()
         self.proc.wait(timeout=10)
 

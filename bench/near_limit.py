@@ -35,6 +35,7 @@ import pinocchio as pin
 from mmpc import metrics
 from mmpc.app.spec import load_spec
 from mmpc.app.tasks.joint import build_controller, joint_task
+from mmpc.errors import ControllerError, DivergenceError
 from mmpc.plan import min_time_reference
 from mmpc.plan.time_optimal import minimum_time
 from mmpc.robot import load_robot
@@ -297,7 +298,15 @@ def section_peer(bound: float | None) -> None:
                 print(f"skipped: the peer's forward dynamics differ from pin.aba here by {err:.3g} ({peer.versions})")
                 return
             st = SimSettings(dt=1e-3, duration=2.0, integrator="rk4", tau_limit=TAU)
-            rec = simulate(ArmPlant(robot), peer, Q0, np.zeros(2), st)
+            try:
+                rec = simulate(ArmPlant(robot), peer, Q0, np.zeros(2), st)
+            except (ControllerError, DivergenceError) as exc:  # the closed loop failed: that is the result
+                cpu = 1e6 * np.asarray(peer.solve_cpu)
+                print(
+                    f"| {solver}, {delay or 'none'}: failed | – | – | – | – | {np.median(cpu):.0f} / {cpu.max():.0f} "
+                    f"| – | ({len(cpu)} solves; {exc})"
+                )
+                continue
         finally:
             peer.close()
         cpu, wall = 1e6 * np.asarray(peer.solve_cpu), 1e6 * np.asarray(peer.solve_times)

@@ -193,9 +193,9 @@ class CrocoMPC:
         x = np.concatenate([q, v])
         self.problem.x0 = x
         N = self.problem.T
-        if self.xs is None:
+        if self.xs is None or self.us is None:
             xs, us = [x] * (N + 1), [np.zeros(self.n)] * N
-        else:
+        else:  # shifted by one node (the period is one node: 0.5 s / 50 = 10 ms)
             xs, us = [x, *self.xs[2:], self.xs[-1]], [*self.us[1:], self.us[-1]]
         w, c = time.perf_counter(), time.process_time()
         self.solver.solve(xs, us, self.iterations, False)
@@ -312,7 +312,7 @@ class PeerMPC:
         import json
         import subprocess
 
-        self._json = json
+        self._json, self.python = json, python
         n = len(q_goal)
         self.proc = subprocess.Popen(
             [python, __file__, "serve"], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
@@ -342,7 +342,7 @@ class PeerMPC:
         self.proc.stdin.flush()
         line = self.proc.stdout.readline()
         if not line:
-            raise RuntimeError(f"the crocoddyl peer ({self.proc.args[0]}) exited with {self.proc.wait()}")
+            raise RuntimeError(f"the crocoddyl peer ({self.python}) exited with {self.proc.wait()}")
         return dict(self._json.loads(line))
 
     def forward_dynamics(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:

@@ -89,3 +89,18 @@ def test_cmpc_predicts_the_state_its_torque_will_meet() -> None:
         assert np.allclose(q, rec.q[k + 1], atol=1e-12) and np.allclose(v, rec.w[k + 1], atol=1e-10)
     with pytest.raises(ParameterError, match="delay"):
         ConstrainedMPC(robot, ref, 12.0, 7.0, 10, 1e-3, 100.0, delay=-1.0)
+
+
+def test_a_late_command_arrives_between_control_instants_in_every_loop(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A 5 ms control period and a 2.5 ms latency: each command arrives 3 steps after its instant, between two
+    control instants; the kernel's general step (mmpc.sim.native_general) applies it there as the Python loop
+    does, bit for bit, and the applied torque changes 3 steps after each control instant."""
+    from mmpc.sim.native_general import NativePlantStep
+
+    settings = {"compute_delay": 2.5e-3, "control_period": 5e-3}
+    kernel = _run(**settings)
+    monkeypatch.setattr(NativePlantStep, "create", classmethod(lambda cls, *a: None))
+    python = _run(**settings)
+    assert np.array_equal(kernel.q, python.q) and np.array_equal(kernel.tau, python.tau)
+    changes = np.flatnonzero(np.any(np.diff(python.tau, axis=0) != 0, axis=1)) + 1
+    assert changes.size > 10 and np.all(changes % 5 == 3)

@@ -128,6 +128,7 @@ class NativePlantStep:
         args.Q, args.W = ptr(Q), ptr(W)
         ref, fn = ctypes.byref(args), self.robot.lib.mmpc_plant_step
         call = controller if command.plain else None
+        delayed = None if command.compute is None else command.compute.at  # sim.compute_delay: a late command
         guard = command.guard
         shape, ndarray, f64 = guard.shape, np.ndarray, np.dtype(float)
         outputs = buf.controller_row if buf.widths != (0, 0, 0, 0) or hasattr(controller, "phase") else None
@@ -156,6 +157,8 @@ class NativePlantStep:
                             tb[:] = raw
                         else:
                             tb[:] = self._later(guard, t_c, raw)
+                elif delayed is not None:  # between two control instants, as the Python loop does
+                    raw = tb[:] = delayed(i * dt)
                 rc = fn(ref)
                 if rc:
                     if rc == 3:  # a NaN or inf torque

@@ -33,7 +33,8 @@ SHORTER = {  # what a line gets appended, keyed by a word only it contains
 
 def test_readme_lists_the_commands():
     assert len(COMMANDS) >= 8 and all(
-        c.split()[1] in ("run", "specs", "render", "reproduce", "tune", "robustness", "identify", "compare-plants") for c in COMMANDS
+        c.split()[1] in ("run", "specs", "render", "reproduce", "tune", "robustness", "identify", "compare-plants")
+        for c in COMMANDS
     )
 
 

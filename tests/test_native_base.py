@@ -7,6 +7,7 @@ Also the whole thesis base task (controllers/thesis_ddmr_mpc.toml, cut short) th
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -208,3 +209,17 @@ def test_a_planned_arm_motion_is_tracked_by_the_python_controller_bit_for_bit(mo
     for name in FIELDS:
         assert np.array_equal(getattr(fast.recording, name), getattr(slow.recording, name)), name
     assert fast.summary == slow.summary
+
+
+def test_general_loop_route_says_where_the_steps_run():
+    """mmpc.sim.general_loop_route names the kernel path the general loop takes, without running it."""
+    from mmpc.app.spec import load_spec
+    from mmpc.app.tasks.base import base_task, build_base_controller
+    from mmpc.sim import general_loop_route, loop_kind
+
+    task = base_task(load_spec(Path(__file__).resolve().parents[1] / "controllers/thesis_ddmr_mpc.toml", []))
+    controller = build_base_controller(task).controller
+    assert loop_kind(task.plant, controller, task.settings) == "general"
+    assert general_loop_route(task.plant, controller, task.settings) == "kernel_tracking"
+    noisy = dataclasses.replace(task.settings, noise_std=1e-3)  # noise: the controller runs in Python
+    assert general_loop_route(task.plant, controller, noisy) == "kernel_step"

@@ -3,7 +3,7 @@
 from mmpc.sim.batch import simulate_batch
 from mmpc.sim.batch_metrics import BatchMetrics, BatchTrajectory
 from mmpc.sim.capabilities import FusedController, FusedPlant
-from mmpc.sim.closed_loop import NativeSteppingPlant, simulate
+from mmpc.sim.closed_loop import NativeSteppingPlant, general_loop_route, simulate
 from mmpc.sim.engines import PLANT_ENGINES, EngineOptions, PlantEngine, plant_engine, register_plant_engine
 from mmpc.sim.fused_loop import LoopKind, loop_kind
 from mmpc.sim.integrators import INTEGRATORS, Integrator, integrator
@@ -45,6 +45,7 @@ __all__ = [
     "WheelContactLog",
     "WheelContactMetrics",
     "balance_inertias",
+    "general_loop_route",
     "integrator",
     "load",
     "loop_kind",

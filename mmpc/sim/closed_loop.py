@@ -42,12 +42,12 @@ from mmpc.sim.buffers import Progress, RecordBuffers, divergence_message
 from mmpc.sim.capabilities import FusedPlant
 from mmpc.sim.fused_loop import FusedArm
 from mmpc.sim.integrators import Integrate, Tangent, integrator
-from mmpc.sim.native_base import kernel_loop
+from mmpc.sim.native_base import KernelRoute, kernel_loop, kernel_route
 from mmpc.sim.plant import Plant
 from mmpc.sim.recording import Recording
 from mmpc.sim.settings import SimSettings
 
-__all__ = ["NativeSteppingPlant", "simulate"]
+__all__ = ["NativeSteppingPlant", "general_loop_route", "simulate"]
 
 
 @runtime_checkable
@@ -331,6 +331,20 @@ def _tangent(plant: Plant) -> Tangent | None:
     if isinstance(plant, FusedPlant) and plant.fused_dynamics() is not None:
         return None
     return plant.tangent
+
+
+def general_loop_route(plant: Plant, controller: Controller, settings: SimSettings) -> KernelRoute:
+    """Where the steps of the general loop run when :func:`mmpc.sim.loop_kind` is ``"general"``:
+    ``"kernel_tracking"`` (the built-in base or mobile-manipulator controller and the plant in the C++ kernel, the
+    phase switch in Python), ``"kernel_step"`` (the controller's Python call, then the plant's step, the recording
+    row and the divergence test in one kernel call) or ``"python"``. Each gives the Python loop's numbers bit for
+    bit (tests/test_native_general.py, tests/test_native_base.py).
+
+    Raises:
+        ParameterError: ``settings.integrator`` is not a name of :data:`mmpc.sim.INTEGRATORS`.
+    """
+    stages = integrator(settings.integrator).kernel_stages
+    return kernel_route(plant, controller, _Command(controller, plant, settings), stages)
 
 
 def _general(

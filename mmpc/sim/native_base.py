@@ -17,7 +17,7 @@ from __future__ import annotations
 import ctypes
 import functools
 import re
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, Literal, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -29,7 +29,19 @@ from mmpc.sim.buffers import Progress, RecordBuffers, divergence_message
 from mmpc.sim.native_general import CHUNK, NativeBasePlant, NativePlantStep
 from mmpc.sim.settings import SimSettings
 
-__all__ = ["MobileManipulatorKernel", "NativeBaseTracking", "TrackingController", "kernel_loop", "numpy_gemv"]
+__all__ = [
+    "KernelRoute",
+    "MobileManipulatorKernel",
+    "NativeBaseTracking",
+    "TrackingController",
+    "kernel_loop",
+    "kernel_route",
+    "numpy_gemv",
+]
+
+#: Where the general loop's steps run: the base's (or the mobile manipulator's) tracking loop in the kernel, the
+#: plant's step in the kernel after each Python controller call, or all in Python.
+KernelRoute = Literal["kernel_tracking", "kernel_step", "python"]
 
 
 @runtime_checkable
@@ -288,6 +300,13 @@ class NativeBaseTracking:
         q[:], w[:], tau[:] = qi, wi, held
         a.k = k
         return i
+
+
+def kernel_route(plant: object, controller: Any, command: Any, stages: int | None) -> KernelRoute:
+    """Which of :func:`kernel_loop`'s paths the general loop takes (the same tests, nothing run)."""
+    if NativeBaseTracking.create(plant, controller, command, stages) is not None:
+        return "kernel_tracking"
+    return "kernel_step" if NativePlantStep.create(plant, stages) is not None else "python"
 
 
 def kernel_loop(plant: object, controller: Any, command: Any, stages: int | None) -> Any:

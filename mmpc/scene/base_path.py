@@ -91,8 +91,8 @@ def plan_base_path(
     whose poses all pass ``check`` (module docstring).
 
     Raises:
-        PlanningError: the start or the goal fails ``check``, or no path is found within ``time_limit`` [s]
-            (the message says which).
+        PlanningError: the start or the goal fails ``check``, or none of the ``attempts`` finds a path within its
+            ``time_limit`` [s] (the message says which).
     """
     import time
 
@@ -141,15 +141,14 @@ def plan_base_path(
             st.setY(float(v[1]))
             st.setYaw(float(v[2]))
         best: tuple[float, np.ndarray, int] | None = None
-        deadline = t0 + float(time_limit)
+        # every attempt runs, each with its own time limit: RRT-Connect stops at its first solution, so the result
+        # depends on the seed only (a shared wall-clock budget would make the number of attempts, and so the path,
+        # depend on the machine's load); the limit only bounds an attempt that finds nothing
         for attempt in range(attempts):
-            remaining = deadline - time.perf_counter()
-            if remaining <= 0.0:
-                break
             ss = og.SimpleSetup(si)
             ss.setStartAndGoalStates(a, g)
             ss.setPlanner(og.RRTConnect(si))
-            solved = ss.solve(remaining)
+            solved = ss.solve(float(time_limit))
             if not solved or not ss.haveExactSolutionPath():
                 continue
             ss.simplifySolution()  # until no improvement: deterministic given the seed
@@ -165,7 +164,7 @@ def plan_base_path(
         if best is None:
             raise PlanningError(
                 f"no collision-free base path from {np.round(s0, 3).tolist()} to {np.round(s1, 3).tolist()} "
-                f"found in {time_limit:g} s ({space}, turning radius {turning_radius:g} m)"
+                f"found in {attempts} attempts of {time_limit:g} s ({space}, turning radius {turning_radius:g} m)"
             )
         poses: np.ndarray = best[1]
     finally:

@@ -11,6 +11,7 @@ import dataclasses
 from typing import Any
 
 from mmpc.app.results import BaseMetrics, RunResult
+from mmpc.app.scene_run import obstacles_of
 from mmpc.app.spec import Spec
 from mmpc.base import MobileBase
 from mmpc.errors import MmpcError, SpecError
@@ -35,8 +36,9 @@ def require_pinocchio(spec: Spec, command: str) -> None:
 
 
 def engine_options(spec: Spec) -> EngineOptions:
-    """``[plant] friction``, ``contact``, ``ground`` as :class:`EngineOptions`; given to an engine that does not
-    read them, a SpecError (they would have no effect)."""
+    """``[plant] friction``, ``contact``, ``ground`` and the obstacles of ``[scene]`` as :class:`EngineOptions`; the
+    ``[plant]`` keys given to an engine that does not read them, a SpecError (they would have no effect)."""
+
     p = spec.plant
     engine = plant_engine(p.engine)
     given = [name for name in ("friction", "contact", "ground") if name in spec.section("plant")]
@@ -47,7 +49,7 @@ def engine_options(spec: Spec) -> EngineOptions:
         contact = ContactSettings(friction=1.0 if p.friction is None else float(p.friction), **table)
     except (MmpcError, TypeError) as exc:
         raise SpecError(f"{spec.where('plant', 'contact')}: {exc}") from None
-    return EngineOptions(contact, p.ground == "plane")
+    return EngineOptions(contact, p.ground == "plane", tuple(obstacles_of(spec)))
 
 
 def _built(spec: Spec, build: Any, *args: Any) -> Any:
@@ -77,6 +79,9 @@ def plant_report(spec: Spec, plant: Any) -> dict[str, Any]:
     if isinstance(contact, ContactSettings):
         out["contact_settings"] = dataclasses.asdict(contact)
         out["casters"] = list(getattr(plant, "casters", ()))
+    model = getattr(plant, "mj_model", None)
+    if model is not None:
+        out["obstacle_geoms"] = sum(1 for g in range(model.ngeom) if model.geom(g).name.startswith("obstacle_"))
     steps = getattr(plant, "contact_steps", None)
     if steps is not None:
         out["ground_contact_steps"] = int(steps)

@@ -23,16 +23,20 @@ from mmpc.sim.plant import ArmPlant, Plant
 
 if TYPE_CHECKING:
     from mmpc.base import DiffDriveModel, MobileBase
+    from mmpc.scene import Obstacle
 
 __all__ = ["PLANT_ENGINES", "EngineOptions", "PlantEngine", "plant_engine", "register_plant_engine"]
 
 
 @dataclass(frozen=True)
 class EngineOptions:
-    """What an engine may read beyond the robot: the contact model and whether there is a ground plane (arms)."""
+    """What an engine may read beyond the robot: the contact model, whether there is a ground plane (arms), and the
+    scene's obstacles (MuJoCo makes them collision geoms; Pinocchio's plant has no contact: they are the
+    controllers' and the clearance's there)."""
 
     contact: ContactSettings = field(default_factory=ContactSettings)
     ground: bool = True
+    obstacles: tuple[Obstacle, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -79,8 +83,10 @@ register_plant_engine(
     PlantEngine(
         "mujoco",
         "MuJoCo, the same robot generated as an MjModel: the base on its wheels with friction and soft contact",
-        arm=lambda robot, options: MujocoArmPlant(robot, options.contact, options.ground),
-        base=lambda base, options: MujocoBasePlant(_differential(base, "mujoco"), options.contact),
+        arm=lambda robot, options: MujocoArmPlant(robot, options.contact, options.ground, options.obstacles),
+        base=lambda base, options: MujocoBasePlant(
+            _differential(base, "mujoco"), options.contact, obstacles=options.obstacles
+        ),
         reads_contact=True,
     )
 )

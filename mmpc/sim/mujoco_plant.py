@@ -5,7 +5,8 @@ manipulator, with any ``[plant]`` mismatch already applied) into an ``MjModel`` 
 per Pinocchio joint at the joint's placement, the joint's axis, the body's mass, centre of mass and inertia, a
 torque motor (gear 1, no limits) on every actuated joint, a ground plane, and the robot's geometry (the visual
 shapes: boxes, cylinders, spheres, capsules and meshes, whose vertices MuJoCo wraps in their convex hull) as
-collision geometry against the ground only (no self-collision: Pinocchio's plant has none either). Joint limits,
+collision geometry against the ground and the scene's obstacles only (no self-collision: Pinocchio's plant has
+none either). Joint limits,
 damping and friction loss are absent, as in the Pinocchio plant; Pinocchio's armature becomes MuJoCo's.
 
 Inertias whose principal moments break the triangle inequality (the thesis's idealized links: wrists with a
@@ -25,6 +26,12 @@ wheels and casters: the wheels roll on the ground by friction (``ContactSettings
 geometry touching the ground at the start) is a frictionless support (a swivel caster transmits no tangential
 force).
 
+The scene's obstacles (:class:`~mmpc.scene.Obstacle`: a box of full sides ``size``, a cylinder of ``[radius,
+length]`` about its z axis, a sphere of ``[radius]``, at ``xyz`` turned by ``rpy``) become static world geoms with
+MuJoCo's half-size convention (a box's half sides, a cylinder's radius and half-length), the ground's friction and
+contact softness: the robot meets them physically (Pinocchio's plant passes through them; there they are the
+controllers' and the clearance's only).
+
 ``mujoco`` is an optional dependency (``pip install mmpc[mujoco]``); it is imported when a plant is built.
 """
 
@@ -41,7 +48,10 @@ from mmpc.errors import ParameterError, RobotLoadError
 from mmpc.robot import Robot
 
 if TYPE_CHECKING:
+    from collections.abc import Sequence
+
     from mmpc.base import DiffDriveModel
+    from mmpc.scene import Obstacle
 
 __all__ = [
     "ContactSettings",
@@ -53,6 +63,8 @@ __all__ = [
     "balance_inertias",
     "import_mujoco",
     "mujoco_model",
+    "obstacle_geom_name",
+    "obstacle_geom_size",
 ]
 
 #: Geometry group of the robot's shapes in the generated model (the ground is group 0).
@@ -321,6 +333,44 @@ def _add_geoms(mj: Any, spec: Any, body: Any, robot: Robot, j: int, friction: fl
     return out
 
 
+def obstacle_geom_size(obstacle: Obstacle) -> tuple[str, list[float]]:
+    """MuJoCo's geom type name and ``size`` of a scene obstacle: the scene gives full sides (box) and the full length
+    (cylinder), MuJoCo half sides and the half-length."""
+    s = [float(x) for x in obstacle.size]
+    if obstacle.shape == "box":
+        return "box", [0.5 * s[0], 0.5 * s[1], 0.5 * s[2]]
+    if obstacle.shape == "cylinder":
+        return "cylinder", [s[0], 0.5 * s[1], 0.0]
+    if obstacle.shape == "sphere":
+        return "sphere", [s[0], 0.0, 0.0]
+    raise ParameterError(f"obstacle shape {obstacle.shape!r} is not supported by the MuJoCo plant")
+
+
+def obstacle_geom_name(index: int, obstacle: Obstacle) -> str:
+    """The geom name of the scene's obstacle ``index``: ``obstacle_<index>``, then ``_<name>`` for a named one."""
+    base = f"obstacle_{index}"
+    return base if obstacle.name in ("", base) else f"{base}_{obstacle.name}"
+
+
+def _add_obstacles(mj: Any, spec: Any, obstacles: Sequence[Obstacle], contact: ContactSettings) -> None:
+    kinds = {"box": mj.mjtGeom.mjGEOM_BOX, "cylinder": mj.mjtGeom.mjGEOM_CYLINDER, "sphere": mj.mjtGeom.mjGEOM_SPHERE}
+    for i, obstacle in enumerate(obstacles):
+        kind, size = obstacle_geom_size(obstacle)
+        placement = obstacle.placement()
+        geom = spec.worldbody.add_geom(
+            name=obstacle_geom_name(i, obstacle),
+            type=kinds[kind],
+            size=size,
+            pos=placement.translation.tolist(),
+            quat=_quat_wxyz(placement.rotation),
+            contype=0,
+            conaffinity=1,  # the robot's shapes (contype 1) touch it; obstacles and the ground do not touch each other
+            group=0,
+        )
+        geom.friction = [contact.friction, 0.005, 0.0001]
+        geom.solref = [contact.timeconst, contact.dampratio]
+
+
 def mujoco_model(
     robot: Robot,
     contact: ContactSettings,
@@ -328,6 +378,7 @@ def mujoco_model(
     free_planar_root: bool = False,
     ground: bool = True,
     wheels: dict[str, float] | None = None,
+    obstacles: Sequence[Obstacle] = (),
 ) -> Any:
     """The ``MjSpec`` of ``robot`` (see the module docstring), not compiled.
 
@@ -341,6 +392,7 @@ def mujoco_model(
         wheels: driving-wheel joint names and their rolling radius R [m]: such a wheel touches the ground with a
             cylinder of radius R about its axis (its own shapes are kept for display only), so that MuJoCo's wheel
             rolls on the radius the controllers assume (TIAGo's wheel mesh, a polygon, is 0.2 mm smaller).
+        obstacles: the scene's obstacles, added as static world geoms the robot collides with.
 
     Raises:
         RobotLoadError: a joint or a geometry kind the generator does not handle, or a planar root not at the
@@ -362,6 +414,7 @@ def mujoco_model(
         plane.friction = [contact.friction, 0.005, 0.0001]
         plane.solref = [contact.timeconst, contact.dampratio]
     spec.default.geom.solref = [contact.timeconst, contact.dampratio]
+    _add_obstacles(mj, spec, obstacles, contact)
     bodies: dict[int, Any] = {0: spec.worldbody}
     root = 0
     if free_planar_root:
@@ -461,6 +514,7 @@ class MujocoArmPlant(_Stepper):
             :func:`balance_inertias` (``inertia_changes`` lists what changed; ``robot`` is then the changed one).
         contact: the contact model (with the ground, an arm that touches it feels it).
         ground: add the ground plane.
+        obstacles: the scene's obstacles (static geoms the arm collides with).
 
     Raises:
         RobotLoadError: a floating or planar root, an unsupported joint or geometry, or an inertia MuJoCo refuses.
@@ -482,14 +536,20 @@ class MujocoArmPlant(_Stepper):
         True
     """
 
-    def __init__(self, robot: Robot, contact: ContactSettings | None = None, ground: bool = True) -> None:
+    def __init__(
+        self,
+        robot: Robot,
+        contact: ContactSettings | None = None,
+        ground: bool = True,
+        obstacles: Sequence[Obstacle] = (),
+    ) -> None:
         robot, self.inertia_changes = balance_inertias(robot)
         if robot.source.root_joint is not None:
             raise RobotLoadError(
                 f"{robot.source.source}: the MuJoCo arm plant takes a fixed-base robot, not root_joint = "
                 f"'{robot.source.root_joint}'"
             )
-        super().__init__(robot, mujoco_model(robot, contact or ContactSettings(), ground=ground))
+        super().__init__(robot, mujoco_model(robot, contact or ContactSettings(), ground=ground, obstacles=obstacles))
         self.nw = robot.nv
         self.nu = robot.nv
         model, m = robot.model, self.mj_model
@@ -513,7 +573,7 @@ class MujocoArmPlant(_Stepper):
         self._uq, self._upos = np.array(unb_q, dtype=np.intp), np.array(unb_pos, dtype=np.intp)
         self._v, self._dof = np.array(v_idx, dtype=np.intp), np.array(dof, dtype=np.intp)
         # actuators follow the joints, so ctrl = tau[v of each joint]
-        #: Steps that ended with the robot touching the ground (an arm spec meant to move freely should have none).
+        #: Steps that ended with the robot touching the ground or an obstacle (an arm spec meant to move freely should have none).
         self.contact_steps = 0
         self._identity = (
             not unb_q
@@ -658,19 +718,26 @@ class MujocoBasePlant(_Stepper):
             radius, eta order) are used as they are.
         contact: the contact model.
         log_every: steps between two samples of :meth:`contact_log` (slip, wheel forces).
+        obstacles: the scene's obstacles (static geoms the robot collides with).
 
     Raises:
         RobotLoadError: see :func:`mujoco_model`, or no geometry on a driving wheel (nothing to roll on).
     """
 
-    def __init__(self, base: DiffDriveModel, contact: ContactSettings | None = None, log_every: int = 10) -> None:
+    def __init__(
+        self,
+        base: DiffDriveModel,
+        contact: ContactSettings | None = None,
+        log_every: int = 10,
+        obstacles: Sequence[Obstacle] = (),
+    ) -> None:
         contact = contact or ContactSettings()
         robot, self.inertia_changes = balance_inertias(base.robot, merged=(1, 2))
         g = base.geometry
         names = base.robot.model.names
         joint_of_v = {base.robot.model.idx_vs[j]: j for j in range(1, base.robot.model.njoints)}
         wheels = {names[joint_of_v[v]]: g.wheel_radius for v in base.drive_v_index}
-        spec = mujoco_model(robot, contact, free_planar_root=True, wheels=wheels)
+        spec = mujoco_model(robot, contact, free_planar_root=True, wheels=wheels, obstacles=obstacles)
         super().__init__(robot, spec)
         if not (isinstance(log_every, int) and log_every >= 1):
             raise ParameterError(f"log_every = {log_every!r} must be an integer >= 1")

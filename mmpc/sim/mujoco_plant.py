@@ -573,7 +573,8 @@ class MujocoArmPlant(_Stepper):
         self._uq, self._upos = np.array(unb_q, dtype=np.intp), np.array(unb_pos, dtype=np.intp)
         self._v, self._dof = np.array(v_idx, dtype=np.intp), np.array(dof, dtype=np.intp)
         # actuators follow the joints, so ctrl = tau[v of each joint]
-        #: Steps that ended with the robot touching the ground or an obstacle (an arm spec meant to move freely should have none).
+        #: Steps that ended with the robot touching the ground or an obstacle (an arm spec meant to move freely
+        #: should have none).
         self.contact_steps = 0
         self._identity = (
             not unb_q

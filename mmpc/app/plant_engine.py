@@ -38,7 +38,6 @@ def require_pinocchio(spec: Spec, command: str) -> None:
 def engine_options(spec: Spec) -> EngineOptions:
     """``[plant] friction``, ``contact``, ``ground`` and the obstacles of ``[scene]`` as :class:`EngineOptions`; the
     ``[plant]`` keys given to an engine that does not read them, a SpecError (they would have no effect)."""
-
     p = spec.plant
     engine = plant_engine(p.engine)
     given = [name for name in ("friction", "contact", "ground") if name in spec.section("plant")]

@@ -6,8 +6,8 @@ per Pinocchio joint at the joint's placement, the joint's axis, the body's mass,
 torque motor (gear 1, no limits) on every actuated joint, a ground plane, and the robot's geometry (the visual
 shapes: boxes, cylinders, spheres, capsules and meshes, whose vertices MuJoCo wraps in their convex hull) as
 collision geometry against the ground and the scene's obstacles only (no self-collision: Pinocchio's plant has
-none either). Joint limits,
-damping and friction loss are absent, as in the Pinocchio plant; Pinocchio's armature becomes MuJoCo's.
+none either). Joint limits, damping and friction loss are absent, as in the Pinocchio plant; Pinocchio's armature
+becomes MuJoCo's.
 
 Inertias whose principal moments break the triangle inequality (the thesis's idealized links: wrists with a
 single moment, a column with one) are not a rigid body's, and MuJoCo refuses a moving body with no mass or a zero

@@ -125,3 +125,28 @@ def test_scene_obstacles_reach_the_engine_options(tmp_path) -> None:  # type: ig
     assert options.obstacles == (Obstacle("cylinder", (0.1, 0.5), (1.0, 2.0, 0.25), name="obstacle_0"),)
     assert obstacle_geom_name(0, options.obstacles[0]) == "obstacle_0"
     assert obstacle_geom_name(1, OBSTACLES[0]) == "obstacle_1_crate"
+
+
+def test_a_base_driving_into_a_wall_stops_at_it() -> None:
+    """The thesis base driven forward (0.5 N m on each wheel, 2 s): without the obstacle it rolls 1.35 m; with a wall
+    0.45 m ahead of its chassis (coal's distance at the start) it stops against it: coal's distance between the
+    scene's shapes at the MuJoCo end pose is 0 to the soft contact's millimetre."""
+    from mmpc.base import DiffDriveModel
+    from mmpc.scene import CollisionScene
+    from mmpc.sim import MujocoBasePlant
+
+    robot = load_robot(f"{pytest.ROOT}/urdf/ddmr.urdf", "planar", load_visuals=True)  # type: ignore[attr-defined]
+    wall = Obstacle("box", (0.2, 2.0, 0.5), (1.0, 0.0, 0.25))
+    scene = CollisionScene(robot, [wall], ground=False, self_collision=False)
+    start = scene.min_distance(robot.neutral())
+    assert start > 0.3
+    ends = {}
+    for obstacles in ((), (wall,)):
+        plant = MujocoBasePlant(DiffDriveModel(robot), ContactSettings(), obstacles=obstacles)
+        q, w = robot.neutral(), np.zeros(2)
+        for _ in range(2000):
+            q, w, _ = plant.native_step(q, w, np.full(2, 0.5), 1e-3, True)
+        ends[len(obstacles)] = q
+    assert ends[0][0] > start + 0.5  # free, it would have passed the wall's face
+    assert abs(scene.min_distance(ends[1])) < 2e-3
+    assert abs(ends[1][1]) < 1e-6 and abs(ends[1][2]) < 1e-6  # pushed straight

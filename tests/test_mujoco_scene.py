@@ -103,7 +103,7 @@ def test_an_arm_meets_a_box_on_mujoco_and_passes_through_it_on_pinocchio(arm3) -
     contact = np.pi / 4 - np.arctan2(0.15, face) - np.arcsin(0.03 / rho)
     stopped = runs["mujoco"][-1, 0]
     assert abs(stopped - contact) < 0.003  # MuJoCo's soft contact: a penetration below 4 mm at the edge
-    assert plants["mujoco"].contact_steps > 100
+    assert plants["mujoco"].obstacle_contact_steps > 100 and plants["mujoco"].contact_steps == 0  # no ground here
     m, d = plants["mujoco"].mj_model, plants["mujoco"].mj_data
     f6 = np.zeros(6)
     normal = 0.0

@@ -84,6 +84,9 @@ def plant_report(spec: Spec, plant: Any) -> dict[str, Any]:
     steps = getattr(plant, "contact_steps", None)
     if steps is not None:
         out["ground_contact_steps"] = int(steps)
+    hits = getattr(plant, "obstacle_contact_steps", None)
+    if hits is not None:
+        out["obstacle_contact_steps"] = int(hits)
     log = getattr(plant, "contact_log", None)
     if callable(log):
         out["wheel_contact"] = log().metrics().as_dict()

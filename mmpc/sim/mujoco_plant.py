@@ -573,9 +573,13 @@ class MujocoArmPlant(_Stepper):
         self._uq, self._upos = np.array(unb_q, dtype=np.intp), np.array(unb_pos, dtype=np.intp)
         self._v, self._dof = np.array(v_idx, dtype=np.intp), np.array(dof, dtype=np.intp)
         # actuators follow the joints, so ctrl = tau[v of each joint]
-        #: Steps that ended with the robot touching the ground or an obstacle (an arm spec meant to move freely
-        #: should have none).
+        #: Steps that ended with the robot touching the ground (an arm spec meant to move freely should have none).
         self.contact_steps = 0
+        #: Steps that ended with the robot touching one of the scene's obstacles.
+        self.obstacle_contact_steps = 0
+        self._obstacle_geoms = np.array(
+            [m.geom(obstacle_geom_name(i, o)).id for i, o in enumerate(obstacles)], dtype=np.intp
+        )
         self._identity = (
             not unb_q
             and np.array_equal(self._sq, self._spos)
@@ -622,7 +626,12 @@ class MujocoArmPlant(_Stepper):
         d.ctrl[:] = self._ctrl(tau)
         self._mj.mj_step(self.mj_model, d)
         if d.ncon:
-            self.contact_steps += 1
+            if self._obstacle_geoms.size:  # the robot touches the ground or an obstacle, nothing else
+                hit = np.isin(d.contact.geom[: d.ncon], self._obstacle_geoms).any(axis=1)
+                self.obstacle_contact_steps += bool(hit.any())
+                self.contact_steps += not bool(hit.all())
+            else:
+                self.contact_steps += 1
         q_next, w_next, a = self._from_mujoco(d)
         self._q_out, self._w_out = q_next, w_next
         return q_next, w_next, a

@@ -23,6 +23,11 @@ SPECS = [
     for p in sorted((ROOT / "controllers").glob("*.toml"))
     if load_spec(p).section("task").get("kind", "joint") == "joint"
     and load_spec(p).section("controller")["kind"] in ("fl-mpc", "fl-lq", "fl-pd")
+    # the oracle is the law on the exact model towards a set point: no tracked trajectory, no model error,
+    # no noise or delay (thesis_6dof_excitation has all four, on purpose)
+    and load_spec(p).section("task").get("reference", "step") == "step"
+    and not {"payload", "inertia_scale"} & set(load_spec(p).section("plant"))
+    and not load_spec(p).section("sim").get("noise_std") and not load_spec(p).section("sim").get("delay_steps")
 ]
 
 

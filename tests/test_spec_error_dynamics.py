@@ -27,7 +27,8 @@ SPECS = [
     # no noise or delay (thesis_6dof_excitation has all four, on purpose)
     and load_spec(p).section("task").get("reference", "step") == "step"
     and not {"payload", "inertia_scale"} & set(load_spec(p).section("plant"))
-    and not load_spec(p).section("sim").get("noise_std") and not load_spec(p).section("sim").get("delay_steps")
+    and not load_spec(p).section("sim").get("noise_std")
+    and not load_spec(p).section("sim").get("delay_steps")
 ]
 
 

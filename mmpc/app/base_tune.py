@@ -129,7 +129,13 @@ def output_velocities(io: Any, q: np.ndarray, eta: np.ndarray) -> np.ndarray:
     :meth:`~mmpc.control.io_linearization.IOLinearization.output_velocity` row by row to round-off; else that
     method on each row."""
     base = getattr(io, "base", None)
-    if type(io) is IOLinearization and type(base) is DiffDriveModel:
+    # a subclass keeps the closed form unless it overrides a method the closed form replaces
+    if (
+        isinstance(io, IOLinearization)
+        and type(io).output_velocity is IOLinearization.output_velocity
+        and isinstance(base, DiffDriveModel)
+        and type(base).unicycle_velocity is DiffDriveModel.unicycle_velocity
+    ):
         (v0, w0), (v1, w1) = base.unicycle_velocity(np.array([1.0, 0.0])), base.unicycle_velocity(np.array([0.0, 1.0]))
         er, el = eta[:, 0], eta[:, 1]
         fwd, thd = v0 * er + v1 * el, w0 * er + w1 * el

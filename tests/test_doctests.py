@@ -7,8 +7,16 @@ import importlib
 
 import pytest
 
-#: Modules whose docstrings carry examples (load_robot, simulate, simulate_batch, predictive_law, MujocoArmPlant).
-MODULES = ("mmpc.robot", "mmpc.sim.closed_loop", "mmpc.sim.batch", "mmpc.control.predictive", "mmpc.sim.mujoco_plant")
+#: Modules whose docstrings carry examples (load_robot, simulate, simulate_batch, predictive_law, MujocoArmPlant,
+#: compose_mobile_manipulator).
+MODULES = (
+    "mmpc.robot",
+    "mmpc.sim.closed_loop",
+    "mmpc.sim.batch",
+    "mmpc.control.predictive",
+    "mmpc.sim.mujoco_plant",
+    "mmpc.compose.arm_on_base",
+)
 
 
 @pytest.mark.parametrize("name", MODULES)

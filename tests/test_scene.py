@@ -274,7 +274,8 @@ def _arm_problem(mmr):
 
 
 def test_planned_arm_motion_is_collision_free_densely_and_reproducible(mmr) -> None:
-    from mmpc.scene.arm_path import plan_arm_path, retime_waypoints
+    from mmpc.plan import retime_waypoints
+    from mmpc.scene.arm_path import ChainReference, plan_arm_path
     from mmpc.scene.arm_path import segment_is_free as arm_free
 
     scene, full, free, goal, q = _arm_problem(mmr)
@@ -291,9 +292,20 @@ def test_planned_arm_motion_is_collision_free_densely_and_reproducible(mmr) -> N
         assert (
             min(scene.min_distance(full(p + s * (r - p)), ("obstacle",)) for s in np.linspace(0, 1, n)) >= 0.05 - 0.003
         )
-    # retimed: the reference stays on the segments (rest at each waypoint), within the torque limits' time
+    # retimed segment by segment (as the scene task does): the reference stays on the segments (rest at each
+    # waypoint), within the torque limits
     arm = mmr.locked(["root_x", "root_y", "root_yaw", "wheel_left_joint", "wheel_right_joint"], q)
-    ref = retime_waypoints(arm, a.waypoints, arm.effort_limit, np.full(6, 1.0), margin=0.9, gridpoints=50)
+    wp = a.waypoints
+    parts = [
+        retime_waypoints(arm, wp[k : k + 2], tau_max=arm.effort_limit, v_max=1.0, margin=0.9, gridpoints=50)
+        for k in range(len(wp) - 1)
+    ]
+    ref = ChainReference(parts)
+    for p, r, part in zip(wp[:-1], wp[1:], parts, strict=True):  # each part on its segment, at rest at its ends
+        smp = part.sample_many(np.linspace(0.0, part.duration, 50))
+        u = (smp.pos - p) @ (r - p) / ((r - p) @ (r - p))
+        np.testing.assert_allclose(smp.pos, p + u[:, None] * (r - p), atol=1e-9)
+        np.testing.assert_allclose(smp.vel[[0, -1]], 0.0, atol=1e-9)
     ts = np.linspace(0.0, ref.duration, 400)
     smp = ref.sample_many(ts)
     assert np.all(np.abs(smp.vel) <= 0.9 * 1.0 + 1e-6)

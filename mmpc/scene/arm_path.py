@@ -1,5 +1,5 @@
 r"""Collision-free arm motion: the direct joint-space segment when it is free, else a path planned by OMPL's
-RRT-Connect, shortcut, every kept segment re-checked, then retimed under the torque limits.
+RRT-Connect, shortcut, every kept segment re-checked.
 
 A configuration test ``free(q)`` decides validity (e.g. the arm on a base parked at the standoff pose, checked
 against ground, obstacles and itself by a :class:`~mmpc.scene.CollisionScene`). A segment qa -> qb is checked at
@@ -13,11 +13,14 @@ joining them is free —,
 then every kept segment is re-checked at ``resolution`` (a :class:`~mmpc.errors.PlanningError` if one fails,
 which the shortcut cannot produce but the check states).
 
-:func:`retime_waypoints`: each kept segment becomes the time-optimal motion along it under the torque (and
-speed) limits from rest to rest (:func:`mmpc.plan.time_optimal.time_optimal_path`, TOPP-RA), chained
-(:class:`ChainReference`), so the executed reference stays exactly on the checked segments. Stopping at each
-waypoint is slower than a blended retiming of the whole path; a waypoint retiming by TOPP-RA through a spline
-would be faster but leaves the checked segments (to be re-checked on the spline).
+A kept path becomes a reference segment by segment: each segment the time-optimal motion along it from rest to
+rest (:func:`mmpc.plan.retime_waypoints` on its two ends), chained (:class:`ChainReference`), so the executed
+reference stays exactly on the checked segments::
+
+    ChainReference([retime_waypoints(arm, wp[k : k + 2], tau_max=tau, v_max=v) for k in range(len(wp) - 1)])
+
+Stopping at each waypoint is slower than one retiming of the whole path, but that follows a spline through the
+waypoints, which leaves the checked segments (to be re-checked on the spline).
 """
 
 from __future__ import annotations
@@ -30,12 +33,10 @@ import numpy as np
 import numpy.typing as npt
 
 from mmpc.errors import ParameterError, PlanningError
-from mmpc.plan.time_optimal import time_optimal_path
 from mmpc.plan.trajectory import ClampedReference, Reference, Sample
-from mmpc.robot import Robot
 from mmpc.validate import finite_vector, positive
 
-__all__ = ["ArmPath", "ChainReference", "plan_arm_path", "retime_waypoints", "segment_is_free"]
+__all__ = ["ArmPath", "ChainReference", "plan_arm_path", "segment_is_free"]
 
 #: A configuration test: q -> bool.
 ConfigCheck = Callable[[np.ndarray], bool]
@@ -165,23 +166,3 @@ class ChainReference(ClampedReference):
         out = [self._at(float(t)) for t in ts]
         return np.array([s.pos for s in out]), np.array([s.vel for s in out]), np.array([s.acc for s in out])
 
-
-def retime_waypoints(
-    arm: Robot,
-    waypoints: npt.ArrayLike,
-    tau_max: npt.ArrayLike,
-    v_max: npt.ArrayLike | None = None,
-    margin: float = 0.9,
-    gridpoints: int = 100,
-) -> ChainReference:
-    """The waypoints' segments, each time-optimal under ``margin`` × the torque and speed limits of ``arm`` (a
-    fixed-base arm, nq = nv), from rest to rest, chained (module docstring); ``gridpoints``: TOPP-RA's grid per
-    segment."""
-    wp = np.asarray(waypoints, dtype=float)
-    if wp.ndim != 2 or wp.shape[0] < 2 or wp.shape[1] != arm.nv:
-        raise ParameterError(f"waypoints must be a (k >= 2, {arm.nv}) array, got shape {wp.shape}")
-    parts = [
-        time_optimal_path(arm, wp[k], wp[k + 1], tau_max, v_max=v_max, margin=margin, gridpoints=gridpoints)
-        for k in range(len(wp) - 1)
-    ]
-    return ChainReference(parts)

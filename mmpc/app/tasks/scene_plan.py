@@ -22,7 +22,8 @@
    Else the straight joint-space segment, checked the same way, tracked as a retimed trajectory when free; else a
    motion planned by RRT-Connect, shortcut and re-checked (:func:`mmpc.scene.arm_path.plan_arm_path`). A
    trajectory is retimed under 0.9 × the arm's URDF torque limits and the speed limit ``[scene] arm_v_max``
-   (:func:`mmpc.scene.arm_path.retime_waypoints`) and tracked after the switch, its last waypoint the goal
+   (each segment from rest to rest by :func:`mmpc.plan.retime_waypoints`, chained) and
+   tracked after the switch, its last waypoint the goal
    re-solved from the base's actual pose. In ``"whole_body"`` mode the arm reaches while the base drives: with a
    PD law its predicted swing is checked at the base's reference pose of each time (a PlanningError when it
    collides), else the run's clearance checks it.
@@ -41,12 +42,13 @@ from mmpc.app.scene_run import scene_of
 from mmpc.app.spec import Spec
 from mmpc.control.laws import PDGains
 from mmpc.errors import PlanningError, SpecError
+from mmpc.plan.retime import retime_waypoints
 from mmpc.plan.standoff import Standoff
 from mmpc.plan.trajectory import JointSetpoint, Reference
 from mmpc.plan.two_phase import Phase, Plan
 from mmpc.robot import Robot
 from mmpc.scene import CollisionScene
-from mmpc.scene.arm_path import plan_arm_path, retime_waypoints
+from mmpc.scene.arm_path import ChainReference, plan_arm_path
 from mmpc.scene.arm_path import segment_is_free as arm_segment_is_free
 from mmpc.scene.arm_swing import pd_step_path
 from mmpc.scene.base_path import PathReference, plan_base_path, segment_is_free, tracked_point_path
@@ -231,6 +233,21 @@ def plan_in_scene(
 ARM_TORQUE_MARGIN = 0.9
 
 
+def _retime_segments(
+    arm: Robot, waypoints: np.ndarray, tau_max: np.ndarray, v_max: np.ndarray, margin: float
+) -> ChainReference:
+    """A checked piecewise-linear arm path as a reference: each segment the fastest motion along it from rest to
+    rest under ``margin`` × ``tau_max`` [N m] and ``v_max`` [rad/s] (:func:`mmpc.plan.retime_waypoints` on its two
+    ends, plant-checked), chained. Rest at every waypoint keeps the reference exactly on the segments that were
+    checked for collisions; one retiming of the whole path would follow a spline through the waypoints, which
+    leaves them."""
+    parts = [
+        retime_waypoints(arm, waypoints[k : k + 2], tau_max=tau_max, v_max=v_max, margin=margin)
+        for k in range(len(waypoints) - 1)
+    ]
+    return ChainReference(parts)
+
+
 def _arm_motion(
     spec: Spec,
     robot: Robot,
@@ -278,7 +295,7 @@ def _arm_motion(
         def retimed(last: np.ndarray) -> Reference:
             wp = waypoints.copy()
             wp[-1] = last
-            return retime_waypoints(arm_robot, wp, tau, vel, ARM_TORQUE_MARGIN)
+            return _retime_segments(arm_robot, wp, tau, vel, ARM_TORQUE_MARGIN)
 
         ref = retimed(goal)
         info = {

@@ -40,8 +40,9 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
-from mmpc.base.diff_drive_geometry import read_diff_drive_geometry
+from mmpc.base.diff_drive_geometry import DiffDriveGeometry, read_diff_drive_geometry
 from mmpc.base.diff_drive_output import DiffDrivePointOutput
+from mmpc.base.planar_layout import PlanarRootLayout
 from mmpc.base.protocol import BaseRates, ReducedDynamics
 from mmpc.errors import SingularityError
 from mmpc.native import BaseStep, NativeRobot
@@ -64,7 +65,7 @@ class UnicycleVelocity(NamedTuple):
     yaw_rate: float  # [rad/s]
 
 
-class DiffDriveModel:
+class DiffDriveModel(PlanarRootLayout):
     """Constrained kinematics and reduced dynamics of a differential-drive base (with any arm on top).
 
     A :class:`mmpc.base.MobileBase` whose drive inputs are the wheel rates eta[:2] = [phiR_dot, phiL_dot] and
@@ -84,6 +85,8 @@ class DiffDriveModel:
             wheel axes are not along the base y axis, or the wheel centres are not on one axle line.
         ParameterError: R is not a positive finite number, or it cannot be read from the visuals.
     """
+
+    geometry: DiffDriveGeometry
 
     def __init__(
         self,
@@ -137,41 +140,14 @@ class DiffDriveModel:
 
     # --- kinematics -------------------------------------------------------------------------------
     @property
-    def wheel_v_index(self) -> tuple[int, int]:
-        """(right, left) indices of the wheel rates in v."""
-        return self.geometry.wheel_v_index
-
-    @property
     def drive_v_index(self) -> tuple[int, ...]:
         """Indices in v of the drive inputs eta[:2]: the (right, left) wheel rates."""
         return self.geometry.wheel_v_index
 
     @property
-    def other_v_index(self) -> tuple[int, ...]:
-        """Indices in v of the other joints, in v order (eta[2:])."""
-        return self.geometry.other_v_index
-
-    @property
     def reference_point(self) -> tuple[float, float]:
         """The axle midpoint A in the base frame [m]: the thesis's offsets of C are measured from it."""
         return self.geometry.axle_midpoint
-
-    def heading(self, q: np.ndarray) -> float:
-        """Yaw theta of the base [rad] (eq. 3.1)."""
-        return float(q[self._yaw_q])
-
-    def planar_pose(self, q: np.ndarray) -> np.ndarray:
-        """(x, y, theta) [m, m, rad] of the base frame origin O (eq. 3.1)."""
-        return np.array([q[0], q[1], q[self._yaw_q]], dtype=float)
-
-    def planar_jacobian(self, q: np.ndarray) -> np.ndarray:
-        """(xdot, ydot, thetadot) of O per unit eta, 3 x n_eta: rows x, y, yaw of S(q) (eq. 3.12)."""
-        return self._fill_S(q)[:3].copy()
-
-    def planar_drift(self, q: np.ndarray, eta: np.ndarray) -> np.ndarray:
-        """Rows x, y, yaw of Ṡ(q, eta) eta [m/s², rad/s²]: thetadot J (xdot, ydot), and 0 for the yaw."""
-        v = self._fill_S(q)[:3] @ eta
-        return np.array([-v[2] * v[1], v[2] * v[0], 0.0])
 
     def axle_midpoint(self, q: np.ndarray) -> np.ndarray:
         """World position of the axle midpoint A, (x_a, y_a) [m] (eq. 3.1)."""

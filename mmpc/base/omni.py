@@ -46,6 +46,7 @@ import pinocchio as pin
 from scipy.linalg import lapack
 
 from mmpc.base.diff_drive_geometry import PLANAR_ROOT
+from mmpc.base.planar_layout import PlanarRootLayout
 from mmpc.base.protocol import BaseRates, ReducedDynamics
 from mmpc.errors import ParameterError, RobotLoadError, SingularityError
 from mmpc.native import NativeRobot
@@ -181,7 +182,7 @@ def read_omni_geometry(
     return g
 
 
-class OmniBase:
+class OmniBase(PlanarRootLayout):
     """Kinematics and reduced dynamics of a four-wheel mecanum base (with any arm on top): module docstring.
 
     A :class:`mmpc.base.MobileBase` with n_drive = 3 (eta[:3] = the base frame's (u, w, r)), the reference point
@@ -199,6 +200,7 @@ class OmniBase:
     """
 
     n_drive = 3
+    geometry: OmniGeometry
 
     def __init__(
         self,
@@ -236,15 +238,6 @@ class OmniBase:
         return (0, 1, 2)
 
     @property
-    def wheel_v_index(self) -> tuple[int, ...]:
-        """Indices in v of the four wheel rates (the first four actuators)."""
-        return self.geometry.wheel_v_index
-
-    @property
-    def other_v_index(self) -> tuple[int, ...]:
-        return self.geometry.other_v_index
-
-    @property
     def actuated_v_index(self) -> tuple[int, ...]:
         """Indices in v of the actuators, in tau order: the four wheels, then the other joints."""
         return tuple(int(i) for i in self._actuated_v)
@@ -255,12 +248,6 @@ class OmniBase:
         return (0.0, 0.0)
 
     # --- pose and kinematics -------------------------------------------------------------------------
-    def heading(self, q: np.ndarray) -> float:
-        return float(q[self._yaw_q])
-
-    def planar_pose(self, q: np.ndarray) -> np.ndarray:
-        return np.array([q[0], q[1], q[self._yaw_q]], dtype=float)
-
     def _fill_S(self, q: np.ndarray) -> np.ndarray:
         th = float(q[self._yaw_q])
         c, s = math.cos(th), math.sin(th)
@@ -280,13 +267,6 @@ class OmniBase:
         Sd[0, :2] = -thd * S[1, :2]
         Sd[1, :2] = thd * S[0, :2]
         return Sd
-
-    def planar_jacobian(self, q: np.ndarray) -> np.ndarray:
-        return self._fill_S(q)[:3].copy()
-
-    def planar_drift(self, q: np.ndarray, eta: np.ndarray) -> np.ndarray:
-        v = self._fill_S(q)[:3] @ eta
-        return np.array([-v[2] * v[1], v[2] * v[0], 0.0])
 
     def velocity(self, q: np.ndarray, eta: np.ndarray) -> np.ndarray:
         return self._fill_S(q) @ eta

@@ -43,18 +43,18 @@ within ±τ_max up to the solver's tolerance, which a 1e-4 N m back-off absorbs;
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import numpy as np
 
 from mmpc.control.base_tracking import IOTracking
-from mmpc.control.condensing import condense, default_blocks, gradient, mpc_weights
+from mmpc.control.block_rows import fill_torque_rows, rate_rows
+from mmpc.control.condensing import condense, gradient, mpc_horizon, mpc_weights
 from mmpc.control.constrained import Stats
 from mmpc.control.gains import Gains
 from mmpc.control.io_linearization import IOLinearization
 from mmpc.control.laws import PDLaw
-from mmpc.control.qp import SOLVERS, QPSolution, make_solver
+from mmpc.control.qp import QPSolution, make_solver
 from mmpc.control.staged_qp import EPS_ABS, StagedSolve
 from mmpc.errors import ParameterError
 from mmpc.plan.trajectory import Reference, Sample
@@ -72,7 +72,6 @@ THESIS_TAU_LIMIT = 150.0
 #: Default prediction step Δ [s]: with N = 20 a horizon of 0.4 s, about the time the base needs to brake its
 #: yaw at a few N m (module docstring; docs/beyond.md, ablation).
 DEFAULT_STEP_PERIOD = 0.02
-_BACKOFF = 1e-4  # [N m] off the torque bounds: absorbs the solver's primal tolerance
 
 
 class WheelTorqueMap(NamedTuple):
@@ -156,16 +155,7 @@ class BaseConstrainedMPC(StagedSolve):
         warm_start: bool = True,
         hold_gains: Gains | None = None,
     ) -> None:
-        if isinstance(horizon_steps, bool) or not isinstance(horizon_steps, int | np.integer) or horizon_steps <= 0:
-            raise ParameterError(f"horizon_steps = {horizon_steps!r} must be an integer > 0")
-        N = int(horizon_steps)
-        if not (isinstance(step_period, int | float) and math.isfinite(step_period) and step_period > 0):
-            raise ParameterError(f"step_period = {step_period!r} must be a finite number > 0 [s]")
-        sizes = default_blocks(N) if blocks is None else tuple(blocks)
-        if any(isinstance(b, bool) or not isinstance(b, int | np.integer) or b < 1 for b in sizes) or sum(sizes) != N:
-            raise ParameterError(f"blocks = {list(sizes)} must be integers > 0 summing to horizon_steps = {N}")
-        if solver not in SOLVERS:
-            raise ParameterError(f"solver = {solver!r} is not one of {', '.join(SOLVERS)}")
+        N, dt, sizes = mpc_horizon(horizon_steps, step_period, blocks, solver)
         if reference.dim != 2:
             raise ParameterError(f"the reference of C has dimension {reference.dim}, expected 2 (x_c, y_c)")
         if io.base.n_drive != 2:
@@ -177,9 +167,9 @@ class BaseConstrainedMPC(StagedSolve):
         self.wheel_speed_max = None if wheel_speed_max is None else _pair("wheel_speed_max", wheel_speed_max, "rad/s")
         law = PDLaw.create(kp, kd, 2)  # validates the gains; IOTracking below only holds the other joints
         self._hold = IOTracking(io, law, reference, hold_gains=hold_gains)
-        self.weights = mpc_weights(law.kp, law.kd, float(step_period))
+        self.weights = mpc_weights(law.kp, law.kd, dt)
         self.io, self.reference = io, reference
-        self.N, self.dt, self.blocks = N, float(step_period), sizes
+        self.N, self.dt, self.blocks = N, dt, sizes
         self.warm_start = bool(warm_start)
         self._build(solver)
         self.y, self.y_ref, self.v_ref, self.a_cmd = (np.zeros(2) for _ in range(4))
@@ -201,9 +191,8 @@ class BaseConstrainedMPC(StagedSolve):
         m = nz + (nz if speed else 0)
         self._C = np.zeros((m, nz))
         self._C_tau4 = self._C[:nz].reshape(nb, 2, nb, 2)  # view: torque rows, block-diagonal A
-        self._C_v4 = self._C[nz:].reshape(nb, 2, nb, 2) if speed else None  # view: Pv_end ⊗ Γ⁻¹, normalised
         self._lo, self._hi = np.zeros(m), np.zeros(m)
-        self._nb, self._nz, self._bb = nb, nz, np.arange(nb)
+        self._nb, self._nz = nb, nz
         self._times = self.dt * np.arange(N + 1)
         self._E = np.empty((2 * N, 2))
         self._block_of = np.searchsorted(c.ends, np.arange(N), side="right")
@@ -226,19 +215,13 @@ class BaseConstrainedMPC(StagedSolve):
 
     def _rows(self, A: np.ndarray, b: np.ndarray, q: np.ndarray, eta: np.ndarray) -> None:
         """Torque rows and bounds (A, b held), then the wheel-speed rows (Γ held) at the block ends."""
-        nz, bb = self._nz, self._bb
-        self._C_tau4[bb, :, bb, :] = A
-        self._lo[:nz].reshape(self._nb, 2)[:] = -self.tau_max - b + _BACKOFF
-        self._hi[:nz].reshape(self._nb, 2)[:] = self.tau_max - b - _BACKOFF
-        if self._C_v4 is None or self.wheel_speed_max is None:
+        nz = self._nz
+        fill_torque_rows(self._C_tau4, self._lo[:nz], self._hi[:nz], A, b, self.tau_max)
+        if self.wheel_speed_max is None:
             return
         g_inv = np.linalg.inv(self.io.decoupling_matrix(q))  # wheel rates per m/s of C (eq. 3.31)
-        rows = np.einsum("bc,wj->bwcj", self._Pv_end, g_inv)
-        scale = 1.0 / np.linalg.norm(rows.reshape(nz, nz), axis=1).reshape(self._nb, 2)
-        self._C_v4[:] = rows * scale[:, :, None, None]
-        w_max, w0 = self.wheel_speed_max, np.asarray(eta[:2], dtype=float)
-        self._lo[nz:].reshape(self._nb, 2)[:] = (-w_max - w0) * scale
-        self._hi[nz:].reshape(self._nb, 2)[:] = (w_max - w0) * scale
+        w0 = np.asarray(eta[:2], dtype=float)
+        self._C[nz:], self._lo[nz:], self._hi[nz:] = rate_rows(self._Pv_end, g_inv, w0, self.wheel_speed_max)
 
     @property
     def _n_inputs(self) -> int:

@@ -22,12 +22,22 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 import scipy.linalg
 
+from mmpc.control.qp import SOLVERS
 from mmpc.errors import ParameterError
 
 if TYPE_CHECKING:
     from mmpc.plan.trajectory import Sample
 
-__all__ = ["Condensed", "MpcWeights", "condense", "default_blocks", "gradient", "mpc_weights"]
+__all__ = [
+    "Condensed",
+    "MpcHorizon",
+    "MpcWeights",
+    "condense",
+    "default_blocks",
+    "gradient",
+    "mpc_horizon",
+    "mpc_weights",
+]
 
 
 class MpcWeights(NamedTuple):
@@ -85,6 +95,38 @@ def default_blocks(N: int) -> tuple[int, ...]:
         sizes.append(min(nxt, N - sum(sizes)))
         nxt *= 2
     return tuple(sizes[:N])
+
+
+class MpcHorizon(NamedTuple):
+    """A checked horizon: ``N`` steps of ``dt`` [s] in input blocks of ``blocks`` steps."""
+
+    N: int
+    dt: float
+    blocks: tuple[int, ...]
+
+
+def mpc_horizon(
+    horizon_steps: int, step_period: float, blocks: tuple[int, ...] | list[int] | None, solver: str
+) -> MpcHorizon:
+    """The constrained MPCs' shared options, checked: N > 0 steps of Δ > 0 [s], blocks of integer sizes > 0
+    summing to N (default :func:`default_blocks`), ``solver`` one of :data:`mmpc.control.qp.SOLVERS`.
+
+    Raises:
+        ParameterError: naming the option and its value.
+    """
+    if isinstance(horizon_steps, bool) or not isinstance(horizon_steps, int | np.integer) or horizon_steps <= 0:
+        raise ParameterError(f"horizon_steps = {horizon_steps!r} must be an integer > 0")
+    N = int(horizon_steps)
+    if isinstance(step_period, bool) or not (
+        isinstance(step_period, int | float) and math.isfinite(step_period) and step_period > 0
+    ):
+        raise ParameterError(f"step_period = {step_period!r} must be a finite number > 0 [s]")
+    sizes = default_blocks(N) if blocks is None else tuple(blocks)
+    if any(isinstance(b, bool) or not isinstance(b, int | np.integer) or b < 1 for b in sizes) or sum(sizes) != N:
+        raise ParameterError(f"blocks = {list(sizes)} must be integers > 0 summing to horizon_steps = {N}")
+    if solver not in SOLVERS:
+        raise ParameterError(f"solver = {solver!r} is not one of {', '.join(SOLVERS)}")
+    return MpcHorizon(N, float(step_period), sizes)
 
 
 class Condensed(NamedTuple):

@@ -55,8 +55,9 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from mmpc.control.condensing import MpcWeights, condense, default_blocks, gradient, mpc_weights
-from mmpc.control.qp import SOLVERS, QPSolution, make_solver
+from mmpc.control.block_rows import TORQUE_BACKOFF
+from mmpc.control.condensing import MpcWeights, condense, default_blocks, gradient, mpc_horizon, mpc_weights
+from mmpc.control.qp import QPSolution, make_solver
 from mmpc.control.staged_qp import EPS_ABS, StagedSolve
 from mmpc.errors import ParameterError
 from mmpc.plan.trajectory import Reference, Sample
@@ -65,7 +66,6 @@ from mmpc.robot import Robot
 __all__ = ["DEFAULT_HORIZON_STEPS", "ConstrainedMPC", "MpcWeights", "Stats", "default_blocks", "mpc_weights"]
 
 DEFAULT_HORIZON_STEPS = 20
-_BACKOFF = 1e-4  # [N m] off the torque bounds: absorbs the solver's primal tolerance
 
 
 def _as_vector(name: str, value: Any, n: int) -> np.ndarray:
@@ -145,15 +145,10 @@ class ConstrainedMPC(StagedSolve):
         n = robot.nv
         if robot.nq != n:
             raise ParameterError(f"fl-cmpc needs nq == nv (this robot has nq={robot.nq}, nv={n})")
-        if isinstance(horizon_steps, bool) or not isinstance(horizon_steps, int | np.integer) or horizon_steps <= 0:
-            raise ParameterError(f"horizon_steps = {horizon_steps!r} must be an integer > 0")
-        N = int(horizon_steps)
+        N, dt, sizes = mpc_horizon(horizon_steps, step_period, blocks, solver)
         if reference.dim != n:
             raise ParameterError(f"the reference has dimension {reference.dim}, the robot nv = {n}")
-        sizes = default_blocks(N) if blocks is None else tuple(blocks)
-        if any(isinstance(b, bool) or not isinstance(b, int | np.integer) or b < 1 for b in sizes) or sum(sizes) != N:
-            raise ParameterError(f"blocks = {list(sizes)} must be integers > 0 summing to horizon_steps = {N}")
-        self.weights = mpc_weights(_as_vector("kp", kp, n), _as_vector("kd", kd, n), float(step_period))
+        self.weights = mpc_weights(_as_vector("kp", kp, n), _as_vector("kd", kd, n), dt)
         hi = _as_vector("tau_max", tau_max, n)
         lo = -hi if tau_min is None else _as_vector("tau_min", tau_min, n)
         if not (np.all(lo < hi) and np.all(np.isfinite(hi)) and np.all(np.isfinite(lo))):
@@ -166,10 +161,8 @@ class ConstrainedMPC(StagedSolve):
         qu = model.upperPositionLimit.copy() if q_max is None else _as_vector("q_max", q_max, n)
         if np.any(ql >= qu):
             raise ParameterError(f"position limits [{ql.tolist()}, {qu.tolist()}] need min < max")
-        if solver not in SOLVERS:
-            raise ParameterError(f"solver = {solver!r} is not one of {', '.join(SOLVERS)}")
         self.robot, self.reference = robot, reference
-        self.n, self.N, self.dt, self.blocks = n, N, float(step_period), sizes
+        self.n, self.N, self.dt, self.blocks = n, N, dt, sizes
         self.tau_min, self.tau_max = lo, hi
         self.v_max = np.where(np.isfinite(vm) & (vm > 0), vm, np.inf)
         self.q_min = np.where(np.isfinite(ql) & (ql > -1e10), ql, -np.inf)
@@ -238,8 +231,8 @@ class ConstrainedMPC(StagedSolve):
         return self._rest
 
     def _bounds(self, q: np.ndarray, v: np.ndarray, nle: np.ndarray) -> None:
-        self._lo_tau2[:] = self.tau_min - nle + _BACKOFF  # the same bound on every block
-        self._hi_tau2[:] = self.tau_max - nle - _BACKOFF
+        self._lo_tau2[:] = self.tau_min - nle + TORQUE_BACKOFF  # the same bound on every block
+        self._hi_tau2[:] = self.tau_max - nle - TORQUE_BACKOFF
         nz = self._nz
         for b, kind in enumerate(self._kinds):
             sl = slice(nz * (b + 1), nz * (b + 2))

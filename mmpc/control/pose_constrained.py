@@ -28,18 +28,17 @@ import math
 
 import numpy as np
 
-from mmpc.control.condensing import condense, default_blocks, gradient, mpc_weights
+from mmpc.control.block_rows import fill_torque_rows, rate_rows
+from mmpc.control.condensing import condense, gradient, mpc_horizon, mpc_weights
 from mmpc.control.constrained import Stats
 from mmpc.control.laws import PDLaw
 from mmpc.control.pose_tracking import PoseTracking
-from mmpc.control.qp import SOLVERS, QPSolution, make_solver
+from mmpc.control.qp import QPSolution, make_solver
 from mmpc.control.staged_qp import EPS_ABS
 from mmpc.errors import ParameterError
 from mmpc.plan.trajectory import Sample
 
 __all__ = ["PoseConstrainedMPC"]
-
-_BACKOFF = 1e-4  # [N m] off the torque bounds: absorbs the solver's primal tolerance
 
 
 def _wrap(a: np.ndarray) -> np.ndarray:
@@ -95,16 +94,7 @@ class PoseConstrainedMPC:
         warm_start: bool = True,
         wheel_speed_max: float | np.ndarray | None = None,
     ) -> None:
-        if isinstance(horizon_steps, bool) or not isinstance(horizon_steps, int | np.integer) or horizon_steps <= 0:
-            raise ParameterError(f"horizon_steps = {horizon_steps!r} must be an integer > 0")
-        N = int(horizon_steps)
-        if not (isinstance(step_period, int | float) and math.isfinite(step_period) and step_period > 0):
-            raise ParameterError(f"step_period = {step_period!r} must be a finite number > 0 [s]")
-        sizes = default_blocks(N) if blocks is None else tuple(int(b) for b in blocks)
-        if any(b < 1 for b in sizes) or sum(sizes) != N:
-            raise ParameterError(f"blocks = {list(sizes)} must be integers > 0 summing to horizon_steps = {N}")
-        if solver not in SOLVERS:
-            raise ParameterError(f"solver = {solver!r} is not one of {', '.join(SOLVERS)}")
+        N, dt, sizes = mpc_horizon(horizon_steps, step_period, blocks, solver)
         base = pose.io.base
         self.n_wheels = nw = base.nu - (base.n_eta - base.n_drive)
         lim = np.atleast_1d(np.asarray(tau_max, dtype=float)).reshape(-1)
@@ -124,14 +114,13 @@ class PoseConstrainedMPC:
             self._W = np.asarray(base.geometry.wheel_matrix(), dtype=float)
         law = PDLaw.create(_three("kp", kp), _three("kd", kd), 3)
         self.pose, self.io, self.reference = pose, pose.io, pose.reference
-        self.N, self.dt, self.blocks, self.warm_start = N, float(step_period), sizes, bool(warm_start)
+        self.N, self.dt, self.blocks, self.warm_start = N, dt, sizes, bool(warm_start)
         self._c = c = condense(mpc_weights(law.kp, law.kd, self.dt), N, self.dt, sizes)
         nb = len(sizes)
         self._nb = nb
         self._C = np.zeros((nb * nw, nb * 3))
         self._C4 = self._C.reshape(nb, nw, nb, 3)  # view: block-diagonal A_w
         self._lo, self._hi = np.zeros(nb * nw), np.zeros(nb * nw)
-        self._bb = np.arange(nb)
         self._qp = make_solver(solver, c.H, np.kron(np.eye(nb), np.ones((nw, 3))) > 0, eps_abs=EPS_ABS, shortcut=False)
         self._qp_full = None
         if self.wheel_speed_max is not None:
@@ -177,12 +166,7 @@ class PoseConstrainedMPC:
         omega[:2, 2] = rot_t @ np.array([ry, -rx])
         omega[2, 2] = 1.0
         big = self._W @ omega  # (nw, 3): wheel rates per unit (ẋ_c, ẏ_c, θ̇)
-        nb, nw = self._nb, self.n_wheels
-        rows = np.einsum("bc,wj->bwcj", self._Pv_end, big).reshape(nb * nw, nb * 3)
-        scale = 1.0 / np.maximum(np.linalg.norm(rows, axis=1), 1e-300)
-        w0 = np.tile(big @ yd, nb)
-        w_max = np.tile(self.wheel_speed_max, nb)
-        return rows * scale[:, None], (-w_max - w0) * scale, (w_max - w0) * scale
+        return rate_rows(self._Pv_end, big, big @ yd, self.wheel_speed_max)
 
     def _c_from_o(self, th: float) -> tuple[float, float]:
         """C − O in the world at heading ``th`` [m]."""
@@ -215,9 +199,7 @@ class PoseConstrainedMPC:
         for i, e in enumerate(np.eye(3)):
             A[:, i] = pose.pose_torques(q, eta, e, joint_acc) - b
         nw = self.n_wheels
-        self._C4[self._bb, :, self._bb, :] = A[:nw]
-        self._lo.reshape(self._nb, nw)[:] = -self.tau_max - b[:nw] + _BACKOFF
-        self._hi.reshape(self._nb, nw)[:] = self.tau_max - b[:nw] - _BACKOFF
+        fill_torque_rows(self._C4, self._lo, self._hi, A[:nw], b[:nw], self.tau_max)
         speed = None if self.wheel_speed_max is None else self._speed_rows(q, eta, yd)
         C, lo, hi = self._C, self._lo, self._hi
         if speed is not None:

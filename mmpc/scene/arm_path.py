@@ -165,4 +165,3 @@ class ChainReference(ClampedReference):
     def _inside(self, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         out = [self._at(float(t)) for t in ts]
         return np.array([s.pos for s in out]), np.array([s.vel for s in out]), np.array([s.acc for s in out])
-

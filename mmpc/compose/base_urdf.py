@@ -19,7 +19,7 @@ import math
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
-from typing import Any
+from typing import Any, ClassVar, Self
 
 import pinocchio as pin
 
@@ -39,13 +39,45 @@ __all__ = [
 
 
 @dataclass(frozen=True)
-class DiffDriveBaseParams:
+class _KindParams:
+    """What the built-in kinds' parameters share: every field a positive finite number (``chassis_size`` three),
+    and reading them from a spec's mapping."""
+
+    kind: ClassVar[str] = ""
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            values = value if isinstance(value, tuple) else (value,)
+            ok = len(values) == (3 if f.name == "chassis_size" else 1) and all(
+                isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) and x > 0 for x in values
+            )
+            require(ok, RobotLoadError, f"{self.kind} base: {f.name} = {value!r} must be positive finite number(s)")
+
+    @classmethod
+    def from_mapping(cls, params: Mapping[str, Any]) -> Self:
+        """The parameters of ``params`` (unknown names are an error listing the known ones)."""
+        known = [f.name for f in fields(cls)]
+        unknown = sorted(set(params) - set(known))
+        require(
+            not unknown, RobotLoadError, f"{cls.kind} base: unknown parameter(s) {unknown} (known: {', '.join(known)})"
+        )
+        given: dict[str, Any] = {
+            k: tuple(float(x) for x in v) if isinstance(v, list | tuple) else v for k, v in params.items()
+        }
+        return cls(**given)
+
+
+@dataclass(frozen=True)
+class DiffDriveBaseParams(_KindParams):
     """Dimensions [m] and masses [kg] of the built-in ``"diff_drive"`` base (``[robot.base_params]``).
 
     The defaults are a small indoor base able to carry a 20 kg arm: wheels of R = 0.15 m at L = 0.3 m from
     the axle midpoint (the thesis base's, ``urdf/ddmr.urdf``), a 0.6 x 0.45 x 0.2 m chassis of 20 kg centred on
     the axle, its top at ``chassis_height + chassis_size[2] / 2`` = 0.35 m (the default mount height).
     """
+
+    kind: ClassVar[str] = "diff_drive"
 
     wheel_radius: float = 0.15  # R [m]
     half_track: float = 0.3  # L [m], axle midpoint to each wheel centre
@@ -57,41 +89,9 @@ class DiffDriveBaseParams:
     wheel_effort: float = 150.0  # [N m] wheel torque limit (the thesis's, eq. 3.47)
     wheel_velocity: float = 50.0  # [rad/s] wheel speed limit
 
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            values = value if isinstance(value, tuple) else (value,)
-            ok = len(values) == (3 if f.name == "chassis_size" else 1) and all(
-                isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) and x > 0 for x in values
-            )
-            require(ok, RobotLoadError, f"diff_drive base: {f.name} = {value!r} must be positive finite number(s)")
-
-    @classmethod
-    def from_mapping(cls, params: Mapping[str, Any]) -> DiffDriveBaseParams:
-        """The parameters of ``params`` (unknown names are an error listing the known ones)."""
-        known = [f.name for f in fields(cls)]
-        unknown = sorted(set(params) - set(known))
-        require(
-            not unknown, RobotLoadError, f"diff_drive base: unknown parameter(s) {unknown} (known: {', '.join(known)})"
-        )
-        given: dict[str, Any] = {
-            k: tuple(float(x) for x in v) if isinstance(v, list | tuple) else v for k, v in params.items()
-        }
-        return cls(**given)
-
-
-def _check_params(kind: str, p: Any, triples: tuple[str, ...]) -> None:
-    for f in fields(p):
-        value = getattr(p, f.name)
-        values = value if isinstance(value, tuple) else (value,)
-        ok = len(values) == (3 if f.name in triples else 1) and all(
-            isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) and x > 0 for x in values
-        )
-        require(ok, RobotLoadError, f"{kind} base: {f.name} = {value!r} must be positive finite number(s)")
-
 
 @dataclass(frozen=True)
-class OmniBaseParams:
+class OmniBaseParams(_KindParams):
     """Dimensions [m] and masses [kg] of the built-in ``"omni"`` base (``[robot.base_params]``).
 
     The defaults are a mecanum platform able to carry a 20 kg arm: four wheels of R = 0.1 m with 45° rollers at
@@ -99,6 +99,8 @@ class OmniBaseParams:
     ground), a 0.7 x 0.5 x 0.2 m chassis of 30 kg, its top at ``chassis_height + chassis_size[2] / 2`` = 0.35 m
     (the default mount height). The rollers are massless (their spin is free and not modelled).
     """
+
+    kind: ClassVar[str] = "omni"
 
     wheel_radius: float = 0.1  # R [m]
     half_wheelbase: float = 0.25  # l_x [m], base origin to the front (and rear) axle
@@ -111,81 +113,18 @@ class OmniBaseParams:
     wheel_effort: float = 100.0  # [N m] wheel torque limit
     wheel_velocity: float = 50.0  # [rad/s] wheel speed limit
 
-    def __post_init__(self) -> None:
-        _check_params("omni", self, ("chassis_size",))
-
-    @classmethod
-    def from_mapping(cls, params: Mapping[str, Any]) -> OmniBaseParams:
-        """The parameters of ``params`` (unknown names are an error listing the known ones)."""
-        known = [f.name for f in fields(cls)]
-        unknown = sorted(set(params) - set(known))
-        require(not unknown, RobotLoadError, f"omni base: unknown parameter(s) {unknown} (known: {', '.join(known)})")
-        given: dict[str, Any] = {
-            k: tuple(float(x) for x in v) if isinstance(v, list | tuple) else v for k, v in params.items()
-        }
-        return cls(**given)
-
-
-def omni_base_urdf(p: OmniBaseParams | None = None) -> str:
-    """The URDF text of the built-in ``"omni"`` base (module docstring)."""
-    p = OmniBaseParams() if p is None else p
-    R, lx, ly, w, mw = p.wheel_radius, p.half_wheelbase, p.half_track, p.wheel_width, p.wheel_mass
-    sx, sy, sz = p.chassis_size
-    i_axle, i_diam = mw * R * R / 2, mw * (3 * R * R + w * w) / 12
-    wheel_inertia = f'<inertia ixx="{i_diam:.12g}" iyy="{i_axle:.12g}" izz="{i_diam:.12g}" ixy="0" ixz="0" iyz="0"/>'
-
-    def wheel(name: str, x: float, y: float) -> str:
-        return (
-            f'<joint name="wheel_{name}_joint" type="continuous"><parent link="chassis"/>'
-            f'<child link="wheel_{name}"/><origin xyz="{x:.12g} {y:.12g} {R:.12g}"/><axis xyz="0 1 0"/>'
-            f'<limit effort="{p.wheel_effort:.12g}" velocity="{p.wheel_velocity:.12g}"/></joint>'
-            f'<link name="wheel_{name}"><inertial><origin xyz="0 0 0"/><mass value="{mw:.12g}"/>{wheel_inertia}'
-            f'</inertial><visual><origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/><geometry>'
-            f'<cylinder radius="{R:.12g}" length="{w:.12g}"/></geometry><material name="black"/></visual></link>'
-        )
-
-    wheels = (("front_left", lx, ly), ("front_right", lx, -ly), ("rear_left", -lx, ly), ("rear_right", -lx, -ly))
-    return (
-        '<?xml version="1.0"?>\n<robot name="omni">'
-        '<material name="body"><color rgba="0.8 0.85 0.9 1"/></material>'
-        '<material name="black"><color rgba="0.1 0.1 0.1 1"/></material>'
-        '<link name="base_link"/>'
-        '<joint name="chassis_joint" type="fixed"><parent link="base_link"/><child link="chassis"/>'
-        '<origin xyz="0 0 0"/></joint>'
-        f'<link name="chassis"><inertial><origin xyz="0 0 {p.chassis_height:.12g}"/>'
-        f'<mass value="{p.chassis_mass:.12g}"/>{_box_inertia(p.chassis_mass, sx, sy, sz)}</inertial>'
-        f'<visual><origin xyz="0 0 {p.chassis_height:.12g}"/><geometry><box size="{sx:.12g} {sy:.12g} {sz:.12g}"/>'
-        '</geometry><material name="body"/></visual></link>' + "".join(wheel(*w_) for w_ in wheels) + "</robot>\n"
-    )
-
 
 def _box_inertia(m: float, x: float, y: float, z: float) -> str:
     ixx, iyy, izz = m * (y * y + z * z) / 12, m * (x * x + z * z) / 12, m * (x * x + y * y) / 12
     return f'<inertia ixx="{ixx:.12g}" iyy="{iyy:.12g}" izz="{izz:.12g}" ixy="0" ixz="0" iyz="0"/>'
 
 
-def diff_drive_base_urdf(p: DiffDriveBaseParams | None = None) -> str:
-    """The URDF text of the built-in ``"diff_drive"`` base (module docstring)."""
-    p = DiffDriveBaseParams() if p is None else p
-    R, L, w, mw = p.wheel_radius, p.half_track, p.wheel_width, p.wheel_mass
+def _chassis(p: DiffDriveBaseParams | OmniBaseParams, name: str, color: str, extra_visuals: str = "") -> str:
+    """The URDF's head up to the chassis link (a box on ``base_link``), its visuals then ``extra_visuals``."""
     sx, sy, sz = p.chassis_size
-    i_axle, i_diam = mw * R * R / 2, mw * (3 * R * R + w * w) / 12
-    wheel_inertia = f'<inertia ixx="{i_diam:.12g}" iyy="{i_axle:.12g}" izz="{i_diam:.12g}" ixy="0" ixz="0" iyz="0"/>'
-    caster = min(0.05, R / 2)
-
-    def wheel(side: str, y: float) -> str:
-        return (
-            f'<joint name="wheel_{side}_joint" type="continuous"><parent link="chassis"/>'
-            f'<child link="wheel_{side}"/><origin xyz="0 {y:.12g} {R:.12g}"/><axis xyz="0 1 0"/>'
-            f'<limit effort="{p.wheel_effort:.12g}" velocity="{p.wheel_velocity:.12g}"/></joint>'
-            f'<link name="wheel_{side}"><inertial><origin xyz="0 0 0"/><mass value="{mw:.12g}"/>{wheel_inertia}'
-            f'</inertial><visual><origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/><geometry>'
-            f'<cylinder radius="{R:.12g}" length="{w:.12g}"/></geometry><material name="black"/></visual></link>'
-        )
-
     return (
-        '<?xml version="1.0"?>\n<robot name="diff_drive">'
-        '<material name="body"><color rgba="0.85 0.85 0.8 1"/></material>'
+        f'<?xml version="1.0"?>\n<robot name="{name}">'
+        f'<material name="body"><color rgba="{color}"/></material>'
         '<material name="black"><color rgba="0.1 0.1 0.1 1"/></material>'
         '<link name="base_link"/>'
         '<joint name="chassis_joint" type="fixed"><parent link="base_link"/><child link="chassis"/>'
@@ -193,12 +132,48 @@ def diff_drive_base_urdf(p: DiffDriveBaseParams | None = None) -> str:
         f'<link name="chassis"><inertial><origin xyz="0 0 {p.chassis_height:.12g}"/>'
         f'<mass value="{p.chassis_mass:.12g}"/>{_box_inertia(p.chassis_mass, sx, sy, sz)}</inertial>'
         f'<visual><origin xyz="0 0 {p.chassis_height:.12g}"/><geometry><box size="{sx:.12g} {sy:.12g} {sz:.12g}"/>'
-        '</geometry><material name="body"/></visual>'
-        f'<visual><origin xyz="{0.4 * sx:.12g} 0 {caster:.12g}"/><geometry><sphere radius="{caster:.12g}"/>'
+        f'</geometry><material name="body"/></visual>{extra_visuals}</link>'
+    )
+
+
+def _wheel(p: DiffDriveBaseParams | OmniBaseParams, name: str, x: float, y: float) -> str:
+    """A wheel (a solid disc turning about +y, a cylinder drawn) on the chassis, its centre at (x, y, R)."""
+    R, w, mw = p.wheel_radius, p.wheel_width, p.wheel_mass
+    i_axle, i_diam = mw * R * R / 2, mw * (3 * R * R + w * w) / 12
+    inertia = f'<inertia ixx="{i_diam:.12g}" iyy="{i_axle:.12g}" izz="{i_diam:.12g}" ixy="0" ixz="0" iyz="0"/>'
+    return (
+        f'<joint name="wheel_{name}_joint" type="continuous"><parent link="chassis"/>'
+        f'<child link="wheel_{name}"/><origin xyz="{x:.12g} {y:.12g} {R:.12g}"/><axis xyz="0 1 0"/>'
+        f'<limit effort="{p.wheel_effort:.12g}" velocity="{p.wheel_velocity:.12g}"/></joint>'
+        f'<link name="wheel_{name}"><inertial><origin xyz="0 0 0"/><mass value="{mw:.12g}"/>{inertia}'
+        f'</inertial><visual><origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/><geometry>'
+        f'<cylinder radius="{R:.12g}" length="{w:.12g}"/></geometry><material name="black"/></visual></link>'
+    )
+
+
+def omni_base_urdf(p: OmniBaseParams | None = None) -> str:
+    """The URDF text of the built-in ``"omni"`` base (module docstring)."""
+    p = OmniBaseParams() if p is None else p
+    lx, ly = p.half_wheelbase, p.half_track
+    wheels = (("front_left", lx, ly), ("front_right", lx, -ly), ("rear_left", -lx, ly), ("rear_right", -lx, -ly))
+    return _chassis(p, "omni", "0.8 0.85 0.9 1") + "".join(_wheel(p, *w) for w in wheels) + "</robot>\n"
+
+
+def diff_drive_base_urdf(p: DiffDriveBaseParams | None = None) -> str:
+    """The URDF text of the built-in ``"diff_drive"`` base (module docstring)."""
+    p = DiffDriveBaseParams() if p is None else p
+    sx, caster = p.chassis_size[0], min(0.05, p.wheel_radius / 2)
+    casters = "".join(
+        f'<visual><origin xyz="{x:.12g} 0 {caster:.12g}"/><geometry><sphere radius="{caster:.12g}"/>'
         '</geometry><material name="black"/></visual>'
-        f'<visual><origin xyz="{-0.4 * sx:.12g} 0 {caster:.12g}"/><geometry><sphere radius="{caster:.12g}"/>'
-        '</geometry><material name="black"/></visual>'
-        "</link>" + wheel("right", -L) + wheel("left", L) + "</robot>\n"
+        for x in (0.4 * sx, -0.4 * sx)
+    )
+    L = p.half_track
+    return (
+        _chassis(p, "diff_drive", "0.85 0.85 0.8 1", casters)
+        + _wheel(p, "right", 0.0, -L)
+        + _wheel(p, "left", 0.0, L)
+        + "</robot>\n"
     )
 
 

@@ -191,26 +191,9 @@ class DiffDriveModel(PlanarRootLayout):
         """
         return self._fill_S(q).copy()
 
-    def S_dot(self, q: np.ndarray, eta: np.ndarray) -> np.ndarray:
-        """Ṡ(q, eta) = dS/dt along v = S eta [m/(rad s)]: only the x, y rows move, dS_xy/dt = thetadot J S_xy."""
-        S = self._fill_S(q)
-        thd = self._w[0] * float(eta[0]) + self._w[1] * float(eta[1])
-        Sd = np.zeros_like(S)
-        Sd[0, :2] = -thd * S[1, :2]
-        Sd[1, :2] = thd * S[0, :2]
-        return Sd
-
-    def velocity(self, q: np.ndarray, eta: np.ndarray) -> np.ndarray:
-        """v = S(q) eta [m/s, rad/s] (eq. 3.21), in Pinocchio's v order."""
-        return self._fill_S(q) @ eta
-
-    def tangent(self, q: np.ndarray, w: np.ndarray) -> np.ndarray:
-        """Configuration rate for ``integrate`` = v = S(q) w (``mmpc.sim.plant.Plant`` protocol)."""
-        return self._fill_S(q) @ w
-
-    def joint_velocity(self, q: np.ndarray, w: np.ndarray) -> np.ndarray:
-        """Pinocchio's v = S(q) w (``mmpc.sim.plant.Plant`` protocol)."""
-        return self._fill_S(q) @ w
+    def _yaw_rate(self, eta: np.ndarray) -> float:
+        """θ̇ [rad/s] of eta: the wheels' (eq. 3.11)."""
+        return self._w[0] * float(eta[0]) + self._w[1] * float(eta[1])
 
     def eta_from_velocity(self, v: np.ndarray) -> np.ndarray:
         """eta = [phiR_dot, phiL_dot, other joints...] read from a v (the inverse of ``velocity`` on Λ v = 0)."""

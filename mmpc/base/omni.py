@@ -259,23 +259,9 @@ class OmniBase(PlanarRootLayout):
         """S(q), nv x n_eta (module docstring): v = S(q) eta."""
         return self._fill_S(q).copy()
 
-    def S_dot(self, q: np.ndarray, eta: np.ndarray) -> np.ndarray:
-        """Ṡ along v = S eta: only the Rot(theta) block moves, d/dt Rot = thetadot J Rot."""
-        S = self._fill_S(q)
-        thd = float(eta[2])
-        Sd = np.zeros_like(S)
-        Sd[0, :2] = -thd * S[1, :2]
-        Sd[1, :2] = thd * S[0, :2]
-        return Sd
-
-    def velocity(self, q: np.ndarray, eta: np.ndarray) -> np.ndarray:
-        return self._fill_S(q) @ eta
-
-    def tangent(self, q: np.ndarray, w: np.ndarray) -> np.ndarray:
-        return self._fill_S(q) @ w
-
-    def joint_velocity(self, q: np.ndarray, w: np.ndarray) -> np.ndarray:
-        return self._fill_S(q) @ w
+    def _yaw_rate(self, eta: np.ndarray) -> float:
+        """θ̇ [rad/s] of eta: its r."""
+        return float(eta[2])
 
     def eta_from_velocity(self, v: np.ndarray) -> np.ndarray:
         """eta from an admissible v: (u, w, r) = W⁺ phidot from the wheel rates (exact on the constraint manifold,

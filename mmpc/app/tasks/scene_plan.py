@@ -55,6 +55,7 @@ from mmpc.scene.base_path import PathReference, plan_base_path, segment_is_free,
 
 __all__ = [
     "ARM_RESOLUTION",
+    "ARM_RETIME_GRIDPOINTS",
     "ARM_TORQUE_MARGIN",
     "PATH_RESOLUTION",
     "TRANSPORT_SAMPLES",
@@ -232,17 +233,25 @@ def plan_in_scene(
 #: Fraction of the torque and speed limits a planned arm motion is retimed to.
 ARM_TORQUE_MARGIN = 0.9
 
+#: TOPP-RA grid segments per segment of an arm motion. 100 (the retiming this task always had): the ramp to the
+#: speed limit spans at least 1 % of a segment, so the arm's torque peaks stay well below the limit (the sphere
+#: case of bench/scene.py: 44 N m, 9.17 s); :func:`mmpc.plan.retime_waypoints`' default of 400 gives 9.04 s with
+#: peaks at the 90 N m limit, a harder push on the base the decoupled controllers ignore.
+ARM_RETIME_GRIDPOINTS = 100
+
 
 def _retime_segments(
     arm: Robot, waypoints: np.ndarray, tau_max: np.ndarray, v_max: np.ndarray, margin: float
 ) -> ChainReference:
     """A checked piecewise-linear arm path as a reference: each segment the fastest motion along it from rest to
     rest under ``margin`` × ``tau_max`` [N m] and ``v_max`` [rad/s] (:func:`mmpc.plan.retime_waypoints` on its two
-    ends, plant-checked), chained. Rest at every waypoint keeps the reference exactly on the segments that were
-    checked for collisions; one retiming of the whole path would follow a spline through the waypoints, which
-    leaves them."""
+    ends, :data:`ARM_RETIME_GRIDPOINTS`, plant-checked), chained. Rest at every waypoint keeps the reference
+    exactly on the segments that were checked for collisions; one retiming of the whole path would follow a
+    spline through the waypoints, which leaves them."""
     parts = [
-        retime_waypoints(arm, waypoints[k : k + 2], tau_max=tau_max, v_max=v_max, margin=margin)
+        retime_waypoints(
+            arm, waypoints[k : k + 2], tau_max=tau_max, v_max=v_max, margin=margin, gridpoints=ARM_RETIME_GRIDPOINTS
+        )
         for k in range(len(waypoints) - 1)
     ]
     return ChainReference(parts)

@@ -12,12 +12,15 @@ Sections (all by default):
   1 %, / the free-path bound, max |τ|, max |v|, per-step solve time (median, worst).
 * ``horizon``: fl-cmpc with N = 20 … 800 steps of 1 ms (move blocking), against the braking time at the torque
   limit: QP size, solve time, settling, max |v|.
+* ``arms``: the 6-DOF thesis arm and Panda under their URDF limits: straight-path and free-path bounds (solve
+  time), and their shipped specs (``controllers/thesis_6dof_cmpc_fast.toml``, ``panda_cmpc_fast.toml``) against
+  the free-path bound, with and without the measured computing delay.
 * ``peer``: crocoddyl box-FDDP and mim-solvers CSQP as receding-horizon MPC (0.5 s, re-solved every 10 ms, warm
   start), with and without their computing delay, next to fl-cmpc, on the same plant in this run. They run in the
   peer venv (``make bench-peer``: pin 4.0.0 + crocoddyl 3.2.1 + mim-solvers 0.3.0, bench/croco.py ``PeerMPC``);
   skipped with the reason when it is missing or its dynamics differ from ``pin.aba``.
 
-    .venv/bin/python bench/near_limit.py [bounds cmpc peer]
+    .venv/bin/python bench/near_limit.py [bounds cmpc horizon arms peer]
 """
 
 from __future__ import annotations
@@ -322,9 +325,57 @@ def section_peer(bound: float | None) -> None:
     )
 
 
+ARMS = {"thesis 6-DOF": "thesis_6dof_cmpc_fast.toml", "Panda": "panda_cmpc_fast.toml"}
+
+
+def section_arms(names: list[str]) -> None:
+    """The 6-DOF thesis arm and Panda (fingers locked) under their URDF limits: straight-path bound (TOPP-RA),
+    free-path bound (60 intervals, 100 % of the limits, symbolic RNEA + exact Hessian), and the shipped spec
+    (reference at 95 %, fl-cmpc, measured computing delay) against the free-path bound."""
+    print(f"\n## The 6-DOF thesis arm and Panda (URDF limits; {load()})")
+    print("| arm | straight path [s] | free path [s] | ipopt iterations / solves | CPU [s] | wall [s] |")
+    print("|---|---|---|---|---|---|")
+    rows = []
+    for name in names:
+        spec = load_spec(ROOT / "controllers" / ARMS[name])
+        task = joint_task(spec)
+        robot, q0, qg = task.robot, np.asarray(task.q0), np.asarray(spec.task.q_goal)
+        tau, vm = robot.model.effortLimit.copy(), robot.model.velocityLimit.copy()
+        straight = minimum_time(robot, q0, qg, tau, v_max=vm, gridpoints=1000)
+        c0, w0 = time.process_time(), time.perf_counter()
+        free = min_time_reference(robot, q0, qg, tau)
+        cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+        sol = free.solution
+        assert sol is not None
+        print(
+            f"| {name} | {straight:.4f} | {free.duration:.4f} | {sol.iterations} / {sol.solves} | {cpu:.1f} "
+            f"| {wall:.1f} |"
+        )
+        rows.append((name, task, free.duration))
+    print("\nfl-cmpc, the shipped spec (reference at 95 % of the limits, 60 intervals), settling into 1 % of the step:")
+    print(
+        "| arm | computing delay | settling [s] | / free-path bound | max abs tau / limit | max abs v / limit "
+        "| solve CPU median / p99 / worst [µs] |"
+    )
+    print("|---|---|---|---|---|---|---|")
+    for name, task, bound in rows:
+        robot = task.robot
+        for cd, delay in ((None, 0.0), ("measured", 1e-3)):
+            ctrl, rec = run_cmpc(task, cd, delay)
+            cpu = 1e6 * np.asarray(ctrl.stats.solve_cpu)
+            t_ratio = np.max(np.abs(rec.tau) / robot.model.effortLimit)
+            v_ratio = np.max(np.abs(rec.w) / robot.model.velocityLimit)
+            st = _settle(rec, np.asarray(task.q_goal))
+            print(
+                f"| {name} | {cd or 'none'} | {st:.3f} | {st / bound:.3f} | {t_ratio:.4f} | {v_ratio:.4f} | "
+                f"{np.median(cpu):.0f} / {np.percentile(cpu, 99):.0f} / {cpu.max():.0f} |"
+            )
+
+
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("sections", nargs="*", default=["bounds", "cmpc", "peer"])
+    p.add_argument("--arms", nargs="*", default=list(ARMS), help=f"arms: of {list(ARMS)}")
     p.add_argument("--intervals", type=int, nargs="*", default=[30, 60, 120], help="bounds: transcriptions")
     p.add_argument("--wall", action="store_true", help="cmpc: also the measured wall time (slow on a loaded machine)")
     p.add_argument("--slsqp", type=int, nargs="*", default=[30, 60], help="bounds: SLSQP transcriptions")
@@ -339,6 +390,8 @@ def main(argv: list[str] | None = None) -> None:
             section_horizon()
         elif s == "peer":
             section_peer(bound)
+        elif s == "arms":
+            section_arms(args.arms)
         else:
             p.error(f"unknown section {s!r}")
 

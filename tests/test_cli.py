@@ -18,7 +18,11 @@ ROOT = Path(__file__).resolve().parents[1]
 SPECS = sorted((ROOT / "controllers").glob("*.toml"))
 SHORT = {"thesis_mmr_6dof.toml": 4.0, "tiago_mmr.toml": 4.0}
 #: a coarser minimum-time transcription keeps the run short (the shipped 60 intervals: bench/near_limit.py)
-EXTRA = {"thesis_2dof_cmpc_fast.toml": ["--set", "task.intervals=20"]}
+EXTRA = {
+    "thesis_2dof_cmpc_fast.toml": ["--set", "task.intervals=20"],
+    "thesis_6dof_cmpc_fast.toml": ["--set", "task.intervals=16"],
+    "panda_cmpc_fast.toml": ["--set", "task.intervals=8"],
+}
 
 
 def run_json(capsys, *argv: str) -> dict:

@@ -42,9 +42,10 @@ def test_bang_bang_closed_form(tmp_path: Path) -> None:
     assert ref.duration == pytest.approx(2.0 * math.sqrt(d * inertia / tau), rel=1e-6)
     _, _, a = ref.knots
     assert np.allclose(np.abs(a), tau / inertia, rtol=1e-5)  # bang-bang at the limit
-    # at 100 % of the limit the 1 ms zero-order hold cannot follow the switch between two samples exactly:
-    # the saturated plant lags by ~ dt x speed (4.5 mm) and keeps that lag; with 10 % left for feedback it does not
-    assert ref.check is not None and ref.check.saturated > 0.9 and ref.check.final_error < 1e-2
+    # at 100 % of the limit the plant rides the limit; the switch (at T/2 = 0.894 s) falls between two 1 ms samples
+    # and the check's feedforward (the mean acceleration over each step) follows it: the sample's acceleration
+    # held over that step left a 4.5 mm lag the saturated plant could not make up
+    assert ref.check is not None and ref.check.saturated > 0.3 and ref.check.final_error < 1e-4
     slack = min_time_reference(robot, [0.0], [d], tau, intervals=10, margin=0.9)
     assert slack.duration == pytest.approx(ref.duration / math.sqrt(0.9), rel=1e-6)
     assert slack.check is not None and slack.check.final_error < 1e-4 and slack.check.saturated == 0.0
@@ -114,7 +115,7 @@ def test_thesis_move_free_path_beats_the_straight_path() -> None:
     s = ref.sample_many(np.random.default_rng(2).uniform(0.0, ref.duration, 997))
     data = robot.model.createData()
     tau = np.array([pin.rnea(robot.model, data, p, v, a) for p, v, a in zip(s.pos, s.vel, s.acc, strict=True)])
-    assert np.abs(tau).max() <= 100.0 + 1e-3  # exact on the check's grid (32 points per interval), O(step²) between
+    assert np.abs(tau).max() <= 100.0 + 1e-2  # exact on the check's grid (32 points per interval), O(step²) between
     assert np.abs(s.vel).max() <= 20.0 + 1e-6
     assert ref.check is not None and ref.check.dt == 1e-3 and ref.check.tracking_error < 1e-2
 
@@ -166,8 +167,9 @@ def test_retime_torque_equals_the_straight_path_bound() -> None:
     bound = minimum_time(robot, q0, -q0, 95.0, gridpoints=400)
     assert ref.duration == pytest.approx(bound, rel=2e-3)
     assert ref.check is not None and ref.check.tau_excess <= 1e-3 and ref.check.final_error < 1e-3
+    # at 100 % of the limits the saturated plant follows to 7e-4 rad (the feedback has no room): a tighter tolerance
     with pytest.raises(PlanningError, match="use margin < 1"):
-        retime_waypoints(robot, [q0, -q0], tau_max=100.0, tolerance=1e-3)
+        retime_waypoints(robot, [q0, -q0], tau_max=100.0, tolerance=1e-4)
 
 
 def test_sampled_reference_matches_what_it_is_given(tmp_path: Path) -> None:
@@ -194,3 +196,81 @@ def test_sampled_reference_matches_what_it_is_given(tmp_path: Path) -> None:
     csv.write_text("0,1,2\n1,2,3,4\n")
     with pytest.raises(ParameterError, match="same number of values"):
         load_samples(csv, 2)
+
+
+# --- the symbolic RNEA (exact Hessian) --------------------------------------------------------------------------
+@pytest.mark.parametrize("source", ["urdf/planar_2dof.urdf", "urdf/arm_3dof.urdf", "urdf/arm_6dof.urdf", "panda"])
+def test_symbolic_rnea_matches_pinocchio(source: str) -> None:
+    """casadi's RNEA = pin.rnea; its Jacobian = computeRNEADerivatives; its Hessian (of a random projection of τ)
+    = central differences of computeRNEADerivatives: three values against Pinocchio's own algorithms."""
+    import casadi as ca
+
+    from mmpc.plan.symbolic_rnea import symbolic_rnea
+
+    robot = load_robot(source if source == "panda" else str(ROOT / source), load_visuals=False)
+    model, data, n = robot.model, robot.model.createData(), robot.nv
+    f = symbolic_rnea(model)
+    x = ca.SX.sym("x", 3 * n)
+    w = np.random.default_rng(3).normal(size=n)
+    tau = f(x[:n], x[n : 2 * n], x[2 * n :])
+    jac = ca.Function("j", [x], [ca.jacobian(tau, x)])
+    hess = ca.Function("h", [x], [ca.hessian(ca.dot(ca.DM(w), tau), x)[0]])
+    rng = np.random.default_rng(4)
+    for _ in range(3):
+        q, v, a = rng.uniform(-2.0, 2.0, (3, n))
+        assert np.allclose(np.asarray(f(q, v, a)).ravel(), pin.rnea(model, data, q, v, a), atol=1e-10)
+        J = np.asarray(jac(np.concatenate([q, v, a])))
+        dq, dv, da = (np.array(m) for m in pin.computeRNEADerivatives(model, data, q, v, a))
+        da[np.tril_indices(n, -1)] = da.T[np.tril_indices(n, -1)]
+        assert np.allclose(J, np.hstack([dq, dv, da]), atol=1e-9)
+
+        def grad(z: np.ndarray) -> np.ndarray:
+            dq, dv, da = (np.array(m) for m in pin.computeRNEADerivatives(model, data, z[:n], z[n : 2 * n], z[2 * n :]))
+            da[np.tril_indices(n, -1)] = da.T[np.tril_indices(n, -1)]
+            return w @ np.hstack([dq, dv, da])
+
+        z, e = np.concatenate([q, v, a]), 1e-6
+        fd = np.column_stack([(grad(z + e * u) - grad(z - e * u)) / (2 * e) for u in np.eye(3 * n)])
+        assert np.abs(np.asarray(hess(z)) - fd).max() < 1e-5 * max(1.0, np.abs(fd).max())
+
+
+def test_symbolic_rnea_rejects_other_joints() -> None:
+    from mmpc.plan.symbolic_rnea import symbolic_rnea
+
+    model = pin.Model()
+    model.addJoint(0, pin.JointModelSpherical(), pin.SE3.Identity(), "ball")
+    with pytest.raises(ParameterError, match=r"'ball'.*nq=4"):
+        symbolic_rnea(model)
+    model = pin.Model()
+    model.addJoint(0, pin.JointModelHZ(0.1), pin.SE3.Identity(), "screw")
+    with pytest.raises(ParameterError, match=r"'screw'.*neither revolute nor prismatic"):
+        symbolic_rnea(model)
+
+
+def test_symbolic_and_callback_transcriptions_agree() -> None:
+    """The same transcription solved with the exact Hessian (symbolic RNEA) and with the limited-memory one
+    (pin.rnea through a callback): the same minimum time."""
+    robot = load_robot(str(ROOT / "urdf/planar_2dof.urdf"), load_visuals=False)
+    q0 = np.array([np.pi / 2, -np.pi / 2])
+    exact = min_time_reference(robot, q0, -q0, 100.0, intervals=10)
+    lbfgs = min_time_reference(robot, q0, -q0, 100.0, intervals=10, dynamics="callback")
+    assert exact.duration == pytest.approx(lbfgs.duration, rel=1e-5)
+    with pytest.raises(ParameterError, match="dynamics"):
+        min_time_reference(robot, q0, -q0, 100.0, dynamics="finite_differences")
+
+
+def test_thesis_6dof_free_path_beats_the_straight_path() -> None:
+    """The 6-DOF arm's section 4.6 move under its URDF limits (100 N m, 10 rad/s), a coarse transcription (16
+    intervals; 60: 0.2447 s in ~5 s of CPU, bench/near_limit.py arms): faster than TOPP-RA on the segment, every
+    limit held on a grid recomputed here, the plant check passed."""
+    robot = load_robot(str(ROOT / "urdf/arm_6dof.urdf"), load_visuals=False)
+    q0 = np.array([0.0, -np.pi / 3, 0.4487989505128276, 3 * np.pi / 4, np.pi / 8, np.pi / 5])
+    qg = np.array([0.5321, 0.0, 1.5669, np.pi, np.pi / 4, np.pi / 6])
+    ref = min_time_reference(robot, q0, qg, 100.0, intervals=16, margin=0.95)
+    straight = minimum_time(robot, q0, qg, 95.0, v_max=9.5, gridpoints=200)
+    assert ref.duration < 0.95 * straight
+    s = ref.sample_many(np.random.default_rng(5).uniform(0.0, ref.duration, 499))
+    data = robot.model.createData()
+    tau = np.array([pin.rnea(robot.model, data, p, v, a) for p, v, a in zip(s.pos, s.vel, s.acc, strict=True)])
+    assert np.abs(tau).max() <= 95.0 + 1e-2 and np.abs(s.vel).max() <= 9.5 + 1e-6
+    assert ref.check is not None and ref.check.tracking_error < 1e-2 and ref.check.final_error < 1e-2

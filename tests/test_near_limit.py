@@ -113,3 +113,52 @@ def test_json_reports_the_planned_duration() -> None:
     ref = retime_waypoints(res.robot, [q0, [0.3, 0.5], qg], tau_max=100.0, v_max=20.0, margin=0.95)
     assert res.summary["task"]["reference"] == {"kind": "waypoints", "duration": ref.duration}
     assert "reference" not in run_spec(load_spec(SPEC_2DOF, ["task.duration=0.3"])).summary["task"]
+
+
+def test_mean_feedforward_follows_a_switch_between_samples(tmp_path: Path) -> None:
+    """A turntable (I q̈ = τ, no gravity) tracking a bang-bang motion whose switch falls between two 1 ms samples:
+    fl-cmpc with feedforward = "mean" holds the reference's mean acceleration over each step, so the plant's
+    velocity matches at every sample and the position misses by at most ½ jump Δ² once; the sample's acceleration
+    held over the switching step leaves a speed error that the feedback takes its time to remove."""
+    from mmpc.control.constrained import ConstrainedMPC
+    from mmpc.plan import MinTimeReference
+    from mmpc.sim import ArmPlant, SimSettings, simulate
+
+    path = tmp_path / "turntable.urdf"
+    path.write_text(
+        '<robot name="t"><link name="base"/><joint name="j" type="revolute"><parent link="base"/><child link="arm"/>'
+        '<axis xyz="0 0 1"/><limit lower="-10" upper="10" effort="50" velocity="100"/></joint><link name="arm">'
+        '<inertial><origin xyz="0.5 0 0"/><mass value="2"/><inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/>'
+        "</inertial></link></robot>"
+    )
+    robot = load_robot(str(path), load_visuals=False)
+    h, acc = 0.1234, 20.0  # switch at 0.1234 s: between the samples 0.123 and 0.124
+    ref = MinTimeReference(
+        2 * h,
+        np.array([[0.0], [0.5 * acc * h * h], [acc * h * h]]),
+        np.array([[0.0], [acc * h], [0.0]]),
+        np.array([[acc], [-acc]]),
+    )
+    errors = {}
+    for ff in ("sample", "mean"):
+        ctrl = ConstrainedMPC(robot, ref, 25.0, 10.0, 20, 1e-3, 50.0, feedforward=ff)
+        rec = simulate(ArmPlant(robot), ctrl, [0.0], [0.0], SimSettings(dt=1e-3, duration=0.4, integrator="rk4"))
+        errors[ff] = float(np.abs(rec.q[:, 0] - ref.sample_many(rec.t).pos[:, 0]).max())
+    assert errors["mean"] <= 0.5 * 2 * acc * 1e-6 + 1e-9  # ½ |jump| Δ², the jump being 2 acc
+    assert errors["sample"] > 10 * errors["mean"]
+
+
+def test_fast_cmpc_on_the_6dof_arm_settles_near_its_free_path_bound() -> None:
+    """controllers/thesis_6dof_cmpc_fast.toml (URDF limits 100 N m, 10 rad/s) on a coarse transcription (16
+    intervals): within 1.10 x the minimum time of the same transcription at 100 % of the limits, under the
+    measured computing delay, every limit honoured on the RK4 plant. bench/near_limit.py arms: the shipped spec."""
+    from mmpc.plan import min_time_reference
+
+    spec = load_spec(ROOT / "controllers" / "thesis_6dof_cmpc_fast.toml", ["task.intervals=16", "task.duration=0.5"])
+    res = run_spec(spec)
+    m = res.summary["metrics"]
+    q0, qg = np.array(spec.task.q0), np.array(spec.task.q_goal)
+    bound = min_time_reference(res.robot, q0, qg, 100.0, intervals=16).duration
+    assert max(m["settling_time"]) <= 1.10 * bound
+    assert m["max_abs_tau"] <= 100.0 and m["exceeds_effort_limits"] is None
+    assert max(m["max_abs_v"]) <= 10.0 and m["exceeds_velocity_limits"] is None

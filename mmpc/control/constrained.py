@@ -118,6 +118,11 @@ class ConstrainedMPC(StagedSolve):
             most 1 ms), then plans from there against the reference at t + delay: the torque is optimal for the
             state it will meet. Exact for a delay up to one control period (the torque sent last is the one on
             the plant meanwhile); longer delays are predicted under that torque too.
+        feedforward: the reference acceleration of each step in the cost: ``"sample"`` (default), the reference's
+            at the step's start, t + kΔ; ``"mean"``, its mean over the step, (v_ref(t + (k+1)Δ) − v_ref(t + kΔ)) / Δ,
+            which the held acceleration can match exactly: for a reference whose acceleration jumps between two
+            samples (a minimum-time motion, :func:`mmpc.plan.min_time_reference`), the sample's acceleration held
+            over the whole step leaves a speed error of up to Δ times the jump.
 
     Raises:
         ParameterError: N <= 0, Δ <= 0, gains <= 0, τ_min >= τ_max, NaN limits, bad blocks, an unknown solver.
@@ -141,6 +146,7 @@ class ConstrainedMPC(StagedSolve):
         warm_start: bool = True,
         record_times: bool = False,
         delay: float = 0.0,
+        feedforward: str = "sample",
     ) -> None:
         n = robot.nv
         if robot.nq != n:
@@ -178,6 +184,9 @@ class ConstrainedMPC(StagedSolve):
         if isinstance(delay, bool) or not isinstance(delay, int | float) or not math.isfinite(delay) or delay < 0:
             raise ParameterError(f"delay = {delay!r} [s] must be a number >= 0")
         self.delay = float(delay)
+        if feedforward not in ("sample", "mean"):
+            raise ParameterError(f"feedforward = {feedforward!r} must be 'sample' or 'mean'")
+        self.feedforward = feedforward
         self.sent = np.zeros(n)  # the torque on its way to the plant (delay > 0)
         self._model, self._data = model, model.createData()
         self._build(solver)
@@ -297,6 +306,9 @@ class ConstrainedMPC(StagedSolve):
             q, v = self.predict(q, v)
             t = t + self.delay
         ref = self._samples(t)
+        if self.feedforward == "mean":
+            mean = np.diff(ref.vel, axis=0) / self.dt
+            ref = Sample(ref.pos, ref.vel, np.vstack([mean, mean[-1:]]))
         model, data = self._model, self._data
         M = pin.crba(model, data, q)
         M[self._il] = M.T[self._il]  # CRBA fills the upper triangle

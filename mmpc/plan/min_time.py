@@ -8,7 +8,9 @@ motion is exactly piecewise quadratic in q:
 
     q_{k+1} = q_k + h\,\dot q_k + \tfrac12 h^2 a_k, \qquad \dot q_{k+1} = \dot q_k + h\,a_k .
 
-The torques are the robot's inverse dynamics (Pinocchio's RNEA, derivatives by ``computeRNEADerivatives``),
+The torques are the robot's inverse dynamics (Pinocchio's RNEA, rebuilt in casadi's symbols by
+:func:`mmpc.plan.symbolic_rnea.symbolic_rnea` for exact first and second derivatives; or, with
+``dynamics="callback"``, :func:`pinocchio.rnea` itself through a callback with ``computeRNEADerivatives``),
 bounded at both ends of every interval, where the acceleration is :math:`a_k`:
 
 .. math::
@@ -16,19 +18,20 @@ bounded at both ends of every interval, where the acceleration is :math:`a_k`:
     |\mathrm{rnea}(q_k, \dot q_k, a_k)| \le τ_{max}, \quad |\mathrm{rnea}(q_{k+1}, \dot q_{k+1}, a_k)| \le τ_{max},
     \quad |\dot q_k| \le v_{max}, \quad q_{min} \le q_k \le q_{max}.
 
-The objective is T. ipopt (interior point, limited-memory Hessian) solves it from the TOPP-RA motion along the
-straight path (:func:`mmpc.plan.time_optimal.time_optimal_path`), which is feasible and so an upper bound.
+The objective is T. ipopt (interior point, exact Hessian; limited-memory with the callback) solves it from the
+TOPP-RA motion along the straight path (:func:`mmpc.plan.time_optimal.time_optimal_path`), which is feasible
+and so an upper bound.
 
 **Verified before it is returned.** A transcription bounds the torque at the knots only; between them
 (q, q̇ move at constant a) it may exceed the limit a little. So the motion is checked on a grid of at most
 ``check_dt`` (1 ms) and at every knot, by the inverse dynamics (|τ| ≤ τ_max, |q̇| ≤ v_max, q in its limits);
 any excess tightens the bounds of the transcription by that excess and the problem is solved again (at most
 ``refinements`` times). Then it is flown on the nonlinear plant: the forward dynamics (Pinocchio's ABA)
-integrated by RK4 at ``check_dt``, driven by the reference's torque plus a stiff computed-torque feedback,
-**saturated at the limits**. A plant that strays more than ``tolerance`` [rad] from the reference, or ends
-farther than that from the goal, makes the call fail with a :class:`~mmpc.errors.PlanningError`: a
-reference the plant cannot follow within its limits is an error, never a silent optimum of a coarse
-transcription. The numbers of both checks are kept in :class:`PlantCheck`.
+integrated by RK4 at ``check_dt``, driven by the reference's torque (of its mean acceleration over each step)
+plus a stiff computed-torque feedback, **saturated at the limits**. A plant that strays more than ``tolerance``
+[rad] from the reference, or ends farther than that from the goal, makes the call fail with a
+:class:`~mmpc.errors.PlanningError`: a reference the plant cannot follow within its limits is an error, never a
+silent optimum of a coarse transcription. The numbers of both checks are kept in :class:`PlantCheck`.
 """
 
 from __future__ import annotations
@@ -43,6 +46,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from mmpc.errors import ParameterError, PlanningError
+from mmpc.plan.symbolic_rnea import symbolic_rnea
 from mmpc.plan.time_optimal import time_optimal_path
 from mmpc.plan.trajectory import ClampedReference, Sample
 from mmpc.robot import Robot
@@ -212,69 +216,80 @@ def casadi_rnea(model: pin.Model, K: int) -> tuple[Any, list[Any]]:
     return f, keep
 
 
-def _transcribe_and_solve(
-    model: pin.Model,
-    N: int,
-    q0: np.ndarray,
-    v0: np.ndarray,
-    qf: np.ndarray,
-    vf: np.ndarray,
-    tau_hi: np.ndarray,
-    v_max: np.ndarray,
-    q_lo: np.ndarray,
-    q_hi: np.ndarray,
-    guess: tuple[float, np.ndarray, np.ndarray, np.ndarray],
-    max_iter: int,
-) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, str, int]:
-    import casadi as ca
+class _Transcription:
+    """The NLP of N intervals for one model, built once (ipopt's solver and casadi's derivatives); the bounds and
+    the initial guess change between solves (the refinements), not the problem's structure."""
 
-    n = model.nv
-    T = ca.MX.sym("T")
-    Q, V, A = ca.MX.sym("Q", n, N + 1), ca.MX.sym("V", n, N + 1), ca.MX.sym("A", n, N)
-    h = T / N
-    rnea, keep = casadi_rnea(model, 2 * N)
-    kin = ca.vertcat(
-        ca.vec(Q[:, 1:] - Q[:, :-1] - h * V[:, :-1] - 0.5 * h * h * A),
-        ca.vec(V[:, 1:] - V[:, :-1] - h * A),
-    )
-    tau = rnea(ca.horzcat(Q[:, :-1], Q[:, 1:]), ca.horzcat(V[:, :-1], V[:, 1:]), ca.horzcat(A, A))
-    x = ca.vertcat(T, ca.vec(Q), ca.vec(V), ca.vec(A))
-    g = ca.vertcat(kin, ca.vec(tau))
-    big = 1e20
-    q_lb, q_ub = np.tile(q_lo[:, None], N + 1), np.tile(q_hi[:, None], N + 1)
-    v_lb, v_ub = np.tile(-v_max[:, None], N + 1), np.tile(v_max[:, None], N + 1)
-    q_lb[:, 0] = q_ub[:, 0] = q0
-    q_lb[:, -1] = q_ub[:, -1] = qf
-    v_lb[:, 0] = v_ub[:, 0] = v0
-    v_lb[:, -1] = v_ub[:, -1] = vf
-    F = lambda m: m.ravel(order="F")  # noqa: E731  (casadi's vec is column-major)
-    lbx = np.concatenate([[1e-3], F(q_lb), F(v_lb), np.full(n * N, -big)])
-    ubx = np.concatenate([[big], F(q_ub), F(v_ub), np.full(n * N, big)])
-    t_hi = np.tile(tau_hi[:, None], 2 * N)
-    lbg = np.concatenate([np.zeros(2 * n * N), F(-t_hi)])
-    ubg = np.concatenate([np.zeros(2 * n * N), F(t_hi)])
-    T0, Q0, V0, A0 = guess
-    x0 = np.concatenate([[T0], F(Q0.T), F(V0.T), F(A0.T)])
-    opts: dict[str, Any] = {
-        "ipopt.print_level": 0,
-        "print_time": 0,
-        "ipopt.sb": "yes",
-        "ipopt.hessian_approximation": "limited-memory",
-        "ipopt.max_iter": max_iter,
-        "ipopt.tol": 1e-8,
-        "ipopt.constr_viol_tol": 1e-8,
-    }
-    problem: Any = {"x": x, "f": T, "g": g}  # casadi's stubs type nlpsol's problem as SX; MX is accepted
-    solver = ca.nlpsol("min_time", "ipopt", problem, opts)
-    sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-    stats = solver.stats()
-    del keep
-    xs = np.asarray(sol["x"]).ravel()
-    i = 1 + n * (N + 1)
-    Qs = xs[1:i].reshape(n, N + 1, order="F").T
-    Vs = xs[i : i + n * (N + 1)].reshape(n, N + 1, order="F").T
-    As = xs[i + n * (N + 1) :].reshape(n, N, order="F").T
-    return float(xs[0]), Qs, Vs, As, str(stats["return_status"]), int(stats["iter_count"])
+    def __init__(self, model: pin.Model, N: int, dynamics: str, max_iter: int) -> None:
+        import casadi as ca
+
+        n = model.nv
+        sym: Any = ca.SX if dynamics == "symbolic" else ca.MX
+        T: Any = sym.sym("T")
+        Q, V, A = sym.sym("Q", n, N + 1), sym.sym("V", n, N + 1), sym.sym("A", n, N)
+        h = T / N
+        self._keep: list[Any] = []
+        if dynamics == "symbolic":
+            rnea = symbolic_rnea(model).map(2 * N)
+        else:
+            rnea, self._keep = casadi_rnea(model, 2 * N)
+        kin = ca.vertcat(
+            ca.vec(Q[:, 1:] - Q[:, :-1] - h * V[:, :-1] - 0.5 * h * h * A),
+            ca.vec(V[:, 1:] - V[:, :-1] - h * A),
+        )
+        tau = rnea(ca.horzcat(Q[:, :-1], Q[:, 1:]), ca.horzcat(V[:, :-1], V[:, 1:]), ca.horzcat(A, A))
+        x = ca.vertcat(T, ca.vec(Q), ca.vec(V), ca.vec(A))
+        g = ca.vertcat(kin, ca.vec(tau))
+        opts: dict[str, Any] = {
+            "ipopt.print_level": 0,
+            "print_time": 0,
+            "ipopt.sb": "yes",
+            # exact: casadi's second derivatives of the symbolic RNEA; the callback has first derivatives only
+            "ipopt.hessian_approximation": "exact" if dynamics == "symbolic" else "limited-memory",
+            "ipopt.max_iter": max_iter,
+            "ipopt.tol": 1e-8,
+            "ipopt.constr_viol_tol": 1e-8,
+        }
+        problem: Any = {"x": x, "f": T, "g": g}  # casadi's stubs type nlpsol's problem as SX; MX is accepted
+        self._solver = ca.nlpsol("min_time", "ipopt", problem, opts)
+        self._n, self._N = n, N
+
+    def solve(
+        self,
+        q0: np.ndarray,
+        v0: np.ndarray,
+        qf: np.ndarray,
+        vf: np.ndarray,
+        tau_hi: np.ndarray,
+        v_max: np.ndarray,
+        q_lo: np.ndarray,
+        q_hi: np.ndarray,
+        guess: tuple[float, np.ndarray, np.ndarray, np.ndarray],
+    ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, str, int]:
+        n, N = self._n, self._N
+        big = 1e20
+        q_lb, q_ub = np.tile(q_lo[:, None], N + 1), np.tile(q_hi[:, None], N + 1)
+        v_lb, v_ub = np.tile(-v_max[:, None], N + 1), np.tile(v_max[:, None], N + 1)
+        q_lb[:, 0] = q_ub[:, 0] = q0
+        q_lb[:, -1] = q_ub[:, -1] = qf
+        v_lb[:, 0] = v_ub[:, 0] = v0
+        v_lb[:, -1] = v_ub[:, -1] = vf
+        F = lambda m: m.ravel(order="F")  # noqa: E731  (casadi's vec is column-major)
+        lbx = np.concatenate([[1e-3], F(q_lb), F(v_lb), np.full(n * N, -big)])
+        ubx = np.concatenate([[big], F(q_ub), F(v_ub), np.full(n * N, big)])
+        t_hi = np.tile(tau_hi[:, None], 2 * N)
+        lbg = np.concatenate([np.zeros(2 * n * N), F(-t_hi)])
+        ubg = np.concatenate([np.zeros(2 * n * N), F(t_hi)])
+        T0, Q0, V0, A0 = guess
+        x0 = np.concatenate([[T0], F(Q0.T), F(V0.T), F(A0.T)])
+        sol = self._solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        stats = self._solver.stats()
+        xs = np.asarray(sol["x"]).ravel()
+        i = 1 + n * (N + 1)
+        Qs = xs[1:i].reshape(n, N + 1, order="F").T
+        Vs = xs[i : i + n * (N + 1)].reshape(n, N + 1, order="F").T
+        As = xs[i + n * (N + 1) :].reshape(n, N, order="F").T
+        return float(xs[0]), Qs, Vs, As, str(stats["return_status"]), int(stats["iter_count"])
 
 
 # --- the checks ---------------------------------------------------------------------------------------------
@@ -318,7 +333,8 @@ def check_on_plant(
     kd: float = 40.0,
 ) -> tuple[float, float, tuple[float, ...], float]:
     """Fly ``reference`` on the nonlinear plant: RK4 of Pinocchio's ABA at ``dt``, torque held over each step,
-    τ = clip(rnea(q, v, a_ref + kp (q_ref − q) + kd (v_ref − v)), ±τ_max).
+    τ_k = clip(rnea(q, v, ā_k + kp (q_ref − q) + kd (v_ref − v)), ±τ_max), where
+    ā_k = (v_ref(t_k + dt) − v_ref(t_k)) / dt is the reference's mean acceleration over the step.
 
     Returns (max |q − q_ref| [rad], max |q(T) − goal| [rad], max |v| per joint [rad/s], fraction of steps saturated).
     """
@@ -334,8 +350,12 @@ def check_on_plant(
         return v, pin.aba(model, data, q, v, tau)
 
     err, vmax, sat = 0.0, np.abs(v), 0
+    # the acceleration held over each step is the reference's mean over it: a switch of the reference's
+    # acceleration between two samples is then followed in velocity exactly (the sample at t_k would apply the
+    # acceleration before the switch over the whole step)
+    a_ff = np.diff(s.vel, axis=0) / dt
     for i in range(steps):
-        a_cmd = s.acc[i] + kp * (s.pos[i] - q) + kd * (s.vel[i] - v)
+        a_cmd = a_ff[i] + kp * (s.pos[i] - q) + kd * (s.vel[i] - v)
         raw = pin.rnea(model, data, q, v, a_cmd)
         tau = np.clip(raw, -hi, hi)
         sat += int(np.any(np.abs(raw) >= hi))
@@ -376,6 +396,7 @@ def min_time_reference(
     tolerance: float = 1e-2,
     refinements: int = 3,
     max_iter: int = 3000,
+    dynamics: str = "symbolic",
 ) -> MinTimeReference:
     """The minimum-time motion from (q0, v0) to (q_goal, v_goal) with the path left free, verified on the plant.
 
@@ -391,6 +412,9 @@ def min_time_reference(
         tolerance: largest plant deviation from the reference, and from the goal at the end [rad].
         refinements: re-solves with bounds tightened by an excess found between knots.
         max_iter: ipopt iterations per solve.
+        dynamics: ``"symbolic"`` (the RNEA in casadi's symbols, exact Hessian: revolute and prismatic joints) or
+            ``"callback"`` (:func:`pinocchio.rnea` and its first derivatives called from casadi, limited-memory
+            Hessian: any joint with nq == nv; ~10-100 x slower, docs/design.md).
 
     Returns:
         The :class:`MinTimeReference`; ``.duration`` is the minimum time, ``.solution`` and ``.check`` the numbers.
@@ -421,6 +445,8 @@ def min_time_reference(
     if check_dt > 1e-3:
         raise ParameterError(f"check_dt = {check_dt} s must be <= 1e-3 (the plant check runs RK4 at <= 1 ms)")
     tolerance = positive("tolerance", tolerance)
+    if dynamics not in ("symbolic", "callback"):
+        raise ParameterError(f"dynamics = {dynamics!r} must be 'symbolic' or 'callback'")
     for name, x in (("q0", a), ("q_goal", b)):
         if np.any(x < ql - 1e-12) or np.any(x > qu + 1e-12):
             raise ParameterError(f"{name} = {x.tolist()} is outside the position limits")
@@ -449,10 +475,9 @@ def min_time_reference(
     bound, t_start, iters = tau_lim.copy(), time.perf_counter(), 0
     vb_bound = np.minimum(v_lim, 1e19)
     ql_bound, qu_bound = ql.copy(), qu.copy()
+    nlp = _Transcription(model, N, dynamics, max_iter)
     for solve in range(refinements + 1):
-        T, Q, V, A, status, it = _transcribe_and_solve(
-            model, N, a, va, b, vb, bound, vb_bound, ql_bound, qu_bound, guess, max_iter
-        )
+        T, Q, V, A, status, it = nlp.solve(a, va, b, vb, bound, vb_bound, ql_bound, qu_bound, guess)
         iters += it
         if status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
             raise PlanningError(

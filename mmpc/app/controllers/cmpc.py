@@ -54,6 +54,10 @@ class ArmParams:
     reference: str = key(Field((str,), "`time_optimal` (default) or `given`"), "time_optimal")
     solver: str = key(_SOLVER, "proxsuite")
     delay: float = key(Field(NUM, "[s] measurement-to-torque delay the MPC predicts over (default 0)"), 0.0)
+    feedforward: str = key(
+        Field((str,), "reference acceleration per step: `sample` (at its start, default) or `mean` (over it)"),
+        "sample",
+    )
 
 
 @dataclass(frozen=True)
@@ -127,6 +131,7 @@ def build_arm(task: Any, c: CmpcConfig) -> BuiltController[Any]:
             blocks=None if params.blocks is None else list(params.blocks),
             solver=str(params.solver),
             delay=float(params.delay),
+            feedforward=str(params.feedforward),
         )
     return BuiltController(ctrl, cmpc_report(*ctrl.gains))
 

@@ -31,7 +31,7 @@ class StepMetrics:
     tracking_rms: list[float] | None = None
     #: The actuators over their URDF effort limit ({joint, max_abs_tau, limit} each), None when all stay within.
     exceeds_effort_limits: tuple[Any, ...] | None = None
-    #: max |v| per joint over the run [rad/s or m/s] (joint tasks; None where not computed)
+    #: max |v| per joint (Pinocchio's v, nv values) over the run [rad/s or m/s]; None where not computed
     max_abs_v: list[float] | None = None
     #: The joints over their URDF speed limit ({joint, max_abs_v, limit} each), None when all stay within.
     exceeds_velocity_limits: tuple[Any, ...] | None = None

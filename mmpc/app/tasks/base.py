@@ -49,6 +49,7 @@ from mmpc.app.build import (
     build_settings,
     effort_excess,
     metadata,
+    velocity_excess,
 )
 from mmpc.app.plant_engine import base_plant, with_plant_report
 from mmpc.app.registry import TASKS, BaseController, BuiltController, TaskKind
@@ -79,6 +80,7 @@ __all__ = [
     "run_base",
     "tracking_settling",
     "with_effort_excess",
+    "with_limit_excess",
     "with_state_outputs",
 ]
 
@@ -225,6 +227,17 @@ def actuated_v(base: MobileBase) -> list[int]:
 def with_effort_excess(m: Any, robot: Robot, base: MobileBase, tau: np.ndarray) -> Any:
     """``m`` (base or mobile-manipulator metrics) with the actuators over their URDF effort limits."""
     step = dataclasses.replace(m.step, exceeds_effort_limits=effort_excess(robot, actuated_v(base), tau))
+    return dataclasses.replace(m, step=step)
+
+
+def with_limit_excess(m: Any, robot: Robot, base: MobileBase, rec: Any) -> Any:
+    """``m`` (base or mobile-manipulator metrics) with the actuators over their URDF effort limits, and the peak
+    |v| of every joint (Pinocchio's v = S(q) η of each recorded sample: the wheels' rates, the arm's joints, the
+    root's planar rates) with the joints over their URDF velocity limits."""
+    m = with_effort_excess(m, robot, base, rec.tau)
+    v = np.array([base.joint_velocity(q, w) for q, w in zip(rec.q, rec.w, strict=True)]).reshape(-1, robot.nv)
+    peak, excess = velocity_excess(robot, v)
+    step = dataclasses.replace(m.step, max_abs_v=peak, exceeds_velocity_limits=excess)
     return dataclasses.replace(m, step=step)
 
 
@@ -386,7 +399,7 @@ def run_base(spec: Spec, progress: bool = False) -> RunResult:
     rec = with_state_outputs(rec, controller_io(task, controller), task.reference)
     limit = _wheel_limit(task.settings, n_wheels(task.plant))
     m = base_metrics(rec, task.plant, task.p_goal, limit, task.band, task.band_mode, task.reference.duration)
-    m = with_effort_excess(m, task.robot, task.plant, rec.tau)
+    m = with_limit_excess(m, task.robot, task.plant, rec)
     io = controller_io(task, controller)
     offset = [io.x_ca, io.y_ca]
     head = {"robot": rec.metadata["robot"], "controller": {**report.as_dict(), "offset": offset}}

@@ -30,7 +30,7 @@ from mmpc.app.results import Completion, MobileManipulatorMetrics, RunResult, St
 from mmpc.app.schema import NUM, VEC, Field, finite_vector, key, nonneg, one_of, positive
 from mmpc.app.spec import Spec, vector
 from mmpc.app.tasks import keys as k
-from mmpc.app.tasks.base import actuated_v, with_effort_excess, with_state_outputs
+from mmpc.app.tasks.base import actuated_v, with_limit_excess, with_state_outputs
 from mmpc.app.tasks.mm_bases import DEFAULT_OFFSETS, base_kind, controller_base_model, make_tracker, mobile_base
 from mmpc.base import MobileBase
 from mmpc.compose import arm_reach
@@ -305,7 +305,7 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> RunResult:
     engine_plant = base_plant(spec, true_plant)
     rec = simulate(engine_plant, ctrl, q0, np.zeros(plant.n_eta), settings, metadata=meta, progress=progress)
     m, head, tail = _summary(spec, robot, plan, ctrl, rec, base_report, arm_report)
-    m = with_effort_excess(m, robot, plant, rec.tau)
+    m = with_limit_excess(m, robot, plant, rec)
     extras = {"plan": plan, "target": plan.target, "standoff": plan.standoff.point, **scene_extras}
     result = RunResult(rec, robot, m, head, tail, extras, _completion(m, float(rec.t[-1])))
     return with_plant_report(spec, result, engine_plant)
@@ -350,7 +350,7 @@ def _run_custom(
     rec = with_state_outputs(rec, io, plan.phases[0].reference, (rec.q[:, arm_q], goal))
     report = LawReport(c.target, None, None, None, None)
     m, head, tail = _summary(spec, robot, plan, ctrl, rec, report, report)
-    m = with_effort_excess(m, robot, plant, rec.tau)
+    m = with_limit_excess(m, robot, plant, rec)
     extras = {"plan": plan, "target": plan.target, "standoff": plan.standoff.point}
     result = RunResult(rec, robot, m, head, tail, extras, _completion(m, float(rec.t[-1])))
     return with_plant_report(spec, result, engine_plant)

@@ -325,6 +325,46 @@ def section_peer(bound: float | None) -> None:
     )
 
 
+TURNTABLE = (
+    '<robot name="t"><link name="base"/><joint name="j" type="revolute"><parent link="base"/><child link="arm"/>'
+    '<axis xyz="0 0 1"/><limit lower="-10" upper="1" effort="5" velocity="4"/></joint><link name="arm">'
+    '<inertial><origin xyz="0.5 0 0"/><mass value="2"/><inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/>'
+    "</inertial></link></robot>"
+)
+
+
+def section_brake() -> None:
+    """A turntable (I = 0.5 kg m², |τ| ≤ 5 N m: 10 rad/s² of deceleration; |v| ≤ 4 rad/s, q ≤ 1 rad) sent to 0.999 rad
+    from −8 rad: braking from 4 rad/s takes 0.4 s and 0.8 rad. fl-cmpc (kp = 400, kd = 40, Δ = 1 ms) with a
+    longer horizon against N = 20 with the viability rows (brake_acceleration)."""
+    import tempfile
+
+    from mmpc.control.constrained import ConstrainedMPC
+    from mmpc.plan.trajectory import JointSetpoint
+
+    path = Path(tempfile.mkdtemp()) / "turntable.urdf"
+    path.write_text(TURNTABLE)
+    robot = load_robot(str(path), load_visuals=False)
+    print(f"\n## Position limits over the braking horizon (turntable to its limit; {load()})")
+    print(
+        "| N | brake_acceleration [rad/s²] | QP variables | QP rows | max q − q_max [rad] | max abs v | fallbacks "
+        "| settling [s] | solve CPU median / worst [µs] |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|")
+    for N, brake in ((20, None), (100, None), (400, None), (800, None), (20, 10.0), (20, 8.0), (20, 5.0)):
+        ctrl = ConstrainedMPC(
+            robot, JointSetpoint([0.999]), 400.0, 40.0, N, 1e-3, 5.0, brake_acceleration=brake, record_times=True
+        )
+        rec = simulate(ArmPlant(robot), ctrl, [-8.0], [0.0], SimSettings(dt=1e-3, duration=5.0, integrator="rk4"))
+        cpu = 1e6 * np.asarray(ctrl.stats.solve_cpu)
+        st = metrics.settling_time(rec.t, rec.q, np.array([0.999]), 0.01)[0]
+        print(
+            f"| {N} | {brake or '–'} | {ctrl._C.shape[1]} | {ctrl._C.shape[0]} | {rec.q[:, 0].max() - 1.0:+.4f} | "
+            f"{np.abs(rec.w).max():.3f} | {ctrl.stats.fallbacks} | {st if st is not None else 'no'} | "
+            f"{np.median(cpu):.0f} / {cpu.max():.0f} |"
+        )
+
+
 ARMS = {"thesis 6-DOF": "thesis_6dof_cmpc_fast.toml", "Panda": "panda_cmpc_fast.toml"}
 
 
@@ -390,6 +430,8 @@ def main(argv: list[str] | None = None) -> None:
             section_horizon()
         elif s == "peer":
             section_peer(bound)
+        elif s == "brake":
+            section_brake()
         elif s == "arms":
             section_arms(args.arms)
         else:

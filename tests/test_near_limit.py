@@ -10,7 +10,7 @@ import pytest
 from mmpc.app.build import velocity_excess
 from mmpc.app.experiment import run_spec
 from mmpc.app.spec import load_spec
-from mmpc.errors import SpecError
+from mmpc.errors import ParameterError, SpecError
 from mmpc.robot import load_robot
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -162,3 +162,31 @@ def test_fast_cmpc_on_the_6dof_arm_settles_near_its_free_path_bound() -> None:
     assert max(m["settling_time"]) <= 1.10 * bound
     assert m["max_abs_tau"] <= 100.0 and m["exceeds_effort_limits"] is None
     assert max(m["max_abs_v"]) <= 10.0 and m["exceeds_velocity_limits"] is None
+
+
+def test_viability_rows_hold_the_position_limit_over_the_braking_horizon(tmp_path: Path) -> None:
+    """A turntable (|τ| ≤ 5 N m on I = 0.5 kg m²: 10 rad/s² of deceleration, |v| ≤ 4 rad/s) sent to 0.999 rad with
+    q_max = 1 rad: braking from 4 rad/s takes 0.8 rad, far beyond a 20 ms horizon, so the position rows alone overrun
+    the limit (by 0.40 rad, bench/near_limit.py brake); the viability rows at 80 % of the deceleration hold it."""
+    from mmpc.control.constrained import ConstrainedMPC
+    from mmpc.plan.trajectory import JointSetpoint
+    from mmpc.sim import ArmPlant, SimSettings, simulate
+
+    path = tmp_path / "turntable.urdf"
+    path.write_text(
+        '<robot name="t"><link name="base"/><joint name="j" type="revolute"><parent link="base"/><child link="arm"/>'
+        '<axis xyz="0 0 1"/><limit lower="-10" upper="1" effort="5" velocity="4"/></joint><link name="arm">'
+        '<inertial><origin xyz="0.5 0 0"/><mass value="2"/><inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/>'
+        "</inertial></link></robot>"
+    )
+    robot = load_robot(str(path), load_visuals=False)
+    peak = {}
+    for brake in (None, 8.0):
+        ctrl = ConstrainedMPC(robot, JointSetpoint([0.999]), 400.0, 40.0, 20, 1e-3, 5.0, brake_acceleration=brake)
+        rec = simulate(ArmPlant(robot), ctrl, [-3.0], [0.0], SimSettings(dt=1e-3, duration=1.5, integrator="rk4"))
+        peak[brake] = float(rec.q[:, 0].max())
+        assert np.abs(rec.tau).max() <= 5.0 + 1e-9
+    assert peak[None] > 1.1
+    assert peak[8.0] <= 1.0 + 1e-6
+    with pytest.raises(ParameterError, match="brake_acceleration"):
+        ConstrainedMPC(robot, JointSetpoint([0.0]), 400.0, 40.0, 20, 1e-3, 5.0, brake_acceleration=0.0)

@@ -81,7 +81,8 @@ def _as_vector(name: str, value: Any, n: int) -> np.ndarray:
 class Stats:
     """Counters of a run (cleared by ``reset``): ``tau_excess`` is the largest excess of the unclipped torque
     over its limits [N m] (<= 0: always within); steps settled by each stage of ``_solve``; infeasible full QPs
-    (``fallbacks``); with ``record_times``, per step: solve wall and CPU time, call wall time [s], QP or not."""
+    (``fallbacks``; ``cold_retries``: full QPs solved again without warm start); with ``record_times``, per step:
+    solve wall and CPU time, call wall time [s], QP or not."""
 
     steps: int = 0
     tau_excess: float = -math.inf
@@ -89,6 +90,7 @@ class Stats:
     torque_qp: int = 0
     full_qp: int = 0
     fallbacks: int = 0
+    cold_retries: int = 0
     iterations: int = 0
     solve_times: list[float] = field(default_factory=list)
     solve_cpu: list[float] = field(default_factory=list)
@@ -123,6 +125,11 @@ class ConstrainedMPC(StagedSolve):
             which the held acceleration can match exactly: for a reference whose acceleration jumps between two
             samples (a minimum-time motion, :func:`mmpc.plan.min_time_reference`), the sample's acceleration held
             over the whole step leaves a speed error of up to Δ times the jump.
+        brake_acceleration: a deceleration [rad/s²] (scalar or (n,)) each joint can count on at its torque limits,
+            or ``None`` (default: no such row). With it, one viability row per joint with a speed and a position
+            limit, at the horizon's end: q_min ≤ q_N + c v_N ≤ q_max, c = v_max / (2 a_brake). As v² / (2 a) ≤
+            c |v| for |v| ≤ v_max, it implies that the joint can still stop inside its limits from there at
+            a_brake: the position limits over a braking horizon, without predicting that far (docs/near_limit.md).
 
     Raises:
         ParameterError: N <= 0, Δ <= 0, gains <= 0, τ_min >= τ_max, NaN limits, bad blocks, an unknown solver.
@@ -147,6 +154,7 @@ class ConstrainedMPC(StagedSolve):
         record_times: bool = False,
         delay: float = 0.0,
         feedforward: str = "sample",
+        brake_acceleration: float | np.ndarray | None = None,
     ) -> None:
         n = robot.nv
         if robot.nq != n:
@@ -184,6 +192,13 @@ class ConstrainedMPC(StagedSolve):
         if isinstance(delay, bool) or not isinstance(delay, int | float) or not math.isfinite(delay) or delay < 0:
             raise ParameterError(f"delay = {delay!r} [s] must be a number >= 0")
         self.delay = float(delay)
+        if brake_acceleration is None:
+            self.brake_acceleration: np.ndarray | None = None
+        else:
+            brake = _as_vector("brake_acceleration", brake_acceleration, n)
+            if np.any(brake <= 0) or not np.all(np.isfinite(brake)):
+                raise ParameterError(f"brake_acceleration = {brake.tolist()} [rad/s²] must be finite and > 0")
+            self.brake_acceleration = brake
         if feedforward not in ("sample", "mean"):
             raise ParameterError(f"feedforward = {feedforward!r} must be 'sample' or 'mean'")
         self.feedforward = feedforward
@@ -216,7 +231,23 @@ class ConstrainedMPC(StagedSolve):
             state.append(("q", Pq[ends - 1]))
         self._kinds = [s for s, _ in state]
         S = np.vstack([np.kron(m, np.eye(n)) for _, m in state]) if state else np.zeros((0, nz))
-        self._S_scale = 1.0 / np.linalg.norm(S, axis=1) if state else np.zeros(0)
+        # viability at the horizon's end (brake_acceleration): the braking distance v_N² / (2 a) from the state at
+        # the horizon's end stays inside the limits, q_N + v_N² / (2 a) <= q_max (v_N >= 0) and q_N − v_N² / (2 a)
+        # >= q_min (v_N <= 0), with v_N² linearized each step at the previous plan's v̄_N (two rows per joint,
+        # rewritten each step in _bounds). Under the full deceleration a, q ± v² / (2 a) stays constant: the set
+        # is invariant, and the rows enforce the position limits over the whole braking horizon.
+        self._viable = np.zeros(0, dtype=int)
+        if self.brake_acceleration is not None:
+            ok = np.isfinite(self.v_max) & (np.isfinite(self.q_min) | np.isfinite(self.q_max))
+            self._viable = np.flatnonzero(ok)
+            rows = np.zeros((2 * self._viable.size, nz))
+            for r, j in enumerate(self._viable):  # the pattern (the values are the step's)
+                rows[2 * r : 2 * r + 2, np.arange(nb) * n + j] = Pq[N - 1] + Pv[N - 1]
+            S = np.vstack([S, rows])
+            state.append(("brake", rows))
+            self._brake_cols = np.arange(nb)[None, :] * n + self._viable[:, None]  # (nv_j, nb)
+            self._pq_end, self._pv_end = Pq[N - 1].copy(), Pv[N - 1].copy()
+        self._S_scale = 1.0 / np.linalg.norm(S, axis=1) if S.shape[0] else np.zeros(0)
         m = nz + S.shape[0]
         self._C = np.zeros((m, nz))
         self._C[nz:] = S * self._S_scale[:, None]
@@ -260,6 +291,28 @@ class ConstrainedMPC(StagedSolve):
                 lo, hi = self.q_min - free, self.q_max - free
             self._lo[sl].reshape(self._nb, self.n)[:] = lo * s
             self._hi[sl].reshape(self._nb, self.n)[:] = hi * s
+        if self._viable.size:
+            self._brake_rows(q, v)
+
+    def _brake_rows(self, q: np.ndarray, v: np.ndarray) -> None:
+        """The viability rows at the horizon's end, linearized at v̄_N of the previous plan (else of no input)."""
+        j, base, a = self._viable, self._nz * (len(self._kinds) + 1), self.brake_acceleration
+        assert a is not None
+        x = self._prev["x"]
+        v_end = v[j] + (self._pv_end @ x.reshape(self._nb, self.n)[:, j] if x is not None else 0.0)
+        a_j = a[j]
+        t_end = self.N * self.dt
+        for side, sign in ((0, 1.0), (1, -1.0)):  # upper limit (v̄ >= 0), lower limit (v̄ <= 0)
+            k = np.maximum(sign * v_end, 0.0) / a_j  # [s]: q_N + k v_N vs the limit ± a k² / 2
+            coef = self._pq_end[None, :] + k[:, None] * self._pv_end[None, :]  # (nv_j, nb)
+            scale = 1.0 / np.linalg.norm(coef, axis=1)
+            r = base + 2 * np.arange(j.size) + side
+            self._C[r[:, None], self._brake_cols] = coef * scale[:, None]
+            free = q[j] + (t_end + k) * v[j]
+            if sign > 0:
+                self._lo[r], self._hi[r] = -np.inf, (self.q_max[j] + 0.5 * a_j * k * k - free) * scale
+            else:
+                self._lo[r], self._hi[r] = (self.q_min[j] - 0.5 * a_j * k * k - free) * scale, np.inf
 
     @property
     def _n_inputs(self) -> int:

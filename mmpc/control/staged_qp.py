@@ -87,6 +87,12 @@ class StagedSolve:
         full = self._qp_full.solve(g, self._C, self._lo, self._hi, x0, z0)
         st.iterations += full.iterations
         st.full_qp += 1
+        if not full.ok and x0 is not None:
+            # a warm start can make ProxQP declare a feasible QP infeasible (seen with the viability rows: 4
+            # iterations warm, solved in 11 cold): one cold solve before the fallback
+            full = self._qp_full.solve(g, self._C, self._lo, self._hi, None, None)
+            st.iterations += full.iterations
+            st.cold_retries += 1
         if not full.ok:
             st.fallbacks += 1
             return sol

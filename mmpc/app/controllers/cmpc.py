@@ -58,6 +58,13 @@ class ArmParams:
         Field((str,), "reference acceleration per step: `sample` (at its start, default) or `mean` (over it)"),
         "sample",
     )
+    brake_acceleration: Any = key(
+        Field(
+            (*VEC, tuple, *NUM),
+            "[rad/s²] deceleration at the torque limits (one or one per joint): viability rows at the horizon's end "
+            "(default none)",
+        )
+    )
 
 
 @dataclass(frozen=True)
@@ -132,6 +139,9 @@ def build_arm(task: Any, c: CmpcConfig) -> BuiltController[Any]:
             solver=str(params.solver),
             delay=float(params.delay),
             feedforward=str(params.feedforward),
+            brake_acceleration=None
+            if params.brake_acceleration is None
+            else np.asarray(k.vector(where, "params.brake_acceleration", params.brake_acceleration, robot.nv)),
         )
     return BuiltController(ctrl, cmpc_report(*ctrl.gains))
 

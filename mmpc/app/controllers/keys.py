@@ -48,7 +48,8 @@ KI = Field(NUM_OR_VEC, "PID integral gain(s) [N m/(rad s)]", check=nonneg)
 PARAMS = Field(
     (dict,),
     "custom controller: keyword arguments of its constructor; fl-cmpc: reference, "
-    "torque_margin, step_period, blocks, solver, delay, feedforward; base fl-cmpc: step_period, blocks, solver, "
+    "torque_margin, step_period, blocks, solver, delay, feedforward, brake_acceleration; base fl-cmpc: step_period, "
+    "blocks, solver, "
     "wheel_speed_max "
     "(docs/beyond.md)",
 )

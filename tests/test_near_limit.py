@@ -190,3 +190,21 @@ def test_viability_rows_hold_the_position_limit_over_the_braking_horizon(tmp_pat
     assert peak[8.0] <= 1.0 + 1e-6
     with pytest.raises(ParameterError, match="brake_acceleration"):
         ConstrainedMPC(robot, JointSetpoint([0.0]), 400.0, 40.0, 20, 1e-3, 5.0, brake_acceleration=0.0)
+
+
+@pytest.mark.parametrize(
+    ("params", "message"),
+    [
+        ("{brake_acceleration=[1.0]}", "params.brake_acceleration: has 1 values, expected 2"),
+        ("{brake_acceleration=-1.0}", "brake_acceleration = [-1.0, -1.0] [rad/s²] must be finite and > 0"),
+        ("{brake_acceleration='x'}", "params.brake_acceleration: has the wrong type"),
+        ("{feedforward='middle'}", "feedforward = 'middle' must be 'sample' or 'mean'"),
+    ],
+)
+def test_cmpc_params_errors(params: str, message: str, capsys: pytest.CaptureFixture[str]) -> None:
+    from mmpc.app.cli import main
+
+    spec = str(ROOT / "controllers" / "thesis_2dof_cmpc_fast.toml")
+    assert main(["run", spec, "--set", "task.intervals=8", "--set", f"controller.params={params}"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("mmpc: error: ") and message in err[0]

@@ -12,12 +12,15 @@ Sections (all by default):
   1 %, / the free-path bound, max |τ|, max |v|, per-step solve time (median, worst).
 * ``horizon``: fl-cmpc with N = 20 … 800 steps of 1 ms (move blocking), against the braking time at the torque
   limit: QP size, solve time, settling, max |v|.
+* ``arms``: the 6-DOF thesis arm and Panda under their URDF limits: straight-path and free-path bounds (solve
+  time), and their shipped specs (``controllers/thesis_6dof_cmpc_fast.toml``, ``panda_cmpc_fast.toml``) against
+  the free-path bound, with and without the measured computing delay.
 * ``peer``: crocoddyl box-FDDP and mim-solvers CSQP as receding-horizon MPC (0.5 s, re-solved every 10 ms, warm
   start), with and without their computing delay, next to fl-cmpc, on the same plant in this run. They run in the
   peer venv (``make bench-peer``: pin 4.0.0 + crocoddyl 3.2.1 + mim-solvers 0.3.0, bench/croco.py ``PeerMPC``);
   skipped with the reason when it is missing or its dynamics differ from ``pin.aba``.
 
-    .venv/bin/python bench/near_limit.py [bounds cmpc peer]
+    .venv/bin/python bench/near_limit.py [bounds cmpc horizon arms peer]
 """
 
 from __future__ import annotations
@@ -322,9 +325,97 @@ def section_peer(bound: float | None) -> None:
     )
 
 
+TURNTABLE = (
+    '<robot name="t"><link name="base"/><joint name="j" type="revolute"><parent link="base"/><child link="arm"/>'
+    '<axis xyz="0 0 1"/><limit lower="-10" upper="1" effort="5" velocity="4"/></joint><link name="arm">'
+    '<inertial><origin xyz="0.5 0 0"/><mass value="2"/><inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/>'
+    "</inertial></link></robot>"
+)
+
+
+def section_brake() -> None:
+    """A turntable (I = 0.5 kg m², |τ| ≤ 5 N m: 10 rad/s² of deceleration; |v| ≤ 4 rad/s, q ≤ 1 rad) sent to 0.999 rad
+    from −8 rad: braking from 4 rad/s takes 0.4 s and 0.8 rad. fl-cmpc (kp = 400, kd = 40, Δ = 1 ms) with a
+    longer horizon against N = 20 with the viability rows (brake_acceleration)."""
+    import tempfile
+
+    from mmpc.control.constrained import ConstrainedMPC
+    from mmpc.plan.trajectory import JointSetpoint
+
+    path = Path(tempfile.mkdtemp()) / "turntable.urdf"
+    path.write_text(TURNTABLE)
+    robot = load_robot(str(path), load_visuals=False)
+    print(f"\n## Position limits over the braking horizon (turntable to its limit; {load()})")
+    print(
+        "| N | brake_acceleration [rad/s²] | QP variables | QP rows | max q − q_max [rad] | max abs v | fallbacks "
+        "| settling [s] | solve CPU median / worst [µs] |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|")
+    for N, brake in ((20, None), (100, None), (400, None), (800, None), (20, 10.0), (20, 8.0), (20, 5.0)):
+        ctrl = ConstrainedMPC(
+            robot, JointSetpoint([0.999]), 400.0, 40.0, N, 1e-3, 5.0, brake_acceleration=brake, record_times=True
+        )
+        rec = simulate(ArmPlant(robot), ctrl, [-8.0], [0.0], SimSettings(dt=1e-3, duration=5.0, integrator="rk4"))
+        cpu = 1e6 * np.asarray(ctrl.stats.solve_cpu)
+        st = metrics.settling_time(rec.t, rec.q, np.array([0.999]), 0.01)[0]
+        print(
+            f"| {N} | {brake or '–'} | {ctrl._C.shape[1]} | {ctrl._C.shape[0]} | {rec.q[:, 0].max() - 1.0:+.4f} | "
+            f"{np.abs(rec.w).max():.3f} | {ctrl.stats.fallbacks} | {st if st is not None else 'no'} | "
+            f"{np.median(cpu):.0f} / {cpu.max():.0f} |"
+        )
+
+
+ARMS = {"thesis 6-DOF": "thesis_6dof_cmpc_fast.toml", "Panda": "panda_cmpc_fast.toml"}
+
+
+def section_arms(names: list[str]) -> None:
+    """The 6-DOF thesis arm and Panda (fingers locked) under their URDF limits: straight-path bound (TOPP-RA),
+    free-path bound (60 intervals, 100 % of the limits, symbolic RNEA + exact Hessian), and the shipped spec
+    (reference at 95 %, fl-cmpc, measured computing delay) against the free-path bound."""
+    print(f"\n## The 6-DOF thesis arm and Panda (URDF limits; {load()})")
+    print("| arm | straight path [s] | free path [s] | ipopt iterations / solves | CPU [s] | wall [s] |")
+    print("|---|---|---|---|---|---|")
+    rows = []
+    for name in names:
+        spec = load_spec(ROOT / "controllers" / ARMS[name])
+        task = joint_task(spec)
+        robot, q0, qg = task.robot, np.asarray(task.q0), np.asarray(spec.task.q_goal)
+        tau, vm = robot.model.effortLimit.copy(), robot.model.velocityLimit.copy()
+        straight = minimum_time(robot, q0, qg, tau, v_max=vm, gridpoints=1000)
+        c0, w0 = time.process_time(), time.perf_counter()
+        free = min_time_reference(robot, q0, qg, tau)
+        cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+        sol = free.solution
+        assert sol is not None
+        print(
+            f"| {name} | {straight:.4f} | {free.duration:.4f} | {sol.iterations} / {sol.solves} | {cpu:.1f} "
+            f"| {wall:.1f} |"
+        )
+        rows.append((name, task, free.duration))
+    print("\nfl-cmpc, the shipped spec (reference at 95 % of the limits, 60 intervals), settling into 1 % of the step:")
+    print(
+        "| arm | computing delay | settling [s] | / free-path bound | max abs tau / limit | max abs v / limit "
+        "| solve CPU median / p99 / worst [µs] |"
+    )
+    print("|---|---|---|---|---|---|---|")
+    for name, task, bound in rows:
+        robot = task.robot
+        for cd, delay in ((None, 0.0), ("measured", 1e-3)):
+            ctrl, rec = run_cmpc(task, cd, delay)
+            cpu = 1e6 * np.asarray(ctrl.stats.solve_cpu)
+            t_ratio = np.max(np.abs(rec.tau) / robot.model.effortLimit)
+            v_ratio = np.max(np.abs(rec.w) / robot.model.velocityLimit)
+            st = _settle(rec, np.asarray(task.q_goal))
+            print(
+                f"| {name} | {cd or 'none'} | {st:.3f} | {st / bound:.3f} | {t_ratio:.4f} | {v_ratio:.4f} | "
+                f"{np.median(cpu):.0f} / {np.percentile(cpu, 99):.0f} / {cpu.max():.0f} |"
+            )
+
+
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("sections", nargs="*", default=["bounds", "cmpc", "peer"])
+    p.add_argument("--arms", nargs="*", default=list(ARMS), help=f"arms: of {list(ARMS)}")
     p.add_argument("--intervals", type=int, nargs="*", default=[30, 60, 120], help="bounds: transcriptions")
     p.add_argument("--wall", action="store_true", help="cmpc: also the measured wall time (slow on a loaded machine)")
     p.add_argument("--slsqp", type=int, nargs="*", default=[30, 60], help="bounds: SLSQP transcriptions")
@@ -339,6 +430,10 @@ def main(argv: list[str] | None = None) -> None:
             section_horizon()
         elif s == "peer":
             section_peer(bound)
+        elif s == "brake":
+            section_brake()
+        elif s == "arms":
+            section_arms(args.arms)
         else:
             p.error(f"unknown section {s!r}")
 

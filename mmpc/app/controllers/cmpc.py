@@ -54,6 +54,17 @@ class ArmParams:
     reference: str = key(Field((str,), "`time_optimal` (default) or `given`"), "time_optimal")
     solver: str = key(_SOLVER, "proxsuite")
     delay: float = key(Field(NUM, "[s] measurement-to-torque delay the MPC predicts over (default 0)"), 0.0)
+    feedforward: str = key(
+        Field((str,), "reference acceleration per step: `sample` (at its start, default) or `mean` (over it)"),
+        "sample",
+    )
+    brake_acceleration: Any = key(
+        Field(
+            (*VEC, tuple, *NUM),
+            "[rad/s²] deceleration at the torque limits (one or one per joint): viability rows at the horizon's end "
+            "(default none)",
+        )
+    )
 
 
 @dataclass(frozen=True)
@@ -127,6 +138,10 @@ def build_arm(task: Any, c: CmpcConfig) -> BuiltController[Any]:
             blocks=None if params.blocks is None else list(params.blocks),
             solver=str(params.solver),
             delay=float(params.delay),
+            feedforward=str(params.feedforward),
+            brake_acceleration=None
+            if params.brake_acceleration is None
+            else np.asarray(k.vector(where, "params.brake_acceleration", params.brake_acceleration, robot.nv)),
         )
     return BuiltController(ctrl, cmpc_report(*ctrl.gains))
 

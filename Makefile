@@ -10,9 +10,15 @@ $(BIN)/python:
 	$(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
+# The editable install maps every module to its file: adding, moving or removing a module (a pull that turns
+# mmpc/x.py into a package mmpc/x/) needs a reinstall. .venv/.modules lists them, rewritten only when it changes.
+MODULES := $(VENV)/.modules
+$(shell mkdir -p $(VENV) && find mmpc -name '*.py' -not -path '*/_build/*' | LC_ALL=C sort > $(MODULES).new \
+	&& (cmp -s $(MODULES).new $(MODULES) || mv $(MODULES).new $(MODULES)); rm -f $(MODULES).new)
+
 # pip install -e builds the native kernel too (scikit-build-core runs CMakeLists.txt, ~30 s): again when its
 # sources change.
-$(STAMP): $(BIN)/python pyproject.toml CMakeLists.txt $(wildcard mmpc/native/*.cpp mmpc/native/*.hpp)
+$(STAMP): $(BIN)/python pyproject.toml CMakeLists.txt $(MODULES) $(wildcard mmpc/native/*.cpp mmpc/native/*.hpp)
 	$(BIN)/python -m pip install --quiet -e '.[dev,dask,docs,plan,mujoco,trajopt]'
 	touch $(STAMP)
 

@@ -8,7 +8,14 @@ import importlib
 import pytest
 
 #: Modules whose docstrings carry examples (load_robot, simulate, simulate_batch, predictive_law, MujocoArmPlant).
-MODULES = ("mmpc.robot", "mmpc.sim.closed_loop", "mmpc.sim.batch", "mmpc.control.predictive", "mmpc.sim.mujoco_plant")
+MODULES = (
+    "mmpc.robot",
+    "mmpc.sim.closed_loop",
+    "mmpc.sim.batch",
+    "mmpc.control.predictive",
+    "mmpc.sim.mujoco_plant",
+    "mmpc.sim.mujoco.arm",
+)
 
 
 @pytest.mark.parametrize("name", MODULES)

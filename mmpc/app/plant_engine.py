@@ -18,7 +18,7 @@ from mmpc.errors import MmpcError, SpecError
 from mmpc.robot import Robot
 from mmpc.sim import Plant
 from mmpc.sim.engines import EngineOptions, plant_engine
-from mmpc.sim.mujoco_plant import ContactSettings
+from mmpc.sim.mujoco import ContactSettings
 
 __all__ = ["arm_plant", "base_plant", "engine_options", "plant_report", "require_pinocchio", "with_plant_report"]
 

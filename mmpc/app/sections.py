@@ -180,7 +180,7 @@ def _engine(v: Any) -> str | None:
     return None if v in PLANT_ENGINES else f"must be one of {', '.join(map(repr, PLANT_ENGINES))} (got {v!r})"
 
 
-#: The keys of ``[plant] contact`` (:class:`mmpc.sim.mujoco_plant.ContactSettings`, but the friction).
+#: The keys of ``[plant] contact`` (:class:`mmpc.sim.mujoco.ContactSettings`, but the friction).
 CONTACT_KEYS = ("timeconst", "dampratio", "cone", "impratio")
 
 

@@ -7,7 +7,7 @@ from mmpc.sim.closed_loop import NativeSteppingPlant, general_loop_route, simula
 from mmpc.sim.engines import PLANT_ENGINES, EngineOptions, PlantEngine, plant_engine, register_plant_engine
 from mmpc.sim.fused_loop import LoopKind, loop_kind
 from mmpc.sim.integrators import INTEGRATORS, Integrator, integrator
-from mmpc.sim.mujoco_plant import (
+from mmpc.sim.mujoco import (
     ContactSettings,
     InertiaChange,
     MujocoArmPlant,

@@ -2,7 +2,7 @@
 
 ``"pinocchio"`` (the default) is mmpc's own plant: :class:`~mmpc.sim.ArmPlant` for a fixed-base robot, the base
 model itself (:class:`~mmpc.base.DiffDriveModel`, the rolling constraints exact) for a mobile base.
-``"mujoco"`` is the independent engine of :mod:`mmpc.sim.mujoco_plant`: the same robot generated as a MuJoCo
+``"mujoco"`` is the independent engine of :mod:`mmpc.sim.mujoco`: the same robot generated as a MuJoCo
 model, the base standing on its wheels with friction. ``"pinocchio_balanced"`` is mmpc's plant with the inertias
 MuJoCo runs (the thesis's idealized links made rigid bodies): the difference it has from ``"pinocchio"`` is the
 model's change, the one ``"mujoco"`` has from it the engine's. A new engine is one :class:`PlantEngine` and one
@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 
 from mmpc.errors import ParameterError
 from mmpc.robot import Robot
-from mmpc.sim.mujoco_plant import ContactSettings, MujocoArmPlant, MujocoBasePlant, balance_inertias
+from mmpc.sim.mujoco import ContactSettings, MujocoArmPlant, MujocoBasePlant, balance_inertias
 from mmpc.sim.plant import ArmPlant, Plant
 
 if TYPE_CHECKING:

@@ -1,4 +1,4 @@
-r"""Tip-over as physics: the ground reaction a wheeled robot's motion needs, its zero-moment point and the support margin.
+r"""Tip-over as physics: the ground reaction a wheeled robot's motion needs, its zero-moment point, its support margin.
 
 The Pinocchio plant of a wheeled robot has a planar root: the base cannot pitch or roll, whatever the torques. A
 real base (or the MuJoCo plant, :mod:`mmpc.sim.mujoco`) stands on its wheels and casters, which can only push on
@@ -46,7 +46,9 @@ __all__ = [
     "SupportTrace",
     "friction_needed",
     "ground_reaction",
+    "support_acceleration_limit",
     "support_polygon",
+    "support_time_scale",
     "support_trace",
 ]
 
@@ -251,3 +253,99 @@ def support_trace(
         local = np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1]])
         zmp[k], margin[k], fz[k], mu[k] = local, poly.margin(local), r.force[2], friction_needed(r)
     return SupportTrace(np.asarray(t)[idx], margin, zmp, fz, mu)
+
+
+def _margin_of(
+    base: DiffDriveModel, polygon: SupportPolygon, q: np.ndarray, eta: np.ndarray, deta: np.ndarray
+) -> float:
+    return support_trace(base, np.zeros(len(q)), q, eta, deta, polygon).min_margin
+
+
+def support_acceleration_limit(
+    base: DiffDriveModel, q: np.ndarray, margin: float, polygon: SupportPolygon | None = None, a_hi: float = 100.0
+) -> float:
+    """The largest forward acceleration and deceleration [m/s²] of the base at rest in ``q`` (the joints still)
+    whose ZMP keeps ``margin`` [m] inside the support polygon: the smaller of the two (bisection; the ZMP moves
+    back as the base speeds up, forward as it brakes).
+
+    Raises:
+        ParameterError: the robot at rest in ``q`` already has less than ``margin`` (no acceleration keeps it).
+    """
+    poly = polygon or support_polygon(base)
+    n = base.n_eta
+    zero = np.zeros((1, n))
+    static = _margin_of(base, poly, q[None], zero, zero)
+    if static < margin:
+        raise ParameterError(f"the robot at rest has a support margin of {static:.4g} m < the required {margin:.4g} m")
+    limits = []
+    for sign in (1.0, -1.0):
+
+        def ok(a: float, sign: float = sign) -> bool:
+            deta = np.zeros((1, n))
+            deta[0, : base.n_drive] = base.wheel_rates(sign * a, 0.0)
+            return _margin_of(base, poly, q[None], zero, deta) >= margin
+
+        lo, hi = 0.0, a_hi
+        if ok(hi):
+            limits.append(hi)
+            continue
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+        limits.append(lo)
+    return float(min(limits))
+
+
+def support_time_scale(
+    base: DiffDriveModel,
+    q: np.ndarray,
+    joints_q: np.ndarray,
+    reference: Any,
+    margin: float,
+    polygon: SupportPolygon | None = None,
+    samples: int = 400,
+    k_max: float = 1e3,
+) -> tuple[float, float]:
+    """The least time scale k >= 1 (:class:`~mmpc.plan.time_scaled.TimeScaled`) such that the joints' motion
+    ``reference`` (the base at rest in ``q``; ``joints_q``: the q indices of the reference's joints, which are the
+    other joints eta[n_drive:] in v order) keeps the ZMP ``margin`` [m] inside the support polygon at ``samples``
+    instants along it; and the predicted smallest margin at that k.
+
+    The path is the same at every k (the positions), the velocities scale by 1/k and the accelerations by 1/k²:
+    the static margin along the path (k -> inf) bounds what any k can reach.
+
+    Raises:
+        ParameterError: the path itself (at rest) has less than ``margin``, or k would exceed ``k_max``.
+    """
+    poly = polygon or support_polygon(base)
+    ts = np.linspace(0.0, reference.duration, max(2, samples))
+    ref = reference.sample_many(ts)
+    nd = base.n_drive
+    qs = np.tile(q, (ts.size, 1))
+    qs[:, joints_q] = ref.pos
+    eta = np.zeros((ts.size, base.n_eta))
+    deta = np.zeros_like(eta)
+
+    def margin_at(k: float) -> float:
+        eta[:, nd:] = ref.vel / k
+        deta[:, nd:] = ref.acc / k**2
+        return _margin_of(base, poly, qs, eta, deta)
+
+    static = margin_at(math.inf)
+    if static < margin:
+        raise ParameterError(
+            f"the motion's path at rest has a support margin of {static:.4g} m < the required {margin:.4g} m: "
+            "no time scaling keeps it"
+        )
+    first = margin_at(1.0)
+    if first >= margin:
+        return 1.0, first
+    lo, hi = 1.0, 2.0
+    while margin_at(hi) < margin:
+        lo, hi = hi, 2.0 * hi
+        if hi > k_max:
+            raise ParameterError(f"the motion needs a time scale > {k_max:g} to keep the support margin {margin:g} m")
+    for _ in range(30):  # k to 2^-30 relative
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if margin_at(mid) < margin else (lo, mid)
+    return hi, margin_at(hi)

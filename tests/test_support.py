@@ -158,3 +158,125 @@ def test_a_base_with_no_caster_has_no_polygon(tmp_path) -> None:  # type: ignore
     with pytest.raises(RobotLoadError, match="span no support polygon"):
         support_polygon(DiffDriveModel(load_robot(str(path), "planar", load_visuals=True)))
     assert math.isfinite(support_polygon(_base("ddmr.urdf")).margin(np.zeros(2)))
+
+
+def test_the_tip_over_acceleration_of_the_thesis_base_is_the_closed_form() -> None:
+    """At rest, accelerating at a moves the ZMP back by a (Σ m_i z_i + 2 I_w / R) / (m g) (the bodies' inertial forces
+    at their heights and the wheels' spin, I_w φ̈ = I_w a / R each): the base tips over its axle once that reaches
+    the centre of mass's distance ahead of it, less the margin."""
+    from mmpc.support import support_acceleration_limit
+
+    base = _base("ddmr.urdf")
+    model = base.model
+    mass = sum(i.mass for i in model.inertias)
+    com = pin.centerOfMass(model, model.createData(), base.robot.neutral())
+    heights = 1.0 * 0.175 + 2 * 0.1 * 0.15  # chassis COM, wheel centres (urdf/ddmr.urdf)
+    per_a = (heights + 2 * 0.1 / 0.15) / (mass * G)
+    for margin in (0.0, 0.02):
+        expected = (com[0] - margin) / per_a
+        assert support_acceleration_limit(base, base.robot.neutral(), margin) == pytest.approx(expected, rel=1e-9)
+    with pytest.raises(Exception, match=r"at rest has a support margin of 0\.08333 m < the required 0\.1 m"):
+        support_acceleration_limit(base, base.robot.neutral(), 0.1)
+
+
+def test_time_scaling_keeps_the_path_and_divides_the_rates() -> None:
+    from mmpc.errors import ParameterError
+    from mmpc.plan import StraightLine, TimeScaled
+
+    ref = StraightLine(np.zeros(2), np.array([1.0, -2.0]), 2.0, "quintic")
+    scaled = TimeScaled(ref, 3.0)
+    assert scaled.duration == pytest.approx(6.0)
+    for t in (0.3, 2.5, 5.9):
+        s, r = scaled.sample(t), ref.sample(t / 3.0)
+        assert np.allclose(s.pos, r.pos) and np.allclose(s.vel, r.vel / 3) and np.allclose(s.acc, r.acc / 9)
+        h = 1e-5  # the rates are the derivatives of the positions (central differences)
+        assert np.allclose((scaled.sample(t + h).pos - scaled.sample(t - h).pos) / (2 * h), s.vel, atol=1e-8)
+        assert np.allclose((scaled.sample(t + h).vel - scaled.sample(t - h).vel) / (2 * h), s.acc, atol=1e-6)
+    many = scaled.sample_many([0.3, 2.5])
+    assert np.allclose(many.acc[1], scaled.sample(2.5).acc)
+    with pytest.raises(ParameterError, match=r"time scale k = 0\.5 must be a finite number >= 1"):
+        TimeScaled(ref, 0.5)
+
+
+def test_the_arm_time_scale_is_the_least_that_keeps_the_margin() -> None:
+    """The thesis arm swinging from its folded start (thesis_mmr_6dof_safe's q0_arm) over 1 s on the base at rest:
+    its ZMP leaves the polygon; slowed by the returned k it keeps the margin, slowed by a little less it does not."""
+    from mmpc.errors import ParameterError
+    from mmpc.plan import StraightLine, TimeScaled
+    from mmpc.support import support_time_scale
+
+    base = _base("mmr_6dof.urdf")
+    model = base.model
+    arm = np.array([model.idx_qs[model.getJointId(f"joint{i}")] for i in range(1, 7)])
+    q = base.robot.neutral()
+    start = np.array([0.0, 1.2, -2.6, 2.356, 0.393, 0.628])
+    q[arm] = start
+    ref = StraightLine(start, np.array([0.4, 0.9, 0.5, 3.14, 0.785, 0.524]), 1.0, "quintic")
+
+    def margin(k: float) -> float:
+        r = TimeScaled(ref, k).sample_many(np.linspace(0, k, 201))
+        qs = np.tile(q, (201, 1))
+        qs[:, arm] = r.pos
+        eta, deta = np.zeros((201, base.n_eta)), np.zeros((201, base.n_eta))
+        eta[:, 2:], deta[:, 2:] = r.vel, r.acc
+        return support_trace(base, np.zeros(201), qs, eta, deta).min_margin
+
+    k, predicted = support_time_scale(base, q, arm, ref, 0.02, samples=201)
+    assert margin(1.0) < 0 and k > 1.5
+    assert predicted == pytest.approx(margin(k)) and predicted >= 0.02 > margin(0.97 * k)
+    with pytest.raises(ParameterError, match=r"path at rest has a support margin of .* no time scaling keeps it"):
+        support_time_scale(base, q, arm, ref, 0.5)
+
+
+def _floor_free(*overrides: str):  # type: ignore[no-untyped-def]
+    from mmpc.app.spec import load_spec
+
+    root = pytest.ROOT  # type: ignore[attr-defined]
+    return load_spec(f"{root}/tests/data/thesis_mmr_6dof_floor_free.toml", ['plant.engine="pinocchio"', *overrides])
+
+
+def test_the_support_margin_key_shapes_the_references() -> None:
+    """``[task] support_margin``: a_max checked against the start posture's tip-over limit (the spec's 0.2 m/s² is
+    below it), the arm phase a time-scaled trajectory; the run's metrics report the margin along the motion (1 s of
+    the floor-free thesis task)."""
+    from mmpc.app.experiment import run_spec
+
+    result = run_spec(_floor_free("task.support_margin=0.02", "task.duration=1.0"))
+    support = result.summary["plan"]["support"]
+    assert support["margin"] == 0.02 and support["base_a_max"] == 0.2 < support["base_a_limit"]
+    assert support["arm_time_scale"] >= 1.0 and support["predicted_arm_margin"] >= 0.02
+    assert support["arm_motion"] == "the straight joint segment, quintic, time-scaled"
+    m = result.summary["metrics"]
+    assert m["min_support_margin"] > 0.02 and m["t_support_margin_negative"] is None
+
+
+@pytest.mark.parametrize(
+    ("overrides", "match"),
+    [
+        (["task.support_margin=0.02", 'task.reference="line"', "task.travel_time=60.0"], r"\[task\] reference: 'line'"),
+        (
+            ["task.support_margin=0.02", "task.a_max=5.0"],
+            r"\[task\] a_max: 5 m/s² tips the base: .* up to \d\.\d+ m/s²",
+        ),
+        (["task.support_margin=1.0"], r"\[task\] support_margin: 1 m: the robot at rest has a support margin of"),
+        (["task.support_margin=-0.1"], r"\[task\] support_margin"),
+    ],
+)
+def test_bad_support_margins_are_one_line_errors(overrides: list[str], match: str) -> None:
+    from mmpc.app.experiment import run_spec
+    from mmpc.errors import SpecError
+
+    with pytest.raises(SpecError, match=match):
+        run_spec(_floor_free(*overrides, "task.duration=0.01"))
+
+
+def test_a_run_that_asks_the_ground_to_pull_is_warned() -> None:
+    """The thesis's line from rest (the floor-free task as a line): the velocity step needs a negative margin at
+    once; the summary says when and the run warns."""
+    from mmpc.app.experiment import run_spec
+    from mmpc.app.notices import run_warnings
+
+    result = run_spec(_floor_free('task.reference="line"', "task.travel_time=60.0", "task.duration=0.2"))
+    m = result.summary["metrics"]
+    assert m["min_support_margin"] < 0 and m["t_support_margin_negative"] == 0.0
+    assert any("needs the ground to pull on the base from t = 0 s" in w for w in run_warnings(result))

@@ -39,6 +39,14 @@ def run_warnings(result: RunResult) -> list[str]:
             f"{robot.name}: torques exceed the URDF effort limits (max |tau| > limit, N m): {joints} "
             "(set [sim] tau_limit = 'urdf' to enforce them)"
         )
+    support: Any = result.metrics.as_dict().get("min_support_margin")
+    if support is not None and support < 0:
+        when = result.metrics.as_dict().get("t_support_margin_negative")
+        out.append(
+            f"{robot.name}: the motion needs the ground to pull on the base from t = {when:.4g} s (support margin "
+            f"{support:.3g} m < 0: the ZMP leaves the wheels' and casters' polygon; a real base would tip, "
+            "docs/sim_to_sim.md)"
+        )
     changes: Any = result.tail.get("plant", {}).get("inertia_changes")
     if changes:
 

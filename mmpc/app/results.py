@@ -100,6 +100,13 @@ class MobileManipulatorMetrics:
     ee_tolerance: float
     switch_time: float | None
     task_time: float | None
+    #: The ZMP's smallest signed distance to the support polygon along the run [m] (negative: the planar plant asked
+    #: the ground to pull, a real base would tip; mmpc.support), when it was last smallest [s], the first time it
+    #: was negative [s], and the largest |f_xy| / f_z the motion needed; None for a base without a polygon.
+    min_support_margin: float | None = None
+    t_min_support_margin: float | None = None
+    t_support_margin_negative: float | None = None
+    max_friction_needed: float | None = None
 
     def as_dict(self) -> dict[str, Any]:
         return _with_step(self)

@@ -9,6 +9,7 @@ from mmpc.plan.ik import IKResult, dls_ik, thesis_arm_fk, thesis_arm_ik
 from mmpc.plan.min_time import MinTimeReference, MinTimeSolution, PlantCheck, check_on_plant, min_time_reference
 from mmpc.plan.retime import RetimedPath, SampledReference, load_samples, load_waypoints, retime_waypoints
 from mmpc.plan.standoff import Standoff, standoff_point, standoff_point_as_printed
+from mmpc.plan.time_scaled import TimeScaled
 from mmpc.plan.trajectory import (
     ClampedReference,
     JointSetpoint,
@@ -60,6 +61,7 @@ __all__ = [
     "StraightLine",
     "SwitchCondition",
     "ThesisArmIK",
+    "TimeScaled",
     "check_on_plant",
     "dls_ik",
     "joint_configuration",

@@ -32,6 +32,7 @@ from mmpc.app.spec import Spec, vector
 from mmpc.app.tasks import keys as k
 from mmpc.app.tasks.base import actuated_v, with_effort_excess, with_state_outputs
 from mmpc.app.tasks.mm_bases import DEFAULT_OFFSETS, base_kind, controller_base_model, make_tracker, mobile_base
+from mmpc.app.tasks.support_limits import support_arm_phase, support_base_limit, with_support_margin
 from mmpc.base import MobileBase
 from mmpc.compose import arm_reach
 from mmpc.control.io_linearization import IOLinearization
@@ -96,6 +97,16 @@ class MobileManipulatorConfig:
     position_tolerance: float = key(Field(NUM, "switch: base position tolerance [m]", check=positive), 0.01)
     speed_tolerance: float = key(Field(NUM, "switch: base speed tolerance [m/s]", check=positive), 0.01)
     dwell: float = key(Field(NUM, "switch: time the base must stay within tolerance [s]", check=nonneg), 0.0)
+    support_margin: float | None = key(
+        Field(
+            NUM,
+            _MM + "the least distance [m] the references keep the zero-moment point inside the wheels' and "
+            "casters' support polygon (mmpc.support; docs/sim_to_sim.md): the base's ruckig a_max is at most the "
+            "tip-over limit at the start posture (derived when a_max is absent), the arm phase is a trajectory "
+            "slowed until its predicted ZMP keeps the margin; default: references not shaped",
+            check=nonneg,
+        )
+    )
 
 
 #: The task is done when the end effector stays this close to N [m] (``metrics.task_time``).
@@ -245,6 +256,9 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> RunResult:
 
         posture = transport_posture(spec, robot, _arm_joints(spec, robot) or arm_names)
         spec = dataclasses.replace(spec, task=dataclasses.replace(spec.task, q0_arm=tuple(posture.tolist())))
+    support_info: dict[str, Any] | None = None
+    if spec.task.support_margin is not None:  # references shaped by the tip-over limit (support_limits)
+        spec, support_info = support_base_limit(spec, true_plant, arm_names)
     try:
         plan, q0 = build_plan(spec, robot, plant, arm_names)
     except (PlanningError, ParameterError) as exc:
@@ -260,6 +274,8 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> RunResult:
             raise type(exc)(f"{spec.where('scene')}: {exc}") from None
         info["start_posture"] = {"q0_arm": list(spec.task.q0_arm), "chosen": chosen}
         scene_extras = {"collision_scene": scene, "scene_plan": info}
+    if support_info is not None:
+        plan = support_arm_phase(spec, true_plant, plan, q0, arm_names, support_info)
     settings = build_settings(spec, plant.nu, robot, actuated_v(plant))
     meta = metadata(spec, robot)
     meta["scene"] = _scene(plan)
@@ -305,7 +321,9 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> RunResult:
     engine_plant = base_plant(spec, true_plant)
     rec = simulate(engine_plant, ctrl, q0, np.zeros(plant.n_eta), settings, metadata=meta, progress=progress)
     m, head, tail = _summary(spec, robot, plan, ctrl, rec, base_report, arm_report)
-    m = with_effort_excess(m, robot, plant, rec.tau)
+    if support_info is not None:
+        head["plan"]["support"] = support_info
+    m = with_support_margin(with_effort_excess(m, robot, plant, rec.tau), true_plant, rec)
     extras = {"plan": plan, "target": plan.target, "standoff": plan.standoff.point, **scene_extras}
     result = RunResult(rec, robot, m, head, tail, extras, _completion(m, float(rec.t[-1])))
     return with_plant_report(spec, result, engine_plant)
@@ -350,7 +368,7 @@ def _run_custom(
     rec = with_state_outputs(rec, io, plan.phases[0].reference, (rec.q[:, arm_q], goal))
     report = LawReport(c.target, None, None, None, None)
     m, head, tail = _summary(spec, robot, plan, ctrl, rec, report, report)
-    m = with_effort_excess(m, robot, plant, rec.tau)
+    m = with_support_margin(with_effort_excess(m, robot, plant, rec.tau), true_plant, rec)
     extras = {"plan": plan, "target": plan.target, "standoff": plan.standoff.point}
     result = RunResult(rec, robot, m, head, tail, extras, _completion(m, float(rec.t[-1])))
     return with_plant_report(spec, result, engine_plant)

@@ -256,7 +256,7 @@ def _arm_motion(
     if spec.task.mode != "two_phase":
         return {}, setpoint  # the whole-body swing is checked by _whole_body_swing
     swing_collides = None
-    if gains is not None:
+    if gains is not None and spec.task.support_margin is None:  # shaped for support: a trajectory, time-scaled
         swing = pd_step_path(q_start, goal, gains.kp, gains.kd, ARM_RESOLUTION)
         bad = next((k for k, x in enumerate(swing.q) if not free(x)), None)
         if bad is None:

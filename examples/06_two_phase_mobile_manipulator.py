@@ -46,3 +46,19 @@ pin.forwardKinematics(robot.model, robot.data, rec.q[-1])
 miss = float(np.linalg.norm(robot.data.oMi[wrist].translation - target))
 print(f"wrist centre {miss * 1e3:.2f} mm from N")
 assert len(rec.phase_names) == 2 and miss < 0.01
+
+# Tip-over as physics (mmpc.support): the Pinocchio plant's planar root holds the base flat whatever the torques; a
+# real base stands on its wheels and caster. The ground reaction this motion needs has its zero-moment point (ZMP)
+# inside their triangle only while the base would stay down: the thesis's line starts at speed from rest, so the
+# first instant already asks the ground to pull (negative margin), and so does the arm's swing after the switch.
+# [task] support_margin shapes the references against it (controllers/thesis_mmr_6dof_supported.toml).
+from mmpc.support import support_polygon, support_trace  # noqa: E402
+
+polygon = support_polygon(plant)
+print(f"support polygon (base frame): {polygon.names} at {polygon.points.round(3).tolist()} m")
+trace = support_trace(plant, rec.t, rec.q, rec.w, rec.a, polygon, every=10)
+print(
+    f"support margin: min {trace.min_margin:.3f} m at t = {trace.t_min_margin:.2f} s, "
+    f"first negative at t = {trace.t_first_negative} s; friction needed up to {trace.friction.max():.2f}"
+)
+assert trace.t_first_negative == 0.0 and trace.min_margin < 0

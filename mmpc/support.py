@@ -44,6 +44,7 @@ __all__ = [
     "GroundReaction",
     "SupportPolygon",
     "SupportTrace",
+    "acceleration_friction_needed",
     "friction_needed",
     "ground_reaction",
     "support_acceleration_limit",
@@ -349,3 +350,13 @@ def support_time_scale(
         mid = math.sqrt(lo * hi)
         lo, hi = (mid, hi) if margin_at(mid) < margin else (lo, mid)
     return hi, margin_at(hi)
+
+
+def acceleration_friction_needed(base: DiffDriveModel, q: np.ndarray, a: float) -> float:
+    """|f_xy| / f_z of the base at rest in ``q`` accelerating at ``a`` [m/s²] (the joints still): the least
+    friction coefficient between the wheels and the ground that such a start needs."""
+    deta = np.zeros(base.n_eta)
+    deta[: base.n_drive] = base.wheel_rates(a, 0.0)
+    v = np.zeros(base.nv)
+    acc = base.selection_matrix(q) @ deta
+    return friction_needed(ground_reaction(base.model, base.model.createData(), q, v, acc))

@@ -280,3 +280,13 @@ def test_a_run_that_asks_the_ground_to_pull_is_warned() -> None:
     m = result.summary["metrics"]
     assert m["min_support_margin"] < 0 and m["t_support_margin_negative"] == 0.0
     assert any("needs the ground to pull on the base from t = 0 s" in w for w in run_warnings(result))
+
+
+def test_a_start_needs_a_over_g_of_friction() -> None:
+    """The ground's tangential force is the whole robot's momentum rate m a (the wheels' spin is internal), its
+    normal force m g: the least friction coefficient of a start at a is a / g."""
+    from mmpc.support import acceleration_friction_needed
+
+    base = _base("mmr_6dof.urdf")
+    for a in (0.2, 0.707):
+        assert acceleration_friction_needed(base, base.robot.neutral(), a) == pytest.approx(a / G, rel=1e-12)

@@ -67,6 +67,8 @@ ROWS: tuple[tuple[str, str, Any], ...] = (
     ("min wheel normal force", "N", lambda s: _contact(s, "min_normal_force", None)),
     ("max base tilt", "rad", lambda s: _contact(s, "max_tilt", None)),
     ("min clearance", "m", lambda s: s["metrics"].get("min_clearance")),
+    ("min support margin", "m", lambda s: s["metrics"].get("min_support_margin")),
+    ("max friction needed", "-", lambda s: s["metrics"].get("max_friction_needed")),
     ("steps touching the ground", "", lambda s: s.get("plant", {}).get("ground_contact_steps")),
     ("done", "", lambda s: s["metrics"].get("done")),
 )
@@ -208,6 +210,7 @@ _DOC_ROWS = (
     "max lateral slip",
     "max wheel slip ratio",
     "max base tilt",
+    "min support margin",
     "steps touching the ground",
     "done",
     "max |q_mujoco - q_pinocchio|",

@@ -15,6 +15,7 @@ from mmpc.plan import Plan, Reference, StraightLine, TimeScaled
 from mmpc.sim import Recording
 from mmpc.support import (
     SupportPolygon,
+    acceleration_friction_needed,
     support_acceleration_limit,
     support_polygon,
     support_time_scale,
@@ -84,6 +85,10 @@ def support_base_limit(spec: Spec, plant: Any, arm_names: list[str]) -> tuple[Sp
     task = spec.task
     margin = float(task.support_margin)
     polygon = _polygon_or_error(spec, plant)
+    if task.mode != "two_phase":
+        raise spec.error(
+            "task", "mode", f"'{task.mode}' with support_margin: only the two-phase task's references are shaped"
+        )
     if task.reference != "ruckig":
         raise spec.error(
             "task",
@@ -108,7 +113,13 @@ def support_base_limit(spec: Spec, plant: Any, arm_names: list[str]) -> tuple[Sp
             f"{limit:.4g} m/s² (omit a_max to use it)",
         )
     a_max = limit if given is None else float(given)
-    info = {"margin": margin, "base_a_limit": limit, "base_a_max": a_max, "polygon": polygon.points.tolist()}
+    info = {
+        "margin": margin,
+        "base_a_limit": limit,
+        "base_a_max": a_max,
+        "base_friction_needed": acceleration_friction_needed(plant, q, a_max),
+        "polygon": polygon.points.tolist(),
+    }
     return dataclasses.replace(spec, task=dataclasses.replace(task, a_max=a_max)), info
 
 

@@ -36,6 +36,7 @@ nav:
           - mmpc.viz: api/viz.md
           - mmpc.base: api/base.md
           - mmpc.scene: api/scene.md
+          - mmpc.support: api/support.md
   - The thesis:
       - Reproduction: reproduction.md
       - Errata: errata.md

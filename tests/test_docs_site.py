@@ -13,7 +13,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 #: The API pages (docs/api/NAME.md) and the package each documents.
 API = {"mmpc": "mmpc", "control": "mmpc.control", "sim": "mmpc.sim", "plan": "mmpc.plan", "tune": "mmpc.tune"}
-API |= {"viz": "mmpc.viz", "base": "mmpc.base", "scene": "mmpc.scene"}
+API |= {"viz": "mmpc.viz", "base": "mmpc.base", "scene": "mmpc.scene", "support": "mmpc.support"}
 
 
 @pytest.fixture(scope="module")

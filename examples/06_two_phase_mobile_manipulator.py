@@ -47,18 +47,13 @@ miss = float(np.linalg.norm(robot.data.oMi[wrist].translation - target))
 print(f"wrist centre {miss * 1e3:.2f} mm from N")
 assert len(rec.phase_names) == 2 and miss < 0.01
 
-# Tip-over as physics (mmpc.support): the Pinocchio plant's planar root holds the base flat whatever the torques; a
-# real base stands on its wheels and caster. The ground reaction this motion needs has its zero-moment point (ZMP)
-# inside their triangle only while the base would stay down: the thesis's line starts at speed from rest, so the
-# first instant already asks the ground to pull (negative margin), and so does the arm's swing after the switch.
-# [task] support_margin shapes the references against it (controllers/thesis_mmr_6dof_supported.toml).
+# Tip-over (mmpc.support): the ZMP of the ground reaction this motion needs, against the wheels' and caster's triangle;
+# the line starts at speed from rest: negative at once ([task] support_margin shapes the references against it)
 from mmpc.support import support_polygon, support_trace  # noqa: E402
 
 polygon = support_polygon(plant)
-print(f"support polygon (base frame): {polygon.names} at {polygon.points.round(3).tolist()} m")
 trace = support_trace(plant, rec.t, rec.q, rec.w, rec.a, polygon, every=10)
 print(
-    f"support margin: min {trace.min_margin:.3f} m at t = {trace.t_min_margin:.2f} s, "
-    f"first negative at t = {trace.t_first_negative} s; friction needed up to {trace.friction.max():.2f}"
+    f"support margin: min {trace.min_margin:.3f} m at {trace.t_min_margin:.2f} s, < 0 from {trace.t_first_negative} s"
 )
-assert trace.t_first_negative == 0.0 and trace.min_margin < 0
+assert polygon.names == ("wheel_right_joint", "wheel_left_joint", "chassis_1") and trace.t_first_negative == 0.0

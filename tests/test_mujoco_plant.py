@@ -274,3 +274,17 @@ def test_an_omni_base_on_another_engine_is_refused_by_name(engine: str, capsys) 
     assert main(["run", "ur5_omni", "--set", f'plant.engine="{engine}"', "--set", "task.duration=0.1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "mecanum rollers are not modelled" in err[0], err
+
+
+def test_the_docs_table_reports_a_spec_mujoco_refuses() -> None:
+    """The sim-to-sim page's generator keeps a shipped spec whose base MuJoCo does not model (an omnidirectional
+    one): its Pinocchio run, and the refusal as the MuJoCo run's error."""
+    from pathlib import Path
+
+    from mmpc.app.compare_plants import compare_or_refused, markdown_table
+
+    c = compare_or_refused(Path(f"{pytest.ROOT}/controllers/panda_omni.toml"), ("task.duration=0.1",))  # type: ignore[attr-defined]
+    assert "error" not in c.summaries["pinocchio"] and "not a 'OmniBase' base" in c.summaries["mujoco"]["error"]
+    rows = {label: (p, m) for label, _, p, m in c.rows()}
+    assert rows["run"][0] == "ok" and rows["max |tau|"][1] is None
+    assert "panda_omni" in markdown_table([c])

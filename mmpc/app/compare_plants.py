@@ -24,9 +24,9 @@ from mmpc.app.experiment import run_spec
 from mmpc.app.jsonio import dumps
 from mmpc.app.results import RunResult
 from mmpc.app.spec import Spec, load_spec
-from mmpc.errors import ControllerError, DivergenceError, one_line
+from mmpc.errors import ControllerError, DivergenceError, SpecError, one_line
 
-__all__ = ["ENGINES", "PlantComparison", "add_parser", "compare_plants", "main", "with_engine"]
+__all__ = ["ENGINES", "PlantComparison", "add_parser", "compare_or_refused", "compare_plants", "main", "with_engine"]
 
 #: The two engines compared, the reference first.
 ENGINES = ("pinocchio", "mujoco")
@@ -163,6 +163,17 @@ def compare_plants(spec: Spec) -> PlantComparison:
     return PlantComparison(str(spec.path), summaries, dq, at, tuple(notes), same)
 
 
+def compare_or_refused(path: Path, overrides: tuple[str, ...] = ()) -> PlantComparison:
+    """:func:`compare_plants` of the spec at ``path``; for a spec the MuJoCo plant refuses (a base it does not model,
+    an omnidirectional one), the Pinocchio run and the refusal as the MuJoCo run's error (the docs table's row)."""
+    try:
+        return compare_plants(load_spec(path, list(overrides)))
+    except SpecError as exc:
+        pinocchio = run_spec(with_engine(load_spec(path, list(overrides)), "pinocchio")).summary
+        refused = {"error": f"SpecError: {one_line(exc).split(': ', 1)[-1]}"}
+        return PlantComparison(str(path), {"pinocchio": pinocchio, "mujoco": refused}, None, None, ())
+
+
 def _fmt(v: Any) -> str:
     if v is None:
         return "-"
@@ -243,7 +254,7 @@ def main(argv: list[str] | None = None) -> int:
     for name in shipped_specs():
         print(f"compare-plants {name}", file=sys.stderr)
         path = specs_dir() / f"{name}.toml"
-        c = compare_plants(load_spec(path))
+        c = compare_or_refused(path)
         comparisons.append(c)
         if c.summaries["mujoco"].get("plant", {}).get("ground_contact_steps"):
             # an arm that reaches the ground on MuJoCo: again without it, the comparison of the engines' dynamics

@@ -241,19 +241,34 @@ def support_trace(
     data = model.createData()
     n = len(t)
     idx = np.unique(np.r_[np.arange(0, n, every), n - 1]) if n else np.zeros(0, dtype=int)
-    margin, zmp, fz, mu = (np.empty(idx.size), np.empty((idx.size, 2)), np.empty(idx.size), np.empty(idx.size))
+    m = idx.size
+    dp, dl, com = np.empty((m, 3)), np.empty((m, 3)), np.empty((m, 3))
     yaw = base.geometry.yaw_q_index
+    centroidal = pin.computeCentroidalMomentumTimeVariation
     for k, i in enumerate(idx.tolist()):
         qi, ei = q[i], eta[i]
         v = base.velocity(qi, ei)
-        a = base.selection_matrix(qi) @ deta[i] + base.S_dot(qi, ei) @ ei
-        r = ground_reaction(model, data, qi, v, a)
-        th = float(qi[yaw])
-        c, s = math.cos(th), math.sin(th)
-        d = r.zmp - qi[:2]
-        local = np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1]])
-        zmp[k], margin[k], fz[k], mu[k] = local, poly.margin(local), r.force[2], friction_needed(r)
-    return SupportTrace(np.asarray(t)[idx], margin, zmp, fz, mu)
+        a = base.velocity(qi, deta[i])
+        # Ṡ eta: the world-frame x, y rows of S turn with the yaw, d/dt S_xy eta = θ̇ (−v_y, v_x)
+        a[0] -= v[yaw] * v[1]
+        a[1] += v[yaw] * v[0]
+        centroidal(model, data, qi, v, a)
+        dh = data.dhg
+        dp[k], dl[k], com[k] = dh.linear, dh.angular, data.com[0]
+    mass = float(data.mass[0]) if m else 0.0
+    f = dp - mass * np.asarray(model.gravity.linear)
+    moment = dl + np.cross(com, f)
+    lifted = f[:, 2] <= 0.0
+    fz = np.where(lifted, np.nan, f[:, 2])
+    world = np.stack([-moment[:, 1] / fz, moment[:, 0] / fz], axis=1)
+    th = q[idx, yaw] if m else np.zeros(0)
+    c, s_ = np.cos(th), np.sin(th)
+    d = world - q[idx, :2]
+    zmp = np.stack([c * d[:, 0] + s_ * d[:, 1], -s_ * d[:, 0] + c * d[:, 1]], axis=1)
+    margin = -(zmp @ poly.hull[:, :2].T + poly.hull[:, 2]).max(axis=1) if m else np.zeros(0)
+    margin = np.where(lifted, -np.inf, margin)
+    mu = np.where(lifted, np.inf, np.hypot(f[:, 0], f[:, 1]) / np.where(lifted, 1.0, f[:, 2]))
+    return SupportTrace(np.asarray(t)[idx], margin, zmp, f[:, 2], mu)
 
 
 def _margin_of(

@@ -290,3 +290,24 @@ def test_a_start_needs_a_over_g_of_friction() -> None:
     base = _base("mmr_6dof.urdf")
     for a in (0.2, 0.707):
         assert acceleration_friction_needed(base, base.robot.neutral(), a) == pytest.approx(a / G, rel=1e-12)
+
+
+def test_the_trace_is_the_ground_reaction_of_each_sample() -> None:
+    """support_trace's vectorized ZMP and margin (Ṡ eta in closed form) against ground_reaction with the base's
+    S_dot, sample by sample, at random states."""
+    base = _base("mmr_6dof.urdf")
+    model = base.model
+    poly = support_polygon(base)
+    rng = np.random.default_rng(2)
+    states = [_random_state(base, rng) for _ in range(6)]
+    q, eta, deta = (np.array([s[i] for s in states]) for i in range(3))
+    trace = support_trace(base, np.arange(6.0), q, eta, deta, poly)
+    for k in range(6):
+        v = base.velocity(q[k], eta[k])
+        a = base.selection_matrix(q[k]) @ deta[k] + base.S_dot(q[k], eta[k]) @ eta[k]
+        r = ground_reaction(model, model.createData(), q[k], v, a)
+        th = q[k, 2]
+        rot = np.array([[np.cos(th), np.sin(th)], [-np.sin(th), np.cos(th)]])
+        local = rot @ (r.zmp - q[k, :2])
+        assert np.allclose(trace.zmp[k], local, atol=1e-10) and trace.normal_force[k] == pytest.approx(r.force[2])
+        assert trace.margin[k] == pytest.approx(poly.margin(local), abs=1e-10)

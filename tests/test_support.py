@@ -311,3 +311,50 @@ def test_the_trace_is_the_ground_reaction_of_each_sample() -> None:
         local = rot @ (r.zmp - q[k, :2])
         assert np.allclose(trace.zmp[k], local, atol=1e-10) and trace.normal_force[k] == pytest.approx(r.force[2])
         assert trace.margin[k] == pytest.approx(poly.margin(local), abs=1e-10)
+
+
+def test_an_arm_swing_with_a_negative_margin_lifts_a_wheel_on_mujoco() -> None:
+    """The thesis arm on its base at rest (wheels unpowered), from thesis_mmr_6dof_safe's folded start to its arm
+    goal: as a set point (the thesis's gains on a computed torque) the swing's first instant already has a margin
+    of −0.62 m on Pinocchio, and on MuJoCo a wheel leaves the ground; the same segment time-scaled to 6 s keeps a
+    positive margin, and on MuJoCo both wheels stay loaded and the base level."""
+    pytest.importorskip("mujoco")
+    from mmpc.plan import JointSetpoint, StraightLine, TimeScaled
+    from mmpc.sim import ContactSettings, MujocoBasePlant
+
+    base = _base("mmr_6dof.urdf")
+    robot, model = base.robot, base.model
+    arm_q = np.array([model.idx_qs[model.getJointId(f"joint{i}")] for i in range(1, 7)])
+    start = np.array([0.0, 1.2, -2.6, 3 * math.pi / 4, math.pi / 8, math.pi / 5])
+    goal = np.array([0.0, 0.0, math.pi / 2, math.pi, math.pi / 4, math.pi / 6])
+    q0 = robot.neutral()
+    q0[arm_q] = start
+    arm = robot.locked(["root_x", "root_y", "root_yaw", "wheel_left_joint", "wheel_right_joint"], q0)
+    kp, kd = np.array([21.0, 21.0, 25.0, 17.0, 25.0, 25.0]), np.array([9.0, 9.0, 10.0, 7.0, 10.0, 10.0])
+
+    class ArmOnly:
+        def __init__(self, ref) -> None:  # type: ignore[no-untyped-def]
+            self.ref, self.data = ref, arm.model.createData()
+
+        def reset(self, t0: float, q: np.ndarray, w: np.ndarray) -> None:
+            return None
+
+        def __call__(self, t: float, q: np.ndarray, w: np.ndarray) -> np.ndarray:
+            s = self.ref.sample(t)
+            qa, va = q[arm_q], w[2:]
+            tau = pin.rnea(arm.model, self.data, qa, va, kp * (s.pos - qa) + kd * (s.vel - va) + s.acc)
+            return np.concatenate([np.zeros(2), tau])
+
+    out = {}
+    for name, ref, duration in [
+        ("set point", JointSetpoint(goal), 1.0),
+        ("slowed", TimeScaled(StraightLine(start, goal, 1.0, "quintic"), 6.0), 2.0),  # past its peak acceleration
+    ]:
+        rec = simulate(base, ArmOnly(ref), q0, np.zeros(base.n_eta), SimSettings(duration=duration))
+        margin = support_trace(base, rec.t, rec.q, rec.w, rec.a, every=5).min_margin
+        plant = MujocoBasePlant(DiffDriveModel(robot), ContactSettings(), log_every=5)
+        simulate(plant, ArmOnly(ref), q0, np.zeros(base.n_eta), SimSettings(duration=duration))
+        out[name] = (margin, plant.contact_log().metrics())
+    (m_step, c_step), (m_slow, c_slow) = out["set point"], out["slowed"]
+    assert m_step < -0.1 and c_step.min_normal_force == 0.0 and c_step.max_tilt > 0.05
+    assert m_slow > 0.03 and c_slow.min_normal_force > 3.0 and c_slow.max_tilt < 0.002

@@ -260,6 +260,7 @@ def test_the_support_margin_key_shapes_the_references() -> None:
         ),
         (["task.support_margin=1.0"], r"\[task\] support_margin: 1 m: the robot at rest has a support margin of"),
         (["task.support_margin=-0.1"], r"\[task\] support_margin"),
+        (["task.support_margin=0.02", 'task.mode="whole_body"'], r"\[task\] mode: 'whole_body' with support_margin"),
     ],
 )
 def test_bad_support_margins_are_one_line_errors(overrides: list[str], match: str) -> None:
@@ -358,3 +359,17 @@ def test_an_arm_swing_with_a_negative_margin_lifts_a_wheel_on_mujoco() -> None:
     (m_step, c_step), (m_slow, c_slow) = out["set point"], out["slowed"]
     assert m_step < -0.1 and c_step.min_normal_force == 0.0 and c_step.max_tilt > 0.05
     assert m_slow > 0.03 and c_slow.min_normal_force > 3.0 and c_slow.max_tilt < 0.002
+
+
+def test_the_supported_spec_derives_its_acceleration_limit() -> None:
+    """controllers/thesis_mmr_6dof_supported.toml gives no a_max: the tip-over limit of its start posture is used;
+    with the scene planned, the arm phase is the checked straight segment, retimed, then time-scaled."""
+    from mmpc.app.experiment import run_spec
+    from mmpc.app.spec import load_spec
+
+    result = run_spec(load_spec(f"{pytest.ROOT}/controllers/thesis_mmr_6dof_supported.toml", ["task.duration=0.3"]))  # type: ignore[attr-defined]
+    support = result.summary["plan"]["support"]
+    assert support["base_a_max"] == support["base_a_limit"] == pytest.approx(0.866, abs=1e-3)
+    assert support["base_friction_needed"] == pytest.approx(support["base_a_max"] / G, rel=1e-9)
+    assert support["arm_motion"] == "the planned arm trajectory, time-scaled" and support["arm_time_scale"] >= 1.0
+    assert result.summary["scene"]["plan"]["arm"]["motion"] == "straight segment (free), tracked as a trajectory"

@@ -422,6 +422,20 @@ CASES = [
         "the start configuration is in collision",
     ),
     c(
+        "support-line-reference",
+        "a support margin on the thesis's line from rest (an unbounded acceleration tips the base)",
+        f"run {SAFE} --set task.support_margin=0.02",
+        errors.SpecError,
+        "[task] reference: 'line' with support_margin",
+    ),
+    c(
+        "support-a-max-tips",
+        "an acceleration limit beyond the start posture's tip-over limit",
+        "run controllers/thesis_mmr_6dof_supported.toml --set task.a_max=2.0",
+        errors.SpecError,
+        "a_max: 2 m/s² tips the base",
+    ),
+    c(
         "scene-turning-radius-holonomic",
         "a Dubins turning radius for the omni base (its path is planned in SE(2))",
         "run controllers/ur5_omni_obstacles.toml --set scene.turning_radius=0.5",

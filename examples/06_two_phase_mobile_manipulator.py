@@ -46,3 +46,14 @@ pin.forwardKinematics(robot.model, robot.data, rec.q[-1])
 miss = float(np.linalg.norm(robot.data.oMi[wrist].translation - target))
 print(f"wrist centre {miss * 1e3:.2f} mm from N")
 assert len(rec.phase_names) == 2 and miss < 0.01
+
+# Tip-over (mmpc.support): the ZMP of the ground reaction this motion needs, against the wheels' and caster's triangle;
+# the line starts at speed from rest: negative at once ([task] support_margin shapes the references against it)
+from mmpc.support import support_polygon, support_trace  # noqa: E402
+
+polygon = support_polygon(plant)
+trace = support_trace(plant, rec.t, rec.q, rec.w, rec.a, polygon, every=10)
+print(
+    f"support margin: min {trace.min_margin:.3f} m at {trace.t_min_margin:.2f} s, < 0 from {trace.t_first_negative} s"
+)
+assert polygon.names == ("wheel_right_joint", "wheel_left_joint", "chassis_1") and trace.t_first_negative == 0.0

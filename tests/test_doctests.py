@@ -16,6 +16,7 @@ MODULES = (
     "mmpc.control.predictive",
     "mmpc.sim.mujoco_plant",
     "mmpc.compose.arm_on_base",
+    "mmpc.sim.mujoco.arm",
 )
 
 

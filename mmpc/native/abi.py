@@ -9,7 +9,7 @@ import numpy as np
 
 __all__ = ["ABI_VERSION", "ADDR", "BaseStepArgs", "BaseTrackArgs", "BatchArgs", "FusedArgs", "PlantStepArgs", "ptr"]
 
-ABI_VERSION = 8
+ABI_VERSION = 9
 
 ADDR = ctypes.c_void_p  # float64 arrays pass as addresses (ndarray.ctypes.data: ~20x cheaper than data_as)
 

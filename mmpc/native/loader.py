@@ -150,7 +150,10 @@ def _declare(lib: ctypes.CDLL) -> ctypes.CDLL:
     lib.mmpc_robot_nv.argtypes = [ctypes.c_void_p]
     lib.mmpc_robot_nq.argtypes = [ctypes.c_void_p]
     lib.mmpc_crba.argtypes = [ctypes.c_void_p, ADDR, ADDR]
-    lib.mmpc_reduced.argtypes = [ctypes.c_void_p, ADDR, ADDR, ctypes.c_int, ADDR, ADDR, ADDR, ADDR]
+    for name in ("mmpc_reduced", "mmpc_reduced_dense"):
+        getattr(lib, name).argtypes = [ctypes.c_void_p, ADDR, ADDR, ctypes.c_int, ADDR, ADDR, ADDR, ADDR]
+    lib.mmpc_spd_solve.restype = ctypes.c_int
+    lib.mmpc_spd_solve.argtypes = [ctypes.c_int, ADDR, ADDR, ctypes.c_int]
     for name in ("mmpc_rnea", "mmpc_aba", "mmpc_aba_lean"):
         getattr(lib, name).argtypes = [ctypes.c_void_p, ADDR, ADDR, ADDR, ADDR]
     lib.mmpc_rnea_aba.argtypes = [ctypes.c_void_p, ADDR, ADDR, ADDR, ADDR, ADDR]

@@ -10,9 +10,10 @@ Target for COPSO on the 2-core machine: 20 s.
     .venv/bin/python bench/tuning.py --base [--particles 100 --iterations 50] [--base-duration 20]
 
 ``--base``: COPSO of the base's gains (controllers/thesis_ddmr_mpc.toml, RK4 at 1 ms, ``--base-duration`` s of
-the task, |τ| ≤ 150 N m, T_r±5% ≤ 1 s, the thesis's constraints eq. 3.47), a batch of whole kernel runs per
-iteration over the workers (mmpc.app.base_tune), against one ``mmpc run`` of the same spec, the tuner's cost per
-candidate in this process, and the kernel's simulation alone; the row prints the wall time of the swarm given
+the task, |τ| ≤ 150 N m, T_r±5% ≤ 1 s, the thesis's constraints eq. 3.47), one closed-form batch per worker and
+iteration (mmpc.sim.base_batch; ``--whole-runs``: a whole kernel run of the spec per candidate, mmpc.app.base_tune),
+against one ``mmpc run`` of the same spec, the tuner's cost per candidate in this process (a whole run; the closed
+form alone and in a batch of 50), and the kernel's simulation alone; the row prints the wall time of the swarm given
 (``--particles`` x ``--iterations``) and what 100 x 50 costs at the measured rate. Issue 23's target: 100 x 50 on
 a 20 s base task <= 60 s wall on 2 cores.
 
@@ -67,6 +68,7 @@ def main() -> None:
     ap.add_argument("--profile", action="store_true", help="cProfile one COPSO iteration's batch (serial)")
     ap.add_argument("--base", action="store_true", help="COPSO of the base's gains instead (module docstring)")
     ap.add_argument("--base-duration", type=float, default=20.0, help="seconds of the base task per run")
+    ap.add_argument("--whole-runs", action="store_true", help="--base: whole Pinocchio runs, not the closed form")
     args = ap.parse_args()
     if args.base:
         base_copso(args)
@@ -171,29 +173,42 @@ def base_copso(args: argparse.Namespace) -> None:
 
     spec_path = ROOT / "controllers" / "thesis_ddmr_mpc.toml"
     sets = (f"task.duration={args.base_duration!r}",)
-    problem = BaseTuningProblem(str(spec_path), sets, label="thesis_ddmr_mpc")
+    whole = BaseTuningProblem(str(spec_path), sets, label="thesis_ddmr_mpc", closed_form=False)
+    closed = BaseTuningProblem(str(spec_path), sets, label="thesis_ddmr_mpc", closed_form=True)
+    problem = whole if args.whole_runs else closed
     task = task_for(problem)
     steps = task.settings.n_steps
     config = task.spec.controller.config
     gains = gain_changes(config, np.array([81.0, 81.0]), np.array([12.0, 12.0]))
+    block = [gain_changes(config, np.array([81.0 + i, 81.0]), np.array([12.0, 12.0 - 0.1 * i])) for i in range(50)]
     reps = 3
-    single, cand, sim = [], [], []
-    for _ in range(reps):  # interleaved: the three measured in turn, best of reps (CPU time)
+    single, cand, sim, cf1, cf50 = [], [], [], [], []
+    for _ in range(reps):  # interleaved: the five measured in turn, best of reps (CPU time)
         c0 = time.process_time()
         run_spec(load_spec(spec_path, list(sets)))
         single.append(time.process_time() - c0)
         c0 = time.process_time()
-        evaluate_base(problem, [gains])
+        evaluate_base(whole, [gains])
         cand.append(time.process_time() - c0)
         built = build_base_controller(task)
         c0 = time.process_time()
         simulate_base(task, built.controller)
         sim.append(time.process_time() - c0)
-    s1, c1, k1 = min(single), min(cand), min(sim)
+        c0 = time.process_time()
+        evaluate_base(closed, [gains])
+        cf1.append(time.process_time() - c0)
+        c0 = time.process_time()
+        evaluate_base(closed, block)
+        cf50.append((time.process_time() - c0) / len(block))
+    s1, c1, k1, f1, f50 = min(single), min(cand), min(sim), min(cf1), min(cf50)
     print(
         f"base run, {args.base_duration:g} s of thesis_ddmr_mpc ({steps} RK4 steps at 1 ms), best of {reps} (CPU): "
-        f"mmpc run {s1:.3f} s, tuner's candidate {c1:.3f} s ({c1 / s1:.2f} x the single run), kernel simulation "
-        f"alone {k1:.3f} s ({1e6 * k1 / steps:.2f} us/step)"
+        f"mmpc run {s1:.3f} s, tuner's candidate (a whole run) {c1:.3f} s ({c1 / s1:.2f} x the single run), "
+        f"kernel simulation alone {k1:.3f} s ({1e6 * k1 / steps:.2f} us/step)"
+    )
+    print(
+        f"  closed-form candidate alone {1e3 * f1:.2f} ms, in a batch of {len(block)} {1e3 * f50:.2f} ms a candidate "
+        f"({1e6 * f50 / steps:.3f} us a robot-step; {k1 / f50:.1f} x cheaper than the kernel's Pinocchio run)"
     )
     bounds = GainBounds(1.0, 100.0, 1.0, 30.0)
     load_before = os.getloadavg()[0]
@@ -221,11 +236,16 @@ def base_copso(args: argparse.Namespace) -> None:
         f"{evaluator.workers} worker(s): {wall:.2f} s wall (pool start {t_ready - t0:.2f} s); "
         f"load average {load_before:.1f} before, {os.getloadavg()[0]:.1f} after"
     )
-    full = 5000 * c1 / max(evaluator.workers, 1)
+    per = c1 if args.whole_runs else f50
+    full = 5000 * per / max(evaluator.workers, 1)
     print(
-        f"  100 x 50 at the tuner's candidate cost on {evaluator.workers} idle core(s): {full:.0f} s "
-        f"(target 60 s; the RK4 floor, 4 x (crba + rnea) ~4.3 us a step: {5000 * steps * 4.3e-6 / 2:.0f} s on 2 cores)"
+        f"  {'whole runs' if args.whole_runs else 'closed form'}: 100 x 50 at the tuner's candidate cost on "
+        f"{evaluator.workers} idle core(s): {full:.0f} s (the RK4 floor of whole Pinocchio runs, 4 x (crba + rnea) "
+        f"~4.3 us a step: {5000 * steps * 4.3e-6 / 2:.0f} s on 2 cores)"
     )
+    if args.particles * args.iterations == 5000:
+        verdict = "met" if wall <= 60.0 else "NOT met"
+        print(f"target base COPSO 100 x 50 <= 60 s wall on 2 cores: {verdict} ({wall:.1f} s)")
     if ticks0 is not None and ticks1 is not None and ticks1[1] > ticks0[1]:
         steal = (ticks1[0] - ticks0[0]) / (ticks1[1] - ticks0[1])
         print(f"  steal {100 * steal:.0f} % of the vCPUs' time during the swarm (/proc/stat)")

@@ -1,4 +1,5 @@
-"""The base's batched tuners (mmpc.app.base_tune): a candidate's metrics are a single ``mmpc run``'s, bit for bit."""
+"""The base's batched tuners (mmpc.app.base_tune): a candidate's metrics are a single ``mmpc run``'s, bit for bit
+(whole runs, ``closed_form=False``), or to round-off on the closed-form dynamics (tests/test_base_batch.py)."""
 
 from __future__ import annotations
 
@@ -44,7 +45,7 @@ def _spec_with_gains(tmp_path: Path, kp: list[float], kd: list[float]) -> Path:
 
 def test_a_candidate_is_a_single_run_bit_for_bit(tmp_path):
     kp, kd = [64.0, 49.0], [11.0, 9.5]  # "effort" cost: kd^2 <= 2 kp
-    problem = BaseTuningProblem(str(SPEC), SHORT)
+    problem = BaseTuningProblem(str(SPEC), SHORT, closed_form=False)  # whole runs (the closed form: round-off)
     config = task_for(problem).spec.controller.config
     m = evaluate_base(problem, [gain_changes(config, np.array(kp), np.array(kd))])
     run = run_spec(load_spec(_spec_with_gains(tmp_path, kp, kd), list(SHORT)))
@@ -74,11 +75,20 @@ def test_a_candidate_is_a_single_run_bit_for_bit(tmp_path):
 
 def test_batched_sweep_equals_the_serial_sweep():
     grid, zeta = np.array([4.0, 9.0]), 0.999 / np.sqrt(2)
-    evaluator = BaseEvaluator(BaseTuningProblem(str(SPEC), (), 1.5), jobs=1)
+    evaluator = BaseEvaluator(BaseTuningProblem(str(SPEC), (), 1.5, closed_form=False), jobs=1)
     batched = sweep_base_batched(evaluator, grid, zeta, tau_limit=150.0, settling_limit=1.0)
     serial = sweep_base(load_spec(SPEC), grid, zeta, tau_limit=150.0, settling_limit=1.0, duration=1.5)
     for name in ("kp", "kd", "tau_max", "tau_min", "settling_time", "feasible", "diverged"):
         assert np.array_equal(getattr(batched, name), getattr(serial, name), equal_nan=True), name
+    # on the closed-form dynamics (the tuner's default): the same to round-off
+    closed = sweep_base_batched(
+        BaseEvaluator(BaseTuningProblem(str(SPEC), (), 1.5), jobs=1), grid, zeta, tau_limit=150.0, settling_limit=1.0
+    )
+    for name in ("kp", "kd", "feasible", "diverged"):
+        assert np.array_equal(getattr(closed, name), getattr(serial, name)), name
+    for name in ("tau_max", "tau_min"):
+        np.testing.assert_allclose(getattr(closed, name), getattr(serial, name), rtol=1e-12)
+    np.testing.assert_allclose(closed.settling_time, serial.settling_time, rtol=0, atol=1e-3)
 
 
 def test_copso_of_the_base_is_the_same_on_one_and_two_workers():

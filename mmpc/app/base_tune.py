@@ -34,12 +34,14 @@ from typing import Any
 import numpy as np
 
 from mmpc.app.controllers import keys as ck
+from mmpc.app.plant_engine import base_plant
 from mmpc.app.spec import load_spec
 from mmpc.app.tasks.base import (
     BaseTask,
     base_task,
     build_base_controller,
     controller_io,
+    initial_state,
     n_wheels,
     simulate_base,
     tracking_settling,
@@ -48,6 +50,7 @@ from mmpc.base import DiffDriveModel
 from mmpc.control.gains import COSTS, Horizon
 from mmpc.control.io_linearization import IOLinearization
 from mmpc.errors import DivergenceError, ParameterError
+from mmpc.sim.base_batch import ClosedFormBatch
 from mmpc.sim.recording import Recording
 from mmpc.tune.parallel import check_jobs, chunk_bounds
 from mmpc.tune.pso import ArmConstraints, Evaluation, GainBounds, PSOResult, PSOSettings, copso
@@ -59,6 +62,7 @@ __all__ = [
     "BaseTuningProblem",
     "base_evaluation",
     "candidate_metrics",
+    "closed_form_batch",
     "evaluate_base",
     "gain_changes",
     "output_velocities",
@@ -71,16 +75,22 @@ __all__ = [
 class BaseTuningProblem:
     """A base-task spec to tune: its file, its ``--set`` overrides and the run's duration (None: the spec's).
 
-    Picklable (a path and strings): each worker process loads the spec once (:func:`task_for`).
+    ``closed_form``: run the candidates as one batch on the base's closed-form dynamics
+    (:class:`mmpc.sim.base_batch.ClosedFormBatch`: equal to whole Pinocchio runs to round-off, ~30x cheaper) when
+    the task offers it; ``False``, or a task without it: each candidate is a whole run of the spec (``mmpc run``'s
+    numbers bit for bit). Picklable (a path and strings): each worker process loads the spec once
+    (:func:`task_for`).
     """
 
     spec: str
     sets: tuple[str, ...] = ()
     duration: float | None = None
     label: str = ""
+    closed_form: bool = True
 
 
 _TASKS: dict[BaseTuningProblem, BaseTask] = {}
+_BATCHES: dict[BaseTuningProblem, tuple[ClosedFormBatch | None, Any]] = {}
 
 
 def task_for(problem: BaseTuningProblem) -> BaseTask:
@@ -179,14 +189,74 @@ def _nan_row() -> dict[str, Any]:
     }
 
 
+def closed_form_batch(problem: BaseTuningProblem, controller: Any) -> ClosedFormBatch | None:
+    """The problem's closed-form batch runner (built once per process with the first candidate's controller), or
+    ``None``: ``problem.closed_form`` is off, or the task does not offer it (:class:`ClosedFormBatch`)."""
+    if not problem.closed_form:
+        return None
+    hit = _BATCHES.get(problem)
+    if hit is None:
+        task = task_for(problem)
+        batch = ClosedFormBatch.create(base_plant(task.spec, task.plant), controller, task.settings)
+        terms = controller.tracking_terms() if batch is not None else None
+        hit = _BATCHES[problem] = (batch, terms)
+    return hit[0]
+
+
+def _same_but_gains(a: Any, b: Any) -> bool:
+    """Two controllers' tracking terms differ in their gains only (the batch's constants are the first's)."""
+    return (
+        a.base is b.base
+        and a.point == b.point
+        and a.feedforward == b.feedforward
+        and np.array_equal(a.ff, b.ff)
+        and all(np.array_equal(x, y) for x, y in zip(a.line[:2], b.line[:2], strict=True))
+        and a.line[2:] == b.line[2:]
+    )
+
+
+def _evaluate_closed_form(problem: BaseTuningProblem, task: BaseTask, builts: list[Any]) -> BaseCandidates | None:
+    """The block's candidates as one closed-form batch, or ``None`` when it does not apply."""
+    if not builts:
+        return None
+    batch = closed_form_batch(problem, builts[0].controller)
+    if batch is None:
+        return None
+    first = _BATCHES[problem][1]
+    terms = [b.controller.tracking_terms() for b in builts]
+    if any(t is None or not _same_but_gains(first, t) for t in terms):
+        return None
+    q0, eta0 = initial_state(controller_io(task, builts[0].controller), task.p_start, task.theta0)
+    kp, kd = (np.array([getattr(t, n) for t in terms], dtype=float) for n in ("kp", "kd"))
+    r = batch.run(q0, eta0, kp, kd, task.reference.duration, task.band, task.band_mode == "relative")
+    return BaseCandidates(
+        kp=np.array([b.report.kp for b in builts], dtype=float),
+        kd=np.array([b.report.kd for b in builts], dtype=float),
+        tau_max=r.tau_max,
+        tau_min=r.tau_min,
+        settling_time=r.settling_time,
+        final_error=r.final_error,
+        window_end=r.window_end,
+        fitness=r.fitness,
+        diverged=r.diverged,
+        ran=np.ones(len(builts), dtype=bool),
+    )
+
+
 def evaluate_base(problem: BaseTuningProblem, changes: list[dict[str, Any]]) -> BaseCandidates:
-    """Run every candidate (``[controller]`` changes) of one block in this process."""
+    """Run every candidate (``[controller]`` changes) of one block in this process: one closed-form batch when
+    the problem allows it (:func:`closed_form_batch`), else a whole run each."""
     task = task_for(problem)
     section = task.spec.controller
+    builts = [
+        build_base_controller(task, dataclasses.replace(section, config=dataclasses.replace(section.config, **c)))
+        for c in changes
+    ]
+    batched = _evaluate_closed_form(problem, task, builts)
+    if batched is not None:
+        return batched
     rows: list[dict[str, Any]] = []
-    for change in changes:
-        config = dataclasses.replace(section.config, **change)
-        built = build_base_controller(task, dataclasses.replace(section, config=config))
+    for built in builts:
         row: dict[str, Any] = {"kp": np.asarray(built.report.kp, float), "kd": np.asarray(built.report.kd, float)}
         try:
             rec = simulate_base(task, built.controller)

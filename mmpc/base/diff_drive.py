@@ -40,6 +40,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
+from mmpc.base.diff_drive_closed_form import ClosedFormDynamics, closed_form_of
 from mmpc.base.diff_drive_geometry import read_diff_drive_geometry
 from mmpc.base.diff_drive_output import DiffDrivePointOutput
 from mmpc.base.protocol import BaseRates, ReducedDynamics
@@ -377,6 +378,20 @@ class DiffDriveModel:
         acc[0] -= v[2] * v[1]  # + Ṡ eta, whose only non-zero entries are x, y
         acc[1] += v[2] * v[0]
         return S.T @ pin.rnea(self.model, self.data, q, v, acc)
+
+    def closed_form_dynamics(self) -> ClosedFormDynamics | None:
+        """This base's reduced dynamics in closed form (:mod:`mmpc.base.diff_drive_closed_form`: constant M̄, V̄
+        quadratic in eta, from the model's masses, inertias and placements), or ``None``: the robot has other joints
+        than the planar root and the wheels, its wheels are not symmetric about their axes, ..., or a subclass
+        overrides a method that form replaces (the dynamics, the rates, the wheels' velocity map)."""
+        cls = type(self)
+        names = ["_terms", "reduced_dynamics", "rates", "native_step", "inverse_dynamics"]
+        names += ["unicycle_velocity", "_fill_S"]
+        if any(getattr(cls, n) is not getattr(DiffDriveModel, n) for n in names):
+            return None
+        (ux0, uy0), (ux1, uy1) = self._u
+        J = np.array([[ux0, ux1], [uy0, uy1], list(self._w)])
+        return closed_form_of(self.model, (0, 1, 2), self.geometry.wheel_v_index, J)[0]
 
     def kinetic_energy(self, q: np.ndarray, eta: np.ndarray) -> float:
         """½ ηᵀ M̄ η = ½ vᵀ M v [J]."""

@@ -21,7 +21,16 @@ when ``MMPC_NATIVE=0`` switched it off or a model has a joint it does not copy. 
 them on stderr (``--quiet`` silences them); ``mmpc doctor`` prints :func:`status`.
 """
 
-from mmpc.native.abi import ABI_VERSION, BaseStepArgs, BaseTrackArgs, BatchArgs, FusedArgs, PlantStepArgs, ptr
+from mmpc.native.abi import (
+    ABI_VERSION,
+    BaseBatchArgs,
+    BaseStepArgs,
+    BaseTrackArgs,
+    BatchArgs,
+    FusedArgs,
+    PlantStepArgs,
+    ptr,
+)
 from mmpc.native.copy import BaseStep, NativeRobot, ReducedTerms
 from mmpc.native.loader import LIBRARY, SKIPPED, enabled, installed, kernel_path, library, status
 
@@ -29,6 +38,7 @@ __all__ = [
     "ABI_VERSION",
     "LIBRARY",
     "SKIPPED",
+    "BaseBatchArgs",
     "BaseStep",
     "BaseStepArgs",
     "BaseTrackArgs",

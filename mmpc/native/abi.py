@@ -7,7 +7,17 @@ import ctypes
 
 import numpy as np
 
-__all__ = ["ABI_VERSION", "ADDR", "BaseStepArgs", "BaseTrackArgs", "BatchArgs", "FusedArgs", "PlantStepArgs", "ptr"]
+__all__ = [
+    "ABI_VERSION",
+    "ADDR",
+    "BaseBatchArgs",
+    "BaseStepArgs",
+    "BaseTrackArgs",
+    "BatchArgs",
+    "FusedArgs",
+    "PlantStepArgs",
+    "ptr",
+]
 
 ABI_VERSION = 9
 
@@ -152,4 +162,19 @@ class BaseTrackArgs(ctypes.Structure):
         ("t_stop", ctypes.c_double),
         ("arm", ctypes.c_void_p),
         *((name, ADDR) for name in ("arm_q", "map_src", "map_dst", "q_base", "arm_kp", "arm_kd", "arm_ff", "arm_goal")),
+    ]
+
+
+class BaseBatchArgs(ctypes.Structure):
+    """The arguments of ``mmpc_base_batch_run`` (base_batch.hpp): a batch of closed-form base tracking runs."""
+
+    _fields_ = [
+        ("batch", ctypes.c_int64),
+        ("n_steps", ctypes.c_int64),
+        *((name, ctypes.c_int32) for name in ("stages", "every", "rec_every", "feedforward", "quintic", "relative")),
+        *((name, ctypes.c_double) for name in ("dt", "max_speed", "t_move", "band")),
+        *((name, ADDR) for name in ("geo", "ff", "ref", "plant", "ctrl", "x0", "kp", "kd")),
+        *((name, ADDR) for name in ("sum_e2", "sum_ed2", "tau_max", "tau_min", "settling", "final_error")),
+        ("window_end", ADDR),
+        ("diverged", ADDR),
     ]

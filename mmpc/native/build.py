@@ -27,7 +27,15 @@ SOURCE = Path(__file__).with_name("kernel.cpp")
 #: included by SOURCE
 HEADERS = tuple(
     Path(__file__).with_name(f)
-    for f in ("robot.hpp", "shared_pass.hpp", "base_step.hpp", "batch.hpp", "plant_step.hpp", "base_track.hpp")
+    for f in (
+        "robot.hpp",
+        "shared_pass.hpp",
+        "base_step.hpp",
+        "batch.hpp",
+        "plant_step.hpp",
+        "base_track.hpp",
+        "base_batch.hpp",
+    )
 )
 
 #: The compile definitions ``pinocchioConfig.cmake`` exports (INTERFACE_COMPILE_DEFINITIONS of pinocchio::

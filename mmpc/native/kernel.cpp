@@ -16,6 +16,7 @@
 // A C ABI (ctypes), no Python headers: built by the package's build backend (CMakeLists.txt: `pip install .`),
 // or at run time by `python -m mmpc.native.build`. mmpc_layout reports what the loader checks before using it.
 
+#include "base_batch.hpp"
 #include "base_step.hpp"
 #include "base_track.hpp"
 #include "batch.hpp"
@@ -384,7 +385,7 @@ void mmpc_floor_crba_rnea(
 // What mmpc/native/__init__.py checks before it uses this library (a mismatch: the library is not used): the ABI
 // version, the sizes of the argument structs it mirrors in ctypes, and the Pinocchio the library was compiled
 // against (the headers it inlined must be those of the libpinocchio_default it links at run time).
-// Writes min(n, 9) values; returns how many it has.
+// Writes min(n, 10) values; returns how many it has.
 int mmpc_layout(int64_t * out, int n)
 {
   const int64_t values[] = {
@@ -394,6 +395,7 @@ int mmpc_layout(int64_t * out, int n)
     static_cast<int64_t>(sizeof(mmpc::BaseStepArgs)),
     static_cast<int64_t>(sizeof(mmpc::PlantStepArgs)),
     static_cast<int64_t>(sizeof(mmpc::BaseTrackArgs)),
+    static_cast<int64_t>(sizeof(mmpc::BaseBatchArgs)),
     PINOCCHIO_MAJOR_VERSION,
     PINOCCHIO_MINOR_VERSION,
     PINOCCHIO_PATCH_VERSION,

@@ -12,7 +12,16 @@ from pathlib import Path
 
 import pinocchio as pin
 
-from mmpc.native.abi import ABI_VERSION, ADDR, BaseStepArgs, BaseTrackArgs, BatchArgs, FusedArgs, PlantStepArgs
+from mmpc.native.abi import (
+    ABI_VERSION,
+    ADDR,
+    BaseBatchArgs,
+    BaseStepArgs,
+    BaseTrackArgs,
+    BatchArgs,
+    FusedArgs,
+    PlantStepArgs,
+)
 
 __all__ = [
     "LIBRARY",
@@ -72,15 +81,16 @@ def layout_mismatch(lib: ctypes.CDLL) -> str | None:
         return "no mmpc_layout (an older kernel)"
     lib.mmpc_layout.restype = ctypes.c_int
     lib.mmpc_layout.argtypes = [ctypes.c_void_p, ctypes.c_int]
-    out = (ctypes.c_int64 * 9)()
-    if lib.mmpc_layout(out, 9) < 9:
+    out = (ctypes.c_int64 * 10)()
+    if lib.mmpc_layout(out, 10) < 10:
         return "mmpc_layout reports too few values"
-    abi, fused, batch, base, step, track, *built = list(out)
+    abi, fused, batch, base, step, track, base_batch, *built = list(out)
     if abi != ABI_VERSION:
         return f"ABI {abi} != {ABI_VERSION}"
-    want = tuple(ctypes.sizeof(s) for s in (FusedArgs, BatchArgs, BaseStepArgs, PlantStepArgs, BaseTrackArgs))
-    if (fused, batch, base, step, track) != want:
-        return f"argument struct sizes {(fused, batch, base, step, track)} != the loader's {want}"
+    structs = (FusedArgs, BatchArgs, BaseStepArgs, PlantStepArgs, BaseTrackArgs, BaseBatchArgs)
+    want = tuple(ctypes.sizeof(s) for s in structs)
+    if (fused, batch, base, step, track, base_batch) != want:
+        return f"argument struct sizes {(fused, batch, base, step, track, base_batch)} != the loader's {want}"
     running = tuple(int(x) for x in pin.__version__.split(".")[:3])
     if tuple(built) != running:
         return f"built against Pinocchio {'.'.join(map(str, built))}, running {pin.__version__}"
@@ -168,6 +178,7 @@ def _declare(lib: ctypes.CDLL) -> ctypes.CDLL:
     lib.mmpc_base_track_run.argtypes = [ctypes.POINTER(BaseTrackArgs)]
     lib.mmpc_floor_crba_rnea.argtypes = [ctypes.c_void_p, ctypes.c_int64, ctypes.c_int32, ADDR, ADDR, ADDR, ADDR]
     lib.mmpc_plant_step.argtypes = [ctypes.POINTER(PlantStepArgs)]
+    lib.mmpc_base_batch_run.argtypes = [ctypes.POINTER(BaseBatchArgs)]
     lib.mmpc_floor_shared.argtypes = [ctypes.c_void_p, ctypes.c_int64, ctypes.c_int32, ADDR, ADDR, ADDR, ADDR]
     return lib
 

@@ -95,19 +95,25 @@ class BatchArgs(ctypes.Structure):
     ]
 
 
+def _of(kind: type, *names: str) -> list[tuple[str, type]]:
+    """ctypes fields of one type, in order."""
+    return [(name, kind) for name in names]
+
+
+def _base_head(robot: str) -> list[tuple[str, type]]:
+    """The prefix the base structs share (base_step.hpp, plant_step.hpp, base_track.hpp): the plant's copy, its S
+    buffer and u, n_eta, the yaw's index in q and the integrator's stages."""
+    return [(robot, ctypes.c_void_p), *_of(ADDR, "S", "u"), *_of(ctypes.c_int32, "m", "yaw_q", "stages")]
+
+
 class BaseStepArgs(ctypes.Structure):
     """The arguments of ``mmpc_base_step`` (kernel.cpp)."""
 
     _fields_ = [
-        ("robot", ctypes.c_void_p),
-        ("S", ADDR),
-        ("u", ADDR),
-        ("m", ctypes.c_int32),
-        ("yaw_q", ctypes.c_int32),
-        ("stages", ctypes.c_int32),
+        *_base_head("robot"),
         ("pad", ctypes.c_int32),
         ("dt", ctypes.c_double),
-        *((name, ADDR) for name in ("q", "eta", "tau", "q_next", "eta_next", "deta")),
+        *_of(ADDR, "q", "eta", "tau", "q_next", "eta_next", "deta"),
     ]
 
 
@@ -115,21 +121,12 @@ class PlantStepArgs(ctypes.Structure):
     """The arguments of ``mmpc_plant_step`` (plant_step.hpp): the general loop's step after the controller's call."""
 
     _fields_ = [
-        ("robot", ctypes.c_void_p),
-        ("S", ADDR),
-        ("u", ADDR),
-        ("m", ctypes.c_int32),
-        ("yaw_q", ctypes.c_int32),
-        ("stages", ctypes.c_int32),
+        *_base_head("robot"),
         ("rec_every", ctypes.c_int32),
-        ("dt", ctypes.c_double),
-        ("max_speed", ctypes.c_double),
-        ("Q", ADDR),
-        ("W", ADDR),
-        ("r", ctypes.c_int64),
-        ("i", ctypes.c_int64),
-        ("k", ctypes.c_int64),
-        *((name, ADDR) for name in ("tau", "rec_q", "rec_w", "rec_a", "rec_tau")),
+        *_of(ctypes.c_double, "dt", "max_speed"),
+        *_of(ADDR, "Q", "W"),
+        *_of(ctypes.c_int64, "r", "i", "k"),
+        *_of(ADDR, "tau", "rec_q", "rec_w", "rec_a", "rec_tau"),
     ]
 
 
@@ -137,31 +134,22 @@ class BaseTrackArgs(ctypes.Structure):
     """The arguments of ``mmpc_base_track_run`` (base_track.hpp): a base's I/O-linearizing tracking loop."""
 
     _fields_ = [
-        ("plant", ctypes.c_void_p),
-        ("S", ADDR),
-        ("u", ADDR),
-        *((name, ctypes.c_int32) for name in ("m", "yaw_q", "stages", "rec_every", "every", "feedforward")),
-        *((name, ctypes.c_int32) for name in ("quintic", "c_yaw_q")),
+        *_base_head("plant"),
+        *_of(ctypes.c_int32, "rec_every", "every", "feedforward", "quintic", "c_yaw_q"),
         ("ctrl", ctypes.c_void_p),
-        ("cS", ADDR),
-        ("cu", ADDR),
-        *((name, ADDR) for name in ("geo", "kp", "kd", "ff", "ref")),
+        *_of(ADDR, "cS", "cu", "geo", "kp", "kd", "ff", "ref"),
         ("gemv", ctypes.c_void_p),
-        ("dt", ctypes.c_double),
-        ("max_speed", ctypes.c_double),
-        *((name, ctypes.c_int64) for name in ("i0", "n_steps", "k", "bad")),
-        ("status", ctypes.c_int32),
-        ("pad", ctypes.c_int32),
-        *((name, ADDR) for name in ("q", "eta", "tau", "y", "y_ref", "v_ref", "a_cmd")),
-        *((f"rec_{name}", ADDR) for name in ("t", "q", "w", "a", "tau", "y", "y_ref", "v_ref", "a_cmd")),
-        ("n_out", ctypes.c_int32),
-        ("mc", ctypes.c_int32),
-        *((f"o_{name}", ADDR) for name in ("y", "y_ref", "v_ref", "a_cmd")),
-        ("rec_phase", ADDR),
-        *((name, ctypes.c_int32) for name in ("n_arm", "phase", "n_map", "pad3")),
+        *_of(ctypes.c_double, "dt", "max_speed"),
+        *_of(ctypes.c_int64, "i0", "n_steps", "k", "bad"),
+        *_of(ctypes.c_int32, "status", "pad"),
+        *_of(ADDR, "q", "eta", "tau", "y", "y_ref", "v_ref", "a_cmd"),
+        *_of(ADDR, *(f"rec_{name}" for name in ("t", "q", "w", "a", "tau", "y", "y_ref", "v_ref", "a_cmd"))),
+        *_of(ctypes.c_int32, "n_out", "mc"),
+        *_of(ADDR, "o_y", "o_y_ref", "o_v_ref", "o_a_cmd", "rec_phase"),
+        *_of(ctypes.c_int32, "n_arm", "phase", "n_map", "pad3"),
         ("t_stop", ctypes.c_double),
         ("arm", ctypes.c_void_p),
-        *((name, ADDR) for name in ("arm_q", "map_src", "map_dst", "q_base", "arm_kp", "arm_kd", "arm_ff", "arm_goal")),
+        *_of(ADDR, "arm_q", "map_src", "map_dst", "q_base", "arm_kp", "arm_kd", "arm_ff", "arm_goal"),
     ]
 
 
@@ -169,12 +157,9 @@ class BaseBatchArgs(ctypes.Structure):
     """The arguments of ``mmpc_base_batch_run`` (base_batch.hpp): a batch of closed-form base tracking runs."""
 
     _fields_ = [
-        ("batch", ctypes.c_int64),
-        ("n_steps", ctypes.c_int64),
-        *((name, ctypes.c_int32) for name in ("stages", "every", "rec_every", "feedforward", "quintic", "relative")),
-        *((name, ctypes.c_double) for name in ("dt", "max_speed", "t_move", "band")),
-        *((name, ADDR) for name in ("geo", "ff", "ref", "plant", "ctrl", "x0", "kp", "kd")),
-        *((name, ADDR) for name in ("sum_e2", "sum_ed2", "tau_max", "tau_min", "settling", "final_error")),
-        ("window_end", ADDR),
-        ("diverged", ADDR),
+        *_of(ctypes.c_int64, "batch", "n_steps"),
+        *_of(ctypes.c_int32, "stages", "every", "rec_every", "feedforward", "quintic", "relative"),
+        *_of(ctypes.c_double, "dt", "max_speed", "t_move", "band"),
+        *_of(ADDR, "geo", "ff", "ref", "plant", "ctrl", "x0", "kp", "kd"),
+        *_of(ADDR, "sum_e2", "sum_ed2", "tau_max", "tau_min", "settling", "final_error", "window_end", "diverged"),
     ]

@@ -9,6 +9,8 @@
 
 #pragma once
 
+#include "base_track.hpp"
+
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -98,70 +100,19 @@ namespace mmpc
     int64_t n_samples = 0, n_moving = 0;
     double t_last_moving = 0.0;
     auto control = [&](double t) { // base_track_control with the closed-form torques
-      double pos[2], vel[2], acc[2];
-      const double T = r[4];
-      if (t < 0.0 || t > T)
-        for (int j = 0; j < 2; ++j)
-        {
-          pos[j] = t < 0.0 ? r[j] : r[2 + j];
-          vel[j] = 0.0;
-          acc[j] = 0.0;
-        }
-      else
-      {
-        const double tau_ = t / T;
-        if (!a->quintic)
-          for (int j = 0; j < 2; ++j)
-          {
-            const double delta = r[2 + j] - r[j];
-            pos[j] = r[j] + tau_ * delta;
-            vel[j] = delta / T;
-            acc[j] = 0.0;
-          }
-        else
-        {
-          const double sq = std::pow(tau_, 3.0) * (10.0 - 15.0 * tau_ + 6.0 * std::pow(tau_, 2.0));
-          const double ds = 30.0 * std::pow(tau_, 2.0) * std::pow(1.0 - tau_, 2.0) / T;
-          const double dds = 60.0 * tau_ * (1.0 - tau_) * (1.0 - 2.0 * tau_) / std::pow(T, 2.0);
-          for (int j = 0; j < 2; ++j)
-          {
-            const double delta = r[2 + j] - r[j];
-            pos[j] = r[j] + sq * delta;
-            vel[j] = ds * delta;
-            acc[j] = dds * delta;
-          }
-        }
-      }
+      double pos[2], vel[2], acc[2], ac[2], u[2];
+      line_sample(r, a->quintic != 0, t, pos, vel, acc);
       const double c = std::cos(s.th), sn = std::sin(s.th);
-      yv[0] = s.x + (c * g[6] - sn * g[7]);
-      yv[1] = s.y + (sn * g[6] + c * g[7]);
       for (int j = 0; j < 2; ++j)
       {
         yr[j] = pos[j];
         vr[j] = vel[j];
       }
-      const double fwd = g[0] * s.e0 + g[1] * s.e1, thd = g[2] * s.e0 + g[3] * s.e1;
-      const double bx = fwd - thd * g[5], by = thd * g[4];
-      const double yd0 = c * bx - sn * by, yd1 = sn * bx + c * by;
-      double ac[2];
-      for (int j = 0; j < 2; ++j)
-      {
-        const double e = pos[j] - yv[j];
-        const double ed = a->feedforward ? vel[j] - (j ? yd1 : yd0) : -(j ? yd1 : yd0);
-        const double aref = a->feedforward ? acc[j] : 0.0;
-        ac[j] = (kp[j] * e + kd[j] * ed) + a->ff[j] * aref;
-      }
-      const double wx = ac[0] + thd * (sn * bx + c * by);
-      const double wy = ac[1] - thd * (c * bx - sn * by);
-      const double qx = c * wx + sn * wy, qy = -sn * wx + c * wy;
-      const double thdd = qy / g[4];
-      const double fw = qx + g[5] * thdd;
-      const double u0 = g[8] * (fw + g[11] * thdd) / g[10];
-      const double u1 = g[9] * (fw - g[11] * thdd) / g[10];
+      io_law(g, kp, kd, a->ff, a->feedforward != 0, s.x, s.y, c, sn, s.e0, s.e1, pos, vel, acc, yv, ac, u);
       double vb[2];
       cf_vbar(kc, s.e0, s.e1, vb);
-      tau[0] = (kc[10] * u0 + kc[11] * u1) + vb[0];
-      tau[1] = (kc[12] * u0 + kc[13] * u1) + vb[1];
+      tau[0] = (kc[10] * u[0] + kc[11] * u[1]) + vb[0];
+      tau[1] = (kc[12] * u[0] + kc[13] * u[1]) + vb[1];
     };
     auto sample = [&](int64_t i) {
       const double t = static_cast<double>(i) * dt;

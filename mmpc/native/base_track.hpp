@@ -91,16 +91,10 @@ namespace mmpc
     const double * arm_goal;
   };
 
-  // One call of IOTracking at t: the outputs into a->y .. a->a_cmd, the torques into tau (m).
-  inline void base_track_control(BaseTrackArgs * a, Robot & C, double t, const double * q, const double * eta,
-    double * tau)
+  // reference.sample(t) of a straight line (ClampedReference.sample, StraightLine._at): ref = start (2), goal (2),
+  // duration; quintic: the quintic profile, else linear.
+  inline void line_sample(const double * r, bool quintic, double t, double * pos, double * vel, double * acc)
   {
-    const double * g = a->geo;
-    const double * r = a->ref;
-    const Gemv gemv = reinterpret_cast<Gemv>(a->gemv);
-    const int m = a->mc, nvc = C.model.nv;
-    // reference.sample(t) (ClampedReference.sample, StraightLine._at)
-    double pos[2], vel[2], acc[2];
     const double T = r[4];
     if (t < 0.0 || t > T)
     {
@@ -114,7 +108,7 @@ namespace mmpc
     else
     {
       const double tau_ = t / T;
-      if (!a->quintic)
+      if (!quintic)
         for (int j = 0; j < 2; ++j)
         {
           const double delta = r[2 + j] - r[j];
@@ -136,37 +130,55 @@ namespace mmpc
         }
       }
     }
-    const double th = q[a->c_yaw_q], c = std::cos(th), sn = std::sin(th);
-    // io.output(q): C in the world
+  }
+
+  // The law and the closed-form I/O linearization of C (IOTracking.__call__ past the reference): C's position y
+  // from the base's (x, y) and yaw (c, sn = cos, sin), the law's a_cmd (np.add(kp e + kd e_dot, ff a_ref)) and the
+  // wheel accelerations u (DiffDrivePointOutput.wheel_inputs, DiffDriveModel.wheel_rates). g: BaseTrackArgs.geo.
+  inline void io_law(const double * g, const double * kp, const double * kd, const double * ff, bool feedforward,
+    double x, double y, double c, double sn, double er, double el, const double * pos, const double * vel,
+    const double * acc, double * y_out, double * a_cmd, double * u)
+  {
     const double rx = c * g[6] - sn * g[7], ry = sn * g[6] + c * g[7];
-    a->y[0] = q[0] + rx;
-    a->y[1] = q[1] + ry;
-    a->y_ref[0] = pos[0];
-    a->y_ref[1] = pos[1];
-    a->v_ref[0] = vel[0];
-    a->v_ref[1] = vel[1];
+    y_out[0] = x + rx;
+    y_out[1] = y + ry;
     // io.output_velocity (DiffDrivePointOutput._body, unicycle_velocity)
-    const double er = eta[0], el = eta[1];
     const double fwd = g[0] * er + g[1] * el, thd = g[2] * er + g[3] * el;
     const double bx = fwd - thd * g[5], by = thd * g[4];
     const double yd0 = c * bx - sn * by, yd1 = sn * bx + c * by;
-    // the law: np.add(kp e + kd e_dot, ff a_ref)
     for (int j = 0; j < 2; ++j)
     {
-      const double e = pos[j] - a->y[j];
-      const double ed = a->feedforward ? vel[j] - (j ? yd1 : yd0) : -(j ? yd1 : yd0);
-      const double aref = a->feedforward ? acc[j] : 0.0;
-      a->a_cmd[j] = (a->kp[j] * e + a->kd[j] * ed) + a->ff[j] * aref;
+      const double e = pos[j] - y_out[j];
+      const double ed = feedforward ? vel[j] - (j ? yd1 : yd0) : -(j ? yd1 : yd0);
+      const double aref = feedforward ? acc[j] : 0.0;
+      a_cmd[j] = (kp[j] * e + kd[j] * ed) + ff[j] * aref;
     }
-    // wheel_inputs (DiffDrivePointOutput.wheel_inputs, DiffDriveModel.wheel_rates)
-    const double wx = a->a_cmd[0] + thd * (sn * bx + c * by);
-    const double wy = a->a_cmd[1] - thd * (c * bx - sn * by);
+    const double wx = a_cmd[0] + thd * (sn * bx + c * by);
+    const double wy = a_cmd[1] - thd * (c * bx - sn * by);
     const double qx = c * wx + sn * wy, qy = -sn * wx + c * wy;
     const double thdd = qy / g[4];
     const double fw = qx + g[5] * thdd;
-    VectorXd u = VectorXd::Zero(m);
     u[0] = g[8] * (fw + g[11] * thdd) / g[10];
     u[1] = g[9] * (fw - g[11] * thdd) / g[10];
+  }
+
+  // One call of IOTracking at t: the outputs into a->y .. a->a_cmd, the torques into tau (m).
+  inline void base_track_control(BaseTrackArgs * a, Robot & C, double t, const double * q, const double * eta,
+    double * tau)
+  {
+    const Gemv gemv = reinterpret_cast<Gemv>(a->gemv);
+    const int m = a->mc, nvc = C.model.nv;
+    double pos[2], vel[2], acc[2];
+    line_sample(a->ref, a->quintic != 0, t, pos, vel, acc);
+    const double th = q[a->c_yaw_q], c = std::cos(th), sn = std::sin(th);
+    for (int j = 0; j < 2; ++j)
+    {
+      a->y_ref[j] = pos[j];
+      a->v_ref[j] = vel[j];
+    }
+    VectorXd u = VectorXd::Zero(m);
+    io_law(a->geo, a->kp, a->kd, a->ff, a->feedforward != 0, q[0], q[1], c, sn, eta[0], eta[1], pos, vel, acc, a->y,
+      a->a_cmd, u.data());
     // inverse_dynamics: S filled at q, v = S eta, acc = S u (+ Sdot eta), tau = S^T RNEA(q, v, acc)
     const double * cu = a->cu;
     double * S = a->cS;

@@ -16,9 +16,9 @@
 // A C ABI (ctypes), no Python headers: built by the package's build backend (CMakeLists.txt: `pip install .`),
 // or at run time by `python -m mmpc.native.build`. mmpc_layout reports what the loader checks before using it.
 
-#include "base_batch.hpp"
 #include "base_step.hpp"
 #include "base_track.hpp"
+#include "base_batch.hpp"
 #include "batch.hpp"
 #include "plant_step.hpp"
 #include "robot.hpp"

@@ -8,7 +8,15 @@ import importlib
 import pytest
 
 #: Modules whose docstrings carry examples (load_robot, simulate, simulate_batch, predictive_law, MujocoArmPlant).
-MODULES = ("mmpc.robot", "mmpc.sim.closed_loop", "mmpc.sim.batch", "mmpc.control.predictive", "mmpc.sim.mujoco_plant")
+MODULES = (
+    "mmpc.robot",
+    "mmpc.sim.closed_loop",
+    "mmpc.sim.batch",
+    "mmpc.control.predictive",
+    "mmpc.sim.mujoco_plant",
+    "mmpc.base.diff_drive",
+    "mmpc.sim.base_batch",
+)
 
 
 @pytest.mark.parametrize("name", MODULES)

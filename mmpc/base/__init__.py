@@ -11,6 +11,7 @@
 """
 
 from mmpc.base.diff_drive import DiffDriveModel, RollingResiduals, UnicycleVelocity
+from mmpc.base.diff_drive_closed_form import ClosedFormDynamics
 from mmpc.base.diff_drive_geometry import DiffDriveGeometry
 from mmpc.base.omni import OMNI_WHEEL_JOINTS, OmniBase, OmniGeometry
 from mmpc.base.protocol import BaseRates, MobileBase, PointOutput, ReducedDynamics
@@ -20,6 +21,7 @@ __all__ = [
     "BASE_KINDS",
     "OMNI_WHEEL_JOINTS",
     "BaseRates",
+    "ClosedFormDynamics",
     "DiffDriveGeometry",
     "DiffDriveModel",
     "MobileBase",

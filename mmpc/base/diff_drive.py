@@ -383,7 +383,20 @@ class DiffDriveModel:
         """This base's reduced dynamics in closed form (:mod:`mmpc.base.diff_drive_closed_form`: constant M̄, V̄
         quadratic in eta, from the model's masses, inertias and placements), or ``None``: the robot has other joints
         than the planar root and the wheels, its wheels are not symmetric about their axes, ..., or a subclass
-        overrides a method that form replaces (the dynamics, the rates, the wheels' velocity map)."""
+        overrides a method that form replaces (the dynamics, the rates, the wheels' velocity map).
+
+        Examples:
+            >>> import numpy as np
+            >>> from mmpc.base import DiffDriveModel
+            >>> from mmpc.compose import base_robot
+            >>> base = DiffDriveModel(base_robot("diff_drive"))
+            >>> cf = base.closed_form_dynamics()
+            >>> q, eta = base.robot.neutral(), np.array([2.0, -1.0])
+            >>> bool(np.allclose(cf.M_bar, base.reduced_dynamics(q, eta).M_bar, rtol=1e-12))
+            True
+            >>> bool(np.allclose(cf.V_bar(eta), base.reduced_dynamics(q, eta).V_bar, rtol=1e-12))
+            True
+        """
         cls = type(self)
         names = ["_terms", "reduced_dynamics", "rates", "native_step", "inverse_dynamics"]
         names += ["unicycle_velocity", "_fill_S"]

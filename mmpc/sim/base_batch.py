@@ -21,14 +21,25 @@ noise, saturation, delay or a measured computing time.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from mmpc.base.diff_drive_closed_form import ClosedFormDynamics
 from mmpc.native import BaseBatchArgs, library, ptr
 from mmpc.sim.integrators import integrator
 from mmpc.sim.settings import SimSettings
 
-__all__ = ["BaseBatchMetrics", "ClosedFormBatch"]
+__all__ = ["BaseBatchMetrics", "ClosedFormBase", "ClosedFormBatch"]
+
+
+@runtime_checkable
+class ClosedFormBase(Protocol):
+    """A base whose reduced dynamics have a closed form (:meth:`mmpc.base.DiffDriveModel.closed_form_dynamics`)."""
+
+    def closed_form_dynamics(self) -> ClosedFormDynamics | None:
+        """The closed form's constants, or ``None`` when this base (or a subclass's override) has none."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -54,7 +65,29 @@ class ClosedFormBatch:
 
     @classmethod
     def create(cls, plant: object, controller: object, settings: SimSettings) -> ClosedFormBatch | None:
-        """The batch runner of ``controller`` on ``plant``, or ``None`` (module docstring)."""
+        """The batch runner of ``controller`` on ``plant``, or ``None`` (module docstring).
+
+        Examples:
+            >>> import numpy as np
+            >>> from mmpc.base import DiffDriveModel
+            >>> from mmpc.compose import base_robot
+            >>> from mmpc.control.base_tracking import IOTracking
+            >>> from mmpc.control.io_linearization import IOLinearization
+            >>> from mmpc.control.laws import PDLaw
+            >>> from mmpc.plan import StraightLine
+            >>> from mmpc.sim import SimSettings
+            >>> robot = base_robot("diff_drive")
+            >>> base = DiffDriveModel(robot)
+            >>> io = IOLinearization(base, 0.1, 0.0)
+            >>> start = io.output(robot.neutral())
+            >>> ctrl = IOTracking(io, PDLaw.create(81.0, 12.7, 2), StraightLine(start, start + [3.0, 2.0], 2.0))
+            >>> batch = ClosedFormBatch.create(base, ctrl, SimSettings(duration=3.0))
+            >>> kp = np.array([[81.0, 81.0], [49.0, 49.0]])
+            >>> kd = np.array([[12.7, 12.7], [9.9, 9.9]])
+            >>> m = batch.run(robot.neutral(), np.zeros(2), kp, kd, window=2.0, band=0.05, relative=True)
+            >>> m.fitness.shape, bool(m.diverged.any())
+            ((2,), False)
+        """
         lib = library()
         terms_of = getattr(controller, "tracking_terms", None)
         terms = terms_of() if callable(terms_of) else None
@@ -62,9 +95,8 @@ class ClosedFormBatch:
         plain = settings.tau_limit is None and settings.delay_steps == 0 and settings.noise_std == 0.0
         if lib is None or terms is None or stages not in (1, 4) or not plain or settings.compute_delay is not None:
             return None
-        cf_plant, cf_ctrl = (getattr(x, "closed_form_dynamics", None) for x in (plant, terms.base))
-        plant_cf = cf_plant() if callable(cf_plant) else None
-        ctrl_cf = cf_ctrl() if callable(cf_ctrl) else None
+        plant_cf = plant.closed_form_dynamics() if isinstance(plant, ClosedFormBase) else None
+        ctrl_cf = terms.base.closed_form_dynamics() if isinstance(terms.base, ClosedFormBase) else None
         geometry = getattr(terms.base, "tracking_geometry", None)
         found = geometry() if callable(geometry) else None
         if plant_cf is None or ctrl_cf is None or found is None:

@@ -78,21 +78,32 @@ namespace mmpc
     const int * st = w.start.data();
     double * MS = w.MS.data();
     for (int j = 0; j < m; ++j)
-      for (int i = 0; i < n; ++i)
+    { // MS(:, j): the terms k of S's column j one after the other (each entry's sum in k order)
+      double * col = MS + j * n;
+      if (st[j] == st[j + 1])
+        for (int i = 0; i < n; ++i)
+          col[i] = 0.0;
+      for (int t = st[j]; t < st[j + 1]; ++t)
       {
-        double s = 0.0;
-        if (st[j] < st[j + 1])
+        const int k = rows[t];
+        const double sk = S[k * m + j];
+        const double * up = M + k * n; // M(0..k, k): column k's upper part
+        if (t == st[j])
         {
-          int k = rows[st[j]];
-          s = M[i <= k ? i + k * n : k + i * n] * S[k * m + j];
-          for (int t = st[j] + 1; t < st[j + 1]; ++t)
-          {
-            k = rows[t];
-            s += M[i <= k ? i + k * n : k + i * n] * S[k * m + j];
-          }
+          for (int i = 0; i <= k; ++i)
+            col[i] = up[i] * sk;
+          for (int i = k + 1; i < n; ++i)
+            col[i] = M[k + i * n] * sk; // M(i, k) = M(k, i), row k
         }
-        MS[i + j * n] = s;
+        else
+        {
+          for (int i = 0; i <= k; ++i)
+            col[i] += up[i] * sk;
+          for (int i = k + 1; i < n; ++i)
+            col[i] += M[k + i * n] * sk;
+        }
       }
+    }
     for (int b = 0; b < m; ++b)
       for (int a = lower ? b : 0; a < m; ++a)
       {

@@ -1,6 +1,7 @@
 // mmpc native kernel: the fused computed-torque closed loop of mmpc.sim.closed_loop in C++ (this file), and the
 // reduced dynamics and integration step of a differential-drive base (base_step.hpp), the batched loop's common
-// case (batch.hpp). One translation unit:
+// case (batch.hpp), the general loop's step (plant_step.hpp), the base's tracking loop (base_track.hpp) and a batch
+// of base runs on the closed-form dynamics (base_batch.hpp). One translation unit:
 // robot.hpp (the copied robot and the calls into the library), shared_pass.hpp (RNEA and ABA in one sweep).
 //
 // The dynamics are Pinocchio's own: this file links libpinocchio_default (the library behind the `pin`

@@ -7,8 +7,8 @@ step runs RNEA and ABA with one shared forward sweep when the controller's model
 :class:`mmpc.base.DiffDriveModel` uses it for its reduced dynamics (M̄, V̄: one CRBA, one RNEA and the
 products with S in one call) and for its whole integration step (:class:`BaseStep`);
 :mod:`mmpc.sim.base_batch` for a batch of base runs on the closed-form dynamics (:class:`BaseBatchArgs`).
-``pip install`` builds it (CMakeLists.txt, installed as ``mmpc/native/libmmpc_kernel.so``); a work tree without an install
-builds it at run time with ``python -m mmpc.native.build``. The package's build is used first, the run-time
+``pip install`` builds it (CMakeLists.txt, installed as ``mmpc/native/libmmpc_kernel.so``); a work tree without an
+install builds it at run time with ``python -m mmpc.native.build``. The package's build is used first, the run-time
 build otherwise; either is used only when its ABI, argument-struct sizes, Pinocchio version and (for the
 package's build) sources match this module's (``mmpc_layout``). ``MMPC_NATIVE=0`` switches it off.
 

@@ -8,7 +8,7 @@ import importlib
 import pytest
 
 #: Modules whose docstrings carry examples (load_robot, simulate, simulate_batch, predictive_law, MujocoArmPlant,
-#: compose_mobile_manipulator).
+#: compose_mobile_manipulator, DiffDriveModel.closed_form_dynamics, the base batch).
 MODULES = (
     "mmpc.robot",
     "mmpc.sim.closed_loop",
@@ -17,6 +17,8 @@ MODULES = (
     "mmpc.sim.mujoco_plant",
     "mmpc.compose.arm_on_base",
     "mmpc.sim.mujoco.arm",
+    "mmpc.base.diff_drive",
+    "mmpc.sim.base_batch",
 )
 
 

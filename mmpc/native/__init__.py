@@ -5,9 +5,10 @@ otherwise runs in Python (an arm, computed torque with a PD law on a set point; 
 delay only here); the results are those of the general Python loop, bit for bit (tests/test_native.py). Its
 step runs RNEA and ABA with one shared forward sweep when the controller's model is the plant's (shared_pass.hpp).
 :class:`mmpc.base.DiffDriveModel` uses it for its reduced dynamics (M̄, V̄: one CRBA, one RNEA and the
-products with S in one call) and for its whole integration step (:class:`BaseStep`). ``pip install``
-builds it (CMakeLists.txt, installed as ``mmpc/native/libmmpc_kernel.so``); a work tree without an install
-builds it at run time with ``python -m mmpc.native.build``. The package's build is used first, the run-time
+products with S in one call) and for its whole integration step (:class:`BaseStep`);
+:mod:`mmpc.sim.base_batch` for a batch of base runs on the closed-form dynamics (:class:`BaseBatchArgs`).
+``pip install`` builds it (CMakeLists.txt, installed as ``mmpc/native/libmmpc_kernel.so``); a work tree without an
+install builds it at run time with ``python -m mmpc.native.build``. The package's build is used first, the run-time
 build otherwise; either is used only when its ABI, argument-struct sizes, Pinocchio version and (for the
 package's build) sources match this module's (``mmpc_layout``). ``MMPC_NATIVE=0`` switches it off.
 
@@ -21,7 +22,16 @@ when ``MMPC_NATIVE=0`` switched it off or a model has a joint it does not copy. 
 them on stderr (``--quiet`` silences them); ``mmpc doctor`` prints :func:`status`.
 """
 
-from mmpc.native.abi import ABI_VERSION, BaseStepArgs, BaseTrackArgs, BatchArgs, FusedArgs, PlantStepArgs, ptr
+from mmpc.native.abi import (
+    ABI_VERSION,
+    BaseBatchArgs,
+    BaseStepArgs,
+    BaseTrackArgs,
+    BatchArgs,
+    FusedArgs,
+    PlantStepArgs,
+    ptr,
+)
 from mmpc.native.copy import BaseStep, NativeRobot, ReducedTerms
 from mmpc.native.loader import LIBRARY, SKIPPED, enabled, installed, kernel_path, library, status
 
@@ -29,6 +39,7 @@ __all__ = [
     "ABI_VERSION",
     "LIBRARY",
     "SKIPPED",
+    "BaseBatchArgs",
     "BaseStep",
     "BaseStepArgs",
     "BaseTrackArgs",

@@ -1,6 +1,7 @@
 // mmpc native kernel: the fused computed-torque closed loop of mmpc.sim.closed_loop in C++ (this file), and the
 // reduced dynamics and integration step of a differential-drive base (base_step.hpp), the batched loop's common
-// case (batch.hpp). One translation unit:
+// case (batch.hpp), the general loop's step (plant_step.hpp), the base's tracking loop (base_track.hpp) and a batch
+// of base runs on the closed-form dynamics (base_batch.hpp). One translation unit:
 // robot.hpp (the copied robot and the calls into the library), shared_pass.hpp (RNEA and ABA in one sweep).
 //
 // The dynamics are Pinocchio's own: this file links libpinocchio_default (the library behind the `pin`
@@ -18,6 +19,7 @@
 
 #include "base_step.hpp"
 #include "base_track.hpp"
+#include "base_batch.hpp"
 #include "batch.hpp"
 #include "plant_step.hpp"
 #include "robot.hpp"
@@ -66,7 +68,7 @@ extern "C" {
 // Bumped whenever a signature or the FusedArgs layout changes (checked by the Python loader).
 int mmpc_abi_version()
 {
-  return 8;
+  return 9;
 }
 
 // njoints bodies after the universe; per joint: parent index, kind (0-2 RX RY RZ, 3 revolute about axis,
@@ -384,7 +386,7 @@ void mmpc_floor_crba_rnea(
 // What mmpc/native/__init__.py checks before it uses this library (a mismatch: the library is not used): the ABI
 // version, the sizes of the argument structs it mirrors in ctypes, and the Pinocchio the library was compiled
 // against (the headers it inlined must be those of the libpinocchio_default it links at run time).
-// Writes min(n, 9) values; returns how many it has.
+// Writes min(n, 10) values; returns how many it has.
 int mmpc_layout(int64_t * out, int n)
 {
   const int64_t values[] = {
@@ -394,6 +396,7 @@ int mmpc_layout(int64_t * out, int n)
     static_cast<int64_t>(sizeof(mmpc::BaseStepArgs)),
     static_cast<int64_t>(sizeof(mmpc::PlantStepArgs)),
     static_cast<int64_t>(sizeof(mmpc::BaseTrackArgs)),
+    static_cast<int64_t>(sizeof(mmpc::BaseBatchArgs)),
     PINOCCHIO_MAJOR_VERSION,
     PINOCCHIO_MINOR_VERSION,
     PINOCCHIO_PATCH_VERSION,

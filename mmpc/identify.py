@@ -58,8 +58,10 @@ def differentiate(
     dt = float(np.median(np.diff(t)))
     if not (dt > 0 and np.allclose(np.diff(t), dt, rtol=1e-6, atol=1e-12)):
         raise ParameterError("the samples must be uniformly spaced in time (record_every constant, no gaps)")
+    if isinstance(window, bool) or not isinstance(window, int | float) or not (math.isfinite(window) and window > 0):
+        raise ParameterError(f"window = {window!r} s must be a finite number > 0")
     n = round(window / dt) // 2 * 2 + 1
-    if not (math.isfinite(window) and window > 0) or n <= polyorder + 1 or n > t.size:
+    if n <= polyorder + 1 or n > t.size:
         raise ParameterError(
             f"window = {window!r} s is {n} samples at dt = {dt:g} s: needs more than {polyorder + 1} and at most "
             f"the {t.size} samples recorded"

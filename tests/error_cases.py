@@ -503,6 +503,20 @@ CASES = [
         "no such recording",
     ),
     c("render-fps", "a frame rate <= 0", "render {tmp}/run.npz --fps 0", errors.ParameterError, "fps"),
+    c(
+        "identify-window-nan",
+        "mmpc identify with a non-finite window",
+        "identify {tmp}/run.npz --window nan",
+        errors.ParameterError,
+        "window = nan s must be a finite number > 0",
+    ),
+    c(
+        "identify-seed",
+        "mmpc identify with a negative noise seed",
+        "identify {tmp}/run.npz --noise-seed -1",
+        errors.ParameterError,
+        "--noise-seed = -1",
+    ),
     # robustness study
     c(
         "robust-samples",

@@ -74,6 +74,8 @@ def run_identify(args: argparse.Namespace) -> int:
     noise = float(settings.get("noise_std", 0.0) if args.noise_std is None else args.noise_std)
     if not (math.isfinite(noise) and noise >= 0):
         raise ParameterError(f"--noise-std = {noise!r} must be >= 0 [rad]")
+    if args.noise_seed < 0:
+        raise ParameterError(f"--noise-seed = {args.noise_seed} must be an integer >= 0")
     q = rec.q
     if noise > 0:
         q = q + np.random.default_rng(args.noise_seed).normal(0.0, noise, q.shape)

@@ -119,6 +119,8 @@ def write_atomically(path: str | os.PathLike[str], write: Callable[[BinaryIO], o
         os.replace(tmp, path)
         done = True
         return size
+    except OutputError:
+        raise  # already one line naming the path (an OSError too: not wrapped a second time)
     except OSError as exc:
         raise _error(path, what, _cause(exc)) from None
     finally:
@@ -163,6 +165,8 @@ def check_writable(path: str | os.PathLike[str], kind: Literal["file", "dir"] = 
         if not base.is_dir():
             raise _error(p, what, f"{base} is not a directory")
         _probe(base, p, what)
+    except OutputError:
+        raise  # already one line naming the path (an OSError too: not wrapped a second time)
     except OSError as exc:
         raise _error(p, what, _cause(exc)) from None
     return p

@@ -210,6 +210,7 @@ def test_write_atomically_os_errors_are_one_line(tmp_path: Path) -> None:
             write_atomically(path, nospace, "the thing")
         assert type(info.value) is OutputError and "\n" not in str(info.value)
         assert str(info.value).startswith(f"{path}: cannot write the thing: ") and cause in str(info.value)
+        assert str(info.value).count("cannot write") == 1, str(info.value)  # the path named once, not twice
     assert _tree(tmp_path) == {"dir": None, "file": SENTINEL}
 
 
@@ -223,8 +224,12 @@ def test_check_writable_creates_nothing(tmp_path: Path) -> None:
         (tmp_path / "file", "dir", "not a directory"),
         (tmp_path / "file" / "sub", "dir", f"{tmp_path / 'file'} is not a directory"),
     ]:
-        with pytest.raises(MmpcError, match=f"cannot write the file: {cause}"):
+        with pytest.raises(MmpcError, match=f"cannot write the file: {cause}") as info:
             check_writable(path, kind)  # type: ignore[arg-type]
+        assert str(info.value) == f"{path}: cannot write the file: {cause}"
+    with pytest.raises(OutputError) as info:
+        check_writable("/proc/x.npz")
+    assert str(info.value).count("cannot write") == 1, str(info.value)
     assert _tree(tmp_path) == {"file": SENTINEL}
 
 

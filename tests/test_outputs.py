@@ -260,3 +260,23 @@ def test_the_four_writers_raise_one_line(recording: Path, tmp_path: Path) -> Non
             call(target)
         assert _tree(tmp_path) == {"taken.png": None}
         target.rmdir()
+
+
+@pytest.mark.parametrize(
+    ("extra", "expect"),
+    [
+        (["--html", "{tmp}/a.html", "--fps", "nan"], "--fps = nan must be a positive frame rate"),
+        (["--html", "{tmp}/a.html", "--fps", "0"], "--fps = 0.0 must be a positive frame rate"),
+        (["--fps", "10"], "--fps applies with --html"),
+        (["--camera", "fixed"], "--camera applies with --html"),
+    ],
+    ids=["fps-nan", "fps-zero", "fps-without-html", "camera-without-html"],
+)
+def test_run_animation_options_checked_before_the_simulation(
+    extra: list[str], expect: str, tmp_path: Path, capsys: pytest.CaptureFixture[str], no_simulation: None
+) -> None:
+    """A bad --fps is refused before the run (not after minutes of simulation); --fps/--camera without --html
+    would be silently ignored."""
+    assert main(["run", SPEC, *SHORT, *[a.format(tmp=tmp_path) for a in extra]]) == 2
+    assert expect in _one_line_error(capsys, expect.split(" ")[0])
+    assert _tree(tmp_path) == {}

@@ -10,6 +10,7 @@ exits 130 and a closed pipe 141, quietly.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 import traceback
@@ -18,7 +19,7 @@ from typing import Any, Literal, NoReturn
 
 from mmpc.app.doctor import configure_logging, run_doctor
 from mmpc.app.jsonio import dumps
-from mmpc.errors import MmpcError, one_line
+from mmpc.errors import MmpcError, ParameterError, one_line
 
 
 class _Parser(argparse.ArgumentParser):
@@ -79,6 +80,15 @@ def _check_outputs(args: argparse.Namespace) -> None:
         ("plots", "dir", PLOTS),
         ("html", "file", HTML),
     )
+    if not args.html:  # the animation's options would have no effect
+        for option in ("fps", "camera"):
+            if getattr(args, option) is not None:
+                raise ParameterError(f"--{option} applies with --html; without it, it would have no effect")
+    else:
+        args.fps = 30.0 if args.fps is None else args.fps
+        args.camera = args.camera or "auto"
+        if not (math.isfinite(args.fps) and args.fps > 0):  # before the simulation, not after it
+            raise ParameterError(f"--fps = {args.fps!r} must be a positive frame rate [1/s]")
     for option, kind, what in outputs:
         value = getattr(args, option, None)
         if not value:
@@ -221,12 +231,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--record", metavar="FILE.npz", help="save the recording")
     run.add_argument("--plots", metavar="DIR", help="write the thesis figures of this experiment (PNG and SVG)")
     run.add_argument("--html", metavar="OUT.html", help="write a self-contained animation")
-    run.add_argument("--fps", type=float, default=30.0, help="animation frame rate (default 30)")
+    run.add_argument("--fps", type=float, default=None, help="with --html: animation frame rate (default 30)")
     run.add_argument(
         "--camera",
         choices=["auto", "follow", "fixed"],
-        default="auto",
-        help="animation camera: follow the robot, fixed, or auto (follow mobile robots)",
+        default=None,
+        help="with --html: animation camera: follow the robot, fixed, or auto (the default: follow mobile robots)",
     )
     run.add_argument("--progress", action="store_true", help="show a progress bar")
     run.add_argument("--strict", action="store_true", help="exit 1 when the task is not done (metrics.done)")

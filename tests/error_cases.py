@@ -511,6 +511,13 @@ CASES = [
         "window = nan s must be a finite number > 0",
     ),
     c(
+        "identify-other-name",
+        "mmpc identify on a recording from another robot (name)",
+        "identify {tmp}/ur5.npz",
+        errors.RecordingError,
+        "'ur5'",
+    ),
+    c(
         "identify-seed",
         "mmpc identify with a negative noise seed",
         "identify {tmp}/run.npz --noise-seed -1",
@@ -610,6 +617,20 @@ CASES = [
         f"run {T2} --set controller.params={{{{gain=1.0}}}}",
         errors.SpecError,
         "[controller] params: read by 'fl-cmpc' and 'custom' only",
+    ),
+    c(
+        "key-of-another-controller",
+        "a [controller] key its kind does not read (fl-cmpc's horizon on fl-mpc)",
+        f"run {T2} --set controller.horizon_steps=10",
+        errors.SpecError,
+        "[controller] horizon_steps: read by 'fl-cmpc' only, not by kind 'fl-mpc'",
+    ),
+    c(
+        "key-of-another-base-controller",
+        "a [base_controller] key its kind does not read (fl-adaptive's gamma)",
+        f"run {MMR} --set base_controller.gamma=1.0",
+        errors.SpecError,
+        "[base_controller] gamma: read by 'fl-adaptive' only, not by kind 'fl-mpc'",
     ),
     # the controller boundary
     c(

@@ -95,3 +95,24 @@ def test_identify_errors(recording, capsys):
     assert "--noise-std" in capsys.readouterr().err
     assert main(["identify", str(recording.with_suffix(".missing.npz"))]) == 2
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+def test_identify_reads_a_robot_with_locked_joints(tmp_path, capsys):
+    """A run with ``[robot] lock_joints`` records the reduced q: mmpc identify loads the robot with the same joints
+    locked (as mmpc render does), instead of refusing the recording as another robot's."""
+    rec = tmp_path / "locked.npz"
+    sets = [
+        "task.duration=0.6",
+        "robot.lock_joints=['joint6']",
+        "task.q0=[0.0, -1.0, 0.4, 2.3, 0.4]",
+        "task.q_goal=[0.5, 0.0, 1.5, 3.1, 0.8]",
+        "controller.kp=21.0",
+        "controller.kd=9.0",
+    ]
+    argv = ["run", str(ROOT / "controllers/thesis_6dof_excitation.toml"), "--record", str(rec)]
+    assert main([*argv, *[a for s in sets for a in ("--set", s)]]) == 0
+    capsys.readouterr()
+    assert main(["identify", str(rec), "--window", "0.1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["bodies"] == ["joint5"]  # joint6 locked: the end effector rides on joint 5's body
+    assert out["equations"] > 0 and np.isfinite(out["residual_rms"])

@@ -20,6 +20,7 @@ from mmpc.errors import MmpcError, ParameterError, RecordingError
 from mmpc.identify import Identification, identify_bodies
 from mmpc.robot import Robot, load_robot
 from mmpc.sim.recording import Recording, load
+from mmpc.viz.render import check_matches
 
 __all__ = ["identification_json", "run_identify"]
 
@@ -38,10 +39,11 @@ def _robot(rec: Recording, where: str) -> Robot:
             load_visuals=False,
             package_dirs=meta.get("package_dirs", ()),
         )
+        for lock in meta.get("locked", ()):  # joints locked for the run ([robot] lock_joints), as mmpc render
+            robot = robot.locked(list(lock["joints"]), np.asarray(lock["q"], dtype=float))
     except MmpcError as exc:
         raise RecordingError(f"{where}: cannot load its robot ({exc})") from None
-    if rec.q.ndim != 2 or rec.q.shape[1] != robot.nq:
-        raise RecordingError(f"{where}: recorded q has {rec.q.shape[-1]} values, robot {robot.name} has {robot.nq}")
+    check_matches(rec, robot, where)  # another robot's recording (nq, name): refused as mmpc render does
     return robot
 
 

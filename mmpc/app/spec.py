@@ -334,12 +334,20 @@ def load_spec(path: str | Path, overrides: list[str] | None = None) -> Spec:
 
 
 def _check_params(spec: Spec, section: str) -> None:
-    """``params`` given to a kind that reads none (written in the file with that kind) would have no effect."""
+    """A key of another controller kind (``params`` given to a kind that reads none, ``horizon_steps`` to
+    ``fl-mpc``, ``gamma`` to ``fl-pd``, ...), written in the file with that kind, would have no effect."""
     c = getattr(spec, section)
-    readers = section_keys(section)["params"].kinds or ()
-    if c is not None and "params" in spec.section(section) and c.registration.name not in readers:
+    if c is None:
+        return
+    keys = section_keys(section)
+    for name in spec.section(section):
+        readers = keys[name].kinds
+        if readers is None or c.registration.name in readers:
+            continue
         only = " and ".join(f"'{r}'" for r in readers)
-        raise spec.error(section, "params", f"read by {only} only; kind '{c.kind}' has no parameters table")
+        if name == "params":
+            raise spec.error(section, "params", f"read by {only} only; kind '{c.kind}' has no parameters table")
+        raise spec.error(section, name, f"read by {only} only, not by kind '{c.kind}' (it would have no effect)")
 
 
 def vector(spec: Spec, section: str, key: str, n: int, value: float | Sequence[float] | None) -> list[float]:

@@ -400,8 +400,9 @@ This reference is generated from the registries of `mmpc.app.registry` (`python 
 a test checks it).
 A [task] key whose description names a task kind (`joint task:`, `base task:`, `mobile manipulator:`) is read by
 that kind only; given to another kind it is an error, not ignored. A [controller] key lists the controller kinds
-that read it ("custom": `package.module:Class`); others ignore it, so that `--set controller.kind=...` can
-compare laws on one spec.
+that read it ("custom": `package.module:Class`); written with another kind it is an error too, except when
+`--set controller.kind=...` changes the kind (the other kinds then ignore it, so that laws can be compared on one
+spec).
 
 """
 

@@ -184,3 +184,21 @@ def test_arm_reach_is_the_chain_length() -> None:
     tip = np.linalg.norm(m.frames[arm.ee_frame_id].placement.translation)
     assert arm_reach(robot, first) == pytest.approx(sum(lengths) + tip, abs=1e-12)
     assert arm_reach(arm, first) == pytest.approx(arm_reach(robot, first), abs=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("kind", "params", "top"),
+    [
+        ("diff_drive", {}, 0.35),  # 0.25 + 0.2 / 2, the defaults
+        ("diff_drive", {"chassis_height": 0.5}, 0.6),
+        ("omni", {"chassis_size": [0.7, 0.5, 0.4], "chassis_height": 0.3}, 0.5),
+    ],
+)
+def test_default_mount_is_the_chassis_top_of_the_base_params(kind, params, top):
+    """Without mount_xyz the arm sits on the chassis as built, not at the default chassis's 0.35 m (a taller
+    chassis put the arm inside it)."""
+    default = compose_mobile_manipulator("ur5", kind, base_params=params, load_visuals=False)
+    explicit = compose_mobile_manipulator("ur5", kind, [0.0, 0.0, top], base_params=params, load_visuals=False)
+    assert default.source.composition.mount_xyz == (0.0, 0.0, top)
+    for a, b in zip(default.model.jointPlacements, explicit.model.jointPlacements, strict=True):
+        assert a.isApprox(b, 1e-14)

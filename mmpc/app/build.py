@@ -17,7 +17,7 @@ import pinocchio as pin
 
 from mmpc import __version__
 from mmpc.app.spec import Spec, vector
-from mmpc.compose import BASE_URDF_KINDS, DEFAULT_MOUNT_XYZ, compose_mobile_manipulator
+from mmpc.compose import BASE_URDF_KINDS, compose_mobile_manipulator
 from mmpc.errors import MmpcError, SpecError
 from mmpc.robot import Robot, load_robot
 from mmpc.sim import SimSettings
@@ -89,7 +89,7 @@ def _composed_robot(spec: Spec, load_visuals: bool) -> Robot:
         return compose_mobile_manipulator(
             _spec_source(spec, r.arm),
             base,
-            list(r.mount_xyz or DEFAULT_MOUNT_XYZ),
+            None if r.mount_xyz is None else list(r.mount_xyz),  # None: the base kind's chassis top
             list(r.mount_rpy or (0.0, 0.0, 0.0)),
             base_params=dict(r.base_params or {}),
             ee_frame=r.ee_frame,

@@ -49,7 +49,12 @@ class RobotConfig:
         )
     )
     mount_xyz: Any = key(
-        Field(VEC, "with `arm`: the arm's root in the base frame [m] (default [0, 0, 0.35])", check=finite_vector)
+        Field(
+            VEC,
+            "with `arm`: the arm's root in the base frame [m] (default: the top of a base kind's chassis, "
+            "[0, 0, chassis_height + chassis_size[2] / 2] = [0, 0, 0.35] by default; [0, 0, 0.35] on a base URDF)",
+            check=finite_vector,
+        )
     )
     mount_rpy: Any = key(
         Field(VEC, "with `arm`: the arm's roll, pitch, yaw in the base frame [rad] (default 0)", check=finite_vector)

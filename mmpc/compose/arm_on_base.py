@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from mmpc.compose.base_urdf import base_robot
+from mmpc.compose.base_urdf import BASE_URDF_KINDS, base_robot
 from mmpc.errors import RobotLoadError
 from mmpc.robot import Robot, RobotSource, load_robot
 from mmpc.validate import require
@@ -128,7 +128,7 @@ def _base_root_frame(base: Robot) -> int:
 def compose_mobile_manipulator(
     arm: str | os.PathLike[str] | Robot,
     base: str | os.PathLike[str] | Robot = "diff_drive",
-    mount_xyz: Sequence[float] = DEFAULT_MOUNT_XYZ,
+    mount_xyz: Sequence[float] | None = None,
     mount_rpy: Sequence[float] = (0.0, 0.0, 0.0),
     *,
     base_params: Mapping[str, Any] | None = None,
@@ -143,7 +143,8 @@ def compose_mobile_manipulator(
         arm: a fixed-base :class:`Robot`, or an example-robot-data name or URDF path (loaded here).
         base: a built-in base kind (``"diff_drive"``, ``"omni"``), a base URDF path, or a base :class:`Robot`
             loaded with ``root_joint="planar"``.
-        mount_xyz: the arm's root in the base frame [m] (default on top of the default chassis).
+        mount_xyz: the arm's root in the base frame [m] (default: a built-in kind's chassis top, from its
+            ``base_params``; :data:`DEFAULT_MOUNT_XYZ` on a base URDF or a loaded base).
         mount_rpy: its roll, pitch, yaw [rad].
         base_params: parameters of a built-in base kind (:class:`DiffDriveBaseParams` for ``"diff_drive"``,
             :class:`OmniBaseParams` for ``"omni"``).
@@ -163,6 +164,11 @@ def compose_mobile_manipulator(
         >>> robot.joint_names[:5]
         ['root_x', 'root_y', 'root_yaw', 'wheel_left_joint', 'wheel_right_joint']
     """
+    if mount_xyz is None:  # on the chassis as built, not at the default chassis's height
+        kind = base if isinstance(base, str) and base in BASE_URDF_KINDS else None
+        mount_xyz = (
+            DEFAULT_MOUNT_XYZ if kind is None else BASE_URDF_KINDS[kind][0].from_mapping(base_params or {}).chassis_top
+        )
     xyz = np.asarray(mount_xyz, dtype=float)
     rpy = np.asarray(mount_rpy, dtype=float)
     ok = xyz.shape == (3,) and rpy.shape == (3,) and bool(np.all(np.isfinite(xyz)) and np.all(np.isfinite(rpy)))

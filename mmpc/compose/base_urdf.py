@@ -54,6 +54,13 @@ class _KindParams:
             )
             require(ok, RobotLoadError, f"{self.kind} base: {f.name} = {value!r} must be positive finite number(s)")
 
+    @property
+    def chassis_top(self) -> tuple[float, float, float]:
+        """The centre of the chassis's top face in the base frame [m]: the default arm mount."""
+        size: tuple[float, float, float] = getattr(self, "chassis_size")  # noqa: B009 (every kind has one)
+        height: float = getattr(self, "chassis_height")  # noqa: B009
+        return (0.0, 0.0, float(height) + 0.5 * float(size[2]))
+
     @classmethod
     def from_mapping(cls, params: Mapping[str, Any]) -> Self:
         """The parameters of ``params`` (unknown names are an error listing the known ones)."""

@@ -91,6 +91,8 @@ def build_workspace(ws: Path) -> None:
     for name, text in SPECS.items():
         (ws / name).write_text(text)
     (ws / "mmpc_faulty_ctrl.py").write_text(FAULTY)
+    (ws / "other_robot.srdf").write_text('<robot name="x"><disable_collisions link1="nope" link2="base"/></robot>')
+    (ws / "broken.srdf").write_text('<robot name="x"><disable_coll')
     if str(ws) not in sys.path:
         sys.path.insert(0, str(ws))  # `kind = "mmpc_faulty_ctrl:Faulty"` imports it
     from mmpc.sim import load
@@ -617,6 +619,20 @@ CASES = [
         f"run {T2} --set controller.params={{{{gain=1.0}}}}",
         errors.SpecError,
         "[controller] params: read by 'fl-cmpc' and 'custom' only",
+    ),
+    c(
+        "srdf-other-robot",
+        "an SRDF of another robot (a link the robot does not have)",
+        f"run {T2} --set scene.srdf='{{tmp}}/other_robot.srdf'",
+        errors.SpecError,
+        "link1 'nope' is not a link of robot 'planar_2dof'",
+    ),
+    c(
+        "srdf-not-xml",
+        "an SRDF that is not XML",
+        f"run {T2} --set scene.srdf='{{tmp}}/broken.srdf'",
+        errors.SpecError,
+        "broken.srdf: not valid XML",
     ),
     c(
         "key-of-another-controller",

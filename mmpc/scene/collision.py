@@ -21,6 +21,7 @@ Distances are coal's signed distances (negative: penetration depth), computed by
 from __future__ import annotations
 
 import os
+import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -61,6 +62,28 @@ class Closest:
             "kind": self.kind,
             "point": list(self.point),
         }
+
+
+def _check_srdf(path: Path, model: pin.Model) -> None:
+    """An SRDF that is missing, not XML, or names links the robot does not have (another robot's: Pinocchio
+    would skip its pairs silently) is a one-line RobotLoadError."""
+    if not path.is_file():
+        raise RobotLoadError(f"SRDF {path}: no such file")
+    try:
+        root = ET.fromstring(path.read_bytes())
+    except ET.ParseError as exc:
+        raise RobotLoadError(f"SRDF {path}: not valid XML ({exc})") from None
+    links = {f.name for f in model.frames if f.type == pin.FrameType.BODY}
+    for tag in root.iter("disable_collisions"):
+        for attr in ("link1", "link2"):
+            name = tag.get(attr)
+            if name is None:
+                raise RobotLoadError(f"SRDF {path}: a <disable_collisions> has no {attr} attribute")
+            if name not in links:
+                raise RobotLoadError(
+                    f"SRDF {path}: <disable_collisions> {attr} '{name}' is not a link of robot '{model.name}' "
+                    "(an SRDF of another robot?)"
+                )
 
 
 class CollisionScene:
@@ -130,8 +153,7 @@ class CollisionScene:
             gm.addCollisionPair(pin.CollisionPair(i, j))
         if srdf is not None:
             path = Path(srdf)
-            if not path.is_file():
-                raise RobotLoadError(f"SRDF {path}: no such file")
+            _check_srdf(path, model)
             before = len(gm.collisionPairs)
             pin.removeCollisionPairs(model, gm, str(path))
             self.srdf_removed = before - len(gm.collisionPairs)

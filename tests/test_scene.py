@@ -399,3 +399,27 @@ def test_composed_robot_carries_the_arm_collision_geometry() -> None:
         j = names.index(obj.name) if obj.name in names else names.index("arm_" + obj.name)
         expect = base * mount * arm_gd.oMg[i]
         np.testing.assert_allclose(gd.oMg[j].homogeneous, expect.homogeneous, atol=1e-9)
+
+
+def test_a_bad_srdf_is_refused_before_the_run(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The clearance reads [scene] srdf after the simulation: a missing or broken file must stop the run first."""
+    from mmpc.app.experiment import run_spec
+    from mmpc.app.registry import TASKS, load_builtin_kinds
+    from mmpc.app.spec import load_spec
+    from mmpc.errors import SpecError
+
+    (tmp_path / "broken.srdf").write_text("<robot><disable")
+    load_builtin_kinds()
+    kind = TASKS.get("joint")
+    assert kind is not None
+
+    def fail(*args: object) -> None:
+        raise AssertionError("simulated before the SRDF was checked")
+
+    import dataclasses
+
+    monkeypatch.setattr("mmpc.app.experiment.TASKS", {"joint": dataclasses.replace(kind, run=fail)})
+    spec = ROOT / "controllers" / "thesis_2dof_mpc.toml"
+    for name, cause in (("broken.srdf", "not valid XML"), ("missing.srdf", "no such file")):
+        with pytest.raises(SpecError, match=cause):
+            run_spec(load_spec(spec, [f"scene.srdf='{tmp_path / name}'"]))

@@ -34,6 +34,7 @@ def run_spec(spec: Spec, progress: bool = False) -> RunResult:
     load_builtin_kinds()
     kind = TASKS.get(spec.task_kind)
     assert kind is not None  # validated against the registry
-    from mmpc.app.scene_run import with_clearance  # imports coal/the scene only when a run happens
+    from mmpc.app.scene_run import check_srdf, with_clearance  # imports coal/the scene only when a run happens
 
+    check_srdf(spec)  # before the run: its clearance reads the SRDF at the end
     return with_clearance(spec, kind.run(spec, progress))

@@ -17,9 +17,25 @@ from mmpc.app.results import RunResult
 from mmpc.app.spec import Spec
 from mmpc.errors import MmpcError, RobotLoadError, SpecError
 from mmpc.robot import Robot, reload_robot
-from mmpc.scene import ClearanceReport, CollisionScene, Obstacle, as_obstacle, clearance_of, has_collision_tags
+from mmpc.scene import (
+    ClearanceReport,
+    CollisionScene,
+    Obstacle,
+    as_obstacle,
+    clearance_of,
+    has_collision_tags,
+    read_srdf,
+)
 
-__all__ = ["CLEARANCE_KEY", "clearance_warning", "is_mobile", "obstacles_of", "scene_of", "with_clearance"]
+__all__ = [
+    "CLEARANCE_KEY",
+    "check_srdf",
+    "clearance_warning",
+    "is_mobile",
+    "obstacles_of",
+    "scene_of",
+    "with_clearance",
+]
 
 #: The extras / metadata key of the clearance.
 CLEARANCE_KEY = "clearance"
@@ -41,6 +57,16 @@ def obstacles_of(spec: Spec) -> list[Obstacle]:
         except MmpcError as exc:
             raise spec.error("scene", "obstacles", f"obstacle {i}: {exc}") from None
     return out
+
+
+def check_srdf(spec: Spec) -> None:
+    """``[scene] srdf`` exists and is XML (a SpecError otherwise), checked before a run; its links are checked
+    against the robot when the scene is built."""
+    if spec.scene.srdf is not None:
+        try:
+            read_srdf(spec.resolve(spec.scene.srdf))
+        except MmpcError as exc:
+            raise SpecError(f"{spec.where('scene')}: {exc}") from None
 
 
 def scene_of(spec: Spec, robot: Robot) -> CollisionScene:

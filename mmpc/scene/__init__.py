@@ -5,7 +5,7 @@ Nothing here imports the application (``mmpc.app``).
 """
 
 from mmpc.scene.clearance import ClearanceReport, Contact, clearance_of
-from mmpc.scene.collision import CONTACT_TOL, KINDS, Closest, CollisionScene
+from mmpc.scene.collision import CONTACT_TOL, KINDS, Closest, CollisionScene, read_srdf
 from mmpc.scene.geometry import (
     GROUND_NAME,
     SHAPES,
@@ -34,5 +34,6 @@ __all__ = [
     "ground_object",
     "has_collision_tags",
     "obstacle_objects",
+    "read_srdf",
     "robot_geometry",
 ]

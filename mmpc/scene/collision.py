@@ -33,7 +33,7 @@ from mmpc.errors import RobotLoadError
 from mmpc.robot import Robot
 from mmpc.scene.geometry import Obstacle, ground_object, obstacle_objects, robot_geometry
 
-__all__ = ["CLEARS_TOL", "CONTACT_TOL", "KINDS", "Closest", "CollisionScene"]
+__all__ = ["CLEARS_TOL", "CONTACT_TOL", "KINDS", "Closest", "CollisionScene", "read_srdf"]
 
 #: A geometry this close to the ground [m] at the neutral configuration is a rolling contact.
 CONTACT_TOL = 1e-3
@@ -64,15 +64,22 @@ class Closest:
         }
 
 
-def _check_srdf(path: Path, model: pin.Model) -> None:
-    """An SRDF that is missing, not XML, or names links the robot does not have (another robot's: Pinocchio
-    would skip its pairs silently) is a one-line RobotLoadError."""
+def read_srdf(path: str | os.PathLike[str]) -> ET.Element:
+    """The root element of an SRDF; a missing file or one that is not XML is a one-line RobotLoadError (checked
+    before a run, whose clearance reads it at the end)."""
+    path = Path(path)
     if not path.is_file():
         raise RobotLoadError(f"SRDF {path}: no such file")
     try:
-        root = ET.fromstring(path.read_bytes())
+        return ET.fromstring(path.read_bytes())
     except ET.ParseError as exc:
         raise RobotLoadError(f"SRDF {path}: not valid XML ({exc})") from None
+
+
+def _check_srdf(path: Path, model: pin.Model) -> None:
+    """An SRDF that is missing, not XML, or names links the robot does not have (another robot's: Pinocchio
+    would skip its pairs silently) is a one-line RobotLoadError."""
+    root = read_srdf(path)
     links = {f.name for f in model.frames if f.type == pin.FrameType.BODY}
     for tag in root.iter("disable_collisions"):
         for attr in ("link1", "link2"):

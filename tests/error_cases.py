@@ -93,6 +93,9 @@ def build_workspace(ws: Path) -> None:
     (ws / "mmpc_faulty_ctrl.py").write_text(FAULTY)
     (ws / "other_robot.srdf").write_text('<robot name="x"><disable_collisions link1="nope" link2="base"/></robot>')
     (ws / "broken.srdf").write_text('<robot name="x"><disable_coll')
+    np.savez(ws / "samples_short_q.npz", t=np.array([0.0, 1.0, 2.0]), q=np.zeros(4))
+    np.save(ws / "one_array.npy", np.zeros((3, 2)))
+    (ws / "one_array.npy").rename(ws / "one_array.npz")  # a .npy under an .npz name
     if str(ws) not in sys.path:
         sys.path.insert(0, str(ws))  # `kind = "mmpc_faulty_ctrl:Faulty"` imports it
     from mmpc.sim import load
@@ -633,6 +636,20 @@ CASES = [
         f"run {T2} --set scene.srdf='{{tmp}}/broken.srdf'",
         errors.SpecError,
         "broken.srdf: not valid XML",
+    ),
+    c(
+        "samples-q-size",
+        "a samples file whose q does not fit its t",
+        f"run {T2} --set task.reference='samples' --set task.samples_file='{{tmp}}/samples_short_q.npz'",
+        errors.SpecError,
+        "q has 4 values (shape [4]), expected 3 times x 2 joints",
+    ),
+    c(
+        "waypoints-npy",
+        "a waypoints file that is one .npy array, not an .npz archive",
+        f"run {T2} --set task.reference='waypoints' --set task.waypoints_file='{{tmp}}/one_array.npz'",
+        errors.SpecError,
+        "need an .npz archive of named arrays",
     ),
     c(
         "key-of-another-controller",

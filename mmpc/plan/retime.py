@@ -245,9 +245,12 @@ def _table(path: Path, what: str) -> np.ndarray:
 
 def _npz(path: Path, what: str) -> Any:
     try:
-        return np.load(path)
+        z = np.load(path)
     except (OSError, ValueError) as exc:
         raise ParameterError(f"{path}: cannot read the {what} ({exc})") from None
+    if not isinstance(z, np.lib.npyio.NpzFile):  # a .npy (one unnamed array) under an .npz name
+        raise ParameterError(f"{path}: the {what} need an .npz archive of named arrays (np.savez), not one array")
+    return z
 
 
 def load_waypoints(path: str | Path, n: int) -> np.ndarray:
@@ -276,12 +279,16 @@ def load_samples(path: str | Path, n: int) -> SampledReference:
         for name in ("t", "q"):
             if name not in z:
                 raise ParameterError(f"{p}: no array '{name}' (has {sorted(z.files)})")
-        q = np.asarray(z["q"], float).reshape(len(z["t"]), -1)
-        if q.shape[1] != n:
-            raise ParameterError(f"{p}: q has {q.shape[1]} columns, expected {n} (one per joint)")
+        t = np.asarray(z["t"], float).reshape(-1)
+        q = np.asarray(z["q"], float)
+        if q.size != t.size * n:
+            raise ParameterError(
+                f"{p}: q has {q.size} values (shape {list(q.shape)}), expected {t.size} times x {n} joints"
+            )
+        q = q.reshape(t.size, n)
         v = z["v"] if "v" in z else None
         a = z["a"] if "a" in z else None
-        return SampledReference(z["t"], q, v, a)
+        return SampledReference(t, q, v, a)
     if p.suffix != ".csv":
         raise ParameterError(f"{p}: samples are read from .csv or .npz, not '{p.suffix}'")
     tab = _table(p, "samples")

@@ -55,6 +55,10 @@ def differentiate(
     q = np.asarray(q, dtype=float)
     if t.ndim != 1 or t.size < 3 or q.shape[0] != t.size:
         raise ParameterError(f"need at least 3 samples with one time each (got {t.size} times, {q.shape[0]} rows)")
+    for name, x in (("t", t), ("q", q)):
+        bad = ~np.isfinite(x.reshape(x.shape[0], -1)).all(axis=1)
+        if bad.any():
+            raise ParameterError(f"{name} contains NaN or inf (first at sample {int(np.argmax(bad))}): a diverged run?")
     dt = float(np.median(np.diff(t)))
     if not (dt > 0 and np.allclose(np.diff(t), dt, rtol=1e-6, atol=1e-12)):
         raise ParameterError("the samples must be uniformly spaced in time (record_every constant, no gaps)")
@@ -114,6 +118,9 @@ def identify_bodies(
     tau = np.asarray(tau, dtype=float)
     if tau.shape != np.shape(q) or tau.shape[1] != robot.nv:
         raise ParameterError(f"tau has shape {tau.shape}, q {np.shape(q)}: both must be (samples, nv = {robot.nv})")
+    bad = ~np.isfinite(tau).all(axis=1)
+    if bad.any():
+        raise ParameterError(f"tau contains NaN or inf (first at sample {int(np.argmax(bad))}): a diverged run?")
     if isinstance(stride, bool) or not (isinstance(stride, int) and stride >= 1):
         raise ParameterError(f"stride = {stride!r} must be an integer >= 1")
     qf, v, a, half = differentiate(t, q, window)

@@ -107,6 +107,9 @@ def build_workspace(ws: Path) -> None:
     (ws / "notes.npz").write_text("not a recording\n")
     np.savez(ws / "arrays.npz", q=np.zeros((3, 2)))
     rec = load(run)
+    q = rec.q.copy()
+    q[3, 0] = np.nan  # a diverged run's recording
+    dataclasses.replace(rec, q=q).save(ws / "nan_q.npz")
     for name, change in {
         "arm_3dof.npz": {"source": str(ROOT / "urdf/arm_3dof.urdf")},
         "ur5.npz": {"name": "ur5"},
@@ -521,6 +524,13 @@ CASES = [
         "identify {tmp}/ur5.npz",
         errors.RecordingError,
         "'ur5'",
+    ),
+    c(
+        "identify-nan",
+        "mmpc identify on a recording with NaN in q",
+        "identify {tmp}/nan_q.npz",
+        errors.ParameterError,
+        "nan_q.npz: q contains NaN or inf (first at sample 3)",
     ),
     c(
         "identify-seed",

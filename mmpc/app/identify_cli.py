@@ -81,7 +81,11 @@ def run_identify(args: argparse.Namespace) -> int:
     q = rec.q
     if noise > 0:
         q = q + np.random.default_rng(args.noise_seed).normal(0.0, noise, q.shape)
-    result = identify_bodies(robot, rec.t, q, rec.tau, _bodies(robot, args.bodies, where), args.window)
+    bodies = _bodies(robot, args.bodies, where)
+    try:
+        result = identify_bodies(robot, rec.t, q, rec.tau, bodies, args.window)
+    except ParameterError as exc:
+        raise ParameterError(f"{where}: {exc}") from None  # the recording named, as every error of this command
     if args.json:
         print(json.dumps(identification_json(result, noise), allow_nan=False))
         return 0

@@ -39,7 +39,8 @@ def test_readme_lists_the_commands():
 
 
 def test_readme_commands_run(tmp_path, monkeypatch, capsys):
-    monkeypatch.chdir(ROOT)
+    (tmp_path / "cwd").mkdir()
+    monkeypatch.chdir(tmp_path / "cwd")  # "from any folder", as the README says: an empty one
     for command in COMMANDS:
         argv = [arg.replace("out/", f"{tmp_path}/") for arg in shlex.split(command)[1:]]
         for word, extra in SHORTER.items():

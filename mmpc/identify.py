@@ -39,7 +39,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.signal import savgol_filter
 
-from mmpc.control.adaptive import end_effector_body
+from mmpc.control.adaptive import end_effector_body, pseudo_inertia
 from mmpc.errors import ParameterError
 from mmpc.robot import Robot
 
@@ -89,6 +89,9 @@ class Identification:
     condition: float
     equations: int
     window: float
+    #: Per body: whether its parameters are those of some mass distribution (pseudo-inertia positive
+    #: semi-definite, Wensing et al. 2017); an estimate that is not mixes identified and unidentifiable directions.
+    consistent: tuple[bool, ...] = ()
 
     @property
     def added_mass(self) -> tuple[float, ...]:
@@ -159,4 +162,5 @@ def identify_bodies(
         cond,
         int(b.size),
         float(window),
+        tuple(bool(np.linalg.eigvalsh(pseudo_inertia(np.array(p))).min() >= 0.0) for p in params),
     )

@@ -116,3 +116,39 @@ def test_identify_reads_a_robot_with_locked_joints(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["bodies"] == ["joint5"]  # joint6 locked: the end effector rides on joint 5's body
     assert out["equations"] > 0 and np.isfinite(out["residual_rms"])
+
+
+def _realisable(p) -> bool:
+    """An independent test of physical consistency: m > 0 and the inertia about the centre of mass (parallel axis
+    theorem) has non-negative principal moments obeying the triangle inequalities."""
+    m, h = p[0], np.array(p[1:4])
+    xx, xy, yy, xz, yz, zz = p[4:]
+    inertia = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+    if m <= 0:
+        return False
+    c = h / m
+    central = inertia - m * (c @ c * np.eye(3) - np.outer(c, c))
+    lam = np.sort(np.linalg.eigvalsh(central))
+    tol = 1e-12 * max(1.0, abs(lam).max())
+    return bool(lam[0] >= -tol and lam[0] + lam[1] >= lam[2] - tol)
+
+
+def test_identification_says_whether_the_estimate_is_a_body(recording, capsys):
+    from mmpc.sim.recording import load
+
+    rec = load(recording)
+    robot = load_robot(ROOT / "urdf" / "planar_2dof.urdf", load_visuals=False)
+    pin_params = robot.model.inertias[1].toDynamicParameters()
+    assert _realisable(pin_params)  # the oracle accepts a real body ...
+    bad = np.array(pin_params, dtype=float)
+    bad[4] = -1.0
+    assert not _realisable(bad)  # ... and refuses a negative moment
+    for window in (0.2, 0.02):
+        result = identify_bodies(robot, rec.t, rec.q, rec.tau, [1, 2], window)
+        assert result.consistent == tuple(_realisable(p) for p in result.parameters)
+    capsys.readouterr()
+    assert main(["identify", str(recording), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert main(["identify", str(recording)]) == 0
+    text = capsys.readouterr().out
+    assert ("not physically consistent" in text) == (not all(out["consistent"]))

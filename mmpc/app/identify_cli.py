@@ -93,8 +93,14 @@ def run_identify(args: argparse.Namespace) -> int:
     print(f"encoder     noise {noise:g} rad (seed {args.noise_seed}); Savitzky-Golay window {args.window:g} s")
     rms = result.residual_rms
     print(f"equations   {result.equations}, condition {result.condition:.3g}, residual rms {rms:.3g} N m")
-    for name, p, m0, dm in zip(result.bodies, result.parameters, result.model_mass, result.added_mass, strict=True):
+    rows = zip(result.bodies, result.parameters, result.model_mass, result.added_mass, result.consistent, strict=True)
+    for name, p, m0, dm, ok in rows:
         print(f"body        {name}: mass {p[0]:.4g} kg (model {m0:.4g} kg, added {dm:.4g} kg)")
         inertia = ", ".join(f"{x:.4g}" for x in p[4:])
         print(f"            m c = [{p[1]:.4g}, {p[2]:.4g}, {p[3]:.4g}] kg m; I = [{inertia}] kg m2")
+        if not ok:
+            print(
+                "            not physically consistent (pseudo-inertia not >= 0): some parameters poorly excited or "
+                "not at all by this motion; read the mass, not the inertia"
+            )
     return 0

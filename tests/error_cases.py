@@ -533,6 +533,20 @@ CASES = [
         "nan_q.npz: q contains NaN or inf (first at sample 3)",
     ),
     c(
+        "identify-bodies-twice",
+        "mmpc identify --bodies naming a joint twice",
+        "identify {tmp}/run.npz --bodies joint1,joint1",
+        errors.ParameterError,
+        "--bodies joint1,joint1: each joint once",
+    ),
+    c(
+        "adaptive-bodies-twice",
+        "fl-adaptive bodies naming a joint twice",
+        "run controllers/thesis_2dof_adaptive.toml --set controller.bodies=['joint2','joint2']",
+        errors.SpecError,
+        "[controller] bodies: ['joint2', 'joint2'] must be distinct joint names",
+    ),
+    c(
         "identify-seed",
         "mmpc identify with a negative noise seed",
         "identify {tmp}/run.npz --noise-seed -1",

@@ -51,6 +51,8 @@ def _bodies(robot: Robot, names: str | None, where: str) -> list[int] | None:
     if names is None:
         return None
     ids = []
+    if len(set(names.split(","))) != len(names.split(",")):
+        raise ParameterError(f"--bodies {names}: each joint once")
     for name in names.split(","):
         if not robot.model.existJointName(name):
             known = ", ".join(str(robot.model.names[j]) for j in range(1, robot.model.njoints))

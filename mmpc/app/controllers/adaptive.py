@@ -56,6 +56,8 @@ def _joint_ids(task: Any, names: Any, where: str) -> list[int] | None:
     if names is None:
         return None
     model = task.robot.model
+    if not names or len(set(names)) != len(names):
+        raise SpecError(f"{where} bodies: {list(names)} must be distinct joint names, at least one")
     ids = []
     for name in names:
         if not model.existJointName(name):

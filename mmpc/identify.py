@@ -39,7 +39,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.signal import savgol_filter
 
-from mmpc.control.adaptive import end_effector_body
+from mmpc.control.adaptive import end_effector_body, pseudo_inertia
 from mmpc.errors import ParameterError
 from mmpc.robot import Robot
 
@@ -55,11 +55,17 @@ def differentiate(
     q = np.asarray(q, dtype=float)
     if t.ndim != 1 or t.size < 3 or q.shape[0] != t.size:
         raise ParameterError(f"need at least 3 samples with one time each (got {t.size} times, {q.shape[0]} rows)")
+    for name, x in (("t", t), ("q", q)):
+        bad = ~np.isfinite(x.reshape(x.shape[0], -1)).all(axis=1)
+        if bad.any():
+            raise ParameterError(f"{name} contains NaN or inf (first at sample {int(np.argmax(bad))}): a diverged run?")
     dt = float(np.median(np.diff(t)))
     if not (dt > 0 and np.allclose(np.diff(t), dt, rtol=1e-6, atol=1e-12)):
         raise ParameterError("the samples must be uniformly spaced in time (record_every constant, no gaps)")
+    if isinstance(window, bool) or not isinstance(window, int | float) or not (math.isfinite(window) and window > 0):
+        raise ParameterError(f"window = {window!r} s must be a finite number > 0")
     n = round(window / dt) // 2 * 2 + 1
-    if not (math.isfinite(window) and window > 0) or n <= polyorder + 1 or n > t.size:
+    if n <= polyorder + 1 or n > t.size:
         raise ParameterError(
             f"window = {window!r} s is {n} samples at dt = {dt:g} s: needs more than {polyorder + 1} and at most "
             f"the {t.size} samples recorded"
@@ -83,6 +89,9 @@ class Identification:
     condition: float
     equations: int
     window: float
+    #: Per body: whether its parameters are those of some mass distribution (pseudo-inertia positive
+    #: semi-definite, Wensing et al. 2017); an estimate that is not mixes identified and unidentifiable directions.
+    consistent: tuple[bool, ...] = ()
 
     @property
     def added_mass(self) -> tuple[float, ...]:
@@ -112,6 +121,9 @@ def identify_bodies(
     tau = np.asarray(tau, dtype=float)
     if tau.shape != np.shape(q) or tau.shape[1] != robot.nv:
         raise ParameterError(f"tau has shape {tau.shape}, q {np.shape(q)}: both must be (samples, nv = {robot.nv})")
+    bad = ~np.isfinite(tau).all(axis=1)
+    if bad.any():
+        raise ParameterError(f"tau contains NaN or inf (first at sample {int(np.argmax(bad))}): a diverged run?")
     if isinstance(stride, bool) or not (isinstance(stride, int) and stride >= 1):
         raise ParameterError(f"stride = {stride!r} must be an integer >= 1")
     qf, v, a, half = differentiate(t, q, window)
@@ -150,4 +162,5 @@ def identify_bodies(
         cond,
         int(b.size),
         float(window),
+        tuple(bool(np.linalg.eigvalsh(pseudo_inertia(np.array(p))).min() >= 0.0) for p in params),
     )

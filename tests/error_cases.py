@@ -91,6 +91,11 @@ def build_workspace(ws: Path) -> None:
     for name, text in SPECS.items():
         (ws / name).write_text(text)
     (ws / "mmpc_faulty_ctrl.py").write_text(FAULTY)
+    (ws / "other_robot.srdf").write_text('<robot name="x"><disable_collisions link1="nope" link2="base"/></robot>')
+    (ws / "broken.srdf").write_text('<robot name="x"><disable_coll')
+    np.savez(ws / "samples_short_q.npz", t=np.array([0.0, 1.0, 2.0]), q=np.zeros(4))
+    np.save(ws / "one_array.npy", np.zeros((3, 2)))
+    (ws / "one_array.npy").rename(ws / "one_array.npz")  # a .npy under an .npz name
     if str(ws) not in sys.path:
         sys.path.insert(0, str(ws))  # `kind = "mmpc_faulty_ctrl:Faulty"` imports it
     from mmpc.sim import load
@@ -102,6 +107,9 @@ def build_workspace(ws: Path) -> None:
     (ws / "notes.npz").write_text("not a recording\n")
     np.savez(ws / "arrays.npz", q=np.zeros((3, 2)))
     rec = load(run)
+    q = rec.q.copy()
+    q[3, 0] = np.nan  # a diverged run's recording
+    dataclasses.replace(rec, q=q).save(ws / "nan_q.npz")
     for name, change in {
         "arm_3dof.npz": {"source": str(ROOT / "urdf/arm_3dof.urdf")},
         "ur5.npz": {"name": "ur5"},
@@ -517,6 +525,48 @@ CASES = [
         "no such recording",
     ),
     c("render-fps", "a frame rate <= 0", "render {tmp}/run.npz --fps 0", errors.ParameterError, "fps"),
+    c(
+        "identify-window-nan",
+        "mmpc identify with a non-finite window",
+        "identify {tmp}/run.npz --window nan",
+        errors.ParameterError,
+        "window = nan s must be a finite number > 0",
+    ),
+    c(
+        "identify-other-name",
+        "mmpc identify on a recording from another robot (name)",
+        "identify {tmp}/ur5.npz",
+        errors.RecordingError,
+        "'ur5'",
+    ),
+    c(
+        "identify-nan",
+        "mmpc identify on a recording with NaN in q",
+        "identify {tmp}/nan_q.npz",
+        errors.ParameterError,
+        "nan_q.npz: q contains NaN or inf (first at sample 3)",
+    ),
+    c(
+        "identify-bodies-twice",
+        "mmpc identify --bodies naming a joint twice",
+        "identify {tmp}/run.npz --bodies joint1,joint1",
+        errors.ParameterError,
+        "--bodies joint1,joint1: each joint once",
+    ),
+    c(
+        "adaptive-bodies-twice",
+        "fl-adaptive bodies naming a joint twice",
+        "run controllers/thesis_2dof_adaptive.toml --set controller.bodies=['joint2','joint2']",
+        errors.SpecError,
+        "[controller] bodies: ['joint2', 'joint2'] must be distinct joint names",
+    ),
+    c(
+        "identify-seed",
+        "mmpc identify with a negative noise seed",
+        "identify {tmp}/run.npz --noise-seed -1",
+        errors.ParameterError,
+        "--noise-seed = -1",
+    ),
     # robustness study
     c(
         "robust-samples",
@@ -610,6 +660,48 @@ CASES = [
         f"run {T2} --set controller.params={{{{gain=1.0}}}}",
         errors.SpecError,
         "[controller] params: read by 'fl-cmpc' and 'custom' only",
+    ),
+    c(
+        "srdf-other-robot",
+        "an SRDF of another robot (a link the robot does not have)",
+        f"run {T2} --set scene.srdf='{{tmp}}/other_robot.srdf'",
+        errors.SpecError,
+        "link1 'nope' is not a link of robot 'planar_2dof'",
+    ),
+    c(
+        "srdf-not-xml",
+        "an SRDF that is not XML",
+        f"run {T2} --set scene.srdf='{{tmp}}/broken.srdf'",
+        errors.SpecError,
+        "broken.srdf: not valid XML",
+    ),
+    c(
+        "samples-q-size",
+        "a samples file whose q does not fit its t",
+        f"run {T2} --set task.reference='samples' --set task.samples_file='{{tmp}}/samples_short_q.npz'",
+        errors.SpecError,
+        "q has 4 values (shape [4]), expected 3 times x 2 joints",
+    ),
+    c(
+        "waypoints-npy",
+        "a waypoints file that is one .npy array, not an .npz archive",
+        f"run {T2} --set task.reference='waypoints' --set task.waypoints_file='{{tmp}}/one_array.npz'",
+        errors.SpecError,
+        "need an .npz archive of named arrays",
+    ),
+    c(
+        "key-of-another-controller",
+        "a [controller] key its kind does not read (fl-cmpc's horizon on fl-mpc)",
+        f"run {T2} --set controller.horizon_steps=10",
+        errors.SpecError,
+        "[controller] horizon_steps: read by 'fl-cmpc' only, not by kind 'fl-mpc'",
+    ),
+    c(
+        "key-of-another-base-controller",
+        "a [base_controller] key its kind does not read (fl-adaptive's gamma)",
+        f"run {MMR} --set base_controller.gamma=1.0",
+        errors.SpecError,
+        "[base_controller] gamma: read by 'fl-adaptive' only, not by kind 'fl-mpc'",
     ),
     # the controller boundary
     c(

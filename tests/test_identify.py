@@ -95,3 +95,60 @@ def test_identify_errors(recording, capsys):
     assert "--noise-std" in capsys.readouterr().err
     assert main(["identify", str(recording.with_suffix(".missing.npz"))]) == 2
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+def test_identify_reads_a_robot_with_locked_joints(tmp_path, capsys):
+    """A run with ``[robot] lock_joints`` records the reduced q: mmpc identify loads the robot with the same joints
+    locked (as mmpc render does), instead of refusing the recording as another robot's."""
+    rec = tmp_path / "locked.npz"
+    sets = [
+        "task.duration=0.6",
+        "robot.lock_joints=['joint6']",
+        "task.q0=[0.0, -1.0, 0.4, 2.3, 0.4]",
+        "task.q_goal=[0.5, 0.0, 1.5, 3.1, 0.8]",
+        "controller.kp=21.0",
+        "controller.kd=9.0",
+    ]
+    argv = ["run", str(ROOT / "controllers/thesis_6dof_excitation.toml"), "--record", str(rec)]
+    assert main([*argv, *[a for s in sets for a in ("--set", s)]]) == 0
+    capsys.readouterr()
+    assert main(["identify", str(rec), "--window", "0.1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["bodies"] == ["joint5"]  # joint6 locked: the end effector rides on joint 5's body
+    assert out["equations"] > 0 and np.isfinite(out["residual_rms"])
+
+
+def _realisable(p) -> bool:
+    """An independent test of physical consistency: m > 0 and the inertia about the centre of mass (parallel axis
+    theorem) has non-negative principal moments obeying the triangle inequalities."""
+    m, h = p[0], np.array(p[1:4])
+    xx, xy, yy, xz, yz, zz = p[4:]
+    inertia = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+    if m <= 0:
+        return False
+    c = h / m
+    central = inertia - m * (c @ c * np.eye(3) - np.outer(c, c))
+    lam = np.sort(np.linalg.eigvalsh(central))
+    tol = 1e-12 * max(1.0, abs(lam).max())
+    return bool(lam[0] >= -tol and lam[0] + lam[1] >= lam[2] - tol)
+
+
+def test_identification_says_whether_the_estimate_is_a_body(recording, capsys):
+    from mmpc.sim.recording import load
+
+    rec = load(recording)
+    robot = load_robot(ROOT / "urdf" / "planar_2dof.urdf", load_visuals=False)
+    pin_params = robot.model.inertias[1].toDynamicParameters()
+    assert _realisable(pin_params)  # the oracle accepts a real body ...
+    bad = np.array(pin_params, dtype=float)
+    bad[4] = -1.0
+    assert not _realisable(bad)  # ... and refuses a negative moment
+    for window in (0.2, 0.02):
+        result = identify_bodies(robot, rec.t, rec.q, rec.tau, [1, 2], window)
+        assert result.consistent == tuple(_realisable(p) for p in result.parameters)
+    capsys.readouterr()
+    assert main(["identify", str(recording), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert main(["identify", str(recording)]) == 0
+    text = capsys.readouterr().out
+    assert ("not physically consistent" in text) == (not all(out["consistent"]))

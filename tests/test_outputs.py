@@ -210,6 +210,7 @@ def test_write_atomically_os_errors_are_one_line(tmp_path: Path) -> None:
             write_atomically(path, nospace, "the thing")
         assert type(info.value) is OutputError and "\n" not in str(info.value)
         assert str(info.value).startswith(f"{path}: cannot write the thing: ") and cause in str(info.value)
+        assert str(info.value).count("cannot write") == 1, str(info.value)  # the path named once, not twice
     assert _tree(tmp_path) == {"dir": None, "file": SENTINEL}
 
 
@@ -223,8 +224,12 @@ def test_check_writable_creates_nothing(tmp_path: Path) -> None:
         (tmp_path / "file", "dir", "not a directory"),
         (tmp_path / "file" / "sub", "dir", f"{tmp_path / 'file'} is not a directory"),
     ]:
-        with pytest.raises(MmpcError, match=f"cannot write the file: {cause}"):
+        with pytest.raises(MmpcError, match=f"cannot write the file: {cause}") as info:
             check_writable(path, kind)  # type: ignore[arg-type]
+        assert str(info.value) == f"{path}: cannot write the file: {cause}"
+    with pytest.raises(OutputError) as info:
+        check_writable("/proc/x.npz")
+    assert str(info.value).count("cannot write") == 1, str(info.value)
     assert _tree(tmp_path) == {"file": SENTINEL}
 
 
@@ -255,3 +260,23 @@ def test_the_four_writers_raise_one_line(recording: Path, tmp_path: Path) -> Non
             call(target)
         assert _tree(tmp_path) == {"taken.png": None}
         target.rmdir()
+
+
+@pytest.mark.parametrize(
+    ("extra", "expect"),
+    [
+        (["--html", "{tmp}/a.html", "--fps", "nan"], "--fps = nan must be a positive frame rate"),
+        (["--html", "{tmp}/a.html", "--fps", "0"], "--fps = 0.0 must be a positive frame rate"),
+        (["--fps", "10"], "--fps applies with --html"),
+        (["--camera", "fixed"], "--camera applies with --html"),
+    ],
+    ids=["fps-nan", "fps-zero", "fps-without-html", "camera-without-html"],
+)
+def test_run_animation_options_checked_before_the_simulation(
+    extra: list[str], expect: str, tmp_path: Path, capsys: pytest.CaptureFixture[str], no_simulation: None
+) -> None:
+    """A bad --fps is refused before the run (not after minutes of simulation); --fps/--camera without --html
+    would be silently ignored."""
+    assert main(["run", SPEC, *SHORT, *[a.format(tmp=tmp_path) for a in extra]]) == 2
+    assert expect in _one_line_error(capsys, expect.split(" ")[0])
+    assert _tree(tmp_path) == {}

@@ -21,6 +21,7 @@ Distances are coal's signed distances (negative: penetration depth), computed by
 from __future__ import annotations
 
 import os
+import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,7 +33,7 @@ from mmpc.errors import RobotLoadError
 from mmpc.robot import Robot
 from mmpc.scene.geometry import Obstacle, ground_object, obstacle_objects, robot_geometry
 
-__all__ = ["CLEARS_TOL", "CONTACT_TOL", "KINDS", "Closest", "CollisionScene"]
+__all__ = ["CLEARS_TOL", "CONTACT_TOL", "KINDS", "Closest", "CollisionScene", "read_srdf"]
 
 #: A geometry this close to the ground [m] at the neutral configuration is a rolling contact.
 CONTACT_TOL = 1e-3
@@ -61,6 +62,35 @@ class Closest:
             "kind": self.kind,
             "point": list(self.point),
         }
+
+
+def read_srdf(path: str | os.PathLike[str]) -> ET.Element:
+    """The root element of an SRDF; a missing file or one that is not XML is a one-line RobotLoadError (checked
+    before a run, whose clearance reads it at the end)."""
+    path = Path(path)
+    if not path.is_file():
+        raise RobotLoadError(f"SRDF {path}: no such file")
+    try:
+        return ET.fromstring(path.read_bytes())
+    except ET.ParseError as exc:
+        raise RobotLoadError(f"SRDF {path}: not valid XML ({exc})") from None
+
+
+def _check_srdf(path: Path, model: pin.Model) -> None:
+    """An SRDF that is missing, not XML, or names links the robot does not have (another robot's: Pinocchio
+    would skip its pairs silently) is a one-line RobotLoadError."""
+    root = read_srdf(path)
+    links = {f.name for f in model.frames if f.type == pin.FrameType.BODY}
+    for tag in root.iter("disable_collisions"):
+        for attr in ("link1", "link2"):
+            name = tag.get(attr)
+            if name is None:
+                raise RobotLoadError(f"SRDF {path}: a <disable_collisions> has no {attr} attribute")
+            if name not in links:
+                raise RobotLoadError(
+                    f"SRDF {path}: <disable_collisions> {attr} '{name}' is not a link of robot '{model.name}' "
+                    "(an SRDF of another robot?)"
+                )
 
 
 class CollisionScene:
@@ -130,8 +160,7 @@ class CollisionScene:
             gm.addCollisionPair(pin.CollisionPair(i, j))
         if srdf is not None:
             path = Path(srdf)
-            if not path.is_file():
-                raise RobotLoadError(f"SRDF {path}: no such file")
+            _check_srdf(path, model)
             before = len(gm.collisionPairs)
             pin.removeCollisionPairs(model, gm, str(path))
             self.srdf_removed = before - len(gm.collisionPairs)

@@ -5,6 +5,7 @@
 * a run whose clearance went negative (``metrics.collisions``: the robot touched the ground, an obstacle or
   itself);
 * the actuators whose torque exceeded their URDF effort limit (``metrics.exceeds_effort_limits``);
+* a constrained MPC's QPs that were not solved (``solver.fallbacks``, the previous stage's plan applied);
 * on ``[plant] engine = "mujoco"``, the inertias changed for MuJoCo (``plant.inertia_changes``).
 """
 
@@ -46,6 +47,13 @@ def run_warnings(result: RunResult) -> list[str]:
             f"{robot.name}: the motion needs the ground to pull on the base from t = {when:.4g} s (support margin "
             f"{support:.3g} m < 0: the ZMP leaves the wheels' and casters' polygon; a real base would tip, "
             "docs/sim_to_sim.md)"
+        )
+    solver: Any = result.head.get("solver")
+    if solver and solver.get("fallbacks"):
+        out.append(
+            f"{result.head.get('controller', {}).get('kind', 'the controller')}: {solver['fallbacks']} of "
+            f"{solver['steps']} steps' QPs not solved (the previous stage's plan applied, the torque limits held "
+            "by the safety clip; summary key 'solver')"
         )
     changes: Any = result.tail.get("plant", {}).get("inertia_changes")
     if changes:

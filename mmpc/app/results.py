@@ -11,7 +11,29 @@ from typing import Any
 from mmpc.robot import Robot
 from mmpc.sim import Recording
 
-__all__ = ["BaseMetrics", "Completion", "Metrics", "MobileManipulatorMetrics", "RunResult", "StepMetrics"]
+__all__ = [
+    "BaseMetrics",
+    "Completion",
+    "Metrics",
+    "MobileManipulatorMetrics",
+    "RunResult",
+    "StepMetrics",
+    "controller_summaries",
+]
+
+#: The reports a controller may offer after a run (a method returning a JSON-ready dict), by their key in the
+#: run's summary: an adaptive law's estimates (fl-adaptive), a constrained MPC's QP counters (fl-cmpc).
+SUMMARY_METHODS = {"adaptation": "adaptation_summary", "solver": "solver_summary"}
+
+
+def controller_summaries(controller: object) -> dict[str, Any]:
+    """The after-run reports ``controller`` offers (:data:`SUMMARY_METHODS`), for the head of the run's summary."""
+    out = {}
+    for name, method in SUMMARY_METHODS.items():
+        fn = getattr(controller, method, None)
+        if callable(fn):
+            out[name] = fn()
+    return out
 
 
 @dataclass(frozen=True)

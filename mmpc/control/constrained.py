@@ -97,6 +97,21 @@ class Stats:
     step_times: list[float] = field(default_factory=list)
     active: list[bool] = field(default_factory=list)
 
+    def summary(self) -> dict[str, Any]:
+        """The counters as JSON-ready numbers (``mmpc run --json`` prints them as ``solver``): steps, how each
+        was settled, QP iterations, ``fallbacks`` (QPs not solved: the previous stage's solution applied, the limits
+        held by the safety clip), ``cold_retries``, ``tau_excess`` [N m] (None before the first step)."""
+        return {
+            "steps": self.steps,
+            "unconstrained": self.unconstrained,
+            "torque_qp": self.torque_qp,
+            "full_qp": self.full_qp,
+            "fallbacks": self.fallbacks,
+            "cold_retries": self.cold_retries,
+            "iterations": self.iterations,
+            "tau_excess": None if math.isinf(self.tau_excess) else float(self.tau_excess),
+        }
+
 
 class ConstrainedMPC(StagedSolve):
     """Computed torque with a torque-, speed- and position-constrained N-step MPC on every joint.

@@ -175,6 +175,10 @@ class PoseConstrainedMPC:
         px, py = xr + self.io.x_ca, yr + self.io.y_ca
         return c * px - s * py, s * px + c * py
 
+    def solver_summary(self) -> dict[str, object]:
+        """The run's QP counters (:meth:`mmpc.control.constrained.Stats.summary`), for the run's report."""
+        return self.stats.summary()
+
     def reset(self, t0: float, q: np.ndarray, w: np.ndarray) -> None:
         """Forget the previous plan and the statistics; the pose tracker remembers the posture to hold."""
         self._prev = None

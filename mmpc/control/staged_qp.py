@@ -63,6 +63,10 @@ class StagedSolve:
         zt = z[:nz].reshape(nb, n)[self._block_of][self._shift].ravel()
         return x0, np.concatenate([zt, z[nz:]])
 
+    def solver_summary(self) -> dict[str, object]:
+        """The run's QP counters (:meth:`mmpc.control.constrained.Stats.summary`), for the run's report."""
+        return self.stats.summary()
+
     def _within(self, x: np.ndarray, rows: slice) -> bool:
         cx = self._C[rows] @ x
         return bool(np.all(cx >= self._lo[rows] - EPS_ABS) and np.all(cx <= self._hi[rows] + EPS_ABS))

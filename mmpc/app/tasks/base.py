@@ -53,7 +53,7 @@ from mmpc.app.build import (
 )
 from mmpc.app.plant_engine import base_plant, with_plant_report
 from mmpc.app.registry import TASKS, BaseController, BuiltController, TaskKind
-from mmpc.app.results import BaseMetrics, Completion, RunResult, StepMetrics
+from mmpc.app.results import BaseMetrics, Completion, RunResult, StepMetrics, controller_summaries
 from mmpc.app.schema import NUM, VEC, Field, finite_vector, finite_vector_or_number, key
 from mmpc.app.spec import ControllerSection, Spec, vector
 from mmpc.app.tasks import keys as k
@@ -403,6 +403,7 @@ def run_base(spec: Spec, progress: bool = False) -> RunResult:
     io = controller_io(task, controller)
     offset = [io.x_ca, io.y_ca]
     head = {"robot": rec.metadata["robot"], "controller": {**report.as_dict(), "offset": offset}}
+    head.update(controller_summaries(controller))  # fl-cmpc's QP counters
     tail = {
         "task": {
             "kind": "base",

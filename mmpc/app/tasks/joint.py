@@ -20,7 +20,7 @@ from mmpc import metrics
 from mmpc.app.build import build_plant_robot, build_robot, build_settings, effort_excess, metadata, velocity_excess
 from mmpc.app.plant_engine import arm_plant, with_plant_report
 from mmpc.app.registry import TASKS, BuiltController, TaskKind
-from mmpc.app.results import Completion, RunResult, StepMetrics
+from mmpc.app.results import Completion, RunResult, StepMetrics, controller_summaries
 from mmpc.app.schema import VEC, Field, finite_vector, key
 from mmpc.app.spec import ControllerSection, Spec, vector
 from mmpc.app.tasks import keys as k
@@ -268,9 +268,7 @@ def run_joint(spec: Spec, progress: bool = False) -> RunResult:
     plant = arm_plant(spec, task.plant_robot)
     rec = simulate_joint(task, built.controller, progress, plant)
     head = {"robot": rec.metadata["robot"], "controller": built.report.as_dict()}
-    summary = getattr(built.controller, "adaptation_summary", None)  # an adaptive law's estimates (fl-adaptive)
-    if callable(summary):
-        head["adaptation"] = summary()
+    head.update(controller_summaries(built.controller))  # fl-adaptive's estimates, fl-cmpc's QP counters
     q0, q_goal = (task.q0, task.q_goal) if task.coordinates is None else task.coordinates
     tail: dict[str, Any] = {"task": {"kind": "joint", "q0": q0.tolist(), "q_goal": q_goal.tolist()}}
     if spec.task.reference in pr.PLANNED:  # the planned motion's duration: the free-path bound for min_time

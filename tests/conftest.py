@@ -8,6 +8,8 @@ the tests whose code path differs without the kernel. With nothing recorded yet,
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from mmpc.native import loader
@@ -56,3 +58,35 @@ def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
     cache = getattr(config, "cache", None)
     if loader.enabled() and whole and _used and cache is not None:
         cache.set(CACHE_KEY, sorted(_used | set(cache.get(CACHE_KEY, []))))
+
+
+#: The keys that shape thesis_mmr_6dof_safe.toml's references to its support (the base's ruckig profile, the arm
+#: phase's trajectory); without them it is the thesis's line at constant speed and the set-point arm swing.
+SUPPORT_SHAPING = {"reference": 'reference = "line"', "v_max": None, "j_max": None, "support_margin": None}
+
+
+def unshaped_safe_text() -> str:
+    """controllers/thesis_mmr_6dof_safe.toml with the thesis's unshaped references (``reference = "line"``, no
+    ``v_max``, ``j_max``, ``support_margin``), its URDF paths made absolute: for the tests of the set-point swing
+    and the whole-body mode, which the support shaping replaces or refuses."""
+    specs = Path(__file__).resolve().parents[1] / "controllers"
+    text = (specs / "thesis_mmr_6dof_safe.toml").read_text().replace('"../urdf/', f'"{specs.parent / "urdf"}/')
+    out, found = [], set()
+    for line in text.splitlines():
+        key = line.split("=")[0].strip()
+        if key in SUPPORT_SHAPING:
+            found.add(key)
+            if SUPPORT_SHAPING[key] is not None:
+                out.append(SUPPORT_SHAPING[key])
+            continue
+        out.append(line)
+    assert found == set(SUPPORT_SHAPING), f"thesis_mmr_6dof_safe.toml no longer has the keys {set(SUPPORT_SHAPING) - found}"
+    return "\n".join(out) + "\n"
+
+
+@pytest.fixture(scope="session")
+def safe_line(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The path of :func:`unshaped_safe_text` written to a temporary directory."""
+    path = tmp_path_factory.mktemp("safe_line") / "thesis_mmr_6dof_safe_line.toml"
+    path.write_text(unshaped_safe_text())
+    return path

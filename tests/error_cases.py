@@ -424,14 +424,14 @@ CASES = [
     c(
         "support-line-reference",
         "a support margin on the thesis's line from rest (an unbounded acceleration tips the base)",
-        f"run {SAFE} --set task.support_margin=0.02",
+        f"run {SAFE} --set task.reference='line'",
         errors.SpecError,
         "[task] reference: 'line' with support_margin",
     ),
     c(
         "support-a-max-tips",
         "an acceleration limit beyond the start posture's tip-over limit",
-        "run controllers/thesis_mmr_6dof_supported.toml --set task.a_max=2.0",
+        f"run {SAFE} --set task.a_max=2.0",
         errors.SpecError,
         "a_max: 2 m/s² tips the base",
     ),

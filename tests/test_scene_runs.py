@@ -14,8 +14,9 @@ from mmpc.app.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 SPECS = ROOT / "controllers"
-#: The safe thesis task from near M (8 s of driving), at 2 ms steps: seconds, not a minute.
-SHORT = ("task.base_start=[27.0, 45.0]", "task.travel_time=8.0", "task.duration=16.0", "sim.dt=0.002")
+#: The safe thesis task from near M (8 s of driving, then the arm's trajectory: 8.5 s under the support margin),
+#: at 2 ms steps: seconds, not a minute.
+SHORT = ("task.base_start=[27.0, 45.0]", "task.travel_time=8.0", "task.duration=20.0", "sim.dt=0.002")
 
 
 def _run(capsys: pytest.CaptureFixture[str], spec: str, *sets: str) -> tuple[dict, str]:
@@ -76,9 +77,10 @@ def test_standoff_moves_off_an_obstacle(capsys: pytest.CaptureFixture[str]) -> N
     assert d["metrics"]["min_clearance_by_kind"]["obstacle"] >= 0.05 and d["metrics"]["ee_final_error"] <= 0.005
 
 
-def test_whole_body_mode_is_checked(capsys: pytest.CaptureFixture[str]) -> None:
-    # the arm reaches while the base drives; the run's clearance checks it
-    d, _ = _run(capsys, "thesis_mmr_6dof_safe.toml", "task.mode='whole_body'", *SHORT)
+def test_whole_body_mode_is_checked(capsys: pytest.CaptureFixture[str], safe_line: Path) -> None:
+    # the arm reaches while the base drives; the run's clearance checks it (on the unshaped task: support_margin
+    # refuses whole_body mode, whose reach during the drive it does not shape)
+    d, _ = _run(capsys, str(safe_line), "task.mode='whole_body'", *SHORT)
     assert d["scene"]["plan"]["arm"]["motion"].startswith("whole body")
     assert d["metrics"]["min_clearance"] >= 0.0 and d["metrics"]["ee_final_error"] <= 0.005
 
@@ -103,8 +105,12 @@ def test_clearance_travels_with_the_recording_and_the_html(capsys: pytest.Captur
     assert html.stat().st_size > 10_000
 
 
-def test_transport_posture_is_chosen_when_q0_arm_is_omitted(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
-    text = (SPECS / "thesis_mmr_6dof_safe.toml").read_text().replace('"../urdf/', f'"{ROOT / "urdf"}/')
+def test_transport_posture_is_chosen_when_q0_arm_is_omitted(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, safe_line: Path
+) -> None:
+    # on the unshaped task (with support_margin the chosen posture, the arm held out sideways, limits the base's
+    # acceleration to 0.04 m/s²: 22 s of driving from here)
+    text = safe_line.read_text()
     spec = tmp_path / "auto.toml"
     spec.write_text("\n".join(line for line in text.splitlines() if not line.startswith("q0_arm")))
     capsys.readouterr()

@@ -26,8 +26,8 @@ from mmpc.scene.base_path import PathReference
 
 ROOT = Path(__file__).resolve().parents[1]
 SPECS = ROOT / "controllers"
-SAFE = SPECS / "thesis_mmr_6dof_safe.toml"
-#: The safe thesis task from near M (8 s of driving), at 2 ms steps.
+#: The safe thesis task, unshaped (the conftest fixture safe_line: the thesis's line and set-point arm swing,
+#: which the spec's support shaping replaces), from near M (8 s of driving), at 2 ms steps.
 SHORT = ["task.base_start=[27.0, 45.0]", "task.travel_time=8.0", "task.duration=16.0", "sim.dt=0.002"]
 KP = np.array([21.0, 21.0, 25.0, 17.0, 25.0, 25.0])  # thesis_mmr_6dof_safe.toml's arm gains
 KD = np.array([9.0, 9.0, 10.0, 7.0, 10.0, 10.0])
@@ -62,10 +62,10 @@ def test_pd_step_path_is_the_second_order_step() -> None:
         pd_step_path(start, goal, kp, 0.0 * kd)
 
 
-def test_set_point_swing_checked_is_the_one_run(capsys: pytest.CaptureFixture[str]) -> None:
+def test_set_point_swing_checked_is_the_one_run(capsys: pytest.CaptureFixture[str], safe_line: Path) -> None:
     from mmpc.app.experiment import run_spec
 
-    res = run_spec(load_spec(str(SAFE), SHORT))
+    res = run_spec(load_spec(str(safe_line), SHORT))
     arm = res.summary["scene"]["plan"]["arm"]
     assert arm["motion"].startswith("set point: the closed loop's predicted swing checked")
     rec = res.recording
@@ -93,9 +93,9 @@ def _plan(spec_path: Path, sets: list[str], gains: PDGains | None = SAFE_GAINS) 
     return SimpleNamespace(robot=robot, plan=new, scene=scene, info=info, q0=q0, arm_q=arm_q)
 
 
-def _goal_ee_at(fraction: float) -> np.ndarray:
+def _goal_ee_at(safe_line: Path, fraction: float) -> np.ndarray:
     """The end effector of the safe task's goal posture with the base a fraction of the way along A -> M."""
-    r = _plan(SAFE, SHORT)
+    r = _plan(safe_line, SHORT)
     robot, plan, q0, arm_q = r.robot, r.plan, r.q0, r.arm_q
     q = q0.copy()
     a, m = plan.base_start, plan.nominal_base_pose
@@ -104,13 +104,13 @@ def _goal_ee_at(fraction: float) -> np.ndarray:
     return robot.ee_position(q)
 
 
-def test_whole_body_goal_posture_is_checked_along_the_base_path() -> None:
+def test_whole_body_goal_posture_is_checked_along_the_base_path(safe_line: Path) -> None:
     # a ball 0.2 m above where the end effector of the arm's goal posture passes halfway along the line: within
     # the margin (0.1 m) of the goal posture there (6 cm), beyond it from the folded transport posture (16 cm)
-    ball = _goal_ee_at(0.5) + np.array([0.0, 0.0, 0.2])
+    ball = _goal_ee_at(safe_line, 0.5) + np.array([0.0, 0.0, 0.2])
     sets = [*SHORT, f"scene.obstacles=[{{shape = 'sphere', size = [0.05], xyz = {ball.tolist()}}}]"]
-    assert _plan(SAFE, sets).info["base_path"]["planner"] == "straight line (free)"  # two-phase: folded
-    r = _plan(SAFE, [*sets, "task.mode='whole_body'"])
+    assert _plan(safe_line, sets).info["base_path"]["planner"] == "straight line (free)"  # two-phase: folded
+    r = _plan(safe_line, [*sets, "task.mode='whole_body'"])
     plan, scene, info, q0, arm_q = r.plan, r.scene, r.info, r.q0, r.arm_q
     assert info["base_path"]["planner"].startswith("OMPL")  # the goal posture would hit the ball on the line
     assert info["arm"]["motion"].startswith("whole body: the goal posture checked along the base path")
@@ -128,11 +128,11 @@ def test_whole_body_goal_posture_is_checked_along_the_base_path() -> None:
     assert min(dists) > 0.0
 
 
-def test_whole_body_swing_is_checked_before_simulating(capsys: pytest.CaptureFixture[str]) -> None:
+def test_whole_body_swing_is_checked_before_simulating(capsys: pytest.CaptureFixture[str], safe_line: Path) -> None:
     # a small ball 0.2 m above where the end effector's predicted swing is highest (the forearm swings over the
     # top, from folded back to reaching forward), at the base's reference pose of that time: the folded and the
     # goal posture, lower, do not meet it along the line
-    r = _plan(SAFE, SHORT)
+    r = _plan(safe_line, SHORT)
     robot, plan, q0, arm_q = r.robot, r.plan, r.q0, r.arm_q
     sw = pd_step_path(q0[arm_q], plan.q_arm_goal, KP, KD)
     ref, u = plan.phases[0].reference, np.array([np.cos(q0[2]), np.sin(q0[2])])
@@ -149,13 +149,13 @@ def test_whole_body_swing_is_checked_before_simulating(capsys: pytest.CaptureFix
         f"scene.obstacles=[{{shape = 'sphere', size = [0.05], xyz = {ball.tolist()}}}]",
     ]
     with pytest.raises(PlanningError, match=r"the whole-body arm swing .* collides"):
-        _plan(SAFE, sets)
+        _plan(safe_line, sets)
     capsys.readouterr()
-    args = ["run", str(SAFE)] + [a for s in sets for a in ("--set", s)]
+    args = ["run", str(safe_line)] + [a for s in sets for a in ("--set", s)]
     assert main(args) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "whole-body arm swing" in err and "Traceback" not in err
-    two_phase = _plan(SAFE, sets[:-2] + sets[-1:]).info  # the arm swings at M, not here
+    two_phase = _plan(safe_line, sets[:-2] + sets[-1:]).info  # the arm swings at M, not here
     assert two_phase["base_path"]["planner"] == "straight line (free)"
 
 
@@ -194,9 +194,9 @@ def test_turning_radius_is_refused_for_a_holonomic_base(capsys: pytest.CaptureFi
     assert "turning_radius" in err and "SE(2)" in err and err.count("\n") == 1
 
 
-def test_straight_segment_is_tracked_when_the_swing_is_not_predictable() -> None:
+def test_straight_segment_is_tracked_when_the_swing_is_not_predictable(safe_line: Path) -> None:
     # without a PD's gains (another law) the checked straight joint segment is what the arm follows
-    r = _plan(SAFE, SHORT, gains=None)
+    r = _plan(safe_line, SHORT, gains=None)
     assert r.info["arm"]["motion"] == "straight segment (free), tracked as a trajectory"
     ref = r.plan.phases[1].reference
     q_start, goal = r.q0[r.arm_q], r.plan.q_arm_goal

@@ -361,13 +361,13 @@ def test_an_arm_swing_with_a_negative_margin_lifts_a_wheel_on_mujoco() -> None:
     assert m_slow > 0.03 and c_slow.min_normal_force > 3.0 and c_slow.max_tilt < 0.002
 
 
-def test_the_supported_spec_derives_its_acceleration_limit() -> None:
-    """controllers/thesis_mmr_6dof_supported.toml gives no a_max: the tip-over limit of its start posture is used;
+def test_the_safe_spec_derives_its_acceleration_limit() -> None:
+    """controllers/thesis_mmr_6dof_safe.toml gives no a_max: the tip-over limit of its start posture is used;
     with the scene planned, the arm phase is the checked straight segment, retimed, then time-scaled."""
     from mmpc.app.experiment import run_spec
     from mmpc.app.spec import load_spec
 
-    result = run_spec(load_spec(f"{pytest.ROOT}/controllers/thesis_mmr_6dof_supported.toml", ["task.duration=0.3"]))  # type: ignore[attr-defined]
+    result = run_spec(load_spec(f"{pytest.ROOT}/controllers/thesis_mmr_6dof_safe.toml", ["task.duration=0.3"]))  # type: ignore[attr-defined]
     support = result.summary["plan"]["support"]
     assert support["base_a_max"] == support["base_a_limit"] == pytest.approx(0.866, abs=1e-3)
     assert support["base_friction_needed"] == pytest.approx(support["base_a_max"] / G, rel=1e-9)

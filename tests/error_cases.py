@@ -436,6 +436,14 @@ CASES = [
         "a_max: 2 m/s² tips the base",
     ),
     c(
+        "support-planned-arm-path",
+        "a support margin the arm's planned path (around an obstacle) cannot keep even at rest",
+        f'run {SAFE} --set scene.obstacles=[{{{{shape="sphere",size=[0.15],xyz=[30.165,50.278,1.357]}}}}]'
+        " --set task.base_start=[27.0,45.0] --set task.travel_time=8.0",
+        errors.SpecError,
+        "the path itself tips the base, not its speed",
+    ),
+    c(
         "scene-turning-radius-holonomic",
         "a Dubins turning radius for the omni base (its path is planned in SE(2))",
         "run controllers/ur5_omni_obstacles.toml --set scene.turning_radius=0.5",

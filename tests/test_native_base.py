@@ -189,7 +189,7 @@ def test_the_thesis_mobile_manipulator_is_the_python_loops_bit_for_bit(monkeypat
     assert mm_task is not None
 
 
-def test_a_planned_arm_motion_is_tracked_by_the_python_controller_bit_for_bit(monkeypatch):
+def test_a_planned_arm_motion_is_tracked_by_the_python_controller_bit_for_bit(monkeypatch, safe_line):
     """With an obstacle across the arm's motion the arm phase follows a planned trajectory (issue 20), which the
     kernel's set-point arm law does not run: that phase stays the Python controller's, the recordings equal the
     Python loop's."""
@@ -198,8 +198,9 @@ def test_a_planned_arm_motion_is_tracked_by_the_python_controller_bit_for_bit(mo
 
     lamp = 'scene.obstacles=[{shape = "sphere", size = [0.15], xyz = [30.165, 50.278, 1.357]}]'
     sets = ["task.base_start=[27.0, 45.0]", "task.travel_time=8.0", "task.duration=16.0", "sim.dt=0.002", lamp]
-    root = Path(__file__).resolve().parents[1]
-    spec = load_spec(root / "controllers/thesis_mmr_6dof_safe.toml", sets)
+    # the unshaped safe task (conftest: the line, the set-point arm law): with support_margin = 0.02 the planned
+    # path around this lamp is refused (its static margin is 8 mm)
+    spec = load_spec(safe_line, sets)
     fast = run_spec(spec)
     assert fast.summary["scene"]["plan"]["arm"]["motion"].startswith("planned")
     with monkeypatch.context() as m:

@@ -153,7 +153,12 @@ def support_arm_phase(
     try:
         k, predicted = support_time_scale(plant, q, joints_q, ref, margin, polygon)
     except ParameterError as exc:
-        raise spec.error("task", "support_margin", f"{margin:g} m, the arm phase: {exc}") from None
+        raise spec.error(
+            "task",
+            "support_margin",
+            f"{margin:g} m, the arm phase ({motion}): {exc}; the path itself tips the base, not its speed "
+            "(a smaller support_margin, another q0_arm or a scene the arm can pass otherwise)",
+        ) from None
     scaled = None if replan is None else (lambda pose: TimeScaled(replan(pose), k))
     new_arm = dataclasses.replace(arm, reference=TimeScaled(ref, k), replan=scaled)
     info.update(

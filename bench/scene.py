@@ -3,7 +3,8 @@
     python bench/scene.py [OUT_DIR]     (default docs/figures)
 
 Runs thesis_mmr_6dof (literal), thesis_mmr_6dof_safe, mmr_obstacles, tiago_obstacles, ur5_omni_obstacles and the
-safe thesis task with a user's obstacle between the arm's start and goal (the arm planner); prints, per run, the minimum
+safe thesis task with a user's obstacle between the arm's start and goal (the arm planner, a 5 mm support margin);
+prints, per run, the minimum
 clearance (overall and per kind of pair), the contacts, the end effector's final error, the planning time and
 the clearance computation's share of the run (CPU time); writes scene_path.png (the planned and the driven
 base paths among the obstacles), scene_clearance.png (the clearance over time, per kind) and scene_omni.png (the
@@ -28,7 +29,13 @@ LAMP = 'scene.obstacles=[{shape = "sphere", size = [0.15], xyz = [30.165, 50.278
 RUNS = (
     ("thesis_mmr_6dof (literal)", "thesis_mmr_6dof", []),
     ("thesis_mmr_6dof_safe", "thesis_mmr_6dof_safe", []),
-    ("safe + an obstacle across the arm's motion", "thesis_mmr_6dof_safe", [LAMP, "task.duration=80.0"]),
+    # the arm's path around the lamp keeps a static support margin of 8 mm only: the spec's 2 cm is refused
+    # (docs/errors.md), 5 mm slows the planned path 3.6 times
+    (
+        "safe + an obstacle across the arm's motion (support margin 5 mm)",
+        "thesis_mmr_6dof_safe",
+        [LAMP, "task.support_margin=0.005", "task.duration=100.0"],
+    ),
     ("mmr_obstacles", "mmr_obstacles", []),
     ("tiago_obstacles", "tiago_obstacles", []),
     ("ur5_omni_obstacles", "ur5_omni_obstacles", []),

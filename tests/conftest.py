@@ -80,7 +80,8 @@ def unshaped_safe_text() -> str:
                 out.append(SUPPORT_SHAPING[key])
             continue
         out.append(line)
-    assert found == set(SUPPORT_SHAPING), f"thesis_mmr_6dof_safe.toml no longer has the keys {set(SUPPORT_SHAPING) - found}"
+    missing = set(SUPPORT_SHAPING) - found
+    assert not missing, f"thesis_mmr_6dof_safe.toml no longer has the keys {missing}"
     return "\n".join(out) + "\n"
 
 

@@ -432,16 +432,24 @@ CASES = [
     c(
         "support-line-reference",
         "a support margin on the thesis's line from rest (an unbounded acceleration tips the base)",
-        f"run {SAFE} --set task.support_margin=0.02",
+        f"run {SAFE} --set task.reference='line'",
         errors.SpecError,
         "[task] reference: 'line' with support_margin",
     ),
     c(
         "support-a-max-tips",
         "an acceleration limit beyond the start posture's tip-over limit",
-        "run controllers/thesis_mmr_6dof_supported.toml --set task.a_max=2.0",
+        f"run {SAFE} --set task.a_max=2.0",
         errors.SpecError,
         "a_max: 2 m/s² tips the base",
+    ),
+    c(
+        "support-planned-arm-path",
+        "a support margin the arm's planned path (around an obstacle) cannot keep even at rest",
+        f'run {SAFE} --set scene.obstacles=[{{{{shape="sphere",size=[0.15],xyz=[30.165,50.278,1.357]}}}}]'
+        " --set task.base_start=[27.0,45.0] --set task.travel_time=8.0",
+        errors.SpecError,
+        "the path itself tips the base, not its speed",
     ),
     c(
         "scene-turning-radius-holonomic",

@@ -13,6 +13,7 @@ from mmpc.app.robustness import run_study
 from mmpc.app.spec import load_spec
 from mmpc.app.tasks.joint import build_controller, joint_task
 from mmpc.control import ComputedTorque, predictive_law
+from mmpc.control.laws import saturate
 from mmpc.control.observer import DisturbanceObserverComputedTorque, MomentumObserver
 from mmpc.errors import ParameterError
 from mmpc.plan import JointSetpoint
@@ -131,3 +132,18 @@ def test_kinds_from_the_spec_and_the_study() -> None:
     # the same thesis loop: identical nominal runs but for the observer's noise-free r ≈ 0
     assert rows["fl-dob (spec)"].kp == rows["fl-mpc"].kp
     assert rows["fl-dob (spec)"].final_error_worst < 0.03 < 0.1 < rows["fl-mpc"].final_error_median
+
+
+def test_momentum_is_m_v_against_rnea_and_saturate_is_clip() -> None:
+    # p = M(q) v from crba's upper triangle mirrored (the step's fast form) against RNEA: rnea(q, 0, v) = M v + g
+    robot = load_robot(str(shipped_urdf("arm_6dof")), load_visuals=False)
+    obs = MomentumObserver(robot, 50.0)
+    rng = np.random.default_rng(3)
+    data = robot.model.createData()
+    for _ in range(5):
+        q, v = rng.uniform(-2.0, 2.0, 6), rng.uniform(-1.0, 1.0, 6)
+        oracle = pin.rnea(robot.model, data, q, np.zeros(6), v) - pin.computeGeneralizedGravity(robot.model, data, q)
+        assert np.allclose(obs.momentum(q, v), oracle, rtol=1e-12, atol=1e-12)
+    lim = np.array([1.0, 2.0, 3.0])
+    for tau in (np.array([-5.0, 1.5, 3.0]), np.array([0.5, -2.5, np.nan])):
+        assert np.array_equal(saturate(tau, lim), np.clip(tau, -lim, lim), equal_nan=True)

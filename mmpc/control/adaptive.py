@@ -47,7 +47,7 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 
-from mmpc.control.laws import per_output
+from mmpc.control.laws import per_output, saturate
 from mmpc.errors import ParameterError
 from mmpc.plan.trajectory import Reference
 from mmpc.robot import Robot
@@ -296,4 +296,4 @@ class AdaptiveComputedTorque:
         if self.tau_limit is None:
             return tau
         self._saturated = bool(np.any(np.abs(tau) >= self.tau_limit))
-        return np.clip(tau, -self.tau_limit, self.tau_limit)
+        return saturate(tau, self.tau_limit)

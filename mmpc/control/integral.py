@@ -30,7 +30,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from mmpc.control.laws import per_output
+from mmpc.control.laws import per_output, saturate
 from mmpc.errors import ParameterError
 from mmpc.plan.trajectory import Reference
 from mmpc.robot import Robot
@@ -224,4 +224,4 @@ class IntegralComputedTorque:
         if self.tau_limit is None:
             return tau
         self._saturated = np.abs(tau) >= self.tau_limit
-        return np.clip(tau, -self.tau_limit, self.tau_limit)
+        return saturate(tau, self.tau_limit)

@@ -25,7 +25,7 @@ from mmpc.base import MobileBase
 from mmpc.control.base_tracking import IOTracking
 from mmpc.control.integral import PIDLaw
 from mmpc.control.io_linearization import IOLinearization
-from mmpc.control.laws import PDLaw, per_output
+from mmpc.control.laws import PDLaw, per_output, saturate
 from mmpc.control.mobile_manipulator import MobileManipulatorController
 from mmpc.control.observer import MomentumObserver
 from mmpc.errors import ParameterError
@@ -73,8 +73,8 @@ class IntegralIOTracking(IOTracking):
         a = super().command(t, q, eta)
         e = self.y_ref - self.y
         if self._t_prev is not None and math.isfinite(t) and t > self._t_prev:
-            active = np.ones(2, dtype=bool) if self.integral_band is None else np.abs(e) <= self.integral_band
-            self.z += np.where(active, (t - self._t_prev) * e, 0.0)
+            step = (t - self._t_prev) * e
+            self.z += step if self.integral_band is None else np.where(np.abs(e) <= self.integral_band, step, 0.0)
         if math.isfinite(t):
             self._t_prev = t
         a += self.pid.ki * self.z
@@ -126,12 +126,12 @@ class RobustMobileManipulatorController(MobileManipulatorController):
         saturated torque, so saturation is not mistaken for a disturbance)."""
         if self.observer is None:
             tau = super().__call__(t, q, w)
-            return tau if self.tau_limit is None else np.clip(tau, -self.tau_limit, self.tau_limit)
+            return tau if self.tau_limit is None else saturate(tau, self.tau_limit)
         q_arm, v_arm = q[self.arm_q], w[self.n_drive :]
         r = self.observer.update(t, q_arm, v_arm)
         tau = super().__call__(t, q, w)
         tau[self.n_drive :] -= r
         if self.tau_limit is not None:
-            tau = np.clip(tau, -self.tau_limit, self.tau_limit)
+            tau = saturate(tau, self.tau_limit)
         self.observer.applied(tau[self.n_drive :])
         return tau

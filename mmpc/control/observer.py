@@ -37,7 +37,7 @@ import numpy as np
 import pinocchio as pin
 
 from mmpc.control.computed_torque import ComputedTorque, SetpointPD
-from mmpc.control.laws import PDLaw, per_output
+from mmpc.control.laws import PDLaw, per_output, saturate
 from mmpc.errors import ParameterError
 from mmpc.plan.trajectory import Reference
 from mmpc.robot import Robot
@@ -65,6 +65,7 @@ class MomentumObserver:
             raise ParameterError(f"observer_gain = {self.gain.tolist()} must be > 0 [1/s]")
         self._model = robot.model
         self._data = robot.model.createData()
+        self._upper = np.triu(np.ones((n, n), dtype=bool))  # crba fills M's upper triangle only
         self.r = np.zeros(n)  # [N m]
         self._integral = np.zeros(n)  # ∫ (τ + Cᵀv − g + r) ds + p(0) [N m s]
         self._beta = np.zeros(n)  # Cᵀ v − g at the previous update
@@ -74,8 +75,7 @@ class MomentumObserver:
     def momentum(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """p = M(q) v [N m s]."""
         m = pin.crba(self._model, self._data, q)
-        m = np.triu(m) + np.triu(m, 1).T
-        return m @ v
+        return np.where(self._upper, m, m.T) @ v  # the upper triangle mirrored: the same matrix as triu + triu.T
 
     def _beta_of(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         c = pin.computeCoriolisMatrix(self._model, self._data, q, v)
@@ -154,6 +154,6 @@ class DisturbanceObserverComputedTorque(ComputedTorque):
         r = self.observer.update(t, q, v)
         tau = ComputedTorque.__call__(self, t, q, v) - r
         if self.tau_limit is not None:
-            tau = np.clip(tau, -self.tau_limit, self.tau_limit)
+            tau = saturate(tau, self.tau_limit)
         self.observer.applied(tau)
         return tau

@@ -56,7 +56,17 @@ from mmpc.metrics import BandMode
 from mmpc.sim import SimSettings
 from mmpc.tune.parallel import check_jobs
 
-__all__ = ["ControllerSummary", "Nominal", "Study", "run_study", "sample_json", "study_json", "wilson_interval"]
+__all__ = [
+    "ControllerSummary",
+    "Nominal",
+    "Study",
+    "load_checkpoint",
+    "run_study",
+    "sample_json",
+    "save_checkpoint",
+    "study_json",
+    "wilson_interval",
+]
 
 
 @dataclass(frozen=True)
@@ -172,7 +182,9 @@ def _study_key(spec: Spec, seed: int, config: StudyConfig) -> str:
     return json.dumps([spec.sections, seed, dataclasses.asdict(config)], sort_keys=True, default=str)
 
 
-def _load_samples(path: Path, key: str) -> dict[int, SampleResult]:
+def load_checkpoint(path: Path, key: str) -> dict[int, Any]:
+    """The finished samples {index: result} of a study's checkpoint file, which must have been written for the
+    study ``key`` (what its samples depend on); else a one-line MmpcError naming the file."""
     try:
         with path.open("rb") as fh:
             data = pickle.load(fh)
@@ -187,7 +199,8 @@ def _load_samples(path: Path, key: str) -> dict[int, SampleResult]:
     return dict(data["results"])
 
 
-def _save_samples(path: Path, key: str, done: dict[int, SampleResult]) -> None:
+def save_checkpoint(path: Path, key: str, done: dict[int, Any]) -> None:
+    """Write the finished samples of study ``key`` to ``path`` atomically (:func:`load_checkpoint` reads them)."""
     from mmpc.atomic import write_atomically
 
     data = {"format": _CHECKPOINT_FORMAT, "key": key, "results": done}
@@ -213,7 +226,7 @@ def run_study(
     jobs = (-1 if samples >= 4 else 1) if jobs is None else check_jobs(jobs)
     path = None if checkpoint is None else Path(checkpoint)
     key = _study_key(spec, seed, config)
-    done = _load_samples(path, key) if path is not None and path.exists() else {}
+    done = load_checkpoint(path, key) if path is not None and path.exists() else {}
     todo = [i for i in range(samples) if i not in done]
     if jobs == 1 or len(todo) <= 1:
         finished = (robustness_sample(spec, seed, i, config) for i in todo)
@@ -225,7 +238,7 @@ def run_study(
     for i, r in zip(todo, finished, strict=True):
         done[i] = r
         if path is not None:
-            _save_samples(path, key, done)
+            save_checkpoint(path, key, done)
     results = [done[i] for i in range(samples)]
     rows = tuple(_summarise(c, [r.outcomes[j] for r in results], nominal[j]) for j, c in enumerate(t.candidates))
     jt = t.task

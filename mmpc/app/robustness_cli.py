@@ -106,18 +106,16 @@ def run_robustness(args: argparse.Namespace) -> int:
     spec = load_spec(args.spec, args.set)
     require_pinocchio(spec, "robustness")
     index = getattr(args, "sample", None)
+    checkpoint = getattr(args, "checkpoint", None)
+    if checkpoint is not None and index is None:
+        from mmpc.atomic import check_writable
+
+        check_writable(checkpoint, "file", "the checkpoint")
     if spec.task_kind in ("base", "mobile_manipulator") and index is None:  # --sample: the joint study's
-        if getattr(args, "checkpoint", None) is not None:
-            raise spec.error("task", "kind", f"'{spec.task_kind}': --checkpoint is offered for joint tasks only")
-        task_study = run_task_study(spec, args.samples, args.seed, jobs=getattr(args, "jobs", None))
+        task_study = run_task_study(spec, args.samples, args.seed, jobs=getattr(args, "jobs", None), checkpoint=checkpoint)
         print(json.dumps(task_study_json(task_study), allow_nan=False) if args.json else format_task_table(task_study))
         return 0
     if index is None:
-        checkpoint = getattr(args, "checkpoint", None)
-        if checkpoint is not None:
-            from mmpc.atomic import check_writable
-
-            check_writable(checkpoint, "file", "the checkpoint")
         study = run_study(spec, args.samples, args.seed, jobs=getattr(args, "jobs", None), checkpoint=checkpoint)
         print(json.dumps(study_json(study), allow_nan=False) if args.json else format_table(study))
         return 0

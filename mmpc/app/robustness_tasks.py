@@ -19,15 +19,17 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import json
 import math
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from mmpc.app.experiment import run_spec
 from mmpc.app.results import MobileManipulatorMetrics
-from mmpc.app.robustness import wilson_interval
+from mmpc.app.robustness import load_checkpoint, save_checkpoint, wilson_interval
 from mmpc.app.spec import Spec, validate
 from mmpc.errors import DivergenceError, ParameterError
 
@@ -230,9 +232,15 @@ class TaskStudy:
 
 
 def run_task_study(
-    spec: Spec, samples: int, seed: int = 0, config: TaskStudyConfig | None = None, jobs: int | None = None
+    spec: Spec,
+    samples: int,
+    seed: int = 0,
+    config: TaskStudyConfig | None = None,
+    jobs: int | None = None,
+    checkpoint: str | Path | None = None,
 ) -> TaskStudy:
-    """Samples 0 .. samples − 1 (over ``jobs`` joblib processes; default all cores when samples >= 4)."""
+    """Samples 0 .. samples − 1 (over ``jobs`` joblib processes; default all cores when samples >= 4);
+    ``checkpoint``: a file keeping the finished samples, resumed from when it exists (as the joint study's)."""
     if isinstance(samples, bool) or not (isinstance(samples, int) and samples >= 1):
         raise ParameterError(f"--samples = {samples!r} must be an integer >= 1")
     if spec.sections.get("plant"):
@@ -242,12 +250,22 @@ def run_task_study(
     cands = task_candidates(spec)
     nominal = [_run(spec, c, None, config) for c in cands]
     jobs = (-1 if samples >= 4 else 1) if jobs is None else jobs
-    if jobs == 1:
-        results = [task_sample(spec, seed, i, config) for i in range(samples)]
+    path = None if checkpoint is None else Path(checkpoint)
+    key = json.dumps([spec.sections, seed, dataclasses.asdict(config), spec.task_kind], sort_keys=True, default=str)
+    done = load_checkpoint(path, key) if path is not None and path.exists() else {}
+    todo = [i for i in range(samples) if i not in done]
+    if jobs == 1 or len(todo) <= 1:
+        finished: Any = (task_sample(spec, seed, i, config) for i in todo)
     else:
         from joblib import Parallel, delayed
 
-        results = list(Parallel(n_jobs=jobs)(delayed(task_sample)(spec, seed, i, config) for i in range(samples)))
+        parallel = Parallel(n_jobs=jobs, return_as="generator")  # in order, each as soon as it is there
+        finished = parallel(delayed(task_sample)(spec, seed, i, config) for i in todo)
+    for i, r in zip(todo, finished, strict=True):
+        done[i] = r
+        if path is not None:
+            save_checkpoint(path, key, done)
+    results = [done[i] for i in range(samples)]
     rows = []
     for j, c in enumerate(cands):
         col = [r.outcomes[j] for r in results]

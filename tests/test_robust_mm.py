@@ -20,7 +20,7 @@ from mmpc.base import DiffDriveModel
 from mmpc.control.integral import integral_predictive_law
 from mmpc.control.io_linearization import IOLinearization
 from mmpc.control.mobile_manipulator_robust import IntegralIOTracking
-from mmpc.errors import SpecError
+from mmpc.errors import MmpcError, SpecError
 from mmpc.plan.trajectory import StraightLine
 from mmpc.robot import load_robot
 from mmpc.sim import SimSettings, simulate
@@ -97,6 +97,17 @@ def test_base_study_runs_and_is_paired():
     assert row.samples == 2 and row.label == "fl-mpc (spec)"
     assert [r.perturbation.payload for r in study.results] == [0.0, 0.0]
     assert study.results[0].perturbation == draw_task_perturbation(1, 0, TaskStudyConfig(), False)
+
+
+def test_task_study_checkpoint_resumes_the_same_samples(tmp_path):
+    spec = load_spec(DDMR, ["task.p_goal=[3.0, 4.0]", "task.travel_time=3.0", "task.duration=5.0"])
+    path = tmp_path / "study.pkl"
+    first = run_task_study(spec, 2, seed=1, jobs=1, checkpoint=path)
+    resumed = run_task_study(spec, 3, seed=1, jobs=1, checkpoint=path)
+    assert resumed.results[:2] == first.results
+    assert resumed.results[2] == run_task_study(spec, 3, seed=1, jobs=1).results[2]
+    with pytest.raises(MmpcError, match="another study"):
+        run_task_study(spec, 2, seed=2, jobs=1, checkpoint=path)
 
 
 def test_fl_mpci_on_a_base_task(tmp_path):

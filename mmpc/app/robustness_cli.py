@@ -112,7 +112,9 @@ def run_robustness(args: argparse.Namespace) -> int:
 
         check_writable(checkpoint, "file", "the checkpoint")
     if spec.task_kind in ("base", "mobile_manipulator") and index is None:  # --sample: the joint study's
-        task_study = run_task_study(spec, args.samples, args.seed, jobs=getattr(args, "jobs", None), checkpoint=checkpoint)
+        task_study = run_task_study(
+            spec, args.samples, args.seed, jobs=getattr(args, "jobs", None), checkpoint=checkpoint
+        )
         print(json.dumps(task_study_json(task_study), allow_nan=False) if args.json else format_task_table(task_study))
         return 0
     if index is None:

@@ -147,3 +147,38 @@ def test_momentum_is_m_v_against_rnea_and_saturate_is_clip() -> None:
     lim = np.array([1.0, 2.0, 3.0])
     for tau in (np.array([-5.0, 1.5, 3.0]), np.array([0.5, -2.5, np.nan])):
         assert np.array_equal(saturate(tau, lim), np.clip(tau, -lim, lim), equal_nan=True)
+
+
+def _six_dof_sample(gain: float) -> tuple[bool, bool, float]:
+    """Sample 15 of seed 0 (payload 0.88 kg: the plant's inertia up to 4.1 x the model's along one direction) with
+    controllers/thesis_6dof_robust.toml at observer gain ``gain``: (settled in the band at the end, within the
+    100 N m, the largest |error| / band over the joints at the end)."""
+    import dataclasses
+
+    from mmpc import metrics
+    from mmpc.app.robustness_samples import StudyConfig, draw_perturbation, plant_of, sample_task
+
+    spec = load_spec(shipped_spec("thesis_6dof_robust"), [f"controller.observer_gain={gain}"])
+    t = sample_task(spec, StudyConfig())
+    jt = t.task
+    p = draw_perturbation(0, 15, jt.robot.model.njoints - 1, t.config)
+    settings = dataclasses.replace(
+        jt.settings, noise_std=t.config.noise_std, noise_seed=p.noise_seed, delay_steps=t.config.delay_steps
+    )
+    rec = simulate(ArmPlant(plant_of(jt.robot, p)), build_controller(jt).controller, jt.q0, jt.v0, settings)
+    band = metrics.relative_tolerance(jt.q_goal - jt.q0, jt.band)
+    ratio = float((np.abs(jt.q_goal - rec.q[-1]) / band).max())
+    return ratio <= 1.0, bool(np.abs(rec.tau).max() <= 100.0 + 1e-9), ratio
+
+
+def test_six_dof_robust_spec_needs_the_observer_pole_above_the_loop() -> None:
+    # docs/robustness.md: at K = 5 /s the loop mu s^3 + (K + kd) s^2 + (kd K + kp) s + kp K with mu ~ 4 still rings
+    # at t = 3 s (out of the band); at the spec's K = 50 /s it settles, the torque saturated at the URDF's 100 N m
+    settled, within, ratio = _six_dof_sample(50.0)
+    assert settled and within, ratio
+    settled_low, within_low, ratio_low = _six_dof_sample(5.0)
+    assert within_low and not settled_low and ratio_low > 3.0
+    # the closed form's prediction for this sample's mu and the joint-3 gains (kp = 25, kd = 10)
+    mu, kp, kd = 4.1, 25.0, 10.0
+    slow = [-np.roots([mu, k + kd, kd * k + kp, kp * k]).real.max() for k in (5.0, 50.0)]
+    assert slow[0] < 1.0 < 3.0 < slow[1]

@@ -44,10 +44,16 @@ def problem_from_spec(spec: Spec) -> TuningProblem:
             "kind",
             f"'{spec.task_kind}': mmpc tune supports arm (joint) and base tasks only",
         )
+    from mmpc.app.stateful_tune import has_gain_keys
+
     ctrl = spec.controller
-    if ctrl.registration.law is None or ctrl.kind == "fl-cmpc":
-        kinds = tuple(c.name for c in CONTROLLERS if c.law is not None and c.name != "fl-cmpc")
-        raise spec.error("controller", "kind", f"'{ctrl.kind}': tuning needs a computed-torque PD law {kinds}")
+    if ctrl.kind == "fl-cmpc" or (ctrl.registration.law is None and not has_gain_keys(ctrl.config)):
+        kinds = tuple(
+            c.name
+            for c in CONTROLLERS
+            if c.name != "fl-cmpc" and (c.law is not None or (c.config is not None and has_gain_keys(c.config)))
+        )
+        raise spec.error("controller", "kind", f"'{ctrl.kind}': tuning needs a computed-torque law with gains {kinds}")
     task = joint_task(spec, what="tuning")
     target = task.q_goal if spec.task.reference == "step" else task.reference
     scale = spec.plant.inertia_scale
@@ -97,6 +103,13 @@ def law_zeta(spec: Spec, n: int) -> float:
         if len(set(z)) != 1:
             raise spec.error("controller", "zeta", "the sweep needs one damping for all joints")
         return float(z[0])
+    if spec.controller.registration.law is None:  # a kind with state (mmpc.app.stateful_tune): its built law's gains
+        from mmpc.app.tasks.joint import build_controller, joint_task
+
+        report = build_controller(joint_task(spec, what="tuning")).report
+        if report.kp is None or report.kd is None:
+            raise spec.error("controller", "zeta", "the sweep needs a damping: give zeta")
+        return natural_from_gains(float(report.kp[0]), float(report.kd[0])).zeta
     law, _ = law_of(spec.controller.kind, spec.controller.config, n, spec.where("controller"))
     return natural_from_gains(float(law.kp[0]), float(law.kd[0])).zeta
 
@@ -286,7 +299,7 @@ def run_tune(args: argparse.Namespace) -> int:
     args.tau_max = tau_max_for(args.tau_max, problem.n)
     progress = not args.json and sys.stderr.isatty()
     start = time.perf_counter()
-    evaluator = make_evaluator(problem, args.jobs, args.scheduler)
+    evaluator = _evaluator(args, spec, problem)
     try:
         if args.method == "sweep":
             out = _sweep(args, spec, problem, evaluator)
@@ -303,6 +316,20 @@ def run_tune(args: argparse.Namespace) -> int:
     else:
         _print(out, problem.label, evaluator.workers, wall)
     return 0
+
+
+def _evaluator(args: argparse.Namespace, spec: Spec, problem: TuningProblem) -> Evaluator:
+    """The batched evaluator of a PD law; a kind with state gets a fresh controller per candidate
+    (:mod:`mmpc.app.stateful_tune`, local worker processes)."""
+    from mmpc.app.stateful_tune import StatefulEvaluator, StatefulTuningProblem, is_stateful
+
+    if not is_stateful(spec):
+        return make_evaluator(problem, args.jobs, args.scheduler)
+    if args.scheduler is not None:
+        raise ParameterError(
+            f"--scheduler: a '{spec.controller.kind}' controller is tuned on local worker processes only"
+        )
+    return StatefulEvaluator(StatefulTuningProblem(str(spec.path), tuple(args.set or ())), args.jobs)
 
 
 def _run_base(args: argparse.Namespace, spec: Spec) -> int:

@@ -30,6 +30,7 @@ import dataclasses
 import json
 import math
 import pickle
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -60,6 +61,7 @@ __all__ = [
     "ControllerSummary",
     "Nominal",
     "Study",
+    "collect_samples",
     "load_checkpoint",
     "run_study",
     "sample_json",
@@ -207,6 +209,28 @@ def save_checkpoint(path: Path, key: str, done: dict[int, Any]) -> None:
     write_atomically(path, lambda fh: pickle.dump(data, fh, protocol=pickle.HIGHEST_PROTOCOL), "the checkpoint")
 
 
+def collect_samples(
+    run: Callable[[int], Any], samples: int, jobs: int, checkpoint: str | Path | None, key: str
+) -> list[Any]:
+    """``run(i)`` for i = 0 .. samples − 1 over ``jobs`` joblib processes (1: in this process), each result kept in
+    ``checkpoint`` (study ``key``) as soon as it is there, and the samples found there not run again."""
+    path = None if checkpoint is None else Path(checkpoint)
+    done = load_checkpoint(path, key) if path is not None and path.exists() else {}
+    todo = [i for i in range(samples) if i not in done]
+    if jobs == 1 or len(todo) <= 1:
+        finished: Any = (run(i) for i in todo)
+    else:
+        from joblib import Parallel, delayed
+
+        parallel = Parallel(n_jobs=jobs, return_as="generator")  # in order, each as soon as it is there
+        finished = parallel(delayed(run)(i) for i in todo)
+    for i, r in zip(todo, finished, strict=True):
+        done[i] = r
+        if path is not None:
+            save_checkpoint(path, key, done)
+    return [done[i] for i in range(samples)]
+
+
 def run_study(
     spec: Spec,
     samples: int,
@@ -224,22 +248,8 @@ def run_study(
     t = sample_task(spec, config)
     nominal = [_nominal(c, t) for c in t.candidates]  # also builds every comparable once
     jobs = (-1 if samples >= 4 else 1) if jobs is None else check_jobs(jobs)
-    path = None if checkpoint is None else Path(checkpoint)
     key = _study_key(spec, seed, config)
-    done = load_checkpoint(path, key) if path is not None and path.exists() else {}
-    todo = [i for i in range(samples) if i not in done]
-    if jobs == 1 or len(todo) <= 1:
-        finished = (robustness_sample(spec, seed, i, config) for i in todo)
-    else:
-        from joblib import Parallel, delayed
-
-        parallel = Parallel(n_jobs=jobs, return_as="generator")  # in order, each as soon as it is there
-        finished = parallel(delayed(robustness_sample)(spec, seed, i, config) for i in todo)
-    for i, r in zip(todo, finished, strict=True):
-        done[i] = r
-        if path is not None:
-            save_checkpoint(path, key, done)
-    results = [done[i] for i in range(samples)]
+    results = collect_samples(lambda i: robustness_sample(spec, seed, i, config), samples, jobs, checkpoint, key)
     rows = tuple(_summarise(c, [r.outcomes[j] for r in results], nominal[j]) for j, c in enumerate(t.candidates))
     jt = t.task
     return Study(

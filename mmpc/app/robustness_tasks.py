@@ -29,7 +29,7 @@ import numpy as np
 
 from mmpc.app.experiment import run_spec
 from mmpc.app.results import MobileManipulatorMetrics
-from mmpc.app.robustness import load_checkpoint, save_checkpoint, wilson_interval
+from mmpc.app.robustness import collect_samples, wilson_interval
 from mmpc.app.spec import Spec, validate
 from mmpc.errors import DivergenceError, ParameterError
 
@@ -250,22 +250,8 @@ def run_task_study(
     cands = task_candidates(spec)
     nominal = [_run(spec, c, None, config) for c in cands]
     jobs = (-1 if samples >= 4 else 1) if jobs is None else jobs
-    path = None if checkpoint is None else Path(checkpoint)
     key = json.dumps([spec.sections, seed, dataclasses.asdict(config), spec.task_kind], sort_keys=True, default=str)
-    done = load_checkpoint(path, key) if path is not None and path.exists() else {}
-    todo = [i for i in range(samples) if i not in done]
-    if jobs == 1 or len(todo) <= 1:
-        finished: Any = (task_sample(spec, seed, i, config) for i in todo)
-    else:
-        from joblib import Parallel, delayed
-
-        parallel = Parallel(n_jobs=jobs, return_as="generator")  # in order, each as soon as it is there
-        finished = parallel(delayed(task_sample)(spec, seed, i, config) for i in todo)
-    for i, r in zip(todo, finished, strict=True):
-        done[i] = r
-        if path is not None:
-            save_checkpoint(path, key, done)
-    results = [done[i] for i in range(samples)]
+    results = collect_samples(lambda i: task_sample(spec, seed, i, config), samples, jobs, checkpoint, key)
     rows = []
     for j, c in enumerate(cands):
         col = [r.outcomes[j] for r in results]

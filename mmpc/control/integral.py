@@ -30,7 +30,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from mmpc.control.laws import per_output, saturate
+from mmpc.control.laws import Gain, PDLaw, per_output, saturate
 from mmpc.errors import ParameterError
 from mmpc.plan.trajectory import Reference
 from mmpc.robot import Robot
@@ -104,23 +104,17 @@ class PIDLaw:
     ff: np.ndarray
 
     @classmethod
-    def create(
-        cls,
-        kp: float | Sequence[float] | np.ndarray,
-        kd: float | Sequence[float] | np.ndarray,
-        ki: float | Sequence[float] | np.ndarray,
-        n: int,
-        ff: float | Sequence[float] | np.ndarray = 1.0,
-    ) -> PIDLaw:
+    def create(cls, kp: Gain, kd: Gain, ki: Gain, n: int, ff: Gain = 1.0) -> PIDLaw:
         """The law for ``n`` outputs; scalars are shared.
 
         Raises:
-            ParameterError: a wrong size, a NaN/inf, kp or kd not > 0, ki < 0, or ki >= kd kp (an unstable loop).
+            ParameterError: a wrong size, a NaN/inf, kp or kd not > 0 (:meth:`PDLaw.create`'s checks), ki < 0, or
+                ki >= kd kp (an unstable loop).
         """
-        kp_, kd_, ki_ = per_output("kp", kp, n), per_output("kd", kd, n), per_output("ki", ki, n)
-        ff_ = per_output("ff", ff, n)
-        if np.any(kp_ <= 0) or np.any(kd_ <= 0) or np.any(ki_ < 0):
-            raise ParameterError(f"kp = {kp_.tolist()}, kd = {kd_.tolist()} must be > 0 and ki = {ki_.tolist()} >= 0")
+        pd = PDLaw.create(kp, kd, n, ff)
+        kp_, kd_, ki_, ff_ = pd.kp, pd.kd, per_output("ki", ki, n), pd.ff
+        if np.any(ki_ < 0):
+            raise ParameterError(f"ki = {ki_.tolist()} must be >= 0")
         if np.any(ki_ >= kd_ * kp_):
             raise ParameterError(
                 f"ki = {ki_.tolist()} must be < kd kp = {(kd_ * kp_).tolist()} "

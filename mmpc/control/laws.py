@@ -20,10 +20,14 @@ import numpy as np
 
 from mmpc.errors import ParameterError
 
-__all__ = ["PDGains", "PDLaw", "per_output", "saturate"]
+__all__ = ["Gain", "PDGains", "PDLaw", "per_output", "saturate"]
 
 
-def per_output(name: str, value: float | Sequence[float] | np.ndarray, n: int) -> np.ndarray:
+#: A gain given per output (an array of n) or one for all (a scalar).
+Gain = float | Sequence[float] | np.ndarray
+
+
+def per_output(name: str, value: Gain, n: int) -> np.ndarray:
     """``value`` as one finite entry per controlled output: a scalar is broadcast to ``n``, an array must have ``n``.
 
     Raises:
@@ -61,13 +65,7 @@ class PDLaw:
     ff: np.ndarray
 
     @classmethod
-    def create(
-        cls,
-        kp: float | Sequence[float] | np.ndarray,
-        kd: float | Sequence[float] | np.ndarray,
-        n: int,
-        ff: float | Sequence[float] | np.ndarray = 1.0,
-    ) -> PDLaw:
+    def create(cls, kp: Gain, kd: Gain, n: int, ff: Gain = 1.0) -> PDLaw:
         """The law for ``n`` outputs; scalars are shared by all of them.
 
         Raises:

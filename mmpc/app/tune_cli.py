@@ -218,27 +218,7 @@ def _pso(args: argparse.Namespace, problem: TuningProblem, evaluator: Evaluator,
     res = tune_gains(
         problem, evaluator, _bounds(args), constraints, settings, args.seed, progress=progress, checkpoint=checkpoint
     )
-    m = res.metrics
-    out: dict[str, Any] = {
-        "method": "pso",
-        "cost": res.cost,
-        "seed": args.seed,
-        "particles": settings.particles,
-        "iterations": settings.iterations,
-        "constraints": {"tau_max": args.tau_max, "settling_max": args.settling_max, "identifiable": True},
-        "kp": res.kp.tolist(),
-        "kd": res.kd.tolist(),
-        "h": [None if x is None else x.h for x in res.horizons],
-        "rho": [None if x is None else x.rho for x in res.horizons],
-        "fitness": res.pso.fitness,
-        "violation": res.pso.violation,
-        "feasible": res.pso.feasible,
-        "margins": res.margins(),
-        "tau_max": m.tau_max[0].tolist(),
-        "tau_min": m.tau_min[0].tolist(),
-        "settling_time": m.settling_time[0].tolist(),
-        "history": {"best_fitness": res.pso.best_fitness.tolist(), "best_violation": res.pso.best_violation.tolist()},
-    }
+    out = _pso_fields(args, res, settings)
     if args.plots:
         name = f"{problem.label + '_' if problem.label else ''}copso_convergence.png"
         title = f"COPSO fitness convergence ({problem.label})"
@@ -381,11 +361,12 @@ def _run_base(args: argparse.Namespace, spec: Spec) -> int:
     return 0
 
 
-def _base_pso_output(args: argparse.Namespace, res: Any, settings: PSOSettings, label: str) -> dict[str, Any]:
+def _pso_fields(args: argparse.Namespace, res: Any, settings: PSOSettings) -> dict[str, Any]:
+    """The JSON fields of a COPSO answer (an arm's :class:`~mmpc.tune.pso.GainTuning` or the base's
+    :class:`~mmpc.app.base_tune.BaseTuning`: the same attributes)."""
     m = res.metrics
-    out: dict[str, Any] = {
+    return {
         "method": "pso",
-        "equation": "4.10",
         "cost": res.cost,
         "seed": args.seed,
         "particles": settings.particles,
@@ -404,6 +385,10 @@ def _base_pso_output(args: argparse.Namespace, res: Any, settings: PSOSettings, 
         "settling_time": m.settling_time[0].tolist(),
         "history": {"best_fitness": res.pso.best_fitness.tolist(), "best_violation": res.pso.best_violation.tolist()},
     }
+
+
+def _base_pso_output(args: argparse.Namespace, res: Any, settings: PSOSettings, label: str) -> dict[str, Any]:
+    out = {"method": "pso", "equation": "4.10", **_pso_fields(args, res, settings)}
     if args.plots:
         name = f"{label}_copso_convergence.png"
         title = f"COPSO fitness convergence ({label})"

@@ -22,6 +22,16 @@ def _vec(x: list[float] | tuple[float, ...] | None) -> str:
     return "-" if x is None else "[" + ", ".join(f"{v:.4g}" for v in x) + "]"
 
 
+def _header(*columns: str) -> list[str]:
+    """The Markdown table's header lines: controller, success, then ``columns``."""
+    cols = ("controller", "success [95% CI]", *columns)
+    return ["| " + " | ".join(cols) + " |", "|---" * len(cols) + "|"]
+
+
+def _rate(rate: float, ci: tuple[float, float]) -> str:
+    return f"{100 * rate:.0f} % [{100 * ci[0]:.0f}, {100 * ci[1]:.0f}]"
+
+
 def format_table(study: Study) -> str:
     """The text report: what was perturbed, then one row per controller (a Markdown table), then the gains."""
     c, s = study.config, study.settings
@@ -35,16 +45,21 @@ def format_table(study: Study) -> str:
         f"limits      {_vec(study.limits.values)} N m: {study.limits.source}",
         f"success     settled within {band} at t = {s.duration:g} s, and max |tau_j| within the limits",
         "",
-        "| controller | success [95% CI] | settled | in limits | Ts med / worst [s] | max abs tau med / worst [N m] "
-        "| final error med / worst [rad] | steady error med / worst [rad] | payload estimate error med / worst [kg] "
-        "| nominal Ts [s], max abs tau [N m] |",
-        "|---" * 10 + "|",
+        *_header(
+            "settled",
+            "in limits",
+            "Ts med / worst [s]",
+            "max abs tau med / worst [N m]",
+            "final error med / worst [rad]",
+            "steady error med / worst [rad]",
+            "payload estimate error med / worst [kg]",
+            "nominal Ts [s], max abs tau [N m]",
+        ),
     ]
     for r in study.controllers:
-        lo, hi = r.success_ci95
         cells = (
             r.label,
-            f"{100 * r.success_rate:.0f} % [{100 * lo:.0f}, {100 * hi:.0f}]",
+            _rate(r.success_rate, r.success_ci95),
             f"{100 * r.settled_rate:.0f} %",
             f"{100 * r.within_limits_rate:.0f} %" + (f" ({r.diverged} diverged)" if r.diverged else ""),
             f"{_f(r.settling_time_median)} / {_f(r.settling_time_worst)}",
@@ -80,16 +95,14 @@ def format_task_table(study: TaskStudy) -> str:
         f"{c.delay_steps} control period(s) (unless sim.delay_steps)",
         f"success     {success}",
         "",
-        "| controller | success [95% CI] | final error med / worst [m] | max abs tau med / worst [N m] "
-        "| nominal final error [m], max abs tau [N m] |",
-        "|---" * 5 + "|",
+        *_header(
+            "final error med / worst [m]", "max abs tau med / worst [N m]", "nominal final error [m], max abs tau [N m]"
+        ),
     ]
     for r in study.controllers:
-        lo, hi = r.success_ci95
         cells = (
             r.label,
-            f"{100 * r.success_rate:.0f} % [{100 * lo:.0f}, {100 * hi:.0f}]"
-            + (f" ({r.diverged} diverged)" if r.diverged else ""),
+            _rate(r.success_rate, r.success_ci95) + (f" ({r.diverged} diverged)" if r.diverged else ""),
             f"{_f(r.error_median, 2)} / {_f(r.error_worst, 2)}",
             f"{_f(r.max_abs_tau_median, 4)} / {_f(r.max_abs_tau_worst, 4)}",
             f"{_f(r.nominal_error, 2)}, {_f(r.nominal_max_abs_tau, 4)}",

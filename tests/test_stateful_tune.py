@@ -90,3 +90,10 @@ def test_cli_tunes_the_stateful_kinds(capsys: pytest.CaptureFixture[str]) -> Non
     assert code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "local worker processes only" in err[0]
+
+
+def test_gains_off_the_cost_domain_are_not_run() -> None:
+    # kd² < 2 kp has no (h, ρ) of the "velocity" law: fl-dob's outer law cannot be built, the candidate is not run
+    problem = StatefulTuningProblem(str(shipped_spec("thesis_2dof_robust")), ("task.duration=0.2",))
+    got = evaluate_stateful(problem, np.array([[12.25, 12.25], [64.0, 12.25]]), np.array([[6.3, 6.3], [1.5, 6.3]]))
+    assert got.diverged.tolist() == [False, True] and np.isinf(got.fitness[1]) and np.isfinite(got.fitness[0])

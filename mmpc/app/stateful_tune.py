@@ -11,7 +11,8 @@ makes for the spec with those gains, bit for bit (tests/test_stateful_tune.py). 
 How a candidate's (kp, kd) per joint becomes the kind's keys, by the keys its config has (a capability, not a kind
 name):
 
-* ``kp`` and ``kd`` (``fl-dob``: the thesis law of its outer loop): set, the other gain pairs cleared;
+* ``kp`` and ``kd`` (``fl-dob``: the thesis law of its outer loop): set, the other gain pairs cleared (gains that
+  are no predictive law of the config's ``cost``, eq. 4.11, are not run);
 * ``h`` and ``rho`` (``fl-mpci``): the (h, ρ) of the thesis's law with these gains (eq. 4.11, cost "velocity",
   :func:`~mmpc.control.gains.horizon_from_gains`); σ and the integral band stay the spec's, so the integral law
   is the one that extends the thesis law (kp, kd) — its own kp, kd, ki follow from (h, ρ, σ);
@@ -36,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from mmpc.app.controllers.keys import horizons_of
 from mmpc.app.spec import Spec, load_spec
 from mmpc.control.gains import horizon_from_gains
 from mmpc.errors import DivergenceError, MmpcError, ParameterError
@@ -86,6 +88,9 @@ def candidate_change(config: Any, kp: np.ndarray, kd: np.ndarray, where: str) ->
     kp, kd = np.asarray(kp, dtype=float), np.asarray(kd, dtype=float)
     change: dict[str, Any] = {k: None for k in _OTHER_PAIRS if k in names}
     if {"kp", "kd"} <= names:
+        cost = getattr(config, "cost", None)  # a predictive outer law: the gains must be one of its cost (eq. 4.11)
+        if cost is not None and any(h is None for h in horizons_of(kp, kd, cost)):
+            return None
         change.update(kp=tuple(kp.tolist()), kd=tuple(kd.tolist()))
     elif {"h", "rho"} <= names:
         try:

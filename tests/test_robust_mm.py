@@ -122,3 +122,16 @@ def test_fl_mpci_on_a_base_task(tmp_path):
     res = run_spec(load_spec(spec, ["task.p_goal=[3.0, 4.0]", "task.travel_time=3.0", "task.duration=5.0"]))
     assert res.head["controller"]["kind"] == "fl-mpci"
     assert np.linalg.norm(res.recording.y[-1, :2] - res.recording.y_ref[-1, :2]) < 1e-3
+
+
+def test_the_arm_observer_runs_on_the_omni_base():
+    # fl-dob on the arm of an omnidirectional base (4 wheel torques, 3 base inputs): during the base phase the arm
+    # holds its posture under a 2 kg payload; the observer removes the sag the thesis's law keeps (e = M⁻¹ Δg / kp)
+    sets = ["task.duration=1.0", "plant.payload=2.0"]
+    thesis = run_spec(load_spec("ur5_omni", sets))
+    robust = run_spec(load_spec("ur5_omni", [*sets, "controller.kind='fl-dob'", "controller.observer_gain=50.0"]))
+    sag = [np.abs(r.recording.y[-1, 3:] - r.recording.y_ref[-1, 3:]).max() for r in (thesis, robust)]
+    assert sag[0] > 0.05 and sag[1] < 0.05 * sag[0]
+    assert robust.recording.tau.shape[1] == thesis.recording.tau.shape[1] == 4 + 6
+    with pytest.raises(SpecError, match="'fl-mpci' runs on a differential drive"):
+        run_spec(load_spec("ur5_omni", [*sets, "base_controller.kind='fl-mpci'", "base_controller.sigma=3.0"]))

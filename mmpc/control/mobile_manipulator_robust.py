@@ -90,7 +90,7 @@ class RobustMobileManipulatorController(MobileManipulatorController):
         plant, base, arm_law, plan, q0, arm_robot, mode: as
             :class:`~mmpc.control.mobile_manipulator.MobileManipulatorController` (``arm_robot`` is required).
         arm_observer_gain: K [1/s] per arm joint; None: no observer (the thesis's arm).
-        tau_limit: symmetric limit [N m] per actuator (drives, then arm joints) or one for all: the torque is
+        tau_limit: symmetric limit [N m] per actuator (the base's, then the arm joints') or one for all: the torque is
             saturated at it (as the simulator's ``sim.tau_limit``); None: no limit known.
     """
 
@@ -110,7 +110,7 @@ class RobustMobileManipulatorController(MobileManipulatorController):
             raise ParameterError("the robust mobile-manipulator controller needs the decoupled arm model (arm_robot)")
         super().__init__(plant, base, arm_law, plan, q0, arm_robot, mode)
         self.observer = None if arm_observer_gain is None else MomentumObserver(arm_robot, arm_observer_gain)
-        self.tau_limit = None if tau_limit is None else per_output("tau_limit", tau_limit, self.n_drive + self.n_arm)
+        self.tau_limit = None if tau_limit is None else per_output("tau_limit", tau_limit, self.n_base_tau + self.n_arm)
         if self.tau_limit is not None and np.any(self.tau_limit <= 0):
             raise ParameterError(f"tau_limit = {self.tau_limit.tolist()} must be > 0 [N m]")
         self.disturbance = np.zeros(self.n_arm) if self.observer is None else self.observer.r
@@ -130,8 +130,9 @@ class RobustMobileManipulatorController(MobileManipulatorController):
         q_arm, v_arm = q[self.arm_q], w[self.n_drive :]
         r = self.observer.update(t, q_arm, v_arm)
         tau = super().__call__(t, q, w)
-        tau[self.n_drive :] -= r
+        nb = self.n_base_tau  # the base's actuators (w's first n_drive entries are its inputs)
+        tau[nb:] -= r
         if self.tau_limit is not None:
             tau = saturate(tau, self.tau_limit)
-        self.observer.applied(tau[self.n_drive :])
+        self.observer.applied(tau[nb:])
         return tau

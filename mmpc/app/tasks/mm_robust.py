@@ -14,6 +14,7 @@ from mmpc.app.controllers.laws import predictive_gains
 from mmpc.app.controllers.robust import DOB_KIND, MPCI_KIND, integral_law
 from mmpc.app.registry import LawReport, law_of
 from mmpc.app.spec import Spec
+from mmpc.app.tasks.mm_bases import base_kind, make_tracker
 from mmpc.control.base_tracking import IOTracking
 from mmpc.control.io_linearization import IOLinearization
 from mmpc.control.mobile_manipulator_robust import IntegralIOTracking, RobustMobileManipulatorController
@@ -48,13 +49,23 @@ def build_robust_mm(
     arm_robot: Robot | None,
     n_arm: int,
     tau_limit: Any = None,
+    heading: float = 0.0,
 ) -> tuple[RobustMobileManipulatorController, LawReport, LawReport]:
     """The controller of a spec whose base is ``fl-mpci`` and/or whose arm is ``fl-dob`` (saturating at
-    ``tau_limit``, the simulator's ``sim.tau_limit``), and the two reports."""
+    ``tau_limit``, the simulator's ``sim.tau_limit``), and the two reports. The arm's observer runs on any base kind
+    (the base's plain law through :func:`~mmpc.app.tasks.mm_bases.make_tracker`, ``heading`` [rad] the heading an
+    omnidirectional base holds); the base's integral law is the differential drive's (C's two outputs)."""
     b, c = spec.base_controller, spec.controller
     assert b is not None  # checked by the caller
     _check(spec, "base_controller", b.kind)
     _check(spec, "controller", c.kind)
+    if b.kind == MPCI_KIND and base_kind(spec) != "diff_drive":
+        raise spec.error(
+            "base_controller",
+            "kind",
+            f"'{MPCI_KIND}' runs on a differential drive's I/O linearization of C, not on a '{base_kind(spec)}' base "
+            "(use fl-mpc / pd there; the arm's fl-dob runs on every base)",
+        )
     if arm_robot is None:
         raise spec.error("controller", "model", "fl-dob / fl-mpci run on the decoupled models (model = 'decoupled')")
     ref = plan.phases[0].reference
@@ -65,7 +76,7 @@ def build_robust_mm(
             base: IOTracking = IntegralIOTracking(io, law, ref, band)
     else:
         base_law, base_report = law_of(b.kind, b.config, 2, where_b)
-        base = IOTracking(io, base_law, ref)
+        base = make_tracker(spec, io, base_law, ref, heading)
     where_a = spec.where("controller")
     gain = None
     if c.kind == DOB_KIND:

@@ -289,15 +289,9 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> RunResult:
         arm_robot = robot.locked(["root_x", "root_y", "root_yaw", *(model.names[j] for j in _wheel_joints(plant))], q0)
     ctrl: MobileManipulatorController
     if robust:  # fl-mpci on the base and/or fl-dob on the arm (mmpc.app.tasks.mm_robust)
-        if base_kind(spec) != "diff_drive":
-            raise spec.error(
-                "base_controller",
-                "kind",
-                f"the robust laws of the mobile manipulator (fl-mpci, fl-dob) run on a differential drive's I/O "
-                f"linearization, not on a '{base_kind(spec)}' base (use fl-mpc / pd there)",
-            )
+        heading = float(plan.nominal_base_pose[2])
         ctrl, base_report, arm_report = build_robust_mm(
-            spec, plant, io, plan, q0, arm_robot, len(arm_names), settings.tau_limit
+            spec, plant, io, plan, q0, arm_robot, len(arm_names), settings.tau_limit, heading
         )
     else:
         base = make_tracker(spec, io, base_law, plan.phases[0].reference, float(plan.nominal_base_pose[2]))

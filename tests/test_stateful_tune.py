@@ -79,6 +79,9 @@ def test_gains_map_to_each_kind() -> None:
     lam, ks = np.array(c["lam"]), np.array(c["k_s"])
     assert np.allclose(lam * ks, kp) and np.allclose(lam + ks, kd) and np.all(lam <= ks)
     assert candidate_change(adaptive, np.array([16.0, 16.0]), np.array([6.0, 6.0]), "x") is None  # zeta < 1
+    # zeta = 1 a few ulps below the double root (as the sweep's gains from omega0 = 3, zeta = 1 - 1e-16 land)
+    c = candidate_change(adaptive, np.array([9.0, 9.0]), np.array([6.0, 6.0]) * (1.0 - 1e-15), "x")
+    assert c is not None and np.allclose(c["lam"], 3.0) and np.allclose(c["k_s"], 3.0)
 
 
 def test_cli_tunes_the_stateful_kinds(capsys: pytest.CaptureFixture[str]) -> None:

@@ -100,9 +100,10 @@ def candidate_change(config: Any, kp: np.ndarray, kd: np.ndarray, where: str) ->
         change.update(h=tuple(x.h for x in hz), rho=tuple(x.rho for x in hz))
     elif {"lam", "k_s"} <= names:
         disc = kd * kd - 4.0 * kp
-        if np.any(disc < 0.0) or np.any(kp <= 0.0) or np.any(kd <= 0.0):
+        # ζ = 1 (Λ = k_s) computed from ω0 and ζ lands a few ulps either side of kd² = 4 kp: that is the double root
+        if np.any(disc < -1e-9 * kd * kd) or np.any(kp <= 0.0) or np.any(kd <= 0.0):
             return None
-        root = np.sqrt(disc)
+        root = np.sqrt(np.maximum(disc, 0.0))
         change.update(lam=tuple(((kd - root) / 2.0).tolist()), k_s=tuple(((kd + root) / 2.0).tolist()))
     else:
         raise ParameterError(

@@ -144,6 +144,8 @@ def test_momentum_is_m_v_against_rnea_and_saturate_is_clip() -> None:
         q, v = rng.uniform(-2.0, 2.0, 6), rng.uniform(-1.0, 1.0, 6)
         oracle = pin.rnea(robot.model, data, q, np.zeros(6), v) - pin.computeGeneralizedGravity(robot.model, data, q)
         assert np.allclose(obs.momentum(q, v), oracle, rtol=1e-12, atol=1e-12)
+        m = pin.crba(robot.model, data, q)  # the previous form (two np.triu per step): the same numbers to the bit
+        assert np.array_equal(obs.momentum(q, v), (np.triu(m) + np.triu(m, 1).T) @ v)
     lim = np.array([1.0, 2.0, 3.0])
     for tau in (np.array([-5.0, 1.5, 3.0]), np.array([0.5, -2.5, np.nan])):
         assert np.array_equal(saturate(tau, lim), np.clip(tau, -lim, lim), equal_nan=True)

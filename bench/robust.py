@@ -162,7 +162,9 @@ def main() -> None:
         for key, r in rows.items():
             print(f"| {name} | {key} | {r['best_us']:.1f} / {r['median_us']:.1f} | {r['ratio']:.2f} |")
     print()
-    print("| mobile manipulator | µs per call (best / median) | ratio | 5 s run incl. setup: µs per step (CPU) | ratio |")
+    print(
+        "| mobile manipulator | µs per call (best / median) | ratio | 5 s run incl. setup: µs per step (CPU) | ratio |"
+    )
     print("|---|---|---|---|---|")
     for key, r in mm.items():
         print(

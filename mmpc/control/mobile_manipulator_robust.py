@@ -25,7 +25,7 @@ from mmpc.base import MobileBase
 from mmpc.control.base_tracking import IOTracking
 from mmpc.control.integral import PIDLaw
 from mmpc.control.io_linearization import IOLinearization
-from mmpc.control.laws import PDLaw, per_output
+from mmpc.control.laws import PDLaw, per_output, saturate
 from mmpc.control.mobile_manipulator import MobileManipulatorController
 from mmpc.control.observer import MomentumObserver
 from mmpc.errors import ParameterError
@@ -73,8 +73,8 @@ class IntegralIOTracking(IOTracking):
         a = super().command(t, q, eta)
         e = self.y_ref - self.y
         if self._t_prev is not None and math.isfinite(t) and t > self._t_prev:
-            active = np.ones(2, dtype=bool) if self.integral_band is None else np.abs(e) <= self.integral_band
-            self.z += np.where(active, (t - self._t_prev) * e, 0.0)
+            step = (t - self._t_prev) * e
+            self.z += step if self.integral_band is None else np.where(np.abs(e) <= self.integral_band, step, 0.0)
         if math.isfinite(t):
             self._t_prev = t
         a += self.pid.ki * self.z
@@ -90,7 +90,7 @@ class RobustMobileManipulatorController(MobileManipulatorController):
         plant, base, arm_law, plan, q0, arm_robot, mode: as
             :class:`~mmpc.control.mobile_manipulator.MobileManipulatorController` (``arm_robot`` is required).
         arm_observer_gain: K [1/s] per arm joint; None: no observer (the thesis's arm).
-        tau_limit: symmetric limit [N m] per actuator (drives, then arm joints) or one for all: the torque is
+        tau_limit: symmetric limit [N m] per actuator (the base's, then the arm joints') or one for all: the torque is
             saturated at it (as the simulator's ``sim.tau_limit``); None: no limit known.
     """
 
@@ -110,7 +110,7 @@ class RobustMobileManipulatorController(MobileManipulatorController):
             raise ParameterError("the robust mobile-manipulator controller needs the decoupled arm model (arm_robot)")
         super().__init__(plant, base, arm_law, plan, q0, arm_robot, mode)
         self.observer = None if arm_observer_gain is None else MomentumObserver(arm_robot, arm_observer_gain)
-        self.tau_limit = None if tau_limit is None else per_output("tau_limit", tau_limit, self.n_drive + self.n_arm)
+        self.tau_limit = None if tau_limit is None else per_output("tau_limit", tau_limit, self.n_base_tau + self.n_arm)
         if self.tau_limit is not None and np.any(self.tau_limit <= 0):
             raise ParameterError(f"tau_limit = {self.tau_limit.tolist()} must be > 0 [N m]")
         self.disturbance = np.zeros(self.n_arm) if self.observer is None else self.observer.r
@@ -126,12 +126,13 @@ class RobustMobileManipulatorController(MobileManipulatorController):
         saturated torque, so saturation is not mistaken for a disturbance)."""
         if self.observer is None:
             tau = super().__call__(t, q, w)
-            return tau if self.tau_limit is None else np.clip(tau, -self.tau_limit, self.tau_limit)
+            return tau if self.tau_limit is None else saturate(tau, self.tau_limit)
         q_arm, v_arm = q[self.arm_q], w[self.n_drive :]
         r = self.observer.update(t, q_arm, v_arm)
         tau = super().__call__(t, q, w)
-        tau[self.n_drive :] -= r
+        nb = self.n_base_tau  # the base's actuators (w's first n_drive entries are its inputs)
+        tau[nb:] -= r
         if self.tau_limit is not None:
-            tau = np.clip(tau, -self.tau_limit, self.tau_limit)
-        self.observer.applied(tau[self.n_drive :])
+            tau = saturate(tau, self.tau_limit)
+        self.observer.applied(tau[nb:])
         return tau

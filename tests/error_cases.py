@@ -597,6 +597,35 @@ CASES = [
         errors.SpecError,
         "this study is the joint (arm) tasks'",
     ),
+    c(
+        "robust-sample-range",
+        "mmpc robustness --sample outside the study's samples",
+        f"robustness {T2} --samples 2 --sample 5",
+        errors.ParameterError,
+        "--sample 5: not a sample of the 2-sample study",
+    ),
+    c(
+        "robust-sample-jobs",
+        "mmpc robustness --sample with a study's option (it would be ignored)",
+        f"robustness {T2} --sample 1 --jobs 2",
+        errors.ParameterError,
+        "--jobs: not read with --sample",
+    ),
+    # tuning: the other method's options would be ignored
+    c(
+        "tune-pso-omega0",
+        "mmpc tune --method pso with the sweep's grid",
+        f"tune {T2} --method pso --omega0 1:2:0.5 --tau-max 100",
+        errors.ParameterError,
+        "--omega0: read by --method sweep only, not by --method pso",
+    ),
+    c(
+        "tune-sweep-particles",
+        "mmpc tune --method sweep with COPSO's options",
+        f"tune {T2} --method sweep --particles 3 --seed 1",
+        errors.ParameterError,
+        "--seed, --particles: read by --method pso only, not by --method sweep",
+    ),
     # timing checked as a whole (issue 22)
     c(
         "timing-dt-duration",

@@ -263,14 +263,14 @@ def build_parser() -> argparse.ArgumentParser:
     tune.add_argument("spec")
     tune.add_argument("--method", choices=["sweep", "pso"], required=True)
     tune.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE")
-    tune.add_argument("--omega0", default="1:10:0.05", metavar="START:STOP:STEP")
+    tune.add_argument("--omega0", default=None, metavar="START:STOP:STEP", help="sweep grid (default 1:10:0.05)")
     tune.add_argument(
         "--tau-max", default=None, help="torque constraint [N m]: one value, or one per joint (comma-separated)"
     )
     tune.add_argument("--settling-max", type=float, default=None, help="settling-time constraint [s]")
-    tune.add_argument("--seed", type=int, default=0)
-    tune.add_argument("--particles", type=int, default=100)
-    tune.add_argument("--iterations", type=int, default=50)
+    tune.add_argument("--seed", type=int, default=None, help="COPSO seed (default 0)")
+    tune.add_argument("--particles", type=int, default=None, help="COPSO swarm size (default 100)")
+    tune.add_argument("--iterations", type=int, default=None, help="COPSO iterations (default 50)")
     tune.add_argument("--kp-bounds", default=None, metavar="LO:HI", help="COPSO kp box [1/s²] (default 1:100)")
     tune.add_argument("--kd-bounds", default=None, metavar="LO:HI", help="COPSO kd box [1/s] (default 1:30)")
     tune.add_argument("--jobs", type=int, default=-1, help="joblib workers (default: all cores)")
@@ -287,11 +287,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     rob = sub.add_parser("robustness", help="Monte-Carlo robustness study of a spec")
     rob.add_argument("spec")
-    rob.add_argument("--samples", type=int, default=50)
+    rob.add_argument("--samples", type=int, default=None, help="samples of the study (default 50)")
     rob.add_argument("--seed", type=int, default=0)
     rob.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE")
     rob.add_argument("--sample", type=int, default=None, metavar="I", help="replay sample I alone")
-    rob.add_argument("--jobs", type=int, default=-1, help="joblib workers (default: all cores)")
+    rob.add_argument("--jobs", type=int, default=None, help="joblib workers (default: all cores)")
     rob.add_argument("--json", action="store_true")
     rob.add_argument(
         "--checkpoint", metavar="FILE", help="keep the finished samples in FILE and resume from it if it exists"

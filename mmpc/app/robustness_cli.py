@@ -10,8 +10,12 @@ from mmpc.app.robustness import Study, run_study, sample_json, study_json
 from mmpc.app.robustness_samples import robustness_sample
 from mmpc.app.robustness_tasks import TaskStudy, run_task_study, task_study_json
 from mmpc.app.spec import load_spec
+from mmpc.errors import ParameterError
 
-__all__ = ["format_table", "format_task_table", "run_robustness"]
+__all__ = ["DEFAULT_SAMPLES", "format_table", "format_task_table", "run_robustness"]
+
+#: Samples of a study when --samples is not given.
+DEFAULT_SAMPLES = 50
 
 
 def _f(x: float | None, digits: int = 3) -> str:
@@ -116,10 +120,18 @@ def format_task_table(study: TaskStudy) -> str:
 def run_robustness(args: argparse.Namespace) -> int:
     """``mmpc robustness SPEC --samples N --seed S [--set ...] [--json]``, plus ``--sample I`` (replay one
     sample) and ``--jobs J`` when the parser offers them."""
-    spec = load_spec(args.spec, args.set)
-    require_pinocchio(spec, "robustness")
     index = getattr(args, "sample", None)
     checkpoint = getattr(args, "checkpoint", None)
+    if index is not None:  # one sample replayed alone: the study's options would be ignored
+        for flag, value in (("--jobs", getattr(args, "jobs", None)), ("--checkpoint", checkpoint)):
+            if value is not None:
+                raise ParameterError(f"{flag}: not read with --sample (one sample is replayed alone)")
+        if args.samples is not None and not 0 <= index < args.samples:
+            raise ParameterError(f"--sample {index}: not a sample of the {args.samples}-sample study (0 <= I < N)")
+    if args.samples is None:
+        args.samples = DEFAULT_SAMPLES
+    spec = load_spec(args.spec, args.set)
+    require_pinocchio(spec, "robustness")
     if checkpoint is not None and index is None:
         from mmpc.atomic import check_writable
 

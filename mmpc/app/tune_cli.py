@@ -263,6 +263,7 @@ def run_tune(args: argparse.Namespace) -> int:
     """The ``mmpc tune`` command (``args`` from :func:`mmpc.app.cli.build_parser`). Returns the exit code."""
     from mmpc.app.jsonio import dumps
 
+    method_options(args)
     spec = load_spec(args.spec, args.set)
     require_pinocchio(spec, "tune")
     ArmConstraints(parse_tau_max(args.tau_max), args.settling_max)  # the same checks for the sweep as for COPSO
@@ -296,6 +297,26 @@ def run_tune(args: argparse.Namespace) -> int:
     else:
         _print(out, problem.label, evaluator.workers, wall)
     return 0
+
+
+#: The options each method reads, with their defaults (``mmpc tune --help``); the other method's are refused.
+METHOD_OPTIONS: dict[str, dict[str, Any]] = {
+    "sweep": {"omega0": "1:10:0.05"},
+    "pso": {"seed": 0, "particles": 100, "iterations": 50, "kp_bounds": None, "kd_bounds": None},
+}
+
+
+def method_options(args: argparse.Namespace) -> None:
+    """Refuse an option of the other method (it would be ignored), then fill this method's defaults."""
+    other = "pso" if args.method == "sweep" else "sweep"
+    given = [name for name in METHOD_OPTIONS[other] if getattr(args, name, None) is not None]
+    if given:
+        flags = ", ".join("--" + name.replace("_", "-") for name in given)
+        raise ParameterError(f"{flags}: read by --method {other} only, not by --method {args.method}")
+    for name in (*METHOD_OPTIONS["sweep"], *METHOD_OPTIONS["pso"]):  # the other method's keep their defaults
+        default = METHOD_OPTIONS["sweep"].get(name, METHOD_OPTIONS["pso"].get(name))
+        if getattr(args, name, None) is None:
+            setattr(args, name, default)
 
 
 def _evaluator(args: argparse.Namespace, spec: Spec, problem: TuningProblem) -> Evaluator:

@@ -125,7 +125,7 @@ def test_warm_start_saves_iterations():
     assert warm.stats.iterations < 0.8 * cold.stats.iterations
 
 
-@pytest.mark.parametrize("name", ["proxsuite", "osqp"])
+@pytest.mark.parametrize("name", ["proxsuite", "osqp", "daqp"])
 def test_qp_backend_warm_restart_and_solution(name):
     pytest.importorskip(name)
     rng = np.random.default_rng(1)

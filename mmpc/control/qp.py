@@ -13,7 +13,10 @@ KKT with no active row), else calls the backend, warm-started with the caller's 
 Backends, same interface:
 
 * ``"proxsuite"`` (default): ProxQP's dense solver (proximal augmented Lagrangian), C updated each call;
-* ``"osqp"``: OSQP (ADMM) on a fixed sparsity pattern of C, values updated in place, polished.
+* ``"osqp"``: OSQP (ADMM) on a fixed sparsity pattern of C, values updated in place, polished;
+* ``"daqp"``: DAQP (dual active-set, recursive LDLᵀ updates; Arnström, Bemporad, Axehill 2022), one
+  ``daqp.Model`` workspace set up once and updated per call, warm-started by the active set read off the
+  caller's multipliers (row i active at its upper bound when z_i > 0, at its lower bound when z_i < 0).
 
 Measured on the 6-DOF closed loop of ``bench/cmpc.py solvers`` (same loop, only the solver swapped; 36
 variables, 36 torque rows): proxsuite 217 µs median per QP (2.6 iterations warm, 6.6 cold), OSQP 430 µs
@@ -32,7 +35,7 @@ from mmpc.errors import ParameterError
 
 __all__ = ["SOLVERS", "QPSolution", "QPSolver", "make_solver"]
 
-SOLVERS = ("proxsuite", "osqp")
+SOLVERS = ("proxsuite", "osqp", "daqp")
 _INF = 1.0e20  # what the backends read as "no bound"
 
 
@@ -43,7 +46,8 @@ class QPSolution(NamedTuple):
         x: primal solution.
         z: multipliers of ``l <= C x <= u`` (zeros for the unconstrained shortcut).
         iterations: solver iterations (0 for the unconstrained shortcut).
-        status: ``"unconstrained"``, ``"solved"``, ``"max_iter"`` or ``"infeasible"``.
+        status: ``"unconstrained"``, ``"solved"``, ``"max_iter"``, ``"infeasible"`` or ``"failed"`` (another
+            failure of the backend: DAQP's cycling or a singular working set).
         solve_time: time of the whole call, shortcut test included [s].
     """
 
@@ -266,6 +270,59 @@ class Osqp(_Base):
         return np.array(res.x), np.array(res.y), int(res.info.iter), status
 
 
+class Daqp(_Base):
+    """DAQP (dual active-set): one workspace, H set once; g, C, l, u updated per call; the warm start is the
+    active set of the caller's multipliers ``z0`` (``x0`` alone carries no active set: a cold start then).
+
+    DAQP's multipliers follow ProxQP's sign (H x + g + Cᵀ z = 0: z > 0 at an upper bound, < 0 at a lower one).
+    Its stopping test is exact for an active-set method (the KKT conditions of the final working set hold to
+    rounding); ``eps_abs`` is its primal tolerance on a row.
+    """
+
+    name = "daqp"
+    # DAQP's exit flags (daqp/include/constants.h): 1 optimal, 2 optimal with soft slack (no soft rows here),
+    # -1 infeasible, -4 iteration limit; the others (cycling -2, unbounded -3, nonconvex -5, ...) are failures
+    _STATUS = {1: "solved", 2: "solved", -1: "infeasible", -4: "max_iter"}
+
+    def __init__(
+        self, H: np.ndarray, n_in: int, eps_abs: float = 1e-6, max_iter: int = 1000, shortcut: bool = True
+    ) -> None:
+        super().__init__(H, n_in, eps_abs, max_iter, shortcut)
+        import daqp
+
+        self._daqp = daqp
+        self._model: Any = None  # a daqp.Model once set up (the backend is imported here, lazily)
+        self._cold = np.zeros(self.n_in, dtype=np.intc)
+        self._sense = np.zeros(self.n_in, dtype=np.intc)
+
+    def _backend(
+        self,
+        g: np.ndarray,
+        C: np.ndarray,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        x0: np.ndarray | None,
+        z0: np.ndarray | None,
+    ) -> tuple[np.ndarray, np.ndarray, int, str]:
+        sense = self._cold
+        if x0 is not None and z0 is not None:
+            # DAQP's constraint masks: 1 active, 2 (with 1) active at the lower bound
+            sense = self._sense
+            sense[:] = np.where(z0 > 0.0, 1, np.where(z0 < 0.0, 3, 0))
+        C = np.ascontiguousarray(C, dtype=float)
+        if self._model is None:
+            self._model = self._daqp.Model()
+            self._model.settings = {"primal_tol": self.eps_abs, "iter_limit": self.max_iter}
+            flag = self._model.setup(self.H, g, C, upper, lower, sense)[0]
+            if flag < 0:  # setup factors H; the base class has checked it is positive definite
+                raise ParameterError(f"DAQP setup failed (exit flag {flag})")
+        else:
+            self._model.update(f=g, A=C, bupper=upper, blower=lower, sense=sense)
+        x, _, flag, info = self._model.solve()
+        status = self._STATUS.get(int(flag), "failed")
+        return np.array(x), np.array(info["lam"]), int(info["iterations"]), status
+
+
 def make_solver(
     name: str,
     H: np.ndarray,
@@ -284,6 +341,8 @@ def make_solver(
     try:
         if name == "proxsuite":
             return ProxQP(H, np.asarray(pattern).shape[0], eps_abs, shortcut=shortcut)
+        if name == "daqp":
+            return Daqp(H, np.asarray(pattern).shape[0], eps_abs, shortcut=shortcut)
         return Osqp(H, pattern, eps_abs, shortcut=shortcut)
     except ImportError:
         raise ParameterError(f"QP solver {name!r} is not installed (pip install {name})") from None

@@ -27,7 +27,7 @@ variables, 36 torque rows): proxsuite 217 µs median per QP (2.6 iterations warm
 from __future__ import annotations
 
 import time
-from typing import Any, NamedTuple, Protocol
+from typing import Any, ClassVar, NamedTuple, Protocol
 
 import numpy as np
 
@@ -282,7 +282,7 @@ class Daqp(_Base):
     name = "daqp"
     # DAQP's exit flags (daqp/include/constants.h): 1 optimal, 2 optimal with soft slack (no soft rows here),
     # -1 infeasible, -4 iteration limit; the others (cycling -2, unbounded -3, nonconvex -5, ...) are failures
-    _STATUS = {1: "solved", 2: "solved", -1: "infeasible", -4: "max_iter"}
+    _STATUS: ClassVar[dict[int, str]] = {1: "solved", 2: "solved", -1: "infeasible", -4: "max_iter"}
 
     def __init__(
         self, H: np.ndarray, n_in: int, eps_abs: float = 1e-6, max_iter: int = 1000, shortcut: bool = True

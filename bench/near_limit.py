@@ -10,6 +10,9 @@ Sections (all by default):
 * ``cmpc``: ``controllers/thesis_2dof_cmpc_fast.toml`` without computing delay, with a measured one (CPU time,
   with and without the MPC's prediction over it), with the wall time, and with fixed latencies: settling into
   1 %, / the free-path bound, max |τ|, max |v|, per-step solve time (median, worst).
+* ``solvers``: the fast spec with each QP backend of :mod:`mmpc.control.qp` (ProxQP, OSQP, DAQP), the rest the
+  same, in this run: settling, max |τ|, max |v|, QP steps, iterations, fallbacks, the per-step solve time (CPU:
+  median, p99, worst) and the worst QP step's ratio to ProxQP's.
 * ``horizon``: fl-cmpc with N = 20 … 800 steps of 1 ms (move blocking), against the braking time at the torque
   limit: QP size, solve time, settling, max |v|.
 * ``arms``: the 6-DOF thesis arm and Panda under their URDF limits: straight-path and free-path bounds (solve
@@ -20,7 +23,10 @@ Sections (all by default):
   peer venv (``make bench-peer``: pin 4.0.0 + crocoddyl 3.2.1 + mim-solvers 0.3.0, bench/croco.py ``PeerMPC``);
   skipped with the reason when it is missing or its dynamics differ from ``pin.aba``.
 
-    .venv/bin/python bench/near_limit.py [bounds cmpc horizon arms peer]
+    .venv/bin/python bench/near_limit.py [bounds cmpc solvers horizon arms peer] [--solver daqp]
+
+``--solver`` sets the fast spec's QP backend (``controller.params.solver``) of the ``cmpc`` and ``peer``
+sections (default: the spec's).
 """
 
 from __future__ import annotations
@@ -52,6 +58,18 @@ Q0 = np.array([np.pi / 2, -np.pi / 2])
 QG = -Q0
 TAU, VMAX = 100.0, 20.0
 FAST = ROOT / "controllers" / "thesis_2dof_cmpc_fast.toml"
+SOLVER: list[str] = []  # --solver: the override of the fast spec's QP backend, if any
+
+
+def fast_spec(solver: str | None = None):
+    """The fast spec, its QP backend set to ``solver`` (else to --solver's, else the spec's own)."""
+    name = solver or (SOLVER[0] if SOLVER else None)
+    spec = load_spec(FAST)
+    if name is None:
+        return spec
+    params = {**spec.controller.config.params, "solver": name}
+    toml = ", ".join(f"{k} = {str(v).lower() if isinstance(v, bool) else repr(v)}" for k, v in params.items())
+    return load_spec(FAST, [f"controller.params={{{toml}}}"])
 
 
 def load() -> str:
@@ -212,7 +230,9 @@ def section_cmpc(bound: float | None, wall: bool = False) -> None:
     ]
     if wall:
         cases.insert(3, ("measured (wall)", "measured_wall", 1e-3))
-    task = joint_task(load_spec(FAST))
+    spec = fast_spec()
+    print(f"QP solver {spec.controller.config.params.solver}")
+    task = joint_task(spec)
     for label, compute_delay, delay in cases:
         pred = f"{1e3 * delay:g} ms"
         ctrl, rec = run_cmpc(task, compute_delay, delay)
@@ -222,6 +242,40 @@ def section_cmpc(bound: float | None, wall: bool = False) -> None:
             f"| {label} | {pred} | {ts:.3f} | {ts / bound:.3f} | {np.abs(rec.tau).max():.2f} "
             f"| {np.abs(rec.w).max():.2f} | {np.median(cpu):.0f} / {cpu.max():.0f} |"
         )
+
+
+def section_solvers(bound: float | None, solvers: list[str]) -> None:
+    """The fast spec with each QP backend (the rest the same), without and with the measured computing delay."""
+    from mmpc.control.qp import SOLVERS
+
+    if bound is None:
+        bound = min_time_reference(robot2(), Q0, QG, TAU).duration
+    print(f"\n## fl-cmpc's QP backend (controllers/thesis_2dof_cmpc_fast.toml; {load()})")
+    print(f"free-path minimum time {bound:.4f} s; settling into 1 % of the step; solve: per step, CPU [µs]")
+    print(
+        "| solver | computing delay | settling [s] | max abs tau | max abs v | QP steps | iterations | fallbacks "
+        "| median / p99 / worst | worst QP step / ProxQP's |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    worst: dict[tuple[str, str], float] = {}
+    for name in solvers:
+        if name not in SOLVERS:
+            raise SystemExit(f"bench/near_limit.py: solver {name!r} is not one of {', '.join(SOLVERS)}")
+        task = joint_task(fast_spec(name))
+        for label, compute_delay, delay in (("none", None, 0.0), ("measured", "measured", 1e-3)):
+            ctrl, rec = run_cmpc(task, compute_delay, delay)
+            cpu = 1e6 * np.asarray(ctrl.stats.solve_cpu)
+            qp = cpu[np.asarray(ctrl.stats.active, dtype=bool)]
+            worst[name, label] = float(qp.max()) if qp.size else 0.0
+            ref = worst.get(("proxsuite", label))
+            ratio = f"{worst[name, label] / ref:.2f}" if ref else "–"
+            st = ctrl.stats
+            print(
+                f"| {name} | {label} | {_settle(rec, QG):.3f} | {np.abs(rec.tau).max():.2f} "
+                f"| {np.abs(rec.w).max():.2f} "
+                f"| {st.torque_qp + st.full_qp} | {st.iterations} | {st.fallbacks} "
+                f"| {np.median(cpu):.0f} / {np.percentile(cpu, 99):.0f} / {cpu.max():.0f} | {ratio} |"
+            )
 
 
 def section_horizon() -> None:
@@ -270,10 +324,12 @@ def section_peer(bound: float | None) -> None:
     if python is None:
         print("skipped: no peer venv (make bench-peer creates .venv-peer; or set MMPC_PEER_PYTHON)")
         return
-    task = joint_task(load_spec(FAST))
+    spec = fast_spec()
+    task = joint_task(spec)
     if bound is None:
         bound = min_time_reference(robot, Q0, QG, TAU).duration
     print(f"free-path minimum time {bound:.4f} s; settling into 1 % of the step; solve per call, µs")
+    print(f"fl-cmpc's QP solver {spec.controller.config.params.solver}")
     print(
         "| controller, computing delay | settling [s] | / bound | max abs tau | max abs v | CPU median / worst "
         "| wall median / worst |"
@@ -419,13 +475,20 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--intervals", type=int, nargs="*", default=[30, 60, 120], help="bounds: transcriptions")
     p.add_argument("--wall", action="store_true", help="cmpc: also the measured wall time (slow on a loaded machine)")
     p.add_argument("--slsqp", type=int, nargs="*", default=[30, 60], help="bounds: SLSQP transcriptions")
+    p.add_argument("--solver", help="cmpc, peer: the fast spec's QP solver (default: the spec's)")
+    p.add_argument(
+        "--solvers", nargs="*", default=["proxsuite", "osqp", "daqp"], help="solvers: the QP backends compared"
+    )
     args = p.parse_args(argv)
+    SOLVER[:] = [args.solver] if args.solver else []
     bound = None
     for s in args.sections:
         if s == "bounds":
             bound = section_bounds(args.intervals, args.slsqp)
         elif s == "cmpc":
             section_cmpc(bound, args.wall)
+        elif s == "solvers":
+            section_solvers(bound, args.solvers)
         elif s == "horizon":
             section_horizon()
         elif s == "peer":

@@ -131,7 +131,7 @@ class BaseConstrainedMPC(StagedSolve):
         tau_max: wheel torque limits |τ_R|, |τ_L| <= tau_max [N m], scalar or (2,).
         wheel_speed_max: wheel-speed limits [rad/s], scalar or (2,); None: not constrained.
         blocks: input block sizes summing to N (default :func:`~mmpc.control.condensing.default_blocks`).
-        solver: ``"proxsuite"`` or ``"osqp"`` (:mod:`mmpc.control.qp`).
+        solver: one of :data:`mmpc.control.qp.SOLVERS` (``"proxsuite"``, ``"osqp"``, ``"daqp"``).
         warm_start: start the solvers from the previous plan shifted by one step.
         hold_gains: PD gains holding the other joints (an arm on the base), as IOTracking's.
 

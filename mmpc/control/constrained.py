@@ -126,7 +126,7 @@ class ConstrainedMPC(StagedSolve):
         v_max: joint speed limits [rad/s] (default: the model's where finite and > 0).
         q_min, q_max: joint position limits [rad] (default: the model's finite ones).
         blocks: input block sizes summing to N (default :func:`default_blocks`; ``(1,) * N``: all steps free).
-        solver: ``"proxsuite"`` or ``"osqp"``.
+        solver: one of :data:`mmpc.control.qp.SOLVERS` (``"proxsuite"``, ``"osqp"``, ``"daqp"``).
         warm_start: start the solvers from the previous plan shifted by one step.
         record_times: fill ``stats.solve_times``, ``stats.step_times``, ``stats.active`` (benchmarks).
         delay: the time [s] between the measurement and the application of a torque (the controller's own

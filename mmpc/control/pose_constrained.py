@@ -72,7 +72,7 @@ class PoseConstrainedMPC:
         step_period: Δ [s], > 0.
         tau_max: wheel torque limits [N m], scalar or one per wheel.
         blocks: input block sizes summing to N (default :func:`~mmpc.control.condensing.default_blocks`).
-        solver: ``"proxsuite"`` or ``"osqp"``.
+        solver: one of :data:`mmpc.control.qp.SOLVERS` (``"proxsuite"``, ``"osqp"``, ``"daqp"``).
         wheel_speed_max: wheel-speed limits [rad/s], scalar or one per wheel; None: not constrained (the base must
             then offer ``geometry.wheel_matrix()``, as :class:`mmpc.base.OmniBase` does).
         warm_start: start the solver from the previous plan shifted by one step.

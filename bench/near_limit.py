@@ -231,7 +231,7 @@ def section_cmpc(bound: float | None, wall: bool = False) -> None:
     if wall:
         cases.insert(3, ("measured (wall)", "measured_wall", 1e-3))
     spec = fast_spec()
-    print(f"QP solver {spec.controller.config.params.solver}")
+    print(f"QP solver {(spec.controller.config.params or {}).get('solver', 'the default')}")
     task = joint_task(spec)
     for label, compute_delay, delay in cases:
         pred = f"{1e3 * delay:g} ms"
@@ -329,7 +329,7 @@ def section_peer(bound: float | None) -> None:
     if bound is None:
         bound = min_time_reference(robot, Q0, QG, TAU).duration
     print(f"free-path minimum time {bound:.4f} s; settling into 1 % of the step; solve per call, µs")
-    print(f"fl-cmpc's QP solver {spec.controller.config.params.solver}")
+    print(f"fl-cmpc's QP solver {(spec.controller.config.params or {}).get('solver', 'the default')}")
     print(
         "| controller, computing delay | settling [s] | / bound | max abs tau | max abs v | CPU median / worst "
         "| wall median / worst |"

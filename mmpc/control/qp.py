@@ -308,7 +308,8 @@ class Daqp(_Base):
         if x0 is not None and z0 is not None:
             # DAQP's constraint masks: 1 active, 2 (with 1) active at the lower bound
             sense = self._sense
-            sense[:] = np.where(z0 > 0.0, 1, np.where(z0 < 0.0, 3, 0))
+            sense[:] = z0 != 0.0
+            sense[z0 < 0.0] = 3
         C = np.ascontiguousarray(C, dtype=float)
         if self._model is None:
             self._model = self._daqp.Model()

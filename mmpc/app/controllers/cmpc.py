@@ -22,6 +22,7 @@ from mmpc.app.registry import CONTROLLERS, BaseController, BuiltController, Cont
 from mmpc.app.schema import NUM, VEC, Field, fields_of, key, positive
 from mmpc.control.base_constrained import DEFAULT_STEP_PERIOD, THESIS_TAU_LIMIT, BaseConstrainedMPC
 from mmpc.control.constrained import DEFAULT_HORIZON_STEPS, ConstrainedMPC
+from mmpc.control.qp import SOLVERS
 from mmpc.errors import ParameterError, PlanningError, SpecError
 from mmpc.plan.time_optimal import time_optimal_path
 from mmpc.plan.trajectory import JointSetpoint
@@ -31,7 +32,7 @@ __all__ = ["ArmParams", "BaseParams", "CmpcConfig", "build_arm", "build_base", "
 DEFAULT_TORQUE_MARGIN = 0.95  # share of the torque limits the time-optimal reference may use [-]
 _STEP = Field(NUM, "[s] period of the MPC's steps")
 _BLOCKS = Field(VEC, "move blocking: steps per block")
-_SOLVER = Field((str,), "QP solver (default proxsuite)")
+_SOLVER = Field((str,), f"QP solver: {', '.join(SOLVERS)} (default proxsuite)")
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,8 @@ Measured on the 6-DOF closed loop of ``bench/cmpc.py solvers`` (same loop, only 
 variables, 36 torque rows): proxsuite 217 µs median per QP (2.6 iterations warm, 6.6 cold), OSQP 430 µs
 (~50 iterations); with 120 variables 1.0 ms against 2.2 ms. Hence proxsuite as the default. On the 2-DOF
 near-limit spec (12 variables, 12 torque rows; ``bench/near_limit.py solvers``) DAQP gives the same closed loop to
-the printed digit with 4.6 x fewer iterations and a worst QP step 0.5-0.7 x ProxQP's; that spec uses it
+the printed digit with 4.6 x fewer iterations and a worst QP step 0.5-0.7 x ProxQP's (four runs of five; the
+fifth, more loaded, 1.0-1.3 x); that spec uses it
 (docs/design.md "QP backend: DAQP"). Infinite bounds are allowed (passed on as ±1e20).
 """
 

@@ -29,7 +29,7 @@ COMMANDS = {page.name: _commands(page) for page in PAGES if _commands(page)}
 SHORTER = {  # what a line gets appended (or replaced), keyed by a word only it contains
     "thesis_mmr_6dof": (["--set", "task.duration=0.5"], {}),
     "run thesis_2dof_mpc": (["--set", "task.duration=1.0"], {}),
-    "robustness": ([], {"50": "1"}),
+    "robustness": ([], {"50": "1"}),  # not with --sample I: the replay runs one sample of the N-sample study
     "--method sweep": ([], {"1:10:0.05": "4:6:1"}),
     "--method pso": (["--particles", "3", "--iterations", "1"], {"2": "1"}),
 }
@@ -38,6 +38,8 @@ SHORTER = {  # what a line gets appended (or replaced), keyed by a word only it 
 def _argv(command: str) -> list[str]:
     argv = shlex.split(command)[1:]
     for word, (extra, swap) in SHORTER.items():
+        if word == "robustness" and "--sample " in command:
+            continue
         if word in command:
             argv = [swap.get(a, a) for a in argv] + extra
     return argv

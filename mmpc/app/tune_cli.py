@@ -313,8 +313,7 @@ def method_options(args: argparse.Namespace) -> None:
     if given:
         flags = ", ".join("--" + name.replace("_", "-") for name in given)
         raise ParameterError(f"{flags}: read by --method {other} only, not by --method {args.method}")
-    for name in (*METHOD_OPTIONS["sweep"], *METHOD_OPTIONS["pso"]):  # the other method's keep their defaults
-        default = METHOD_OPTIONS["sweep"].get(name, METHOD_OPTIONS["pso"].get(name))
+    for name, default in METHOD_OPTIONS[args.method].items():  # the other method's stay None (args reusable)
         if getattr(args, name, None) is None:
             setattr(args, name, default)
 
@@ -346,7 +345,9 @@ def _run_base(args: argparse.Namespace, spec: Spec) -> int:
     duration = None if spec.is_overridden("task", "duration") else 5.0
     label = spec.path.stem
     problem = BaseTuningProblem(str(spec.path), tuple(args.set or ()), duration, label)
-    settings = PSOSettings(particles=args.particles, iterations=args.iterations)  # bad values fail before the pool
+    settings = (  # bad values fail before the pool
+        PSOSettings(particles=args.particles, iterations=args.iterations) if args.method == "pso" else None
+    )
     constraints = ArmConstraints(args.tau_max, args.settling_max)
     bounds = _bounds(args)
     grid = omega0_grid(args.omega0) if args.method == "sweep" else None
@@ -369,6 +370,7 @@ def _run_base(args: argparse.Namespace, spec: Spec) -> int:
                 progress=progress,
                 checkpoint=getattr(args, "checkpoint", None),
             )
+            assert settings is not None
             out = _base_pso_output(args, res_b, settings, label)
     finally:
         evaluator.close()

@@ -21,9 +21,16 @@ MODULES = (
     "mmpc.sim.base_batch",
 )
 
+#: Modules whose example runs the native kernel (their API returns None without it, as documented).
+KERNEL_EXAMPLES = {"mmpc.sim.base_batch"}
+
 
 @pytest.mark.parametrize("name", MODULES)
 def test_docstring_examples(name):
+    from mmpc import native
+
+    if name in KERNEL_EXAMPLES and native.library() is None:
+        pytest.skip(f"{name}'s example runs the native kernel, which is not loaded ({native.status()})")
     result = doctest.testmod(importlib.import_module(name), optionflags=doctest.NORMALIZE_WHITESPACE)
     assert result.attempted > 0, f"{name} has no docstring example"
     assert result.failed == 0

@@ -48,13 +48,22 @@ def test_min_time_keys_errors(override: str, message: str) -> None:
         load_spec(ROOT / "controllers" / "thesis_2dof_cmpc_fast.toml", [override])
 
 
+#: the measured computing delay of the fast specs on an unloaded machine (every solve < 1 ms, rounded up to the step)
+FIXED_DELAY = "sim.compute_delay=1e-3"
+
+
 def test_fast_cmpc_settles_near_the_free_path_bound() -> None:
     """controllers/thesis_2dof_cmpc_fast.toml: within 1.05 x the minimum time of the same transcription, every limit
     honoured on the RK4 plant (torque by construction, speed and position through the QP). A coarse transcription
-    (20 intervals) keeps the test short; bench/near_limit.py runs the spec as shipped (60 intervals)."""
+    (20 intervals) keeps the test short; bench/near_limit.py runs the spec as shipped (60 intervals). The spec's
+    measured computing delay is replaced by its value on an unloaded machine, one 1 ms step (every solve is well under
+    1 ms and is rounded up to the step): measured on a loaded machine it is 2 ms at times and the test would depend
+    on the load."""
     from mmpc.plan import min_time_reference
 
-    spec = load_spec(ROOT / "controllers" / "thesis_2dof_cmpc_fast.toml", ["task.intervals=20", "task.duration=1.0"])
+    spec = load_spec(
+        ROOT / "controllers" / "thesis_2dof_cmpc_fast.toml", ["task.intervals=20", "task.duration=1.0", FIXED_DELAY]
+    )
     res = run_spec(spec)
     m = res.summary["metrics"]
     robot = res.robot
@@ -151,10 +160,13 @@ def test_mean_feedforward_follows_a_switch_between_samples(tmp_path: Path) -> No
 def test_fast_cmpc_on_the_6dof_arm_settles_near_its_free_path_bound() -> None:
     """controllers/thesis_6dof_cmpc_fast.toml (URDF limits 100 N m, 10 rad/s) on a coarse transcription (16
     intervals): within 1.10 x the minimum time of the same transcription at 100 % of the limits, under the
-    measured computing delay, every limit honoured on the RK4 plant. bench/near_limit.py arms: the shipped spec."""
+    computing delay (fixed at the 1 ms step, as in the 2-DOF test), every limit honoured on the RK4 plant.
+    bench/near_limit.py arms: the shipped spec with the measured delay."""
     from mmpc.plan import min_time_reference
 
-    spec = load_spec(ROOT / "controllers" / "thesis_6dof_cmpc_fast.toml", ["task.intervals=16", "task.duration=0.5"])
+    spec = load_spec(
+        ROOT / "controllers" / "thesis_6dof_cmpc_fast.toml", ["task.intervals=16", "task.duration=0.5", FIXED_DELAY]
+    )
     res = run_spec(spec)
     m = res.summary["metrics"]
     q0, qg = np.array(spec.task.q0), np.array(spec.task.q_goal)

@@ -43,10 +43,20 @@ no longer avoidable) falls back to the torque-only solution, always feasible as 
 Only a₀* is applied: τ = rnea(q, q̇, a₀*) = M a₀* + n, within the limits up to the solver's tolerance, which a
 1e-4 N m back-off of the bounds absorbs. The clip that follows is a safety net only
 (:attr:`ConstrainedMPC.tau_unclipped`, ``stats.tau_excess``: the value before it).
+
+**The kernel's step** (``native=True``, the default, when the native kernel is loaded and copies the model:
+mmpc/native/cmpc_step.hpp): the numeric work of a step around its QP in one call on buffers the object owns —
+the delay prediction, CRBA, the nonlinear effects, the gradient, the rows' values and bounds, the unconstrained
+minimiser and its row test and, when it meets every row, the torque and its clip; a QP step then solves the
+torque-only and full QPs with the ``solver`` named (the same staged solve, in Python) and makes one more call for
+the torque. It is the Python path (``native=False``, ``MMPC_NATIVE=0``, no kernel) bit for bit in the prediction,
+M, n, the bounds and the torque of a given a₀, and to round-off (~1e-15 relative) in the gradient and the
+unconstrained minimiser, whose sums run in another order than numpy's (tests/test_cmpc_native.py).
 """
 
 from __future__ import annotations
 
+import ctypes
 import math
 import time
 from dataclasses import dataclass, field
@@ -60,6 +70,7 @@ from mmpc.control.condensing import MpcWeights, condense, default_blocks, gradie
 from mmpc.control.qp import QPSolution, make_solver
 from mmpc.control.staged_qp import EPS_ABS, StagedSolve
 from mmpc.errors import ParameterError
+from mmpc.native import CmpcStepArgs, NativeRobot, ptr
 from mmpc.plan.trajectory import Reference, Sample
 from mmpc.robot import Robot
 
@@ -82,7 +93,9 @@ class Stats:
     """Counters of a run (cleared by ``reset``): ``tau_excess`` is the largest excess of the unclipped torque
     over its limits [N m] (<= 0: always within); steps settled by each stage of ``_solve``; infeasible full QPs
     (``fallbacks``; ``cold_retries``: full QPs solved again without warm start); with ``record_times``, per step:
-    solve wall and CPU time, call wall time [s], QP or not."""
+    solve wall and CPU time, call wall and CPU time [s], QP or not. The solve is ``_solve`` on the Python path and
+    the kernel's step with the QPs on the kernel's (it then includes CRBA, the gradient and the bounds); the call
+    is the whole controller call on both."""
 
     steps: int = 0
     tau_excess: float = -math.inf
@@ -95,6 +108,7 @@ class Stats:
     solve_times: list[float] = field(default_factory=list)
     solve_cpu: list[float] = field(default_factory=list)
     step_times: list[float] = field(default_factory=list)
+    step_cpu: list[float] = field(default_factory=list)
     active: list[bool] = field(default_factory=list)
 
     def summary(self) -> dict[str, Any]:
@@ -145,6 +159,8 @@ class ConstrainedMPC(StagedSolve):
             limit, at the horizon's end: q_min ≤ q_N + c v_N ≤ q_max, c = v_max / (2 a_brake). As v² / (2 a) ≤
             c |v| for |v| ≤ v_max, it implies that the joint can still stop inside its limits from there at
             a_brake: the position limits over a braking horizon, without predicting that far (docs/near_limit.md).
+        native: run the step's numeric work around the QP in the native kernel when it is loaded and copies the
+            model (module docstring; :attr:`native` says whether it does); ``False``: the Python path.
 
     Raises:
         ParameterError: N <= 0, Δ <= 0, gains <= 0, τ_min >= τ_max, NaN limits, bad blocks, an unknown solver.
@@ -170,6 +186,7 @@ class ConstrainedMPC(StagedSolve):
         delay: float = 0.0,
         feedforward: str = "sample",
         brake_acceleration: float | np.ndarray | None = None,
+        native: bool = True,
     ) -> None:
         n = robot.nv
         if robot.nq != n:
@@ -216,6 +233,12 @@ class ConstrainedMPC(StagedSolve):
         self.a_cmd, self.y, self.y_ref, self.v_ref, self.tau_unclipped = (np.zeros(n) for _ in range(5))
         self.last: QPSolution | None = None
         self.stats = Stats()
+        self._native = _NativeStep.create(self) if native else None
+
+    @property
+    def native(self) -> bool:
+        """Whether the steps run in the native kernel (mmpc/native/cmpc_step.hpp) or in Python."""
+        return self._native is not None
 
     @property
     def gains(self) -> tuple[np.ndarray, np.ndarray]:
@@ -326,6 +349,11 @@ class ConstrainedMPC(StagedSolve):
     def _n_inputs(self) -> int:
         return self.n  # one acceleration per joint and block
 
+    def _state_rows_ok(self, x: np.ndarray) -> bool:
+        if self._native is None:
+            return super()._state_rows_ok(x)
+        return self._native.state_rows_ok(x)
+
     def _unconstrained_ok(self, x: np.ndarray) -> bool:
         """Arm: the torque rows strictly, the other rows within the solver tolerance."""
         cx = self._C_tau @ x
@@ -361,7 +389,9 @@ class ConstrainedMPC(StagedSolve):
         self(t0, q, w)
 
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        t_start = time.perf_counter()
+        if self._native is not None:
+            return self._native(self, t, q, v)
+        t_start, c_start = time.perf_counter(), time.thread_time()
         measured = q
         if self.delay > 0.0:
             q, v = self.predict(q, v)
@@ -391,9 +421,107 @@ class ConstrainedMPC(StagedSolve):
         excess = max(float(np.max(tau - self.tau_max)), float(np.max(self.tau_min - tau)))
         self.stats.tau_excess = max(self.stats.tau_excess, excess)
         self.y[:], self.y_ref[:], self.v_ref[:] = measured, ref.pos[0], ref.vel[0]
-        if rec:
-            self.stats.step_times.append(time.perf_counter() - t_start)
-            self.stats.active.append(sol.status != "unconstrained")
         out = np.minimum(np.maximum(tau, self.tau_min), self.tau_max)
         self.sent = out
+        if rec:
+            self.stats.step_times.append(time.perf_counter() - t_start)
+            self.stats.step_cpu.append(time.thread_time() - c_start)
+            self.stats.active.append(sol.status != "unconstrained")
+        return out
+
+
+class _NativeStep:
+    """The kernel's step of one :class:`ConstrainedMPC` (mmpc/native/cmpc_step.hpp): its argument struct, set up
+    once, pointing at the controller's constants and at buffers held here; per call only the step's inputs."""
+
+    @classmethod
+    def create(cls, c: ConstrainedMPC) -> _NativeStep | None:
+        robot = NativeRobot.create(c._model)  # None, logged once: no kernel, MMPC_NATIVE=0, a joint it cannot copy
+        return None if robot is None else cls(c, robot)
+
+    def __init__(self, c: ConstrainedMPC, robot: NativeRobot) -> None:
+        n, N, nb, nz = c.n, c.N, c._nb, c._nz
+        self.robot, self.lib = robot, robot.lib
+        f = np.ascontiguousarray
+        kinds = np.array([0 if k == "v" else 1 for k in c._kinds], dtype=np.int32)
+        viable = c._viable.astype(np.int32)
+        brake = np.zeros(n) if c.brake_acceleration is None else c.brake_acceleration
+        pq_end = c._pq_end if viable.size else np.zeros(nb)
+        pv_end = c._pv_end if viable.size else np.zeros(nb)
+        # the constants (kept alive here: the struct holds their addresses)
+        self._keep = [
+            f(c._c.G, dtype=float),
+            f(c._c.T, dtype=float),
+            f(c._c.kdt.ravel(), dtype=float),
+            f(c._qp_tau.H_inv, dtype=float),
+            f(c._S_scale, dtype=float) if c._S_scale.size else np.zeros(1),
+            f(c._t_end.ravel(), dtype=float),
+            *(f(x, dtype=float) for x in (c.tau_min, c.tau_max, c.v_max, c.q_min, c.q_max)),
+            kinds if kinds.size else np.zeros(1, np.int32),
+            viable if viable.size else np.zeros(1, np.int32),
+            *(f(x, dtype=float) for x in (brake, pq_end, pv_end)),
+        ]
+        self.q_in, self.v_in, self.q, self.v, self.nle, self.tau, self.out = (np.zeros(n) for _ in range(7))
+        self.g, self.x, self.x_prev = np.zeros(nz), np.zeros(nz), np.zeros(nz)
+        self.pos, self.vel, self.acc = (np.zeros((N + 1, n)) for _ in range(3))  # the reference samples
+        self.sent = np.zeros(n)
+        a = CmpcStepArgs()
+        a.robot = robot.handle
+        a.n, a.N, a.nb, a.m = n, N, nb, c._C.shape[0]
+        a.n_kinds, a.n_viable = len(c._kinds), int(viable.size)
+        a.dt, a.backoff, a.eps = c.dt, TORQUE_BACKOFF, EPS_ABS
+        names = ("G", "T", "kdt", "H_inv", "S_scale", "t_end", "tau_min", "tau_max", "v_max", "q_min", "q_max")
+        for name, arr in zip(names, self._keep, strict=False):
+            setattr(a, name, ptr(arr))
+        a.kinds, a.viable = self._keep[11].ctypes.data, self._keep[12].ctypes.data
+        a.brake, a.pq_end, a.pv_end = (ptr(x) for x in self._keep[13:16])
+        a.q_in, a.v_in, a.x_prev, a.sent = ptr(self.q_in), ptr(self.v_in), ptr(self.x_prev), ptr(self.sent)
+        a.ref_pos, a.ref_vel, a.ref_acc = ptr(self.pos), ptr(self.vel), ptr(self.acc)
+        self.tau = c.tau_unclipped  # written in place
+        outputs = (self.q, self.v, self.nle, self.g, self.x, self.tau, self.out)
+        a.q, a.v, a.nle, a.g, a.x, a.tau, a.out = (ptr(x) for x in outputs)
+        a.C, a.lo, a.hi = ptr(c._C), ptr(c._lo), ptr(c._hi)  # the controller's rows: its QP stages read them
+        self.args, self._p = a, ctypes.pointer(a)
+
+    def state_rows_ok(self, x: np.ndarray) -> bool:
+        """StagedSolve._within on the rows after the torque rows, in the kernel."""
+        self.x[:] = x
+        return bool(self.lib.mmpc_cmpc_state_rows_ok(self._p))
+
+    def __call__(self, c: ConstrainedMPC, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        t_start, c_start = time.perf_counter(), time.thread_time()
+        a, st, rec = self.args, c.stats, c.record_times
+        self.q_in[:] = q
+        self.v_in[:] = v
+        if c.delay > 0.0:
+            t = t + c.delay
+        ref = c._samples(t)
+        np.copyto(self.pos, ref.pos)
+        np.copyto(self.vel, ref.vel)
+        np.copyto(self.acc, ref.acc)
+        np.copyto(self.sent, c.sent)
+        a.delay, a.feedforward, a.has_prev = c.delay, c.feedforward == "mean", c._prev["x"] is not None
+        t_solve, c_solve = (time.perf_counter(), time.thread_time()) if rec else (0.0, 0.0)
+        if self.lib.mmpc_cmpc_step(self._p) == 0:
+            st.unconstrained += 1
+            sol = QPSolution(self.x.copy(), np.zeros(0), 0, "unconstrained", 0.0)
+        else:
+            sol = c._solve_qp(self.g)
+            self.x[:] = sol.x
+            self.lib.mmpc_cmpc_torque(self._p)
+        if rec:
+            st.solve_times.append(time.perf_counter() - t_solve)
+            st.solve_cpu.append(time.thread_time() - c_solve)
+        st.steps += 1
+        c.last, c._prev["x"] = sol, sol.x
+        self.x_prev[:] = sol.x
+        c.a_cmd[:] = sol.x[: c.n]
+        st.tau_excess = max(st.tau_excess, a.excess)
+        c.y[:], c.y_ref[:], c.v_ref[:] = q, self.pos[0], self.vel[0]
+        out = self.out.copy()
+        c.sent = out
+        if rec:
+            st.step_times.append(time.perf_counter() - t_start)
+            st.step_cpu.append(time.thread_time() - c_start)
+            st.active.append(sol.status != "unconstrained")
         return out

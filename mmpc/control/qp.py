@@ -71,6 +71,7 @@ class QPSolver(Protocol):
     name: str
     n: int
     n_in: int
+    H_inv: np.ndarray  # (n, n): the unconstrained minimiser is -H_inv g
 
     def unconstrained(self, g: np.ndarray) -> np.ndarray: ...
 

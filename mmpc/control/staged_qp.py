@@ -56,12 +56,21 @@ class StagedSolve:
         x, z = self._prev["x"], self._prev[key]
         if not self.warm_start or x is None:
             return None, None
-        nb, n, nz = self._nb, self._n_inputs, self._nz
-        x0 = x.reshape(nb, n)[self._block_of][self._shift].ravel()  # the previous plan, one step on
-        if z is None:
-            return x0, None
-        zt = z[:nz].reshape(nb, n)[self._block_of][self._shift].ravel()
-        return x0, np.concatenate([zt, z[nz:]])
+        idx = self._warm_index(z.size if z is not None else 0)
+        x0 = x[idx[: self._nz]]  # the previous plan, one step on
+        return (x0, None) if z is None else (x0, z[idx])
+
+    def _warm_index(self, m: int) -> np.ndarray:
+        """The flat index of the shifted warm start: entry (b, j) of the torque rows (and inputs) takes the previous
+        plan's entry of the block the step after block b's start was in; the other rows of an m-row QP are kept."""
+        cache: dict[int, np.ndarray] = self.__dict__.setdefault("_warm_idx", {})
+        idx = cache.get(m)
+        if idx is None:
+            n, nz = self._n_inputs, self._nz
+            shift = self._block_of[self._shift]  # the block of the previous plan each block starts in, one step on
+            torque = (shift[:, None] * n + np.arange(n)[None, :]).ravel()
+            idx = cache[m] = np.concatenate([torque, np.arange(nz, max(m, nz))])
+        return idx
 
     def solver_summary(self) -> dict[str, object]:
         """The run's QP counters (:meth:`mmpc.control.constrained.Stats.summary`), for the run's report."""
@@ -71,20 +80,28 @@ class StagedSolve:
         cx = self._C[rows] @ x
         return bool(np.all(cx >= self._lo[rows] - EPS_ABS) and np.all(cx <= self._hi[rows] + EPS_ABS))
 
+    def _state_rows_ok(self, x: np.ndarray) -> bool:
+        """Whether ``x`` meets the rows after the torque rows within :data:`EPS_ABS`."""
+        return self._within(x, slice(self._nz, None))
+
     def _solve(self, g: np.ndarray) -> QPSolution:
         """Unconstrained, then torque-only, then full QP: the first whose solution meets every row."""
-        st, nz = self.stats, self._nz
         x = self._qp_tau.unconstrained(g)
         if self._unconstrained_ok(x):
-            st.unconstrained += 1
+            self.stats.unconstrained += 1
             return QPSolution(x, np.zeros(0), 0, "unconstrained", 0.0)
+        return self._solve_qp(g)
+
+    def _solve_qp(self, g: np.ndarray) -> QPSolution:
+        """The QP stages of :meth:`_solve` (the unconstrained minimiser has failed a row): torque-only, then full."""
+        st, nz = self.stats, self._nz
         x0, z0 = self._warm("z_tau")
         sol = self._qp_tau.solve(g, self._C[:nz], self._lo[:nz], self._hi[:nz], x0, z0)
         self._prev["z_tau"] = sol.z
         st.iterations += sol.iterations
         if not sol.ok:  # not converged: the limits hold only through the safety clip; counted, not hidden
             st.fallbacks += 1
-        if self._qp_full is None or self._within(sol.x, slice(nz, None)):
+        if self._qp_full is None or self._state_rows_ok(sol.x):
             st.torque_qp += 1
             return sol
         x0, z0 = self._warm("z_full")

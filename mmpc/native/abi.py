@@ -14,12 +14,13 @@ __all__ = [
     "BaseStepArgs",
     "BaseTrackArgs",
     "BatchArgs",
+    "CmpcStepArgs",
     "FusedArgs",
     "PlantStepArgs",
     "ptr",
 ]
 
-ABI_VERSION = 9
+ABI_VERSION = 10
 
 ADDR = ctypes.c_void_p  # float64 arrays pass as addresses (ndarray.ctypes.data: ~20x cheaper than data_as)
 
@@ -162,4 +163,20 @@ class BaseBatchArgs(ctypes.Structure):
         *_of(ctypes.c_double, "dt", "max_speed", "t_move", "band"),
         *_of(ADDR, "geo", "ff", "ref", "plant", "ctrl", "x0", "kp", "kd"),
         *_of(ADDR, "sum_e2", "sum_ed2", "tau_max", "tau_min", "settling", "final_error", "window_end", "diverged"),
+    ]
+
+
+class CmpcStepArgs(ctypes.Structure):
+    """The arguments of ``mmpc_cmpc_step`` and ``mmpc_cmpc_torque`` (cmpc_step.hpp): fl-cmpc's step around its QP
+    on buffers :class:`mmpc.control.constrained.ConstrainedMPC` owns (its size is checked against
+    ``mmpc_cmpc_args_size``)."""
+
+    _fields_ = [
+        ("robot", ctypes.c_void_p),
+        *_of(ctypes.c_int32, "n", "N", "nb", "m", "n_kinds", "n_viable", "feedforward", "has_prev", "status", "pad"),
+        *_of(ctypes.c_double, "dt", "delay", "backoff", "eps", "excess"),
+        *_of(ADDR, "G", "T", "kdt", "H_inv", "S_scale", "t_end", "tau_min", "tau_max", "v_max", "q_min", "q_max"),
+        *_of(ADDR, "kinds", "viable", "brake", "pq_end", "pv_end"),
+        *_of(ADDR, "q_in", "v_in", "sent", "ref_pos", "ref_vel", "ref_acc", "x_prev"),
+        *_of(ADDR, "q", "v", "nle", "g", "C", "lo", "hi", "x", "tau", "out"),
     ]

@@ -35,6 +35,7 @@ HEADERS = tuple(
         "plant_step.hpp",
         "base_track.hpp",
         "base_batch.hpp",
+        "cmpc_step.hpp",
     )
 )
 

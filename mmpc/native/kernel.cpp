@@ -21,6 +21,7 @@
 #include "base_track.hpp"
 #include "base_batch.hpp"
 #include "batch.hpp"
+#include "cmpc_step.hpp"
 #include "plant_step.hpp"
 #include "robot.hpp"
 
@@ -68,7 +69,7 @@ extern "C" {
 // Bumped whenever a signature or the FusedArgs layout changes (checked by the Python loader).
 int mmpc_abi_version()
 {
-  return 9;
+  return 10;
 }
 
 // njoints bodies after the universe; per joint: parent index, kind (0-2 RX RY RZ, 3 revolute about axis,
@@ -415,6 +416,28 @@ int mmpc_layout(int64_t * out, int n)
 const char * mmpc_source_hash()
 {
   return MMPC_SOURCE_HASH;
+}
+
+// fl-cmpc's step around its QP (cmpc_step.hpp): 0 when the unconstrained minimiser met every row (the torque
+// written), 1 when the caller solves a QP and then calls mmpc_cmpc_torque.
+int mmpc_cmpc_step(mmpc::CmpcStepArgs * a)
+{
+  return mmpc::cmpc_step(*a);
+}
+
+int mmpc_cmpc_state_rows_ok(const mmpc::CmpcStepArgs * a)
+{
+  return mmpc::cmpc_state_rows_ok(*a);
+}
+
+void mmpc_cmpc_torque(mmpc::CmpcStepArgs * a)
+{
+  mmpc::cmpc_torque(*a);
+}
+
+int64_t mmpc_cmpc_args_size()
+{
+  return static_cast<int64_t>(sizeof(mmpc::CmpcStepArgs));
 }
 
 } // extern "C"

@@ -19,6 +19,7 @@ from mmpc.native.abi import (
     BaseStepArgs,
     BaseTrackArgs,
     BatchArgs,
+    CmpcStepArgs,
     FusedArgs,
     PlantStepArgs,
 )
@@ -91,6 +92,9 @@ def layout_mismatch(lib: ctypes.CDLL) -> str | None:
     want = tuple(ctypes.sizeof(s) for s in structs)
     if (fused, batch, base, step, track, base_batch) != want:
         return f"argument struct sizes {(fused, batch, base, step, track, base_batch)} != the loader's {want}"
+    lib.mmpc_cmpc_args_size.restype = ctypes.c_int64
+    if lib.mmpc_cmpc_args_size() != ctypes.sizeof(CmpcStepArgs):
+        return f"CmpcStepArgs has {lib.mmpc_cmpc_args_size()} bytes, the loader's {ctypes.sizeof(CmpcStepArgs)}"
     running = tuple(int(x) for x in pin.__version__.split(".")[:3])
     if tuple(built) != running:
         return f"built against Pinocchio {'.'.join(map(str, built))}, running {pin.__version__}"
@@ -179,6 +183,11 @@ def _declare(lib: ctypes.CDLL) -> ctypes.CDLL:
     lib.mmpc_floor_crba_rnea.argtypes = [ctypes.c_void_p, ctypes.c_int64, ctypes.c_int32, ADDR, ADDR, ADDR, ADDR]
     lib.mmpc_plant_step.argtypes = [ctypes.POINTER(PlantStepArgs)]
     lib.mmpc_base_batch_run.argtypes = [ctypes.POINTER(BaseBatchArgs)]
+    lib.mmpc_cmpc_step.restype = ctypes.c_int
+    lib.mmpc_cmpc_step.argtypes = [ctypes.POINTER(CmpcStepArgs)]
+    lib.mmpc_cmpc_torque.argtypes = [ctypes.POINTER(CmpcStepArgs)]
+    lib.mmpc_cmpc_state_rows_ok.restype = ctypes.c_int
+    lib.mmpc_cmpc_state_rows_ok.argtypes = [ctypes.POINTER(CmpcStepArgs)]
     lib.mmpc_floor_shared.argtypes = [ctypes.c_void_p, ctypes.c_int64, ctypes.c_int32, ADDR, ADDR, ADDR, ADDR]
     return lib
 

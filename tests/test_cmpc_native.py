@@ -52,8 +52,9 @@ def python_terms(c: ConstrainedMPC, t: float, q: np.ndarray, v: np.ndarray):
     if c.feedforward == "mean":
         mean = np.diff(ref.vel, axis=0) / c.dt
         ref = Sample(ref.pos, ref.vel, np.vstack([mean, mean[-1:]]))
+    raw = c.reference.sample_many(t + c._times)
     g = gradient(c._c, q, v, ref, np.empty((2 * c.N, c.n)))
-    return q, v, g
+    return q, v, g, raw
 
 
 def check_steps(fast: ConstrainedMPC, slow: ConstrainedMPC, states, n_exact_rows: int) -> dict[str, int]:
@@ -63,10 +64,12 @@ def check_steps(fast: ConstrainedMPC, slow: ConstrainedMPC, states, n_exact_rows
         # the same inputs for both: the torque sent last and the previous plan (its warm start) are the kernel's
         slow.sent = fast.sent.copy()
         slow._prev = {k: None if x is None else x.copy() for k, x in fast._prev.items()}
-        q_pred, v_pred, g = python_terms(slow, t, q, v)  # before the call: predict reads the torque sent last
+        q_pred, v_pred, g, ref = python_terms(slow, t, q, v)  # before the call: predict reads the torque sent last
         tau_fast, tau_slow = fast(t, q, v), slow(t, q, v)
         nat = fast._native
         assert nat is not None
+        for got, want in ((nat.pos, ref.pos), (nat.vel, ref.vel), (nat.acc, ref.acc)):
+            np.testing.assert_array_equal(got, want)  # the samples (the kernel's, from the knots), bit for bit
         np.testing.assert_array_equal(nat.q, q_pred)  # the RK4 prediction of ABA, bit for bit
         np.testing.assert_array_equal(nat.v, v_pred)
         np.testing.assert_array_equal(nat.nle, pin.nonLinearEffects(slow._model, slow._data, q_pred, v_pred))
@@ -99,9 +102,10 @@ def test_kernel_step_is_the_python_step(planar, min_time, solver, delay, feedfor
     fast, slow = pair(planar, min_time, solver=solver, delay=delay, feedforward=feedforward, v_max=20.0)
     rng = np.random.default_rng(3)
     states = []
-    for i in range(300):
+    for i in range(600):  # past the reference's end (0.49 s): its rest at the goal
         s = min_time.sample(1e-3 * i)
         states.append((s.pos + 0.05 * rng.normal(size=2), s.vel + 2.0 * rng.normal(size=2)))
+    assert fast._native is not None and fast._native.knots  # a MinTimeReference: sampled in the kernel
     fast.reset(0.0, Q0, np.zeros(2))
     slow.reset(0.0, Q0, np.zeros(2))
     stages = check_steps(fast, slow, states, fast._C.shape[0])
@@ -194,3 +198,20 @@ def test_python_path_without_the_kernel(planar, monkeypatch) -> None:
     assert np.all(np.abs(tau) <= 100.0)
     monkeypatch.delenv("MMPC_NATIVE")
     assert not ConstrainedMPC(planar, JointSetpoint(QG), 26.0, 10.2, 20, 1e-3, 100.0, native=False).native
+
+
+def test_knots_capability(min_time) -> None:
+    """A MinTimeReference offers its knots (what ``_inside`` evaluates); a subclass that samples otherwise does not."""
+    from mmpc.plan import MinTimeReference
+
+    knots = min_time.constant_acceleration_knots()
+    assert knots is not None
+    h, q, v, a = knots
+    assert h == pytest.approx(min_time.duration / a.shape[0]) and q.shape == v.shape == (a.shape[0] + 1, 2)
+
+    class Shifted(MinTimeReference):
+        def _inside(self, ts):
+            return super()._inside(ts + 1e-3)
+
+    other = Shifted(min_time.duration, q, v, a)
+    assert other.constant_acceleration_knots() is None

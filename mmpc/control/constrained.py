@@ -46,12 +46,15 @@ Only a₀* is applied: τ = rnea(q, q̇, a₀*) = M a₀* + n, within the limits
 
 **The kernel's step** (``native=True``, the default, when the native kernel is loaded and copies the model:
 mmpc/native/cmpc_step.hpp): the numeric work of a step around its QP in one call on buffers the object owns —
-the delay prediction, CRBA, the nonlinear effects, the gradient, the rows' values and bounds, the unconstrained
-minimiser and its row test and, when it meets every row, the torque and its clip; a QP step then solves the
-torque-only and full QPs with the ``solver`` named (the same staged solve, in Python) and makes one more call for
-the torque. It is the Python path (``native=False``, ``MMPC_NATIVE=0``, no kernel) bit for bit in the prediction,
-M, n, the bounds and the torque of a given a₀, and to round-off (~1e-15 relative) in the gradient and the
-unconstrained minimiser, whose sums run in another order than numpy's (tests/test_cmpc_native.py).
+the reference's samples (when the reference offers ``constant_acceleration_knots``, as a
+:class:`~mmpc.plan.MinTimeReference` does; any other reference is sampled in Python), the delay prediction,
+CRBA, the nonlinear effects, the gradient, the rows' values and bounds, the unconstrained minimiser and its row
+test and, when it meets every row, the torque and its clip. A QP step then solves the torque-only and full QPs
+with the ``solver`` named (the same staged solve, in Python; the test of the torque-only solution on the state
+rows in the kernel) and makes one more call for the torque. It is the Python path (``native=False``,
+``MMPC_NATIVE=0``, no kernel) bit for bit in the samples, the prediction, M, n, the bounds and the torque of a
+given a₀, and to round-off (~1e-15 relative) in the gradient, the unconstrained minimiser and the row products,
+whose sums run in another order than numpy's (tests/test_cmpc_native.py).
 """
 
 from __future__ import annotations
@@ -481,6 +484,17 @@ class _NativeStep:
         outputs = (self.q, self.v, self.nle, self.g, self.x, self.tau, self.out)
         a.q, a.v, a.nle, a.g, a.x, a.tau, a.out = (ptr(x) for x in outputs)
         a.C, a.lo, a.hi = ptr(c._C), ptr(c._lo), ptr(c._hi)  # the controller's rows: its QP stages read them
+        # a reference the kernel evaluates itself (its capability): the samples are then written into pos, vel, acc
+        knots_of = getattr(c.reference, "constant_acceleration_knots", None)
+        knots = knots_of() if callable(knots_of) else None
+        self.knots = knots is not None
+        if knots is not None:
+            h, kq, kv, ka = knots
+            rest = (c.reference.sample(-1.0).pos, c.reference.sample(c.reference.duration + 1.0).pos)
+            arrays = [f(x, dtype=float) for x in (c._times, kq, kv, ka, *rest)]
+            self._keep += arrays
+            a.ref_k, a.ref_h, a.ref_duration = ka.shape[0], float(h), float(c.reference.duration)
+            a.times, a.knot_q, a.knot_v, a.knot_a, a.ref_start, a.ref_goal = (ptr(x) for x in arrays)
         self.args, self._p = a, ctypes.pointer(a)
 
     def state_rows_ok(self, x: np.ndarray) -> bool:
@@ -495,10 +509,13 @@ class _NativeStep:
         self.v_in[:] = v
         if c.delay > 0.0:
             t = t + c.delay
-        ref = c._samples(t)
-        np.copyto(self.pos, ref.pos)
-        np.copyto(self.vel, ref.vel)
-        np.copyto(self.acc, ref.acc)
+        if self.knots:
+            a.t = t
+        else:
+            ref = c._samples(t)
+            np.copyto(self.pos, ref.pos)
+            np.copyto(self.vel, ref.vel)
+            np.copyto(self.acc, ref.acc)
         np.copyto(self.sent, c.sent)
         a.delay, a.feedforward, a.has_prev = c.delay, c.feedforward == "mean", c._prev["x"] is not None
         t_solve, c_solve = (time.perf_counter(), time.thread_time()) if rec else (0.0, 0.0)

@@ -179,4 +179,7 @@ class CmpcStepArgs(ctypes.Structure):
         *_of(ADDR, "kinds", "viable", "brake", "pq_end", "pv_end"),
         *_of(ADDR, "q_in", "v_in", "sent", "ref_pos", "ref_vel", "ref_acc", "x_prev"),
         *_of(ADDR, "q", "v", "nle", "g", "C", "lo", "hi", "x", "tau", "out"),
+        *_of(ctypes.c_int32, "ref_k", "pad2"),
+        *_of(ctypes.c_double, "t", "ref_h", "ref_duration"),
+        *_of(ADDR, "times", "knot_q", "knot_v", "knot_a", "ref_start", "ref_goal"),
     ]

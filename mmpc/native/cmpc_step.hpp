@@ -1,5 +1,5 @@
 // fl-cmpc's step around its QP in one call (mmpc.control.constrained.ConstrainedMPC with the kernel; the Python
-// object owns every buffer): the delay prediction (RK4 of ABA), M = CRBA, n = nonLinearEffects, the condensed
+// object owns every buffer): the reference's samples (a MinTimeReference's knots), the delay prediction (RK4 of ABA), M = CRBA, n = nonLinearEffects, the condensed
 // gradient, the torque rows' values, every row's bounds (speed, position, the viability rows), the unconstrained
 // minimiser -H⁻¹ g and its row test, and when that meets every row, tau = RNEA(q, v, a₀) and its clip. When it
 // does not, the caller solves the QPs with the spec's solver (Python; mmpc_cmpc_state_rows_ok tests the torque-only
@@ -61,9 +61,9 @@ namespace mmpc
     const double * q_in;
     const double * v_in;
     const double * sent;    // the torque on its way (delay > 0)
-    const double * ref_pos; // (N + 1, n)
-    const double * ref_vel;
-    const double * ref_acc;
+    double * ref_pos; // (N + 1, n): the reference at t + kΔ (given, or written from the knots)
+    double * ref_vel;
+    double * ref_acc;
     const double * x_prev;  // (nz,)
     // outputs
     double * q;   // the state planned from (predicted)
@@ -76,6 +76,18 @@ namespace mmpc
     double * x;   // (nz,): the unconstrained minimiser; mmpc_cmpc_torque reads a₀ = x[:n]
     double * tau; // unclipped
     double * out; // clipped
+    // the reference's knots (MinTimeReference.constant_acceleration_knots), or ref_k = 0: the samples are given
+    int32_t ref_k;  // intervals
+    int32_t pad2;
+    double t;       // [s]: the time planned for (after the delay)
+    double ref_h;   // [s]: an interval
+    double ref_duration;
+    const double * times;     // (N + 1,) [s]: kΔ
+    const double * knot_q;    // (ref_k + 1, n)
+    const double * knot_v;    // (ref_k + 1, n)
+    const double * knot_a;    // (ref_k, n)
+    const double * ref_start; // (n,)
+    const double * ref_goal;  // (n,)
   };
 
   namespace cmpc
@@ -111,6 +123,35 @@ namespace mmpc
       }
       for (int j = 0; j < n; ++j)
         a.q[j] = q[j], a.v[j] = v[j];
+    }
+
+    // ClampedReference.sample_many of a MinTimeReference at t + kΔ: at rest before 0 and after the duration,
+    // q_k + v_k τ + ½ a_k τ² inside, in numpy's operation order.
+    inline void samples(CmpcStepArgs & a)
+    {
+      const int n = a.n;
+      for (int i = 0; i <= a.N; ++i)
+      {
+        const double ts = a.t + a.times[i];
+        double * p = a.ref_pos + i * n, * v = a.ref_vel + i * n, * acc = a.ref_acc + i * n;
+        if (ts < 0.0 || ts > a.ref_duration)
+        {
+          const double * rest = ts < 0.0 ? a.ref_start : a.ref_goal;
+          for (int j = 0; j < n; ++j)
+            p[j] = rest[j], v[j] = 0.0, acc[j] = 0.0;
+          continue;
+        }
+        int64_t k = static_cast<int64_t>(ts / a.ref_h);
+        k = std::min<int64_t>(std::max<int64_t>(k, 0), a.ref_k - 1);
+        const double tau = ts - static_cast<double>(k) * a.ref_h;
+        for (int j = 0; j < n; ++j)
+        {
+          const double ak = a.knot_a[k * n + j];
+          p[j] = (a.knot_q[k * n + j] + a.knot_v[k * n + j] * tau) + 0.5 * ak * tau * tau;
+          v[j] = a.knot_v[k * n + j] + ak * tau;
+          acc[j] = ak;
+        }
+      }
     }
 
     // ConstrainedMPC._brake_rows: the viability rows at the horizon's end, linearized at the previous plan's v_N.
@@ -191,6 +232,8 @@ namespace mmpc
   {
     Robot & r = *static_cast<Robot *>(a.robot);
     const int n = a.n, N = a.N, nb = a.nb, nz = n * nb, m = a.m;
+    if (a.ref_k > 0)
+      cmpc::samples(a);
     if (a.delay > 0.0)
       cmpc::predict(r, a);
     else

@@ -126,6 +126,15 @@ class MinTimeReference(ClampedReference):
         """(q (N+1, n), v (N+1, n), a (N, n)) of the knots."""
         return self._q.copy(), self._v.copy(), self._a.copy()
 
+    def constant_acceleration_knots(self) -> tuple[float, np.ndarray, np.ndarray, np.ndarray] | None:
+        """(h [s], q, v, a): what every sample is computed from (``_inside``), for a caller that evaluates the
+        samples itself (fl-cmpc's kernel step, mmpc/native/cmpc_step.hpp); ``None`` in a subclass that overrides
+        ``sample_many`` or ``_inside``: override this too."""
+        cls = type(self)
+        if cls.sample_many is not ClampedReference.sample_many or cls._inside is not MinTimeReference._inside:
+            return None
+        return self._h, self._q, self._v, self._a
+
     def _inside(self, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         k = np.clip((ts / self._h).astype(int), 0, self._a.shape[0] - 1)
         tau = (ts - k * self._h)[:, None]

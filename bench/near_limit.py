@@ -19,7 +19,8 @@ Sections (all by default):
   time), and their shipped specs (``controllers/thesis_6dof_cmpc_fast.toml``, ``panda_cmpc_fast.toml``) against
   the free-path bound, with and without the measured computing delay.
 * ``peer``: crocoddyl box-FDDP and mim-solvers CSQP as receding-horizon MPC (0.5 s, re-solved every 10 ms, warm
-  start), with and without their computing delay, next to fl-cmpc, on the same plant in this run. They run in the
+  start), with and without their computing delay, next to fl-cmpc, on the same plant in this run (fl-cmpc's CPU:
+  its whole controller call; the peers': their solve). They run in the
   peer venv (``make bench-peer``: pin 4.0.0 + crocoddyl 3.2.1 + mim-solvers 0.3.0, bench/croco.py ``PeerMPC``);
   skipped with the reason when it is missing or its dynamics differ from ``pin.aba``.
 
@@ -251,12 +252,15 @@ def section_solvers(bound: float | None, solvers: list[str]) -> None:
     if bound is None:
         bound = min_time_reference(robot2(), Q0, QG, TAU).duration
     print(f"\n## fl-cmpc's QP backend (controllers/thesis_2dof_cmpc_fast.toml; {load()})")
-    print(f"free-path minimum time {bound:.4f} s; settling into 1 % of the step; solve: per step, CPU [µs]")
+    print(
+        f"free-path minimum time {bound:.4f} s; settling into 1 % of the step; per step, CPU [µs]: the solve "
+        "(Stats.solve_cpu: the kernel step and the QPs, or _solve on the Python path) and the whole call"
+    )
     print(
         "| solver | computing delay | settling [s] | max abs tau | max abs v | QP steps | iterations | fallbacks "
-        "| median / p99 / worst | worst QP step / ProxQP's |"
+        "| solve: median / p99 / worst | worst QP step / ProxQP's | call: median / p99 / worst |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     worst: dict[tuple[str, str], float] = {}
     for name in solvers:
         if name not in SOLVERS:
@@ -265,6 +269,7 @@ def section_solvers(bound: float | None, solvers: list[str]) -> None:
         for label, compute_delay, delay in (("none", None, 0.0), ("measured", "measured", 1e-3)):
             ctrl, rec = run_cmpc(task, compute_delay, delay)
             cpu = 1e6 * np.asarray(ctrl.stats.solve_cpu)
+            call = 1e6 * np.asarray(ctrl.stats.step_cpu)
             qp = cpu[np.asarray(ctrl.stats.active, dtype=bool)]
             worst[name, label] = float(qp.max()) if qp.size else 0.0
             ref = worst.get(("proxsuite", label))
@@ -274,7 +279,8 @@ def section_solvers(bound: float | None, solvers: list[str]) -> None:
                 f"| {name} | {label} | {_settle(rec, QG):.3f} | {np.abs(rec.tau).max():.2f} "
                 f"| {np.abs(rec.w).max():.2f} "
                 f"| {st.torque_qp + st.full_qp} | {st.iterations} | {st.fallbacks} "
-                f"| {np.median(cpu):.0f} / {np.percentile(cpu, 99):.0f} / {cpu.max():.0f} | {ratio} |"
+                f"| {np.median(cpu):.0f} / {np.percentile(cpu, 99):.0f} / {cpu.max():.0f} | {ratio} "
+                f"| {np.median(call):.0f} / {np.percentile(call, 99):.0f} / {call.max():.0f} |"
             )
 
 
@@ -329,7 +335,10 @@ def section_peer(bound: float | None) -> None:
     if bound is None:
         bound = min_time_reference(robot, Q0, QG, TAU).duration
     print(f"free-path minimum time {bound:.4f} s; settling into 1 % of the step; solve per call, µs")
-    print(f"fl-cmpc's QP solver {(spec.controller.config.params or {}).get('solver', 'the default')}")
+    print(
+        f"fl-cmpc's QP solver {(spec.controller.config.params or {}).get('solver', 'the default')}; its CPU: the "
+        f"whole controller call (kernel step: {build_controller(task).controller.native}); the peers': their solve"
+    )
     print(
         "| controller, computing delay | settling [s] | / bound | max abs tau | max abs v | CPU median / worst "
         "| wall median / worst |"
@@ -338,8 +347,8 @@ def section_peer(bound: float | None) -> None:
     worst_fl = 0.0
     for label, compute_delay, delay in (("fl-cmpc, none", None, 0.0), ("fl-cmpc, measured", "measured", 1e-3)):
         ctrl, rec = run_cmpc(task, compute_delay, delay)
-        cpu = 1e6 * np.asarray(ctrl.stats.solve_cpu)
-        wall = 1e6 * np.asarray(ctrl.stats.solve_times)
+        cpu = 1e6 * np.asarray(ctrl.stats.step_cpu)  # the whole controller call (the peer's: its solve only)
+        wall = 1e6 * np.asarray(ctrl.stats.step_times)
         worst_fl = max(worst_fl, float(cpu.max()))
         print(_row(label, rec, cpu, wall, bound))
     urdf = str(ROOT / "urdf/planar_2dof.urdf")
@@ -375,7 +384,7 @@ def section_peer(bound: float | None) -> None:
         label = f"crocoddyl {v['crocoddyl']} {name} (pin {v['pin']}), {delay or 'none'}"
         print(_row(label, rec, cpu, wall, bound) + f" ({len(cpu)} solves, |xout − aba| {err:.1e})")
     print(
-        f"fl-cmpc worst step (CPU, both runs) {worst_fl:.0f} µs; each peer's median solve (CPU) / that: "
+        f"fl-cmpc worst call (CPU, both runs) {worst_fl:.0f} µs; each peer's median solve (CPU) / that: "
         + ", ".join(f"{k} {m / worst_fl:.1f}×" for k, m in medians)
         + " (target ≥ 20×)"
     )

@@ -87,3 +87,30 @@ def test_daqp_not_installed_is_a_one_line_parameter_error(monkeypatch):
     with pytest.raises(ParameterError, match="'daqp' is not installed") as info:
         make_solver("daqp", np.eye(2), np.ones((1, 2), bool))
     assert "\n" not in str(info.value)
+
+
+def test_workspace_set_up_at_construction_solves_as_a_fresh_setup() -> None:
+    """The workspace is set up in the constructor (on placeholder rows) and every call updates all the data: each
+    solve is the one of a workspace set up on that very QP, bit for bit (cold, then warm-started)."""
+    import daqp
+
+    rng = np.random.default_rng(11)
+    for n, m in ((2, 3), (12, 12), (12, 24)):
+        H, g, C, lo, hi = _qp(rng, n, m)
+        s = make_solver("daqp", H, np.ones((m, n), bool), shortcut=False)
+        sol = s.solve(g, C, lo, hi)
+        fresh = daqp.Model()
+        fresh.settings = {"primal_tol": 1e-6, "iter_limit": 1000}
+        fresh.setup(H, g, np.ascontiguousarray(C), np.minimum(hi, 1e20), np.maximum(lo, -1e20), np.zeros(m, np.intc))
+        x, _, flag, info = fresh.solve()
+        assert sol.status == "solved" and flag == 1
+        np.testing.assert_array_equal(sol.x, x)
+        np.testing.assert_array_equal(sol.z, info["lam"])
+        g2 = g + 0.1 * rng.normal(size=n)
+        warm = s.solve(g2, C, lo, hi, sol.x, sol.z)
+        sense = np.where(sol.z < 0, 3, (sol.z != 0).astype(int)).astype(np.intc)
+        fresh2 = daqp.Model()
+        fresh2.settings = {"primal_tol": 1e-6, "iter_limit": 1000}
+        fresh2.setup(H, g2, np.ascontiguousarray(C), np.minimum(hi, 1e20), np.maximum(lo, -1e20), sense)
+        x2 = fresh2.solve()[0]
+        np.testing.assert_array_equal(warm.x, x2)

@@ -295,9 +295,18 @@ class Daqp(_Base):
         import daqp
 
         self._daqp = daqp
-        self._model: Any = None  # a daqp.Model once set up (the backend is imported here, lazily)
         self._cold = np.zeros(self.n_in, dtype=np.intc)
         self._sense = np.zeros(self.n_in, dtype=np.intc)
+        # the workspace is set up here (H factored, its buffers allocated), not in the first solve, which would
+        # then cost a control step several times the others; every call updates g, C and the bounds in full
+        self._model: Any = daqp.Model()
+        self._model.settings = {"primal_tol": self.eps_abs, "iter_limit": self.max_iter}
+        C0 = np.zeros((self.n_in, self.n))
+        C0[np.arange(self.n_in), np.arange(self.n_in) % self.n] = 1.0
+        one = np.ones(self.n_in)
+        flag = self._model.setup(self.H, np.zeros(self.n), C0, one, -one, self._cold.copy())[0]
+        if flag < 0:  # setup factors H; the base class has checked it is positive definite
+            raise ParameterError(f"DAQP setup failed (exit flag {flag})")
 
     def _backend(
         self,
@@ -315,14 +324,7 @@ class Daqp(_Base):
             sense[:] = z0 != 0.0
             sense[z0 < 0.0] = 3
         C = np.ascontiguousarray(C, dtype=float)
-        if self._model is None:
-            self._model = self._daqp.Model()
-            self._model.settings = {"primal_tol": self.eps_abs, "iter_limit": self.max_iter}
-            flag = self._model.setup(self.H, g, C, upper, lower, sense)[0]
-            if flag < 0:  # setup factors H; the base class has checked it is positive definite
-                raise ParameterError(f"DAQP setup failed (exit flag {flag})")
-        else:
-            self._model.update(f=g, A=C, bupper=upper, blower=lower, sense=sense)
+        self._model.update(f=g, A=C, bupper=upper, blower=lower, sense=sense)
         x, _, flag, info = self._model.solve()
         status = self._STATUS.get(int(flag), "failed")
         return np.array(x), np.array(info["lam"]), int(info["iterations"]), status

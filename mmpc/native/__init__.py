@@ -6,7 +6,8 @@ delay only here); the results are those of the general Python loop, bit for bit 
 step runs RNEA and ABA with one shared forward sweep when the controller's model is the plant's (shared_pass.hpp).
 :class:`mmpc.base.DiffDriveModel` uses it for its reduced dynamics (M̄, V̄: one CRBA, one RNEA and the
 products with S in one call) and for its whole integration step (:class:`BaseStep`);
-:mod:`mmpc.sim.base_batch` for a batch of base runs on the closed-form dynamics (:class:`BaseBatchArgs`).
+:mod:`mmpc.sim.base_batch` for a batch of base runs on the closed-form dynamics (:class:`BaseBatchArgs`);
+:class:`mmpc.control.ConstrainedMPC` for its step around the QP (:class:`CmpcStepArgs`, cmpc_step.hpp).
 ``pip install`` builds it (CMakeLists.txt, installed as ``mmpc/native/libmmpc_kernel.so``); a work tree without an
 install builds it at run time with ``python -m mmpc.native.build``. The package's build is used first, the run-time
 build otherwise; either is used only when its ABI, argument-struct sizes, Pinocchio version and (for the

@@ -26,7 +26,7 @@ from mmpc.control.gains import settling_time_estimate
 from mmpc.errors import DivergenceError, MmpcError
 from mmpc.tune import SweepResult, feasible_mask
 
-__all__ = ["sweep_base", "sweep_base_batched"]
+__all__ = ["sweep_base", "sweep_base_batched", "sweep_result"]
 
 
 def sweep_base(
@@ -68,7 +68,7 @@ def sweep_base(
         tmax[i], tmin[i] = m.step.tau_max, m.step.tau_min
         settle[i] = [np.nan if s is None else s for s in m.tracking_settling_time]
     cost = getattr(section.config, "cost", "velocity")
-    return _result(omega0, zeta, cost, kp, kd, tmax, tmin, settle, diverged, tau_limit, settling_limit)
+    return sweep_result(omega0, zeta, cost, kp, kd, tmax, tmin, settle, diverged, tau_limit, settling_limit)
 
 
 def sweep_base_batched(
@@ -91,12 +91,12 @@ def sweep_base_batched(
     kp, kd = m.kp.copy(), m.kd.copy()
     kp[m.diverged] = kd[m.diverged] = np.nan
     cost = getattr(section.config, "cost", "velocity")
-    return _result(
+    return sweep_result(
         omega0, zeta, cost, kp, kd, m.tau_max, m.tau_min, m.settling_time, m.diverged, tau_limit, settling_limit
     )
 
 
-def _result(
+def sweep_result(
     omega0: np.ndarray,
     zeta: float,
     cost: str,

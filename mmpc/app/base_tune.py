@@ -52,7 +52,7 @@ from mmpc.control.io_linearization import IOLinearization
 from mmpc.errors import DivergenceError, ParameterError
 from mmpc.sim.base_batch import ClosedFormBatch
 from mmpc.sim.recording import Recording
-from mmpc.tune.parallel import check_jobs, chunk_bounds
+from mmpc.tune.parallel import BlockEvaluator, check_jobs
 from mmpc.tune.pso import ArmConstraints, Evaluation, GainBounds, PSOResult, PSOSettings, copso
 
 __all__ = [
@@ -60,6 +60,7 @@ __all__ = [
     "BaseEvaluator",
     "BaseTuning",
     "BaseTuningProblem",
+    "CandidateRows",
     "base_evaluation",
     "candidate_metrics",
     "closed_form_batch",
@@ -68,6 +69,7 @@ __all__ = [
     "output_velocities",
     "task_for",
     "tune_base",
+    "tune_outputs",
 ]
 
 
@@ -105,8 +107,27 @@ def task_for(problem: BaseTuningProblem) -> BaseTask:
     return hit
 
 
+class CandidateRows:
+    """Rows of a frozen dataclass of per-candidate arrays (first axis: the candidate): size, join, one row."""
+
+    fitness: np.ndarray
+
+    @property
+    def size(self) -> int:
+        return int(self.fitness.size)
+
+    @classmethod
+    def concatenate(cls, parts: list[Any]) -> Any:
+        names = [f.name for f in dataclasses.fields(cls)]  # type: ignore[arg-type]
+        return cls(**{n: np.concatenate([getattr(p, n) for p in parts]) for n in names})
+
+    def row(self, i: int) -> Any:
+        names = [f.name for f in dataclasses.fields(self)]  # type: ignore[arg-type]
+        return type(self)(**{n: getattr(self, n)[i : i + 1] for n in names})
+
+
 @dataclass(frozen=True)
-class BaseCandidates:
+class BaseCandidates(CandidateRows):
     """Metrics of B candidate runs (rows). NaN rows: diverged, or not run (``ran`` False)."""
 
     kp: np.ndarray  # (B, 2) [1/s²], the gains the controller used
@@ -119,18 +140,6 @@ class BaseCandidates:
     fitness: np.ndarray  # (B,) Σ‖e‖² + Σ‖ė‖²
     diverged: np.ndarray  # (B,) bool
     ran: np.ndarray  # (B,) bool
-
-    @property
-    def size(self) -> int:
-        return int(self.fitness.size)
-
-    @classmethod
-    def concatenate(cls, parts: list[BaseCandidates]) -> BaseCandidates:
-        names = [f.name for f in dataclasses.fields(cls)]
-        return cls(**{n: np.concatenate([getattr(p, n) for p in parts]) for n in names})
-
-    def row(self, i: int) -> BaseCandidates:
-        return BaseCandidates(**{f.name: getattr(self, f.name)[i : i + 1] for f in dataclasses.fields(self)})
 
 
 def output_velocities(io: Any, q: np.ndarray, eta: np.ndarray) -> np.ndarray:
@@ -277,39 +286,16 @@ def evaluate_base(problem: BaseTuningProblem, changes: list[dict[str, Any]]) -> 
     return BaseCandidates(**{n: np.array([r[n] for r in rows]) for n in names})
 
 
-class BaseEvaluator:
+class BaseEvaluator(BlockEvaluator[BaseTuningProblem, BaseCandidates]):
     """``evaluator(changes) -> BaseCandidates``: the candidates in contiguous chunks, one per worker, over joblib's
-    loky processes (workers kept between calls); ``jobs = 1`` (or a 1-core machine) runs them in this process.
-    Each candidate's run is independent of the others, so every ``jobs`` gives the same metrics bit for bit."""
+    loky processes (:class:`mmpc.tune.parallel.BlockEvaluator`); ``jobs = 1`` (or a 1-core machine) runs them in
+    this process. Each candidate's run is independent of the others, so every ``jobs`` gives the same metrics bit
+    for bit."""
 
     def __init__(self, problem: BaseTuningProblem, jobs: int = -1) -> None:
-        import joblib
-
         check_jobs(jobs)
-        cores = joblib.cpu_count()
-        self.workers = jobs if jobs > 0 else max(1, cores + 1 + jobs)
-        self.problem = problem
-        self.runs = 0  # candidates run so far
         task_for(problem)  # a bad spec fails here, before the first batch
-        self._parallel: Any = None
-        if self.workers > 1:
-            self._parallel = joblib.Parallel(n_jobs=self.workers, backend="loky")
-            self._parallel.__enter__()
-
-    def __call__(self, changes: list[dict[str, Any]]) -> BaseCandidates:
-        self.runs += len(changes)
-        if self._parallel is None or len(changes) < 2:
-            return evaluate_base(self.problem, changes)
-        from joblib import delayed
-
-        blocks = chunk_bounds(len(changes), self.workers)
-        parts = self._parallel(delayed(evaluate_base)(self.problem, changes[a:b]) for a, b in blocks)
-        return BaseCandidates.concatenate(list(parts))
-
-    def close(self) -> None:
-        if self._parallel is not None:
-            self._parallel.__exit__(None, None, None)
-            self._parallel = None
+        super().__init__(problem, evaluate_base, BaseCandidates.concatenate, jobs)
 
 
 def gain_changes(config: Any, kp: np.ndarray, kd: np.ndarray) -> dict[str, Any]:
@@ -317,7 +303,7 @@ def gain_changes(config: Any, kp: np.ndarray, kd: np.ndarray) -> dict[str, Any]:
     names = {f.name for f in dataclasses.fields(config)}
     if not {"kp", "kd"} <= names:
         raise ParameterError(
-            f"COPSO of the base sets kp and kd: the controller's config {type(config).__name__} has none"
+            f"COPSO sets kp and kd: the controller's config {type(config).__name__} has none"
         )
     change: dict[str, Any] = {"kp": tuple(float(x) for x in kp), "kd": tuple(float(x) for x in kd)}
     for other in ("omega0", "zeta", "h", "rho"):
@@ -360,19 +346,20 @@ def _identifiability(kp: np.ndarray, kd: np.ndarray, cost: str) -> np.ndarray:
 
 @dataclass(frozen=True)
 class BaseTuning:
-    """COPSO's answer for the base: the gains per output of C, their (h, ρ), the best run's metrics, the history."""
+    """COPSO's answer for the base (the gains per output of C) or a part of the mobile manipulator (its law's
+    outputs): the gains, their (h, ρ), the best run's metrics, the history."""
 
     kp: np.ndarray
     kd: np.ndarray
     horizons: list[Horizon | None]
     cost: str | None
-    metrics: BaseCandidates  # the best candidate's run (size 1)
+    metrics: Any  # the best candidate's run (size 1): BaseCandidates, or mmpc.app.mm_tune.MMCandidates
     pso: PSOResult
     constraints: ArmConstraints
     seed: int
 
     def margins(self) -> dict[str, list[float] | None]:
-        """tau_max − max|τ_i| [N m] per wheel and settling_max − T_j [s] per output (positive: satisfied)."""
+        """tau_max − max|τ_i| [N m] per actuator and settling_max − T_j [s] per output (positive: satisfied)."""
         m, c = self.metrics, self.constraints
         peak = np.maximum(np.abs(m.tau_min[0]), np.abs(m.tau_max[0]))
         return {
@@ -398,23 +385,67 @@ def tune_base(
     ``bounds``, ``constraints``, ``settings``: default :class:`GainBounds`, :class:`ArmConstraints` (none but
     identifiability), :class:`PSOSettings` (100 x 50); ``checkpoint``: as :func:`mmpc.tune.pso.copso`'s.
     """
+    task = task_for(problem)
+    # the band of the unsettled count: the absolute band (metres), or band x the step of C (relative) — a scale
+    # for ranking infeasible candidates only
+    step = np.abs(task.p_goal - task.p_start)
+    tol = np.maximum(task.band * step if task.band_mode == "relative" else np.full(2, task.band), 1e-12)
+    constraints = ArmConstraints() if constraints is None else constraints
+    bounds = GainBounds() if bounds is None else bounds
+    # a checkpoint resumes only the same problem: the spec's text (not only its path), overrides, box, constraints
+    key = repr((problem, Path(problem.spec).read_text(), constraints, per_output, bounds))
+    return tune_outputs(
+        task.spec.controller.config,
+        2,
+        lambda m: tol,
+        evaluator,
+        key,
+        bounds,
+        constraints,
+        settings,
+        seed,
+        per_output=per_output,
+        progress=progress,
+        checkpoint=checkpoint,
+    )
+
+
+def tune_outputs(
+    config: Any,
+    n: int,
+    tolerance: Any,
+    evaluator: Any,
+    key: str,
+    bounds: GainBounds | None = None,
+    constraints: ArmConstraints | None = None,
+    settings: PSOSettings | None = None,
+    seed: int = 0,
+    *,
+    per_output: bool = True,
+    progress: bool = False,
+    checkpoint: str | Path | None = None,
+) -> BaseTuning:
+    """COPSO over (kp, kd) of a law's ``n`` outputs (``per_output``) or one pair for all, each candidate a
+    ``[section]`` change (:func:`gain_changes` of ``config``) run by ``evaluator(changes) -> rows`` (rows with
+    :class:`BaseCandidates`'s metric fields); Deb's rules on :func:`base_evaluation`. ``tolerance(rows)``: the
+    band (n,) or (B, n) an unsettled output's final error is counted against; ``key``: what a checkpoint must
+    match. The base's (:func:`tune_base`) and the mobile manipulator's (:func:`mmpc.app.mm_tune.tune_mm`) COPSO.
+    """
     bounds = GainBounds() if bounds is None else bounds
     constraints = ArmConstraints() if constraints is None else constraints
     settings = PSOSettings() if settings is None else settings
-    task = task_for(problem)
-    config = task.spec.controller.config
     cost = getattr(config, "cost", None)
     if cost is not None and cost not in COSTS:
         raise ParameterError(f"cost = {cost!r} is not one of {COSTS}")
     predictive = {"omega0", "h"} <= {f.name for f in dataclasses.fields(config)}  # fl-mpc: gains must be a law
-    d = 2 if per_output else 1
+    d = n if per_output else 1
     lower = np.r_[np.full(d, bounds.kp_min), np.full(d, bounds.kd_min)]
     upper = np.r_[np.full(d, bounds.kp_max), np.full(d, bounds.kd_max)]
 
     def gains(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         kp, kd = x[:, :d], x[:, d:]
         if not per_output:
-            kp, kd = np.repeat(kp, 2, axis=1), np.repeat(kd, 2, axis=1)
+            kp, kd = np.repeat(kp, n, axis=1), np.repeat(kd, n, axis=1)
         return np.ascontiguousarray(kp), np.ascontiguousarray(kd)
 
     def runnable(kp: np.ndarray, kd: np.ndarray) -> np.ndarray:
@@ -422,21 +453,14 @@ def tune_base(
             return np.ones(kp.shape[0], dtype=bool)
         return np.array([all(h is not None for h in ck.horizons_of(a, b, cost)) for a, b in zip(kp, kd, strict=True)])
 
-    # the band of the unsettled count: the absolute band (metres), or band x the step of C (relative) — a scale
-    # for ranking infeasible candidates only
-    step = np.abs(task.p_goal - task.p_start)
-    tol = np.maximum(task.band * step if task.band_mode == "relative" else np.full(2, task.band), 1e-12)
-
     def evaluate(x: np.ndarray) -> Evaluation:
         kp, kd = gains(x)
         ok = runnable(kp, kd)
         idx = np.flatnonzero(ok)
         got = evaluator([gain_changes(config, kp[i], kd[i]) for i in idx])
         m = _scatter(got, idx, kp, kd)
-        return base_evaluation(m, kp, kd, cost if predictive else None, constraints, tol)
+        return base_evaluation(m, kp, kd, cost if predictive else None, constraints, tolerance(m))
 
-    # a checkpoint resumes only the same problem: the spec's text (not only its path), overrides, box, constraints
-    key = repr((problem, Path(problem.spec).read_text(), constraints, per_output, bounds))
     result = copso(evaluate, lower, upper, settings, seed, progress=progress, checkpoint=checkpoint, checkpoint_key=key)
     kp, kd = gains(result.x[None, :])
     best = (
@@ -444,15 +468,15 @@ def tune_base(
         if runnable(kp, kd)[0]
         else _scatter(evaluator([]), np.empty(0, int), kp, kd)
     )
-    horizons: list[Horizon | None] = ck.horizons_of(kp[0], kd[0], cost) if cost is not None else [None, None]
+    horizons: list[Horizon | None] = ck.horizons_of(kp[0], kd[0], cost) if cost is not None else [None] * n
     return BaseTuning(kp[0], kd[0], horizons, cost, best, result, constraints, seed)
 
 
-def _scatter(got: BaseCandidates, idx: np.ndarray, kp: np.ndarray, kd: np.ndarray) -> BaseCandidates:
+def _scatter(got: Any, idx: np.ndarray, kp: np.ndarray, kd: np.ndarray) -> Any:
     """The B candidates' metrics with the run ones (``idx``) from ``got`` and the rest not run."""
     b = kp.shape[0]
     out: dict[str, Any] = {}
-    for f in dataclasses.fields(BaseCandidates):
+    for f in dataclasses.fields(got):
         part = getattr(got, f.name)
         if f.name in ("kp", "kd"):
             full = (kp if f.name == "kp" else kd).astype(float).copy()
@@ -465,4 +489,4 @@ def _scatter(got: BaseCandidates, idx: np.ndarray, kp: np.ndarray, kd: np.ndarra
         if idx.size:
             full[idx] = part
         out[f.name] = full
-    return BaseCandidates(**out)
+    return type(got)(**out)

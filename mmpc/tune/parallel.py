@@ -22,7 +22,8 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from collections.abc import Callable
+from typing import Any, Generic, Protocol, TypeVar
 
 import numpy as np
 
@@ -35,6 +36,7 @@ from mmpc.sim.closed_loop import SimSettings
 from mmpc.validate import require
 
 __all__ = [
+    "BlockEvaluator",
     "DaskEvaluator",
     "Evaluator",
     "JoblibEvaluator",
@@ -187,6 +189,52 @@ def check_jobs(jobs: object) -> int:
     if not isinstance(jobs, int) or isinstance(jobs, bool) or jobs == 0:  # an isinstance test narrows the type
         raise ParameterError(f"--jobs = {jobs!r} must be a non-zero integer (-1: all cores)")
     return jobs
+
+
+P = TypeVar("P")
+R = TypeVar("R")
+
+
+class BlockEvaluator(Generic[P, R]):
+    """``evaluator(items) -> R``: a list of candidates (any picklable items, e.g. spec changes) split into contiguous
+    chunks, one per worker, over joblib's loky processes (workers kept between calls); ``jobs = 1`` (or a 1-core
+    machine) runs them in this process. ``evaluate(problem, items) -> R`` runs one block (a module-level function:
+    it is pickled by name), ``concatenate([R, ...]) -> R`` joins the blocks in order. Each candidate's run must be
+    independent of the others (a whole closed-loop run each): every ``jobs`` then gives the same rows bit for bit.
+
+    The base's and the mobile manipulator's tuners (:mod:`mmpc.app.base_tune`, :mod:`mmpc.app.mm_tune`) use it.
+    """
+
+    def __init__(
+        self, problem: P, evaluate: Callable[[P, list[Any]], R], concatenate: Callable[[list[R]], R], jobs: int = -1
+    ) -> None:
+        import joblib
+
+        check_jobs(jobs)
+        cores = joblib.cpu_count()
+        self.workers = jobs if jobs > 0 else max(1, cores + 1 + jobs)
+        self.problem = problem
+        self.runs = 0  # candidates run so far
+        self._evaluate, self._concatenate = evaluate, concatenate
+        self._parallel: Any = None
+        if self.workers > 1:
+            self._parallel = joblib.Parallel(n_jobs=self.workers, backend="loky")
+            self._parallel.__enter__()
+
+    def __call__(self, items: list[Any]) -> R:
+        self.runs += len(items)
+        if self._parallel is None or len(items) < 2:
+            return self._evaluate(self.problem, items)
+        from joblib import delayed
+
+        blocks = chunk_bounds(len(items), self.workers)
+        parts = self._parallel(delayed(self._evaluate)(self.problem, items[a:b]) for a, b in blocks)
+        return self._concatenate(list(parts))
+
+    def close(self) -> None:
+        if self._parallel is not None:
+            self._parallel.__exit__(None, None, None)
+            self._parallel = None
 
 
 class JoblibEvaluator:

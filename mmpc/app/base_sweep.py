@@ -106,9 +106,11 @@ def sweep_result(
     tmin: np.ndarray,
     settle: np.ndarray,
     diverged: np.ndarray,
-    tau_limit: float | None,
+    tau_limit: float | tuple[float, ...] | None,
     settling_limit: float | None,
 ) -> SweepResult:
+    """The :class:`~mmpc.tune.SweepResult` of K runs' gains, torque extrema and settling (K, n), with the feasible
+    band on the measured settling and on eq. 2.93's estimate (the base's and the mobile manipulator's sweeps)."""
     k = omega0.size
     try:
         estimate = np.array([settling_time_estimate(w, zeta) for w in omega0])

@@ -263,6 +263,12 @@ def build_parser() -> argparse.ArgumentParser:
     tune.add_argument("spec")
     tune.add_argument("--method", choices=["sweep", "pso"], required=True)
     tune.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE")
+    tune.add_argument(
+        "--part",
+        default=None,
+        metavar="arm|base",
+        help="a mobile-manipulator task: tune the arm's [controller] (default) or the base's [base_controller]",
+    )
     tune.add_argument("--omega0", default=None, metavar="START:STOP:STEP", help="sweep grid (default 1:10:0.05)")
     tune.add_argument(
         "--tau-max", default=None, help="torque constraint [N m]: one value, or one per joint (comma-separated)"

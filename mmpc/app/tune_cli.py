@@ -42,7 +42,7 @@ def problem_from_spec(spec: Spec) -> TuningProblem:
         raise spec.error(
             "task",
             "kind",
-            f"'{spec.task_kind}': mmpc tune supports arm (joint) and base tasks only",
+            f"'{spec.task_kind}': mmpc tune supports arm (joint), base and mobile_manipulator tasks only",
         )
     from mmpc.app.stateful_tune import has_gain_keys
 
@@ -228,7 +228,8 @@ def _pso(args: argparse.Namespace, problem: TuningProblem, evaluator: Evaluator,
 
 def _print(out: dict[str, Any], label: str, workers: int, wall: float) -> None:
     c = out["constraints"]
-    print(f"tune        {out['method']}  {label}  cost {out['cost']}  ({workers} worker(s), {wall:.2f} s)")
+    part = f"  part {out['part']}" if "part" in out else ""
+    print(f"tune        {out['method']}  {label}{part}  cost {out['cost']}  ({workers} worker(s), {wall:.2f} s)")
     print(f"constraints {_constraints_text(c['tau_max'], c['settling_max'])}")
     if out["method"] == "sweep":
         grid = out["omega0"]
@@ -245,6 +246,7 @@ def _print(out: dict[str, Any], label: str, workers: int, wall: float) -> None:
         print(f"tau_min     {_fmt(a['tau_min'])} N m")
         print(f"settling    {_fmt(a['settling_time'])} s")
         print(f"margins     tau {_fmt(a['margins']['tau'])} N m, settling {_fmt(a['margins']['settling'])} s")
+        _print_ee(a)
     else:
         print(f"swarm       {out['particles']} particles x {out['iterations']} iterations, seed {out['seed']}")
         print(f"kp          {_fmt(out['kp'])}")
@@ -255,8 +257,17 @@ def _print(out: dict[str, Any], label: str, workers: int, wall: float) -> None:
         eq = out.get("equation", "4.9")
         print(f"fitness     {out['fitness']:.6g} (eq. {eq}, sum e^2 + sum edot^2), {feasible}")
         print(f"margins     tau {_fmt(out['margins']['tau'])} N m, settling {_fmt(out['margins']['settling'])} s")
+        _print_ee(out)
     for path in out.get("written", []):
         print(f"wrote       {path}")
+
+
+def _print_ee(out: dict[str, Any]) -> None:
+    """A mobile manipulator's run: the end effector's final error to N, the switch and task times."""
+    if out.get("ee_final_error") is None:
+        return
+    times = ", ".join(f"{name} {_fmt(out[key])} s" for name, key in (("switch", "switch_time"), ("task", "task_time")))
+    print(f"ee error    {out['ee_final_error']:.4g} m (end effector to the target N at the end), {times}")
 
 
 def run_tune(args: argparse.Namespace) -> int:
@@ -273,6 +284,11 @@ def run_tune(args: argparse.Namespace) -> int:
         from mmpc.atomic import check_writable
 
         check_writable(args.checkpoint, "file", "the COPSO checkpoint")
+    part = getattr(args, "part", None)
+    if spec.task_kind == "mobile_manipulator":
+        return _run_mm(args, spec)
+    if part is not None:
+        raise ParameterError(f"--part {part}: only a mobile-manipulator task has parts to tune (arm, base)")
     if spec.task_kind == "base":
         args.tau_max = tau_max_for(args.tau_max, 2)  # the two wheels
         return _run_base(args, spec)
@@ -337,41 +353,105 @@ def _run_base(args: argparse.Namespace, spec: Spec) -> int:
     processes, one kernel run per candidate (:mod:`mmpc.app.base_tune`)."""
     from mmpc.app.base_sweep import sweep_base_batched
     from mmpc.app.base_tune import BaseEvaluator, BaseTuningProblem, tune_base
-    from mmpc.app.jsonio import dumps
 
-    if args.scheduler is not None:
-        raise ParameterError("--scheduler: a base task runs on local worker processes only (--jobs)")
-    start = time.perf_counter()
     duration = None if spec.is_overridden("task", "duration") else 5.0
     label = spec.path.stem
     problem = BaseTuningProblem(str(spec.path), tuple(args.set or ()), duration, label)
+
+    def sweep(evaluator: Any, grid: np.ndarray) -> dict[str, Any]:
+        zeta = law_zeta(spec, 2)
+        res = sweep_base_batched(evaluator, grid, zeta, tau_limit=args.tau_max, settling_limit=args.settling_max)
+        return _sweep_output(args, res, label)
+
+    def pso(evaluator: Any, bounds: GainBounds, constraints: ArmConstraints, settings: PSOSettings) -> dict[str, Any]:
+        progress = not args.json and sys.stderr.isatty()
+        checkpoint = getattr(args, "checkpoint", None)
+        res = tune_base(
+            problem, evaluator, bounds, constraints, settings, args.seed, progress=progress, checkpoint=checkpoint
+        )
+        return _batched_pso_output(args, res, settings, label, "4.10")
+
+    return _run_batched(args, spec, "a base task", lambda: BaseEvaluator(problem, args.jobs), sweep, pso)
+
+
+def _run_mm(args: argparse.Namespace, spec: Spec) -> int:
+    """``mmpc tune MM_SPEC --part arm|base``: the ω0 sweep or COPSO of the arm's or the base's gains, each
+    candidate the whole two-phase task, batched over worker processes (:mod:`mmpc.app.mm_tune`)."""
+    from mmpc.app.mm_tune import MMEvaluator, MMTuningProblem, actuators, part_zeta, sweep_mm, tune_mm
+
+    label = spec.path.stem
+    problem = MMTuningProblem(str(spec.path), tuple(args.set or ()), getattr(args, "part", None) or "arm", label)
+    args.tau_max = tau_max_for(args.tau_max, actuators(problem))
+
+    def sweep(evaluator: Any, grid: np.ndarray) -> dict[str, Any]:
+        res = sweep_mm(
+            evaluator, grid, part_zeta(problem), tau_limit=args.tau_max, settling_limit=args.settling_max
+        )
+        out = {"part": problem.part, **_sweep_output(args, res.sweep, f"{label}_{problem.part}")}
+        out.update(_mm_fields(res.candidates))
+        if res.sweep.choice is not None:
+            i = res.sweep.index(res.sweep.choice)
+            out["at_choice"].update({k: out[k][i] for k in ("ee_final_error", "switch_time", "task_time")})
+        return out
+
+    def pso(evaluator: Any, bounds: GainBounds, constraints: ArmConstraints, settings: PSOSettings) -> dict[str, Any]:
+        progress = not args.json and sys.stderr.isatty()
+        checkpoint = getattr(args, "checkpoint", None)
+        res = tune_mm(
+            problem, evaluator, bounds, constraints, settings, args.seed, progress=progress, checkpoint=checkpoint
+        )
+        eq = "4.9" if problem.part == "arm" else "4.10"
+        out = {"part": problem.part, **_batched_pso_output(args, res, settings, f"{label}_{problem.part}", eq)}
+        out.update({k: v[0] for k, v in _mm_fields(res.metrics).items()})
+        return out
+
+    return _run_batched(args, spec, "a mobile-manipulator task", lambda: MMEvaluator(problem, args.jobs), sweep, pso)
+
+
+def _mm_fields(m: Any) -> dict[str, list[Any]]:
+    """Per candidate: the end effector's final error to N [m], the switch and task times [s] (None: none)."""
+
+    def listed(x: np.ndarray) -> list[Any]:
+        return [None if not np.isfinite(v) else float(v) for v in x]
+
+    return {
+        "ee_final_error": listed(m.ee_final_error),
+        "switch_time": listed(m.switch_time),
+        "task_time": listed(m.task_time),
+        "final_error": m.final_error.tolist(),
+    }
+
+
+def _run_batched(
+    args: argparse.Namespace,
+    spec: Spec,
+    what: str,
+    make: Callable[[], Any],
+    sweep: Callable[[Any, np.ndarray], dict[str, Any]],
+    pso: Callable[[Any, GainBounds, ArmConstraints, PSOSettings], dict[str, Any]],
+) -> int:
+    """The base's and the mobile manipulator's ``mmpc tune``: options checked before the pool, then the sweep or
+    COPSO on the evaluator ``make()`` builds, the answer printed (or as JSON)."""
+    from mmpc.app.jsonio import dumps
+
+    if args.scheduler is not None:
+        raise ParameterError(f"--scheduler: {what} runs on local worker processes only (--jobs)")
+    start = time.perf_counter()
+    label = spec.path.stem
     settings = (  # bad values fail before the pool
         PSOSettings(particles=args.particles, iterations=args.iterations) if args.method == "pso" else None
     )
     constraints = ArmConstraints(args.tau_max, args.settling_max)
     bounds = _bounds(args)
     grid = omega0_grid(args.omega0) if args.method == "sweep" else None
-    evaluator = BaseEvaluator(problem, args.jobs)
+    evaluator = make()
     try:
         if args.method == "sweep":
-            zeta = law_zeta(spec, 2)
             assert grid is not None
-            res = sweep_base_batched(evaluator, grid, zeta, tau_limit=args.tau_max, settling_limit=args.settling_max)
-            out = _sweep_output(args, res, label)
+            out = sweep(evaluator, grid)
         else:
-            progress = not args.json and sys.stderr.isatty()
-            res_b = tune_base(
-                problem,
-                evaluator,
-                bounds,
-                constraints,
-                settings,
-                args.seed,
-                progress=progress,
-                checkpoint=getattr(args, "checkpoint", None),
-            )
             assert settings is not None
-            out = _base_pso_output(args, res_b, settings, label)
+            out = pso(evaluator, bounds, constraints, settings)
     finally:
         evaluator.close()
     out["wall_time"] = time.perf_counter() - start
@@ -410,8 +490,10 @@ def _pso_fields(args: argparse.Namespace, res: Any, settings: PSOSettings) -> di
     }
 
 
-def _base_pso_output(args: argparse.Namespace, res: Any, settings: PSOSettings, label: str) -> dict[str, Any]:
-    out = {"method": "pso", "equation": "4.10", **_pso_fields(args, res, settings)}
+def _batched_pso_output(
+    args: argparse.Namespace, res: Any, settings: PSOSettings, label: str, equation: str
+) -> dict[str, Any]:
+    out = {"method": "pso", "equation": equation, **_pso_fields(args, res, settings)}
     if args.plots:
         name = f"{label}_copso_convergence.png"
         title = f"COPSO fitness convergence ({label})"

@@ -42,7 +42,7 @@ from mmpc.plan.two_phase import THESIS_WRIST_GOAL, DlsArmIK, PathLimits, Plan, S
 from mmpc.robot import Robot
 from mmpc.sim import simulate
 
-__all__ = ["EE_TOLERANCE", "MobileManipulatorConfig", "build_plan", "run_mobile_manipulator"]
+__all__ = ["EE_TOLERANCE", "MobileManipulatorConfig", "build_plan", "run_mobile_manipulator", "tracked_point_offset"]
 
 _MM = "mobile manipulator: "
 
@@ -142,7 +142,7 @@ def build_plan(spec: Spec, robot: Robot, plant: MobileBase, arm_names: list[str]
     n = _require(spec, "target", 3)
     kind = task.ik
     n_arm = len(arm_names)
-    offset = _offset(spec)
+    offset = tracked_point_offset(spec)
     base_ref = task.reference
     limits = None
     if base_ref == "ruckig":
@@ -269,7 +269,7 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> RunResult:
 
         try:
             gains = _arm_gains(spec, len(arm_names))
-            plan, scene, info = plan_in_scene(spec, robot, plan, q0, _offset(spec), arm_names, plant.n_drive, gains)
+            plan, scene, info = plan_in_scene(spec, robot, plan, q0, tracked_point_offset(spec), arm_names, plant.n_drive, gains)
         except (PlanningError, ParameterError) as exc:
             raise type(exc)(f"{spec.where('scene')}: {exc}") from None
         info["start_posture"] = {"q0_arm": list(spec.task.q0_arm), "chosen": chosen}
@@ -295,7 +295,7 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> RunResult:
     if not robust:
         base_law, base_report = law_of(b.kind, b.config, 2, spec.where("base_controller"))
         arm_law, arm_report = law_of(c.kind, c.config, len(arm_names), spec.where("controller"))
-    offset = _offset(spec)
+    offset = tracked_point_offset(spec)
     try:
         io = IOLinearization(controller_base_model(spec, robot, q0, arm_names, coupled), *offset)
     except MmpcError as exc:
@@ -355,7 +355,7 @@ def _run_custom(
     )
     engine_plant = base_plant(spec, true_plant)
     rec = simulate(engine_plant, ctrl, q0, np.zeros(plant.n_eta), settings, metadata=meta, progress=progress)
-    io = IOLinearization(plant, *_offset(spec))  # C where the plan put it (the default offset)
+    io = IOLinearization(plant, *tracked_point_offset(spec))  # C where the plan put it (the default offset)
     arm_q = [robot.model.idx_qs[robot.model.getJointId(j)] for j in arm_names]
     nominal = plan.q_arm_goal if len(plan.q_arm_goal) == len(arm_q) else q0[arm_q]
     goal = np.broadcast_to(nominal, (len(rec), len(arm_q)))
@@ -389,7 +389,9 @@ def _arm_gains(spec: Spec, n_arm: int) -> Any:
     return pd() if callable(pd) else None
 
 
-def _offset(spec: Spec) -> list[float]:
+def tracked_point_offset(spec: Spec) -> list[float]:
+    """The offset of C from the axle midpoint in the base frame [m]: ``[base_controller] offset``, else the base
+    kind's default."""
     given = spec.base_controller.offset if spec.base_controller else None
     return list(DEFAULT_OFFSETS[base_kind(spec)]) if given is None else list(given)
 

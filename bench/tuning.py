@@ -8,6 +8,7 @@ Target for COPSO on the 2-core machine: 20 s.
 
     .venv/bin/python bench/tuning.py [--integrator semi_implicit_euler|rk4] [--jobs -1] [--profile]
     .venv/bin/python bench/tuning.py --base [--particles 100 --iterations 50] [--base-duration 20]
+    .venv/bin/python bench/tuning.py --mm [--part arm|base] --particles 6 --iterations 3 --jobs 2
 
 ``--base``: COPSO of the base's gains (controllers/thesis_ddmr_mpc.toml, RK4 at 1 ms, ``--base-duration`` s of
 the task, |τ| ≤ 150 N m, T_r±5% ≤ 1 s, the thesis's constraints eq. 3.47), one closed-form batch per worker and
@@ -16,6 +17,13 @@ against one ``mmpc run`` of the same spec, the tuner's cost per candidate in thi
 form alone and in a batch of 50), and the kernel's simulation alone; the row prints the wall time of the swarm given
 (``--particles`` x ``--iterations``) and what 100 x 50 costs at the measured rate. Issue 23's target: 100 x 50 on
 a 20 s base task <= 60 s wall on 2 cores.
+
+``--mm``: the mobile manipulator's tuner (controllers/thesis_mmr_6dof.toml, mmpc.app.mm_tune, ``--part arm`` or
+``base``): one candidate (the whole two-phase task, 70 s at 1 ms RK4, with the part's gains changed) against one
+``mmpc run`` of the spec (CPU, best of 2, interleaved), then COPSO of the part's gains, ``--particles`` x
+``--iterations`` (e.g. 6 x 3) on ``--jobs`` workers, |τ| ≤ ``--mm-tau-max`` N m, arm settling ≤ 1.7 s (the arm's
+section 4.4 constraints; the base: T_r±5% ≤ 1 s), its wall time and the swarm's answer with the end effector's
+final error to N. ``--mm-set`` shortens the task (``task.duration=...``) for a quick look.
 
 The wall time depends on how many cores the shared host really gives the workers: the script reads the
 hypervisor's steal time during the run (/proc/stat) and prints what the run should take on the cores it got.
@@ -69,7 +77,14 @@ def main() -> None:
     ap.add_argument("--base", action="store_true", help="COPSO of the base's gains instead (module docstring)")
     ap.add_argument("--base-duration", type=float, default=20.0, help="seconds of the base task per run")
     ap.add_argument("--whole-runs", action="store_true", help="--base: whole Pinocchio runs, not the closed form")
+    ap.add_argument("--mm", action="store_true", help="the mobile manipulator's tuner instead (module docstring)")
+    ap.add_argument("--part", default="arm", choices=["arm", "base"], help="--mm: the arm's or the base's gains")
+    ap.add_argument("--mm-tau-max", type=float, default=100.0, help="--mm: the part's torque limit [N m]")
+    ap.add_argument("--mm-set", action="append", default=[], help="--mm: a spec override (SECTION.KEY=VALUE)")
     args = ap.parse_args()
+    if args.mm:
+        mm_copso(args)
+        return
     if args.base:
         base_copso(args)
         return
@@ -254,6 +269,80 @@ def base_copso(args: argparse.Namespace) -> None:
         f"  kp {np.round(res.kp, 2).tolist()}, kd {np.round(res.kd, 2).tolist()}, fitness {res.pso.fitness:.6g}, "
         f"feasible {res.pso.feasible}, max|tau| {np.round(peak, 1).tolist()} N m, "
         f"settling {np.round(res.metrics.settling_time[0], 3).tolist()} s"
+    )
+
+
+def mm_copso(args: argparse.Namespace) -> None:
+    """The ``--mm`` rows (module docstring)."""
+    from mmpc.app.base_tune import gain_changes
+    from mmpc.app.experiment import run_spec
+    from mmpc.app.mm_tune import MMEvaluator, MMTuningProblem, evaluate_mm, spec_for, tune_mm
+    from mmpc.app.spec import load_spec
+    from mmpc.tune import GainBounds
+
+    spec_path = ROOT / "controllers" / "thesis_mmr_6dof.toml"
+    sets = tuple(args.mm_set)
+    problem = MMTuningProblem(str(spec_path), sets, args.part, "thesis_mmr_6dof")
+    spec = spec_for(problem)
+    config = getattr(spec, problem.section).config
+    arm = args.part == "arm"
+    n = 6 if arm else 2
+    kp, kd = (np.array(TABLE_4_1["kp"], float), np.array(TABLE_4_1["kd"], float)) if arm else (
+        np.full(2, 81.0),
+        np.full(2, 12.0),
+    )
+    change = gain_changes(config, kp, kd)
+    reps = 2
+    single, cand = [], []
+    for _ in range(reps):  # interleaved, best of reps (CPU time)
+        c0 = time.process_time()
+        run_spec(load_spec(spec_path, list(sets)))
+        single.append(time.process_time() - c0)
+        c0 = time.process_time()
+        m = evaluate_mm(problem, [change])
+        cand.append(time.process_time() - c0)
+    s1, c1 = min(single), min(cand)
+    duration = float(spec.task.duration)
+    steps = int(round(duration / float(spec.sim.dt)))
+    print(
+        f"mm candidate ({args.part}), {duration:g} s of thesis_mmr_6dof ({steps} RK4 steps), best of {reps} (CPU): "
+        f"mmpc run {s1:.2f} s, the tuner's candidate {c1:.2f} s ({c1 / s1:.2f} x the single run, "
+        f"{1e6 * c1 / steps:.1f} us/step); its fitness {m.fitness[0]:.6g}, ee error {m.ee_final_error[0]:.3g} m"
+    )
+    # the arm: kd >= 9 keeps all of kp <= 40 on the velocity law (kd^2 >= 2 kp); the base: partly off the effort law
+    bounds = GainBounds(10.0, 40.0, 9.0, 14.0) if arm else GainBounds(40.0, 140.0, 5.0, 14.0)
+    constraints = ArmConstraints(tau_max=args.mm_tau_max, settling_max=1.7 if arm else 1.0)
+    t0 = time.perf_counter()
+    evaluator = MMEvaluator(problem, args.jobs)
+    try:
+        t_ready = time.perf_counter()
+        res = tune_mm(
+            problem,
+            evaluator,
+            bounds,
+            constraints,
+            PSOSettings(particles=args.particles, iterations=args.iterations),
+            args.seed,
+            per_output=True,
+            progress=True,
+        )
+    finally:
+        evaluator.close()
+    wall = time.perf_counter() - t0
+    runs = args.particles * args.iterations
+    print(
+        f"mm COPSO ({args.part}, {2 * n} gains) {args.particles} x {args.iterations}: {evaluator.runs} of {runs} "
+        f"candidates run (the others off the cost's domain, and the best's re-run), {evaluator.workers} worker(s): "
+        f"{wall:.1f} s wall (pool start {t_ready - t0:.2f} s), {wall / max(evaluator.runs, 1):.2f} s a candidate "
+        f"({wall * evaluator.workers / max(evaluator.runs, 1) / c1:.2f} x the serial candidate's CPU per worker)"
+    )
+    b = res.metrics
+    peak = np.maximum(np.abs(b.tau_min[0]), np.abs(b.tau_max[0]))
+    print(
+        f"  kp {np.round(res.kp, 2).tolist()}, kd {np.round(res.kd, 2).tolist()}, fitness {res.pso.fitness:.6g} "
+        f"(start gains {m.fitness[0]:.6g}), feasible {res.pso.feasible}, max|tau| {np.round(peak, 1).tolist()} N m, "
+        f"settling {np.round(b.settling_time[0], 3).tolist()} s, ee error {b.ee_final_error[0]:.3g} m, "
+        f"switch {b.switch_time[0]:.3f} s"
     )
 
 

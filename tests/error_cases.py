@@ -626,6 +626,28 @@ CASES = [
         errors.ParameterError,
         "--seed, --particles: read by --method pso only, not by --method sweep",
     ),
+    # tuning a mobile manipulator: one part at a time (issue 23)
+    c(
+        "tune-mm-part",
+        "mmpc tune on a mobile manipulator with an unknown --part",
+        f"tune {MMR} --method sweep --part wheels",
+        errors.ParameterError,
+        "--part 'wheels': expected one of arm, base",
+    ),
+    c(
+        "tune-part-not-mm",
+        "mmpc tune --part on a task without parts",
+        f"tune {DDMR} --method sweep --part arm",
+        errors.ParameterError,
+        "--part arm: only a mobile-manipulator task has parts to tune (arm, base)",
+    ),
+    c(
+        "tune-mm-tau-max",
+        "mmpc tune --tau-max with another count than the part's actuators",
+        f"tune {MMR} --method pso --part base --tau-max 1,2,3",
+        errors.ParameterError,
+        "--tau-max '1,2,3': 3 values for 2 wheels (give one, or one per wheel)",
+    ),
     # timing checked as a whole (issue 22)
     c(
         "timing-dt-duration",

@@ -117,9 +117,8 @@ def test_tune_cli_copso_on_a_base_spec(capsys):
     assert out["method"] == "pso" and out["equation"] == "4.10" and len(out["kp"]) == 2
     assert main(["tune", str(SPEC), "--method", "pso", "--scheduler", "tcp://127.0.0.1:1"]) == 2
     assert "--scheduler" in capsys.readouterr().err
-    mm = ROOT / "controllers/thesis_mmr_6dof.toml"  # no tuner for the mobile manipulator's task: one line, exit 2
-    assert main(["tune", str(mm), "--method", "sweep"]) == 2
-    assert "arm (joint) and base tasks only" in capsys.readouterr().err
+    assert main(["tune", str(SPEC), "--method", "sweep", "--part", "base"]) == 2  # a base task has no parts
+    assert "only a mobile-manipulator task has parts" in capsys.readouterr().err
     for bad, word in (("--particles=0", "particles"), ("--jobs=0", "--jobs"), ("--kd-bounds=3", "--kd-bounds")):
         assert main(["tune", str(SPEC), "--method", "pso", bad]) == 2
         err = capsys.readouterr().err

@@ -30,7 +30,7 @@ SHORTER = {  # what a line gets appended (or replaced), keyed by a word only it 
     "thesis_mmr_6dof": (["--set", "task.duration=0.5"], {}),
     "run thesis_2dof_mpc": (["--set", "task.duration=1.0"], {}),
     "robustness": ([], {"50": "1"}),  # not with --sample I: the replay runs one sample of the N-sample study
-    "--method sweep": ([], {"1:10:0.05": "4:6:1"}),
+    "--method sweep": ([], {"1:10:0.05": "4:6:1", "3:9:1": "5:6:1", "2": "1"}),
     "--method pso": (["--particles", "3", "--iterations", "1"], {"2": "1"}),
 }
 

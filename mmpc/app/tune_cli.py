@@ -85,13 +85,15 @@ def parse_tau_max(value: str | float | None) -> tuple[float, ...] | None:
     return values
 
 
-def tau_max_for(value: str | float | None, n: int) -> float | tuple[float, ...] | None:
-    """The torque constraint of ``--tau-max`` for ``n`` joints: one value for all, or a tuple of ``n``."""
+def tau_max_for(value: str | float | None, n: int, what: str = "joints") -> float | tuple[float, ...] | None:
+    """The torque constraint of ``--tau-max`` for ``n`` actuators (``what``: their plural name): one value for
+    all, or a tuple of ``n``."""
     values = parse_tau_max(value)
     if values is None or len(values) == 1:
         return None if values is None else values[0]
     if len(values) != n:
-        raise ParameterError(f"--tau-max {value!r}: {len(values)} values for {n} joints (give one, or one per joint)")
+        one = what[:-1]
+        raise ParameterError(f"--tau-max {value!r}: {len(values)} values for {n} {what} (give one, or one per {one})")
     return values
 
 
@@ -381,7 +383,7 @@ def _run_mm(args: argparse.Namespace, spec: Spec) -> int:
 
     label = spec.path.stem
     problem = MMTuningProblem(str(spec.path), tuple(args.set or ()), getattr(args, "part", None) or "arm", label)
-    args.tau_max = tau_max_for(args.tau_max, actuators(problem))
+    args.tau_max = tau_max_for(args.tau_max, actuators(problem), "joints" if problem.part == "arm" else "wheels")
 
     def sweep(evaluator: Any, grid: np.ndarray) -> dict[str, Any]:
         res = sweep_mm(

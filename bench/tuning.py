@@ -287,32 +287,38 @@ def mm_copso(args: argparse.Namespace) -> None:
     config = getattr(spec, problem.section).config
     arm = args.part == "arm"
     n = 6 if arm else 2
-    kp, kd = (np.array(TABLE_4_1["kp"], float), np.array(TABLE_4_1["kd"], float)) if arm else (
-        np.full(2, 81.0),
-        np.full(2, 12.0),
+    kp, kd = (
+        (np.array(TABLE_4_1["kp"], float), np.array(TABLE_4_1["kd"], float))
+        if arm
+        else (
+            np.full(2, 81.0),
+            np.full(2, 12.0),
+        )
     )
     change = gain_changes(config, kp, kd)
     reps = 2
-    single, cand = [], []
-    for _ in range(reps):  # interleaved, best of reps (CPU time)
+    single, cand, cand_wall = [], [], []
+    for _ in range(reps):  # interleaved, best of reps (CPU time; the candidate's wall time too)
         c0 = time.process_time()
         run_spec(load_spec(spec_path, list(sets)))
         single.append(time.process_time() - c0)
-        c0 = time.process_time()
+        c0, w0 = time.process_time(), time.perf_counter()
         m = evaluate_mm(problem, [change])
         cand.append(time.process_time() - c0)
-    s1, c1 = min(single), min(cand)
+        cand_wall.append(time.perf_counter() - w0)
+    s1, c1, cw = min(single), min(cand), min(cand_wall)
     duration = float(spec.task.duration)
-    steps = int(round(duration / float(spec.sim.dt)))
+    steps = round(duration / float(spec.sim.dt))
     print(
-        f"mm candidate ({args.part}), {duration:g} s of thesis_mmr_6dof ({steps} RK4 steps), best of {reps} (CPU): "
-        f"mmpc run {s1:.2f} s, the tuner's candidate {c1:.2f} s ({c1 / s1:.2f} x the single run, "
-        f"{1e6 * c1 / steps:.1f} us/step); its fitness {m.fitness[0]:.6g}, ee error {m.ee_final_error[0]:.3g} m"
+        f"mm candidate ({args.part}), {duration:g} s of thesis_mmr_6dof ({steps} RK4 steps), best of {reps}: "
+        f"mmpc run {s1:.2f} s CPU, the tuner's candidate {c1:.2f} s CPU ({c1 / s1:.2f} x the single run, "
+        f"{1e6 * c1 / steps:.1f} us/step), {cw:.2f} s wall; its fitness {m.fitness[0]:.6g}, "
+        f"ee error {m.ee_final_error[0]:.3g} m"
     )
-    # the arm: kd >= 9 keeps all of kp <= 40 on the velocity law (kd^2 >= 2 kp); the base: partly off the effort law
     bounds = GainBounds(10.0, 40.0, 9.0, 14.0) if arm else GainBounds(40.0, 140.0, 5.0, 14.0)
     constraints = ArmConstraints(tau_max=args.mm_tau_max, settling_max=1.7 if arm else 1.0)
-    t0 = time.perf_counter()
+    load_before = os.getloadavg()[0]
+    t0, ticks0 = time.perf_counter(), cpu_ticks()
     evaluator = MMEvaluator(problem, args.jobs)
     try:
         t_ready = time.perf_counter()
@@ -329,13 +335,18 @@ def mm_copso(args: argparse.Namespace) -> None:
     finally:
         evaluator.close()
     wall = time.perf_counter() - t0
-    runs = args.particles * args.iterations
+    ticks1 = cpu_ticks()
+    runs, done = args.particles * args.iterations, max(evaluator.runs, 1)
     print(
-        f"mm COPSO ({args.part}, {2 * n} gains) {args.particles} x {args.iterations}: {evaluator.runs} of {runs} "
-        f"candidates run (the others off the cost's domain, and the best's re-run), {evaluator.workers} worker(s): "
-        f"{wall:.1f} s wall (pool start {t_ready - t0:.2f} s), {wall / max(evaluator.runs, 1):.2f} s a candidate "
-        f"({wall * evaluator.workers / max(evaluator.runs, 1) / c1:.2f} x the serial candidate's CPU per worker)"
+        f"mm COPSO ({args.part}, {2 * n} gains) {args.particles} x {args.iterations}: {evaluator.runs} runs (of the "
+        f"{runs} candidates those on the cost's domain, and the best's re-run), {evaluator.workers} worker(s): "
+        f"{wall:.1f} s wall (pool start {t_ready - t0:.2f} s), {wall / done:.2f} s a run, "
+        f"{wall * evaluator.workers / done / cw:.2f} x the serial candidate's wall time per worker; "
+        f"load average {load_before:.1f} before, {os.getloadavg()[0]:.1f} after"
     )
+    if ticks0 is not None and ticks1 is not None and ticks1[1] > ticks0[1]:
+        steal = (ticks1[0] - ticks0[0]) / (ticks1[1] - ticks0[1])
+        print(f"  steal {100 * steal:.0f} % of the vCPUs' time during the swarm (/proc/stat)")
     b = res.metrics
     peak = np.maximum(np.abs(b.tau_min[0]), np.abs(b.tau_max[0]))
     print(

@@ -97,9 +97,7 @@ def test_an_arm_candidate_is_a_single_run_bit_for_bit(tmp_path, kernel_spy):
     model = run.robot.model
     arm_q = [model.idx_qs[model.getJointId(f"joint{i}")] for i in range(1, 7)]
     arm_v = [model.idx_vs[model.getJointId(f"joint{i}")] for i in range(1, 7)]
-    goal = np.where(
-        (rec.phase == 1)[:, None], np.asarray(run.head["plan"]["q_arm_goal"]), load_spec(SPEC).task.q0_arm
-    )
+    goal = np.where((rec.phase == 1)[:, None], np.asarray(run.head["plan"]["q_arm_goal"]), load_spec(SPEC).task.q0_arm)
     err = goal - rec.q[:, arm_q]
     from mmpc.app.tasks.mm_bases import mobile_base
 

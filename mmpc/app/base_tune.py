@@ -302,9 +302,7 @@ def gain_changes(config: Any, kp: np.ndarray, kd: np.ndarray) -> dict[str, Any]:
     """The ``[controller]`` change that sets these gains (2,) of the outputs: kp, kd given, other pairs cleared."""
     names = {f.name for f in dataclasses.fields(config)}
     if not {"kp", "kd"} <= names:
-        raise ParameterError(
-            f"COPSO sets kp and kd: the controller's config {type(config).__name__} has none"
-        )
+        raise ParameterError(f"COPSO sets kp and kd: the controller's config {type(config).__name__} has none")
     change: dict[str, Any] = {"kp": tuple(float(x) for x in kp), "kd": tuple(float(x) for x in kd)}
     for other in ("omega0", "zeta", "h", "rho"):
         if other in names:

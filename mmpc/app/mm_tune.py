@@ -44,7 +44,7 @@ from mmpc.app.base_sweep import sweep_result
 from mmpc.app.base_tune import BaseTuning, CandidateRows, output_velocities, tune_outputs
 from mmpc.app.experiment import run_spec
 from mmpc.app.registry import law_of
-from mmpc.app.results import RunResult
+from mmpc.app.results import MobileManipulatorMetrics, RunResult
 from mmpc.app.spec import ControllerSection, Spec, load_spec, vector
 from mmpc.app.tasks.base import tracking_settling
 from mmpc.control.gains import natural_from_gains
@@ -56,11 +56,11 @@ from mmpc.tune.sweep import SweepResult
 
 __all__ = [
     "PARTS",
-    "actuators",
     "MMCandidates",
     "MMEvaluator",
     "MMSweep",
     "MMTuningProblem",
+    "actuators",
     "candidate_metrics",
     "evaluate_mm",
     "part_zeta",
@@ -162,7 +162,9 @@ def with_gains(spec: Spec, problem: MMTuningProblem, change: dict[str, Any]) -> 
     """The spec with the part's section config changed (the keys of ``change``, e.g. ``kp`` and ``kd``)."""
     section = _section(spec, problem)
     new = dataclasses.replace(section, config=dataclasses.replace(section.config, **change))
-    return dataclasses.replace(spec, **{problem.section: new})
+    if problem.part == "arm":
+        return dataclasses.replace(spec, controller=new)
+    return dataclasses.replace(spec, base_controller=new)
 
 
 def run_candidate(problem: MMTuningProblem, change: dict[str, Any]) -> RunResult:
@@ -206,6 +208,8 @@ def candidate_metrics(problem: MMTuningProblem, result: RunResult) -> dict[str, 
     spec, rec = loaded.spec, result.recording
     band, mode = spec.metrics.band, spec.metrics.band_mode
     m = result.metrics
+    if not isinstance(m, MobileManipulatorMetrics):
+        raise TypeError(f"a mobile-manipulator run's metrics, not {type(m).__name__}")
     nb, nd = loaded.n_base_tau, loaded.n_drive
     if problem.part == "arm":
         err = rec.y_ref[:, 2:] - rec.y[:, 2:]
@@ -230,7 +234,9 @@ def candidate_metrics(problem: MMTuningProblem, result: RunResult) -> dict[str, 
         moving = rec.t < ref.duration
         if moving.sum() < 2:
             moving = np.ones(rec.t.size, dtype=bool)
-        settle = np.array([np.nan if s is None else s for s in tracking_settling(rec.t[moving], err[moving], band, mode)])
+        settle = np.array(
+            [np.nan if s is None else s for s in tracking_settling(rec.t[moving], err[moving], band, mode)]
+        )
         last = int(np.flatnonzero(moving)[-1])
         final, window_end = np.abs(err[last]), float(rec.t[last])
         c_step = np.abs(ref.sample(ref.duration + 1.0).pos - ref.sample(0.0).pos)

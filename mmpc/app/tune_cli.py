@@ -386,9 +386,7 @@ def _run_mm(args: argparse.Namespace, spec: Spec) -> int:
     args.tau_max = tau_max_for(args.tau_max, actuators(problem), "joints" if problem.part == "arm" else "wheels")
 
     def sweep(evaluator: Any, grid: np.ndarray) -> dict[str, Any]:
-        res = sweep_mm(
-            evaluator, grid, part_zeta(problem), tau_limit=args.tau_max, settling_limit=args.settling_max
-        )
+        res = sweep_mm(evaluator, grid, part_zeta(problem), tau_limit=args.tau_max, settling_limit=args.settling_max)
         out = {"part": problem.part, **_sweep_output(args, res.sweep, f"{label}_{problem.part}")}
         out.update(_mm_fields(res.candidates))
         if res.sweep.choice is not None:

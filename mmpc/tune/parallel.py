@@ -21,8 +21,8 @@ Each candidate's arithmetic is independent of the rest of its batch, so the thre
 from __future__ import annotations
 
 import itertools
-from dataclasses import dataclass, field
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from typing import Any, Generic, Protocol, TypeVar
 
 import numpy as np

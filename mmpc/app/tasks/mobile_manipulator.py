@@ -269,7 +269,9 @@ def run_mobile_manipulator(spec: Spec, progress: bool = False) -> RunResult:
 
         try:
             gains = _arm_gains(spec, len(arm_names))
-            plan, scene, info = plan_in_scene(spec, robot, plan, q0, tracked_point_offset(spec), arm_names, plant.n_drive, gains)
+            plan, scene, info = plan_in_scene(
+                spec, robot, plan, q0, tracked_point_offset(spec), arm_names, plant.n_drive, gains
+            )
         except (PlanningError, ParameterError) as exc:
             raise type(exc)(f"{spec.where('scene')}: {exc}") from None
         info["start_posture"] = {"q0_arm": list(spec.task.q0_arm), "chosen": chosen}

@@ -8,7 +8,9 @@ plant mismatch (``[plant]``) and the law: ``[controller]`` ``cost`` and ``zeta``
 offers them, else :class:`mmpc.tune.pso.GainBounds`. Arm (``kind = "joint"``) tasks run batched
 (:func:`mmpc.sim.batch.simulate_batch`); a base task (``kind = "base"``) runs the ω0 sweep and COPSO of the
 gains of C's two outputs (eq. 4.10) as batches of whole kernel runs over worker processes
-(:mod:`mmpc.app.base_tune`; 5 s of the task unless ``--set task.duration=...``).
+(:mod:`mmpc.app.base_tune`; 5 s of the task unless ``--set task.duration=...``); a mobile-manipulator task
+(``kind = "mobile_manipulator"``) tunes one part's law, ``--part arm`` (``[controller]``, default) or ``--part
+base`` (``[base_controller]``), each candidate the whole two-phase task (:mod:`mmpc.app.mm_tune`).
 """
 
 from __future__ import annotations

@@ -25,7 +25,8 @@ and g sums normalised violations: Σ_i max(0, max|τ_i|/τ_max − 1) + Σ_i max
 (the gains must have an (h, ρ) of the chosen cost: kd² ≥ 2 kp for "velocity", ≤ for "effort", eq. 4.11
 corrected), a joint that has not settled counting T_i = duration × |e_end|/band. The optimum's (h, ρ) comes
 from :func:`~mmpc.control.gains.horizon_from_gains`. The base's counterpart (eq. 4.10, the gains of the
-differential drive's point C) runs :func:`copso` on batches of whole kernel runs (``mmpc.app.base_tune``).
+differential drive's point C) runs :func:`copso` on batches of whole kernel runs (``mmpc.app.base_tune``), and
+so do the mobile manipulator's arm and base on the whole two-phase task (``mmpc.app.mm_tune``).
 
 Randomness: one ``numpy.random.default_rng(SeedSequence(seed))`` in the calling process draws everything;
 evaluations are deterministic, so serial, joblib and Dask runs give bit-identical results.

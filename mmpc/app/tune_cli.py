@@ -19,7 +19,6 @@ import argparse
 import sys
 import time
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -27,11 +26,12 @@ import numpy as np
 from mmpc.app.plant_engine import require_pinocchio
 from mmpc.app.registry import CONTROLLERS, law_of
 from mmpc.app.spec import Spec, load_spec, vector
-from mmpc.control.gains import horizon_from_natural, natural_from_gains
+from mmpc.app.tune_output import batched_pso_output, print_result, pso_fields, staged_plots, sweep_output
+from mmpc.control.gains import natural_from_gains
 from mmpc.errors import ParameterError
 from mmpc.tune.parallel import Evaluator, PlantChange, TuningProblem, make_evaluator
 from mmpc.tune.pso import ArmConstraints, GainBounds, PSOSettings, plot_convergence, tune_gains
-from mmpc.tune.sweep import omega0_grid, plot_sweep, sweep_omega0
+from mmpc.tune.sweep import omega0_grid, sweep_omega0
 
 __all__ = ["law_zeta", "parse_tau_max", "problem_from_spec", "run_tune", "tau_max_for"]
 
@@ -135,84 +135,11 @@ def _bounds(args: argparse.Namespace) -> GainBounds:
     return GainBounds(kp[0], kp[1], kd[0], kd[1])
 
 
-def _fmt(values: Any, digits: int = 4) -> str:
-    if values is None:
-        return "-"
-    if isinstance(values, list | tuple | np.ndarray):
-        return "[" + ", ".join(_fmt(v, digits) for v in values) + "]"
-    if isinstance(values, float | np.floating):
-        return f"{float(values):.{digits}g}"
-    return str(values)
-
-
-def _intervals(items: list[tuple[float, float]]) -> str:
-    return ", ".join(f"[{a:.4g}, {b:.4g}]" for a, b in items) or "none"
-
-
-def _constraints_text(tau_max: float | tuple[float, ...] | None, settling_max: float | None) -> str:
-    parts = []
-    if tau_max is not None:
-        parts.append(f"|tau| <= {_fmt(list(tau_max)) if isinstance(tau_max, list | tuple) else f'{tau_max:g}'} N m")
-    if settling_max is not None:
-        parts.append(f"T <= {settling_max:g} s")
-    return ", ".join(parts) or "none"
-
-
 def _sweep(args: argparse.Namespace, spec: Spec, problem: TuningProblem, evaluator: Evaluator) -> dict[str, Any]:
     grid = omega0_grid(args.omega0)
     zeta = law_zeta(spec, problem.n)
     res = sweep_omega0(problem, evaluator, grid, zeta, tau_limit=args.tau_max, settling_limit=args.settling_max)
-    return _sweep_output(args, res, problem.label)
-
-
-def _sweep_output(args: argparse.Namespace, res: Any, label: str) -> dict[str, Any]:
-    zeta = res.zeta
-    out: dict[str, Any] = {
-        "method": "sweep",
-        "omega0": res.omega0.tolist(),
-        "zeta": res.zeta,
-        "cost": res.cost,
-        "constraints": {"tau_max": args.tau_max, "settling_max": args.settling_max},
-        "intervals": [list(x) for x in res.intervals],
-        "thesis_intervals": [list(x) for x in res.thesis_intervals],
-        "choice": res.choice,
-        "tau_max": res.tau_max.tolist(),
-        "tau_min": res.tau_min.tolist(),
-        "settling_time": res.settling_time.tolist(),
-        "settling_estimate": res.settling_estimate.tolist(),
-        "diverged": res.diverged.tolist(),
-    }
-    if res.choice is not None:
-        i = res.index(res.choice)
-        hz = horizon_from_natural(res.choice, zeta, res.cost)
-        peak = np.maximum(np.abs(res.tau_min[i]), np.abs(res.tau_max[i]))
-        out["at_choice"] = {
-            "kp": res.kp[i].tolist(),
-            "kd": res.kd[i].tolist(),
-            "h": hz.h,
-            "rho": hz.rho,
-            "tau_max": res.tau_max[i].tolist(),
-            "tau_min": res.tau_min[i].tolist(),
-            "settling_time": res.settling_time[i].tolist(),
-            "margins": {
-                "tau": None if args.tau_max is None else (np.asarray(args.tau_max, dtype=float) - peak).tolist(),
-                "settling": None if args.settling_max is None else (args.settling_max - res.settling_time[i]).tolist(),
-            },
-        }
-    if args.plots:
-        out["written"] = _staged_plots(args.plots, lambda d: plot_sweep(res, d, label))
-    return out
-
-
-def _staged_plots(directory: str, write: Callable[[Path], list[Path]]) -> list[str]:
-    """Figures written into a staging directory and renamed into ``directory`` together (mmpc.atomic.Outputs):
-    a failure part-way leaves none of them."""
-    from mmpc.atomic import Outputs
-
-    with Outputs() as out:
-        written = [out.final(p) for p in write(out.directory(directory, "the plots"))]
-        out.commit()
-    return [str(p) for p in written]
+    return sweep_output(args, res, problem.label)
 
 
 def _pso(args: argparse.Namespace, problem: TuningProblem, evaluator: Evaluator, progress: bool) -> dict[str, Any]:
@@ -222,56 +149,12 @@ def _pso(args: argparse.Namespace, problem: TuningProblem, evaluator: Evaluator,
     res = tune_gains(
         problem, evaluator, _bounds(args), constraints, settings, args.seed, progress=progress, checkpoint=checkpoint
     )
-    out = _pso_fields(args, res, settings)
+    out = pso_fields(args, res, settings)
     if args.plots:
         name = f"{problem.label + '_' if problem.label else ''}copso_convergence.png"
         title = f"COPSO fitness convergence ({problem.label})"
-        out["written"] = _staged_plots(args.plots, lambda d: [plot_convergence(res.pso, d / name, title)])
+        out["written"] = staged_plots(args.plots, lambda d: [plot_convergence(res.pso, d / name, title)])
     return out
-
-
-def _print(out: dict[str, Any], label: str, workers: int, wall: float) -> None:
-    c = out["constraints"]
-    part = f"  part {out['part']}" if "part" in out else ""
-    print(f"tune        {out['method']}  {label}{part}  cost {out['cost']}  ({workers} worker(s), {wall:.2f} s)")
-    print(f"constraints {_constraints_text(c['tau_max'], c['settling_max'])}")
-    if out["method"] == "sweep":
-        grid = out["omega0"]
-        print(f"grid        omega0 {grid[0]:.4g} .. {grid[-1]:.4g} rad/s ({len(grid)} points), zeta {out['zeta']:.4g}")
-        print(f"feasible    {_intervals(out['intervals'])} rad/s (measured settling)")
-        print(f"eq. 2.93    {_intervals(out['thesis_intervals'])} rad/s (thesis's settling estimate)")
-        if out["choice"] is None:
-            print("choice      none: no omega0 of the grid satisfies the constraints")
-            return
-        a = out["at_choice"]
-        print(f"choice      omega0 = {out['choice']:.4g} rad/s (largest feasible)")
-        print(f"gains       kp={_fmt(a['kp'])}  kd={_fmt(a['kd'])}  h={a['h']:.4g} s  rho={a['rho']:.4g}")
-        print(f"tau_max     {_fmt(a['tau_max'])} N m")
-        print(f"tau_min     {_fmt(a['tau_min'])} N m")
-        print(f"settling    {_fmt(a['settling_time'])} s")
-        print(f"margins     tau {_fmt(a['margins']['tau'])} N m, settling {_fmt(a['margins']['settling'])} s")
-        _print_ee(a)
-    else:
-        print(f"swarm       {out['particles']} particles x {out['iterations']} iterations, seed {out['seed']}")
-        print(f"kp          {_fmt(out['kp'])}")
-        print(f"kd          {_fmt(out['kd'])}")
-        print(f"h           {_fmt(out['h'])} s")
-        print(f"rho         {_fmt(out['rho'])}")
-        feasible = "feasible" if out["feasible"] else f"INFEASIBLE (violation {out['violation']:.4g})"
-        eq = out.get("equation", "4.9")
-        print(f"fitness     {out['fitness']:.6g} (eq. {eq}, sum e^2 + sum edot^2), {feasible}")
-        print(f"margins     tau {_fmt(out['margins']['tau'])} N m, settling {_fmt(out['margins']['settling'])} s")
-        _print_ee(out)
-    for path in out.get("written", []):
-        print(f"wrote       {path}")
-
-
-def _print_ee(out: dict[str, Any]) -> None:
-    """A mobile manipulator's run: the end effector's final error to N, the switch and task times."""
-    if out.get("ee_final_error") is None:
-        return
-    times = ", ".join(f"{name} {_fmt(out[key])} s" for name, key in (("switch", "switch_time"), ("task", "task_time")))
-    print(f"ee error    {out['ee_final_error']:.4g} m (end effector to the target N at the end), {times}")
 
 
 def run_tune(args: argparse.Namespace) -> int:
@@ -315,7 +198,7 @@ def run_tune(args: argparse.Namespace) -> int:
     if args.json:
         print(dumps(out))
     else:
-        _print(out, problem.label, evaluator.workers, wall)
+        print_result(out, problem.label, evaluator.workers, wall)
     return 0
 
 
@@ -365,7 +248,7 @@ def _run_base(args: argparse.Namespace, spec: Spec) -> int:
     def sweep(evaluator: Any, grid: np.ndarray) -> dict[str, Any]:
         zeta = law_zeta(spec, 2)
         res = sweep_base_batched(evaluator, grid, zeta, tau_limit=args.tau_max, settling_limit=args.settling_max)
-        return _sweep_output(args, res, label)
+        return sweep_output(args, res, label)
 
     def pso(evaluator: Any, bounds: GainBounds, constraints: ArmConstraints, settings: PSOSettings) -> dict[str, Any]:
         progress = not args.json and sys.stderr.isatty()
@@ -373,7 +256,7 @@ def _run_base(args: argparse.Namespace, spec: Spec) -> int:
         res = tune_base(
             problem, evaluator, bounds, constraints, settings, args.seed, progress=progress, checkpoint=checkpoint
         )
-        return _batched_pso_output(args, res, settings, label, "4.10")
+        return batched_pso_output(args, res, settings, label, "4.10")
 
     return _run_batched(args, spec, "a base task", lambda: BaseEvaluator(problem, args.jobs), sweep, pso)
 
@@ -389,7 +272,7 @@ def _run_mm(args: argparse.Namespace, spec: Spec) -> int:
 
     def sweep(evaluator: Any, grid: np.ndarray) -> dict[str, Any]:
         res = sweep_mm(evaluator, grid, part_zeta(problem), tau_limit=args.tau_max, settling_limit=args.settling_max)
-        out = {"part": problem.part, **_sweep_output(args, res.sweep, f"{label}_{problem.part}")}
+        out = {"part": problem.part, **sweep_output(args, res.sweep, f"{label}_{problem.part}")}
         out.update(_mm_fields(res.candidates))
         if res.sweep.choice is not None:
             i = res.sweep.index(res.sweep.choice)
@@ -403,7 +286,7 @@ def _run_mm(args: argparse.Namespace, spec: Spec) -> int:
             problem, evaluator, bounds, constraints, settings, args.seed, progress=progress, checkpoint=checkpoint
         )
         eq = "4.9" if problem.part == "arm" else "4.10"
-        out = {"part": problem.part, **_batched_pso_output(args, res, settings, f"{label}_{problem.part}", eq)}
+        out = {"part": problem.part, **batched_pso_output(args, res, settings, f"{label}_{problem.part}", eq)}
         out.update({k: v[0] for k, v in _mm_fields(res.metrics).items()})
         return out
 
@@ -462,42 +345,5 @@ def _run_batched(
     if args.json:
         print(dumps(out))
     else:
-        _print(out, label, evaluator.workers, out["wall_time"])
+        print_result(out, label, evaluator.workers, out["wall_time"])
     return 0
-
-
-def _pso_fields(args: argparse.Namespace, res: Any, settings: PSOSettings) -> dict[str, Any]:
-    """The JSON fields of a COPSO answer (an arm's :class:`~mmpc.tune.pso.GainTuning` or the base's
-    :class:`~mmpc.app.base_tune.BaseTuning`: the same attributes)."""
-    m = res.metrics
-    return {
-        "method": "pso",
-        "cost": res.cost,
-        "seed": args.seed,
-        "particles": settings.particles,
-        "iterations": settings.iterations,
-        "constraints": {"tau_max": args.tau_max, "settling_max": args.settling_max, "identifiable": True},
-        "kp": res.kp.tolist(),
-        "kd": res.kd.tolist(),
-        "h": [None if x is None else x.h for x in res.horizons],
-        "rho": [None if x is None else x.rho for x in res.horizons],
-        "fitness": res.pso.fitness,
-        "violation": res.pso.violation,
-        "feasible": res.pso.feasible,
-        "margins": res.margins(),
-        "tau_max": m.tau_max[0].tolist(),
-        "tau_min": m.tau_min[0].tolist(),
-        "settling_time": m.settling_time[0].tolist(),
-        "history": {"best_fitness": res.pso.best_fitness.tolist(), "best_violation": res.pso.best_violation.tolist()},
-    }
-
-
-def _batched_pso_output(
-    args: argparse.Namespace, res: Any, settings: PSOSettings, label: str, equation: str
-) -> dict[str, Any]:
-    out = {"method": "pso", "equation": equation, **_pso_fields(args, res, settings)}
-    if args.plots:
-        name = f"{label}_copso_convergence.png"
-        title = f"COPSO fitness convergence ({label})"
-        out["written"] = _staged_plots(args.plots, lambda d: [plot_convergence(res.pso, d / name, title)])
-    return out

@@ -50,12 +50,11 @@ import numpy as np
 from mmpc.control.base_tracking import IOTracking
 from mmpc.control.block_rows import fill_torque_rows, rate_rows
 from mmpc.control.condensing import condense, gradient, mpc_horizon, mpc_weights
-from mmpc.control.constrained import Stats
 from mmpc.control.gains import Gains
 from mmpc.control.io_linearization import IOLinearization
 from mmpc.control.laws import PDLaw
 from mmpc.control.qp import QPSolution, make_solver
-from mmpc.control.staged_qp import EPS_ABS, StagedSolve
+from mmpc.control.staged_qp import EPS_ABS, StagedSolve, Stats
 from mmpc.errors import ParameterError
 from mmpc.plan.trajectory import Reference, Sample
 

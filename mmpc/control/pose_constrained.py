@@ -30,11 +30,10 @@ import numpy as np
 
 from mmpc.control.block_rows import fill_torque_rows, rate_rows
 from mmpc.control.condensing import condense, gradient, mpc_horizon, mpc_weights
-from mmpc.control.constrained import Stats
 from mmpc.control.laws import PDLaw
 from mmpc.control.pose_tracking import PoseTracking
 from mmpc.control.qp import QPSolution, make_solver
-from mmpc.control.staged_qp import EPS_ABS
+from mmpc.control.staged_qp import EPS_ABS, Stats
 from mmpc.errors import ParameterError
 from mmpc.plan.trajectory import Sample
 
@@ -176,7 +175,7 @@ class PoseConstrainedMPC:
         return c * px - s * py, s * px + c * py
 
     def solver_summary(self) -> dict[str, object]:
-        """The run's QP counters (:meth:`mmpc.control.constrained.Stats.summary`), for the run's report."""
+        """The run's QP counters (:meth:`mmpc.control.staged_qp.Stats.summary`), for the run's report."""
         return self.stats.summary()
 
     def reset(self, t0: float, q: np.ndarray, w: np.ndarray) -> None:

@@ -11,19 +11,57 @@ and ``_unconstrained_ok(x)``.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+import math
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from mmpc.control.qp import QPSolution, QPSolver
 
-if TYPE_CHECKING:  # the host's counters; mmpc.control.constrained imports this module
-    from mmpc.control.constrained import Stats
-
-__all__ = ["EPS_ABS", "StagedSolve"]
+__all__ = ["EPS_ABS", "StagedSolve", "Stats"]
 
 #: Solver tolerance on a row (torque rows in N m, state rows normalised).
 EPS_ABS = 1e-6
+
+
+@dataclass
+class Stats:
+    """Counters of a run (cleared by ``reset``): ``tau_excess`` is the largest excess of the unclipped torque
+    over its limits [N m] (<= 0: always within); steps settled by each stage of ``_solve``; infeasible full QPs
+    (``fallbacks``; ``cold_retries``: full QPs solved again without warm start); with ``record_times``, per step:
+    solve wall and CPU time, call wall and CPU time [s], QP or not. The solve is ``_solve`` on the Python path and
+    the kernel's step with the QPs on the kernel's (it then includes CRBA, the gradient and the bounds); the call
+    is the whole controller call on both."""
+
+    steps: int = 0
+    tau_excess: float = -math.inf
+    unconstrained: int = 0
+    torque_qp: int = 0
+    full_qp: int = 0
+    fallbacks: int = 0
+    cold_retries: int = 0
+    iterations: int = 0
+    solve_times: list[float] = field(default_factory=list)
+    solve_cpu: list[float] = field(default_factory=list)
+    step_times: list[float] = field(default_factory=list)
+    step_cpu: list[float] = field(default_factory=list)
+    active: list[bool] = field(default_factory=list)
+
+    def summary(self) -> dict[str, Any]:
+        """The counters as JSON-ready numbers (``mmpc run --json`` prints them as ``solver``): steps, how each
+        was settled, QP iterations, ``fallbacks`` (QPs not solved: the previous stage's solution applied, the limits
+        held by the safety clip), ``cold_retries``, ``tau_excess`` [N m] (None before the first step)."""
+        return {
+            "steps": self.steps,
+            "unconstrained": self.unconstrained,
+            "torque_qp": self.torque_qp,
+            "full_qp": self.full_qp,
+            "fallbacks": self.fallbacks,
+            "cold_retries": self.cold_retries,
+            "iterations": self.iterations,
+            "tau_excess": None if math.isinf(self.tau_excess) else float(self.tau_excess),
+        }
 
 
 class StagedSolve:
@@ -73,7 +111,7 @@ class StagedSolve:
         return idx
 
     def solver_summary(self) -> dict[str, object]:
-        """The run's QP counters (:meth:`mmpc.control.constrained.Stats.summary`), for the run's report."""
+        """The run's QP counters (:meth:`Stats.summary`), for the run's report."""
         return self.stats.summary()
 
     def _within(self, x: np.ndarray, rows: slice) -> bool:

@@ -6,7 +6,8 @@ Nothing here imports a controller or a simulator; a :class:`Plan` is data the si
 from mmpc.plan.configuration import CoordinateReference, joint_configuration, one_dof_joints, unwrapped_coordinates
 from mmpc.plan.excitation import FourierExcitation
 from mmpc.plan.ik import IKResult, dls_ik, thesis_arm_fk, thesis_arm_ik
-from mmpc.plan.min_time import MinTimeReference, MinTimeSolution, PlantCheck, check_on_plant, min_time_reference
+from mmpc.plan.min_time import MinTimeReference, MinTimeSolution, min_time_reference
+from mmpc.plan.plant_check import PlantCheck, check_on_plant
 from mmpc.plan.retime import RetimedPath, SampledReference, load_samples, load_waypoints, retime_waypoints
 from mmpc.plan.standoff import Standoff, standoff_point, standoff_point_as_printed
 from mmpc.plan.time_scaled import TimeScaled

@@ -32,7 +32,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from mmpc.errors import ParameterError, PlanningError
-from mmpc.plan.min_time import PlantCheck, check_on_plant
+from mmpc.plan.plant_check import PlantCheck, check_on_plant
 from mmpc.plan.trajectory import ClampedReference
 from mmpc.robot import Robot
 from mmpc.validate import positive, positive_vector

@@ -7,7 +7,7 @@ configurations no more than ``resolution`` [rad] apart in every joint (:func:`se
 ``ceil(max|qb - qa| / resolution)`` steps.
 
 :func:`plan_arm_path`: the direct segment if free; otherwise RRT-Connect in the box of the joint limits
-(OMPL's own motion check at the same resolution, relative to the space's extent), OMPL's path simplifier,
+(OMPL's own motion check at the same resolution, relative to the space's extent), OMPL's path simplifier (to convergence),
 then a shortcut pass — a seeded generator picks pairs of waypoints and drops those in between when the segment
 joining them is free —,
 then every kept segment is re-checked at ``resolution`` (a :class:`~mmpc.errors.PlanningError` if one fails,
@@ -119,7 +119,9 @@ def plan_arm_path(
                 f"no collision-free arm motion from {np.round(a, 3).tolist()} to {np.round(b, 3).tolist()} "
                 f"found in {time_limit:g} s (RRT-Connect)"
             )
-        ss.simplifySolution(0.25 * float(time_limit))  # OMPL's shortcutting and vertex reduction (checked motions)
+        # OMPL's shortcutting and vertex reduction (checked motions) until no improvement: a time budget would make
+        # the path depend on the machine's load (a loaded CI host returned a different path for the same seed)
+        ss.simplifySolution()
         path = ss.getSolutionPath()
         wp = np.array([[path.getState(k)[i] for i in range(n)] for k in range(path.getStateCount())])
     finally:

@@ -7,10 +7,10 @@ configurations no more than ``resolution`` [rad] apart in every joint (:func:`se
 ``ceil(max|qb - qa| / resolution)`` steps.
 
 :func:`plan_arm_path`: the direct segment if free; otherwise RRT-Connect in the box of the joint limits
-(OMPL's own motion check at the same resolution, relative to the space's extent), OMPL's path simplifier (to convergence),
-then a shortcut pass — a seeded generator picks pairs of waypoints and drops those in between when the segment
-joining them is free —,
-then every kept segment is re-checked at ``resolution`` (a :class:`~mmpc.errors.PlanningError` if one fails,
+(OMPL's own motion check at the same resolution, relative to the space's extent), OMPL's path simplifier run
+to convergence, then a shortcut pass — a seeded generator picks pairs of waypoints and drops those in between
+when the segment joining them is free —, then every kept segment is re-checked at ``resolution``
+(a :class:`~mmpc.errors.PlanningError` if one fails,
 which the shortcut cannot produce but the check states).
 
 A kept path becomes a reference segment by segment: each segment the time-optimal motion along it from rest to

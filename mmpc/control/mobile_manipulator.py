@@ -33,7 +33,7 @@ from mmpc.control.base_tracking import IOTracking, TrackingTerms
 from mmpc.control.laws import PDLaw
 from mmpc.errors import ParameterError
 from mmpc.plan.trajectory import Reference
-from mmpc.plan.two_phase import Plan
+from mmpc.plan.two_phase import Plan, SwitchCondition
 from mmpc.robot import Robot
 
 __all__ = ["MODELS", "MODES", "MobileManipulatorController", "MobileManipulatorTerms"]
@@ -50,6 +50,7 @@ class MobileManipulatorTerms(NamedTuple):
     arm_model: pin.Model
     arm_law: PDLaw
     ref_end: float  # [s] the base reference's end: the phase test runs from there
+    switch: np.ndarray  # the phase test: C's goal (2) [m], position_tol [m], speed_tol [m/s], dwell [s]
 
 
 MODES = ("two_phase", "whole_body")
@@ -218,15 +219,20 @@ class MobileManipulatorController:
         return self._arm_ref is not None
 
     def kernel_terms(self) -> MobileManipulatorTerms | None:
-        """The controller as plain terms for a kernel that runs it past its phase test (mmpc.sim.native_base): the
-        thesis's decoupled models, two phases, the base's :meth:`~mmpc.control.base_tracking.IOTracking.
-        tracking_terms`, a PD law on the arm; ``None`` otherwise, and in a subclass overriding a method it replaces.
-        The phase test and the re-planning at the switch stay this class's (the kernel stops there)."""
+        """The controller as plain terms for a kernel that runs it (mmpc.sim.native_base): the thesis's decoupled
+        models, two phases, the base's :meth:`~mmpc.control.base_tracking.IOTracking.tracking_terms`, a PD law on
+        the arm, the phase test of a :class:`~mmpc.plan.two_phase.SwitchCondition`; ``None`` otherwise, and in a
+        subclass overriding a method it replaces. The kernel evaluates the phase test and stops at the step where
+        it is met: the switch itself (the arm's goal re-planned by IK from the base's actual pose) is this class's
+        call at that step."""
         cls = type(self)
-        names = ("__call__", "_base_q", "_base_eta", "reset")
+        names = ("__call__", "_base_q", "_base_eta", "reset", "_maybe_switch")
         if any(getattr(cls, n) is not getattr(MobileManipulatorController, n) for n in names):
             return None
         if self.coupled or self.mode != "two_phase" or self.n_drive != 2 or self.arm_robot is None:
+            return None
+        sw = self._switch
+        if type(sw).is_met is not SwitchCondition.is_met:
             return None
         terms = getattr(self.base, "tracking_terms", None)
         base = terms() if callable(terms) else None
@@ -242,4 +248,5 @@ class MobileManipulatorController:
             self.arm_robot.model,
             self.arm_law,
             self._ref_end,
+            np.array([*self._c_goal, sw.position_tol, sw.speed_tol, sw.dwell], dtype=float),
         )

@@ -20,7 +20,7 @@ __all__ = [
     "ptr",
 ]
 
-ABI_VERSION = 10
+ABI_VERSION = 12
 
 ADDR = ctypes.c_void_p  # float64 arrays pass as addresses (ndarray.ctypes.data: ~20x cheaper than data_as)
 
@@ -150,7 +150,9 @@ class BaseTrackArgs(ctypes.Structure):
         *_of(ctypes.c_int32, "n_arm", "phase", "n_map", "pad3"),
         ("t_stop", ctypes.c_double),
         ("arm", ctypes.c_void_p),
-        *_of(ADDR, "arm_q", "map_src", "map_dst", "q_base", "arm_kp", "arm_kd", "arm_ff", "arm_goal"),
+        *_of(ADDR, "arm_q", "map_src", "map_dst", "q_base", "arm_kp", "arm_kd", "arm_ff", "arm_goal", "sw"),
+        ("ddot", ctypes.c_void_p),
+        ("within_since", ctypes.c_double),
     ]
 
 

@@ -79,7 +79,7 @@ namespace mmpc
     int32_t phase;        // in/out: 0 base phase, 1 arm phase (recorded)
     int32_t n_map;        // q entries copied into the base model's q
     int32_t pad3;
-    double t_stop;        // phase 0: return (status 4) at the first control instant with t >= t_stop
+    double t_stop;        // phase 0: the phase test runs at the control instants with t >= t_stop (the reference's end)
     void * arm;           // the arm's model on a locked base
     const int32_t * arm_q;   // n_arm
     const int32_t * map_src; // n_map: q_base[map_dst[j]] = q[map_src[j]]
@@ -89,7 +89,15 @@ namespace mmpc
     const double * arm_kd;
     const double * arm_ff;
     const double * arm_goal;
+    // the phase test of MobileManipulatorController._maybe_switch (phase 0, control instants with t >= t_stop):
+    // C's goal (2), position_tol, speed_tol, dwell; the switch returns status 4 at that step, not taken
+    const double * sw;
+    void * ddot;         // cblas_ddot (64-bit integers): np.linalg.norm(x) is sqrt(0.0 + ddot(x, x))
+    double within_since; // in/out: when the tolerances began to hold (the controller's _within_since), NaN: None
   };
+
+  // cblas_ddot with 64-bit integers (scipy_cblas_ddot64_)
+  using Ddot = double (*)(int64_t, const double *, int64_t, const double *, int64_t);
 
   // reference.sample(t) of a straight line (ClampedReference.sample, StraightLine._at): ref = start (2), goal (2),
   // duration; quintic: the quintic profile, else linear.
@@ -132,6 +140,22 @@ namespace mmpc
     }
   }
 
+  // C's position (io.output) and velocity (io.output_velocity: DiffDrivePointOutput._body, unicycle_velocity) from
+  // the base's (x, y), yaw (c, sn = cos, sin) and wheel rates (er, el); bx, by, thd: the body terms.
+  inline void point_output(const double * g, double x, double y, double c, double sn, double er, double el,
+    double * y_out, double * yd, double & bx, double & by, double & thd)
+  {
+    const double rx = c * g[6] - sn * g[7], ry = sn * g[6] + c * g[7];
+    y_out[0] = x + rx;
+    y_out[1] = y + ry;
+    const double fwd = g[0] * er + g[1] * el;
+    thd = g[2] * er + g[3] * el;
+    bx = fwd - thd * g[5];
+    by = thd * g[4];
+    yd[0] = c * bx - sn * by;
+    yd[1] = sn * bx + c * by;
+  }
+
   // The law and the closed-form I/O linearization of C (IOTracking.__call__ past the reference): C's position y
   // from the base's (x, y) and yaw (c, sn = cos, sin), the law's a_cmd (np.add(kp e + kd e_dot, ff a_ref)) and the
   // wheel accelerations u (DiffDrivePointOutput.wheel_inputs, DiffDriveModel.wheel_rates). g: BaseTrackArgs.geo.
@@ -139,13 +163,9 @@ namespace mmpc
     double x, double y, double c, double sn, double er, double el, const double * pos, const double * vel,
     const double * acc, double * y_out, double * a_cmd, double * u)
   {
-    const double rx = c * g[6] - sn * g[7], ry = sn * g[6] + c * g[7];
-    y_out[0] = x + rx;
-    y_out[1] = y + ry;
-    // io.output_velocity (DiffDrivePointOutput._body, unicycle_velocity)
-    const double fwd = g[0] * er + g[1] * el, thd = g[2] * er + g[3] * el;
-    const double bx = fwd - thd * g[5], by = thd * g[4];
-    const double yd0 = c * bx - sn * by, yd1 = sn * bx + c * by;
+    double bx, by, thd, yd[2];
+    point_output(g, x, y, c, sn, er, el, y_out, yd, bx, by, thd);
+    const double yd0 = yd[0], yd1 = yd[1];
     for (int j = 0; j < 2; ++j)
     {
       const double e = pos[j] - y_out[j];
@@ -229,6 +249,32 @@ namespace mmpc
     }
   }
 
+  // MobileManipulatorController._maybe_switch at a control instant t >= t_stop of phase 0, on the base model's q
+  // (mapped from the plant's) and the drive rates: err = |C - goal|, speed = |C's velocity| (np.linalg.norm, through
+  // numpy's own ddot), SwitchCondition.is_met, the dwell. Returns whether the controller switches at t (the switch
+  // itself, the arm's goal re-planned by IK from the actual pose, is the controller's: status 4).
+  inline bool mm_switches(BaseTrackArgs * a, double t)
+  {
+    for (int j = 0; j < a->n_map; ++j)
+      a->q_base[a->map_dst[j]] = a->q[a->map_src[j]];
+    const double * qb = a->q_base;
+    const double th = qb[a->c_yaw_q], c = std::cos(th), sn = std::sin(th);
+    double y[2], yd[2], bx, by, thd;
+    point_output(a->geo, qb[0], qb[1], c, sn, a->eta[0], a->eta[1], y, yd, bx, by, thd);
+    const Ddot ddot = reinterpret_cast<Ddot>(a->ddot);
+    const double e[2] = {y[0] - a->sw[0], y[1] - a->sw[1]};
+    const double err = std::sqrt(0.0 + ddot(2, e, 1, e, 1));
+    const double speed = std::sqrt(0.0 + ddot(2, yd, 1, yd, 1));
+    if (!(err <= a->sw[2] && speed <= a->sw[3]))
+    {
+      a->within_since = NAN;
+      return false;
+    }
+    if (std::isnan(a->within_since))
+      a->within_since = t;
+    return t - a->within_since >= a->sw[4];
+  }
+
   // The loop of mmpc.sim.closed_loop._general for this controller and plant: returns the steps taken.
   inline int64_t base_track_run(BaseTrackArgs * a)
   {
@@ -249,10 +295,10 @@ namespace mmpc
           base_track_control(a, C, t, a->q, a->eta, a->tau);
         else
         {
-          if (a->phase == 0 && !(t < a->t_stop))
+          if (a->phase == 0 && !(t < a->t_stop) && mm_switches(a, t))
           {
             a->bad = i;
-            a->status = 4; // the phase test: Python's (MobileManipulatorController._maybe_switch)
+            a->status = 4; // the switch: the controller's call at this step re-plans the arm's goal
             break;
           }
           mm_control(a, C, t);

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import math
 import re
 from typing import Any, Literal, Protocol, runtime_checkable
 
@@ -36,6 +37,7 @@ __all__ = [
     "TrackingController",
     "kernel_loop",
     "kernel_route",
+    "numpy_ddot",
     "numpy_gemv",
 ]
 
@@ -68,23 +70,49 @@ _GEMV = ctypes.CFUNCTYPE(
 )
 
 
-@functools.cache
-def numpy_gemv() -> int | None:
-    """The address of ``cblas_dgemv`` in the BLAS numpy is linked with (its OpenBLAS, 64-bit integers), or ``None``:
-    none found, or its products differ from numpy's own ``S @ x`` and ``S.T @ x`` on random matrices of the
-    sizes the kernel uses (a numpy that does not hand them to that BLAS)."""
+_DDOT = ctypes.CFUNCTYPE(ctypes.c_double, ctypes.c_int64, ctypes.c_void_p, ctypes.c_int64, ctypes.c_void_p, ctypes.c_int64)
+
+
+def _numpy_blas(symbol: str, same: Any) -> int | None:
+    """The address of ``symbol`` in the OpenBLAS numpy is linked with (numpy.libs), if ``same`` (a check of it
+    against numpy's own arithmetic) holds; else ``None``."""
     try:
         maps = open("/proc/self/maps").read()
     except OSError:
         return None
     for path in sorted(set(re.findall(r"(/\S*numpy\.libs/\S*openblas\S*\.so\S*)", maps))):
         try:
-            address = ctypes.cast(ctypes.CDLL(path).scipy_cblas_dgemv64_, ctypes.c_void_p).value
+            address = ctypes.cast(getattr(ctypes.CDLL(path), symbol), ctypes.c_void_p).value
         except (OSError, AttributeError):
             continue
-        if address is not None and _same_as_numpy(_GEMV(address)):
+        if address is not None and same(address):
             return address
     return None
+
+
+@functools.cache
+def numpy_gemv() -> int | None:
+    """The address of ``cblas_dgemv`` in the BLAS numpy is linked with (its OpenBLAS, 64-bit integers), or ``None``:
+    none found, or its products differ from numpy's own ``S @ x`` and ``S.T @ x`` on random matrices of the
+    sizes the kernel uses (a numpy that does not hand them to that BLAS)."""
+    return _numpy_blas("scipy_cblas_dgemv64_", lambda address: _same_as_numpy(_GEMV(address)))
+
+
+@functools.cache
+def numpy_ddot() -> int | None:
+    """The address of ``cblas_ddot`` in numpy's OpenBLAS (64-bit integers), or ``None``: none found, or
+    ``sqrt(0.0 + ddot(x, x))`` differs from ``np.linalg.norm(x)`` (numpy's ``sqrt(x.dot(x))``) on random vectors of
+    two entries, the size of the mobile manipulator's phase test."""
+    return _numpy_blas("scipy_cblas_ddot64_", lambda address: _same_norm(_DDOT(address)))
+
+
+def _same_norm(ddot: Any) -> bool:
+    rng = np.random.default_rng(11)
+    for _ in range(200):
+        x = rng.normal(size=2) * 10.0 ** rng.integers(-6, 3, 2)
+        if float(np.sqrt(0.0 + ddot(2, x.ctypes.data, 1, x.ctypes.data, 1))) != float(np.linalg.norm(x)):
+            return False
+    return True
 
 
 def _same_as_numpy(gemv: Any) -> bool:
@@ -186,13 +214,16 @@ class NativeBaseTracking:
                 for x in (mm.arm_law.kp, mm.arm_law.kd, mm.arm_law.ff)
             ]
             maps = [np.ascontiguousarray(x, dtype=np.int32) for x in (mm.arm_q, mm.map_src, mm.map_dst)]
-            if mm.q_base.dtype != np.float64 or not mm.q_base.flags.c_contiguous:
+            ddot = numpy_ddot()
+            if mm.q_base.dtype != np.float64 or not mm.q_base.flags.c_contiguous or ddot is None:
                 return None
+            switch = np.ascontiguousarray(mm.switch, dtype=float).reshape(5)
+            args.sw, args.ddot = ptr(switch), ddot
             args.n_arm, args.n_map, args.t_stop, args.arm = n_arm, int(maps[1].size), float(mm.ref_end), arm.handle
             args.arm_q, args.map_src, args.map_dst = (_address(x) for x in maps)
             args.q_base = ptr(mm.q_base)
             args.arm_kp, args.arm_kd, args.arm_ff = (ptr(x) for x in arm_gains)
-            keep += [arm_gains, maps]
+            keep += [arm_gains, maps, switch]
         return cls(args, keep, plant, mm)
 
     def run(
@@ -237,9 +268,13 @@ class NativeBaseTracking:
                 a.phase = int(controller.phase)
                 a.arm_goal = ptr(np.ascontiguousarray(controller.arm_goal, dtype=float))
                 self.keep.append(controller.arm_goal)
+                since = controller._within_since  # the phase test's dwell, carried between the kernel and Python
+                a.within_since = math.nan if since is None else float(since)
             a.i0, a.n_steps = i0, min(chunk, n_steps - i0)
             done = fn(a_ref)
-            if a.bad >= 0 and a.status == 4:  # the phase test: the Python controller's, until it switches
+            if mm is not None:
+                controller._within_since = None if math.isnan(a.within_since) else float(a.within_since)
+            if a.bad >= 0 and a.status == 4:  # the switch: the controller's own call at that step re-plans the arm
                 if bar is not None:
                     bar.update(done)
                 i0 = self._python_steps(controller, int(a.bad), q, w, tau, settings, recording, bar, guard)

@@ -70,7 +70,7 @@ _GEMV = ctypes.CFUNCTYPE(
 )
 
 
-_DDOT = ctypes.CFUNCTYPE(ctypes.c_double, ctypes.c_int64, ctypes.c_void_p, ctypes.c_int64, ctypes.c_void_p, ctypes.c_int64)
+_DDOT = ctypes.CFUNCTYPE(ctypes.c_double, *(ctypes.c_int64, ctypes.c_void_p) * 2, ctypes.c_int64)
 
 
 def _numpy_blas(symbol: str, same: Any) -> int | None:

@@ -156,8 +156,9 @@ def test_the_thesis_base_task_is_the_python_loops_bit_for_bit(monkeypatch):
 
 
 def test_the_thesis_mobile_manipulator_is_the_python_loops_bit_for_bit(monkeypatch):
-    """The whole two-phase task, shortened: the base phase in the kernel, the phase test and the switch (re-planned
-    by IK) in Python, the arm phase in the kernel again; a 3 ms control period and 1 sample in 3 recorded."""
+    """The whole two-phase task, shortened: the base phase and its phase test in the kernel, the switch's step
+    (re-planned by IK) in Python, the arm phase in the kernel again; a 3 ms control period and 1 sample in 3 recorded
+    (tests/test_native_mm_phase.py: the switch's step itself)."""
     import mmpc.app.tasks.mobile_manipulator as mm_task
     from mmpc.app.experiment import run_spec
     from mmpc.app.spec import load_spec

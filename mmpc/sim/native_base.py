@@ -131,8 +131,8 @@ def _same_as_numpy(gemv: Any) -> bool:
 
 @runtime_checkable
 class MobileManipulatorKernel(Protocol):
-    """A mobile-manipulator controller a kernel can run past its phase test
-    (:class:`mmpc.control.mobile_manipulator.MobileManipulatorController`)."""
+    """A mobile-manipulator controller a kernel can run, its phase test included; the kernel stops at the switch's step
+    for the controller's own call (:class:`mmpc.control.mobile_manipulator.MobileManipulatorController`)."""
 
     def kernel_terms(self) -> MobileManipulatorTerms | None:
         """The controller as plain terms, or ``None`` when its Python methods must run."""
@@ -305,9 +305,9 @@ class NativeBaseTracking:
         bar: Progress | None,
         guard: Any,
     ) -> int:
-        """The general loop's steps in Python (the controller's own call, the plant's kernel step) from step ``i``
-        while the controller is in its first phase or tracks an arm trajectory; the state, torque and sample count
-        left where the kernel resumes. Returns the next step."""
+        """The general loop's steps in Python (the controller's own call, the plant's kernel step) from step ``i`` (the
+        switch's, where the kernel stopped) while the controller is in its first phase or tracks an arm trajectory;
+        the state, torque and sample count left where the kernel resumes. Returns the next step."""
         buf, phase_names, meta = recording
         a, st = self.args, settings
         dt, every, rec_every, max_speed = st.dt, st.control_every, st.record_every, st.max_speed

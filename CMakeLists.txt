@@ -62,7 +62,7 @@ add_library(mmpc_kernel SHARED mmpc/native/kernel.cpp)
 # The sources the library is built from, hashed as mmpc/native/build.py source_hash() does: the loader uses the
 # library only when it matches the sources next to it (an editable install whose kernel.cpp was edited since).
 set(_hashes "")
-foreach(_f kernel.cpp robot.hpp shared_pass.hpp base_step.hpp batch.hpp plant_step.hpp base_track.hpp base_batch.hpp cmpc_step.hpp)
+foreach(_f kernel.cpp robot.hpp shared_pass.hpp base_step.hpp batch.hpp plant_step.hpp base_track.hpp base_batch.hpp cmpc_step.hpp cmpc_qp.hpp daqp_route.hpp)
   file(SHA256 "${CMAKE_CURRENT_SOURCE_DIR}/mmpc/native/${_f}" _h)
   string(APPEND _hashes "${_h}\n")
 endforeach()
@@ -72,7 +72,7 @@ target_compile_definitions(mmpc_kernel PRIVATE MMPC_SOURCE_HASH="${MMPC_SOURCE_H
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
   mmpc/native/kernel.cpp mmpc/native/robot.hpp mmpc/native/shared_pass.hpp mmpc/native/base_step.hpp
   mmpc/native/batch.hpp mmpc/native/plant_step.hpp mmpc/native/base_track.hpp mmpc/native/base_batch.hpp
-  mmpc/native/cmpc_step.hpp)
+  mmpc/native/cmpc_step.hpp mmpc/native/cmpc_qp.hpp mmpc/native/daqp_route.hpp)
 target_link_libraries(mmpc_kernel PRIVATE pinocchio::pinocchio_default)
 target_compile_options(mmpc_kernel PRIVATE -ffp-contract=off)
 if(CMAKE_SYSTEM_NAME STREQUAL "Linux")

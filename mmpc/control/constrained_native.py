@@ -11,9 +11,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from mmpc.control.block_rows import TORQUE_BACKOFF
-from mmpc.control.qp import QPSolution
+from mmpc.control.qp import Daqp, QPSolution
 from mmpc.control.staged_qp import EPS_ABS
-from mmpc.native import CmpcStepArgs, NativeRobot, ptr
+from mmpc.native import CmpcStepArgs, NativeRobot, daqp_c, ptr
 
 if TYPE_CHECKING:  # the host; mmpc.control.constrained imports this module
     from mmpc.control.constrained import ConstrainedMPC
@@ -84,6 +84,28 @@ class NativeStep:
             a.ref_k, a.ref_h, a.ref_duration = ka.shape[0], float(h), float(c.reference.duration)
             a.times, a.knot_q, a.knot_v, a.knot_a, a.ref_start, a.ref_goal = (ptr(x) for x in arrays)
         self.args, self._p = a, ctypes.pointer(a)
+        self.qp = self._compile_qp(c)
+
+    def _compile_qp(self, c: ConstrainedMPC) -> tuple[daqp_c.DaqpWorkspace, daqp_c.DaqpWorkspace | None] | None:
+        """The QP stage in the kernel (cmpc_qp.hpp) when the spec's solver is DAQP and its C API passed the check
+        (:func:`mmpc.native.daqp_c.api`): the two workspaces, or ``None`` (the staged solve in Python)."""
+        tau, full = c._qp_tau, c._qp_full
+        if not isinstance(tau, Daqp) or not (full is None or isinstance(full, Daqp)):
+            return None
+        functions = daqp_c.api()  # None: declined, with a warning
+        if functions is None:
+            return None
+        nz, m, a = c._nz, c._C.shape[0], self.args
+        ws_tau = daqp_c.DaqpWorkspace(self.lib, functions, tau.H, nz, tau.eps_abs, tau.max_iter)
+        ws_full = None
+        if full is not None:
+            ws_full = daqp_c.DaqpWorkspace(self.lib, functions, full.H, m, full.eps_abs, full.max_iter)
+        self.warm_idx = np.ascontiguousarray(c._warm_index(nz)[:nz], dtype=np.int32)
+        self.z_tau, self.z_full, self.z0 = np.zeros(nz), np.zeros(m), np.zeros(m)
+        a.qp_tau, a.qp_full = ws_tau.handle, None if ws_full is None else ws_full.handle
+        a.warm_idx, a.warm_start = self.warm_idx.ctypes.data, int(c.warm_start)
+        a.z_tau, a.z_full, a.z0 = ptr(self.z_tau), ptr(self.z_full), ptr(self.z0)
+        return ws_tau, ws_full
 
     def state_rows_ok(self, x: np.ndarray) -> bool:
         """StagedSolve._within on the rows after the torque rows, in the kernel."""
@@ -107,9 +129,25 @@ class NativeStep:
         np.copyto(self.sent, c.sent)
         a.delay, a.feedforward, a.has_prev = c.delay, c.feedforward == "mean", c._prev["x"] is not None
         t_solve, c_solve = (time.perf_counter(), time.thread_time()) if rec else (0.0, 0.0)
+        prev = c._prev
+        if self.qp is not None:
+            a.has_z_tau, a.has_z_full = prev["z_tau"] is not None, prev["z_full"] is not None
         if self.lib.mmpc_cmpc_step(self._p) == 0:
             st.unconstrained += 1
             sol = QPSolution(self.x.copy(), np.zeros(0), 0, "unconstrained", 0.0)
+        elif self.qp is not None:  # the QP stage ran in the kernel, and the torque: its counters and multipliers
+            st.iterations += a.iterations
+            st.fallbacks += a.fallbacks
+            st.cold_retries += a.cold_retries
+            if a.stage == 1:
+                st.torque_qp += 1
+            else:
+                st.full_qp += 1
+            prev["z_tau"] = self.z_tau  # the kernel's buffers (reset() sets None: no warm start then)
+            if a.has_z_full:
+                prev["z_full"] = self.z_full
+            z = (self.z_full if a.applied == 2 else self.z_tau).copy()
+            sol = QPSolution(self.x.copy(), z, a.qp_iter, Daqp._STATUS.get(a.qp_flag, "failed"), 0.0)
         else:
             sol = c._solve_qp(self.g)
             self.x[:] = sol.x

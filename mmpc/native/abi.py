@@ -15,12 +15,13 @@ __all__ = [
     "BaseTrackArgs",
     "BatchArgs",
     "CmpcStepArgs",
+    "DaqpApi",
     "FusedArgs",
     "PlantStepArgs",
     "ptr",
 ]
 
-ABI_VERSION = 10
+ABI_VERSION = 11
 
 ADDR = ctypes.c_void_p  # float64 arrays pass as addresses (ndarray.ctypes.data: ~20x cheaper than data_as)
 
@@ -182,4 +183,17 @@ class CmpcStepArgs(ctypes.Structure):
         *_of(ctypes.c_int32, "ref_k", "pad2"),
         *_of(ctypes.c_double, "t", "ref_h", "ref_duration"),
         *_of(ADDR, "times", "knot_q", "knot_v", "knot_a", "ref_start", "ref_goal"),
+        *_of(ctypes.c_void_p, "qp_tau", "qp_full"),
+        *_of(ADDR, "warm_idx", "z_tau", "z_full", "z0"),
+        *_of(ctypes.c_int32, "warm_start", "has_z_tau", "has_z_full", "stage", "applied", "qp_flag", "qp_iter"),
+        *_of(ctypes.c_int32, "iterations", "fallbacks", "cold_retries"),
     ]
+
+
+class DaqpApi(ctypes.Structure):
+    """The functions of DAQP's C API the kernel calls (daqp_route.hpp): their addresses in the ``daqp`` extension
+    (:mod:`mmpc.native.daqp`)."""
+
+    _fields_ = _of(
+        ctypes.c_void_p, "allocate_settings", "setup_main", "update_ldp", "solve", "free_workspace", "free_ldp"
+    )

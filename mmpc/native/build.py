@@ -36,6 +36,8 @@ HEADERS = tuple(
         "base_track.hpp",
         "base_batch.hpp",
         "cmpc_step.hpp",
+        "cmpc_qp.hpp",
+        "daqp_route.hpp",
     )
 )
 

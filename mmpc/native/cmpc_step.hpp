@@ -2,8 +2,9 @@
 // object owns every buffer): the reference's samples (a MinTimeReference's knots), the delay prediction (RK4 of ABA), M = CRBA, n = nonLinearEffects, the condensed
 // gradient, the torque rows' values, every row's bounds (speed, position, the viability rows), the unconstrained
 // minimiser -H⁻¹ g and its row test, and when that meets every row, tau = RNEA(q, v, a₀) and its clip. When it
-// does not, the caller solves the QPs with the spec's solver (Python; mmpc_cmpc_state_rows_ok tests the torque-only
-// QP's solution on the other rows) and calls mmpc_cmpc_torque for the torque.
+// does not, either the QP stage runs here too (cmpc_qp.hpp, DAQP's C API: qp_tau set) or the caller solves the
+// QPs with the spec's solver (Python; mmpc_cmpc_state_rows_ok tests the torque-only QP's solution on the other
+// rows) and calls mmpc_cmpc_torque for the torque.
 // The elementwise arithmetic follows the Python path's operation order (no fused multiply-add: -ffp-contract=off)
 // and CRBA/nonLinearEffects/ABA/RNEA are libpinocchio's instantiations, so the prediction, M, n, the bounds and
 // the torque of a given a₀ are the Python path's bit for bit; the gradient's and H⁻¹ g's sums are in another
@@ -88,6 +89,23 @@ namespace mmpc
     const double * knot_a;    // (ref_k, n)
     const double * ref_start; // (n,)
     const double * ref_goal;  // (n,)
+    // the QP stage in the kernel (cmpc_qp.hpp: mmpc_cmpc_step runs it), or qp_tau = null: the caller solves the QPs
+    void * qp_tau;            // a DaqpQP of nz rows (daqp_route.hpp)
+    void * qp_full;           // a DaqpQP of m rows, null: no state rows
+    const int32_t * warm_idx; // (nz,): the shifted warm start's index of the torque rows (StagedSolve._warm_index)
+    double * z_tau;           // (nz,): the torque-only QP's multipliers (in: the previous ones, out: this step's)
+    double * z_full;          // (m,): the full QP's
+    double * z0;              // (m,): scratch, the shifted multipliers
+    int32_t warm_start;       // start from the previous plan (StagedSolve.warm_start)
+    int32_t has_z_tau;        // in/out: z_tau holds multipliers
+    int32_t has_z_full;       // in/out
+    int32_t stage;            // out: 0 no QP, 1 settled by the torque-only QP, 2 by the full QP (or its fallback)
+    int32_t applied;          // out: the solution in x, 1 the torque-only QP's, 2 the full QP's
+    int32_t qp_flag;          // out: DAQP's exit flag of the applied solution
+    int32_t qp_iter;          // out: its iterations
+    int32_t iterations;       // out: the step's QP iterations, every solve
+    int32_t fallbacks;        // out: the step's QPs not solved
+    int32_t cold_retries;     // out: the step's full QPs solved again cold
   };
 
   namespace cmpc

@@ -21,7 +21,9 @@
 #include "base_track.hpp"
 #include "base_batch.hpp"
 #include "batch.hpp"
+#include "cmpc_qp.hpp"
 #include "cmpc_step.hpp"
+#include "daqp_route.hpp"
 #include "plant_step.hpp"
 #include "robot.hpp"
 
@@ -69,7 +71,7 @@ extern "C" {
 // Bumped whenever a signature or the FusedArgs layout changes (checked by the Python loader).
 int mmpc_abi_version()
 {
-  return 10;
+  return 11;
 }
 
 // njoints bodies after the universe; per joint: parent index, kind (0-2 RX RY RZ, 3 revolute about axis,
@@ -420,9 +422,68 @@ const char * mmpc_source_hash()
 
 // fl-cmpc's step around its QP (cmpc_step.hpp): 0 when the unconstrained minimiser met every row (the torque
 // written), 1 when the caller solves a QP and then calls mmpc_cmpc_torque.
+// With qp_tau set the QP stage runs here too (cmpc_qp.hpp) and the torque is written on every step.
 int mmpc_cmpc_step(mmpc::CmpcStepArgs * a)
 {
-  return mmpc::cmpc_step(*a);
+  return mmpc::cmpc_step_qp(*a);
+}
+
+// A DAQP workspace on DAQP's C API (daqp_route.hpp): H (n, n) fixed, m rows; null when allocation fails, *flag
+// setup's exit flag (< 0: failed, the workspace freed).
+void * mmpc_daqp_new(const mmpc::DaqpApi * api, int n, int m, const double * H, double primal_tol, int iter_limit,
+                     int * flag)
+{
+  auto * qp = new (std::nothrow) mmpc::DaqpQP();
+  if (qp == nullptr)
+    return nullptr;
+  *flag = qp->setup(*api, n, m, H, primal_tol, iter_limit);
+  if (*flag < 0)
+  {
+    delete qp;
+    return nullptr;
+  }
+  return qp;
+}
+
+void mmpc_daqp_free(void * qp)
+{
+  delete static_cast<mmpc::DaqpQP *>(qp);
+}
+
+// One solve (Daqp._backend): z0 null for a cold start; x (n,), lam (m,) out; returns DAQP's exit flag.
+int mmpc_daqp_solve(void * handle, const double * g, const double * C, const double * lo, const double * hi,
+                    const double * z0, double * x, double * lam, int * iterations)
+{
+  auto & qp = *static_cast<mmpc::DaqpQP *>(handle);
+  const int flag = qp.solve(g, C, lo, hi, z0, iterations);
+  for (int i = 0; i < qp.n; ++i)
+    x[i] = qp.x[i];
+  for (int i = 0; i < qp.m; ++i)
+    lam[i] = qp.lam[i];
+  return flag;
+}
+
+// The settings DAQP allocates for a workspace (its defaults), read through the workspace's settings pointer: the
+// loader compares them with daqp_default_settings' to check the workspace layout (mmpc/native/daqp.py).
+int mmpc_daqp_settings(const mmpc::DaqpApi * api, void * out, int size)
+{
+  if (size != static_cast<int>(sizeof(mmpc::daqp::Settings)))
+    return -1;
+  void * work = std::calloc(1, mmpc::daqp::WORKSPACE_BYTES);
+  if (work == nullptr)
+    return -1;
+  api->allocate_settings(work);
+  mmpc::daqp::Settings * s;
+  std::memcpy(&s, static_cast<char *>(work) + mmpc::daqp::SETTINGS_OFFSET, sizeof(s));
+  if (s == nullptr)
+  {
+    std::free(work);
+    return -1;
+  }
+  std::memcpy(out, s, sizeof(*s));
+  std::free(s);
+  std::free(work);
+  return 0;
 }
 
 int mmpc_cmpc_state_rows_ok(const mmpc::CmpcStepArgs * a)

@@ -187,6 +187,13 @@ def _declare(lib: ctypes.CDLL) -> ctypes.CDLL:
     lib.mmpc_cmpc_step.argtypes = [ctypes.POINTER(CmpcStepArgs)]
     lib.mmpc_cmpc_torque.argtypes = [ctypes.POINTER(CmpcStepArgs)]
     lib.mmpc_cmpc_state_rows_ok.restype = ctypes.c_int
+    lib.mmpc_daqp_new.restype = ctypes.c_void_p
+    lib.mmpc_daqp_new.argtypes = [ADDR, ctypes.c_int, ctypes.c_int, ADDR, ctypes.c_double, ctypes.c_int, ADDR]
+    lib.mmpc_daqp_free.argtypes = [ctypes.c_void_p]
+    lib.mmpc_daqp_solve.restype = ctypes.c_int
+    lib.mmpc_daqp_solve.argtypes = [ctypes.c_void_p, *(ADDR,) * 8]
+    lib.mmpc_daqp_settings.restype = ctypes.c_int
+    lib.mmpc_daqp_settings.argtypes = [ADDR, ADDR, ctypes.c_int]
     lib.mmpc_cmpc_state_rows_ok.argtypes = [ctypes.POINTER(CmpcStepArgs)]
     lib.mmpc_floor_shared.argtypes = [ctypes.c_void_p, ctypes.c_int64, ctypes.c_int32, ADDR, ADDR, ADDR, ADDR]
     return lib

@@ -215,3 +215,140 @@ def test_knots_capability(min_time) -> None:
 
     other = Shifted(min_time.duration, q, v, a)
     assert other.constant_acceleration_knots() is None
+
+
+def python_qp_stage(ctrl: ConstrainedMPC) -> ConstrainedMPC:
+    """The kernel's step with its QPs solved by the Python staged solve through daqp's binding (the path of a spec
+    whose solver the kernel does not compile): the oracle of the compiled QP stage on the same rows."""
+    nat = ctrl._native
+    assert nat is not None and nat.qp is not None
+    nat.qp, nat.args.qp_tau, nat.args.qp_full = None, None, None
+    return ctrl
+
+
+def turntable(tmp_path: Path):
+    path = tmp_path / "turntable.urdf"
+    path.write_text(
+        '<robot name="t"><link name="base"/><joint name="j" type="revolute"><parent link="base"/><child link="arm"/>'
+        '<axis xyz="0 0 1"/><limit lower="-10" upper="1" effort="5" velocity="4"/></joint><link name="arm">'
+        '<inertial><origin xyz="0.5 0 0"/><mass value="2"/><inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/>'
+        "</inertial></link></robot>"
+    )
+    return load_robot(str(path), load_visuals=False)
+
+
+def same_steps(fast: ConstrainedMPC, slow: ConstrainedMPC, states) -> None:
+    """Both controllers called on the same states: the torque, the applied solution (x, z, iterations, status) and
+    every counter equal, bit for bit, step by step."""
+    for i, (q, v) in enumerate(states):
+        t = 1e-3 * i
+        np.testing.assert_array_equal(fast(t, q, v), slow(t, q, v))
+        a, b = fast.last, slow.last
+        assert a is not None and b is not None
+        assert (a.status, a.iterations) == (b.status, b.iterations), i
+        np.testing.assert_array_equal(a.x, b.x)
+        np.testing.assert_array_equal(a.z, b.z)
+        assert fast.stats.summary() == slow.stats.summary(), i
+
+
+@kernel
+@pytest.mark.parametrize("delay", [0.0, 1e-3])
+def test_compiled_qp_stage_is_the_python_staged_solve(planar, min_time, delay) -> None:
+    """The QP stage in the kernel (DAQP's C API) against the staged solve in Python (daqp's binding) on the kernel's
+    rows: the closed loop of the near-limit move with a speed limit (torque-only and full QPs) bit for bit, the
+    counters of the run's summary equal."""
+    runs = []
+    for compiled in (True, False):
+        ctrl = ConstrainedMPC(
+            planar, min_time, 1 / 0.1961**2, 2.0 / 0.1961, 20, 1e-3, 100.0, solver="daqp", v_max=19.0, delay=delay
+        )
+        assert ctrl._native is not None and ctrl._native.qp is not None  # DAQP's C API passed its check
+        if not compiled:
+            python_qp_stage(ctrl)
+        rec = simulate(ArmPlant(planar), ctrl, Q0, np.zeros(2), SimSettings(dt=1e-3, duration=0.8, integrator="rk4"))
+        runs.append((rec, ctrl.stats.summary()))
+    (a, sa), (b, sb) = runs
+    assert sa == sb
+    assert sa["torque_qp"] > 0 and sa["full_qp"] > 0 and sa["iterations"] > 0
+    for name in ("q", "w", "tau"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+
+
+@kernel
+def test_compiled_qp_stage_fallbacks_and_cold_retries(tmp_path: Path) -> None:
+    """The turntable with its viability rows, at states beyond its speed limit (4 rad/s; 10 rad/s² at the torque
+    limit cannot bring 6 rad/s back within a step): infeasible full QPs, their cold retries and the fallback to the
+    torque-only solution, in the kernel as in Python, step by step."""
+    robot = turntable(tmp_path)
+    kw = {"brake_acceleration": 8.0, "solver": "daqp"}
+    fast = ConstrainedMPC(robot, JointSetpoint([0.999]), 400.0, 40.0, 20, 1e-3, 5.0, **kw)
+    slow = python_qp_stage(ConstrainedMPC(robot, JointSetpoint([0.999]), 400.0, 40.0, 20, 1e-3, 5.0, **kw))
+    rng = np.random.default_rng(9)
+    states = []
+    for k in range(300):
+        if k % 3 == 0:  # beyond the speed limit: the full QP is infeasible
+            speed = rng.choice([-1.0, 1.0]) * rng.uniform(4.5, 7.0)
+            states.append((np.array([rng.uniform(-2.0, 0.5)]), np.array([speed])))
+        elif k % 3 == 1:  # near the position limit: viability and position rows active
+            states.append((np.array([rng.uniform(0.99, 0.9995)]), np.array([rng.uniform(-0.5, 0.5)])))
+        else:
+            states.append((np.array([rng.uniform(-3.0, 0.99)]), np.array([rng.uniform(-4.0, 4.0)])))
+    fast.reset(0.0, states[0][0], states[0][1])
+    slow.reset(0.0, states[0][0], states[0][1])
+    same_steps(fast, slow, states)
+    s = fast.stats.summary()
+    assert s["fallbacks"] > 0 and s["cold_retries"] > 0 and s["full_qp"] > 0 and s["torque_qp"] > 0, s
+
+
+@kernel
+def test_compiled_qp_stage_cold_without_warm_start(planar, min_time) -> None:
+    """``warm_start=False``: every QP cold in both, the same steps."""
+    kw = {"solver": "daqp", "v_max": 19.0, "warm_start": False}
+    fast, _ = pair(planar, min_time, **kw)
+    slow, _ = pair(planar, min_time, **kw)
+    python_qp_stage(slow)
+    rng = np.random.default_rng(4)
+    states = []
+    for i in range(300):
+        s = min_time.sample(1e-3 * i)
+        states.append((s.pos + 0.05 * rng.normal(size=2), s.vel + 2.0 * rng.normal(size=2)))
+    same_steps(fast, slow, states)
+    assert fast.stats.torque_qp + fast.stats.full_qp > 0
+
+
+@kernel
+def test_daqp_route_declines_on_a_mismatch(planar, min_time, monkeypatch, caplog) -> None:
+    """The check of DAQP's C API against the binding: a solve that differs (the binding's result perturbed here)
+    or another daqp version declines the route with one warning; fl-cmpc's kernel step then solves its QPs in
+    Python, as a spec with another solver does."""
+    from mmpc.control.qp import Daqp
+    from mmpc.native import daqp_c
+
+    real = Daqp._backend
+
+    def perturbed(self, *args):  # type: ignore[no-untyped-def]
+        x, z, it, status = real(self, *args)
+        return x + 1e-15 * (1.0 + np.abs(x)), z, it, status
+
+    try:
+        daqp_c.api.cache_clear()
+        daqp_c._LOGGED.clear()
+        monkeypatch.setattr(Daqp, "_backend", perturbed)
+        with caplog.at_level("WARNING", logger="mmpc.native"):
+            assert daqp_c.api() is None
+            ctrl = ConstrainedMPC(planar, min_time, 26.0, 10.2, 20, 1e-3, 100.0, solver="daqp")
+        assert ctrl.native and ctrl._native is not None and ctrl._native.qp is None
+        assert any("DAQP's C API not used" in r.getMessage() and "differs" in r.getMessage() for r in caplog.records)
+        monkeypatch.setattr(Daqp, "_backend", real)
+        daqp_c.api.cache_clear()
+        monkeypatch.setattr(daqp_c.metadata, "version", lambda name: "0.12.0")
+        caplog.clear()
+        with caplog.at_level("WARNING", logger="mmpc.native"):
+            assert daqp_c.api() is None
+        assert any("daqp 0.12.0 installed" in r.getMessage() for r in caplog.records)
+    finally:
+        monkeypatch.undo()
+        daqp_c.api.cache_clear()
+    assert daqp_c.api() is not None
+    other = ConstrainedMPC(planar, min_time, 26.0, 10.2, 20, 1e-3, 100.0, solver="proxsuite")
+    assert other._native is not None and other._native.qp is None  # only DAQP is compiled

@@ -21,8 +21,9 @@ from typing import Any
 
 import numpy as np
 
+from mmpc.native import loader
 from mmpc.native.abi import DaqpApi
-from mmpc.native.loader import library, log
+from mmpc.native.loader import log
 
 __all__ = ["SUPPORTED", "DaqpWorkspace", "api", "check_route"]
 
@@ -102,7 +103,7 @@ def _functions() -> tuple[DaqpApi | None, str]:
 
 def _layout_ok(functions: DaqpApi, default: Any) -> tuple[DaqpApi | None, str]:
     """The workspace's settings pointer (at the offset daqp_route.hpp declares) must lead to DAQP's defaults."""
-    lib = library()
+    lib = loader.library()
     if lib is None:
         return None, "no kernel"
     size = 136  # sizeof(DAQPSettings) in 0.11
@@ -163,7 +164,7 @@ def check_route(lib: ctypes.CDLL, functions: DaqpApi) -> str | None:
 @functools.cache
 def api() -> DaqpApi | None:
     """DAQP's C functions for the kernel, checked (module docstring); ``None``, with one warning, when declined."""
-    lib = library()
+    lib = loader.library()
     if lib is None:
         return None  # the kernel's own line says why
     functions, why = _functions()

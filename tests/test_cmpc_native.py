@@ -57,7 +57,11 @@ def python_terms(c: ConstrainedMPC, t: float, q: np.ndarray, v: np.ndarray):
     return q, v, g, raw
 
 
-def check_steps(fast: ConstrainedMPC, slow: ConstrainedMPC, states, n_exact_rows: int) -> dict[str, int]:
+def check_steps(
+    fast: ConstrainedMPC, slow: ConstrainedMPC, states, n_exact_rows: int, tol: float = 1e-9
+) -> dict[str, int]:
+    """Both paths on the same states and warm starts; ``tol``: of the applied solution (DAQP's, an active-set
+    solution, moves with the rows' round-off only)."""
     stages: dict[str, int] = {}
     for i, (q, v) in enumerate(states):
         t = 1e-3 * i
@@ -84,12 +88,12 @@ def check_steps(fast: ConstrainedMPC, slow: ConstrainedMPC, states, n_exact_rows
         assert fast.last is not None and slow.last is not None
         assert fast.last.status == slow.last.status, i
         stages[fast.last.status] = stages.get(fast.last.status, 0) + 1
-        np.testing.assert_allclose(fast.last.x, slow.last.x, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(fast.last.x, slow.last.x, rtol=tol, atol=tol)
         # the torque of the applied a₀, bit for bit: RNEA at the planned-from state, then the clip
         tau = pin.rnea(slow._model, slow._data, q_pred, v_pred, fast.a_cmd)
         np.testing.assert_array_equal(fast.tau_unclipped, tau)
         np.testing.assert_array_equal(tau_fast, np.clip(tau, fast.tau_min, fast.tau_max))
-        np.testing.assert_allclose(tau_fast, tau_slow, rtol=1e-9, atol=1e-7)
+        np.testing.assert_allclose(tau_fast, tau_slow, rtol=tol, atol=max(1e-7, 10.0 * tol))
     assert fast.stats.summary()["tau_excess"] == pytest.approx(slow.stats.summary()["tau_excess"], abs=1e-7)
     return stages
 
@@ -108,7 +112,9 @@ def test_kernel_step_is_the_python_step(planar, min_time, solver, delay, feedfor
     assert fast._native is not None and fast._native.knots  # a MinTimeReference: sampled in the kernel
     fast.reset(0.0, Q0, np.zeros(2))
     slow.reset(0.0, Q0, np.zeros(2))
-    stages = check_steps(fast, slow, states, fast._C.shape[0])
+    # ProxQP's solution is determined to its tolerance (eps_abs = 1e-6): it moves with the rows' round-off, and
+    # with its arrays' memory alignment (measured: other allocations in this loop move it by 1e-14 to 1e-6)
+    stages = check_steps(fast, slow, states, fast._C.shape[0], 1e-9 if solver == "daqp" else 1e-5)
     assert stages.get("unconstrained", 0) > 0 and stages.get("solved", 0) > 0
 
 

@@ -193,9 +193,19 @@ class ConstrainedMPC(StagedSolve):
         self._model, self._data = model, model.createData()
         self._build(solver)
         self.a_cmd, self.y, self.y_ref, self.v_ref, self.tau_unclipped = (np.zeros(n) for _ in range(5))
-        self.last: QPSolution | None = None
+        self._native: NativeStep | None = None
+        self.last = None
         self.stats = Stats()
         self._native = NativeStep.create(self) if native else None
+
+    @property
+    def last(self) -> QPSolution | None:
+        """The last step's applied solution (x, multipliers, iterations, status), ``None`` before the first step."""
+        return self._last if self._native is None else self._native.solution()
+
+    @last.setter
+    def last(self, sol: QPSolution | None) -> None:
+        self._last = sol
 
     @property
     def native(self) -> bool:

@@ -83,7 +83,10 @@ class NativeStep:
             self._keep += arrays
             a.ref_k, a.ref_h, a.ref_duration = ka.shape[0], float(h), float(c.reference.duration)
             a.times, a.knot_q, a.knot_v, a.knot_a, a.ref_start, a.ref_goal = (ptr(x) for x in arrays)
+        a.a_cmd, a.y, a.y_ref, a.v_ref = ptr(c.a_cmd), ptr(c.y), ptr(c.y_ref), ptr(c.v_ref)  # written in place
         self.args, self._p = a, ctypes.pointer(a)
+        self._last: QPSolution | None = None
+        self._stepped = False
         self.qp = self._compile_qp(c)
 
     def _compile_qp(self, c: ConstrainedMPC) -> tuple[daqp_c.DaqpWorkspace, daqp_c.DaqpWorkspace | None] | None:
@@ -112,9 +115,22 @@ class NativeStep:
         self.x[:] = x
         return bool(self.lib.mmpc_cmpc_state_rows_ok(self._p))
 
+    def solution(self) -> QPSolution | None:
+        """The last step's applied solution (:attr:`ConstrainedMPC.last`; ``None`` before a step), built from the
+        kernel's buffers when asked: the kernel's step leaves it there."""
+        if self._last is None and self._stepped:
+            a = self.args
+            if a.stage == 0:
+                self._last = QPSolution(self.x.copy(), np.zeros(0), 0, "unconstrained", 0.0)
+            else:
+                z = (self.z_full if a.applied == 2 else self.z_tau).copy()
+                self._last = QPSolution(self.x.copy(), z, a.qp_iter, Daqp._STATUS.get(a.qp_flag, "failed"), 0.0)
+        return self._last
+
     def __call__(self, c: ConstrainedMPC, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        t_start, c_start = time.perf_counter(), time.thread_time()
-        a, st, rec = self.args, c.stats, c.record_times
+        a, st, rec, prev = self.args, c.stats, c.record_times, c._prev
+        if rec:
+            t_start, c_start = time.perf_counter(), time.thread_time()
         self.q_in[:] = q
         self.v_in[:] = v
         if c.delay > 0.0:
@@ -127,15 +143,17 @@ class NativeStep:
             np.copyto(self.vel, ref.vel)
             np.copyto(self.acc, ref.acc)
         np.copyto(self.sent, c.sent)
-        a.delay, a.feedforward, a.has_prev = c.delay, c.feedforward == "mean", c._prev["x"] is not None
-        t_solve, c_solve = (time.perf_counter(), time.thread_time()) if rec else (0.0, 0.0)
-        prev = c._prev
+        a.delay, a.feedforward, a.has_prev = c.delay, c.feedforward == "mean", prev["x"] is not None
         if self.qp is not None:
             a.has_z_tau, a.has_z_full = prev["z_tau"] is not None, prev["z_full"] is not None
-        if self.lib.mmpc_cmpc_step(self._p) == 0:
+        if rec:
+            t_solve, c_solve = time.perf_counter(), time.thread_time()
+        self._last, self._stepped = None, True
+        qp = self.lib.mmpc_cmpc_step(self._p)  # with the compiled QP stage: the whole step, torque and outputs
+        if qp == 0:
             st.unconstrained += 1
-            sol = QPSolution(self.x.copy(), np.zeros(0), 0, "unconstrained", 0.0)
-        elif self.qp is not None:  # the QP stage ran in the kernel, and the torque: its counters and multipliers
+            prev["x"] = self.x_prev  # the kernel's copy of the plan (reset() sets None)
+        elif self.qp is not None:  # the QP stage ran in the kernel: its counters and multipliers
             st.iterations += a.iterations
             st.fallbacks += a.fallbacks
             st.cold_retries += a.cold_retries
@@ -143,28 +161,23 @@ class NativeStep:
                 st.torque_qp += 1
             else:
                 st.full_qp += 1
-            prev["z_tau"] = self.z_tau  # the kernel's buffers (reset() sets None: no warm start then)
+            prev["x"], prev["z_tau"] = self.x_prev, self.z_tau  # the kernel's buffers
             if a.has_z_full:
                 prev["z_full"] = self.z_full
-            z = (self.z_full if a.applied == 2 else self.z_tau).copy()
-            sol = QPSolution(self.x.copy(), z, a.qp_iter, Daqp._STATUS.get(a.qp_flag, "failed"), 0.0)
-        else:
+        else:  # the staged solve in Python (another solver than the compiled one), then the torque
             sol = c._solve_qp(self.g)
             self.x[:] = sol.x
             self.lib.mmpc_cmpc_torque(self._p)
+            self._last, prev["x"] = sol, sol.x
         if rec:
             st.solve_times.append(time.perf_counter() - t_solve)
             st.solve_cpu.append(time.thread_time() - c_solve)
         st.steps += 1
-        c.last, c._prev["x"] = sol, sol.x
-        self.x_prev[:] = sol.x
-        c.a_cmd[:] = sol.x[: c.n]
         st.tau_excess = max(st.tau_excess, a.excess)
-        c.y[:], c.y_ref[:], c.v_ref[:] = q, self.pos[0], self.vel[0]
         out = self.out.copy()
         c.sent = out
         if rec:
             st.step_times.append(time.perf_counter() - t_start)
             st.step_cpu.append(time.thread_time() - c_start)
-            st.active.append(sol.status != "unconstrained")
+            st.active.append(qp != 0)
         return out

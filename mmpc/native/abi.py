@@ -187,6 +187,7 @@ class CmpcStepArgs(ctypes.Structure):
         *_of(ADDR, "warm_idx", "z_tau", "z_full", "z0"),
         *_of(ctypes.c_int32, "warm_start", "has_z_tau", "has_z_full", "stage", "applied", "qp_flag", "qp_iter"),
         *_of(ctypes.c_int32, "iterations", "fallbacks", "cold_retries"),
+        *_of(ADDR, "a_cmd", "y", "y_ref", "v_ref"),
     ]
 
 

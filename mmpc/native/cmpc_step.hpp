@@ -65,7 +65,7 @@ namespace mmpc
     double * ref_pos; // (N + 1, n): the reference at t + kΔ (given, or written from the knots)
     double * ref_vel;
     double * ref_acc;
-    const double * x_prev;  // (nz,)
+    double * x_prev;        // (nz,): the previous plan, and this step's once the torque is written
     // outputs
     double * q;   // the state planned from (predicted)
     double * v;
@@ -106,6 +106,11 @@ namespace mmpc
     int32_t iterations;       // out: the step's QP iterations, every solve
     int32_t fallbacks;        // out: the step's QPs not solved
     int32_t cold_retries;     // out: the step's full QPs solved again cold
+    // written with the torque: the controller's outputs (ConstrainedMPC.a_cmd, y, y_ref, v_ref) and x_prev = x
+    double * a_cmd;           // (n,): x[:n]
+    double * y;               // (n,): q_in
+    double * y_ref;           // (n,): ref_pos[0]
+    double * v_ref;           // (n,): ref_vel[0]
   };
 
   namespace cmpc
@@ -231,7 +236,7 @@ namespace mmpc
       return true;
     }
 
-    // tau = RNEA(q, v, x[:n]), its excess over the limits and its clip.
+    // tau = RNEA(q, v, x[:n]), its excess over the limits and its clip; the outputs of the step.
     inline void torque(Robot & r, CmpcStepArgs & a)
     {
       const int n = a.n;
@@ -243,6 +248,10 @@ namespace mmpc
         a.out[j] = std::min(std::max(a.tau[j], a.tau_min[j]), a.tau_max[j]);
       }
       a.excess = excess;
+      for (int j = 0; j < n; ++j)
+        a.a_cmd[j] = a.x[j], a.y[j] = a.q_in[j], a.y_ref[j] = a.ref_pos[j], a.v_ref[j] = a.ref_vel[j];
+      for (int i = 0; i < n * a.nb; ++i)
+        a.x_prev[i] = a.x[i];
     }
   } // namespace cmpc
 

@@ -345,6 +345,7 @@ def test_daqp_route_declines_on_a_mismatch(planar, min_time, monkeypatch, caplog
             ctrl = ConstrainedMPC(planar, min_time, 26.0, 10.2, 20, 1e-3, 100.0, solver="daqp")
         assert ctrl.native and ctrl._native is not None and ctrl._native.qp is None
         assert any("DAQP's C API not used" in r.getMessage() and "differs" in r.getMessage() for r in caplog.records)
+        assert daqp_c.status().startswith("not used") and "differs" in daqp_c.status()  # mmpc doctor's line
         monkeypatch.setattr(Daqp, "_backend", real)
         daqp_c.api.cache_clear()
         monkeypatch.setattr(daqp_c.metadata, "version", lambda name: "0.12.0")
@@ -355,6 +356,6 @@ def test_daqp_route_declines_on_a_mismatch(planar, min_time, monkeypatch, caplog
     finally:
         monkeypatch.undo()
         daqp_c.api.cache_clear()
-    assert daqp_c.api() is not None
+    assert daqp_c.api() is not None and "C API: fl-cmpc's QP stage in the kernel" in daqp_c.status()
     other = ConstrainedMPC(planar, min_time, 26.0, 10.2, 20, 1e-3, 100.0, solver="proxsuite")
     assert other._native is not None and other._native.qp is None  # only DAQP is compiled

@@ -1,7 +1,8 @@
 """``mmpc doctor``: what this installation runs on, and the logging set-up of the ``mmpc`` command.
 
 The report names the versions of mmpc, Pinocchio, numpy and Python, whether the native kernel is used and
-why not (:func:`mmpc.native.status`), and which optional extras are importable.
+why not (:func:`mmpc.native.status`), whether fl-cmpc's QP stage runs in it on DAQP's C API
+(:func:`mmpc.native.daqp_c.status`), and which optional extras are importable.
 """
 
 from __future__ import annotations
@@ -44,6 +45,7 @@ def report() -> list[Line]:
 
     import mmpc
     from mmpc import native
+    from mmpc.native import daqp_c
 
     lines = [
         Line("mmpc", mmpc.__version__),
@@ -51,6 +53,7 @@ def report() -> list[Line]:
         Line("numpy", np.__version__),
         Line("python", f"{platform.python_version()} ({sys.executable})"),
         Line("kernel", native.status()),
+        Line("kernel qp", daqp_c.status()),
     ]
     for module, dist, purpose in EXTRAS:
         found = importlib.util.find_spec(module) is not None

@@ -49,9 +49,12 @@ mmpc/native/cmpc_step.hpp): the numeric work of a step around its QP in one call
 the reference's samples (when the reference offers ``constant_acceleration_knots``, as a
 :class:`~mmpc.plan.MinTimeReference` does; any other reference is sampled in Python), the delay prediction,
 CRBA, the nonlinear effects, the gradient, the rows' values and bounds, the unconstrained minimiser and its row
-test and, when it meets every row, the torque and its clip. A QP step then solves the torque-only and full QPs
-with the ``solver`` named (the same staged solve, in Python; the test of the torque-only solution on the state
-rows in the kernel) and makes one more call for the torque. It is the Python path (``native=False``,
+test and, when it meets every row, the torque and its clip. With ``solver = "daqp"`` a QP step stays in the same
+call: the staged solve's QP stage runs in the kernel on DAQP's C API (mmpc/native/cmpc_qp.hpp; the same solver
+as through its Python binding, the same solutions bit for bit, checked at first use: :mod:`mmpc.native.daqp_c`).
+With another ``solver`` (or when that check declines, with a warning) a QP step solves the torque-only and full
+QPs in Python (the same staged solve; the test of the torque-only solution on the state rows in the kernel) and
+makes one more call for the torque. It is the Python path (``native=False``,
 ``MMPC_NATIVE=0``, no kernel) bit for bit in the samples, the prediction, M, n, the bounds and the torque of a
 given a₀, and to round-off (~1e-15 relative) in the gradient, the unconstrained minimiser and the row products,
 whose sums run in another order than numpy's (tests/test_cmpc_native.py).

@@ -7,6 +7,10 @@ being the torque rows), ``_qp_tau``/``_qp_full`` (solvers; ``_qp_full`` None whe
 ``_prev`` (previous plan and duals), ``warm_start``, ``_nb``, ``_nz``, ``_block_of``, ``_shift``, ``stats``
 (with counters unconstrained, torque_qp, full_qp, iterations, fallbacks), ``_n_inputs`` (inputs per block)
 and ``_unconstrained_ok(x)``.
+
+fl-cmpc's kernel step runs the QP stage (:meth:`StagedSolve._solve_qp`) in compiled code when its solver is DAQP
+(mmpc/native/cmpc_qp.hpp, statement for statement: the same solves, counters and fallbacks); this class is its
+oracle (tests/test_cmpc_native.py) and the path of every other solver.
 """
 
 from __future__ import annotations

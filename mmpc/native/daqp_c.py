@@ -25,7 +25,7 @@ from mmpc.native import loader
 from mmpc.native.abi import DaqpApi
 from mmpc.native.loader import log
 
-__all__ = ["SUPPORTED", "DaqpWorkspace", "api", "check_route"]
+__all__ = ["SUPPORTED", "DaqpWorkspace", "api", "check_route", "status"]
 
 #: The daqp releases whose struct layouts daqp_route.hpp declares (major, minor).
 SUPPORTED = (0, 11)
@@ -39,9 +39,11 @@ _FUNCTIONS = {
     "free_ldp": "free_daqp_ldp",
 }
 _LOGGED: set[str] = set()
+_WHY: list[str] = []  # why the last api() declined
 
 
 def _decline(why: str) -> None:
+    _WHY[:] = [why]
     if why not in _LOGGED:
         _LOGGED.add(why)
         log.warning("DAQP's C API not used by the kernel: %s; fl-cmpc's QPs go through daqp's Python binding", why)
@@ -177,3 +179,12 @@ def api() -> DaqpApi | None:
         return None
     log.debug("DAQP's C API: %s", {f: hex(getattr(functions, f) or 0) for f in _FUNCTIONS})
     return functions
+
+
+def status() -> str:
+    """One line (``mmpc doctor``): whether fl-cmpc's QP stage runs in the kernel on DAQP's C API, or why not."""
+    if loader.library() is None:
+        return "not used: no kernel"
+    if api() is None:
+        return f"not used: {_WHY[0] if _WHY else 'declined'}; fl-cmpc's QPs go through daqp's Python binding"
+    return f"daqp {metadata.version('daqp')}'s C API: fl-cmpc's QP stage in the kernel (checked against the binding)"

@@ -359,3 +359,23 @@ def test_daqp_route_declines_on_a_mismatch(planar, min_time, monkeypatch, caplog
     assert daqp_c.api() is not None and "C API: fl-cmpc's QP stage in the kernel" in daqp_c.status()
     other = ConstrainedMPC(planar, min_time, 26.0, 10.2, 20, 1e-3, 100.0, solver="proxsuite")
     assert other._native is not None and other._native.qp is None  # only DAQP is compiled
+
+
+@kernel
+def test_daqp_workspace_setup_failure_is_an_error() -> None:
+    """DAQP's setup on an indefinite H fails (its exit flag -5): an error, the workspace freed, the process alive;
+    a solve through the kernel's route is the binding's on a small QP (KKT: H x + g + Cᵀ z = 0)."""
+    from mmpc.native import daqp_c
+
+    functions, lib = daqp_c.api(), native.library()
+    assert functions is not None and lib is not None
+    with pytest.raises(RuntimeError, match="exit flag -5"):
+        daqp_c.DaqpWorkspace(lib, functions, -np.eye(3), 3, 1e-6, 1000)
+    H, C = np.diag([2.0, 1.0]), np.eye(2)
+    ws = daqp_c.DaqpWorkspace(lib, functions, H, 2, 1e-6, 1000)
+    g = np.array([-4.0, 1.0])
+    x, z, _, flag = ws.solve(g, C, np.array([-1.0, -1.0]), np.array([1.0, 1.0]), None)
+    assert flag == 1
+    np.testing.assert_allclose(x, [1.0, -1.0])  # the unconstrained minimiser (2, -1) clipped on the first row
+    np.testing.assert_allclose(H @ x + g + C.T @ z, 0.0, atol=1e-12)
+    assert z[0] > 0.0 and z[1] == 0.0

@@ -104,6 +104,13 @@ namespace mmpc
       qp = daqp::Problem{n, m, 0, H.data(), f0.data(), C0.data(), hi.data(), lo.data(), sense.data(), nullptr, 0, 0};
       double t = 0.0;
       const int flag = api.setup_main(&qp, work, &t, 0);
+      if (flag < 0)  // setup freed its workspace and let go of the settings it did not allocate (ours): free both
+      {
+        std::free(s);
+        std::free(work);
+        work = nullptr;
+        return flag;
+      }
       *settings() = saved;
       return flag;
     }

@@ -187,9 +187,9 @@ def test_kernel_closed_loop_is_the_python_loop(planar, min_time) -> None:
         rec = simulate(ArmPlant(planar), ctrl, Q0, np.zeros(2), SimSettings(dt=1e-3, duration=0.8, integrator="rk4"))
         runs.append((rec, ctrl.stats.summary()))
     (a, sa), (b, sb) = runs
-    assert {k: sa[k] for k in ("unconstrained", "torque_qp", "full_qp", "fallbacks")} == {
-        k: sb[k] for k in ("unconstrained", "torque_qp", "full_qp", "fallbacks")
-    }
+    counters = ("steps", "unconstrained", "torque_qp", "full_qp", "fallbacks", "cold_retries", "iterations")
+    assert {k: sa[k] for k in counters} == {k: sb[k] for k in counters}  # the run summary's, QP stage compiled
+    assert sa["tau_excess"] == pytest.approx(sb["tau_excess"], abs=1e-9)
     assert sa["torque_qp"] > 0
     np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-9)
     np.testing.assert_allclose(a.tau, b.tau, rtol=0, atol=1e-6)

@@ -2,8 +2,9 @@
 // object owns every buffer): the reference's samples (a MinTimeReference's knots), the delay prediction (RK4 of ABA), M = CRBA, n = nonLinearEffects, the condensed
 // gradient, the torque rows' values, every row's bounds (speed, position, the viability rows), the unconstrained
 // minimiser -H⁻¹ g and its row test, and when that meets every row, tau = RNEA(q, v, a₀) and its clip. When it
-// does not, the caller solves the QPs with the spec's solver (Python; mmpc_cmpc_state_rows_ok tests the torque-only
-// QP's solution on the other rows) and calls mmpc_cmpc_torque for the torque.
+// does not, either the QP stage runs here too (cmpc_qp.hpp, DAQP's C API: qp_tau set) or the caller solves the
+// QPs with the spec's solver (Python; mmpc_cmpc_state_rows_ok tests the torque-only QP's solution on the other
+// rows) and calls mmpc_cmpc_torque for the torque.
 // The elementwise arithmetic follows the Python path's operation order (no fused multiply-add: -ffp-contract=off)
 // and CRBA/nonLinearEffects/ABA/RNEA are libpinocchio's instantiations, so the prediction, M, n, the bounds and
 // the torque of a given a₀ are the Python path's bit for bit; the gradient's and H⁻¹ g's sums are in another
@@ -64,7 +65,7 @@ namespace mmpc
     double * ref_pos; // (N + 1, n): the reference at t + kΔ (given, or written from the knots)
     double * ref_vel;
     double * ref_acc;
-    const double * x_prev;  // (nz,)
+    double * x_prev;        // (nz,): the previous plan, and this step's once the torque is written
     // outputs
     double * q;   // the state planned from (predicted)
     double * v;
@@ -88,6 +89,28 @@ namespace mmpc
     const double * knot_a;    // (ref_k, n)
     const double * ref_start; // (n,)
     const double * ref_goal;  // (n,)
+    // the QP stage in the kernel (cmpc_qp.hpp: mmpc_cmpc_step runs it), or qp_tau = null: the caller solves the QPs
+    void * qp_tau;            // a DaqpQP of nz rows (daqp_route.hpp)
+    void * qp_full;           // a DaqpQP of m rows, null: no state rows
+    const int32_t * warm_idx; // (nz,): the shifted warm start's index of the torque rows (StagedSolve._warm_index)
+    double * z_tau;           // (nz,): the torque-only QP's multipliers (in: the previous ones, out: this step's)
+    double * z_full;          // (m,): the full QP's
+    double * z0;              // (m,): scratch, the shifted multipliers
+    int32_t warm_start;       // start from the previous plan (StagedSolve.warm_start)
+    int32_t has_z_tau;        // in/out: z_tau holds multipliers
+    int32_t has_z_full;       // in/out
+    int32_t stage;            // out: 0 no QP, 1 settled by the torque-only QP, 2 by the full QP (or its fallback)
+    int32_t applied;          // out: the solution in x, 1 the torque-only QP's, 2 the full QP's
+    int32_t qp_flag;          // out: DAQP's exit flag of the applied solution
+    int32_t qp_iter;          // out: its iterations
+    int32_t iterations;       // out: the step's QP iterations, every solve
+    int32_t fallbacks;        // out: the step's QPs not solved
+    int32_t cold_retries;     // out: the step's full QPs solved again cold
+    // written with the torque: the controller's outputs (ConstrainedMPC.a_cmd, y, y_ref, v_ref) and x_prev = x
+    double * a_cmd;           // (n,): x[:n]
+    double * y;               // (n,): q_in
+    double * y_ref;           // (n,): ref_pos[0]
+    double * v_ref;           // (n,): ref_vel[0]
   };
 
   namespace cmpc
@@ -213,7 +236,7 @@ namespace mmpc
       return true;
     }
 
-    // tau = RNEA(q, v, x[:n]), its excess over the limits and its clip.
+    // tau = RNEA(q, v, x[:n]), its excess over the limits and its clip; the outputs of the step.
     inline void torque(Robot & r, CmpcStepArgs & a)
     {
       const int n = a.n;
@@ -225,6 +248,10 @@ namespace mmpc
         a.out[j] = std::min(std::max(a.tau[j], a.tau_min[j]), a.tau_max[j]);
       }
       a.excess = excess;
+      for (int j = 0; j < n; ++j)
+        a.a_cmd[j] = a.x[j], a.y[j] = a.q_in[j], a.y_ref[j] = a.ref_pos[j], a.v_ref[j] = a.ref_vel[j];
+      for (int i = 0; i < n * a.nb; ++i)
+        a.x_prev[i] = a.x[i];
     }
   } // namespace cmpc
 

@@ -91,3 +91,19 @@ def safe_line(tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = tmp_path_factory.mktemp("safe_line") / "thesis_mmr_6dof_safe_line.toml"
     path.write_text(unshaped_safe_text())
     return path
+
+
+@pytest.fixture
+def turntable(tmp_path: Path):  # type: ignore[no-untyped-def]
+    """A one-joint turntable (a 2 kg point 0.5 m from the axis: I = 0.5 kg m²; |τ| ≤ 5 N m, i.e. 10 rad/s² of
+    deceleration at the torque limit; |v| ≤ 4 rad/s; q in [-10, 1] rad), for fl-cmpc's viability rows."""
+    from mmpc.robot import load_robot
+
+    path = tmp_path / "turntable.urdf"
+    path.write_text(
+        '<robot name="t"><link name="base"/><joint name="j" type="revolute"><parent link="base"/><child link="arm"/>'
+        '<axis xyz="0 0 1"/><limit lower="-10" upper="1" effort="5" velocity="4"/></joint><link name="arm">'
+        '<inertial><origin xyz="0.5 0 0"/><mass value="2"/><inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/>'
+        "</inertial></link></robot>"
+    )
+    return load_robot(str(path), load_visuals=False)

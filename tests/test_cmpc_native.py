@@ -119,17 +119,10 @@ def test_kernel_step_is_the_python_step(planar, min_time, solver, delay, feedfor
 
 
 @kernel
-def test_kernel_step_with_viability_rows(tmp_path: Path) -> None:
+def test_kernel_step_with_viability_rows(turntable) -> None:
     """The turntable of test_near_limit.py (q_max = 1 rad, 10 rad/s² at its torque limit) with its viability rows:
     the rows linearized at the previous plan, the same in both paths (their norm to round-off)."""
-    path = tmp_path / "turntable.urdf"
-    path.write_text(
-        '<robot name="t"><link name="base"/><joint name="j" type="revolute"><parent link="base"/><child link="arm"/>'
-        '<axis xyz="0 0 1"/><limit lower="-10" upper="1" effort="5" velocity="4"/></joint><link name="arm">'
-        '<inertial><origin xyz="0.5 0 0"/><mass value="2"/><inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/>'
-        "</inertial></link></robot>"
-    )
-    robot = load_robot(str(path), load_visuals=False)
+    robot = turntable
     kw = {"brake_acceleration": 8.0, "solver": "daqp", "delay": 1e-3}
     fast = ConstrainedMPC(robot, JointSetpoint([0.999]), 400.0, 40.0, 20, 1e-3, 5.0, **kw)
     slow = ConstrainedMPC(robot, JointSetpoint([0.999]), 400.0, 40.0, 20, 1e-3, 5.0, native=False, **kw)
@@ -232,17 +225,6 @@ def python_qp_stage(ctrl: ConstrainedMPC) -> ConstrainedMPC:
     return ctrl
 
 
-def turntable(tmp_path: Path):
-    path = tmp_path / "turntable.urdf"
-    path.write_text(
-        '<robot name="t"><link name="base"/><joint name="j" type="revolute"><parent link="base"/><child link="arm"/>'
-        '<axis xyz="0 0 1"/><limit lower="-10" upper="1" effort="5" velocity="4"/></joint><link name="arm">'
-        '<inertial><origin xyz="0.5 0 0"/><mass value="2"/><inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/>'
-        "</inertial></link></robot>"
-    )
-    return load_robot(str(path), load_visuals=False)
-
-
 def same_steps(fast: ConstrainedMPC, slow: ConstrainedMPC, states) -> None:
     """Both controllers called on the same states: the torque, the applied solution (x, z, iterations, status) and
     every counter equal, bit for bit, step by step."""
@@ -281,11 +263,11 @@ def test_compiled_qp_stage_is_the_python_staged_solve(planar, min_time, delay) -
 
 
 @kernel
-def test_compiled_qp_stage_fallbacks_and_cold_retries(tmp_path: Path) -> None:
+def test_compiled_qp_stage_fallbacks_and_cold_retries(turntable) -> None:
     """The turntable with its viability rows, at states beyond its speed limit (4 rad/s; 10 rad/s² at the torque
     limit cannot bring 6 rad/s back within a step): infeasible full QPs, their cold retries and the fallback to the
     torque-only solution, in the kernel as in Python, step by step."""
-    robot = turntable(tmp_path)
+    robot = turntable
     kw = {"brake_acceleration": 8.0, "solver": "daqp"}
     fast = ConstrainedMPC(robot, JointSetpoint([0.999]), 400.0, 40.0, 20, 1e-3, 5.0, **kw)
     slow = python_qp_stage(ConstrainedMPC(robot, JointSetpoint([0.999]), 400.0, 40.0, 20, 1e-3, 5.0, **kw))

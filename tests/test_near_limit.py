@@ -176,7 +176,7 @@ def test_fast_cmpc_on_the_6dof_arm_settles_near_its_free_path_bound() -> None:
     assert max(m["max_abs_v"]) <= 10.0 and m["exceeds_velocity_limits"] is None
 
 
-def test_viability_rows_hold_the_position_limit_over_the_braking_horizon(tmp_path: Path) -> None:
+def test_viability_rows_hold_the_position_limit_over_the_braking_horizon(turntable) -> None:
     """A turntable (|τ| ≤ 5 N m on I = 0.5 kg m²: 10 rad/s² of deceleration, |v| ≤ 4 rad/s) sent to 0.999 rad with
     q_max = 1 rad: braking from 4 rad/s takes 0.8 rad, far beyond a 20 ms horizon, so the position rows alone overrun
     the limit (by 0.40 rad, bench/near_limit.py brake); the viability rows at 80 % of the deceleration hold it."""
@@ -184,14 +184,7 @@ def test_viability_rows_hold_the_position_limit_over_the_braking_horizon(tmp_pat
     from mmpc.plan.trajectory import JointSetpoint
     from mmpc.sim import ArmPlant, SimSettings, simulate
 
-    path = tmp_path / "turntable.urdf"
-    path.write_text(
-        '<robot name="t"><link name="base"/><joint name="j" type="revolute"><parent link="base"/><child link="arm"/>'
-        '<axis xyz="0 0 1"/><limit lower="-10" upper="1" effort="5" velocity="4"/></joint><link name="arm">'
-        '<inertial><origin xyz="0.5 0 0"/><mass value="2"/><inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/>'
-        "</inertial></link></robot>"
-    )
-    robot = load_robot(str(path), load_visuals=False)
+    robot = turntable
     peak = {}
     for brake in (None, 8.0):
         ctrl = ConstrainedMPC(robot, JointSetpoint([0.999]), 400.0, 40.0, 20, 1e-3, 5.0, brake_acceleration=brake)

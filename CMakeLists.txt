@@ -8,7 +8,7 @@
 cmake_minimum_required(VERSION 3.18)
 project(mmpc_native LANGUAGES CXX)
 
-# Flags that matter for the results, as in mmpc/native/build.py: -O2 (no -O3), no fused multiply-add (the
+# Flags that matter for the results, as in mmpc/native/build.py: -O3, no fused multiply-add (the
 # x86-64 wheel's library is built for the baseline ISA, which has none), C++17.
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -16,7 +16,7 @@ set(CMAKE_CXX_EXTENSIONS OFF)
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
-set(CMAKE_CXX_FLAGS_RELEASE "-O2 -DNDEBUG")
+set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 
 # The pin wheel's cmeel prefix (headers, libpinocchio_default, pinocchioConfig.cmake) in the build environment.
 find_package(Python COMPONENTS Interpreter REQUIRED)

@@ -97,6 +97,9 @@ def test_copied_model_gives_pinocchios_rnea_aba_and_crba_bit_for_bit(name):
         tau, ddq = copy.rnea_aba(q, v, a)
         assert np.array_equal(tau, pin.rnea(model, data, q, v, a))
         assert np.array_equal(ddq, pin.aba(model, data, q, v, tau))
+        M, tau = copy.crba_rnea(q, v, a)  # a base's step: CRBA and RNEA on one forward sweep
+        assert np.array_equal(M, pin.crba(model, data, q))
+        assert np.array_equal(tau, pin.rnea(model, data, q, v, a))
 
 
 def test_copies_are_checked_once_per_content_and_never_shared(monkeypatch):

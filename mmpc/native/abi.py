@@ -21,7 +21,7 @@ __all__ = [
     "ptr",
 ]
 
-ABI_VERSION = 13
+ABI_VERSION = 14
 
 ADDR = ctypes.c_void_p  # float64 arrays pass as addresses (ndarray.ctypes.data: ~20x cheaper than data_as)
 

@@ -73,7 +73,9 @@ namespace mmpc
     const double thd = v[2];
     w.acc[0] = -thd * v[1];
     w.acc[1] = thd * v[0];
-    const double * M = crba_upper(r, q).data(); // column-major, upper triangle: M(i, k) = M[min + max * n]
+    // M's upper triangle (column-major: M(i, k) = M[min + max * n]) and h = RNEA(q, v, Sdot eta) in one sweep
+    const double * M = r.pass.crba_rnea(r.model, r.data, q, v, w.acc).data();
+    const VectorXd & h = r.data.tau;
     const int * rows = w.rows.data();
     const int * st = w.start.data();
     double * MS = w.MS.data();
@@ -116,7 +118,6 @@ namespace mmpc
         }
         w.Mb(a, b) = s;
       }
-    const VectorXd & h = rnea(r, q, v, w.acc);
     for (int a = 0; a < m; ++a)
     {
       double s = 0.0;

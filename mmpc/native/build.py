@@ -56,8 +56,10 @@ DEFINES = (
 #: -ffp-contract=off: no fused multiply-add in shared_pass.hpp, as in the x86-64 wheel's library (built for the
 #: baseline ISA, which has none). Where the library itself was built with contraction (aarch64), the kernel would
 #: round differently: NativeRobot's check then finds its shared sweep not bit-equal to the library and mmpc runs
-#: its Python loop. -O3 measured no faster than -O2.
-FLAGS = ("-O2", "-ffp-contract=off", "-std=c++17", "-fPIC", "-shared")
+#: its Python loop. -O3: the header-compiled CRBA of a base's step (shared_pass.hpp crba_rnea) is ~10 % faster than at
+#: -O2 (at -O2 it was slower than the library's compiled crba + rnea); the bits are the same (no contraction, no
+#: reassociation at either level: every bit-for-bit test holds).
+FLAGS = ("-O3", "-ffp-contract=off", "-std=c++17", "-fPIC", "-shared")
 
 
 #: The Pinocchio versions shared_pass.hpp was verified on (restating 4.1's rnea/aba steps); CMakeLists.txt too.

@@ -125,6 +125,13 @@ class NativeRobot:
         self.lib.mmpc_rnea_aba(self.handle, ptr(self._q(q)), ptr(v), ptr(a), ptr(tau), ptr(ddq))
         return tau, ddq
 
+    def crba_rnea(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``crba(q)`` and ``rnea(q, v, a)`` in one sweep (shared_pass.hpp, a base's step) [kg m², N m]."""
+        v, a = (np.ascontiguousarray(u, dtype=float).reshape(self.nv) for u in (v, a))
+        M, tau = np.empty((self.nv, self.nv)), np.empty(self.nv)
+        self.lib.mmpc_crba_rnea(self.handle, ptr(self._q(q)), ptr(v), ptr(a), ptr(M), ptr(tau))
+        return M, tau
+
     def crba(self, q: np.ndarray) -> np.ndarray:
         """Pinocchio's CRBA on the copy, both triangles [kg m²]."""
         out = np.empty((self.nv, self.nv))

@@ -71,7 +71,7 @@ extern "C" {
 // Bumped whenever a signature or the FusedArgs layout changes (checked by the Python loader).
 int mmpc_abi_version()
 {
-  return 13;
+  return 14;
 }
 
 // njoints bodies after the universe; per joint: parent index, kind (0-2 RX RY RZ, 3 revolute about axis,
@@ -176,6 +176,19 @@ void mmpc_rnea_aba(void * robot, const double * q, const double * v, const doubl
   r.pass.forward(r.model, r.data, CMap(q, r.model.nq), CMap(v, n), &ac);
   Map(tau, n) = r.pass.rnea_backward(r.model, r.data, ac);
   Map(a, n) = r.pass.aba_rest(r.model, r.data, CMap(tau, n));
+}
+
+// M(q) (both triangles) and tau = RNEA(q, v, a) in one sweep (shared_pass.hpp crba_rnea, what a base's step
+// runs): equal to mmpc_crba and mmpc_rnea bit for bit.
+void mmpc_crba_rnea(void * robot, const double * q, const double * v, const double * a, double * M, double * tau)
+{
+  Robot & r = *static_cast<Robot *>(robot);
+  const int n = r.model.nv;
+  const CMap ac(a, n);
+  r.pass.crba_rnea(r.model, r.data, CMap(q, r.model.nq), CMap(v, n), ac);
+  r.data.M.triangularView<Eigen::StrictlyLower>() = r.data.M.transpose().triangularView<Eigen::StrictlyLower>();
+  Eigen::Map<Eigen::MatrixXd>(M, n, n) = r.data.M;
+  Map(tau, n) = r.data.tau;
 }
 
 // The joint-space inertia M(q) (nv x nv, row-major = column-major: symmetric), both triangles filled.
@@ -382,6 +395,24 @@ void mmpc_floor_crba_rnea(
     {
       out[i] = crba(P, q)(0, 0);
       Map(out + n_steps, n) = rnea(P, q, v, a);
+    }
+  }
+}
+
+// The same work as mmpc_floor_crba_rnea through shared_pass.hpp crba_rnea (what a base's step runs): one sweep
+// for both, M's upper triangle only.
+void mmpc_floor_crba_rnea_shared(
+  void * robot, int64_t n_steps, int32_t reps, const double * qs, const double * vs, const double * as, double * out)
+{
+  Robot & P = *static_cast<Robot *>(robot);
+  const int nq = P.model.nq, n = P.model.nv;
+  for (int64_t i = 0; i < n_steps; ++i)
+  {
+    const CMap q(qs + i * nq, nq), v(vs + i * n, n), a(as + i * n, n);
+    for (int32_t j = 0; j < reps; ++j)
+    {
+      out[i] = P.pass.crba_rnea(P.model, P.data, q, v, a)(0, 0);
+      Map(out + n_steps, n) = P.data.tau;
     }
   }
 }

@@ -171,6 +171,7 @@ def _declare(lib: ctypes.CDLL) -> ctypes.CDLL:
     for name in ("mmpc_rnea", "mmpc_aba", "mmpc_aba_lean"):
         getattr(lib, name).argtypes = [ctypes.c_void_p, ADDR, ADDR, ADDR, ADDR]
     lib.mmpc_rnea_aba.argtypes = [ctypes.c_void_p, ADDR, ADDR, ADDR, ADDR, ADDR]
+    lib.mmpc_crba_rnea.argtypes = [ctypes.c_void_p, ADDR, ADDR, ADDR, ADDR, ADDR]
     lib.mmpc_fused_run.restype = ctypes.c_int64
     lib.mmpc_fused_run.argtypes = [ctypes.POINTER(FusedArgs)]
     lib.mmpc_floor.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int64, ctypes.c_int32, ADDR, ADDR, ADDR, ADDR]
@@ -181,6 +182,7 @@ def _declare(lib: ctypes.CDLL) -> ctypes.CDLL:
     lib.mmpc_base_track_run.restype = ctypes.c_int64
     lib.mmpc_base_track_run.argtypes = [ctypes.POINTER(BaseTrackArgs)]
     lib.mmpc_floor_crba_rnea.argtypes = [ctypes.c_void_p, ctypes.c_int64, ctypes.c_int32, ADDR, ADDR, ADDR, ADDR]
+    lib.mmpc_floor_crba_rnea_shared.argtypes = lib.mmpc_floor_crba_rnea.argtypes
     lib.mmpc_plant_step.argtypes = [ctypes.POINTER(PlantStepArgs)]
     lib.mmpc_base_batch_run.argtypes = [ctypes.POINTER(BaseBatchArgs)]
     lib.mmpc_cmpc_step.restype = ctypes.c_int

@@ -18,6 +18,7 @@
 
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/algorithm/aba.hpp>
+#include <pinocchio/algorithm/crba.hpp>
 
 #include <vector>
 
@@ -83,8 +84,9 @@ namespace mmpc
     }
 
     // ABA's first pass (AbaLocalConventionForwardStep1); with a_cmd, RNEA's forward step interleaved
-    // (RneaForwardStep: the same liMi, v, h and v x* h, then its own a and f).
-    template<typename Q, typename V, typename A = Eigen::VectorXd>
+    // (RneaForwardStep: the same liMi, v, h and v x* h, then its own a and f). With for_crba, CRBA's forward step
+    // (CrbaLocalConventionForwardStep: the same liMi, then Ycrb = the body inertia) in place of ABA's Yaba.
+    template<bool for_crba = false, typename Q, typename V, typename A = Eigen::VectorXd>
     void forward(const Model & model, Data & data, const Q & q, const V & v, const A * a_cmd = nullptr)
     {
       data.v[0].setZero();
@@ -101,7 +103,10 @@ namespace mmpc
           if (parent > 0)
             data.v[i] += data.liMi[i].actInv(data.v[parent]);
           data.a_gf[i] = jd.c() + (data.v[i] ^ jd.v());
-          data.Yaba[i] = model.inertias[i].matrix();
+          if constexpr (for_crba)
+            data.Ycrb[i] = model.inertias[i];
+          else
+            data.Yaba[i] = model.inertias[i].matrix();
           data.h[i] = model.inertias[i] * data.v[i];
           data.f[i] = data.v[i].cross(data.h[i]);
           if (a_cmd)
@@ -133,6 +138,32 @@ namespace mmpc
       }
       data.tau.array() += model.armature.array() * a_cmd.array();
       return data.tau;
+    }
+
+    // CRBA (LOCAL convention: M's upper triangle, as pinocchio::crba fills it) and RNEA(q, v, a_cmd) on one forward
+    // sweep: crbaLocalConvention's two passes and rnea's, their backward steps interleaved joint by joint (each
+    // touches only its own outputs: Ycrb, Fcrb, M; f, tau), then both armature terms. M (upper) and data.tau equal
+    // pin.crba's and pin.rnea's bit for bit (tests/test_native_structured.py). Returns data.M.
+    template<typename Q, typename V, typename A>
+    const Eigen::MatrixXd & crba_rnea(const Model & model, Data & data, const Q & q, const V & v, const A & a_cmd)
+    {
+      using CrbaBackward = pinocchio::impl::CrbaLocalConventionBackwardStep<double, 0,
+        pinocchio::JointCollectionDefaultTpl>;
+      forward<true>(model, data, q, v, &a_cmd);
+      data.tau.setZero();
+      for (int i = model.njoints - 1; i > 0; --i)
+      {
+        with_joint(kinds[i - 1], model.joints[i], data.joints[i], [&](const auto & jm, auto & jd) {
+          const auto parent = model.parents[i];
+          jm.JointMappedVelocitySelector(data.tau) += jd.S().transpose() * f[i];
+          if (parent > 0)
+            f[parent] += data.liMi[i].act(f[i]);
+          CrbaBackward::algo_impl(jm, jd, model, data);
+        });
+      }
+      data.tau.array() += model.armature.array() * a_cmd.array();
+      data.M.diagonal() += model.armature;
+      return data.M;
     }
 
     // ABA's backward pass and second forward pass (AbaLocalConventionBackwardStep, ForwardStep2 up to ddq)

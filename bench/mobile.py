@@ -13,7 +13,8 @@ CPU time, µs per step, ratios paired by repetition:
   a zero torque.
 * floor C++: exactly the Pinocchio calls of a step, 4 × (crba + rnea) on the coupled model (RK4: the reduced
   dynamics M̄ = SᵀMS, V̄ = Sᵀ RNEA at each stage), on the run's states, in one C++ loop (``mmpc_floor_crba_rnea``);
-  floor Python: the same 8 calls from Python (``pin.crba``, ``pin.rnea``).
+  floor Python: the same 8 calls from Python (``pin.crba``, ``pin.rnea``). Beside it, the same work as the step
+  does it (mmpc/native/shared_pass.hpp ``crba_rnea``: one forward sweep for each crba + rnea, the same bits).
 * MuJoCo (optional): a model of the same robot from the same URDF (physically valid inertias; a planar root of two
   slide joints and a hinge) stepping freely under zero torque with its RK4 (no contacts, hence no rolling
   constraint: 11 free velocities instead of 8): what a general engine's step of this robot costs.
@@ -151,6 +152,13 @@ def runners(parts: dict[str, Any]) -> tuple[dict[str, Runner], int]:
             return None
 
         out_runners["floor C++: 4 x (crba + rnea)"] = floor_cpp
+
+        def floor_shared() -> object:  # the same 8 calls as the step runs them: one sweep per crba + rnea
+            ptrs = [native.ptr(x) for x in (qs, vs, acc, out)]
+            robot.lib.mmpc_floor_crba_rnea_shared(robot.handle, steps, 4, *ptrs)
+            return None
+
+        out_runners["C++ crba + rnea sharing one sweep (x 4)"] = floor_shared
     return out_runners, steps
 
 

@@ -381,40 +381,38 @@ void mmpc_floor_shared(
   }
 }
 
-// The floor of a base's step (bench/mobile.py): at each given state, `reps` times crba + rnea on the whole model
-// (the reduced dynamics' Pinocchio calls: RK4 evaluates them 4 times a step), nothing else.
+namespace
+{
+  // The floor of a base's step (bench/mobile.py): at each given state, `reps` times crba + rnea on the whole model
+  // (the reduced dynamics' Pinocchio calls: RK4 evaluates them 4 times a step), nothing else; `shared`: the same
+  // work as the step runs it (shared_pass.hpp crba_rnea: one sweep for both, M's upper triangle only).
+  void floor_crba_rnea(
+    Robot & P, bool shared, int64_t n_steps, int32_t reps, const double * qs, const double * vs, const double * as,
+    double * out)
+  {
+    const int nq = P.model.nq, n = P.model.nv;
+    for (int64_t i = 0; i < n_steps; ++i)
+    {
+      const CMap q(qs + i * nq, nq), v(vs + i * n, n), a(as + i * n, n);
+      for (int32_t j = 0; j < reps; ++j)
+      {
+        out[i] = (shared ? P.pass.crba_rnea(P.model, P.data, q, v, a) : crba(P, q))(0, 0);
+        Map(out + n_steps, n) = shared ? P.data.tau : rnea(P, q, v, a);
+      }
+    }
+  }
+} // namespace
+
 void mmpc_floor_crba_rnea(
   void * robot, int64_t n_steps, int32_t reps, const double * qs, const double * vs, const double * as, double * out)
 {
-  Robot & P = *static_cast<Robot *>(robot);
-  const int nq = P.model.nq, n = P.model.nv;
-  for (int64_t i = 0; i < n_steps; ++i)
-  {
-    const CMap q(qs + i * nq, nq), v(vs + i * n, n), a(as + i * n, n);
-    for (int32_t j = 0; j < reps; ++j)
-    {
-      out[i] = crba(P, q)(0, 0);
-      Map(out + n_steps, n) = rnea(P, q, v, a);
-    }
-  }
+  floor_crba_rnea(*static_cast<Robot *>(robot), false, n_steps, reps, qs, vs, as, out);
 }
 
-// The same work as mmpc_floor_crba_rnea through shared_pass.hpp crba_rnea (what a base's step runs): one sweep
-// for both, M's upper triangle only.
 void mmpc_floor_crba_rnea_shared(
   void * robot, int64_t n_steps, int32_t reps, const double * qs, const double * vs, const double * as, double * out)
 {
-  Robot & P = *static_cast<Robot *>(robot);
-  const int nq = P.model.nq, n = P.model.nv;
-  for (int64_t i = 0; i < n_steps; ++i)
-  {
-    const CMap q(qs + i * nq, nq), v(vs + i * n, n), a(as + i * n, n);
-    for (int32_t j = 0; j < reps; ++j)
-    {
-      out[i] = P.pass.crba_rnea(P.model, P.data, q, v, a)(0, 0);
-      Map(out + n_steps, n) = P.data.tau;
-    }
-  }
+  floor_crba_rnea(*static_cast<Robot *>(robot), true, n_steps, reps, qs, vs, as, out);
 }
 
 // What mmpc/native/__init__.py checks before it uses this library (a mismatch: the library is not used): the ABI

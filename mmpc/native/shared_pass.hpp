@@ -121,10 +121,18 @@ namespace mmpc
       }
     }
 
+    struct NoStep
+    {
+      template<typename JM, typename JD>
+      void operator()(const JM &, JD &) const
+      {
+      }
+    };
+
     // RNEA's backward pass (RneaBackwardStep) and the rotor inertia after forward(..., &a_cmd): the torques
-    // into data.tau.
-    template<typename A>
-    const Eigen::VectorXd & rnea_backward(const Model & model, Data & data, const A & a_cmd)
+    // into data.tau. `also(jm, jd)`: another algorithm's backward step at each joint, after RNEA's.
+    template<typename A, typename Also = NoStep>
+    const Eigen::VectorXd & rnea_backward(const Model & model, Data & data, const A & a_cmd, Also && also = {})
     {
       data.tau.setZero();
       for (int i = model.njoints - 1; i > 0; --i)
@@ -134,6 +142,7 @@ namespace mmpc
           jm.JointMappedVelocitySelector(data.tau) += jd.S().transpose() * f[i];
           if (parent > 0)
             f[parent] += data.liMi[i].act(f[i]);
+          also(jm, jd);
         });
       }
       data.tau.array() += model.armature.array() * a_cmd.array();
@@ -150,18 +159,9 @@ namespace mmpc
       using CrbaBackward = pinocchio::impl::CrbaLocalConventionBackwardStep<double, 0,
         pinocchio::JointCollectionDefaultTpl>;
       forward<true>(model, data, q, v, &a_cmd);
-      data.tau.setZero();
-      for (int i = model.njoints - 1; i > 0; --i)
-      {
-        with_joint(kinds[i - 1], model.joints[i], data.joints[i], [&](const auto & jm, auto & jd) {
-          const auto parent = model.parents[i];
-          jm.JointMappedVelocitySelector(data.tau) += jd.S().transpose() * f[i];
-          if (parent > 0)
-            f[parent] += data.liMi[i].act(f[i]);
-          CrbaBackward::algo_impl(jm, jd, model, data);
-        });
-      }
-      data.tau.array() += model.armature.array() * a_cmd.array();
+      rnea_backward(model, data, a_cmd, [&](const auto & jm, auto & jd) {
+        CrbaBackward::algo_impl(jm, jd, model, data);
+      });
       data.M.diagonal() += model.armature;
       return data.M;
     }

@@ -153,14 +153,19 @@ class IOTracking:
     def __call__(self, t: float, q: np.ndarray, w: np.ndarray) -> np.ndarray:
         return self.wheel_torques(t, q, w)
 
-    def tracking_terms(self) -> TrackingTerms | None:
-        """The controller as plain terms for a kernel that runs it (mmpc.sim.native_base): a bare base (no other
-        joints), the closed-form point output of a differential drive, a PD law, a straight-line reference;
-        ``None`` otherwise, and in a subclass (of this class, of the linearization, the law or the reference) that
-        overrides a method the kernel replaces."""
+    def tracking_terms(self, other_joints: bool = False) -> TrackingTerms | None:
+        """The controller as plain terms for a kernel that runs it (mmpc.sim.native_base): the closed-form point
+        output of a differential drive, a PD law, a straight-line reference; ``None`` otherwise, and in a subclass (of
+        this class, of the linearization, the law or the reference) that overrides a method the kernel replaces.
+
+        Args:
+            other_joints: the caller gives the other joints' accelerations (``wheel_torques``'s ``joint_acc``: the
+                coupled computed torque of :class:`~mmpc.control.mobile_manipulator.MobileManipulatorController`),
+                so a base with other joints (an arm) is run too; without it only a bare base is (the default hold
+                law of the other joints, :meth:`hold_acceleration`, is Python's)."""
         cls, io = type(self), self.io
         names = ("__call__", "command", "wheel_torques", "hold_acceleration")
-        if any(getattr(cls, n) is not getattr(IOTracking, n) for n in names) or self.n_other:
+        if any(getattr(cls, n) is not getattr(IOTracking, n) for n in names) or (self.n_other and not other_joints):
             return None
         io_names = ("output", "output_velocity", "wheel_inputs", "wheel_torques", "decoupling_matrix")
         if any(getattr(type(io), n) is not getattr(IOLinearization, n) for n in io_names):

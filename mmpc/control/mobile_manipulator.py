@@ -42,12 +42,12 @@ __all__ = ["MODELS", "MODES", "MobileManipulatorController", "MobileManipulatorT
 class MobileManipulatorTerms(NamedTuple):
     """:class:`MobileManipulatorController` as plain terms (:meth:`MobileManipulatorController.kernel_terms`)."""
 
-    base: TrackingTerms
+    base: TrackingTerms  # the base tracker's terms (coupled: on the whole robot, the arm's accelerations given)
     arm_q: np.ndarray  # int32: the arm joints' q indices
-    map_src: np.ndarray  # int32: q_base[map_dst] = q[map_src]
+    map_src: np.ndarray  # int32: q_base[map_dst] = q[map_src] (empty when coupled: the plant's q is the base's)
     map_dst: np.ndarray
-    q_base: np.ndarray  # the base model's q buffer
-    arm_model: pin.Model
+    q_base: np.ndarray  # the base model's q buffer (coupled: the plant's q is used, this is not)
+    arm_model: pin.Model | None  # the arm on a locked base (decoupled); None: the coupled computed torque
     arm_law: PDLaw
     ref_end: float  # [s] the base reference's end: the phase test runs from there
     switch: np.ndarray  # the phase test: C's goal (2) [m], position_tol [m], speed_tol [m/s], dwell [s]
@@ -219,33 +219,41 @@ class MobileManipulatorController:
         return self._arm_ref is not None
 
     def kernel_terms(self) -> MobileManipulatorTerms | None:
-        """The controller as plain terms for a kernel that runs it (mmpc.sim.native_base): the thesis's decoupled
-        models, two phases, the base's :meth:`~mmpc.control.base_tracking.IOTracking.tracking_terms`, a PD law on
-        the arm, the phase test of a :class:`~mmpc.plan.two_phase.SwitchCondition`; ``None`` otherwise, and in a
-        subclass overriding a method it replaces. The kernel evaluates the phase test and stops at the step where
-        it is met: the switch itself (the arm's goal re-planned by IK from the base's actual pose) is this class's
-        call at that step."""
+        """The controller as plain terms for a kernel that runs it (mmpc.sim.native_base): the decoupled models (the
+        thesis) or the coupled computed torque (the base's tracker on the whole robot, the arm's accelerations its
+        u[2:]), two phases or whole-body, the base's :meth:`~mmpc.control.base_tracking.IOTracking.tracking_terms`,
+        a PD law on the arm, the phase test of a :class:`~mmpc.plan.two_phase.SwitchCondition`; ``None`` otherwise,
+        and in a subclass overriding a method it replaces. The kernel evaluates the phase test and stops at the step
+        where it is met: the switch itself (the arm's goal re-planned by IK from the base's actual pose) is this
+        class's call at that step."""
         cls = type(self)
         names = ("__call__", "_base_q", "_base_eta", "reset", "_maybe_switch")
         if any(getattr(cls, n) is not getattr(MobileManipulatorController, n) for n in names):
             return None
-        if self.coupled or self.mode != "two_phase" or self.n_drive != 2 or self.arm_robot is None:
+        if self.mode not in MODES or self.n_drive != 2:
             return None
         sw = self._switch
         if type(sw).is_met is not SwitchCondition.is_met:
             return None
         terms = getattr(self.base, "tracking_terms", None)
-        base = terms() if callable(terms) else None
+        base = (terms(other_joints=True) if self.coupled else terms()) if callable(terms) else None
         pd = getattr(self.arm_law, "pd_gains", None)
         if base is None or not callable(pd) or pd() is None or not hasattr(self.arm_law, "ff"):
             return None
+        if self.coupled:
+            src = dst = np.zeros(0, dtype=np.int32)
+            q_base, arm_model = np.zeros(0), None
+        else:
+            assert self.arm_robot is not None
+            src, dst = self._base_src.astype(np.int32), self._base_dst.astype(np.int32)
+            q_base, arm_model = self._q_base, self.arm_robot.model
         return MobileManipulatorTerms(
             base,
             self.arm_q.astype(np.int32),
-            self._base_src.astype(np.int32),
-            self._base_dst.astype(np.int32),
-            self._q_base,
-            self.arm_robot.model,
+            src,
+            dst,
+            q_base,
+            arm_model,
             self.arm_law,
             self._ref_end,
             np.array([*self._c_goal, sw.position_tol, sw.speed_tol, sw.dwell], dtype=float),

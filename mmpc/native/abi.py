@@ -21,7 +21,7 @@ __all__ = [
     "ptr",
 ]
 
-ABI_VERSION = 13
+ABI_VERSION = 15
 
 ADDR = ctypes.c_void_p  # float64 arrays pass as addresses (ndarray.ctypes.data: ~20x cheaper than data_as)
 
@@ -148,7 +148,7 @@ class BaseTrackArgs(ctypes.Structure):
         *_of(ADDR, *(f"rec_{name}" for name in ("t", "q", "w", "a", "tau", "y", "y_ref", "v_ref", "a_cmd"))),
         *_of(ctypes.c_int32, "n_out", "mc"),
         *_of(ADDR, "o_y", "o_y_ref", "o_v_ref", "o_a_cmd", "rec_phase"),
-        *_of(ctypes.c_int32, "n_arm", "phase", "n_map", "pad3"),
+        *_of(ctypes.c_int32, "n_arm", "phase", "n_map", "coupled"),
         ("t_stop", ctypes.c_double),
         ("arm", ctypes.c_void_p),
         *_of(ADDR, "arm_q", "map_src", "map_dst", "q_base", "arm_kp", "arm_kd", "arm_ff", "arm_goal", "sw"),

@@ -78,9 +78,9 @@ namespace mmpc
     int32_t n_arm;
     int32_t phase;        // in/out: 0 base phase, 1 arm phase (recorded)
     int32_t n_map;        // q entries copied into the base model's q
-    int32_t pad3;
+    int32_t coupled;      // 1: one computed torque of the whole robot (the controller's model is the robot, arm null)
     double t_stop;        // phase 0: the phase test runs at the control instants with t >= t_stop (the reference's end)
-    void * arm;           // the arm's model on a locked base
+    void * arm;           // the arm's model on a locked base (decoupled; null when coupled)
     const int32_t * arm_q;   // n_arm
     const int32_t * map_src; // n_map: q_base[map_dst[j]] = q[map_src[j]]
     const int32_t * map_dst;
@@ -182,9 +182,10 @@ namespace mmpc
     u[1] = g[9] * (fw - g[11] * thdd) / g[10];
   }
 
-  // One call of IOTracking at t: the outputs into a->y .. a->a_cmd, the torques into tau (m).
+  // One call of IOTracking at t: the outputs into a->y .. a->a_cmd, the torques into tau (mc). joint_acc: the other
+  // joints' accelerations u[2:] (IOLinearization.wheel_torques's joint_acc, mc - 2 of them), or null (a bare base).
   inline void base_track_control(BaseTrackArgs * a, Robot & C, double t, const double * q, const double * eta,
-    double * tau)
+    double * tau, const double * joint_acc = nullptr)
   {
     const Gemv gemv = reinterpret_cast<Gemv>(a->gemv);
     const int m = a->mc, nvc = C.model.nv;
@@ -199,6 +200,9 @@ namespace mmpc
     VectorXd u = VectorXd::Zero(m);
     io_law(a->geo, a->kp, a->kd, a->ff, a->feedforward != 0, q[0], q[1], c, sn, eta[0], eta[1], pos, vel, acc, a->y,
       a->a_cmd, u.data());
+    if (joint_acc)
+      for (int j = 2; j < m; ++j)
+        u[j] = joint_acc[j - 2];
     // inverse_dynamics: S filled at q, v = S eta, acc = S u (+ Sdot eta), tau = S^T RNEA(q, v, acc)
     const double * cu = a->cu;
     double * S = a->cS;
@@ -215,11 +219,21 @@ namespace mmpc
     gemv(101, 112, nvc, m, 1.0, S, m, h.data(), 1, 0.0, tau, 1);
   }
 
-  // One call of MobileManipulatorController (decoupled, two phases) past its phase test: the arm's PD law and RNEA
-  // on the arm's model, the base's IOTracking on the base model's q, the outputs.
+  // MobileManipulatorController._base_q: the plant's q itself (coupled), else its entries mapped into the base model's.
+  inline const double * base_q(BaseTrackArgs * a)
+  {
+    if (a->coupled)
+      return a->q;
+    for (int j = 0; j < a->n_map; ++j)
+      a->q_base[a->map_dst[j]] = a->q[a->map_src[j]];
+    return a->q_base;
+  }
+
+  // One call of MobileManipulatorController past its phase test: the arm's PD law, then (decoupled) RNEA on the arm's
+  // model and the base's IOTracking on the base model's q, or (coupled) the whole robot's IOTracking with the arm's
+  // accelerations as u[2:] (IOTracking.wheel_torques(t, q, eta, a_arm): one RNEA); the outputs.
   inline void mm_control(BaseTrackArgs * a, Robot & C, double t)
   {
-    Robot & A = *static_cast<Robot *>(a->arm);
     const int na = a->n_arm;
     VectorXd qa(na), va(na), aa(na);
     for (int j = 0; j < na; ++j)
@@ -229,10 +243,14 @@ namespace mmpc
       const double e = a->arm_goal[j] - qa[j], ed = -va[j];
       aa[j] = (a->arm_kp[j] * e + a->arm_kd[j] * ed) + a->arm_ff[j] * 0.0;
     }
-    for (int j = 0; j < a->n_map; ++j)
-      a->q_base[a->map_dst[j]] = a->q[a->map_src[j]];
-    base_track_control(a, C, t, a->q_base, a->eta, a->tau);
-    Map(a->tau + 2, na) = rnea(A, qa, va, aa);
+    if (a->coupled)
+      base_track_control(a, C, t, a->q, a->eta, a->tau, aa.data());
+    else
+    {
+      Robot & A = *static_cast<Robot *>(a->arm);
+      base_track_control(a, C, t, base_q(a), a->eta, a->tau);
+      Map(a->tau + 2, na) = rnea(A, qa, va, aa);
+    }
     for (int j = 0; j < 2; ++j)
     {
       a->o_y[j] = a->y[j];
@@ -250,14 +268,12 @@ namespace mmpc
   }
 
   // MobileManipulatorController._maybe_switch at a control instant t >= t_stop of phase 0, on the base model's q
-  // (mapped from the plant's) and the drive rates: err = |C - goal|, speed = |C's velocity| (np.linalg.norm, through
-  // numpy's own ddot), SwitchCondition.is_met, the dwell. Returns whether the controller switches at t (the switch
+  // (mapped from the plant's; the plant's own when coupled) and the drive rates: err = |C - goal|, speed = |C's
+  // velocity| (np.linalg.norm, through numpy's own ddot), SwitchCondition.is_met, the dwell. Returns whether the controller switches at t (the switch
   // itself, the arm's goal re-planned by IK from the actual pose, is the controller's: status 4).
   inline bool mm_switches(BaseTrackArgs * a, double t)
   {
-    for (int j = 0; j < a->n_map; ++j)
-      a->q_base[a->map_dst[j]] = a->q[a->map_src[j]];
-    const double * qb = a->q_base;
+    const double * qb = base_q(a);
     const double th = qb[a->c_yaw_q], c = std::cos(th), sn = std::sin(th);
     double y[2], yd[2], bx, by, thd;
     point_output(a->geo, qb[0], qb[1], c, sn, a->eta[0], a->eta[1], y, yd, bx, by, thd);

@@ -175,11 +175,13 @@ class NativeBaseTracking:
         if found is None or gemv is None:
             return None
         c_step, (v0, v1, w0, w1, sr, sl, R, L) = found
-        if int(c_step.S.shape[1]) != 2:
+        coupled = mm is not None and mm.arm_model is None  # the controller's model is the whole robot
+        mc = 2 + n_arm if coupled else 2
+        if int(c_step.S.shape[1]) != mc:
             return None
         ctrl = NativeRobot.create(terms.base.model)  # the controller's own copy (its data: RNEA's scratch)
-        arm = None if mm is None else NativeRobot.create(mm.arm_model)
-        if ctrl is None or (mm is not None and arm is None):
+        arm = None if mm is None or mm.arm_model is None else NativeRobot.create(mm.arm_model)
+        if ctrl is None or (mm is not None and not coupled and arm is None):
             return None
         x_ca, y_ca, px, py = terms.point
         start, goal, duration, quintic = terms.line
@@ -191,7 +193,7 @@ class NativeBaseTracking:
             S=ptr(step.S),
             u=ptr(step.u),
             m=2 + n_arm,
-            mc=2,
+            mc=mc,
             yaw_q=step.yaw_q,
             stages=stages,
             feedforward=int(bool(terms.feedforward)),
@@ -208,7 +210,7 @@ class NativeBaseTracking:
             gemv=gemv,
         )
         keep: list[Any] = [step, c_step, ctrl, geo, ref, gains, arm]
-        if mm is not None and arm is not None:
+        if mm is not None:
             arm_gains = [
                 np.ascontiguousarray(x, dtype=float).reshape(n_arm)
                 for x in (mm.arm_law.kp, mm.arm_law.kd, mm.arm_law.ff)
@@ -219,7 +221,8 @@ class NativeBaseTracking:
                 return None
             switch = np.ascontiguousarray(mm.switch, dtype=float).reshape(5)
             args.sw, args.ddot = ptr(switch), ddot
-            args.n_arm, args.n_map, args.t_stop, args.arm = n_arm, int(maps[1].size), float(mm.ref_end), arm.handle
+            args.n_arm, args.n_map, args.t_stop = n_arm, int(maps[1].size), float(mm.ref_end)
+            args.coupled, args.arm = int(coupled), None if arm is None else arm.handle
             args.arm_q, args.map_src, args.map_dst = (_address(x) for x in maps)
             args.q_base = ptr(mm.q_base)
             args.arm_kp, args.arm_kd, args.arm_ff = (ptr(x) for x in arm_gains)

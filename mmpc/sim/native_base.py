@@ -6,10 +6,11 @@ straight-line reference; a bare base, or the whole robot under the coupled compu
 :class:`mmpc.control.mobile_manipulator.MobileManipulatorController`) and the plant its kernel step
 (:meth:`mmpc.base.DiffDriveModel.native_base_step`), :func:`mmpc.sim.simulate`'s general loop hands the whole run to
 mmpc/native/base_track.hpp (``mmpc_base_track_run``): the controller's arithmetic, operation for operation, the
-plant's step, the recording and the divergence test. The products with the selection matrix (``S @ eta``, ``S.T @ h``) are numpy's own: the kernel
-calls the BLAS numpy links (its ``cblas_dgemv``, found in the loaded library and handed over as a function pointer),
-so the recording equals the Python loop's bit for bit (tests/test_native_base.py); without that symbol the fast
-path declines. Encoder noise, saturation and delay decline it too (the general loop's step in the kernel, or
+plant's step, the recording and the divergence test. The products with the selection matrix (``S @ eta``,
+``S.T @ h``) are numpy's own: the kernel calls the BLAS numpy links (its ``cblas_dgemv``, found in the loaded
+library and handed over as a function pointer), so the recording equals the Python loop's bit for bit
+(tests/test_native_base.py, tests/test_native_mm_phase.py, tests/test_native_mm_coupled.py); without that symbol
+the fast path declines. Encoder noise, saturation and delay decline it too (the general loop's step in the kernel, or
 Python, runs them).
 """
 

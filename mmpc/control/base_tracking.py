@@ -163,9 +163,15 @@ class IOTracking:
                 coupled computed torque of :class:`~mmpc.control.mobile_manipulator.MobileManipulatorController`),
                 so a base with other joints (an arm) is run too; without it only a bare base is (the default hold
                 law of the other joints, :meth:`hold_acceleration`, is Python's)."""
+        return self._kernel_terms(IOTracking, other_joints)
+
+    def _kernel_terms(self, owner: type, other_joints: bool) -> TrackingTerms | None:
+        """:meth:`tracking_terms`, the methods the kernel replaces compared with ``owner``'s (this class, or a subclass
+        whose own kernel terms add what it changes: :meth:`mmpc.control.mobile_manipulator_robust.IntegralIOTracking.
+        integral_terms`)."""
         cls, io = type(self), self.io
         names = ("__call__", "command", "wheel_torques", "hold_acceleration")
-        if any(getattr(cls, n) is not getattr(IOTracking, n) for n in names) or (self.n_other and not other_joints):
+        if any(getattr(cls, n) is not getattr(owner, n) for n in names) or (self.n_other and not other_joints):
             return None
         io_names = ("output", "output_velocity", "wheel_inputs", "wheel_torques", "decoupling_matrix")
         if any(getattr(type(io), n) is not getattr(IOLinearization, n) for n in io_names):

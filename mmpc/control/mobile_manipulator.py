@@ -23,7 +23,7 @@ q̈_ref.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -51,6 +51,7 @@ class MobileManipulatorTerms(NamedTuple):
     arm_law: PDLaw
     ref_end: float  # [s] the base reference's end: the phase test runs from there
     switch: np.ndarray  # the phase test: C's goal (2) [m], position_tol [m], speed_tol [m/s], dwell [s]
+    robust: Any = None  # the robust laws' terms (mmpc.control.mobile_manipulator_robust.RobustTerms), None: none
 
 
 MODES = ("two_phase", "whole_body")
@@ -226,17 +227,22 @@ class MobileManipulatorController:
         and in a subclass overriding a method it replaces. The kernel evaluates the phase test and stops at the step
         where it is met: the switch itself (the arm's goal re-planned by IK from the base's actual pose) is this
         class's call at that step."""
+        terms = getattr(self.base, "tracking_terms", None)
+        base = (terms(other_joints=True) if self.coupled else terms()) if callable(terms) else None
+        return self._kernel_terms(MobileManipulatorController, base)
+
+    def _kernel_terms(self, owner: type, base: TrackingTerms | None) -> MobileManipulatorTerms | None:
+        """:meth:`kernel_terms`, the methods the kernel replaces compared with ``owner``'s (this class, or a subclass
+        whose own kernel terms add what it changes), ``base`` the base tracker's terms."""
         cls = type(self)
         names = ("__call__", "_base_q", "_base_eta", "reset", "_maybe_switch")
-        if any(getattr(cls, n) is not getattr(MobileManipulatorController, n) for n in names):
+        if any(getattr(cls, n) is not getattr(owner, n) for n in names):
             return None
         if self.mode not in MODES or self.n_drive != 2:
             return None
         sw = self._switch
         if type(sw).is_met is not SwitchCondition.is_met:
             return None
-        terms = getattr(self.base, "tracking_terms", None)
-        base = (terms(other_joints=True) if self.coupled else terms()) if callable(terms) else None
         pd = getattr(self.arm_law, "pd_gains", None)
         if base is None or not callable(pd) or pd() is None or not hasattr(self.arm_law, "ff"):
             return None

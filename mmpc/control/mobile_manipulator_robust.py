@@ -18,22 +18,46 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 
 from mmpc.base import MobileBase
-from mmpc.control.base_tracking import IOTracking
+from mmpc.control.base_tracking import IOTracking, TrackingTerms
 from mmpc.control.integral import PIDLaw
 from mmpc.control.io_linearization import IOLinearization
 from mmpc.control.laws import PDLaw, per_output, saturate
-from mmpc.control.mobile_manipulator import MobileManipulatorController
+from mmpc.control.mobile_manipulator import MobileManipulatorController, MobileManipulatorTerms
 from mmpc.control.observer import MomentumObserver
 from mmpc.errors import ParameterError
 from mmpc.plan.trajectory import Reference
 from mmpc.plan.two_phase import Plan
 from mmpc.robot import Robot
 
-__all__ = ["IntegralIOTracking", "RobustMobileManipulatorController"]
+__all__ = ["IntegralIOTracking", "IntegralTerms", "RobustMobileManipulatorController", "RobustTerms"]
+
+
+class IntegralTerms(NamedTuple):
+    """:class:`IntegralIOTracking` as plain terms (:meth:`IntegralIOTracking.integral_terms`)."""
+
+    tracking: TrackingTerms  # the PD law's terms (IOTracking's)
+    ki: np.ndarray  # (2,) [1/s³]
+    band: np.ndarray | None  # (2,) [m], None: always integrating
+    z: np.ndarray  # the tracker's own integral (2,) [m s]: the kernel advances it in place
+    owner: IntegralIOTracking  # the tracker (its previous time is carried between the kernel and Python)
+
+
+class RobustTerms(NamedTuple):
+    """:class:`RobustMobileManipulatorController`'s additions as plain terms (its :meth:`~RobustMobileManipulatorController.
+    kernel_terms`' ``robust``)."""
+
+    integral: IntegralTerms | None  # the base's integral action, None: a plain IOTracking
+    observer: MomentumObserver | None  # the arm's observer (its arrays advanced in place by the kernel), None: none
+    tau_limit: np.ndarray | None  # (n_base_tau + n_arm,) [N m], None: no saturation
+
+
+def _plain_array(x: np.ndarray, n: int) -> bool:
+    return isinstance(x, np.ndarray) and x.dtype == np.float64 and x.shape == (n,) and x.flags.c_contiguous
 
 
 class IntegralIOTracking(IOTracking):
@@ -79,6 +103,20 @@ class IntegralIOTracking(IOTracking):
             self._t_prev = t
         a += self.pid.ki * self.z
         return a
+
+    def integral_terms(self) -> IntegralTerms | None:
+        """The tracker as plain terms for a kernel that runs it with the integral (mmpc.sim.native_base, the robust
+        mobile manipulator's: a bare base model): :meth:`IOTracking.tracking_terms`' and ki, the band, the integral
+        ``z``; ``None`` when those are not, and in a subclass overriding a method the kernel replaces.
+        (:meth:`tracking_terms` is ``None``: a kernel without the integral must not run this class.)"""
+        if type(self).command is not IntegralIOTracking.command:
+            return None
+        tracking = self._kernel_terms(IntegralIOTracking, False)
+        ki = np.asarray(getattr(self.pid, "ki", None), dtype=float).reshape(-1)
+        if tracking is None or ki.shape != (2,) or not _plain_array(self.z, 2):
+            return None
+        band = None if self.integral_band is None else np.ascontiguousarray(self.integral_band, dtype=float)
+        return IntegralTerms(tracking, np.ascontiguousarray(ki), band, self.z, self)
 
 
 class RobustMobileManipulatorController(MobileManipulatorController):
@@ -136,3 +174,30 @@ class RobustMobileManipulatorController(MobileManipulatorController):
             tau = saturate(tau, self.tau_limit)
         self.observer.applied(tau[nb:])
         return tau
+
+    def kernel_terms(self) -> MobileManipulatorTerms | None:
+        """:meth:`MobileManipulatorController.kernel_terms` with the robust laws (``robust``: a
+        :class:`RobustTerms`): the base's :meth:`IntegralIOTracking.integral_terms` (or a plain tracker's terms),
+        the observer (a :class:`~mmpc.control.observer.MomentumObserver` of this class's arm model), ``tau_limit``;
+        ``None`` otherwise, and in a subclass (of this class or of the observer) overriding a method it replaces."""
+        integral = None
+        if isinstance(self.base, IntegralIOTracking):
+            integral = self.base.integral_terms()
+            base = None if integral is None else integral.tracking
+        else:
+            terms = getattr(self.base, "tracking_terms", None)
+            base = terms() if callable(terms) else None
+        mm = self._kernel_terms(RobustMobileManipulatorController, base)
+        obs = self.observer
+        if mm is None or self.coupled:
+            return None
+        if obs is not None:
+            names = ("update", "applied", "reset", "momentum", "_beta_of")
+            if any(getattr(type(obs), n) is not getattr(MomentumObserver, n) for n in names):
+                return None
+            n = self.n_arm
+            arrays = (obs.gain, obs.r, obs._integral, obs._beta, obs._tau_prev)
+            if obs._model is not mm.arm_model or not all(_plain_array(x, n) for x in arrays):
+                return None
+        limit = None if self.tau_limit is None else np.ascontiguousarray(self.tau_limit, dtype=float)
+        return mm._replace(robust=RobustTerms(integral, obs, limit))

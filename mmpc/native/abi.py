@@ -21,7 +21,7 @@ __all__ = [
     "ptr",
 ]
 
-ABI_VERSION = 15
+ABI_VERSION = 16
 
 ADDR = ctypes.c_void_p  # float64 arrays pass as addresses (ndarray.ctypes.data: ~20x cheaper than data_as)
 
@@ -132,6 +132,21 @@ class PlantStepArgs(ctypes.Structure):
     ]
 
 
+class RobustArgs(ctypes.Structure):
+    """The robust laws' terms and state in ``BaseTrackArgs`` (mm_robust.hpp)."""
+
+    _fields_ = [
+        *_of(ctypes.c_int32, "integral", "banded"),
+        *_of(ADDR, "ki", "band", "z"),
+        ("z_t_prev", ctypes.c_double),
+        *_of(ctypes.c_int32, "n_obs", "pad"),
+        ("obs", ctypes.c_void_p),
+        *_of(ADDR, "gain", "r", "integ", "beta", "tau_prev"),
+        ("t_prev", ctypes.c_double),
+        *_of(ADDR, "tau_limit", "sim_limit"),
+    ]
+
+
 class BaseTrackArgs(ctypes.Structure):
     """The arguments of ``mmpc_base_track_run`` (base_track.hpp): a base's I/O-linearizing tracking loop."""
 
@@ -154,6 +169,7 @@ class BaseTrackArgs(ctypes.Structure):
         *_of(ADDR, "arm_q", "map_src", "map_dst", "q_base", "arm_kp", "arm_kd", "arm_ff", "arm_goal", "sw"),
         ("ddot", ctypes.c_void_p),
         ("within_since", ctypes.c_double),
+        ("rb", RobustArgs),
     ]
 
 

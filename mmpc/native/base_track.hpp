@@ -8,6 +8,7 @@
 #pragma once
 
 #include "base_step.hpp"
+#include "mm_robust.hpp"
 #include "robot.hpp"
 
 #include <cmath>
@@ -15,10 +16,6 @@
 
 namespace mmpc
 {
-  // cblas_dgemv with 64-bit integers (numpy's scipy_openblas64_: scipy_cblas_dgemv64_)
-  using Gemv = void (*)(int, int, int64_t, int64_t, double, const double *, int64_t, const double *, int64_t, double,
-    double *, int64_t);
-
   struct BaseTrackArgs
   {
     void * plant;     // the plant's copy
@@ -94,6 +91,9 @@ namespace mmpc
     const double * sw;
     void * ddot;         // cblas_ddot (64-bit integers): np.linalg.norm(x) is sqrt(0.0 + ddot(x, x))
     double within_since; // in/out: when the tolerances began to hold (the controller's _within_since), NaN: None
+    // the robust laws (mm_robust.hpp: RobustMobileManipulatorController, IntegralIOTracking) and the simulator's
+    // saturation (sim.tau_limit)
+    RobustArgs rb;
   };
 
   // cblas_ddot with 64-bit integers (scipy_cblas_ddot64_)
@@ -161,7 +161,7 @@ namespace mmpc
   // wheel accelerations u (DiffDrivePointOutput.wheel_inputs, DiffDriveModel.wheel_rates). g: BaseTrackArgs.geo.
   inline void io_law(const double * g, const double * kp, const double * kd, const double * ff, bool feedforward,
     double x, double y, double c, double sn, double er, double el, const double * pos, const double * vel,
-    const double * acc, double * y_out, double * a_cmd, double * u)
+    const double * acc, double * y_out, double * a_cmd, double * u, RobustArgs * rb = nullptr, double t = 0.0)
   {
     double bx, by, thd, yd[2];
     point_output(g, x, y, c, sn, er, el, y_out, yd, bx, by, thd);
@@ -173,6 +173,8 @@ namespace mmpc
       const double aref = feedforward ? acc[j] : 0.0;
       a_cmd[j] = (kp[j] * e + kd[j] * ed) + ff[j] * aref;
     }
+    if (rb)
+      integral_step(*rb, t, y_out, pos, a_cmd); // IntegralIOTracking: a_cmd += ki z
     const double wx = a_cmd[0] + thd * (sn * bx + c * by);
     const double wy = a_cmd[1] - thd * (c * bx - sn * by);
     const double qx = c * wx + sn * wy, qy = -sn * wx + c * wy;
@@ -199,7 +201,7 @@ namespace mmpc
     }
     VectorXd u = VectorXd::Zero(m);
     io_law(a->geo, a->kp, a->kd, a->ff, a->feedforward != 0, q[0], q[1], c, sn, eta[0], eta[1], pos, vel, acc, a->y,
-      a->a_cmd, u.data());
+      a->a_cmd, u.data(), a->rb.integral ? &a->rb : nullptr, t);
     if (joint_acc)
       for (int j = 2; j < m; ++j)
         u[j] = joint_acc[j - 2];
@@ -243,6 +245,8 @@ namespace mmpc
       const double e = a->arm_goal[j] - qa[j], ed = -va[j];
       aa[j] = (a->arm_kp[j] * e + a->arm_kd[j] * ed) + a->arm_ff[j] * 0.0;
     }
+    if (a->rb.n_obs) // RobustMobileManipulatorController: the observer first
+      obs_update(a->rb, reinterpret_cast<Gemv>(a->gemv), t, qa, a->eta + 2);
     if (a->coupled)
       base_track_control(a, C, t, a->q, a->eta, a->tau, aa.data());
     else
@@ -251,6 +255,8 @@ namespace mmpc
       base_track_control(a, C, t, base_q(a), a->eta, a->tau);
       Map(a->tau + 2, na) = rnea(A, qa, va, aa);
     }
+    if (a->rb.n_obs || a->rb.tau_limit)
+      robust_finish(a->rb, a->tau, 2 + na);
     for (int j = 0; j < 2; ++j)
     {
       a->o_y[j] = a->y[j];
@@ -325,6 +331,8 @@ namespace mmpc
           a->status = 3;
           break;
         }
+        if (a->rb.sim_limit) // the simulator's saturation of the (checked) command
+          saturate(a->tau, a->rb.sim_limit, m);
       }
       if (base_step_core(P, a->S, a->u, m, a->yaw_q, a->stages, dt, a->q, a->eta, a->tau, qn.data(), wn.data(),
             dw.data()) != 0)

@@ -10,8 +10,9 @@ plant's step, the recording and the divergence test. The products with the selec
 ``S.T @ h``) are numpy's own: the kernel calls the BLAS numpy links (its ``cblas_dgemv``, found in the loaded
 library and handed over as a function pointer), so the recording equals the Python loop's bit for bit
 (tests/test_native_base.py, tests/test_native_mm_phase.py, tests/test_native_mm_coupled.py); without that symbol
-the fast path declines. Encoder noise, saturation and delay decline it too (the general loop's step in the kernel, or
-Python, runs them).
+the fast path declines. The simulator's saturation (``sim.tau_limit``) runs in the kernel too; encoder noise and delay
+decline it (the general loop's step in the kernel, or Python, runs them). The robust mobile manipulator's laws (the
+base's integral action, the arm's momentum observer, the controller's saturation) are mmpc.sim.native_robust's.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from mmpc.errors import DivergenceError, SingularityError
 from mmpc.native import BaseTrackArgs, NativeRobot, ptr
 from mmpc.sim.buffers import Progress, RecordBuffers, divergence_message
 from mmpc.sim.native_general import CHUNK, NativeBasePlant, NativePlantStep
+from mmpc.sim.native_robust import carry_in, carry_out, robust_args, sim_limit
 from mmpc.sim.settings import SimSettings
 
 __all__ = [
@@ -119,7 +121,7 @@ def _same_norm(ddot: Any) -> bool:
 
 def _same_as_numpy(gemv: Any) -> bool:
     rng = np.random.default_rng(7)
-    for rows, cols in ((5, 2), (11, 2), (11, 8), (17, 10)):
+    for rows, cols in ((5, 2), (11, 2), (11, 8), (17, 10), (6, 6), (7, 7)):  # square: the observer's (mm_robust.hpp)
         for _ in range(4):
             S = rng.normal(size=(rows, cols)) * 10.0 ** rng.integers(-3, 4, (rows, cols))
             x, h = rng.normal(size=cols), rng.normal(size=rows)
@@ -157,7 +159,8 @@ class NativeBaseTracking:
     def create(cls, plant: object, controller: object, command: Any, stages: int | None) -> NativeBaseTracking | None:
         """The kernel's run, or ``None``: no kernel, no numpy BLAS symbol, an integrator without kernel code, noise,
         saturation or delay, or a plant or controller that does not offer its capability."""
-        if stages not in (1, 4) or not command.plain or not isinstance(plant, NativeBasePlant):
+        runs, limit = sim_limit(command)
+        if stages not in (1, 4) or not runs or not isinstance(plant, NativeBasePlant):
             return None
         mm: MobileManipulatorTerms | None = None
         if isinstance(controller, MobileManipulatorKernel):
@@ -211,7 +214,11 @@ class NativeBaseTracking:
             ref=ptr(ref),
             gemv=gemv,
         )
-        keep: list[Any] = [step, c_step, ctrl, geo, ref, gains, arm]
+        keep: list[Any] = [step, c_step, ctrl, geo, ref, gains, arm, limit]
+        if limit is not None:
+            if limit.shape != (2 + n_arm,):
+                return None
+            args.rb.sim_limit = ptr(limit)
         if mm is not None:
             arm_gains = [
                 np.ascontiguousarray(x, dtype=float).reshape(n_arm)
@@ -229,6 +236,11 @@ class NativeBaseTracking:
             args.q_base = ptr(mm.q_base)
             args.arm_kp, args.arm_kd, args.arm_ff = (ptr(x) for x in arm_gains)
             keep += [arm_gains, maps, switch]
+            if mm.robust is not None:
+                held = robust_args(args.rb, mm.robust, n_arm)
+                if held is None:
+                    return None
+                keep += held
         return cls(args, keep, plant, mm)
 
     def run(
@@ -239,7 +251,7 @@ class NativeBaseTracking:
         settings: SimSettings,
         recording: tuple[RecordBuffers, tuple[str, ...], dict[str, Any]],
         bar: Progress | None,
-        guard: Any,
+        command: Any,
     ) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
         """The general loop of :func:`mmpc.sim.simulate`; returns (samples, q, w at the end, the held torque)."""
         buf, phase_names, meta = recording
@@ -275,19 +287,21 @@ class NativeBaseTracking:
                 self.keep.append(controller.arm_goal)
                 since = controller._within_since  # the phase test's dwell, carried between the kernel and Python
                 a.within_since = math.nan if since is None else float(since)
+                carry_in(a.rb, mm.robust)  # the robust laws' previous times (their arrays are shared)
             a.i0, a.n_steps = i0, min(chunk, n_steps - i0)
             done = fn(a_ref)
             if mm is not None:
                 controller._within_since = None if math.isnan(a.within_since) else float(a.within_since)
+                carry_out(a.rb, mm.robust)
             if a.bad >= 0 and a.status == 4:  # the switch: the controller's own call at that step re-plans the arm
                 if bar is not None:
                     bar.update(done)
-                i0 = self._python_steps(controller, int(a.bad), q, w, tau, settings, recording, bar, guard)
+                i0 = self._python_steps(controller, int(a.bad), q, w, tau, settings, recording, bar, command)
                 continue
             if a.bad >= 0:
                 k, i = int(a.k), int(a.bad)
                 if a.status == 3:
-                    raise guard.problem(i * settings.dt, tau.copy())
+                    raise command.guard.problem(i * settings.dt, tau.copy())
                 if a.status == 2:
                     src = self.plant.robot.source.source
                     raise SingularityError(f"{src}: reduced inertia M̄ is not positive definite (Cholesky failed)")
@@ -308,7 +322,7 @@ class NativeBaseTracking:
         settings: SimSettings,
         recording: tuple[RecordBuffers, tuple[str, ...], dict[str, Any]],
         bar: Progress | None,
-        guard: Any,
+        command: Any,
     ) -> int:
         """The general loop's steps in Python (the controller's own call, the plant's kernel step) from step ``i`` (the
         switch's, where the kernel stopped) while the controller is in its first phase or tracks an arm trajectory;
@@ -323,7 +337,7 @@ class NativeBaseTracking:
         # the first phase, and an arm phase that tracks a trajectory (the kernel's arm law holds a set point only)
         while i < st.n_steps and (controller.phase == 0 or getattr(controller, "tracks_arm_trajectory", False)):
             if i % every == 0:
-                held = guard(i * dt, controller, qi, wi)
+                held = command(i * dt, qi, wi)  # the controller's call, the simulator's saturation
             q_next, w_next, dw = self.plant.native_step(qi, wi, held, dt, rk4)
             if i % rec_every == 0:
                 buf.t[k] = i * dt
@@ -355,7 +369,7 @@ def kernel_loop(plant: object, controller: Any, command: Any, stages: int | None
     NativePlantStep`). Called as ``run(q, w, settings, recording, bar)``."""
     tracking = NativeBaseTracking.create(plant, controller, command, stages)
     if tracking is not None:
-        return functools.partial(_run_tracking, tracking, controller, command.guard)
+        return functools.partial(_run_tracking, tracking, controller, command)
     stepper = NativePlantStep.create(plant, stages)
     if stepper is not None:
         return functools.partial(_run_step, stepper, controller, command)
@@ -369,14 +383,14 @@ Outcome = tuple[int, np.ndarray, np.ndarray, np.ndarray]
 def _run_tracking(
     tracking: NativeBaseTracking,
     controller: Any,
-    guard: Any,
+    command: Any,
     q: np.ndarray,
     w: np.ndarray,
     settings: SimSettings,
     recording: Recorded,
     bar: Progress | None,
 ) -> Outcome:
-    return tracking.run(controller, q, w, settings, recording, bar, guard)
+    return tracking.run(controller, q, w, settings, recording, bar, command)
 
 
 def _run_step(

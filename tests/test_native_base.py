@@ -88,8 +88,9 @@ def test_the_kernel_runs_the_base_controller_bit_for_bit(ddmr, case, monkeypatch
 def test_the_kernel_is_taken_and_declines_what_it_does_not_run(ddmr):
     base = DiffDriveModel(ddmr)
 
-    def create(ctrl, plant=base, plain=True):  # plain: no noise, saturation or delay (simulate's command)
-        return NativeBaseTracking.create(plant, ctrl, SimpleNamespace(plain=plain), 4)
+    def create(ctrl, plant=base, plain=True):  # plain: no noise, saturation or delay (simulate's command); not: noise
+        command = SimpleNamespace(plain=plain, rng=None if plain else np.random.default_rng(0), delay=0, compute=None)
+        return NativeBaseTracking.create(plant, ctrl, SimpleNamespace(**vars(command), lim=None), 4)
 
     assert create(controller(DiffDriveModel(ddmr))) is not None
 

@@ -190,7 +190,7 @@ def test_the_plain_controller_under_the_simulators_saturation(monkeypatch):
     """sim.tau_limit on the thesis's spec (no robust law): the simulator's saturation in the kernel, bit for bit."""
     from test_native_mm_phase import both as plain_both
 
-    out = plain_both(monkeypatch, [*SHORT, *LOOSE, "sim.tau_limit = [5.0, 5.0, 100.0, 40.0, 100.0, 100.0, 100.0, 100.0]"])
+    out = plain_both(monkeypatch, [*SHORT, *LOOSE, *SATURATING])
     assert (np.abs(out["fast"].recording.tau[:, :2]) == 5.0).any()
 
 

@@ -48,8 +48,8 @@ class IntegralTerms(NamedTuple):
 
 
 class RobustTerms(NamedTuple):
-    """:class:`RobustMobileManipulatorController`'s additions as plain terms (its :meth:`~RobustMobileManipulatorController.
-    kernel_terms`' ``robust``)."""
+    """:class:`RobustMobileManipulatorController`'s additions as plain terms (the ``robust`` of its
+    :meth:`~RobustMobileManipulatorController.kernel_terms`)."""
 
     integral: IntegralTerms | None  # the base's integral action, None: a plain IOTracking
     observer: MomentumObserver | None  # the arm's observer (its arrays advanced in place by the kernel), None: none

@@ -41,7 +41,7 @@ NO_INTEGRAL = (
 NO_OBSERVER = ('kind = "fl-dob"\ncost = "velocity"\n', 'kind = "fl-mpc"\ncost = "velocity"\n')
 NO_OBSERVER_GAIN = ("observer_gain = 50.0\n", "")
 NO_LIMIT = ('tau_limit = "urdf"', "")
-#: the wheels' 150 N m and joint 4's 100 N m lowered to where the robust laws' torques reach them (8.9, 62 N m)
+#: the wheels' and the second arm joint's limits lowered below the robust laws' peak torques (8.9, 62 N m)
 SATURATING = ["sim.tau_limit = [5.0, 5.0, 100.0, 40.0, 100.0, 100.0, 100.0, 100.0]"]
 
 
@@ -155,7 +155,7 @@ def test_the_kernel_runs_the_python_robust_loop(monkeypatch, tmp_path, case):
     if "saturate" in case:
         limit = np.array([5.0, 5.0, 100.0, 40.0, 100.0, 100.0, 100.0, 100.0])
         hit = np.abs(rec.tau) == limit
-        assert hit[:, :2].any() and hit[:, 3].any()  # the wheels and joint 2 at their limits at some steps
+        assert hit[:, :2].any() and hit[:, 3].any()  # the wheels and the second arm joint at their limits
         assert np.all(np.abs(rec.tau) <= limit)
 
 

@@ -157,8 +157,8 @@ class NativeBaseTracking:
 
     @classmethod
     def create(cls, plant: object, controller: object, command: Any, stages: int | None) -> NativeBaseTracking | None:
-        """The kernel's run, or ``None``: no kernel, no numpy BLAS symbol, an integrator without kernel code, noise,
-        saturation or delay, or a plant or controller that does not offer its capability."""
+        """The kernel's run, or ``None``: no kernel, no numpy BLAS symbol, an integrator without kernel code, noise or
+        delay, or a plant or controller that does not offer its capability (the simulator's saturation is run)."""
         runs, limit = sim_limit(command)
         if stages not in (1, 4) or not runs or not isinstance(plant, NativeBasePlant):
             return None

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from test_native_mm_phase import LOOSE, SHORT, both, switch_step
+from test_native_mm_phase import LOOSE, SHORT, both, built_controller, switch_step
 
 from mmpc import native
 from mmpc.app.experiment import run_spec
@@ -80,32 +80,8 @@ def test_a_coupled_switch_that_never_comes_stays_in_the_kernel(monkeypatch):
     assert out["ctrl"].switch_time is None
 
 
-def _built_controller(monkeypatch, sets: list[str]) -> MobileManipulatorController:
-    """The spec's controller as the kernel's create() sees it (the run stopped there)."""
-    spec = load_spec(ROOT / "controllers/thesis_mmr_6dof.toml", sets)
-    seen: list[Any] = []
-    create = NativeBaseTracking.create
-
-    def spy(cls, plant, controller, *args):
-        seen.append(controller)
-        return create(plant, controller, *args)
-
-    class Built(Exception):
-        pass
-
-    def stop(self, *args):
-        raise Built
-
-    with monkeypatch.context() as m:
-        m.setattr(NativeBaseTracking, "create", classmethod(spy))
-        m.setattr(NativeBaseTracking, "run", stop)
-        with pytest.raises(Built):
-            run_spec(spec)
-    return seen[0]
-
-
 def test_the_coupled_terms_and_what_still_declines(monkeypatch):
-    ctrl = _built_controller(monkeypatch, [*SHORT, *COUPLED, *LOOSE])
+    ctrl = built_controller(monkeypatch, [*SHORT, *COUPLED, *LOOSE])
     terms = ctrl.kernel_terms()
     assert ctrl.coupled and terms is not None and terms.arm_model is None
     assert terms.base.base.n_eta == 2 + ctrl.n_arm  # the controller's model is the whole robot

@@ -145,8 +145,9 @@ def test_the_tolerances_at_the_bit(monkeypatch):
     assert [end - i for i, end in by_error["spans"]] == [1]
 
 
-def test_the_phase_test_declines_what_the_kernel_does_not_run(monkeypatch):
-    spec = load_spec(ROOT / "controllers/thesis_mmr_6dof.toml", SHORT + LOOSE)
+def built_controller(monkeypatch, sets: list[str]) -> Any:
+    """The thesis MM spec's controller as the kernel's create() sees it (the run stopped there)."""
+    spec = load_spec(ROOT / "controllers/thesis_mmr_6dof.toml", sets)
     seen: list[Any] = []
     create = NativeBaseTracking.create
 
@@ -165,7 +166,11 @@ def test_the_phase_test_declines_what_the_kernel_does_not_run(monkeypatch):
         m.setattr(NativeBaseTracking, "run", stop)
         with pytest.raises(Built):
             run_spec(spec)
-    ctrl = seen[0]
+    return seen[0]
+
+
+def test_the_phase_test_declines_what_the_kernel_does_not_run(monkeypatch):
+    ctrl = built_controller(monkeypatch, SHORT + LOOSE)
     assert ctrl.kernel_terms() is not None
 
     class MySwitch(MobileManipulatorController):

@@ -23,7 +23,7 @@ q̈_ref.
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -35,6 +35,9 @@ from mmpc.errors import ParameterError
 from mmpc.plan.trajectory import Reference
 from mmpc.plan.two_phase import Plan, SwitchCondition
 from mmpc.robot import Robot
+
+if TYPE_CHECKING:
+    from mmpc.control.mobile_manipulator_robust import RobustTerms
 
 __all__ = ["MODELS", "MODES", "MobileManipulatorController", "MobileManipulatorTerms"]
 
@@ -51,7 +54,7 @@ class MobileManipulatorTerms(NamedTuple):
     arm_law: PDLaw
     ref_end: float  # [s] the base reference's end: the phase test runs from there
     switch: np.ndarray  # the phase test: C's goal (2) [m], position_tol [m], speed_tol [m/s], dwell [s]
-    robust: Any = None  # the robust laws' terms (mmpc.control.mobile_manipulator_robust.RobustTerms), None: none
+    robust: RobustTerms | None = None  # the robust laws' terms (mmpc.control.mobile_manipulator_robust), None: none
 
 
 MODES = ("two_phase", "whole_body")
@@ -238,7 +241,7 @@ class MobileManipulatorController:
         names = ("__call__", "_base_q", "_base_eta", "reset", "_maybe_switch")
         if any(getattr(cls, n) is not getattr(owner, n) for n in names):
             return None
-        if self.mode not in MODES or self.n_drive != 2:
+        if self.n_drive != 2:  # (the mode is checked at construction: both run)
             return None
         sw = self._switch
         if type(sw).is_met is not SwitchCondition.is_met:
